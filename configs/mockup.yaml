@@ -1,0 +1,35 @@
+# The mock-up and the admittance controller: what `control run` consumes and `ident fit` writes.
+# Table 1 of the paper until a fit replaces it. SI units: kg, m, kg·m², N, N·m, s, rad.
+payload:
+  mass: 7.148                        # kg
+  com: [0.1228, -0.0145, -0.0142]    # m, TCP frame {T}
+  inertia:                           # kg·m², about the CoM, {T} axes (the paper: diagonal only)
+    - [0.384, 0.0, 0.0]
+    - [0.0, 0.505, 0.0]
+    - [0.0, 0.0, 0.290]
+controller:
+  rate_hz: 125                       # the rate at which the per-step values below hold
+  translational_damping: 3.0         # b_t, N·s/m
+  translational_decay: 0.9998        # λ_t per step
+  rotational_decay: 0.970            # λ_r per step
+  force_deadband: 2.5                # N, per axis (Eq. 7)
+  torque_deadband: 0.20              # N·m, per axis
+  confirmation_steps: 8              # N_conf (Eq. 8)
+  force_spike: 50.0                  # N
+  torque_spike: 8.0                  # N·m
+  force_ema_alpha: 0.06              # α0, force (Eq. 9)
+  torque_ema_alpha: 0.03             # α0, torque
+  ema_speed_threshold: 0.005         # m/s
+  ema_low_speed_gain: 1.5
+  ema_high_speed_gain: 0.4
+  max_speed: 0.2                     # m/s
+  max_angular_speed: 0.5             # rad/s
+  servo_lookahead: 0.05              # s
+  servo_gain: 500
+  brake_joint_speed: [0.6, 1.5]      # rad/s, β from 1 to 0 (Eq. 16)
+  brake_zone: [0.12, 0.05]           # rad from singular, β from 1 to 0
+  bias_samples: 500                  # at rate_hz: 4 s
+  bias_max_force_std: 0.6            # N: more variation while calibrating = someone is touching
+  bias_max_torque_std: 0.05          # N·m
+  inertial_compensation: false       # off = the paper's behaviour
+  compensation_gain: 1.0

@@ -1,0 +1,1 @@
+"""Robot backends behind :class:`control.robot.Robot`: ``sim`` (default) and ``rtde`` (ur_rtde)."""

@@ -1,0 +1,493 @@
+"""The one loader for the project's YAML files: mock-up/controller config, robot limits, simulator scenarios.
+
+Every file is validated on load: unknown keys, wrong shapes and out-of-range values raise :class:`ConfigError`
+naming the file, the key, what is wrong and how to fix it, before anything moves.
+Writing a config (atomically) is :func:`write_yaml_atomic`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from configs import CONFIG_DIR, SCENARIO_DIR
+from control.payload import InertialParams
+from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT
+
+DEFAULT_MOCKUP = CONFIG_DIR / "mockup.yaml"
+DEFAULT_ROBOT = CONFIG_DIR / "robot.yaml"
+DEFAULT_SCENARIO = SCENARIO_DIR / "default.yaml"
+PAPER_RATE_HZ = 125.0
+
+
+class ConfigError(ValueError):
+    """A config file is missing, unreadable, or has a bad value. The message says where and how to fix it."""
+
+    def __init__(self, path: str | Path, key: str, problem: str, fix: str = "") -> None:
+        self.path, self.key, self.problem, self.fix = str(path), key, problem, fix
+        where = f"{path}: {key}: " if key else f"{path}: "
+        super().__init__(where + problem + (f" ({fix})" if fix else ""))
+
+
+# ----------------------------------------------------------------------------------------------- reading helpers
+
+
+class _Section:
+    """Strict view of one mapping: every key must be read or it is an unknown key."""
+
+    def __init__(self, path: Path, prefix: str, data: Any) -> None:
+        if data is None:
+            data = {}
+        if not isinstance(data, dict):
+            raise ConfigError(path, prefix or "(top level)", f"must be a mapping, got {type(data).__name__}")
+        self.path, self.prefix, self.data = path, prefix, data
+        self.used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.prefix}.{name}" if self.prefix else name
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default: Any = None) -> Any:
+        self.used.add(name)
+        return self.data.get(name, default)
+
+    def section(self, name: str) -> "_Section":
+        return _Section(self.path, self.key(name), self.raw(name))
+
+    def number(self, name: str, default: float | None = None, *, lo: float | None = None, hi: float | None = None,
+               lo_open: bool = False, hi_open: bool = False, unit: str = "") -> float:
+        value = self.raw(name, default)
+        if value is None:
+            raise ConfigError(self.path, self.key(name), "is required", f"add `{name}:` with a number{_unit(unit)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+            raise ConfigError(self.path, self.key(name), f"must be a finite number{_unit(unit)}, got {value!r}")
+        v = float(value)
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            raise ConfigError(self.path, self.key(name), f"must be {'>' if lo_open else '≥'} {lo:g}{_unit(unit)}, got {v:g}")
+        if hi is not None and (v > hi or (hi_open and v == hi)):
+            raise ConfigError(self.path, self.key(name), f"must be {'<' if hi_open else '≤'} {hi:g}{_unit(unit)}, got {v:g}")
+        return v
+
+    def integer(self, name: str, default: int | None = None, *, lo: int | None = None) -> int:
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(self.path, self.key(name), f"must be a whole number, got {value!r}")
+        if lo is not None and value < lo:
+            raise ConfigError(self.path, self.key(name), f"must be ≥ {lo}, got {value}")
+        return int(value)
+
+    def boolean(self, name: str, default: bool) -> bool:
+        value = self.raw(name, default)
+        if not isinstance(value, bool):
+            raise ConfigError(self.path, self.key(name), f"must be true or false, got {value!r}")
+        return value
+
+    def string(self, name: str, default: str | None = None, choices: Iterable[str] | None = None) -> str:
+        value = self.raw(name, default)
+        if not isinstance(value, str):
+            raise ConfigError(self.path, self.key(name), f"must be a string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise ConfigError(self.path, self.key(name), f"must be one of {sorted(choices)}, got {value!r}")
+        return value
+
+    def array(self, name: str, shape: tuple[int, ...], default: Any = None, unit: str = "") -> NDArray[np.float64]:
+        value = self.raw(name, default)
+        if value is None:
+            raise ConfigError(self.path, self.key(name), "is required", f"give a list of shape {shape}{_unit(unit)}")
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(self.path, self.key(name), f"must be numbers of shape {shape}{_unit(unit)}, got {value!r}") from None
+        if arr.shape != shape:
+            raise ConfigError(self.path, self.key(name), f"must have shape {shape}{_unit(unit)}, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ConfigError(self.path, self.key(name), "must hold finite numbers only")
+        return arr
+
+    def done(self, allowed_extra: Iterable[str] = ()) -> None:
+        unknown = sorted(set(self.data) - self.used - set(allowed_extra))
+        if unknown:
+            known = sorted(self.used | set(allowed_extra))
+            raise ConfigError(self.path, self.key(unknown[0]), "unknown key", f"known keys here: {', '.join(known)}")
+
+
+def _unit(unit: str) -> str:
+    return f" ({unit})" if unit else ""
+
+
+def _read_yaml(path: str | Path) -> tuple[Path, Any]:
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(p, "", "file not found", "check the path, or omit the option to use the shipped default")
+    try:
+        with p.open("r", encoding="utf-8") as handle:
+            return p, yaml.safe_load(handle)
+    except yaml.YAMLError as exc:
+        raise ConfigError(p, "", f"is not valid YAML: {exc}") from None
+
+
+def _payload(sec: _Section, require_consistent: bool = True) -> InertialParams:
+    mass = sec.number("mass", lo=0.0, lo_open=True, hi=12.5, unit="kg")
+    com = sec.array("com", (3,), unit="m, {T}")
+    if np.linalg.norm(com) > 1.0:
+        raise ConfigError(sec.path, sec.key("com"), f"is {np.linalg.norm(com):.3f} m from the flange",
+                          "the CoM is given in metres, not millimetres")
+    raw_inertia = sec.raw("inertia")
+    shape = (3,) if raw_inertia is not None and np.ndim(raw_inertia) == 1 else (3, 3)
+    inertia = sec.array("inertia", shape, unit="kg·m², about the CoM, {T} axes")
+    if inertia.shape == (3, 3) and not np.allclose(inertia, inertia.T, atol=1e-9):
+        raise ConfigError(sec.path, sec.key("inertia"), "must be symmetric")
+    params = InertialParams(mass, com, inertia)
+    if require_consistent and not params.is_physically_consistent():
+        moments = np.linalg.eigvalsh(params.inertia)
+        raise ConfigError(sec.path, sec.key("inertia"),
+                          f"is not physically consistent (principal moments {np.round(moments, 5).tolist()} kg·m²)",
+                          "every principal moment must be > 0 and smaller than the sum of the other two")
+    return params
+
+
+# ------------------------------------------------------------------------------------------------ controller
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Admittance-controller parameters (Table 1); per-step values hold at ``rate_hz``."""
+
+    rate_hz: float = PAPER_RATE_HZ
+    translational_damping: float = 3.0  # b_t, N·s/m
+    translational_decay: float = 0.9998  # λ_t per step
+    rotational_decay: float = 0.970  # λ_r per step
+    force_deadband: float = 2.5  # N, per axis
+    torque_deadband: float = 0.20  # N·m, per axis
+    confirmation_steps: int = 8  # N_conf at rate_hz
+    force_spike: float = 50.0  # N, |F| above is a spike
+    torque_spike: float = 8.0  # N·m, |τ| above is a spike
+    force_ema_alpha: float = 0.06  # α0 per step
+    torque_ema_alpha: float = 0.03  # α0 per step
+    ema_speed_threshold: float = 0.005  # m/s
+    ema_low_speed_gain: float = 1.5
+    ema_high_speed_gain: float = 0.4
+    max_speed: float = 0.2  # m/s
+    max_angular_speed: float = 0.5  # rad/s
+    servo_lookahead: float = 0.05  # s
+    servo_gain: float = 500.0
+    brake_joint_speed: tuple[float, float] = (0.6, 1.5)  # rad/s: β from 1 at the first to 0 at the second
+    brake_zone: tuple[float, float] = (0.12, 0.05)  # rad from a singularity: β from 1 at the first to 0 at the second
+    bias_samples: int = 500  # at rate_hz
+    bias_max_force_std: float = 0.6  # N: more wrench variation while calibrating means someone touches the mock-up
+    bias_max_torque_std: float = 0.05  # N·m
+    inertial_compensation: bool = False  # issue 8: add back the mock-up's inertial reaction (off = the paper)
+    compensation_gain: float = 1.0  # fraction of the inertial reaction added back
+
+    def at_rate(self, rate_hz: float) -> "ControllerParams":
+        """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
+        ratio = self.rate_hz / rate_hz
+        return replace(
+            self,
+            rate_hz=float(rate_hz),
+            translational_decay=self.translational_decay**ratio,
+            rotational_decay=self.rotational_decay**ratio,
+            force_ema_alpha=1.0 - (1.0 - self.force_ema_alpha) ** ratio,
+            torque_ema_alpha=1.0 - (1.0 - self.torque_ema_alpha) ** ratio,
+            confirmation_steps=max(1, int(round(self.confirmation_steps / ratio))),
+            bias_samples=max(1, int(round(self.bias_samples / ratio))),
+        )
+
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return 1.0 / self.rate_hz
+
+
+def _controller(sec: _Section) -> ControllerParams:
+    d = ControllerParams()
+    n = sec.number
+    kw: dict[str, Any] = dict(
+        rate_hz=n("rate_hz", d.rate_hz, lo=1.0, hi=1000.0, unit="Hz"),
+        translational_damping=n("translational_damping", d.translational_damping, lo=0.0, unit="N·s/m"),
+        translational_decay=n("translational_decay", d.translational_decay, lo=0.0, lo_open=True, hi=1.0),
+        rotational_decay=n("rotational_decay", d.rotational_decay, lo=0.0, lo_open=True, hi=1.0),
+        force_deadband=n("force_deadband", d.force_deadband, lo=0.0, unit="N"),
+        torque_deadband=n("torque_deadband", d.torque_deadband, lo=0.0, unit="N·m"),
+        confirmation_steps=sec.integer("confirmation_steps", d.confirmation_steps, lo=1),
+        force_spike=n("force_spike", d.force_spike, lo=0.0, lo_open=True, unit="N"),
+        torque_spike=n("torque_spike", d.torque_spike, lo=0.0, lo_open=True, unit="N·m"),
+        force_ema_alpha=n("force_ema_alpha", d.force_ema_alpha, lo=0.0, lo_open=True, hi=1.0),
+        torque_ema_alpha=n("torque_ema_alpha", d.torque_ema_alpha, lo=0.0, lo_open=True, hi=1.0),
+        ema_speed_threshold=n("ema_speed_threshold", d.ema_speed_threshold, lo=0.0, unit="m/s"),
+        ema_low_speed_gain=n("ema_low_speed_gain", d.ema_low_speed_gain, lo=0.0, lo_open=True),
+        ema_high_speed_gain=n("ema_high_speed_gain", d.ema_high_speed_gain, lo=0.0, lo_open=True),
+        max_speed=n("max_speed", d.max_speed, lo=0.0, lo_open=True, hi=1.0, unit="m/s"),
+        max_angular_speed=n("max_angular_speed", d.max_angular_speed, lo=0.0, lo_open=True, hi=3.0, unit="rad/s"),
+        servo_lookahead=n("servo_lookahead", d.servo_lookahead, lo=0.03, hi=0.2, unit="s"),
+        servo_gain=n("servo_gain", d.servo_gain, lo=100.0, hi=2000.0),
+        bias_samples=sec.integer("bias_samples", d.bias_samples, lo=1),
+        bias_max_force_std=n("bias_max_force_std", d.bias_max_force_std, lo=0.0, lo_open=True, unit="N"),
+        bias_max_torque_std=n("bias_max_torque_std", d.bias_max_torque_std, lo=0.0, lo_open=True, unit="N·m"),
+        inertial_compensation=sec.boolean("inertial_compensation", d.inertial_compensation),
+        compensation_gain=n("compensation_gain", d.compensation_gain, lo=0.0, hi=1.0),
+    )
+    bjs = sec.array("brake_joint_speed", (2,), list(d.brake_joint_speed), unit="rad/s")
+    if not 0.0 < bjs[0] < bjs[1]:
+        raise ConfigError(sec.path, sec.key("brake_joint_speed"), f"must be [start, stop] with 0 < start < stop, got {bjs.tolist()}")
+    bz = sec.array("brake_zone", (2,), list(d.brake_zone), unit="rad")
+    if not bz[0] > bz[1] >= 0.0:
+        raise ConfigError(sec.path, sec.key("brake_zone"), f"must be [start, stop] with start > stop ≥ 0, got {bz.tolist()}")
+    kw["brake_joint_speed"] = (float(bjs[0]), float(bjs[1]))
+    kw["brake_zone"] = (float(bz[0]), float(bz[1]))
+    for name in ("force_ema_alpha", "torque_ema_alpha"):
+        if kw[name] * kw["ema_low_speed_gain"] > 1.0:
+            raise ConfigError(sec.path, sec.key(name), f"times ema_low_speed_gain is {kw[name] * kw['ema_low_speed_gain']:g} > 1",
+                              "an EMA coefficient above 1 is unstable")
+    sec.done()
+    return ControllerParams(**kw)
+
+
+# ---------------------------------------------------------------------------------------------------- mock-up
+
+
+@dataclass(frozen=True)
+class MockupConfig:
+    """What ``control run`` consumes and ``ident fit`` writes: the payload and the controller parameters."""
+
+    payload: InertialParams
+    controller: ControllerParams
+    path: Path | None = None
+    extra: dict[str, Any] = field(default_factory=dict)  # informational sections (uncertainty, provenance, …)
+
+
+INFORMATIONAL_SECTIONS = ("uncertainty", "principal", "ur_payload", "provenance", "damping_fit", "identification")
+
+
+def load_mockup(path: str | Path = DEFAULT_MOCKUP) -> MockupConfig:
+    """Load and validate a mock-up config (``payload`` and ``controller`` sections)."""
+    p, data = _read_yaml(path)
+    top = _Section(p, "", data)
+    payload = _payload(top.section("payload"))
+    controller = _controller(top.section("controller"))
+    extra = {k: top.raw(k) for k in INFORMATIONAL_SECTIONS if top.has(k)}
+    top.done()
+    return MockupConfig(payload, controller, p, extra)
+
+
+def mockup_to_dict(cfg: MockupConfig) -> dict[str, Any]:
+    """Plain-YAML form of a mock-up config, the inverse of :func:`load_mockup`."""
+    ctrl = {f.name: getattr(cfg.controller, f.name) for f in fields(ControllerParams)}
+    ctrl["brake_joint_speed"] = list(ctrl["brake_joint_speed"])
+    ctrl["brake_zone"] = list(ctrl["brake_zone"])
+    out: dict[str, Any] = {
+        "payload": {
+            "mass": float(cfg.payload.mass),
+            "com": [float(x) for x in cfg.payload.com],
+            "inertia": [[float(x) for x in row] for row in cfg.payload.inertia],
+        },
+        "controller": ctrl,
+    }
+    out.update(cfg.extra)
+    return out
+
+
+def write_yaml_atomic(path: str | Path, data: dict[str, Any], header: str = "", backup: bool = True) -> Path | None:
+    """Write YAML through a temporary file and a rename, so a crash never leaves half a file.
+
+    Returns the path of the backup of the previous file (``NAME.bak``) when there was one.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    text = header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    backup_path = None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        if backup and target.exists():
+            backup_path = target.with_name(target.name + ".bak")
+            backup_path.write_bytes(target.read_bytes())
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return backup_path
+
+
+# ------------------------------------------------------------------------------------------------ robot limits
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """Limits every trajectory and every commanded pose is checked against before it is sent."""
+
+    home_q: NDArray[np.float64]
+    workspace_min: NDArray[np.float64]  # m, {W}, flange origin
+    workspace_max: NDArray[np.float64]
+    max_tcp_speed: float  # m/s
+    max_tcp_acceleration: float  # m/s²
+    max_tcp_angular_speed: float  # rad/s
+    max_tcp_angular_acceleration: float  # rad/s²
+    joint_speed_max: NDArray[np.float64]  # rad/s
+    joint_position_min: NDArray[np.float64]  # rad
+    joint_position_max: NDArray[np.float64]  # rad
+    singularity_margin: float  # rad: elbow q3 and wrist q5 kept this far from 0 / ±π
+
+    def in_workspace(self, position: NDArray[np.float64]) -> bool:
+        return bool(np.all(position >= self.workspace_min) and np.all(position <= self.workspace_max))
+
+
+def load_robot_limits(path: str | Path = DEFAULT_ROBOT) -> RobotLimits:
+    """Load and validate the robot limits file."""
+    p, data = _read_yaml(path)
+    top = _Section(p, "", data)
+    ws = top.section("workspace")
+    lo, hi = ws.array("min", (3,), unit="m"), ws.array("max", (3,), unit="m")
+    ws.done()
+    if np.any(lo >= hi):
+        raise ConfigError(p, "workspace", f"min {lo.tolist()} must be below max {hi.tolist()} on every axis")
+    limits = RobotLimits(
+        home_q=top.array("home_q", (6,), HOME_Q.tolist(), unit="rad"),
+        workspace_min=lo,
+        workspace_max=hi,
+        max_tcp_speed=top.number("max_tcp_speed", 0.5, lo=0.0, lo_open=True, unit="m/s"),
+        max_tcp_acceleration=top.number("max_tcp_acceleration", 3.0, lo=0.0, lo_open=True, unit="m/s²"),
+        max_tcp_angular_speed=top.number("max_tcp_angular_speed", 1.0, lo=0.0, lo_open=True, unit="rad/s"),
+        max_tcp_angular_acceleration=top.number("max_tcp_angular_acceleration", 6.0, lo=0.0, lo_open=True, unit="rad/s²"),
+        joint_speed_max=top.array("joint_speed_max", (6,), list(JOINT_SPEED_LIMIT), unit="rad/s"),
+        joint_position_min=top.array("joint_position_min", (6,), [-2 * math.pi] * 6, unit="rad"),
+        joint_position_max=top.array("joint_position_max", (6,), [2 * math.pi] * 6, unit="rad"),
+        singularity_margin=top.number("singularity_margin", 0.12, lo=0.0, hi=1.0, unit="rad"),
+    )
+    top.done()
+    return limits
+
+
+# --------------------------------------------------------------------------------------------------- scenarios
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """Simulated F/T sensor imperfections."""
+
+    force_noise_std: float = 0.3  # N, 1σ white noise per axis (paper: 0.9 N at 3σ)
+    torque_noise_std: float = 0.02  # N·m, 1σ (paper: 0.06 N·m at 3σ)
+    bias: NDArray[np.float64] = field(default_factory=lambda: np.array([1.2, -0.8, 2.0, 0.05, -0.04, 0.03]))
+    drift_std: tuple[float, float] = (0.02, 0.002)  # random-walk bias drift: N/√s, N·m/√s
+    spike_rate_hz: float = 0.02  # rare electrical spikes per second
+    spike_force: float = 80.0  # N, magnitude of a spike
+    spike_torque: float = 10.0  # N·m
+    velocity_drag: float = 0.0  # N·s/m: a residual force −k·v in the reading (the paper's friction drag)
+
+
+@dataclass(frozen=True)
+class Push:
+    """A scripted operator push on the mock-up."""
+
+    start_s: float
+    duration_s: float
+    force: NDArray[np.float64]  # N, world axes, peak
+    point: NDArray[np.float64] | None = None  # m, {T}; None = at the CoM
+    torque: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # N·m, world, pure couple, peak
+    profile: str = "half_sine"  # half_sine | constant
+
+
+FAULT_TYPES = ("nan_wrench", "missing_wrench", "spike_burst", "disconnect", "late_cycles", "protective_stop")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A fault injected by the simulator at ``start_s`` (s of simulated time after the backend starts)."""
+
+    type: str
+    start_s: float
+    duration_s: float = 0.0
+    magnitude: float = 0.0  # spike_burst: N; late_cycles: extra delay per cycle (s)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A simulator scenario: the true mock-up, the sensor, the operator's pushes and faults."""
+
+    name: str
+    description: str
+    seed: int
+    initial_q: NDArray[np.float64]
+    payload: InertialParams  # the truth
+    sensor: SensorModel
+    pushes: tuple[Push, ...]
+    faults: tuple[Fault, ...]
+    path: Path | None = None
+
+
+def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+    """Load and validate a simulator scenario."""
+    p, data = _read_yaml(path)
+    top = _Section(p, "", data)
+    payload = _payload(top.section("payload"))
+    s = top.section("sensor")
+    d = SensorModel()
+    sensor = SensorModel(
+        force_noise_std=s.number("force_noise_std", d.force_noise_std, lo=0.0, unit="N"),
+        torque_noise_std=s.number("torque_noise_std", d.torque_noise_std, lo=0.0, unit="N·m"),
+        bias=s.array("bias", (6,), d.bias.tolist(), unit="N, N·m"),
+        drift_std=tuple(float(x) for x in s.array("drift_std", (2,), list(d.drift_std), unit="N/√s, N·m/√s")),  # type: ignore[arg-type]
+        spike_rate_hz=s.number("spike_rate_hz", d.spike_rate_hz, lo=0.0, unit="1/s"),
+        spike_force=s.number("spike_force", d.spike_force, lo=0.0, unit="N"),
+        spike_torque=s.number("spike_torque", d.spike_torque, lo=0.0, unit="N·m"),
+        velocity_drag=s.number("velocity_drag", d.velocity_drag, lo=0.0, unit="N·s/m"),
+    )
+    if np.any(np.asarray(sensor.drift_std) < 0):
+        raise ConfigError(p, "sensor.drift_std", "must be ≥ 0")
+    s.done()
+    pushes = []
+    raw_pushes = top.raw("pushes", []) or []
+    if not isinstance(raw_pushes, list):
+        raise ConfigError(p, "pushes", "must be a list of pushes")
+    for i, item in enumerate(raw_pushes):
+        ps = _Section(p, f"pushes[{i}]", item)
+        point = ps.array("point", (3,), unit="m, {T}") if ps.has("point") else None
+        pushes.append(Push(
+            start_s=ps.number("start_s", lo=0.0, unit="s"),
+            duration_s=ps.number("duration_s", lo=0.0, lo_open=True, unit="s"),
+            force=ps.array("force", (3,), [0.0, 0.0, 0.0], unit="N, world"),
+            point=point,
+            torque=ps.array("torque", (3,), [0.0, 0.0, 0.0], unit="N·m, world"),
+            profile=ps.string("profile", "half_sine", ("half_sine", "constant")),
+        ))
+        ps.done()
+    faults = []
+    raw_faults = top.raw("faults", []) or []
+    if not isinstance(raw_faults, list):
+        raise ConfigError(p, "faults", "must be a list of faults")
+    for i, item in enumerate(raw_faults):
+        fs = _Section(p, f"faults[{i}]", item)
+        faults.append(Fault(
+            type=fs.string("type", None, FAULT_TYPES),
+            start_s=fs.number("start_s", lo=0.0, unit="s"),
+            duration_s=fs.number("duration_s", 0.0, lo=0.0, unit="s"),
+            magnitude=fs.number("magnitude", 0.0, lo=0.0),
+        ))
+        fs.done()
+    scenario = Scenario(
+        name=top.string("name", p.stem),
+        description=top.string("description", ""),
+        seed=top.integer("seed", 0, lo=0),
+        initial_q=top.array("initial_q", (6,), HOME_Q.tolist(), unit="rad"),
+        payload=payload,
+        sensor=sensor,
+        pushes=tuple(pushes),
+        faults=tuple(faults),
+        path=p,
+    )
+    top.done()
+    return scenario

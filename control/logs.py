@@ -1,0 +1,305 @@
+"""The project's logs: CSV in ur_rtde ``startFileRecording`` column names plus a ``NAME.meta.yaml`` sidecar.
+
+One writer (:class:`LogWriter`, incremental and flushed, so a crash keeps every sample taken) and one reader
+(:func:`read_log`), which also accepts a file recorded by ur_rtde alone (no sidecar).
+Floats are written with ``repr`` so that a replay reads back exactly the values that were used.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Sequence
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from control import __version__
+
+UR_VECTOR_COLUMNS: dict[str, int] = {
+    "actual_TCP_pose": 6,
+    "actual_TCP_speed": 6,
+    "actual_TCP_force": 6,
+    "ft_raw_wrench": 6,
+    "target_TCP_pose": 6,
+    "actual_q": 6,
+    "actual_qd": 6,
+}
+"""ur_rtde vectors the project logs, with their sizes; columns are ``name_0 … name_{n-1}``."""
+
+GROUND_TRUTH_COLUMNS: dict[str, int] = {"true_external_wrench": 6}
+"""Simulator-only ground truth: the external wrench on the mock-up (world axes, about the TCP)."""
+
+
+class LogError(ValueError):
+    """A log cannot be used. The message names the file, the problem and the fix."""
+
+    def __init__(self, path: str | Path, problem: str, fix: str = "") -> None:
+        self.path, self.problem = str(path), problem
+        super().__init__(f"{path}: {problem}" + (f" ({fix})" if fix else ""))
+
+
+def column_names(name: str, size: int) -> list[str]:
+    """CSV column names of a logged quantity: ``[name]`` for a scalar, ``name_0 … name_{size-1}`` for a vector."""
+    return [name] if size == 1 else [f"{name}_{i}" for i in range(size)]
+
+
+def meta_path(log_path: str | Path) -> Path:
+    """Sidecar of ``NAME.csv``: ``NAME.meta.yaml`` beside it."""
+    p = Path(log_path)
+    return p.with_name(p.stem + ".meta.yaml") if p.suffix == ".csv" else p.with_name(p.name + ".meta.yaml")
+
+
+def utc_now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def utc_stamp() -> str:
+    """UTC time for file names, e.g. ``20261213T231400Z``."""
+    return _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+
+
+def _to_plain(value: Any) -> Any:
+    """numpy → plain Python for YAML."""
+    if isinstance(value, dict):
+        return {str(k): _to_plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_to_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _to_plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
+    """Write a sidecar (replacing it atomically)."""
+    from control.config import write_yaml_atomic  # local: config imports nothing from here
+
+    write_yaml_atomic(path, _to_plain(meta), backup=False)
+
+
+class LogWriter:
+    """Writes a log row by row, flushing each row, with its sidecar written at open and updated at close.
+
+    ``fields`` is the ordered list of ``(name, size)``; the first must be ``("timestamp", 1)``.
+    Use as a context manager; :meth:`close` records the stop reason in the sidecar.
+    """
+
+    def __init__(self, path: str | Path, fields: Sequence[tuple[str, int]], meta: dict[str, Any],
+                 flush_every: int = 1) -> None:
+        if not fields or fields[0] != ("timestamp", 1):
+            raise ValueError("the first log field must be ('timestamp', 1)")
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.fields = list(fields)
+        self.sizes = [size for _, size in self.fields]
+        self.header = [c for name, size in self.fields for c in column_names(name, size)]
+        self.meta = dict(meta)
+        self.meta.setdefault("software_version", __version__)
+        self.meta.setdefault("start_time", utc_now())
+        self.meta["status"] = "recording"
+        self.meta_file = meta_path(self.path)
+        self.rows = 0
+        self.flush_every = max(1, flush_every)
+        self._handle: io.TextIOWrapper | None = self.path.open("w", encoding="utf-8", newline="")
+        self._handle.write(",".join(self.header) + "\n")
+        self._handle.flush()
+        write_meta(self.meta_file, self.meta)
+
+    def write(self, *values: Any) -> None:
+        """Append one row: one value per field, in field order (floats for scalars, sequences for vectors)."""
+        if self._handle is None:
+            raise ValueError(f"{self.path}: log already closed")
+        parts: list[str] = []
+        for value, size in zip(values, self.sizes):
+            if size == 1:
+                parts.append(repr(float(value)))
+            else:
+                parts.extend(repr(float(x)) for x in value)
+        if len(parts) != len(self.header):
+            raise ValueError(f"{self.path}: row has {len(parts)} values for {len(self.header)} columns")
+        self._handle.write(",".join(parts) + "\n")
+        self.rows += 1
+        if self.rows % self.flush_every == 0:
+            self._handle.flush()
+
+    def close(self, reason: str = "completed", ok: bool = True, **extra_meta: Any) -> None:
+        """Flush and close the CSV; record why the recording ended in the sidecar. Safe to call twice."""
+        if self._handle is None:
+            return
+        self._handle.flush()
+        self._handle.close()
+        self._handle = None
+        self.meta.update(extra_meta)
+        self.meta.update(status="completed" if ok else "stopped on fault", stop_reason=reason,
+                         end_time=utc_now(), samples=self.rows)
+        write_meta(self.meta_file, self.meta)
+
+    def __enter__(self) -> "LogWriter":
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is not None:
+            self.close(reason=f"{exc_type.__name__}: {exc}", ok=False)
+        else:
+            self.close()
+
+
+@dataclass
+class LogData:
+    """A log read back: columns by CSV name, the sidecar (or ``None``) and what was dropped on reading."""
+
+    path: Path
+    columns: dict[str, NDArray[np.float64]]
+    meta: dict[str, Any] | None
+    dropped_rows: int = 0
+    notes: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.columns["timestamp"])
+
+    @property
+    def time(self) -> NDArray[np.float64]:
+        """``timestamp`` (s)."""
+        return self.columns["timestamp"]
+
+    def has(self, name: str) -> bool:
+        """True for a scalar column ``name`` or a vector with column ``name_0``."""
+        return name in self.columns or f"{name}_0" in self.columns
+
+    def vector(self, name: str, size: int | None = None) -> NDArray[np.float64]:
+        """Stack ``name_0 … name_{k-1}`` into an ``(N, k)`` array (``size`` defaults to all present)."""
+        if name in self.columns and size in (None, 1):
+            return self.columns[name]
+        if size is None:
+            size = 0
+            while f"{name}_{size}" in self.columns:
+                size += 1
+        missing = [c for c in column_names(name, size) if c not in self.columns]
+        if size == 0 or missing:
+            raise LogError(self.path, f"has no column {missing[0] if missing else name + '_0'}",
+                           "the log must carry this quantity; see README 'Log columns'")
+        return np.column_stack([self.columns[c] for c in column_names(name, size)])
+
+    def scalar(self, name: str) -> NDArray[np.float64]:
+        if name not in self.columns:
+            raise LogError(self.path, f"has no column {name}", "see README 'Log columns'")
+        return self.columns[name]
+
+    def rate_hz(self) -> float:
+        """Median sample rate (Hz) from the timestamps."""
+        t = self.time
+        if len(t) < 2:
+            raise LogError(self.path, f"has {len(t)} sample(s); at least 2 are needed")
+        return float(1.0 / np.median(np.diff(t)))
+
+
+def _parse_header(path: Path, line: str) -> list[str]:
+    header = [h.strip() for h in next(csv.reader([line]))]
+    if not header or header[0] != "timestamp":
+        raise LogError(path, f"first column is {header[0] if header else 'missing'!r}, not 'timestamp'",
+                       "a log is a CSV with ur_rtde column names, 'timestamp' first")
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise LogError(path, f"duplicate column names {dup}")
+    return header
+
+
+def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time: bool = True) -> LogData:
+    """Read a log (and its sidecar when present).
+
+    Args:
+        path: the CSV file.
+        columns: only these CSV columns (plus ``timestamp``); vectors may be named by their base name.
+        check_time: refuse non-monotonic or duplicated timestamps.
+
+    A truncated last line (a crash mid-write) is dropped and counted in ``dropped_rows``; rows with NaN are kept
+    (the caller decides), others that do not parse raise :class:`LogError`.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise LogError(p, "file not found", "check the path")
+    text = p.read_text(encoding="utf-8", errors="replace")
+    lines = text.splitlines()
+    if not lines:
+        raise LogError(p, "is empty")
+    header = _parse_header(p, lines[0])
+    body = lines[1:]
+    dropped = 0
+    notes: list[str] = []
+    # A crash mid-write leaves a short (or unterminated) last line: drop it, keep the rest.
+    if body and (not text.endswith("\n") or body[-1].count(",") != len(header) - 1):
+        if body[-1].count(",") != len(header) - 1 or not text.endswith("\n"):
+            body = body[:-1]
+            dropped += 1
+            notes.append("dropped a truncated last line")
+    body = [b for b in body if b.strip()]
+    if columns is None:
+        wanted = list(range(len(header)))
+    else:
+        names = set()
+        for c in columns:
+            if c in header:
+                names.add(c)
+            else:
+                k = 0
+                while f"{c}_{k}" in header:
+                    names.add(f"{c}_{k}")
+                    k += 1
+        names.add("timestamp")
+        wanted = [i for i, h in enumerate(header) if h in names]
+    if not body:
+        raise LogError(p, "has a header but no samples")
+    try:
+        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", usecols=wanted, ndmin=2, dtype=float)
+    except ValueError as exc:
+        raise LogError(p, f"has a row that is not numbers: {exc}") from None
+    cols = {header[i]: np.ascontiguousarray(data[:, j]) for j, i in enumerate(wanted)}
+    t = cols["timestamp"]
+    if check_time:
+        if not np.all(np.isfinite(t)):
+            raise LogError(p, f"has {int(np.sum(~np.isfinite(t)))} non-finite timestamps")
+        steps = np.diff(t)
+        bad = np.flatnonzero(steps <= 0.0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            kind = "duplicated" if steps[bad[0]] == 0.0 else "going backwards"
+            raise LogError(p, f"timestamps {kind} at row {i + 1} (t = {t[i]:.6f} s after {t[i - 1]:.6f} s)",
+                           "record one stream per file with a monotonic clock")
+    meta = None
+    mp = meta_path(p)
+    if mp.is_file():
+        try:
+            meta = yaml.safe_load(mp.read_text(encoding="utf-8")) or {}
+        except yaml.YAMLError as exc:
+            raise LogError(mp, f"sidecar is not valid YAML: {exc}") from None
+    return LogData(p, cols, meta, dropped, notes)
+
+
+def iter_rows(values: Iterable[float], sizes: Sequence[int]) -> Iterator[Any]:
+    """Split a flat row back into fields (scalars as float, vectors as arrays)."""
+    flat = list(values)
+    i = 0
+    for size in sizes:
+        yield flat[i] if size == 1 else np.asarray(flat[i:i + size])
+        i += size
+
+
+def finite_rows(*arrays: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Mask of rows where every given array is finite."""
+    mask = np.ones(len(arrays[0]), dtype=bool)
+    for a in arrays:
+        mask &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    return mask
+
+
+def is_finite(x: Any) -> bool:
+    return all(math.isfinite(float(v)) for v in np.ravel(x))

@@ -1,0 +1,163 @@
+"""The one robot interface the project uses: the subset of ur_rtde it needs, behind interchangeable backends.
+
+Backends: :mod:`control.backends.sim` (the default, a simulated UR10e with an F/T sensor) and
+:mod:`control.backends.rtde` (a real UR10e, or the loopback stand-in, through ur_rtde). Nothing connects to a
+robot unless the user names its address (``--robot HOST``); :func:`open_robot` is the one place that decides.
+
+Units are SI; poses are ur_rtde poses ``[x, y, z, rx, ry, rz]``; wrenches are world axes, torque about the TCP.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+# ur_rtde safety_status_bits (RTDE guide): bit 2 protective stop, bit 7 emergency stop (robot side), bit 6 e-stop (system).
+SAFETY_BIT_PROTECTIVE = 2
+SAFETY_BIT_EMERGENCY = 7
+SAFETY_BIT_SYSTEM_EMERGENCY = 6
+
+
+class RobotError(RuntimeError):
+    """A robot command failed or the robot is not in a state to move. The message says why."""
+
+
+@dataclass
+class RobotState:
+    """One consistent read of everything the loops use."""
+
+    timestamp: float  # s, controller time
+    tcp_pose: NDArray[np.float64]  # [x, y, z, rx, ry, rz]
+    tcp_speed: NDArray[np.float64]  # [v (m/s), ω (rad/s)], world
+    tcp_force: NDArray[np.float64]  # actual_TCP_force: payload-compensated wrench
+    ft_raw_wrench: NDArray[np.float64]  # not payload-compensated
+    target_tcp_pose: NDArray[np.float64]
+    q: NDArray[np.float64]  # rad
+    qd: NDArray[np.float64]  # rad/s
+    protective_stopped: bool
+    emergency_stopped: bool
+    connected: bool
+    true_external_wrench: NDArray[np.float64] | None = None  # simulator ground truth only
+
+
+class Robot(abc.ABC):
+    """What a backend provides. Method names are ur_rtde's in snake_case; semantics are ur_rtde's."""
+
+    name: str = "robot"
+
+    # ---- motion
+    @abc.abstractmethod
+    def servo_l(self, pose: ArrayLike, speed: float, acceleration: float, time: float, lookahead: float,
+                gain: float) -> bool:
+        """Stream one Cartesian target: IK of ``pose`` then joint-space servoing for ``time`` s."""
+
+    @abc.abstractmethod
+    def servo_stop(self, deceleration: float = 10.0) -> bool:
+        """Leave servo mode, decelerating the joints at ``deceleration`` (rad/s²)."""
+
+    @abc.abstractmethod
+    def move_l(self, pose: ArrayLike, speed: float = 0.25, acceleration: float = 1.2, asynchronous: bool = False) -> bool:
+        """Linear move of the TCP to ``pose`` (m/s, m/s²)."""
+
+    @abc.abstractmethod
+    def move_j(self, q: ArrayLike, speed: float = 1.05, acceleration: float = 1.4, asynchronous: bool = False) -> bool:
+        """Joint move to ``q`` (rad/s, rad/s²)."""
+
+    @abc.abstractmethod
+    def set_payload(self, mass: float, cog: ArrayLike) -> bool:
+        """Configure the payload the controller compensates in ``actual_TCP_force`` (kg, m in ``{T}``)."""
+
+    @abc.abstractmethod
+    def zero_ft_sensor(self) -> bool:
+        """Re-zero the F/T sensor at the current reading."""
+
+    # ---- pacing and watchdog
+    @abc.abstractmethod
+    def init_period(self) -> Any:
+        """Start of a control cycle; pass the result to :meth:`wait_period`."""
+
+    @abc.abstractmethod
+    def wait_period(self, t_start: Any) -> None:
+        """Wait until the control period that started at ``t_start`` is over."""
+
+    def set_watchdog(self, min_frequency: float) -> bool:
+        return True
+
+    def kick_watchdog(self) -> bool:
+        return True
+
+    # ---- state
+    @abc.abstractmethod
+    def state(self) -> RobotState:
+        """Read everything at once."""
+
+    def get_actual_tcp_pose(self) -> NDArray[np.float64]:
+        return self.state().tcp_pose
+
+    def get_actual_tcp_speed(self) -> NDArray[np.float64]:
+        return self.state().tcp_speed
+
+    def get_actual_tcp_force(self) -> NDArray[np.float64]:
+        return self.state().tcp_force
+
+    def get_ft_raw_wrench(self) -> NDArray[np.float64]:
+        return self.state().ft_raw_wrench
+
+    def get_actual_q(self) -> NDArray[np.float64]:
+        return self.state().q
+
+    def get_actual_qd(self) -> NDArray[np.float64]:
+        return self.state().qd
+
+    def get_target_tcp_pose(self) -> NDArray[np.float64]:
+        return self.state().target_tcp_pose
+
+    def is_protective_stopped(self) -> bool:
+        return self.state().protective_stopped
+
+    def is_emergency_stopped(self) -> bool:
+        return self.state().emergency_stopped
+
+    @abc.abstractmethod
+    def is_connected(self) -> bool:
+        """False once the connection is lost (ur_rtde getters would keep returning stale values)."""
+
+    @abc.abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """What this backend is, for the log sidecar (backend, host or scenario, versions)."""
+
+    def ground_truth(self) -> dict[str, Any] | None:
+        """Simulator only: true payload parameters and sensor bias, for the sidecar. ``None`` on hardware."""
+        return None
+
+    def disconnect(self) -> None:
+        """Release the connection (idempotent)."""
+
+    def __enter__(self) -> "Robot":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.disconnect()
+
+
+def open_robot(host: str | None, scenario: Any = None, rate_hz: float = 500.0, realtime: bool = False) -> Robot:
+    """The backend for a command: the simulator unless the user named a robot address.
+
+    Args:
+        host: ``--robot HOST``; ``None`` means the simulator.
+        scenario: a :class:`control.config.Scenario` (simulator only; default scenario when ``None``).
+        rate_hz: the rate the caller will run its loop at (used for pacing).
+        realtime: pace the simulator at wall-clock speed.
+    """
+    if host:
+        from control.backends.rtde import RTDERobot
+
+        return RTDERobot(host, rate_hz=rate_hz)
+    from control.backends.sim import SimRobot
+    from control.config import load_scenario
+
+    return SimRobot(scenario if scenario is not None else load_scenario(), rate_hz=rate_hz, realtime=realtime)

@@ -1,0 +1,104 @@
+"""Frames, poses and rotations: the one definition of the project's geometric conventions.
+
+Conventions (``shared/docs/conventions.md``):
+
+* ``{W}`` world = robot base frame, Z up, gravity ``GRAVITY = [0, 0, -9.81]`` m/s².
+* ``{T}`` TCP frame at the tool flange (F/T sensor origin); ``{B}`` body frame parallel to ``{T}`` at the CoM.
+* A pose is a ur_rtde pose ``[x, y, z, rx, ry, rz]``: position in ``{W}`` (m), orientation as a rotation
+  vector (axis·angle, rad) of ``{T}`` in ``{W}``.
+* Rotations compose as rotation matrices; rotation-vector components are never added.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+GRAVITY: NDArray[np.float64] = np.array([0.0, 0.0, -9.81])
+"""Gravity in ``{W}`` (m/s²)."""
+
+_SMALL_ANGLE = 1e-9
+
+
+def skew(v: ArrayLike) -> NDArray[np.float64]:
+    """Skew-symmetric matrix ``S(v)`` such that ``S(v) @ u == np.cross(v, u)``."""
+    x, y, z = np.asarray(v, dtype=float)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def rotvec_to_matrix(rotvec: ArrayLike) -> NDArray[np.float64]:
+    """Rotation matrix of a rotation vector ``θ·u`` (rad), by Rodrigues' formula."""
+    r = np.asarray(rotvec, dtype=float)
+    theta = math.sqrt(float(r @ r))
+    if theta < _SMALL_ANGLE:
+        return np.eye(3) + skew(r)
+    k = skew(r / theta)
+    return np.eye(3) + math.sin(theta) * k + (1.0 - math.cos(theta)) * (k @ k)
+
+
+def matrix_to_rotvec(rotation: ArrayLike) -> NDArray[np.float64]:
+    """Rotation vector (rad, angle in [0, π]) of a rotation matrix.
+
+    Numerically careful near 0 and π, where the plain ``acos`` formula loses the axis.
+    """
+    rm = np.asarray(rotation, dtype=float)
+    cos_theta = 0.5 * (np.trace(rm) - 1.0)
+    vee = 0.5 * np.array([rm[2, 1] - rm[1, 2], rm[0, 2] - rm[2, 0], rm[1, 0] - rm[0, 1]])
+    sin_theta = math.sqrt(float(vee @ vee))
+    # atan2 keeps full precision at every angle, where acos(cos θ) loses digits near 0 and π.
+    theta = math.atan2(sin_theta, cos_theta)
+    if theta < 1e-6:
+        return vee
+    if cos_theta > -0.9:
+        return vee * (theta / sin_theta)
+    # Near π the antisymmetric part vanishes; the axis comes from the symmetric part, (R+Rᵀ)/2 = cosθ·1 + (1−cosθ)uuᵀ.
+    uu = (0.5 * (rm + rm.T) - cos_theta * np.eye(3)) / (1.0 - cos_theta)
+    i = int(np.argmax(np.diag(uu)))
+    axis = uu[:, i] / math.sqrt(max(uu[i, i], 1e-300))
+    if axis @ vee < 0.0:
+        axis = -axis
+    return axis * theta
+
+
+def pose_to_rt(pose: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Split a ur_rtde pose into ``(R, p)``: rotation matrix of ``{T}`` in ``{W}`` and position (m)."""
+    p = np.asarray(pose, dtype=float)
+    if p.shape != (6,):
+        raise ValueError(f"a pose has 6 components [x, y, z, rx, ry, rz], got shape {p.shape}")
+    return rotvec_to_matrix(p[3:]), p[:3].copy()
+
+
+def rt_to_pose(rotation: ArrayLike, position: ArrayLike) -> NDArray[np.float64]:
+    """ur_rtde pose ``[x, y, z, rx, ry, rz]`` from a rotation matrix and a position (m)."""
+    return np.concatenate([np.asarray(position, dtype=float), matrix_to_rotvec(rotation)])
+
+
+def rotate_world(pose: ArrayLike, world_rotvec: ArrayLike) -> NDArray[np.float64]:
+    """Pose rotated about its own origin by a rotation given in ``{W}``: ``R_new = R_world(θ)·R``."""
+    r, p = pose_to_rt(pose)
+    return rt_to_pose(rotvec_to_matrix(world_rotvec) @ r, p)
+
+
+def integrate_rotation(rotation: ArrayLike, omega_world: ArrayLike, dt: float) -> NDArray[np.float64]:
+    """Integrate ``Ṙ = S(ω) R`` over ``dt`` for a constant world-frame angular velocity ω (rad/s): exact on SO(3)."""
+    return rotvec_to_matrix(np.asarray(omega_world, dtype=float) * dt) @ np.asarray(rotation, dtype=float)
+
+
+def rotation_error(r_target: ArrayLike, r_actual: ArrayLike) -> NDArray[np.float64]:
+    """World-frame rotation vector taking ``r_actual`` to ``r_target``: ``log(R_target·R_actualᵀ)`` (rad)."""
+    return matrix_to_rotvec(np.asarray(r_target, dtype=float) @ np.asarray(r_actual, dtype=float).T)
+
+
+def pose_error(target: ArrayLike, actual: ArrayLike) -> NDArray[np.float64]:
+    """``[Δp (m), Δθ (rad, world rotation vector)]`` from ``actual`` to ``target`` pose."""
+    rt, pt = pose_to_rt(target)
+    ra, pa = pose_to_rt(actual)
+    return np.concatenate([pt - pa, rotation_error(rt, ra)])
+
+
+def world_to_tcp(rotation: ArrayLike, vectors_world: ArrayLike) -> NDArray[np.float64]:
+    """Express world-frame 3-vectors (shape (3,) or (N, 3)) in ``{T}``: ``x_T = Rᵀ x_W``."""
+    rm = np.asarray(rotation, dtype=float)
+    return np.asarray(vectors_world, dtype=float) @ rm
