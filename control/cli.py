@@ -1,0 +1,18 @@
+"""``control``: run the free-floating emulator, validate its logs, serve the simulator over RTDE."""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+from control.cli_common import run_cli
+
+SUBCOMMANDS = ("control.cmd_run", "control.cmd_validate", "control.cmd_fake_ur", "control.cmd_demo")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("control", __doc__.replace("``", "").strip(), SUBCOMMANDS, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,14 @@
+"""Domain errors that a CLI reports as one line and exit code 2 (bad input) instead of a traceback."""
+
+from __future__ import annotations
+
+from control.config import ConfigError
+from control.logs import LogError
+from control.robot import RobotError
+
+
+class PreflightError(ValueError):
+    """A trajectory or commanded pose breaks a limit. The message says which limit, where, and by how much."""
+
+
+USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, LogError, RobotError, PreflightError)

@@ -1,0 +1,1 @@
+"""Identification of the mock-up: sweep execution, inertial and damping fits, uncertainty, config writing."""

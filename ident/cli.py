@@ -1,0 +1,18 @@
+"""``ident``: move the mock-up through identification sweeps and fit its inertial and damping parameters."""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+from control.cli_common import run_cli
+
+SUBCOMMANDS = ("ident.cmd_sweep", "ident.cmd_fit", "ident.cmd_excite")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("ident", __doc__.replace("``", "").strip(), SUBCOMMANDS, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
