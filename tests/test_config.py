@@ -1,0 +1,135 @@
+"""The config loader: defaults match Table 1, bad files give one precise error, rates rescale physically."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from control.config import (
+    ConfigError,
+    ControllerParams,
+    load_mockup,
+    load_robot_limits,
+    load_scenario,
+    mockup_to_dict,
+    write_yaml_atomic,
+)
+
+
+def test_shipped_mockup_is_table_1() -> None:
+    cfg = load_mockup()
+    assert cfg.payload.mass == 7.148
+    np.testing.assert_allclose(cfg.payload.com, [0.1228, -0.0145, -0.0142])
+    np.testing.assert_allclose(np.diag(cfg.payload.inertia), [0.384, 0.505, 0.290])
+    c = cfg.controller
+    assert (c.rate_hz, c.translational_damping, c.translational_decay, c.rotational_decay) == (125, 3.0, 0.9998, 0.970)
+    assert (c.force_deadband, c.torque_deadband, c.confirmation_steps) == (2.5, 0.20, 8)
+    assert (c.servo_lookahead, c.servo_gain) == (0.05, 500)
+
+
+def test_round_trip_through_yaml(tmp_path: Path) -> None:
+    cfg = load_mockup()
+    out = tmp_path / "m.yaml"
+    write_yaml_atomic(out, mockup_to_dict(cfg))
+    again = load_mockup(out)
+    assert again.controller == cfg.controller
+    np.testing.assert_array_equal(again.payload.inertia, cfg.payload.inertia)
+
+
+def _write(tmp_path: Path, data: dict) -> Path:
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+@pytest.mark.parametrize(
+    "mutate, key, words",
+    [
+        (lambda d: d["payload"].update(mass=-1.0), "payload.mass", "must be >"),
+        (lambda d: d["payload"].update(com=[122.8, -14.5, -14.2]), "payload.com", "metres"),
+        (lambda d: d["payload"].update(inertia=[[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.5]]), "payload.inertia", "consistent"),
+        (lambda d: d["controller"].update(translational_decay=1.2), "controller.translational_decay", "≤ 1"),
+        (lambda d: d["controller"].update(servo_gain=50), "controller.servo_gain", "≥ 100"),
+        (lambda d: d["controller"].update(dampnig=3.0), "controller.dampnig", "unknown key"),
+        (lambda d: d["controller"].update(confirmation_steps=2.5), "controller.confirmation_steps", "whole number"),
+    ],
+)
+def test_bad_mockup_values_name_the_key(tmp_path: Path, mutate, key: str, words: str) -> None:
+    data = mockup_to_dict(load_mockup())
+    mutate(data)
+    with pytest.raises(ConfigError) as err:
+        load_mockup(_write(tmp_path, data))
+    assert err.value.key == key
+    assert words in str(err.value)
+    assert str(tmp_path / "bad.yaml") in str(err.value)
+
+
+def test_missing_and_invalid_files(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="file not found"):
+        load_mockup(tmp_path / "nope.yaml")
+    p = tmp_path / "broken.yaml"
+    p.write_text("payload: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_mockup(p)
+
+
+def test_bad_scenarios(tmp_path: Path) -> None:
+    base = yaml.safe_load(Path(load_scenario().path).read_text())
+    bad_fault = dict(base, faults=[{"type": "meteor", "start_s": 1.0}])
+    with pytest.raises(ConfigError) as err:
+        load_scenario(_write(tmp_path, bad_fault))
+    assert err.value.key == "faults[0].type"
+    bad_push = dict(base, pushes=[{"start_s": 1.0, "duration_s": 0.0, "force": [1, 0, 0]}])
+    with pytest.raises(ConfigError) as err:
+        load_scenario(_write(tmp_path, bad_push))
+    assert err.value.key == "pushes[0].duration_s"
+    bad_sensor = dict(base, sensor={"force_noise_std": -0.3})
+    with pytest.raises(ConfigError) as err:
+        load_scenario(_write(tmp_path, bad_sensor))
+    assert err.value.key == "sensor.force_noise_std"
+
+
+def test_rate_rescaling_keeps_physical_behaviour() -> None:
+    """Conventions: λ_f = λ_125^(125/f), α_f = 1 − (1 − α_125)^(125/f), steps cover the same 64 ms."""
+    p125 = ControllerParams()
+    p500 = p125.at_rate(500.0)
+    # One second of pure decay at either rate removes the same fraction of velocity.
+    assert math.isclose(p500.translational_decay**500, p125.translational_decay**125, rel_tol=1e-12)
+    assert math.isclose(p500.rotational_decay**500, 0.970**125, rel_tol=1e-12)
+    # An EMA step response after 1 s is the same.
+    assert math.isclose((1 - p500.force_ema_alpha) ** 500, (1 - 0.06) ** 125, rel_tol=1e-12)
+    assert p500.confirmation_steps * p500.dt == pytest.approx(8 / 125)
+    assert p500.bias_samples * p500.dt == pytest.approx(4.0)
+    back = p500.at_rate(125.0)
+    assert math.isclose(back.rotational_decay, 0.970, rel_tol=1e-12)
+
+
+def test_robot_limits_home_inside_workspace() -> None:
+    from trajectories.ur10e import UR10eModel
+
+    limits = load_robot_limits()
+    _, p = UR10eModel().fk(limits.home_q)
+    assert limits.in_workspace(p)
+
+
+def test_atomic_write_keeps_backup_and_never_half_writes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    target = tmp_path / "c.yaml"
+    target.write_text("old: 1\n")
+    backup = write_yaml_atomic(target, {"new": 2})
+    assert yaml.safe_load(target.read_text()) == {"new": 2}
+    assert backup is not None and yaml.safe_load(backup.read_text()) == {"old": 1}
+
+    import os
+
+    def boom(*_a, **_k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(OSError):
+        write_yaml_atomic(target, {"newer": 3})
+    assert yaml.safe_load(target.read_text()) == {"new": 2}
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
