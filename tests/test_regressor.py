@@ -1,0 +1,82 @@
+"""The wrench regressor against the project's forward model (control.payload.sensor_wrench) and closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from control.payload import InertialParams, sensor_wrench
+from ident.regressor import N_PARAMS, NormalEquations, information_matrix, wrench_regressor
+from trajectories.frames import rotvec_to_matrix
+
+
+def _random_params(rng: np.random.Generator) -> InertialParams:
+    a = rng.normal(size=(3, 3))
+    inertia = a @ a.T * 0.1 + 0.05 * np.eye(3)
+    return InertialParams(rng.uniform(1, 10), rng.normal(scale=0.1, size=3), inertia)
+
+
+def test_regressor_matches_forward_model_on_random_states() -> None:
+    rng = np.random.default_rng(1)
+    n = 200
+    rots = np.array([rotvec_to_matrix(rng.normal(size=3)) for _ in range(n)])
+    acc, om, al = rng.normal(size=(n, 3)) * 2, rng.normal(size=(n, 3)), rng.normal(size=(n, 3)) * 3
+    params = _random_params(rng)
+    bias_t = rng.normal(size=6)
+    y = wrench_regressor(rots, acc, om, al)
+    assert y.shape == (n, 6, N_PARAMS)
+    theta = np.concatenate([params.to_vector(), bias_t])
+    for k in range(n):
+        expected = sensor_wrench(params, rots[k], acc[k], om[k], al[k])
+        expected = expected + np.concatenate([rots[k] @ bias_t[:3], rots[k] @ bias_t[3:]])
+        np.testing.assert_allclose(y[k] @ theta, expected, rtol=1e-12, atol=1e-10)
+
+
+def test_static_payload_closed_form() -> None:
+    """At rest with R = 1: F = [0, 0, −m·g], τ = c × F (conventions: a static payload reads F_z = −m·9.81)."""
+    params = InertialParams(7.2, [0.118, -0.016, -0.012], np.diag([0.38, 0.51, 0.295]))
+    y = wrench_regressor(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), bias=False)
+    w = y[0] @ params.to_vector()
+    force = np.array([0.0, 0.0, -7.2 * 9.81])
+    np.testing.assert_allclose(w, np.concatenate([force, np.cross(params.com, force)]), atol=1e-12)
+
+
+def test_pure_rotation_about_fixed_axis_matches_finite_difference_of_angular_momentum() -> None:
+    """τ_inertial = −dL/dt about the flange origin for a rotation about a fixed world axis through it (no gravity)."""
+    params = InertialParams(3.0, [0.05, 0.02, -0.03], [[0.2, 0.01, -0.02], [0.01, 0.3, 0.015], [-0.02, 0.015, 0.25]])
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    theta = lambda t: 0.4 * np.sin(2.0 * t)  # noqa: E731
+    dtheta = lambda t: 0.8 * np.cos(2.0 * t)  # noqa: E731
+    ddtheta = lambda t: -1.6 * np.sin(2.0 * t)  # noqa: E731
+    io = params.inertia_origin()
+
+    def momentum(t: float) -> np.ndarray:
+        r = rotvec_to_matrix(axis * theta(t))
+        return r @ io @ r.T @ (axis * dtheta(t))
+
+    t0, h = 0.37, 1e-5
+    dl = (momentum(t0 + h) - momentum(t0 - h)) / (2 * h)
+    r0 = rotvec_to_matrix(axis * theta(t0))
+    y = wrench_regressor(r0, np.zeros(3), axis * dtheta(t0), axis * ddtheta(t0), gravity=np.zeros(3), bias=False)
+    np.testing.assert_allclose(y[0, 3:] @ params.to_vector(), -dl, rtol=1e-6, atol=1e-9)
+
+
+def test_normal_equations_reproduce_direct_weighted_least_squares() -> None:
+    rng = np.random.default_rng(2)
+    n = 500
+    rots = np.array([rotvec_to_matrix(rng.normal(size=3)) for _ in range(n)])
+    acc, om, al = rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    y = wrench_regressor(rots, acc, om, al)
+    w = rng.normal(size=(n, 6))
+    sig = np.array([0.3, 0.3, 0.3, 0.02, 0.02, 0.02])
+    ne = NormalEquations()
+    for s in range(0, n, 128):  # chunked accumulation
+        ne.add(y[s:s + 128], w[s:s + 128])
+    q = 1 / sig**2
+    theta = np.linalg.solve(ne.information(q), ne.rhs(q))
+    ys = (y / sig[None, :, None]).reshape(-1, N_PARAMS)
+    ref, *_ = np.linalg.lstsq(ys, (w / sig).reshape(-1), rcond=None)
+    np.testing.assert_allclose(theta, ref, rtol=1e-8, atol=1e-10)
+    resid = w - np.einsum("nkp,p->nk", y, theta)
+    np.testing.assert_allclose(ne.rss(theta), np.sum(resid**2, axis=0), rtol=1e-8)
+    np.testing.assert_allclose(information_matrix(rots, acc, om, al, sig, chunk=77), ys.T @ ys, rtol=1e-10, atol=1e-8)
