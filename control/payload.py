@@ -90,6 +90,18 @@ class InertialParams:
         return bool(np.linalg.eigvalsh(self.pseudo_inertia())[0] > tolerance)
 
 
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a × b``; for two 3-vectors ~1 µs where ``np.cross`` costs ~15 µs (the simulator's hot path).
+
+    Stacked vectors (shape (N, 3)) fall back to ``np.cross``.
+    """
+    if a.shape != (3,) or b.shape != (3,):
+        return np.cross(a, b)
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def gravity_wrench(mass: float, com_tcp: ArrayLike, rotation: ArrayLike, gravity: ArrayLike = GRAVITY) -> NDArray[np.float64]:
     """Static reading of a payload on the flange: ``[m·g, (R·c) × m·g]`` (N, N·m; world axes, about the TCP).
 
@@ -97,8 +109,12 @@ def gravity_wrench(mass: float, com_tcp: ArrayLike, rotation: ArrayLike, gravity
     """
     g = np.asarray(gravity, dtype=float)
     c_w = np.asarray(rotation, dtype=float) @ np.asarray(com_tcp, dtype=float)
-    force = mass * g
-    return np.concatenate([force, np.cross(c_w, force)])
+    if c_w.shape != (3,):  # stacked rotations (N, 3, 3)
+        force = np.broadcast_to(mass * g, c_w.shape)
+        return np.concatenate([force, np.cross(c_w, force)], axis=-1)
+    f0, f1, f2 = (mass * g).tolist()
+    c0, c1, c2 = c_w.tolist()
+    return np.array([f0, f1, f2, c1 * f2 - c2 * f1, c2 * f0 - c0 * f2, c0 * f1 - c1 * f0])
 
 
 def sensor_wrench(
@@ -126,17 +142,47 @@ def sensor_wrench(
         external_wrench: ``[F_ext, τ_ext]`` applied to the payload by the world (world axes, about the TCP).
         gravity: gravity vector (m/s², world).
     """
-    rm = np.asarray(rotation, dtype=float)
-    w = np.asarray(omega, dtype=float)
-    al = np.asarray(alpha, dtype=float)
-    c_w = rm @ params.com
-    i_w = rm @ params.inertia @ rm.T
-    a_c = np.asarray(accel_origin, dtype=float) + np.cross(al, c_w) + np.cross(w, np.cross(w, c_w))
-    f_inertial = params.mass * (np.asarray(gravity, dtype=float) - a_c)
-    torque = np.cross(c_w, f_inertial) - (i_w @ al + np.cross(w, i_w @ w))
-    wrench = np.concatenate([f_inertial, torque])
+    # Plain-float arithmetic: the same formulas as the docstring, ~10× cheaper than numpy on 3-vectors (this runs
+    # every 2 ms tick of the simulator).
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(rotation, dtype=float).tolist()
+    cx, cy, cz = params.com.tolist()
+    (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = params.inertia.tolist()
+    w0, w1, w2 = np.asarray(omega, dtype=float).tolist()
+    l0, l1, l2 = np.asarray(alpha, dtype=float).tolist()
+    a0, a1, a2 = np.asarray(accel_origin, dtype=float).tolist()
+    g0, g1, g2 = np.asarray(gravity, dtype=float).tolist()
+    m = params.mass
+    # c_w = R c
+    c0 = r00 * cx + r01 * cy + r02 * cz
+    c1 = r10 * cx + r11 * cy + r12 * cz
+    c2 = r20 * cx + r21 * cy + r22 * cz
+    # ω × c_w, then ω × (ω × c_w)
+    u0, u1, u2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
+    # a_c = a_o + α × c_w + ω × (ω × c_w)
+    ac0 = a0 + (l1 * c2 - l2 * c1) + (w1 * u2 - w2 * u1)
+    ac1 = a1 + (l2 * c0 - l0 * c2) + (w2 * u0 - w0 * u2)
+    ac2 = a2 + (l0 * c1 - l1 * c0) + (w0 * u1 - w1 * u0)
+    f0, f1, f2 = m * (g0 - ac0), m * (g1 - ac1), m * (g2 - ac2)
+
+    def i_world(x0: float, x1: float, x2: float) -> tuple[float, float, float]:
+        """``I_w x = R (I_c (Rᵀ x))``."""
+        y0 = r00 * x0 + r10 * x1 + r20 * x2
+        y1 = r01 * x0 + r11 * x1 + r21 * x2
+        y2 = r02 * x0 + r12 * x1 + r22 * x2
+        z0 = i00 * y0 + i01 * y1 + i02 * y2
+        z1 = i10 * y0 + i11 * y1 + i12 * y2
+        z2 = i20 * y0 + i21 * y1 + i22 * y2
+        return (r00 * z0 + r01 * z1 + r02 * z2, r10 * z0 + r11 * z1 + r12 * z2, r20 * z0 + r21 * z1 + r22 * z2)
+
+    ia0, ia1, ia2 = i_world(l0, l1, l2)
+    iw0, iw1, iw2 = i_world(w0, w1, w2)
+    # τ = c_w × F − (I_w α + ω × I_w ω)
+    t0 = (c1 * f2 - c2 * f1) - (ia0 + (w1 * iw2 - w2 * iw1))
+    t1 = (c2 * f0 - c0 * f2) - (ia1 + (w2 * iw0 - w0 * iw2))
+    t2 = (c0 * f1 - c1 * f0) - (ia2 + (w0 * iw1 - w1 * iw0))
+    wrench = np.array([f0, f1, f2, t0, t1, t2])
     if external_wrench is not None:
-        wrench = wrench + np.asarray(external_wrench, dtype=float)
+        wrench += np.asarray(external_wrench, dtype=float)
     return wrench
 
 
@@ -144,4 +190,4 @@ def external_wrench_at_tcp(force_world: ArrayLike, point_tcp: ArrayLike, rotatio
     """A force applied at a point of the mock-up, as a wrench about the TCP: ``[F, (R·p) × F]`` (world axes)."""
     f = np.asarray(force_world, dtype=float)
     r_w = np.asarray(rotation, dtype=float) @ np.asarray(point_tcp, dtype=float)
-    return np.concatenate([f, np.cross(r_w, f)])
+    return np.concatenate([f, _cross(r_w, f)])

@@ -42,6 +42,24 @@ JOINT_SPEED_LIMIT: tuple[float, ...] = (2.0944, 2.0944, 3.1416, 3.1416, 3.1416, 
 """Maximum joint speeds (rad/s): 120°/s for base and shoulder, 180°/s for the others."""
 
 
+try:  # numpy's own gufunc behind np.linalg.solve, without its ~6 µs of checks (the IK runs every servoL command)
+    from numpy.linalg import _umath_linalg as _ul
+
+    _solve1 = _ul.solve1
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _solve1 = None
+
+
+def _solve(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a⁻¹ b`` for a well-conditioned square ``a`` (falls back to ``np.linalg.solve``, which raises on singular)."""
+    if _solve1 is not None:
+        with np.errstate(all="ignore"):
+            x = _solve1(a, b)
+        if np.isfinite(x).all():
+            return x
+    return np.linalg.solve(a, b)
+
+
 class IKError(ValueError):
     """No joint solution near the seed reaches the requested pose."""
 
@@ -148,22 +166,35 @@ class UR10eModel:
         Raises :class:`IKError` when the pose is out of reach or the iterations meet a singularity.
         """
         target = np.asarray(pose, dtype=float)
-        r_target = rotvec_to_matrix(target[3:])
+        # pin.exp3/log3 are the same maps as frames.rotvec_to_matrix/matrix_to_rotvec (tested), ~10× cheaper:
+        # the simulator runs this once per servoL command.
+        r_target = pin.exp3(target[3:])
         p_target = target[:3]
+        model, data, frame = self.model, self.data, self.tool_frame
         q = np.array(q_seed, dtype=float)
+        error = np.empty(6)
+        damped = np.empty((6, 6))
+        tol2 = tolerance**2
         for _ in range(max_iterations):
-            rotation, position = self.fk(q)
-            error = np.concatenate([p_target - position, matrix_to_rotvec(r_target @ rotation.T)])
-            if float(error @ error) < tolerance**2:
+            # computeFrameJacobian runs the kinematics pass and updates oMf[frame]: one call gives both.
+            jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+            placement = data.oMf[frame]
+            error[:3] = p_target - placement.translation
+            error[3:] = pin.log3(r_target @ placement.rotation.T)
+            if float(error @ error) < tol2:
                 return q
-            jac = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
             # Damping only bites near singularities; far from them this is a plain Newton step.
-            damping = 1e-8
-            step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(6), error)
-            norm = float(np.linalg.norm(step))
+            np.matmul(jac, jac.T, out=damped)
+            damped.flat[::7] += 1e-8
+            step = jac.T @ _solve(damped, error)
+            norm = math.sqrt(float(step @ step))
             if norm > 0.5:
                 step *= 0.5 / norm
             q = q + step
+            # Newton converges quadratically: after a step this small the residual is ~norm² ≪ tolerance, so the
+            # check FK can be skipped (a streamed servo target converges in 2 iterations instead of 3).
+            if norm * norm < 0.01 * tolerance:
+                return q
         raise IKError(
             f"no joint solution near q={np.round(np.asarray(q_seed), 3).tolist()} rad reaches pose "
             f"{np.round(target, 4).tolist()} (residual {math.sqrt(float(error @ error)):.2e} after "

@@ -1,0 +1,762 @@
+"""A simulated UR10e with a wrist F/T sensor carrying a rigid mock-up: the engine behind the ``sim`` backend.
+
+:class:`SimulatedUR10e` is advanced by :meth:`SimulatedUR10e.tick`, one step (default 2 ms) of the UR controller's
+500 Hz loop. Commands (``servo_l``, ``move_l``, ``move_j``, ``set_payload``, ``zero_ft_sensor``, …) take effect at the
+next tick. Everything is in SI units, world axes, torque about the TCP (``shared/docs/conventions.md``). The full
+model (servo dynamics, sensor, pushes, faults) is written up in ``docs/simulator.md``; in short:
+
+Joints (per joint i, every tick of length ``h``):
+
+* servoL / servoJ: ``q̈ = ω²(q_c − q) − 2ω q̇`` — a critically damped second-order follower of the IK solution
+  ``q_c`` of the last streamed pose, ``ω = 2 / T_lag`` with ``T_lag = lookahead + 2.5 s / gain``, so a target moving
+  at constant speed is followed with a lag of ``T_lag`` (55 ms at the paper's lookahead 0.05 s, gain 500; a real
+  UR10e lags by about its lookahead time). ``|q̈| ≤ JOINT_ACCEL_MAX``.
+* moveJ / moveL: a trapezoidal profile of the path parameter, executed exactly.
+* servoStop / protective stop: every joint decelerates in proportion (straight line in joint space) at the
+  given rate, so all joints reach rest together.
+* Integration is exact for the tick's constant ``q̈``: ``q⁺ = q + h q̇ + ½h² q̈``, ``q̇⁺ = q̇ + h q̈``.
+* A joint beyond its position range or faster than its speed limit triggers a protective stop.
+
+Sensor (``{T}`` is the sensor frame, ``R`` its rotation in ``{W}``, ``B = blockdiag(R, R)``)::
+
+    raw = sensor_wrench(true payload, R, a_o, ω, α, external) − k_drag·[v, 0]
+          + B·(bias_T + drift_T(t) + noise_T + spike_T − offset_T)
+    actual_TCP_force = raw − gravity_wrench(configured mass, configured CoM, R)
+
+with ``a_o, α`` the flange's classical acceleration from ``(q, q̇, q̈)`` of the same tick, so the reading is consistent
+with the logged motion. ``zero_ft_sensor`` (and ``set_payload``) choose ``offset_T`` so that the noise-free
+``actual_TCP_force`` is zero at that instant.
+
+Threading: one lock serialises ``tick`` and the commands; every tick publishes an immutable :class:`SimSnapshot`
+with one reference assignment, so readers never take the lock and always see one consistent tick.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from control.config import Fault, Push, Scenario
+from control.payload import InertialParams, external_wrench_at_tcp, gravity_wrench, sensor_wrench
+from trajectories.frames import GRAVITY
+from trajectories.ur10e import IKError, UR10eModel
+
+JOINT_ACCEL_MAX = 20.0
+"""Joint acceleration bound of the servo follower (rad/s²)."""
+PROTECTIVE_STOP_DECEL = 10.0
+"""Joint deceleration after a protective stop or a lost connection (rad/s²)."""
+SERVO_GAIN_LAG = 2.5
+"""``T_lag = lookahead + SERVO_GAIN_LAG / gain`` (s·gain): a low gain follows more loosely."""
+_NOISE_BLOCK = 2048  # ticks of pre-drawn random numbers: one RNG call per 4 s of simulated time, not one per tick
+
+# ur_rtde / RTDE numeric codes.
+ROBOT_MODE_RUNNING = 7
+SAFETY_MODE_NORMAL = 1
+SAFETY_MODE_PROTECTIVE_STOP = 3
+SAFETY_MODE_ROBOT_EMERGENCY_STOP = 7
+RUNTIME_STATE_STOPPED = 1
+RUNTIME_STATE_PLAYING = 2
+_SAFETY_BIT_NORMAL = 0
+_SAFETY_BIT_PROTECTIVE = 2
+_SAFETY_BIT_EMERGENCY = 7
+
+
+def _servo_lag(lookahead: float, gain: float) -> float:
+    """Ramp-following lag of the servo follower (s): ``T_lag = lookahead + 2.5/gain``, arguments clamped to
+    ur_rtde's ranges (lookahead 0.03–0.2 s, gain 100–2000)."""
+    la = min(max(float(lookahead), 0.03), 0.2)
+    k = min(max(float(gain), 100.0), 2000.0)
+    return la + SERVO_GAIN_LAG / k
+
+
+@dataclass(frozen=True, slots=True)
+class SimSnapshot:
+    """Everything the robot reports for one tick (arrays are not shared with the engine)."""
+
+    time: float  # s since the engine started
+    q: NDArray[np.float64]  # rad
+    qd: NDArray[np.float64]  # rad/s
+    qdd: NDArray[np.float64]  # rad/s², the tick's constant acceleration
+    tcp_pose: NDArray[np.float64]  # [x, y, z, rx, ry, rz]
+    tcp_speed: NDArray[np.float64]  # [v, ω], world
+    tcp_acceleration: NDArray[np.float64]  # [a_o, α], world, classical
+    target_tcp_pose: NDArray[np.float64]
+    tcp_force: NDArray[np.float64]  # actual_TCP_force
+    ft_raw_wrench: NDArray[np.float64]
+    true_external_wrench: NDArray[np.float64]  # world axes, about the TCP
+    protective_stopped: bool
+    emergency_stopped: bool
+
+
+class _Profile:
+    """Trapezoidal (or triangular) profile of a path parameter ``s`` from 0 to 1.
+
+    ``s̈ = ±a`` on the ramps, ``ṡ = v`` on the cruise; ``v, a`` in 1/s and 1/s².
+    """
+
+    def __init__(self, v: float, a: float) -> None:
+        v, a = max(v, 1e-9), max(a, 1e-9)
+        if v * v / a > 1.0:  # triangular: the cruise speed is never reached
+            v = math.sqrt(a)
+        self.v, self.a = v, a
+        self.t_ramp = v / a
+        self.t_cruise = 1.0 / v - self.t_ramp
+        self.duration = 2.0 * self.t_ramp + self.t_cruise
+
+    def at(self, t: float) -> tuple[float, float, float]:
+        """``(s, ṡ, s̈)`` at ``t`` s after the start."""
+        v, a, tr = self.v, self.a, self.t_ramp
+        if t <= 0.0:
+            return 0.0, 0.0, 0.0
+        if t < tr:
+            return 0.5 * a * t * t, a * t, a
+        if t < tr + self.t_cruise:
+            return 0.5 * a * tr * tr + v * (t - tr), v, 0.0
+        if t < self.duration:
+            r = self.duration - t
+            return 1.0 - 0.5 * a * r * r, a * r, -a
+        return 1.0, 0.0, 0.0
+
+
+class SimulatedUR10e:
+    """The simulated robot: joints, servo and move commands, F/T sensor, operator pushes and faults.
+
+    Args:
+        scenario: true payload, sensor model, pushes, faults and seed (``control.config.Scenario``).
+        tick_s: length of one controller step (s); the UR runs 500 Hz, 2 ms.
+    """
+
+    def __init__(self, scenario: Scenario, tick_s: float = 0.002) -> None:
+        self.scenario = scenario
+        self.tick_s = float(tick_s)
+        self.kin = UR10eModel()
+        self._pos_min = np.asarray(self.kin.limits.position_min, dtype=float)
+        self._pos_max = np.asarray(self.kin.limits.position_max, dtype=float)
+        self._speed_max = np.asarray(self.kin.limits.speed_max, dtype=float)
+        self._lock = threading.RLock()
+        self._payload: InertialParams = scenario.payload
+        sensor = scenario.sensor
+        self._noise_std = np.array([sensor.force_noise_std] * 3 + [sensor.torque_noise_std] * 3)
+        self._drift_step = np.array([sensor.drift_std[0]] * 3 + [sensor.drift_std[1]] * 3) * math.sqrt(self.tick_s)
+        self._spike_p = 1.0 - math.exp(-sensor.spike_rate_hz * self.tick_s)
+        self._drag = float(sensor.velocity_drag)
+        self._bias_t = np.asarray(sensor.bias, dtype=float).copy()
+        # Independent streams: sensor noise/drift, spikes, fault spike directions. Same seed, same run.
+        seq = np.random.SeedSequence(int(scenario.seed))
+        s_noise, s_spike, s_fault = seq.spawn(3)
+        self._rng_noise = np.random.default_rng(s_noise)
+        self._rng_spike = np.random.default_rng(s_spike)
+        self._rng_fault = np.random.default_rng(s_fault)
+        self._noise_block = np.empty((0, 12))
+        self._noise_index = 0
+        self._drift_t = np.zeros(6)
+        self._offset_t = np.zeros(6)
+        self._spike_sizes = np.array([sensor.spike_force] * 3 + [sensor.spike_torque] * 3)
+        # Controller-side payload (setPayload / setTargetPayload): what actual_TCP_force compensates.
+        self._cfg_mass = 0.0
+        self._cfg_cog = np.zeros(3)
+        self._cfg_inertia = np.zeros(3)
+        # Joint state.
+        self.time = 0.0
+        self._ticks = 0
+        self._q = np.asarray(scenario.initial_q, dtype=float).copy()
+        self._qd = np.zeros(6)
+        self._qdd = np.zeros(6)
+        # Motion mode: "idle" | "servo" | "move" | "stop".
+        self._mode = "idle"
+        self._q_cmd = self._q.copy()
+        self._servo_omega = 2.0 / 0.055
+        self._target_pose: NDArray[np.float64] | None = None
+        self._stop_decel = PROTECTIVE_STOP_DECEL
+        self._move: dict[str, Any] | None = None
+        self._move_failed = False
+        # Safety and connection.
+        self._protective = False
+        self._emergency = False
+        self.stop_reason = ""
+        self._connected = True
+        self._pushes: tuple[Push, ...] = tuple(scenario.pushes)
+        self._faults: tuple[Fault, ...] = tuple(scenario.faults)
+        self._faults_by_type: dict[str, tuple[Fault, ...]] = {
+            k: tuple(f for f in self._faults if f.type == k) for k in {f.type for f in self._faults}}
+        self._has_event_faults = any(f.type in ("protective_stop", "disconnect") for f in self._faults)
+        self._faults_fired: set[int] = set()
+        self._faults_restored: set[int] = set()
+        self._last_raw = np.zeros(6)
+        self._last_force = np.zeros(6)
+        self._snap: SimSnapshot
+        # Not zeroed at start: until zero_ft_sensor or set_payload the reading carries the scenario's bias.
+        self._publish(*self._sense(first=True))
+
+    # ------------------------------------------------------------------------------------------ readouts
+    @property
+    def snapshot(self) -> SimSnapshot:
+        """The last published tick (lock-free read)."""
+        return self._snap
+
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """Actual joint positions (rad)."""
+        return self._snap.q.copy()
+
+    @property
+    def qd(self) -> NDArray[np.float64]:
+        """Actual joint speeds (rad/s)."""
+        return self._snap.qd.copy()
+
+    @property
+    def qdd(self) -> NDArray[np.float64]:
+        """Joint accelerations of the last tick (rad/s²)."""
+        return self._snap.qdd.copy()
+
+    def tcp_pose(self) -> NDArray[np.float64]:
+        """``actual_TCP_pose`` ``[x, y, z, rx, ry, rz]`` (m, rad)."""
+        return self._snap.tcp_pose.copy()
+
+    def tcp_speed(self) -> NDArray[np.float64]:
+        """``actual_TCP_speed`` ``[v, ω]`` (m/s, rad/s, world axes)."""
+        return self._snap.tcp_speed.copy()
+
+    def tcp_acceleration(self) -> NDArray[np.float64]:
+        """Classical flange acceleration ``[a_o, α]`` of the last tick (m/s², rad/s², world axes)."""
+        return self._snap.tcp_acceleration.copy()
+
+    def target_tcp_pose(self) -> NDArray[np.float64]:
+        """``target_TCP_pose``: the last servoL pose, the move's current set-point, or the actual pose at rest."""
+        return self._snap.target_tcp_pose.copy()
+
+    def tcp_force(self) -> NDArray[np.float64]:
+        """``actual_TCP_force``: raw wrench minus the configured payload's gravity (N, N·m; world, about the TCP)."""
+        return self._snap.tcp_force.copy()
+
+    def ft_raw_wrench(self) -> NDArray[np.float64]:
+        """``ft_raw_wrench``: the sensor reading, not payload-compensated (N, N·m; world, about the TCP)."""
+        return self._snap.ft_raw_wrench.copy()
+
+    def true_external_wrench(self) -> NDArray[np.float64]:
+        """Ground truth: the operator's wrench on the mock-up (N, N·m; world axes, about the TCP)."""
+        return self._snap.true_external_wrench.copy()
+
+    @property
+    def protective_stopped(self) -> bool:
+        return self._protective
+
+    @property
+    def emergency_stopped(self) -> bool:
+        return self._emergency
+
+    @property
+    def connected(self) -> bool:
+        return self._connected
+
+    @property
+    def motion_done(self) -> bool:
+        """True when no moveL/moveJ is executing (a servo stream counts as done: it never ends by itself)."""
+        return self._mode != "move"
+
+    @property
+    def at_rest(self) -> bool:
+        """All joint speeds below 1e-9 rad/s."""
+        return float(np.max(np.abs(self._qd))) < 1e-9
+
+    @property
+    def safety_status_bits(self) -> int:
+        """RTDE ``safety_status_bits``: bit 0 normal, bit 2 protective stop, bit 7 emergency stop."""
+        if self._emergency:
+            return 1 << _SAFETY_BIT_EMERGENCY
+        if self._protective:
+            return 1 << _SAFETY_BIT_PROTECTIVE
+        return 1 << _SAFETY_BIT_NORMAL
+
+    @property
+    def safety_mode(self) -> int:
+        """RTDE ``safety_mode``: 1 normal, 3 protective stop, 7 robot emergency stop."""
+        if self._emergency:
+            return SAFETY_MODE_ROBOT_EMERGENCY_STOP
+        return SAFETY_MODE_PROTECTIVE_STOP if self._protective else SAFETY_MODE_NORMAL
+
+    @property
+    def robot_mode(self) -> int:
+        """RTDE ``robot_mode``: always 7 (running) — the simulated arm is powered and brakes released."""
+        return ROBOT_MODE_RUNNING
+
+    @property
+    def runtime_state(self) -> int:
+        """RTDE ``runtime_state``: 2 (playing) while the control script runs, 1 (stopped) after a stop or disconnect."""
+        return RUNTIME_STATE_PLAYING if self._connected and not (self._protective or self._emergency) else RUNTIME_STATE_STOPPED
+
+    @property
+    def configured_payload(self) -> tuple[float, NDArray[np.float64]]:
+        """``(mass, cog)`` last given to setPayload (kg, m in ``{T}``)."""
+        return self._cfg_mass, self._cfg_cog.copy()
+
+    def sensor_bias_tcp(self) -> NDArray[np.float64]:
+        """Ground truth: the sensor's current bias in ``{T}``: ``bias_T + drift_T − offset_T`` (N, N·m)."""
+        with self._lock:
+            return self._bias_t + self._drift_t - self._offset_t
+
+    def ground_truth(self) -> dict[str, Any]:
+        """True payload and sensor state, for a log's sidecar (plain lists)."""
+        p = self._payload
+        with self._lock:
+            return {
+                "payload": {"mass": float(p.mass), "com": p.com.tolist(), "inertia": p.inertia.tolist()},
+                "sensor_bias_tcp": (self._bias_t + self._drift_t - self._offset_t).tolist(),
+                "sensor_bias_configured_tcp": self._bias_t.tolist(),
+                "sensor_drift_tcp": self._drift_t.tolist(),
+                "sensor_zero_offset_tcp": self._offset_t.tolist(),
+                "sensor_noise_std": self._noise_std.tolist(),
+                "configured_payload": {"mass": self._cfg_mass, "cog": self._cfg_cog.tolist()},
+                "time": self.time,
+            }
+
+    # ------------------------------------------------------------------------------------------ commands
+    def _can_move(self) -> bool:
+        return self._connected and not self._protective and not self._emergency
+
+    def servo_l(self, pose: ArrayLike, time: float = 0.008, lookahead: float = 0.1, gain: float = 300.0) -> bool:
+        """Stream one Cartesian target (ur_rtde ``servoL``; ``speed``/``acceleration`` are unused there too).
+
+        The IK solution nearest the previous target (or the current joints) becomes the joint target ``q_c``;
+        the joints follow it with lag ``T_lag = lookahead + 2.5/gain`` s (module docstring). Returns False, and
+        keeps the previous target, when the robot is stopped or disconnected or the pose has no IK solution.
+        A target beyond a joint's position range triggers a protective stop.
+        """
+        target = np.array(pose, dtype=float)
+        with self._lock:
+            if not self._can_move():
+                return False
+            seed = self._q_cmd if self._mode == "servo" else self._q
+            try:
+                # Warm start from the previous target: for a streamed target 2 Newton steps suffice.
+                q_c = self.kin.ik(target, seed, tolerance=1e-9, max_iterations=20)
+            except IKError:
+                return False
+            if (q_c < self._pos_min).any() or (q_c > self._pos_max).any():
+                self._protective_stop_locked("servoL target beyond a joint position limit")
+                return False
+            lag = _servo_lag(lookahead, gain)
+            self._servo_omega = 2.0 / lag
+            self._q_cmd = q_c
+            self._target_pose = target
+            self._mode = "servo"
+            self._move = None
+            return True
+
+    def servo_j(self, q: ArrayLike, time: float = 0.008, lookahead: float = 0.1, gain: float = 300.0) -> bool:
+        """Stream one joint target (ur_rtde ``servoJ``), followed as in :meth:`servo_l`."""
+        q_c = np.array(q, dtype=float)
+        with self._lock:
+            if not self._can_move():
+                return False
+            if np.any(q_c < self._pos_min) or np.any(q_c > self._pos_max):
+                self._protective_stop_locked("servoJ target beyond a joint position limit")
+                return False
+            lag = _servo_lag(lookahead, gain)
+            self._servo_omega = 2.0 / lag
+            self._q_cmd = q_c
+            self._target_pose = self.kin.fk_pose(q_c)
+            self._mode = "servo"
+            self._move = None
+            return True
+
+    def servo_stop(self, deceleration: float = 10.0) -> bool:
+        """Leave servo (or move) mode; the joints decelerate together at ``deceleration`` (rad/s²) to rest."""
+        with self._lock:
+            if not self._connected:
+                return False
+            if self._mode in ("servo", "move"):
+                self._begin_stop(float(deceleration))
+            return True
+
+    def stop_l(self, deceleration: float = 10.0) -> bool:
+        """ur_rtde ``stopL``/``stopJ``: same as :meth:`servo_stop` here."""
+        return self.servo_stop(deceleration)
+
+    def move_j(self, q: ArrayLike, speed: float = 1.05, acceleration: float = 1.4) -> bool:
+        """Start a joint move to ``q`` (rad): trapezoidal profile, the largest joint move limited to
+        ``speed`` (rad/s) and ``acceleration`` (rad/s²), the others scaled to finish together. Non-blocking:
+        tick until :attr:`motion_done`. Returns False when stopped, disconnected or ``q`` is beyond a limit."""
+        q1 = np.array(q, dtype=float)
+        with self._lock:
+            if not self._can_move() or q1.shape != (6,) or not np.all(np.isfinite(q1)):
+                return False
+            if np.any(q1 < self._pos_min) or np.any(q1 > self._pos_max):
+                return False
+            q0 = self._q.copy()
+            dist = float(np.max(np.abs(q1 - q0)))
+            self._move_failed = False
+            if dist < 1e-12:
+                self._mode = "idle"
+                return True
+            self._move = {"kind": "j", "q0": q0, "dq": q1 - q0, "t0": self.time,
+                          "profile": _Profile(speed / dist, acceleration / dist)}
+            self._mode = "move"
+            return True
+
+    def move_l(self, pose: ArrayLike, speed: float = 0.25, acceleration: float = 1.2) -> bool:
+        """Start a straight-line TCP move to ``pose``: position along the segment, orientation along the
+        geodesic ``R(s) = exp(s·log(R₁R₀ᵀ))·R₀``, trapezoidal in ``s`` with the translation limited to ``speed``
+        (m/s) and ``acceleration`` (m/s²) and the rotation to the same numbers in rad/s and rad/s².
+        Returns False when stopped, disconnected or the end pose has no IK solution near the current joints."""
+        target = np.array(pose, dtype=float)
+        with self._lock:
+            if not self._can_move() or target.shape != (6,) or not np.all(np.isfinite(target)):
+                return False
+            try:
+                q_end = self.kin.ik(target, self._q)
+            except IKError:
+                return False
+            if np.any(q_end < self._pos_min) or np.any(q_end > self._pos_max):
+                return False
+            r0, p0 = self.kin.fk(self._q)
+            r1 = pin.exp3(target[3:])
+            dp = target[:3] - p0
+            dth = pin.log3(r1 @ r0.T)
+            length = max(float(np.linalg.norm(dp)), float(np.linalg.norm(dth)))
+            self._move_failed = False
+            if length < 1e-12:
+                self._mode = "idle"
+                return True
+            self._move = {"kind": "l", "r0": r0, "p0": p0, "dp": dp, "dth": dth, "t0": self.time,
+                          "profile": _Profile(speed / length, acceleration / length), "q_end": q_end}
+            self._mode = "move"
+            return True
+
+    @property
+    def move_failed(self) -> bool:
+        """True when the last move was aborted (protective stop, IK failure on the path, disconnect)."""
+        return self._move_failed
+
+    def set_payload(self, mass: float, cog: ArrayLike) -> bool:
+        """Configure the payload compensated in ``actual_TCP_force`` (kg, m in ``{T}``); re-zeroes the sensor
+        as the UR does."""
+        with self._lock:
+            if not self._connected:
+                return False
+            self._cfg_mass = float(mass)
+            self._cfg_cog = np.array(cog, dtype=float).reshape(3)
+            self._zero_locked()
+            return True
+
+    def set_target_payload(self, mass: float, cog: ArrayLike, inertia: ArrayLike = (0.0, 0.0, 0.0)) -> bool:
+        """``setTargetPayload``: as :meth:`set_payload`; the inertia (kg·m², diagonal ``[Ixx, Iyy, Izz]`` or 3×3)
+        is stored but, as in ``actual_TCP_force``, only gravity is compensated."""
+        with self._lock:
+            ok = self.set_payload(mass, cog)
+            if ok:
+                self._cfg_inertia = np.array(inertia, dtype=float)
+            return ok
+
+    def zero_ft_sensor(self) -> bool:
+        """Offset the sensor (in ``{T}``) so that the current noise-free ``actual_TCP_force`` reads zero."""
+        with self._lock:
+            if not self._connected:
+                return False
+            self._zero_locked()
+            return True
+
+    def trigger_protective_stop(self, reason: str = "triggered") -> bool:
+        """Protective stop: motion commands return False; the robot decelerates to rest."""
+        with self._lock:
+            self._protective_stop_locked(reason)
+            return True
+
+    def trigger_emergency_stop(self) -> bool:
+        """Emergency stop (until :meth:`release_emergency_stop`): like a protective stop, with the e-stop flags."""
+        with self._lock:
+            self._emergency = True
+            self.stop_reason = "emergency stop"
+            self._begin_stop(PROTECTIVE_STOP_DECEL)
+            return True
+
+    def release_emergency_stop(self) -> bool:
+        with self._lock:
+            if not self.at_rest:
+                return False
+            self._emergency = False
+            return True
+
+    def unlock_protective_stop(self) -> bool:
+        """Clear a protective stop once the robot is at rest (the real UR also waits 5 s; not modelled).
+        Returns False while it is still moving or still beyond a joint limit."""
+        with self._lock:
+            if not self._protective:
+                return True
+            if not self.at_rest or not self._joints_within_limits():
+                return False
+            self._protective = False
+            self.stop_reason = ""
+            self._q_cmd = self._q.copy()
+            return True
+
+    def disconnect(self) -> None:
+        """Drop the connection for good (as a pulled cable): readouts freeze, the robot stops."""
+        with self._lock:
+            self._disconnect_locked()
+
+    def reconnect(self) -> bool:
+        with self._lock:
+            self._connected = True
+            return True
+
+    # ------------------------------------------------------------------------------------------ the tick
+    def tick(self) -> SimSnapshot:
+        """Advance one controller step: faults, joint motion, kinematics, sensor; publish and return the snapshot."""
+        with self._lock:
+            h = self.tick_s
+            self._ticks += 1
+            t = self._ticks * h  # no accumulated rounding: tick n is at exactly n·h
+            self.time = t
+            if self._has_event_faults:
+                self._fire_faults(t)
+            q, qd = self._q, self._qd
+            mode = self._mode
+            if mode == "servo":
+                w = self._servo_omega
+                qdd = w * w * (self._q_cmd - q) - 2.0 * w * qd
+                np.minimum(qdd, JOINT_ACCEL_MAX, out=qdd)
+                np.maximum(qdd, -JOINT_ACCEL_MAX, out=qdd)
+                q_new = q + h * qd + (0.5 * h * h) * qdd
+                qd_new = qd + h * qdd
+            elif mode == "move":
+                q_new, qd_new, qdd = self._move_step(t)
+            elif mode == "stop":
+                q_new, qd_new, qdd = self._stop_step(h)
+            else:
+                q_new, qd_new, qdd = q, qd, np.zeros(6)
+            self._q, self._qd, self._qdd = q_new, qd_new, qdd
+            if not self._protective and not self._emergency:
+                self._check_limits()
+            self._publish(*self._sense())
+            return self._snap
+
+    # ------------------------------------------------------------------------------------------ internals
+    def _move_step(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        mv = self._move
+        assert mv is not None
+        h = self.tick_s
+        s, sd, sdd = mv["profile"].at(t - mv["t0"])
+        done = t - mv["t0"] >= mv["profile"].duration
+        if mv["kind"] == "j":
+            q_new = mv["q0"] + s * mv["dq"]
+            qd_new = sd * mv["dq"]
+            qdd = sdd * mv["dq"]
+        else:
+            r = pin.exp3(s * mv["dth"]) @ mv["r0"]
+            p = mv["p0"] + s * mv["dp"]
+            pose = np.concatenate([p, pin.log3(r)])
+            try:
+                q_new = mv["q_end"] if done else self.kin.ik(pose, self._q, tolerance=1e-10)
+            except IKError:
+                self._move_failed = True
+                self.stop_reason = "moveL: no IK solution along the path"
+                self._begin_stop(PROTECTIVE_STOP_DECEL)
+                return self._stop_step(h)
+            twist = np.concatenate([sd * mv["dp"], sd * mv["dth"]])
+            qd_new = np.linalg.solve(self.kin.jacobian(q_new), twist)
+            # q̈ as the tick's constant acceleration between the two speeds: consistent with the logged q̇.
+            qdd = (qd_new - self._qd) / h
+        self._target_pose = None
+        if done:
+            self._mode = "idle"
+            self._move = None
+            qd_new = np.zeros(6)
+        return q_new, qd_new, qdd
+
+    def _stop_step(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """All joints decelerate in proportion: ``q̈ = −q̇·a/max|q̇|``, reaching rest together."""
+        q, qd = self._q, self._qd
+        peak = float(np.max(np.abs(qd)))
+        a = self._stop_decel
+        if peak <= a * h:
+            qdd = -qd / h
+            self._mode = "idle"
+        else:
+            qdd = qd * (-a / peak)
+        return q + h * qd + (0.5 * h * h) * qdd, qd + h * qdd, qdd
+
+    def _begin_stop(self, deceleration: float) -> None:
+        if self._mode == "move":
+            self._move_failed = True
+        self._move = None
+        self._target_pose = None
+        self._stop_decel = max(float(deceleration), 1e-3)
+        self._mode = "stop" if float(np.max(np.abs(self._qd))) > 0.0 else "idle"
+
+    def _protective_stop_locked(self, reason: str) -> None:
+        if not self._protective:
+            self.stop_reason = reason
+        self._protective = True
+        self._begin_stop(PROTECTIVE_STOP_DECEL)
+
+    def _disconnect_locked(self) -> None:
+        self._connected = False
+        # The control script dies with the connection: the robot stops its motion.
+        self._begin_stop(PROTECTIVE_STOP_DECEL)
+
+    def _joints_within_limits(self) -> bool:
+        q = self._q
+        return not ((q < self._pos_min).any() or (q > self._pos_max).any())
+
+    def _check_limits(self) -> None:
+        if not self._joints_within_limits():
+            i = int(np.argmax(np.maximum(self._pos_min - self._q, self._q - self._pos_max)))
+            self._protective_stop_locked(f"joint {i + 1} position limit: q = {self._q[i]:.4f} rad")
+            return
+        excess = np.abs(self._qd) - self._speed_max
+        if (excess > 0.0).any():
+            i = int(np.argmax(excess))
+            self._protective_stop_locked(
+                f"joint {i + 1} speed limit: |q̇| = {abs(self._qd[i]):.3f} > {self._speed_max[i]:.3f} rad/s")
+
+    def _fire_faults(self, t: float) -> None:
+        for i, f in enumerate(self._faults):
+            if t < f.start_s:
+                continue
+            if i in self._faults_fired and f.type != "disconnect":
+                continue
+            if f.type == "protective_stop":
+                self._faults_fired.add(i)
+                self._protective_stop_locked(f"scenario fault at {f.start_s:g} s")
+            elif f.type == "disconnect" and i not in self._faults_fired:
+                self._faults_fired.add(i)
+                self._disconnect_locked()
+            elif f.type == "disconnect" and f.duration_s > 0.0 and i in self._faults_fired \
+                    and i not in self._faults_restored and t >= f.start_s + f.duration_s:
+                # duration_s > 0: the link comes back (readouts live again); the stopped motion does not resume.
+                self._faults_restored.add(i)
+                self._connected = True
+
+    def _fault_active(self, kind: str, t: float) -> Fault | None:
+        for f in self._faults_by_type.get(kind, ()):
+            if f.start_s <= t < f.start_s + f.duration_s:
+                return f
+        return None
+
+    def late_cycle_delay(self, t: float | None = None) -> float:
+        """Extra time (s) a control period takes at sim time ``t`` under a ``late_cycles`` fault, else 0."""
+        f = self._fault_active("late_cycles", self.time if t is None else t)
+        return float(f.magnitude) if f is not None else 0.0
+
+    def _next_random(self) -> NDArray[np.float64]:
+        """12 standard normals for this tick (6 noise, 6 drift), drawn in blocks to keep the tick cheap."""
+        if self._noise_index >= len(self._noise_block):
+            self._noise_block = self._rng_noise.standard_normal((_NOISE_BLOCK, 12))
+            self._noise_index = 0
+        row = self._noise_block[self._noise_index]
+        self._noise_index += 1
+        return row
+
+    def _physics(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                                          NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Kinematics of this tick and the noise-free payload + external wrench (world, about the TCP).
+
+        Returns ``(R, p, twist, accel, physics_wrench, external_wrench)``.
+        """
+        acc = self.kin.tcp_acceleration(self._q, self._qd, self._qdd)
+        data = self.kin.data
+        placement = data.oMf[self.kin.tool_frame]
+        rot = placement.rotation
+        pos = placement.translation
+        twist = pin.getFrameVelocity(self.kin.model, data, self.kin.tool_frame, pin.LOCAL_WORLD_ALIGNED).vector
+        ext = self._external_wrench(t, rot)
+        phys = sensor_wrench(self._payload, rot, acc[:3], twist[3:], acc[3:], ext, GRAVITY)
+        if self._drag > 0.0:
+            phys[:3] -= self._drag * twist[:3]
+        return rot, pos, twist, acc, phys, ext
+
+    def _external_wrench(self, t: float, rot: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Sum of the active pushes: ``s(t)·[F, (R·p)×F + τ]``, ``s`` a half sine or 1 over the push."""
+        total = np.zeros(6)
+        for push in self._pushes:
+            dt = t - push.start_s
+            if dt < 0.0 or dt >= push.duration_s:
+                continue
+            s = math.sin(math.pi * dt / push.duration_s) if push.profile == "half_sine" else 1.0
+            point = self._payload.com if push.point is None else push.point
+            total += s * external_wrench_at_tcp(push.force, point, rot)
+            total[3:] += s * np.asarray(push.torque, dtype=float)
+        return total
+
+    def _sense(self, first: bool = False) -> tuple[Any, ...]:
+        t = self.time
+        rot, pos, twist, acc, phys, ext = self._physics(t)
+        if first:
+            rnd = np.zeros(12)
+        else:
+            rnd = self._next_random()
+            self._drift_t += self._drift_step * rnd[6:]
+        sensor_t = self._bias_t + self._drift_t - self._offset_t + self._noise_std * rnd[:6]
+        if not first and self._spike_p > 0.0 and self._rng_spike.random() < self._spike_p:
+            sensor_t = sensor_t + self._spike_sizes * self._unit_pair(self._rng_spike)
+        burst = self._fault_active("spike_burst", t)
+        if burst is not None:
+            scale = np.array([1.0] * 3 + [self._spike_sizes[3] / max(self._spike_sizes[0], 1e-9)] * 3)
+            sensor_t = sensor_t + float(burst.magnitude) * scale * self._unit_pair(self._rng_fault)
+        raw = phys.copy()
+        raw[:3] += rot @ sensor_t[:3]
+        raw[3:] += rot @ sensor_t[3:]
+        force = raw - gravity_wrench(self._cfg_mass, self._cfg_cog, rot, GRAVITY)
+        if self._fault_active("nan_wrench", t) is not None:
+            raw = np.full(6, np.nan)
+            force = np.full(6, np.nan)
+        elif self._fault_active("missing_wrench", t) is not None:
+            # The sensor stops delivering: the controller keeps reporting its last sample (stale, not NaN).
+            raw = self._last_raw.copy()
+            force = self._last_force.copy()
+        self._last_raw, self._last_force = raw, force
+        pose = np.concatenate([pos, pin.log3(rot)])
+        return t, pose, twist.copy(), acc, raw, force, ext
+
+    @staticmethod
+    def _unit_pair(rng: np.random.Generator) -> NDArray[np.float64]:
+        """A random direction for the force and, independently, for the torque: 6 numbers, two unit 3-vectors."""
+        v = rng.standard_normal(6)
+        v[:3] /= max(float(np.linalg.norm(v[:3])), 1e-12)
+        v[3:] /= max(float(np.linalg.norm(v[3:])), 1e-12)
+        return v
+
+    def _publish(self, t: float, pose: NDArray[np.float64], twist: NDArray[np.float64], acc: NDArray[np.float64],
+                 raw: NDArray[np.float64], force: NDArray[np.float64], ext: NDArray[np.float64]) -> None:
+        if not self._connected and hasattr(self, "_snap"):
+            return  # ur_rtde getters keep returning the last values received
+        if self._mode == "servo" and self._target_pose is not None:
+            target = self._target_pose
+        elif self._mode == "move" and self._move is not None:
+            target = self._move_target_pose()
+        else:
+            target = pose
+        self._snap = SimSnapshot(
+            time=t, q=self._q.copy(), qd=self._qd.copy(), qdd=np.array(self._qdd, dtype=float),
+            tcp_pose=pose, tcp_speed=twist, tcp_acceleration=acc, target_tcp_pose=target.copy(),
+            tcp_force=force, ft_raw_wrench=raw, true_external_wrench=ext,
+            protective_stopped=self._protective, emergency_stopped=self._emergency,
+        )
+
+    def _move_target_pose(self) -> NDArray[np.float64]:
+        mv = self._move
+        assert mv is not None
+        if mv["kind"] == "j":
+            s = mv["profile"].at(self.time - mv["t0"])[0]
+            return self.kin.fk_pose(mv["q0"] + s * mv["dq"])
+        s = mv["profile"].at(self.time - mv["t0"])[0]
+        r = pin.exp3(s * mv["dth"]) @ mv["r0"]
+        return np.concatenate([mv["p0"] + s * mv["dp"], pin.log3(r)])
+
+    def _noise_free_compensated(self) -> NDArray[np.float64]:
+        """Current noise-free ``actual_TCP_force`` before the zero offset, in ``{T}`` axes (6)."""
+        rot, _pos, _tw, _acc, phys, _ext = self._physics(self.time)
+        world = phys - gravity_wrench(self._cfg_mass, self._cfg_cog, rot, GRAVITY)
+        sensor_t = self._bias_t + self._drift_t
+        return np.concatenate([rot.T @ world[:3], rot.T @ world[3:]]) + sensor_t
+
+    def _zero_locked(self) -> None:
+        """``offset_T`` such that the noise-free compensated reading is zero now (held in the sensor frame)."""
+        self._offset_t = self._noise_free_compensated()
