@@ -306,6 +306,13 @@ def quat_to_matrix(q: tuple[float, float, float, float]) -> tuple[float, ...]:
 # --------------------------------------------------------------------------------------------- floating body
 
 
+def _vec3(v: Sequence[float], name: str) -> Vec3:
+    out = tuple(float(x) for x in v)
+    if len(out) != 3 or not all(math.isfinite(x) for x in out):
+        raise ValueError(f"{name} must be 3 finite numbers, got {v!r}")
+    return out  # type: ignore[return-value]
+
+
 class FloatingBodyModel:
     """The emulated free-floating body: Eqs. 10–15 of the paper, then the brake, then the pose integration.
 
@@ -359,8 +366,8 @@ class FloatingBodyModel:
             q = (-q[0], -q[1], -q[2], -q[3])
         self._q = q
         self._rotvec = (p[3], p[4], p[5])
-        self._v = tuple(float(x) for x in velocity)
-        self._w = tuple(float(x) for x in angular_velocity)
+        self._v = _vec3(velocity, "velocity")
+        self._w = _vec3(angular_velocity, "angular_velocity")
         self.steps = 0
 
     # ---- accessors
@@ -373,10 +380,23 @@ class FloatingBodyModel:
         """``v`` (m/s, world)."""
         return self._v  # type: ignore[return-value]
 
+    @velocity.setter
+    def velocity(self, v: Sequence[float]) -> None:
+        self._v = _vec3(v, "velocity")
+
     @property
     def angular_velocity(self) -> Vec3:
         """``ω`` (rad/s, world)."""
         return self._w  # type: ignore[return-value]
+
+    @angular_velocity.setter
+    def angular_velocity(self, w: Sequence[float]) -> None:
+        self._w = _vec3(w, "angular_velocity")
+
+    def set_velocity(self, velocity: Sequence[float], angular_velocity: Sequence[float]) -> None:
+        """Set ``v`` (m/s) and ``ω`` (rad/s), world axes, keeping the pose (e.g. a coast-entry reset)."""
+        self.velocity = velocity
+        self.angular_velocity = angular_velocity
 
     @property
     def speed(self) -> float:
