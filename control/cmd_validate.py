@@ -1,0 +1,50 @@
+"""``control validate LOG [--report DIR] [--json]``: the paper's coast-phase validation of a `control run` log."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+HELP = """\
+Validate a `control run` log (simulator or real robot) as in the paper's Section 3:
+coasts from the force confirmation counter (>= 1 s), Simulation A (controller replica, RMS must be 0 mm),
+Simulation B (rigid body restarted from the robot's velocity at coast entry) and Eq. 17, per-coast speed RMS
+(mm/s) and correlation, residual force (N) and torque (N·m), coast-entry velocity in the TCP frame (mm/s),
+rotation robot vs model (°), servo tracking (mm, °), brake activations.
+Prints a summary; --report DIR writes report.md, metrics.json and figures; --json prints one JSON object.
+Notes about what could not be computed go to stderr."""
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser("validate", help="coast-phase validation of a controller log, as a report",
+                              description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("log", metavar="LOG", help="a CSV log written by `control run` (its .meta.yaml beside it)")
+    p.add_argument("--report", metavar="DIR", help="write report.md, metrics.json and the PNG figures into DIR")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object on stdout: coasts, rotation, tracking, brake_activations")
+    p.add_argument("--min-coast", type=float, default=1.0, metavar="S",
+                   help="shortest coast kept, in seconds (default 1.0, the paper's)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from control.report import run_validation, text_summary, write_report
+    from control.validation import metrics
+
+    loaded, result = run_validation(args.log, min_coast_s=args.min_coast)
+    for note in result.notes:
+        print(f"control validate: note: {note}", file=sys.stderr)
+    report_path = write_report(loaded, result, args.report) if args.report else None
+    if args.json:
+        from control.report import jsonable
+
+        print(json.dumps(jsonable(metrics(result))))
+    else:
+        print(text_summary(result))
+        if report_path is not None:
+            print(f"report: {report_path}")
+    if args.json and report_path is not None:
+        print(f"control validate: report written to {report_path}", file=sys.stderr)
+    return 0

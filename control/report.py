@@ -1,0 +1,251 @@
+"""The validation report: load a controller log with its sidecar, run :mod:`control.validation`, write the folder.
+
+The report folder holds ``report.md`` (Tables 2–4 style tables, notes, the figures), ``metrics.json`` (the
+``--json`` object plus the notes and context) and the PNG figures of :mod:`control.figures`.
+This module does the I/O; the analysis itself stays pure in :mod:`control.validation`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_mockup, write_yaml_atomic
+from control.logs import LogData, LogError, read_log
+from control.payload import InertialParams
+from control.validation import ValidationResult, metrics, summary_stats, validate
+
+
+@dataclass
+class LoadedLog:
+    """A log and what the sidecar says produced it."""
+
+    log: LogData
+    payload: InertialParams
+    params: ControllerParams
+    initial_pose: NDArray[np.float64] | None
+    rate_hz: float
+    notes: list[str] = field(default_factory=list)
+
+
+def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) -> tuple[InertialParams, ControllerParams]:
+    """The payload and controller parameters recorded in the sidecar (``config``: a mapping or a file path).
+
+    The mapping is checked by the project's one config loader (:func:`control.config.load_mockup`).
+    """
+    cfg = meta.get("config")
+    if isinstance(cfg, str) and Path(cfg).is_file():
+        mock = load_mockup(cfg)
+        notes.append(f"controller config read from {cfg} (named in the sidecar)")
+        return mock.payload, mock.controller
+    if isinstance(cfg, dict) and "payload" in cfg:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "config.yaml"
+            write_yaml_atomic(path, {k: cfg[k] for k in ("payload", "controller") if k in cfg}, backup=False)
+            try:
+                mock = load_mockup(path)
+            except ConfigError as exc:
+                raise LogError(log_path, f"the sidecar's config is not valid: {exc.key}: {exc.problem}",
+                               "the log was not written by this version of `control run`") from None
+        return mock.payload, mock.controller
+    mock = load_mockup(DEFAULT_MOCKUP)
+    notes.append(f"the sidecar records no controller config: using {DEFAULT_MOCKUP} (Table 1 defaults or the "
+                 "last fit); replica and simulation may not match the run")
+    return mock.payload, mock.controller
+
+
+def load(log_path: str | Path) -> LoadedLog:
+    """Read a log and its sidecar. Raises :class:`control.logs.LogError` when the log cannot be used at all."""
+    log = read_log(log_path)
+    notes = list(log.notes)
+    if len(log) < 2:
+        raise LogError(log.path, f"has {len(log)} sample(s); a validation needs a recorded run")
+    meta = log.meta
+    if meta is None:
+        notes.append("no .meta.yaml sidecar beside the log")
+        meta = {}
+    payload, params = _config_from_meta(meta, log.path, notes)
+    pose = meta.get("initial_pose")
+    initial_pose = None
+    if pose is not None:
+        arr = np.asarray(pose, dtype=float).ravel()
+        if arr.shape == (6,) and np.all(np.isfinite(arr)):
+            initial_pose = arr
+        else:
+            notes.append(f"the sidecar's initial_pose is not a 6-vector ({pose!r}): no Simulation A")
+    rate = meta.get("rate_hz")
+    if not isinstance(rate, (int, float)) or not math.isfinite(float(rate)) or rate <= 0:
+        rate = log.rate_hz()
+        notes.append(f"log rate taken from the timestamps: {rate:.2f} Hz")
+    return LoadedLog(log, payload, params, initial_pose, float(rate), notes)
+
+
+def run_validation(log_path: str | Path, min_coast_s: float = 1.0) -> tuple[LoadedLog, ValidationResult]:
+    """Load and validate one log; the loader's notes come first in ``result.notes``."""
+    loaded = load(log_path)
+    result = validate(loaded.log, loaded.payload, loaded.params, loaded.initial_pose, loaded.rate_hz, min_coast_s)
+    result.notes[:0] = loaded.notes
+    return loaded, result
+
+
+# --------------------------------------------------------------------------------------------- text output
+
+
+def _f(x: float | None, fmt: str) -> str:
+    return "–" if x is None or not math.isfinite(float(x)) else format(float(x), fmt)
+
+
+def tables_markdown(result: ValidationResult) -> str:
+    """Tables 2, 3 and 4 of the paper (and the Sim. A/B checks, rotation, brake) as markdown."""
+    out: list[str] = []
+    cs = result.coasts
+    out.append("## Coast-phase validation (Table 2)\n")
+    if cs:
+        out.append("| coast | start (s) | axis | v0 (mm/s) | coast (s) | speed RMS (mm/s) | correlation | ‖F‖res (N) | ‖τ‖res (N·m) |")
+        out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        for c in cs:
+            out.append(f"| {c.index} | {c.start_s:.2f} | {c.axis} | {c.v0_mm_s:.1f} | {c.duration_s:.2f} | "
+                       f"{_f(c.speed_rms_mm_s, '.3f')} | {_f(c.correlation, '.4f')} | {_f(c.residual_force_n, '.3f')} | "
+                       f"{_f(c.residual_torque_nm, '.3f')} |")
+        if len(cs) > 1:
+            cols = [[c.speed_rms_mm_s for c in cs], [c.correlation for c in cs],
+                    [c.residual_force_n for c in cs], [c.residual_torque_nm for c in cs]]
+            stats = [summary_stats(col) for col in cols]
+            fm = (".3f", ".4f", ".3f", ".3f")
+            out.append("| mean |  |  |  |  | " + " | ".join(_f(s[0] if s else None, f) for s, f in zip(stats, fm)) + " |")
+            out.append("| ± std |  |  |  |  | " + " | ".join(_f(s[1] if s else None, f) for s, f in zip(stats, fm)) + " |")
+        out.append("\n## Coast-entry velocity in the TCP frame (Table 3)\n")
+        out.append("| coast | world axis | v0,xT (mm/s) | v0,yT (mm/s) | v0,zT (mm/s) | ‖v0‖ (mm/s) |")
+        out.append("| --- | --- | --- | --- | --- | --- |")
+        for c in cs:
+            v = c.v0_tcp_mm_s
+            out.append(f"| {c.index} | {c.axis} | {v[0]:+.1f} | {v[1]:+.1f} | {v[2]:+.1f} | {c.v0_mm_s:.1f} |")
+        out.append("\n## Simulation checks\n")
+        out.append("| coast | replica RMS, Sim. A (mm) | max ‖Sim. B − Eq. 17‖ (mm/s) |")
+        out.append("| --- | --- | --- |")
+        for c in cs:
+            out.append(f"| {c.index} | {_f(c.replica_rms_mm, '.3g')} | {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} |")
+    else:
+        out.append("No coast of at least 1 s was found in this log (see the notes).")
+    if result.replica is not None:
+        out.append(f"\nSimulation A over the whole log: position RMS {result.replica.rms_mm:.3g} mm, largest "
+                   f"orientation difference {result.replica.max_rotation_deg:.3g}° (a faithful replay gives exactly 0).")
+    out.append("\n## Rotation (Figs. 7–8)\n")
+    rot = result.rotation
+    if rot is not None:
+        out.append("| | R_X | R_Y | R_Z | total |")
+        out.append("| --- | --- | --- | --- | --- |")
+        out.append("| rotation RMS error (°) | " + " | ".join(_f(x, ".3f") for x in rot.rms_deg) +
+                   f" | {_f(rot.total_rms_deg, '.3f')} |")
+        if rot.omega_rms_deg_s is not None:
+            out.append("| angular velocity RMS error (°/s) | " + " | ".join(_f(x, ".3f") for x in rot.omega_rms_deg_s) + " | |")
+    else:
+        out.append("Not computed (see the notes).")
+    out.append("\n## Servo tracking (Table 4)\n")
+    trk = result.tracking
+    if trk is not None:
+        out.append(f"Commanded pose: `{trk.source}`.\n")
+        out.append("| pos. RMS (mm) | pos. peak (mm) | rot. RMS (°) | rot. peak (°) |")
+        out.append("| --- | --- | --- | --- |")
+        out.append(f"| {_f(trk.pos_rms_mm, '.3f')} | {_f(trk.pos_peak_mm, '.3f')} | {_f(trk.rot_rms_deg, '.4f')} | "
+                   f"{_f(trk.rot_peak_deg, '.4f')} |")
+    else:
+        out.append("Not computed (see the notes).")
+    out.append("\n## Singularity brake\n")
+    out.append("Unknown (no brake_factor column)." if result.brake_activations is None
+               else f"Brake activations (episodes with β < 1): {result.brake_activations}.")
+    return "\n".join(out) + "\n"
+
+
+def text_summary(result: ValidationResult) -> str:
+    """Short plain-text summary for the terminal."""
+    lines = []
+    for c in result.coasts:
+        lines.append(f"coast {c.index} at {c.start_s:.2f} s ({c.duration_s:.2f} s, axis {c.axis}): v0 {c.v0_mm_s:.1f} mm/s, "
+                     f"speed RMS {_f(c.speed_rms_mm_s, '.3f')} mm/s, correlation {_f(c.correlation, '.4f')}, "
+                     f"|F|res {_f(c.residual_force_n, '.3f')} N, |tau|res {_f(c.residual_torque_nm, '.3f')} N·m, "
+                     f"replica RMS {_f(c.replica_rms_mm, '.3g')} mm, |SimB-Eq17| {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} mm/s")
+    if not result.coasts:
+        lines.append("no coast found")
+    if result.rotation is not None:
+        r = result.rotation
+        lines.append(f"rotation RMS error (°): X {r.rms_deg[0]:.3f}, Y {r.rms_deg[1]:.3f}, Z {r.rms_deg[2]:.3f}, "
+                     f"total {r.total_rms_deg:.3f}")
+    if result.tracking is not None:
+        k = result.tracking
+        lines.append(f"tracking ({k.source}): position RMS {k.pos_rms_mm:.3f} mm, peak {k.pos_peak_mm:.3f} mm; "
+                     f"rotation RMS {k.rot_rms_deg:.4f}°, peak {k.rot_peak_deg:.4f}°")
+    lines.append(f"brake activations: {'unknown' if result.brake_activations is None else result.brake_activations}")
+    return "\n".join(lines)
+
+
+def full_metrics(loaded: LoadedLog, result: ValidationResult) -> dict[str, Any]:
+    """``metrics.json``: the documented ``--json`` object plus context (log, rate, notes, Sim. A over the log)."""
+    out = metrics(result)
+    out["log"] = str(loaded.log.path)
+    out["rate_hz"] = result.rate_hz
+    out["notes"] = list(result.notes)
+    out["short_coasts"] = [{"start_s": s.start_s, "duration_s": s.duration_s} for s in result.short_coasts]
+    if result.replica is not None:
+        out["replica"] = {"rms_mm": result.replica.rms_mm, "max_rotation_deg": result.replica.max_rotation_deg}
+    if result.rotation is not None and result.rotation.omega_rms_deg_s is not None:
+        out["rotation"]["omega_rms_deg_s"] = [float(x) for x in result.rotation.omega_rms_deg_s]
+    return out
+
+
+def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Path) -> Path:
+    """Write ``report.md``, ``metrics.json`` and the figures into ``out_dir``; returns the path of ``report.md``."""
+    from control.figures import render_all  # matplotlib only when a report is asked for
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = render_all(loaded.log, result, out)
+    (out / "metrics.json").write_text(json.dumps(jsonable(full_metrics(loaded, result)), indent=2) + "\n",
+                                      encoding="utf-8")
+    meta = loaded.log.meta or {}
+    md = [f"# Free-floating emulation: coast-phase validation of `{loaded.log.path.name}`\n",
+          f"- Log: `{loaded.log.path}` ({len(loaded.log)} samples at {result.rate_hz:g} Hz, "
+          f"{loaded.log.time[-1] - loaded.log.time[0]:.2f} s)",
+          f"- Recorded by: {meta.get('command', 'unknown')} on {meta.get('robot', meta.get('backend', 'unknown'))}, "
+          f"started {meta.get('start_time', 'unknown')}",
+          f"- Mock-up: m = {loaded.payload.mass:.3f} kg, CoM = {np.round(loaded.payload.com * 1e3, 1).tolist()} mm; "
+          f"b_t = {result.params.translational_damping:g} N·s/m, λ_t = {result.params.translational_decay:.6g}, "
+          f"λ_r = {result.params.rotational_decay:.6g} per step at {result.params.rate_hz:g} Hz",
+          "- Method: paper Section 3 (see `docs/validation.md`). Sim. A replays the logged filtered wrench through the "
+          "controller's model; Sim. B restarts the rigid body from the robot's measured velocity at coast entry with "
+          "zero wrench; Eq. 17 is the closed-form decay.\n"]
+    if result.notes:
+        md.append("## Notes\n")
+        md.extend(f"- {n}" for n in result.notes)
+        md.append("")
+    md.append(tables_markdown(result))
+    md.append("## Figures\n")
+    for name, caption, path in figures:
+        if path is None:
+            md.append(f"- {caption}: not drawn, the log lacks what it needs (see the notes).")
+        else:
+            md.append(f"### {caption}\n\n![{caption}]({name})\n")
+    (out / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
+    return out / "report.md"
+
+
+def jsonable(x: Any) -> Any:
+    """NaN/inf → null, numpy → plain, recursively."""
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x

@@ -1,0 +1,575 @@
+"""Coast-phase validation of the free-floating emulation (paper Sections 3 and 4). Pure analysis: no I/O.
+
+Input is a log read by :func:`control.logs.read_log` (or anything with the same ``time`` / ``has`` / ``vector`` /
+``scalar`` methods) and the payload and controller parameters that produced it (from the log's sidecar).
+Every section is computed from whatever the log carries; a section that cannot be computed is ``None`` and a note
+says why (:attr:`ValidationResult.notes`).
+
+What is computed (SI inside, mm, mm/s and degrees only in the result fields that say so):
+
+* **Coasts** (Section 3): :func:`control.coasts.coast_segments` on ``force_counter`` with ``N_conf`` at the log rate,
+  at least ``min_coast_s`` (1 s) long.
+* **Simulation A** (controller replica): the logged ``wrench_filtered`` and ``brake_factor`` replayed through the
+  controller's own :class:`control.admittance.FloatingBodyModel` from the sidecar's ``initial_pose``; position RMS
+  against the logged ``model_pose`` (mm). A faithful log and a deterministic controller give exactly 0.0.
+* **Simulation B** (coast-reset rigid body): at coast entry row ``s`` the same model class is reset to the robot's
+  actual pose, velocity ``v0`` and angular velocity ``ω0`` and stepped with zero wrench and ``β = 1``, i.e. Eqs. 10,
+  11, 14, 15 with ``F = τ = 0``: ``v_{k+1} = (v_k − b_t·v_k·dt/m)·λ_t``.
+* **Eq. 17** (closed form): ``s(t) = s0 · λ_t^(f_c·t) · exp(−b_t·t/m)`` with ``t = k·dt`` after ``k`` steps.
+  Eq. 17 treats the damping as continuous while Eqs. 10–11 integrate it with an explicit Euler step, so the two
+  differ per step by ``exp(−x)`` against ``1 − x`` with ``x = b_t·dt/m``: a relative gap of about ``k·x²/2`` after
+  ``k`` steps, reported as ``analytic_vs_sim_b_max_mm_s`` (≈ 0.07 mm/s at 120 mm/s with Table 1 values).
+* **Per coast** (Tables 2–3): dominant world axis of ``v0``, ``‖v0‖``, duration, speed RMS error
+  ``sqrt(mean((‖v_robot‖ − ‖v_B‖)²))``, Pearson correlation of the two speed profiles, mean ``‖F‖`` and ``‖τ‖`` of
+  ``wrench_unbiased`` during the coast, ``v0`` in ``{T}`` (``R(s)ᵀ v0``).
+* **Rotation** (Figs. 7–8): ``θ(t) = log(R(t)·R(0)ᵀ)`` of the robot (``actual_TCP_pose``) and of the model
+  (``model_pose``), world axes, per-axis absolute error, RMS per axis and total RMS ``sqrt(mean over axes of RMS²)``;
+  robot angular velocity ``ω_k = log(R_{k+1}·R_{k−1}ᵀ)/(t_{k+1} − t_{k−1})`` smoothed by a centred 200 ms moving
+  average, against ``model_angular_velocity``.
+* **Servo tracking** (Table 4): commanded (``target_TCP_pose``, else ``model_pose``) against actual pose: position
+  error ``‖p_cmd − p_act‖`` and rotation error ``‖log(R_cmd·R_actᵀ)‖``, RMS and peak.
+* **Brake activations**: number of episodes with ``brake_factor < 1``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from control.coasts import CoastSegment, coast_segments
+from control.config import ControllerParams
+from control.payload import InertialParams
+from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, world_to_tcp
+
+AXES = ("X", "Y", "Z")
+MOVING_AVERAGE_S = 0.2
+"""Window of the moving average on the differentiated orientation (s), as in the paper's Fig. 8."""
+
+
+class LogLike(Protocol):
+    """What the analysis reads from a log: :class:`control.logs.LogData` satisfies it."""
+
+    @property
+    def time(self) -> NDArray[np.float64]: ...
+
+    def has(self, name: str) -> bool: ...
+
+    def vector(self, name: str, size: int | None = None) -> NDArray[np.float64]: ...
+
+    def scalar(self, name: str) -> NDArray[np.float64]: ...
+
+
+class BodyModel(Protocol):
+    """The controller's rigid-body model (:class:`control.admittance.FloatingBodyModel`)."""
+
+    velocity: Any
+    angular_velocity: Any
+
+    def step(self, wrench_filtered: ArrayLike, brake_factor: float) -> Any: ...
+
+    def pose(self) -> Any: ...
+
+
+ModelFactory = Callable[[InertialParams, ControllerParams, NDArray[np.float64]], BodyModel]
+Replayer = Callable[..., tuple[Any, Any, Any]]
+
+
+# ----------------------------------------------------------------------------------------------- result types
+
+
+@dataclass
+class CoastResult:
+    """One coast (Table 2 and 3 row) and the series its figures need. Units in the field names."""
+
+    index: int
+    start_row: int
+    stop_row: int
+    start_s: float
+    duration_s: float
+    axis: str  # dominant world axis of v0
+    v0_mm_s: float
+    v0_world_mm_s: NDArray[np.float64]
+    v0_tcp_mm_s: NDArray[np.float64]
+    speed_rms_mm_s: float
+    correlation: float
+    residual_force_n: float | None
+    residual_torque_nm: float | None
+    replica_rms_mm: float | None
+    analytic_vs_sim_b_max_mm_s: float
+    # series over the coast rows, t = 0 at coast entry
+    t_s: NDArray[np.float64] = field(repr=False)
+    robot_velocity: NDArray[np.float64] = field(repr=False)  # (n, 3) m/s, world
+    sim_b_velocity: NDArray[np.float64] = field(repr=False)  # (n, 3) m/s, world
+    eq17_speed: NDArray[np.float64] = field(repr=False)  # (n,) m/s
+    residual_wrench: NDArray[np.float64] | None = field(default=None, repr=False)  # (n, 6) N, N·m, world
+
+    @property
+    def robot_speed(self) -> NDArray[np.float64]:
+        """‖v_robot‖ (m/s)."""
+        return np.linalg.norm(self.robot_velocity, axis=1)
+
+    @property
+    def sim_b_speed(self) -> NDArray[np.float64]:
+        """‖v_B‖ (m/s)."""
+        return np.linalg.norm(self.sim_b_velocity, axis=1)
+
+
+@dataclass
+class ReplicaResult:
+    """Simulation A over the whole log: the controller model replayed from the logged filtered wrench."""
+
+    rms_mm: float  # position RMS against model_pose over all rows
+    max_rotation_deg: float  # largest orientation difference against model_pose
+    poses: NDArray[np.float64] = field(repr=False)  # (N, 6) replayed poses
+    velocities: NDArray[np.float64] = field(repr=False)  # (N, 3) m/s
+
+
+@dataclass
+class RotationResult:
+    """Per-axis rotation from the start orientation (world axes) of robot and model (Figs. 7–8)."""
+
+    robot_deg: NDArray[np.float64] = field(repr=False)  # (N, 3)
+    model_deg: NDArray[np.float64] = field(repr=False)  # (N, 3)
+    error_deg: NDArray[np.float64] = field(repr=False)  # (N, 3) |robot − model|
+    rms_deg: NDArray[np.float64]  # (3,) RMS of the per-axis error
+    total_rms_deg: float  # sqrt(mean of rms_deg²)
+    robot_omega_deg_s: NDArray[np.float64] = field(repr=False)  # (N, 3) differentiated + 200 ms moving average
+    model_omega_deg_s: NDArray[np.float64] | None = field(default=None, repr=False)  # (N, 3)
+    omega_rms_deg_s: NDArray[np.float64] | None = None  # (3,)
+
+
+@dataclass
+class TrackingResult:
+    """Servo tracking (Table 4): commanded against actual pose."""
+
+    source: str  # the commanded column used
+    pos_rms_mm: float
+    pos_peak_mm: float
+    rot_rms_deg: float
+    rot_peak_deg: float
+    pos_error_mm: NDArray[np.float64] = field(repr=False)  # (N, 3) p_cmd − p_act
+    rot_error_deg: NDArray[np.float64] = field(repr=False)  # (N, 3) world rotation vector cmd·actᵀ
+
+
+@dataclass
+class ValidationResult:
+    """Everything ``control validate`` reports; ``None`` for a section the log cannot support (see ``notes``)."""
+
+    rate_hz: float
+    params: ControllerParams
+    coasts: list[CoastResult]
+    short_coasts: list[CoastSegment]
+    replica: ReplicaResult | None
+    rotation: RotationResult | None
+    tracking: TrackingResult | None
+    brake_activations: int | None
+    notes: list[str] = field(default_factory=list)
+
+
+# ------------------------------------------------------------------------------------------- small helpers
+
+
+def _default_model_factory() -> ModelFactory:
+    from control.admittance import FloatingBodyModel  # late: the controller module is only needed here
+
+    return FloatingBodyModel  # type: ignore[return-value]
+
+
+def _default_replayer() -> Replayer:
+    from control.admittance import replay_model
+
+    return replay_model
+
+
+def _vec(log: LogLike, name: str, size: int) -> NDArray[np.float64] | None:
+    """``(N, size)`` array of a logged vector, or ``None`` when any of its columns is missing."""
+    if not log.has(name):
+        return None
+    try:
+        return np.asarray(log.vector(name, size), dtype=float).reshape(len(log.time), size)
+    except ValueError:  # LogError is a ValueError: some components missing
+        return None
+
+
+def _scalar(log: LogLike, name: str) -> NDArray[np.float64] | None:
+    if not log.has(name):
+        return None
+    try:
+        return np.asarray(log.scalar(name), dtype=float)
+    except ValueError:
+        return None
+
+
+def rms(x: ArrayLike) -> float:
+    """Root mean square over the finite entries of ``x`` (``nan`` when there are none)."""
+    a = np.asarray(x, dtype=float).ravel()
+    a = a[np.isfinite(a)]
+    return float(math.sqrt(np.mean(a * a))) if a.size else float("nan")
+
+
+def pearson(a: ArrayLike, b: ArrayLike) -> float:
+    """Pearson correlation ``cov(a, b)/(σ_a σ_b)`` over rows where both are finite (``nan`` if a profile is flat)."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if not ok.any():
+        return float("nan")
+    x, y = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+    den = math.sqrt(float(x @ x) * float(y @ y))
+    return float(x @ y) / den if den > 0.0 else float("nan")
+
+
+def moving_average(x: ArrayLike, window: int) -> NDArray[np.float64]:
+    """Centred moving average over ``window`` samples along axis 0; the window shrinks at the ends (no zero padding)."""
+    a = np.asarray(x, dtype=float)
+    if window <= 1 or len(a) == 0:
+        return a.copy()
+    a2 = a.reshape(len(a), -1)
+    kernel = np.ones(window)
+    good = np.isfinite(a2)
+    filled = np.where(good, a2, 0.0)
+    out = np.empty_like(filled)
+    for j in range(a2.shape[1]):
+        s = np.convolve(filled[:, j], kernel, mode="same")
+        c = np.convolve(good[:, j].astype(float), kernel, mode="same")
+        out[:, j] = np.where(c > 0, s / np.maximum(c, 1.0), np.nan)
+    return out.reshape(a.shape)
+
+
+def rotation_from_start(poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``log(R(t)·R(0)ᵀ)`` per row (rad, world axes): the rotation since the first finite row."""
+    n = len(poses)
+    out = np.full((n, 3), np.nan)
+    finite = np.flatnonzero(np.all(np.isfinite(poses[:, 3:]), axis=1))
+    if finite.size == 0:
+        return out
+    r0t = rotvec_to_matrix(poses[finite[0], 3:]).T
+    for i in finite:
+        out[i] = matrix_to_rotvec(rotvec_to_matrix(poses[i, 3:]) @ r0t)
+    return out
+
+
+def angular_velocity_from_poses(time_s: NDArray[np.float64], poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """World angular velocity (rad/s) from orientations: ``log(R_{k+1}·R_{k−1}ᵀ)/(t_{k+1} − t_{k−1})``.
+
+    One-sided differences at the ends. Exact for a constant angular velocity (the rotation between two samples is
+    ``exp(ω·Δt)`` and its logarithm gives ``ω·Δt`` back).
+    """
+    n = len(time_s)
+    out = np.full((n, 3), np.nan)
+    if n < 2:
+        return out
+    mats = [rotvec_to_matrix(p) if np.all(np.isfinite(p)) else None for p in poses[:, 3:]]
+    for k in range(n):
+        a, b = max(k - 1, 0), min(k + 1, n - 1)
+        ra, rb = mats[a], mats[b]
+        if ra is None or rb is None or time_s[b] <= time_s[a]:
+            continue
+        out[k] = matrix_to_rotvec(rb @ ra.T) / (time_s[b] - time_s[a])
+    return out
+
+
+def velocity_from_positions(time_s: NDArray[np.float64], positions: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Linear velocity (m/s) by central differences of the positions (one-sided at the ends)."""
+    if len(time_s) < 2:
+        return np.full_like(positions, np.nan)
+    return np.gradient(positions, time_s, axis=0)
+
+
+def eq17_speed(s0: float, steps: ArrayLike, params: ControllerParams, mass: float) -> NDArray[np.float64]:
+    """Eq. 17: ``s(t) = s0 · λ_t^(f_c·t) · exp(−b_t·t/m)`` at ``t = k/f_c`` for step counts ``k`` (m/s)."""
+    k = np.asarray(steps, dtype=float)
+    t = k * params.dt
+    return s0 * params.translational_decay ** k * np.exp(-params.translational_damping * t / mass)
+
+
+def brake_episodes(brake: ArrayLike) -> int:
+    """Number of runs of consecutive rows with ``β < 1`` (NaN rows count as not braking)."""
+    b = np.asarray(brake, dtype=float)
+    on = np.isfinite(b) & (b < 1.0)
+    if on.size == 0:
+        return 0
+    return int(on[0]) + int(np.count_nonzero(on[1:] & ~on[:-1]))
+
+
+def params_at_rate(params: ControllerParams, rate_hz: float, rel_tol: float = 1e-3) -> ControllerParams:
+    """``params`` rescaled to ``rate_hz`` (conventions) unless it already holds at that rate."""
+    if abs(params.rate_hz - rate_hz) <= rel_tol * rate_hz:
+        return params
+    return params.at_rate(rate_hz)
+
+
+# ------------------------------------------------------------------------------------------------ sections
+
+
+def _robot_twist(log: LogLike, notes: list[str]) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
+    """Robot linear and angular velocity (world, m/s and rad/s): ``actual_TCP_speed``, else differentiated pose."""
+    speed = _vec(log, "actual_TCP_speed", 6)
+    pose = _vec(log, "actual_TCP_pose", 6)
+    if speed is not None:
+        return speed[:, :3], speed[:, 3:]
+    if pose is not None:
+        notes.append("no actual_TCP_speed: robot velocity differentiated from actual_TCP_pose")
+        return velocity_from_positions(log.time, pose[:, :3]), angular_velocity_from_poses(log.time, pose)
+    return None, None
+
+
+def simulate_coast(model_factory: ModelFactory, payload: InertialParams, params: ControllerParams,
+                   pose0: ArrayLike, v0: ArrayLike, omega0: ArrayLike, steps: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Simulation B: the controller's body model reset to ``(pose0, v0, ω0)`` and stepped with zero wrench, β = 1.
+
+    Returns the velocity and angular velocity before the first step and after each of the ``steps − 1`` steps
+    (``(steps, 3)`` each, m/s and rad/s, world), i.e. row ``k`` is the state ``k`` steps after coast entry.
+    """
+    model = model_factory(payload, params, np.asarray(pose0, dtype=float))
+    _set_twist(model, np.asarray(v0, dtype=float), np.asarray(omega0, dtype=float))
+    v = np.empty((steps, 3))
+    w = np.empty((steps, 3))
+    zero = np.zeros(6)
+    for k in range(steps):
+        if k:
+            model.step(zero, 1.0)
+        v[k] = np.asarray(model.velocity, dtype=float)
+        w[k] = np.asarray(model.angular_velocity, dtype=float)
+    return v, w
+
+
+def _set_twist(model: BodyModel, v: NDArray[np.float64], w: NDArray[np.float64]) -> None:
+    """Give the model its coast-entry velocity and angular velocity (world, m/s, rad/s)."""
+    setter = getattr(model, "set_velocity", None)
+    if callable(setter):
+        setter(v, w)
+        return
+    model.velocity = v.copy()
+    model.angular_velocity = w.copy()
+
+
+def simulation_a(replayer: Replayer, payload: InertialParams, params: ControllerParams, pose0: ArrayLike,
+                 wrench_filtered: NDArray[np.float64], brake: NDArray[np.float64],
+                 model_pose: NDArray[np.float64]) -> ReplicaResult:
+    """Simulation A: replay the logged filtered wrench and brake through the controller model; compare poses."""
+    poses, velocities, _ = replayer(payload, params, np.asarray(pose0, dtype=float), wrench_filtered, brake)
+    poses = np.asarray(poses, dtype=float).reshape(len(model_pose), 6)
+    dpos = np.linalg.norm(poses[:, :3] - model_pose[:, :3], axis=1)
+    drot = np.array([np.linalg.norm(matrix_to_rotvec(rotvec_to_matrix(a) @ rotvec_to_matrix(b).T))
+                     for a, b in zip(poses[:, 3:], model_pose[:, 3:])])
+    return ReplicaResult(rms_mm=rms(dpos) * 1e3, max_rotation_deg=float(np.degrees(np.nanmax(drot))) if len(drot) else 0.0,
+                         poses=poses, velocities=np.asarray(velocities, dtype=float).reshape(len(model_pose), 3))
+
+
+def rotation_section(time_s: NDArray[np.float64], actual_pose: NDArray[np.float64], model_pose: NDArray[np.float64],
+                     model_omega: NDArray[np.float64] | None, rate_hz: float) -> RotationResult:
+    """Per-axis rotation since the start (robot vs model, world axes) and the angular velocities (Figs. 7–8)."""
+    robot = np.degrees(rotation_from_start(actual_pose))
+    model = np.degrees(rotation_from_start(model_pose))
+    err = np.abs(robot - model)
+    per_axis = np.array([rms(err[:, j]) for j in range(3)])
+    total = float(math.sqrt(np.mean(per_axis ** 2)))
+    window = max(1, int(round(MOVING_AVERAGE_S * rate_hz)))
+    omega = np.degrees(moving_average(angular_velocity_from_poses(time_s, actual_pose), window))
+    model_w = None if model_omega is None else np.degrees(model_omega)
+    w_rms = None if model_w is None else np.array([rms(omega[:, j] - model_w[:, j]) for j in range(3)])
+    return RotationResult(robot, model, err, per_axis, total, omega, model_w, w_rms)
+
+
+def tracking_section(commanded: NDArray[np.float64], actual: NDArray[np.float64], source: str) -> TrackingResult:
+    """Servo tracking: position error ``p_cmd − p_act`` (mm) and rotation error ``log(R_cmd·R_actᵀ)`` (°)."""
+    n = len(actual)
+    ok = np.all(np.isfinite(commanded), axis=1) & np.all(np.isfinite(actual), axis=1)
+    pos = np.full((n, 3), np.nan)
+    rot = np.full((n, 3), np.nan)
+    pos[ok] = (commanded[ok, :3] - actual[ok, :3]) * 1e3
+    for i in np.flatnonzero(ok):
+        rot[i] = np.degrees(matrix_to_rotvec(rotvec_to_matrix(commanded[i, 3:]) @ rotvec_to_matrix(actual[i, 3:]).T))
+    pn = np.linalg.norm(pos, axis=1)
+    rn = np.linalg.norm(rot, axis=1)
+    peak = (lambda a: float(np.nanmax(a)) if np.any(np.isfinite(a)) else float("nan"))
+    return TrackingResult(source, rms(pn), peak(pn), rms(rn), peak(rn), pos, rot)
+
+
+# ---------------------------------------------------------------------------------------------------- entry
+
+
+def validate(
+    log: LogLike,
+    payload: InertialParams,
+    params: ControllerParams,
+    initial_pose: ArrayLike | None = None,
+    rate_hz: float | None = None,
+    min_coast_s: float = 1.0,
+    model_factory: ModelFactory | None = None,
+    replayer: Replayer | None = None,
+) -> ValidationResult:
+    """Validate one controller log (see the module docstring for every quantity).
+
+    Args:
+        log: the log's columns (:class:`control.logs.LogData`).
+        payload: the mock-up parameters the controller used (the sidecar's ``config.payload``).
+        params: the controller parameters (the sidecar's ``config.controller``, per-step values at ``params.rate_hz``).
+        initial_pose: the model's pose before its first step (sidecar ``initial_pose``); without it no Simulation A.
+        rate_hz: the log's control rate (Hz); default the median of the timestamps. ``params`` is rescaled to it
+            (:meth:`ControllerParams.at_rate`) when it holds at another rate.
+        min_coast_s: shortest coast kept (s); shorter ones are listed in ``short_coasts``.
+        model_factory, replayer: the controller model and its replay helper (default: :mod:`control.admittance`).
+    """
+    t = np.asarray(log.time, dtype=float)
+    notes: list[str] = []
+    if rate_hz is None:
+        rate_hz = float(1.0 / np.median(np.diff(t))) if len(t) > 1 else params.rate_hz
+    p = params_at_rate(params, rate_hz)
+    if p is not params:
+        notes.append(f"controller parameters given at {params.rate_hz:g} Hz rescaled to the log's {rate_hz:g} Hz")
+
+    actual = _vec(log, "actual_TCP_pose", 6)
+    model_pose = _vec(log, "model_pose", 6)
+    wf = _vec(log, "wrench_filtered", 6)
+    brake = _scalar(log, "brake_factor")
+    unbiased = _vec(log, "wrench_unbiased", 6)
+    counter = _scalar(log, "force_counter")
+    v_robot, w_robot = _robot_twist(log, notes)
+
+    # --- Simulation A
+    replica: ReplicaResult | None = None
+    missing_a = [n for n, a in (("wrench_filtered", wf), ("model_pose", model_pose)) if a is None]
+    if missing_a:
+        notes.append(f"Simulation A (controller replica) skipped: the log has no {', '.join(missing_a)} columns")
+    elif initial_pose is None:
+        notes.append("Simulation A (controller replica) skipped: the sidecar has no initial_pose")
+    else:
+        if brake is None:
+            notes.append("no brake_factor column: Simulation A assumes β = 1")
+        b = np.ones(len(t)) if brake is None else brake
+        try:
+            replica = simulation_a(replayer or _default_replayer(), payload, p, np.asarray(initial_pose, dtype=float),
+                                   wf, b, model_pose)  # type: ignore[arg-type]
+        except ImportError as exc:
+            notes.append(f"Simulation A skipped: the controller model is not available ({exc})")
+
+    # --- coasts
+    coasts: list[CoastResult] = []
+    short: list[CoastSegment] = []
+    if counter is None:
+        notes.append("no coast analysis: the log has no force_counter column (a `control run` log carries it)")
+    elif v_robot is None:
+        notes.append("no coast analysis: the log has neither actual_TCP_speed nor actual_TCP_pose")
+    else:
+        segments, short = coast_segments(t, counter, p.confirmation_steps, min_coast_s)
+        for seg in short:
+            notes.append(f"a coast at t = {seg.start_s:.2f} s lasted {seg.duration_s:.2f} s < {min_coast_s:g} s: "
+                         "left out (a brief contact interruption)")
+        if not segments:
+            notes.append("no coast found: the force confirmation counter never left saturation for "
+                         f"≥ {min_coast_s:g} s (was the mock-up pushed and released?)")
+        factory = None
+        for i, seg in enumerate(segments):
+            if factory is None:
+                try:
+                    factory = model_factory or _default_model_factory()
+                except ImportError as exc:
+                    notes.append(f"Simulation B skipped: the controller model is not available ({exc})")
+                    break
+            coasts.append(_coast(i, seg, t, p, payload, factory, actual, v_robot, w_robot, unbiased, replica,
+                                 model_pose, notes))
+        if coasts and unbiased is None:
+            notes.append("no wrench_unbiased column: residual force and torque not computed")
+
+    # --- rotation
+    rotation: RotationResult | None = None
+    if actual is None or model_pose is None:
+        notes.append("rotation section skipped: it needs actual_TCP_pose and model_pose")
+    else:
+        rotation = rotation_section(t, actual, model_pose, _vec(log, "model_angular_velocity", 3), rate_hz)
+
+    # --- tracking
+    tracking: TrackingResult | None = None
+    target = _vec(log, "target_TCP_pose", 6)
+    commanded, source = (target, "target_TCP_pose") if target is not None else (model_pose, "model_pose")
+    if actual is None or commanded is None:
+        notes.append("servo tracking skipped: it needs actual_TCP_pose and target_TCP_pose (or model_pose)")
+    else:
+        tracking = tracking_section(commanded, actual, source)
+
+    brakes = None if brake is None else brake_episodes(brake)
+    if brake is None:
+        notes.append("no brake_factor column: brake activations unknown")
+    return ValidationResult(rate_hz, p, coasts, short, replica, rotation, tracking, brakes, notes)
+
+
+def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParams, payload: InertialParams,
+           factory: ModelFactory, actual: NDArray[np.float64] | None, v_robot: NDArray[np.float64],
+           w_robot: NDArray[np.float64], unbiased: NDArray[np.float64] | None, replica: ReplicaResult | None,
+           model_pose: NDArray[np.float64] | None, notes: list[str]) -> CoastResult:
+    s, e = seg.start, seg.stop
+    n = e - s
+    v0 = v_robot[s].copy()
+    w0 = w_robot[s].copy() if w_robot is not None and np.all(np.isfinite(w_robot[s])) else np.zeros(3)
+    if not np.all(np.isfinite(v0)):
+        notes.append(f"coast {i + 1}: the robot velocity at entry is not finite; Simulation B starts from rest")
+        v0 = np.zeros(3)
+    pose0 = actual[s] if actual is not None and np.all(np.isfinite(actual[s])) else np.zeros(6)
+    vb, _ = simulate_coast(factory, payload, p, pose0, v0, w0, n)
+    s_b = np.linalg.norm(vb, axis=1)
+    s0 = float(np.linalg.norm(v0))
+    s_17 = eq17_speed(s0, np.arange(n), p, payload.mass)
+    s_robot = np.linalg.norm(v_robot[s:e], axis=1)
+    r0 = rotvec_to_matrix(pose0[3:])
+    residual = unbiased[s:e] if unbiased is not None else None
+    rep = None
+    if replica is not None and model_pose is not None:
+        rep = rms(np.linalg.norm(replica.poses[s:e, :3] - model_pose[s:e, :3], axis=1)) * 1e3
+    return CoastResult(
+        index=i + 1, start_row=s, stop_row=e, start_s=seg.start_s, duration_s=seg.duration_s,
+        axis=AXES[int(np.argmax(np.abs(v0)))],
+        v0_mm_s=s0 * 1e3, v0_world_mm_s=v0 * 1e3, v0_tcp_mm_s=world_to_tcp(r0, v0) * 1e3,
+        speed_rms_mm_s=rms(s_robot - s_b) * 1e3, correlation=pearson(s_robot, s_b),
+        residual_force_n=None if residual is None else float(np.nanmean(np.linalg.norm(residual[:, :3], axis=1))),
+        residual_torque_nm=None if residual is None else float(np.nanmean(np.linalg.norm(residual[:, 3:], axis=1))),
+        replica_rms_mm=rep,
+        analytic_vs_sim_b_max_mm_s=float(np.max(np.abs(s_b - s_17))) * 1e3,
+        t_s=t[s:e] - t[s], robot_velocity=v_robot[s:e].copy(), sim_b_velocity=vb, eq17_speed=s_17,
+        residual_wrench=None if residual is None else residual.copy(),
+    )
+
+
+# ------------------------------------------------------------------------------------------------- metrics
+
+
+def _num(x: float | None, digits: int = 6) -> float | None:
+    if x is None or not math.isfinite(float(x)):
+        return None
+    return round(float(x), digits)
+
+
+def metrics(result: ValidationResult) -> dict[str, Any]:
+    """The documented ``--json`` object: exactly ``coasts``, ``rotation``, ``tracking``, ``brake_activations``.
+
+    Non-finite or unavailable numbers are ``null``; a section the log cannot support is ``null``.
+    """
+    coasts = [{
+        "start_s": _num(c.start_s), "duration_s": _num(c.duration_s), "v0_mm_s": _num(c.v0_mm_s),
+        "speed_rms_mm_s": _num(c.speed_rms_mm_s), "correlation": _num(c.correlation, 8),
+        "residual_force_n": _num(c.residual_force_n), "residual_torque_nm": _num(c.residual_torque_nm),
+        "v0_tcp_mm_s": [_num(x) for x in c.v0_tcp_mm_s], "replica_rms_mm": _num(c.replica_rms_mm, 12),
+        "analytic_vs_sim_b_max_mm_s": _num(c.analytic_vs_sim_b_max_mm_s, 9),
+    } for c in result.coasts]
+    rot = result.rotation
+    trk = result.tracking
+    return {
+        "coasts": coasts,
+        "rotation": None if rot is None else {"rms_deg": [_num(x) for x in rot.rms_deg],
+                                              "total_rms_deg": _num(rot.total_rms_deg)},
+        "tracking": None if trk is None else {"pos_rms_mm": _num(trk.pos_rms_mm), "pos_peak_mm": _num(trk.pos_peak_mm),
+                                              "rot_rms_deg": _num(trk.rot_rms_deg), "rot_peak_deg": _num(trk.rot_peak_deg)},
+        "brake_activations": result.brake_activations,
+    }
+
+
+def summary_stats(values: Sequence[float | None]) -> tuple[float, float] | None:
+    """Mean and sample standard deviation of the finite values (Table 2's last rows), or ``None``."""
+    a = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if a.size == 0:
+        return None
+    return float(a.mean()), float(a.std(ddof=1)) if a.size > 1 else 0.0
