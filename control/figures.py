@@ -30,6 +30,12 @@ EQ17 = dict(color="tab:red", lw=1.2, ls=":", label="analytic (Eq. 17)")
 DPI = 110
 
 
+def _legend(ax: Any, **kw: Any) -> None:
+    """A legend only when something is labelled."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kw)
+
+
 def _save(fig: Any, path: Path) -> Path:
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
@@ -75,7 +81,7 @@ def fig_coast_speed(log: LogLike, result: ValidationResult, path: Path) -> Path 
         ax.set_title(f"Coast {c.index}: speed ‖v‖  (push axis {c.axis}, v0 = {c.v0_mm_s:.1f} mm/s)\n"
                      f"RMS error {c.speed_rms_mm_s:.2f} mm/s, correlation {c.correlation:.4f}", fontsize=10)
         ax.set_ylabel("speed (mm/s)")
-        ax.legend(fontsize=8)
+        _legend(ax, fontsize=8)
         for j in range(3):
             ax = row[j + 1]
             ax.plot(t, c.robot_velocity[:, j] * 1e3, **ROBOT)
@@ -153,7 +159,7 @@ def fig_timeline(log: LogLike, result: ValidationResult, path: Path, frame: str 
             _mark_coasts(ax, result, log.time[0], label=(j == 0))
             ax.grid(alpha=0.3)
     for ax in axes[0]:
-        ax.legend(fontsize=8, loc="best")
+        _legend(ax, fontsize=8, loc="best")
     for ax in axes[2]:
         ax.set_xlabel("time (s)")
     name = "world frame {W}" if frame == "world" else "TCP frame {T} (projected on the robot's instantaneous TCP axes)"
@@ -189,7 +195,7 @@ def fig_residuals(log: LogLike, result: ValidationResult, path: Path) -> Path | 
             ax.set_ylabel(f"{name} ({unit})")
             ax.set_xlabel("time since coast entry (s)")
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=8, ncol=3)
+            _legend(ax, fontsize=8, ncol=3)
     fig.suptitle("Residual sensor wrench during coasts (bias-corrected, world axes, torque about the TCP)")
     fig.tight_layout()
     return _save(fig, path)
@@ -217,7 +223,7 @@ def fig_rotation(log: LogLike, result: ValidationResult, path: Path) -> Path | N
         for a in (ax, ax_e):
             _mark_coasts(a, result, log.time[0], label=(j == 0))
             a.grid(alpha=0.3)
-            a.legend(fontsize=8)
+            _legend(a, fontsize=8)
     for a in axes[2]:
         a.set_xlabel("time (s)")
     fig.suptitle(f"Per-axis rotation: robot vs controller model (total RMS error {rot.total_rms_deg:.3f}°)")
@@ -242,7 +248,7 @@ def fig_angular_velocity(log: LogLike, result: ValidationResult, path: Path) -> 
         ax.set_title(f"Angular velocity about world {AXES[j]}", fontsize=10)
         _mark_coasts(ax, result, log.time[0], label=(j == 0))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        _legend(ax, fontsize=8)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle("Per-axis angular velocity: robot vs controller model")
     fig.tight_layout()
@@ -364,7 +370,7 @@ def fig_tracking(log: LogLike, result: ValidationResult, path: Path) -> Path | N
     for ax in axes:
         _mark_coasts(ax, result, log.time[0], label=(ax is axes[0]))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, ncol=5)
+        _legend(ax, fontsize=8, ncol=5)
     axes[1].set_xlabel("time (s)")
     fig.suptitle(f"Servo tracking error ({trk.source} vs actual_TCP_pose, world axes)")
     fig.tight_layout()

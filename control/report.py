@@ -128,10 +128,15 @@ def tables_markdown(result: ValidationResult) -> str:
             v = c.v0_tcp_mm_s
             out.append(f"| {c.index} | {c.axis} | {v[0]:+.1f} | {v[1]:+.1f} | {v[2]:+.1f} | {c.v0_mm_s:.1f} |")
         out.append("\n## Simulation checks\n")
-        out.append("| coast | replica RMS, Sim. A (mm) | max ‖Sim. B − Eq. 17‖ (mm/s) |")
-        out.append("| --- | --- | --- |")
+        out.append("| coast | replica RMS, Sim. A (mm) | max \\|Sim. B − Eq. 17\\| (mm/s) | "
+                   "max \\|Sim. B − continuous Eq. 17\\| (mm/s) |")
+        out.append("| --- | --- | --- | --- |")
         for c in cs:
-            out.append(f"| {c.index} | {_f(c.replica_rms_mm, '.3g')} | {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} |")
+            out.append(f"| {c.index} | {_f(c.replica_rms_mm, '.3g')} | {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} | "
+                       f"{_f(c.continuous_vs_sim_b_max_mm_s, '.3g')} |")
+        out.append("\nEq. 17 is taken with the discrete damping factor, s_k = s0·λ_t^k·(1 − b_t·dt/m)^k, the exact "
+                   "solution of Eqs. 10–11 with zero force; the printed continuous form exp(−b_t·t/m) differs from it "
+                   "by the Euler step only (last column).")
     else:
         out.append("No coast of at least 1 s was found in this log (see the notes).")
     if result.replica is not None:

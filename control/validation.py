@@ -15,10 +15,12 @@ What is computed (SI inside, mm, mm/s and degrees only in the result fields that
 * **Simulation B** (coast-reset rigid body): at coast entry row ``s`` the same model class is reset to the robot's
   actual pose, velocity ``v0`` and angular velocity ``ω0`` and stepped with zero wrench and ``β = 1``, i.e. Eqs. 10,
   11, 14, 15 with ``F = τ = 0``: ``v_{k+1} = (v_k − b_t·v_k·dt/m)·λ_t``.
-* **Eq. 17** (closed form): ``s(t) = s0 · λ_t^(f_c·t) · exp(−b_t·t/m)`` with ``t = k·dt`` after ``k`` steps.
-  Eq. 17 treats the damping as continuous while Eqs. 10–11 integrate it with an explicit Euler step, so the two
-  differ per step by ``exp(−x)`` against ``1 − x`` with ``x = b_t·dt/m``: a relative gap of about ``k·x²/2`` after
-  ``k`` steps, reported as ``analytic_vs_sim_b_max_mm_s`` (≈ 0.07 mm/s at 120 mm/s with Table 1 values).
+* **Eq. 17** (closed form), taken with the discrete damping factor as in the controller's own tests:
+  ``s_k = s0 · λ_t^k · (1 − b_t·dt/m)^k`` after ``k = f_c·t`` steps, which is the exact solution of Eqs. 10–11 with
+  ``F = 0`` (``v_{k+1} = v_k·(1 − b_t·dt/m)·λ_t``), so Simulation B must coincide with it to rounding
+  (``analytic_vs_sim_b_max_mm_s``). The paper's continuous form ``s0 · λ_t^(f_c·t) · exp(−b_t·t/m)`` differs from
+  both by the Euler step alone, a relative ``k·(b_t·dt/m)²/2`` after ``k`` steps (≈ 0.07 mm/s at most for a
+  120 mm/s coast at 125 Hz); it is reported apart (``continuous_vs_sim_b_max_mm_s``).
 * **Per coast** (Tables 2–3): dominant world axis of ``v0``, ``‖v0‖``, duration, speed RMS error
   ``sqrt(mean((‖v_robot‖ − ‖v_B‖)²))``, Pearson correlation of the two speed profiles, mean ``‖F‖`` and ``‖τ‖`` of
   ``wrench_unbiased`` during the coast, ``v0`` in ``{T}`` (``R(s)ᵀ v0``).
@@ -66,8 +68,13 @@ class LogLike(Protocol):
 class BodyModel(Protocol):
     """The controller's rigid-body model (:class:`control.admittance.FloatingBodyModel`)."""
 
-    velocity: Any
-    angular_velocity: Any
+    @property
+    def velocity(self) -> Any: ...
+
+    @property
+    def angular_velocity(self) -> Any: ...
+
+    def set_velocity(self, velocity: Sequence[float], angular_velocity: Sequence[float]) -> None: ...
 
     def step(self, wrench_filtered: ArrayLike, brake_factor: float) -> Any: ...
 
@@ -100,6 +107,7 @@ class CoastResult:
     residual_torque_nm: float | None
     replica_rms_mm: float | None
     analytic_vs_sim_b_max_mm_s: float
+    continuous_vs_sim_b_max_mm_s: float  # the paper's continuous Eq. 17 against Sim. B (Euler-step gap)
     # series over the coast rows, t = 0 at coast entry
     t_s: NDArray[np.float64] = field(repr=False)
     robot_velocity: NDArray[np.float64] = field(repr=False)  # (n, 3) m/s, world
@@ -280,10 +288,18 @@ def velocity_from_positions(time_s: NDArray[np.float64], positions: NDArray[np.f
 
 
 def eq17_speed(s0: float, steps: ArrayLike, params: ControllerParams, mass: float) -> NDArray[np.float64]:
-    """Eq. 17: ``s(t) = s0 · λ_t^(f_c·t) · exp(−b_t·t/m)`` at ``t = k/f_c`` for step counts ``k`` (m/s)."""
+    """Eq. 17 with the discrete damping factor: ``s_k = s0 · λ_t^k · (1 − b_t·dt/m)^k`` (m/s) after ``k`` steps.
+
+    The exact solution of Eqs. 10–11 with zero force (``v_{k+1} = (v_k − b_t·v_k·dt/m)·λ_t``); ``k = f_c·t``.
+    """
     k = np.asarray(steps, dtype=float)
-    t = k * params.dt
-    return s0 * params.translational_decay ** k * np.exp(-params.translational_damping * t / mass)
+    return s0 * (params.translational_decay * (1.0 - params.translational_damping * params.dt / mass)) ** k
+
+
+def eq17_continuous_speed(s0: float, steps: ArrayLike, params: ControllerParams, mass: float) -> NDArray[np.float64]:
+    """Eq. 17 as printed: ``s(t) = s0 · λ_t^(f_c·t) · exp(−b_t·t/m)`` at ``t = k/f_c`` (m/s)."""
+    k = np.asarray(steps, dtype=float)
+    return s0 * params.translational_decay ** k * np.exp(-params.translational_damping * k * params.dt / mass)
 
 
 def brake_episodes(brake: ArrayLike) -> int:
@@ -339,12 +355,7 @@ def simulate_coast(model_factory: ModelFactory, payload: InertialParams, params:
 
 def _set_twist(model: BodyModel, v: NDArray[np.float64], w: NDArray[np.float64]) -> None:
     """Give the model its coast-entry velocity and angular velocity (world, m/s, rad/s)."""
-    setter = getattr(model, "set_velocity", None)
-    if callable(setter):
-        setter(v, w)
-        return
-    model.velocity = v.copy()
-    model.angular_velocity = w.copy()
+    model.set_velocity(v.tolist(), w.tolist())
 
 
 def simulation_a(replayer: Replayer, payload: InertialParams, params: ControllerParams, pose0: ArrayLike,
@@ -529,6 +540,7 @@ def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParam
         residual_torque_nm=None if residual is None else float(np.nanmean(np.linalg.norm(residual[:, 3:], axis=1))),
         replica_rms_mm=rep,
         analytic_vs_sim_b_max_mm_s=float(np.max(np.abs(s_b - s_17))) * 1e3,
+        continuous_vs_sim_b_max_mm_s=float(np.max(np.abs(s_b - eq17_continuous_speed(s0, np.arange(n), p, payload.mass)))) * 1e3,
         t_s=t[s:e] - t[s], robot_velocity=v_robot[s:e].copy(), sim_b_velocity=vb, eq17_speed=s_17,
         residual_wrench=None if residual is None else residual.copy(),
     )
