@@ -157,6 +157,9 @@ class SimulatedUR10e:
         self._noise_index = 0
         self._drift_t = np.zeros(6)
         self._offset_t = np.zeros(6)
+        self._sensor_const = self._bias_t - self._offset_t  # bias_T − offset_T, refreshed on every zeroing
+        self._spike_block = np.empty(0)
+        self._spike_u = 1.0
         self._spike_sizes = np.array([sensor.spike_force] * 3 + [sensor.spike_torque] * 3)
         # Controller-side payload (setPayload / setTargetPayload): what actual_TCP_force compensates.
         self._cfg_mass = 0.0
@@ -185,6 +188,7 @@ class SimulatedUR10e:
         self._faults: tuple[Fault, ...] = tuple(scenario.faults)
         self._faults_by_type: dict[str, tuple[Fault, ...]] = {
             k: tuple(f for f in self._faults if f.type == k) for k in {f.type for f in self._faults}}
+        self._wrench_faults = any(f.type in ("nan_wrench", "missing_wrench", "spike_burst") for f in self._faults)
         self._has_event_faults = any(f.type in ("protective_stop", "disconnect") for f in self._faults)
         self._faults_fired: set[int] = set()
         self._faults_restored: set[int] = set()
@@ -606,15 +610,18 @@ class SimulatedUR10e:
         return not ((q < self._pos_min).any() or (q > self._pos_max).any())
 
     def _check_limits(self) -> None:
-        if not self._joints_within_limits():
-            i = int(np.argmax(np.maximum(self._pos_min - self._q, self._q - self._pos_max)))
-            self._protective_stop_locked(f"joint {i + 1} position limit: q = {self._q[i]:.4f} rad")
+        """Protective stop on a joint beyond its position range or faster than its speed limit."""
+        # One vector test per tick for the common case (within limits); the message is built only on a violation.
+        q, qd = self._q, self._qd
+        if (np.maximum(q - self._pos_max, self._pos_min - q) > 0.0).any():
+            i = int(np.argmax(np.maximum(self._pos_min - q, q - self._pos_max)))
+            self._protective_stop_locked(f"joint {i + 1} position limit: q = {q[i]:.4f} rad")
             return
-        excess = np.abs(self._qd) - self._speed_max
+        excess = np.abs(qd) - self._speed_max
         if (excess > 0.0).any():
             i = int(np.argmax(excess))
             self._protective_stop_locked(
-                f"joint {i + 1} speed limit: |q̇| = {abs(self._qd[i]):.3f} > {self._speed_max[i]:.3f} rad/s")
+                f"joint {i + 1} speed limit: |q̇| = {abs(qd[i]):.3f} > {self._speed_max[i]:.3f} rad/s")
 
     def _fire_faults(self, t: float) -> None:
         for i, f in enumerate(self._faults):
@@ -646,28 +653,38 @@ class SimulatedUR10e:
         return float(f.magnitude) if f is not None else 0.0
 
     def _next_random(self) -> NDArray[np.float64]:
-        """12 standard normals for this tick (6 noise, 6 drift), drawn in blocks to keep the tick cheap."""
+        """This tick's 12 scaled normals (6 noise ``σ·n``, 6 drift increments ``σ_d·√h·n``) and one uniform for
+        spikes, drawn in blocks of ``_NOISE_BLOCK`` ticks to keep the tick cheap."""
         if self._noise_index >= len(self._noise_block):
-            self._noise_block = self._rng_noise.standard_normal((_NOISE_BLOCK, 12))
+            block = self._rng_noise.standard_normal((_NOISE_BLOCK, 12))
+            block[:, :6] *= self._noise_std
+            block[:, 6:] *= self._drift_step
+            self._noise_block = block
+            self._spike_block = self._rng_spike.random(_NOISE_BLOCK)
             self._noise_index = 0
-        row = self._noise_block[self._noise_index]
-        self._noise_index += 1
-        return row
+        i = self._noise_index
+        self._noise_index = i + 1
+        self._spike_u = float(self._spike_block[i])
+        return self._noise_block[i]
+
+    def _kinematics(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(R, p, [v, ω], [a_o, α])`` of the flange for the current ``(q, q̇, q̈)``, one pinocchio pass."""
+        kin = self.kin
+        acc = kin.tcp_acceleration(self._q, self._qd, self._qdd)
+        placement = kin.data.oMf[kin.tool_frame]
+        twist = pin.getFrameVelocity(kin.model, kin.data, kin.tool_frame, pin.LOCAL_WORLD_ALIGNED).vector
+        return placement.rotation, placement.translation, twist, acc
 
     def _physics(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
                                           NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Kinematics of this tick and the noise-free payload + external wrench (world, about the TCP).
 
-        Returns ``(R, p, twist, accel, physics_wrench, external_wrench)``.
+        Returns ``(R, p, twist, accel, physics_wrench, external_wrench)``; the physics wrench includes the
+        velocity-drag artefact ``−k_drag·v``.
         """
-        acc = self.kin.tcp_acceleration(self._q, self._qd, self._qdd)
-        data = self.kin.data
-        placement = data.oMf[self.kin.tool_frame]
-        rot = placement.rotation
-        pos = placement.translation
-        twist = pin.getFrameVelocity(self.kin.model, data, self.kin.tool_frame, pin.LOCAL_WORLD_ALIGNED).vector
-        ext = self._external_wrench(t, rot)
-        phys = sensor_wrench(self._payload, rot, acc[:3], twist[3:], acc[3:], ext, GRAVITY)
+        rot, pos, twist, acc = self._kinematics()
+        ext = self._external_wrench(t, rot) if self._pushes else np.zeros(6)
+        phys = sensor_wrench(self._payload, rot, acc[:3], twist[3:], acc[3:], ext if self._pushes else None, GRAVITY)
         if self._drag > 0.0:
             phys[:3] -= self._drag * twist[:3]
         return rot, pos, twist, acc, phys, ext
@@ -686,32 +703,37 @@ class SimulatedUR10e:
         return total
 
     def _sense(self, first: bool = False) -> tuple[Any, ...]:
+        """Physics, sensor imperfections and wrench faults of this tick → the published readings."""
         t = self.time
         rot, pos, twist, acc, phys, ext = self._physics(t)
         if first:
-            rnd = np.zeros(12)
+            sensor_t = self._bias_t + self._drift_t - self._offset_t
         else:
             rnd = self._next_random()
-            self._drift_t += self._drift_step * rnd[6:]
-        sensor_t = self._bias_t + self._drift_t - self._offset_t + self._noise_std * rnd[:6]
-        if not first and self._spike_p > 0.0 and self._rng_spike.random() < self._spike_p:
-            sensor_t = sensor_t + self._spike_sizes * self._unit_pair(self._rng_spike)
-        burst = self._fault_active("spike_burst", t)
-        if burst is not None:
-            scale = np.array([1.0] * 3 + [self._spike_sizes[3] / max(self._spike_sizes[0], 1e-9)] * 3)
-            sensor_t = sensor_t + float(burst.magnitude) * scale * self._unit_pair(self._rng_fault)
-        raw = phys.copy()
-        raw[:3] += rot @ sensor_t[:3]
-        raw[3:] += rot @ sensor_t[3:]
-        force = raw - gravity_wrench(self._cfg_mass, self._cfg_cog, rot, GRAVITY)
-        if self._fault_active("nan_wrench", t) is not None:
-            raw = np.full(6, np.nan)
-            force = np.full(6, np.nan)
-        elif self._fault_active("missing_wrench", t) is not None:
-            # The sensor stops delivering: the controller keeps reporting its last sample (stale, not NaN).
-            raw = self._last_raw.copy()
-            force = self._last_force.copy()
-        self._last_raw, self._last_force = raw, force
+            self._drift_t += rnd[6:]
+            sensor_t = self._sensor_const + self._drift_t + rnd[:6]
+            if self._spike_u < self._spike_p:
+                sensor_t += self._spike_sizes * self._unit_pair(self._rng_spike)
+        if self._wrench_faults:
+            burst = self._fault_active("spike_burst", t)
+            if burst is not None:
+                scale = np.array([1.0] * 3 + [self._spike_sizes[3] / max(self._spike_sizes[0], 1e-9)] * 3)
+                sensor_t = sensor_t + float(burst.magnitude) * scale * self._unit_pair(self._rng_fault)
+        # B·s with B = blockdiag(R, R): rotate the force and torque halves in one product.
+        raw = phys + (rot @ sensor_t.reshape(2, 3).T).T.reshape(6)
+        if self._cfg_mass != 0.0:
+            force = raw - gravity_wrench(self._cfg_mass, self._cfg_cog, rot, GRAVITY)
+        else:
+            force = raw.copy()
+        if self._wrench_faults:
+            if self._fault_active("nan_wrench", t) is not None:
+                raw = np.full(6, np.nan)
+                force = np.full(6, np.nan)
+            elif self._fault_active("missing_wrench", t) is not None:
+                # The sensor stops delivering: the controller keeps reporting its last sample (stale, not NaN).
+                raw = self._last_raw.copy()
+                force = self._last_force.copy()
+            self._last_raw, self._last_force = raw, force
         pose = np.concatenate([pos, pin.log3(rot)])
         return t, pose, twist.copy(), acc, raw, force, ext
 
@@ -760,3 +782,4 @@ class SimulatedUR10e:
     def _zero_locked(self) -> None:
         """``offset_T`` such that the noise-free compensated reading is zero now (held in the sensor frame)."""
         self._offset_t = self._noise_free_compensated()
+        self._sensor_const = self._bias_t - self._offset_t

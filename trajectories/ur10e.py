@@ -50,14 +50,20 @@ except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
     _solve1 = None
 
 
-def _solve(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a⁻¹ b`` for a well-conditioned square ``a`` (falls back to ``np.linalg.solve``, which raises on singular)."""
+def _newton_step(jac: NDArray[np.float64], error: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``J⁻¹ e`` (call inside ``np.errstate(all="ignore")``); a non-finite result (a singular ``J``) comes back
+    as is and the caller takes :func:`_damped_step` instead."""
     if _solve1 is not None:
-        with np.errstate(all="ignore"):
-            x = _solve1(a, b)
-        if np.isfinite(x).all():
-            return x
-    return np.linalg.solve(a, b)
+        return _solve1(jac, error)
+    try:
+        return np.linalg.solve(jac, error)
+    except np.linalg.LinAlgError:
+        return np.full(6, np.nan)
+
+
+def _damped_step(jac: NDArray[np.float64], error: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Damped least-squares step ``Jᵀ(JJᵀ + 10⁻⁸·1)⁻¹ e``, for a numerically singular ``J``."""
+    return jac.T @ np.linalg.solve(jac @ jac.T + 1e-8 * np.eye(6), error)
 
 
 class IKError(ValueError):
@@ -173,28 +179,28 @@ class UR10eModel:
         model, data, frame = self.model, self.data, self.tool_frame
         q = np.array(q_seed, dtype=float)
         error = np.empty(6)
-        damped = np.empty((6, 6))
         tol2 = tolerance**2
-        for _ in range(max_iterations):
-            # computeFrameJacobian runs the kinematics pass and updates oMf[frame]: one call gives both.
-            jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
-            placement = data.oMf[frame]
-            error[:3] = p_target - placement.translation
-            error[3:] = pin.log3(r_target @ placement.rotation.T)
-            if float(error @ error) < tol2:
-                return q
-            # Damping only bites near singularities; far from them this is a plain Newton step.
-            np.matmul(jac, jac.T, out=damped)
-            damped.flat[::7] += 1e-8
-            step = jac.T @ _solve(damped, error)
-            norm = math.sqrt(float(step @ step))
-            if norm > 0.5:
-                step *= 0.5 / norm
-            q = q + step
-            # Newton converges quadratically: after a step this small the residual is ~norm² ≪ tolerance, so the
-            # check FK can be skipped (a streamed servo target converges in 2 iterations instead of 3).
-            if norm * norm < 0.01 * tolerance:
-                return q
+        with np.errstate(all="ignore"):  # once per call, not per iteration: a singular J is handled below
+            for _ in range(max_iterations):
+                # computeFrameJacobian runs the kinematics pass and updates oMf[frame]: one call gives both.
+                jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+                placement = data.oMf[frame]
+                error[:3] = p_target - placement.translation
+                error[3:] = pin.log3(r_target @ placement.rotation.T)
+                if float(error @ error) < tol2:
+                    return q
+                step = _newton_step(jac, error)
+                norm2 = float(step @ step)
+                if not math.isfinite(norm2):
+                    step = _damped_step(jac, error)
+                    norm2 = float(step @ step)
+                if norm2 > 0.25:
+                    step *= 0.5 / math.sqrt(norm2)
+                q = q + step
+                # Newton converges quadratically: after a step this small the residual is ~norm² ≪ tolerance, so
+                # the check pass can be skipped (a streamed servo target converges in 2 iterations instead of 3).
+                if norm2 < 0.01 * tolerance:
+                    return q
         raise IKError(
             f"no joint solution near q={np.round(np.asarray(q_seed), 3).tolist()} rad reaches pose "
             f"{np.round(target, 4).tolist()} (residual {math.sqrt(float(error @ error)):.2e} after "

@@ -1,0 +1,69 @@
+"""Simulator step cost and real-time factor.
+
+Runs the default scenario through :class:`control.backends.sim.SimRobot` the way ``ident sweep`` and ``control run``
+do: every control period one ``state()`` read, one ``servoL`` of a moving target (a 0.5 Hz, 100 mm sinusoid along X,
+as in the paper's sweeps), then ``wait_period`` (1 engine tick of 2 ms at 500 Hz, 4 at 125 Hz). Prints µs per 2 ms
+engine tick (including the servoL at 500 Hz), µs per control period, and the real-time factor
+(simulated time / wall time; goal ≥ 20× at 500 Hz). The machine may be shared: the best of ``--repeats`` runs is
+reported next to the median.
+
+    python benchmarks/sim_step.py [--seconds 4] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+
+from control.backends.sim import SimRobot
+from control.config import load_scenario
+
+
+def run_once(rate_hz: float, seconds: float) -> tuple[float, float]:
+    """Wall time (s) of ``seconds`` of simulated servoing at ``rate_hz``, and the simulated time covered (s)."""
+    robot = SimRobot(load_scenario(), rate_hz=rate_hz)
+    robot.set_payload(0.0, [0.0, 0.0, 0.0])
+    start = robot.state().tcp_pose.copy()
+    n = int(round(seconds * rate_hz))
+    dt = 1.0 / rate_hz
+    target = start.copy()
+    sim_t0 = robot.state().timestamp
+    wall0 = time.perf_counter()
+    for k in range(n):
+        t0 = robot.init_period()
+        robot.state()
+        t = k * dt
+        target[0] = start[0] + 0.1 * math.sin(2.0 * math.pi * 0.5 * t) * min(1.0, t / 1.0)
+        if not robot.servo_l(target, 0.0, 0.0, dt, 0.05, 500.0):
+            raise SystemExit(f"servoL refused at t = {t:.3f} s: {robot.sim.stop_reason}")
+        robot.wait_period(t0)
+    wall = time.perf_counter() - wall0
+    return wall, robot.state().timestamp - sim_t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per run (s)")
+    parser.add_argument("--repeats", type=int, default=5, help="runs per rate; best and median are printed")
+    args = parser.parse_args()
+    run_once(500.0, 0.2)  # warm-up: imports, pinocchio data, first noise block
+    print(f"simulator step cost, {args.seconds:g} s simulated per run, {args.repeats} runs (best / median)")
+    for rate in (500.0, 125.0):
+        walls = []
+        for _ in range(args.repeats):
+            wall, sim_s = run_once(rate, args.seconds)
+            walls.append(wall)
+        ticks = sim_s / 0.002
+        periods = sim_s * rate
+        best, med = min(walls), statistics.median(walls)
+        print(f"{rate:5.0f} Hz control: {best / ticks * 1e6:6.1f} / {med / ticks * 1e6:6.1f} µs per 2 ms tick, "
+              f"{best / periods * 1e6:6.1f} / {med / periods * 1e6:6.1f} µs per period (state + servoL + wait), "
+              f"real-time factor {sim_s / best:5.1f}× / {sim_s / med:5.1f}×")
+
+
+if __name__ == "__main__":
+    main()
