@@ -1,0 +1,149 @@
+"""``control demo [--out-dir DIR]``: the whole product in one go on the simulator.
+
+1. ``ident sweep --protocol paper``: the paper's identification sweeps (translations along X, Y, Z, then rotations
+   about X, Y, Z) on the default scenario, whose true mock-up differs from Table 1 (full inertia, CoM off-axis).
+2. ``ident fit``: mass, CoM and inertia from those logs, written to ``DIR/mockup.yaml``.
+3. ``control run`` with the fitted config on a push scenario (``push_x`` by default) whose true mock-up is the
+   same one the sweeps saw, so the emulator runs with what identification found.
+4. ``control validate --report``: the coast-phase validation; the last line printed is the report's path.
+
+Every stage is the ordinary CLI command, run in-process; each prints its own output under a stage banner.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import yaml
+
+from configs import SCENARIO_DIR
+from control.config import DEFAULT_SCENARIO, write_yaml_atomic
+from control.logs import utc_stamp
+
+PROG = "control demo"
+STAGES = 4
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "demo", help="the whole product on the simulator: sweeps, ident fit, control run, control validate",
+        description=__doc__.replace("``", "").strip(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out-dir", type=Path, metavar="DIR",
+                   help="folder for every log, the fitted config and the report (default logs/demo-<UTC time>)")
+    p.add_argument("--push", choices=("x", "y", "z"), default="x",
+                   help="which push scenario to emulate: configs/scenarios/push_{x,y,z}.yaml (default x)")
+    p.add_argument("--duration", type=float, default=20.0, metavar="S",
+                   help="control run time after the bias calibration, s (default 20)")
+    p.set_defaults(func=run)
+
+
+def _missing(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is None
+    except ModuleNotFoundError:
+        return True
+
+
+def _banner(i: int, title: str) -> float:
+    print(f"\n=== [{i}/{STAGES}] {title}", flush=True)
+    return time.perf_counter()
+
+
+def _done(t0: float) -> None:
+    print(f"    done in {time.perf_counter() - t0:.1f} s", flush=True)
+
+
+def _stage_failed(i: int, title: str, code: int) -> int:
+    print(f"{PROG}: stage {i}/{STAGES} ({title}) failed with exit code {code}; see the messages above", file=sys.stderr)
+    return code or 1
+
+
+def push_scenario(push_path: Path, truth_path: Path, out_path: Path) -> Path:
+    """A copy of the push scenario whose true payload is the sweep scenario's, so identification and emulation
+    face the same mock-up. Plain YAML merge; :func:`control.config.load_scenario` validates it when the run loads it."""
+    push = yaml.safe_load(push_path.read_text(encoding="utf-8"))
+    truth = yaml.safe_load(truth_path.read_text(encoding="utf-8"))
+    push["payload"] = truth["payload"]
+    push["name"] = f"{push.get('name', push_path.stem)}-demo"
+    push["description"] = (f"{push_path.name} with the true mock-up of {truth_path.name} "
+                           "(written by control demo so the run emulates the identified body)")
+    write_yaml_atomic(out_path, push, backup=False)
+    return out_path
+
+
+def run(args: argparse.Namespace) -> int:
+    from control.cli import main as control_main
+    from ident.cli import main as ident_main
+
+    out = args.out_dir or Path("logs") / f"demo-{utc_stamp()}"
+    out.mkdir(parents=True, exist_ok=True)
+    sweeps_dir = out / "sweeps"
+    config = out / "mockup.yaml"
+    run_log = out / "run.csv"
+    report = out / "report"
+    push_file = SCENARIO_DIR / f"push_{args.push}.yaml"
+    print(f"{PROG}: everything goes to {out}")
+
+    def sweep() -> int:
+        if sweeps_dir.exists() and any(sweeps_dir.glob("*.csv")):
+            print(f"    {sweeps_dir} already holds sweep logs: using them")
+            return 0
+        return ident_main(["sweep", "--protocol", "paper", "--out-dir", str(sweeps_dir), "--quiet"])
+
+    def fit() -> int:
+        logs = sorted(str(p) for p in sweeps_dir.glob("*.csv"))
+        if not logs:
+            print(f"{PROG}: no sweep logs in {sweeps_dir}", file=sys.stderr)
+            return 2
+        return ident_main(["fit", *logs, "--out", str(config)])
+
+    def emulate() -> int:
+        if not push_file.is_file():
+            print(f"{PROG}: missing scenario {push_file}", file=sys.stderr)
+            return 2
+        scenario = push_scenario(push_file, DEFAULT_SCENARIO, out / f"push_{args.push}-demo.yaml")
+        if run_log.exists():
+            run_log.unlink()
+        return control_main(["run", "--config", str(config), "--scenario", str(scenario), "--log", str(run_log),
+                             "--duration", f"{args.duration:g}", "--quiet"])
+
+    def validate() -> int:
+        return control_main(["validate", str(run_log), "--report", str(report)])
+
+    stages: list[tuple[str, str, Callable[[], int]]] = [
+        ("ident.cmd_sweep", "identification sweeps, the paper's protocol (ident sweep --protocol paper)", sweep),
+        ("ident.cmd_fit", f"inertial fit (ident fit → {config})", fit),
+        ("control.cmd_run", f"admittance control on push_{args.push} with the fitted config (control run)", emulate),
+        ("control.cmd_validate", "coast-phase validation (control validate --report)", validate),
+    ]
+    missing = [(i + 1, title, mod) for i, (mod, title, _) in enumerate(stages) if _missing(mod)]
+    if missing:
+        for i, title, mod in missing:
+            print(f"{PROG}: stage {i}/{STAGES} ({title}) is not available yet: module {mod} is missing",
+                  file=sys.stderr)
+        return 2
+    for i, (_, title, func) in enumerate(stages, start=1):
+        t0 = _banner(i, title)
+        code = func()
+        if code:
+            return _stage_failed(i, title, code)
+        _done(t0)
+    print(f"\n{PROG}: finished; the validation report is")
+    print(report / "report.md")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m control.cmd_demo`` entry (same as ``control demo``)."""
+    from control.cli import main as control_main
+
+    return control_main(["demo", *(argv or sys.argv[1:])])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
