@@ -1,0 +1,242 @@
+"""``ident sweep``: the paper's sinusoidal identification sweeps (Eqs. 1 and 4), checked, executed and logged.
+
+Everything is checked before anything moves (:func:`trajectories.preflight.preflight`); bad input or a path that
+breaks a limit is one line on stderr, exit 2, and no file is written. The run itself is :mod:`ident.sweep`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+from control.cli_common import EXIT_BAD_INPUT
+from control.config import DEFAULT_ROBOT, load_robot_limits, load_scenario
+from control.errors import PreflightError
+from control.logs import meta_path, utc_stamp
+from control.robot import open_robot
+from ident.sweep import SETTLE_S, SweepOutcome, execute_sweep
+from trajectories.preflight import PreflightReport, preflight
+from trajectories.sweeps import (
+    DEFAULT_FREQUENCY_HZ,
+    DEFAULT_ROTATION_AMPLITUDE_RAD,
+    DEFAULT_ROTATION_DURATION_S,
+    DEFAULT_TRANSLATION_AMPLITUDE_M,
+    DEFAULT_TRANSLATION_CYCLES,
+    RotationSweep,
+    SinusoidalSweep,
+    TranslationSweep,
+)
+from trajectories.ur10e import UR10eModel
+
+PROG = "ident sweep"
+
+EPILOG = """\
+units: --amplitude is in millimetres for translations and in degrees with --rotation; --frequency in Hz;
+--duration in s; --cycles counts every period of the sine, including the smooth ramp-up (first) and
+ramp-down (last) period, so 4 cycles at 0.5 Hz last 8 s. Inside the code and in the logs everything is SI.
+
+paper defaults (Section 2.2): translations 100 mm along X and Y, 40 mm along Z, 0.5 Hz, 4 cycles;
+rotations about world axes through the TCP, 12 deg, 0.5 Hz, 12 s.
+
+sequence: preflight of the whole path at the control rate (nothing moves if it fails) -> connect (simulator
+unless --robot HOST) -> payload 0 -> moveJ to home_q (robot limits file) -> settle -> zero the F/T sensor ->
+servoL at --rate (lookahead 0.05 s, gain 500) -> servoStop. One log row per control cycle, written as it goes.
+Default log: logs/sweep-<translation|rotation>-<axis>-<UTC>.csv with a .meta.yaml sidecar.
+
+exit status: 0 done; 2 bad input or refused by preflight (nothing moved, nothing written); 3 fault during the
+sweep (log kept, reason in the sidecar); 130 interrupted by Ctrl-C or SIGTERM (log kept).
+
+examples:
+  ident sweep --axis x                                 # 100 mm, 0.5 Hz, 4 cycles on the simulator
+  ident sweep --axis z --rotation --amplitude 8        # 8 deg about world Z for 12 s
+  ident sweep --protocol paper --out-dir logs/ident1   # all six sweeps of the paper into one folder
+"""
+
+
+def _positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"{kind} must be a positive number, got {text!r}")
+        return value
+    parse.__name__ = kind
+    return parse
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``ident sweep``."""
+    p = subparsers.add_parser(
+        "sweep", help="sinusoidal identification sweep (Eqs. 1 and 4), checked against limits, logged",
+        description=__doc__.replace("``", "").split("\n\n")[0], epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    what = p.add_argument_group("what to sweep")
+    what.add_argument("--axis", choices=("x", "y", "z", "all"),
+                      help="world axis to translate along (or rotate about, with --rotation); 'all' runs x, y, z")
+    what.add_argument("--rotation", action="store_true",
+                      help="rotate about the world axis through the TCP (Eq. 4) instead of translating (Eq. 1)")
+    what.add_argument("--protocol", choices=("paper",),
+                      help="run the paper's whole protocol: translations x, y, z then rotations x, y, z")
+    what.add_argument("--amplitude", type=_positive("amplitude"), metavar="A",
+                      help="amplitude: mm for translations (default 100 along x/y, 40 along z), "
+                           "deg with --rotation (default 12)")
+    what.add_argument("--frequency", type=_positive("frequency"), metavar="F",
+                      help=f"sine frequency in Hz (default {DEFAULT_FREQUENCY_HZ:g})")
+    length = what.add_mutually_exclusive_group()
+    length.add_argument("--cycles", type=_positive("cycles"), metavar="N",
+                        help="periods including the ramp-up and ramp-down ones "
+                             f"(default {DEFAULT_TRANSLATION_CYCLES:g} for translations)")
+    length.add_argument("--duration", type=_positive("duration"), metavar="S",
+                        help=f"length in s (default {DEFAULT_ROTATION_DURATION_S:g} for rotations)")
+    how = p.add_argument_group("how to run it")
+    how.add_argument("--rate", type=int, choices=(125, 500), default=500,
+                     help="servoL control and logging rate in Hz (default 500, the e-series' native rate; "
+                          "125 is the paper's admittance-loop rate)")
+    how.add_argument("--robot", metavar="HOST", help="a real UR controller's address; without it, the simulator")
+    how.add_argument("--scenario", type=Path, metavar="FILE",
+                     help="simulator scenario YAML (default configs/scenarios/default.yaml)")
+    how.add_argument("--limits", type=Path, metavar="FILE", default=DEFAULT_ROBOT,
+                     help="robot limits YAML: start joints home_q, workspace, speeds (default configs/robot.yaml)")
+    how.add_argument("--settle", type=float, default=SETTLE_S, metavar="S",
+                     help=f"rest at the start pose before zeroing the sensor, s (default {SETTLE_S:g})")
+    how.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
+    how.add_argument("--quiet", action="store_true", help="no progress bar")
+    out = p.add_argument_group("output")
+    out.add_argument("--out", type=Path, metavar="FILE.csv", help="log file for a single sweep")
+    out.add_argument("--out-dir", type=Path, metavar="DIR",
+                     help="folder for the logs (default logs/, or logs/sweep-protocol-<UTC>/ with --protocol)")
+    p.set_defaults(func=run)
+    return p
+
+
+class _BadInput(Exception):
+    pass
+
+
+def _plan(args: argparse.Namespace, start_pose: Any) -> list[SinusoidalSweep]:
+    """The sweeps the flags ask for, in SI (amplitudes converted from mm or deg)."""
+    length = {"cycles": args.cycles, "duration": args.duration}
+    freq = args.frequency or DEFAULT_FREQUENCY_HZ
+    if args.protocol:
+        if args.amplitude is not None:
+            raise _BadInput("--amplitude cannot be combined with --protocol (its sweeps mix mm and degrees)")
+        if args.axis or args.rotation:
+            raise _BadInput("--protocol runs every axis of both kinds; drop --axis/--rotation")
+        specs = [(False, a) for a in "xyz"] + [(True, a) for a in "xyz"]
+    else:
+        if not args.axis:
+            raise _BadInput("choose --axis x, y, z or all (or --protocol paper)")
+        axes = "xyz" if args.axis == "all" else args.axis
+        specs = [(bool(args.rotation), a) for a in axes]
+    sweeps: list[SinusoidalSweep] = []
+    for rotation, axis in specs:
+        try:
+            if rotation:
+                amp = math.radians(args.amplitude) if args.amplitude is not None else DEFAULT_ROTATION_AMPLITUDE_RAD
+                sweeps.append(RotationSweep(start_pose, axis, amplitude=amp, frequency=freq, **length))
+            else:
+                amp = args.amplitude / 1e3 if args.amplitude is not None else DEFAULT_TRANSLATION_AMPLITUDE_M[axis]
+                sweeps.append(TranslationSweep(start_pose, axis, amplitude=amp, frequency=freq, **length))
+        except ValueError as exc:
+            raise _BadInput(str(exc)) from None
+    return sweeps
+
+
+def _outputs(args: argparse.Namespace, sweeps: list[SinusoidalSweep]) -> list[Path]:
+    stamp = utc_stamp()
+    if args.out is not None:
+        if len(sweeps) > 1:
+            raise _BadInput("--out names one log; use --out-dir for several sweeps")
+        if args.out_dir is not None:
+            raise _BadInput("give --out or --out-dir, not both")
+        if args.out.suffix != ".csv":
+            raise _BadInput(f"--out must name a .csv file, got {args.out}")
+        paths = [args.out]
+    else:
+        folder = args.out_dir or (Path("logs") / f"sweep-protocol-{stamp}" if args.protocol else Path("logs"))
+        paths = [folder / f"sweep-{s.kind}-{s.axis_name}-{stamp}.csv" for s in sweeps]
+    for path in paths:
+        if path.exists() or meta_path(path).exists():
+            raise _BadInput(f"{path} already exists; choose another --out/--out-dir or remove it")
+    return paths
+
+
+def _command_line(args: argparse.Namespace, sweep: SinusoidalSweep) -> str:
+    """An equivalent command for this one sweep, every parameter explicit (reproducible from the sidecar)."""
+    amp = math.degrees(sweep.amplitude) if sweep.kind == "rotation" else sweep.amplitude * 1e3
+    parts = ["ident", "sweep", "--axis", sweep.axis_name] + (["--rotation"] if sweep.kind == "rotation" else [])
+    parts += ["--amplitude", f"{amp:.10g}", "--frequency", f"{sweep.frequency:.10g}",
+              "--duration", f"{sweep.duration:.10g}", "--rate", str(args.rate), "--limits", str(args.limits),
+              "--settle", f"{args.settle:g}"]
+    parts += ["--robot", args.robot] if args.robot else (["--scenario", str(args.scenario)] if args.scenario else [])
+    return shlex.join(parts)
+
+
+def _meta(args: argparse.Namespace, sweep: SinusoidalSweep) -> dict[str, Any]:
+    params = sweep.describe()
+    if sweep.kind == "rotation":
+        params["amplitude_deg"] = math.degrees(sweep.amplitude)
+    else:
+        params["amplitude_mm"] = sweep.amplitude * 1e3
+    return {
+        "produced_by": "ident sweep",
+        "command": _command_line(args, sweep),
+        "argv": list(sys.argv),
+        **{k: params[k] for k in ("kind", "axis", "amplitude", "frequency_hz", "cycles", "duration_s")},
+        "sweep": params,
+        "limits_file": str(args.limits),
+        "scenario_file": str(args.scenario) if args.scenario else None,
+    }
+
+
+def _error(message: str) -> int:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan, preflight every sweep, then run them on one robot connection; stop at the first that fails."""
+    if args.robot and args.scenario:
+        return _error("--scenario configures the simulator; it cannot be used with --robot")
+    if not (math.isfinite(args.settle) and 0.0 <= args.settle <= 60.0):
+        return _error(f"--settle must be between 0 and 60 s, got {args.settle:g}")
+    limits = load_robot_limits(args.limits)
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    model = UR10eModel()
+    start_pose = model.fk_pose(limits.home_q)
+    try:
+        sweeps = _plan(args, start_pose)
+        paths = _outputs(args, sweeps)
+    except _BadInput as exc:
+        return _error(str(exc))
+    reports: list[PreflightReport] = []
+    for sweep in sweeps:
+        try:
+            reports.append(preflight(sweep, limits, float(args.rate), model=model))
+        except PreflightError as exc:
+            raise PreflightError(f"{sweep.kind} sweep along/about {sweep.axis_name}: {exc}") from None
+
+    outcomes: list[SweepOutcome] = []
+    robot = open_robot(args.robot, scenario, rate_hz=float(args.rate), realtime=args.realtime)
+    try:
+        for i, (sweep, report, path) in enumerate(zip(sweeps, reports, paths)):
+            label = f"{sweep.kind} {sweep.axis_name} ({i + 1}/{len(sweeps)})" if len(sweeps) > 1 else \
+                f"{sweep.kind} {sweep.axis_name}"
+            outcome = execute_sweep(robot, sweep, report, limits, path, _meta(args, sweep), settle_s=args.settle,
+                                    progress=not args.quiet, label=label)
+            outcomes.append(outcome)
+            if not outcome.ok:
+                print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
+                      f"{outcome.log_path} (reason in {meta_path(outcome.log_path)})", file=sys.stderr)
+                return outcome.exit_code
+            print(f"{outcome.log_path}  ({outcome.samples} samples, {sweep.kind} {sweep.axis_name}, "
+                  f"{sweep.duration:g} s at {args.rate} Hz; sidecar {meta_path(outcome.log_path).name})")
+    finally:
+        robot.disconnect()
+    return 0

@@ -1,0 +1,313 @@
+"""Execute a checked identification sweep on a robot backend and log it (Section 2.2).
+
+Thin over :class:`control.robot.Robot`; the order of operations is the paper's:
+
+1. set the controller payload to zero (mass 0 kg, CoM 0), so ``actual_TCP_force`` keeps the mock-up's whole
+   gravity and inertial reaction;
+2. ``moveJ`` to the start joints, then hold still ``settle_s`` (≈ 1 s) so the arm and the sensor settle;
+3. ``zeroFtSensor`` at rest;
+4. stream the preflighted path with ``servoL`` at the control rate (lookahead and gain from Table 1), one log row
+   per control cycle, then hold the final pose for ``tail_s`` while the servo lag dies out;
+5. ``servoStop`` and close the log, recording in the sidecar why the recording ended.
+
+A fault (lost connection, protective or emergency stop, ``servoL`` refused, non-finite joint or pose state),
+Ctrl-C or SIGTERM stops the servo, keeps every row logged so far, records the reason, and returns a
+:class:`SweepOutcome` whose :attr:`~SweepOutcome.exit_code` is non-zero. A non-finite *wrench* sample is logged as
+it is and counted (the fit drops such rows); it is not a reason to stop the arm.
+
+Log rows: ``timestamp`` and the ur_rtde vectors (:data:`control.logs.UR_VECTOR_COLUMNS`) as read at the start of the
+cycle, then this cycle's command: ``sweep_time`` (s), ``commanded_pose_0..5`` (m, rad), ``commanded_twist_0..5``
+(m/s, rad/s, world), ``commanded_accel_0..5`` (m/s², rad/s², world, analytic), and ``true_external_wrench_0..5`` when
+the backend has ground truth (simulator).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any, Iterator
+
+import numpy as np
+from tqdm import tqdm
+
+from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
+from control.config import ControllerParams, RobotLimits
+from control.errors import PreflightError
+from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
+from control.robot import Robot, RobotError, RobotState
+from trajectories.preflight import PreflightReport, check_pose
+from trajectories.sweeps import Trajectory
+
+_TABLE1 = ControllerParams()
+SERVO_LOOKAHEAD_S = _TABLE1.servo_lookahead
+"""servoL lookahead time (s), Table 1."""
+SERVO_GAIN = _TABLE1.servo_gain
+"""servoL gain, Table 1."""
+SETTLE_S = 1.0
+"""Rest before zeroing the sensor (s)."""
+TAIL_S = 0.25
+"""Final pose held (and logged) after the path, while the servo lag dies out (s)."""
+CONTROLLER_PAYLOAD: dict[str, Any] = {"mass": 0.0, "cog": [0.0, 0.0, 0.0]}
+"""Payload configured on the controller during identification (kg, m in {T}): none, as in the paper."""
+
+COMMAND_COLUMNS: dict[str, int] = {"sweep_time": 1, "commanded_pose": 6, "commanded_twist": 6, "commanded_accel": 6}
+"""The sweep's own columns: the command streamed in that cycle."""
+
+_KINEMATIC_FIELDS = ("tcp_pose", "tcp_speed", "target_tcp_pose", "q", "qd")
+_WRENCH_FIELDS = ("tcp_force", "ft_raw_wrench")
+
+
+class SweepStopped(Exception):
+    """The sweep stopped on a fault; the message is the reason."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM; ``str()`` says which."""
+
+
+@dataclass
+class SweepOutcome:
+    """How a sweep ended.
+
+    Attributes:
+        log_path: the CSV (its sidecar is ``NAME.meta.yaml``).
+        samples: rows logged.
+        status: ``"completed"``, ``"fault"`` or ``"interrupted"``.
+        reason: why it ended, for the user and the sidecar.
+    """
+
+    log_path: Path
+    samples: int
+    status: str
+    reason: str
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "completed"
+
+    @property
+    def exit_code(self) -> int:
+        """0, :data:`~control.cli_common.EXIT_FAULT` or :data:`~control.cli_common.EXIT_INTERRUPTED`."""
+        return {"completed": 0, "interrupted": EXIT_INTERRUPTED}.get(self.status, EXIT_FAULT)
+
+
+def log_fields(ground_truth: bool) -> list[tuple[str, int]]:
+    """Ordered ``(name, size)`` log fields: timestamp, ur_rtde vectors, the command, and ground truth if any."""
+    fields = [("timestamp", 1)] + list(UR_VECTOR_COLUMNS.items()) + list(COMMAND_COLUMNS.items())
+    if ground_truth:
+        fields += list(GROUND_TRUTH_COLUMNS.items())
+    return fields
+
+
+# The RobotState attribute behind each ur_rtde column, in UR_VECTOR_COLUMNS order.
+_STATE_OF_COLUMN = {
+    "actual_TCP_pose": "tcp_pose",
+    "actual_TCP_speed": "tcp_speed",
+    "actual_TCP_force": "tcp_force",
+    "ft_raw_wrench": "ft_raw_wrench",
+    "target_TCP_pose": "target_tcp_pose",
+    "actual_q": "q",
+    "actual_qd": "qd",
+}
+
+
+def _state_fault(robot: Robot, state: RobotState) -> str | None:
+    """Why the robot cannot go on, or ``None``."""
+    if not state.connected or not robot.is_connected():
+        return "connection to the robot lost"
+    if state.emergency_stopped:
+        return "emergency stop"
+    if state.protective_stopped:
+        return "protective stop"
+    # One sum per field: NaN or ±inf anywhere makes it non-finite (cheaper than an elementwise test per cycle).
+    for name in _KINEMATIC_FIELDS:
+        value = getattr(state, name)
+        if len(value) != 6 or not math.isfinite(float(np.sum(value))):
+            return f"non-finite robot state ({name} = {np.asarray(value).tolist()})"
+    return None
+
+
+def _check_ready(robot: Robot, when: str) -> RobotState:
+    state = robot.state()
+    fault = _state_fault(robot, state)
+    if fault:
+        raise SweepStopped(f"{fault} {when}")
+    return state
+
+
+class _SignalGuard:
+    """Turn SIGTERM into :class:`SweepInterrupted` while a sweep runs (main thread only; restored after)."""
+
+    def __init__(self) -> None:
+        self._previous: Any = None
+        self._installed = False
+
+    def __enter__(self) -> "_SignalGuard":
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handler)
+            self._installed = True
+        return self
+
+    @staticmethod
+    def _handler(signum: int, frame: FrameType | None) -> None:
+        raise SweepInterrupted("terminated by SIGTERM")
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._installed:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
+def _hold(robot: Robot, seconds: float, rate_hz: float, when: str) -> None:
+    """Let ``seconds`` pass in control periods, watching for faults (nothing commanded)."""
+    for _ in range(int(round(seconds * rate_hz))):
+        t0 = robot.init_period()
+        _check_ready(robot, when)
+        robot.wait_period(t0)
+
+
+def _cycles(n: int, progress: bool, label: str) -> Iterator[int]:
+    bar = tqdm(total=n, desc=label, unit="cycle", file=sys.stderr, disable=not progress, leave=True,
+               dynamic_ncols=True, mininterval=0.2)
+    try:
+        for k in range(n):
+            yield k
+            bar.update(1)
+    finally:
+        bar.close()
+
+
+def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport, limits: RobotLimits,
+                  log_path: str | Path, meta: dict[str, Any], *, settle_s: float = SETTLE_S,
+                  tail_s: float = TAIL_S, progress: bool = True, label: str = "sweep") -> SweepOutcome:
+    """Run one preflighted sweep on ``robot`` and log it (see the module docstring for the sequence).
+
+    Args:
+        robot: an open backend, pacing at ``report.rate_hz``.
+        trajectory: the sweep; streamed at the times of ``report`` (the checked control grid).
+        report: the passed preflight of ``trajectory`` at the control rate.
+        limits: robot limits (start joints ``home_q``; each command is also checked with :func:`check_pose`).
+        log_path: CSV to write (its directory is created).
+        meta: sidecar content from the caller (command, sweep parameters, …); backend, ground truth, payload and
+            preflight figures are added here.
+        settle_s: rest before zeroing the sensor (s).  tail_s: final pose held after the path (s).
+        progress: show a progress bar on stderr.  label: its text.
+
+    Returns:
+        How it ended; the log and its sidecar exist in every case.
+    """
+    rate = report.rate_hz
+    dt = 1.0 / rate
+    commands = trajectory.sample(report.time)
+    n_tail = int(round(tail_s * rate))
+    truth = robot.ground_truth()
+    has_truth = robot.state().true_external_wrench is not None
+    full_meta = dict(meta)
+    full_meta.update(
+        rate_hz=rate,
+        servo={"lookahead_s": SERVO_LOOKAHEAD_S, "gain": SERVO_GAIN, "time_s": dt},
+        controller_payload=dict(CONTROLLER_PAYLOAD),
+        start_q=[float(x) for x in limits.home_q],
+        settle_s=settle_s,
+        tail_s=tail_s,
+        backend=robot.describe(),
+        preflight=report.summary(),
+        log_rows="one per control cycle: state read at the cycle start, then the command sent in that cycle",
+    )
+    if truth is not None:
+        full_meta["ground_truth"] = truth
+    writer = LogWriter(log_path, log_fields(has_truth), full_meta)
+    counters = {"nan_wrench_samples": 0, "stale_samples": 0}
+    last_time = -math.inf
+    zeros6 = np.zeros(6)
+
+    def log_row(state: RobotState, t_sweep: float, k: int | None) -> None:
+        nonlocal last_time
+        if not state.timestamp > last_time:
+            # A repeated controller timestamp is a stale read; the log keeps strictly increasing time.
+            counters["stale_samples"] += 1
+            return
+        last_time = state.timestamp
+        for name in _WRENCH_FIELDS:
+            if not math.isfinite(float(np.sum(getattr(state, name)))):
+                counters["nan_wrench_samples"] += 1
+                break
+        ur = [getattr(state, _STATE_OF_COLUMN[c]) for c in UR_VECTOR_COLUMNS]
+        if k is None:
+            command = [t_sweep, commands.pose[-1], zeros6, zeros6]
+        else:
+            command = [t_sweep, commands.pose[k], commands.twist[k], commands.accel[k]]
+        extra = [state.true_external_wrench] if has_truth else []
+        if has_truth and state.true_external_wrench is None:
+            extra = [np.full(6, np.nan)]
+        writer.write(state.timestamp, *ur, *command, *extra)
+
+    status, reason = "completed", "completed"
+    try:
+        with _SignalGuard():
+            try:
+                _check_ready(robot, "before moving")
+                if not robot.set_payload(CONTROLLER_PAYLOAD["mass"], CONTROLLER_PAYLOAD["cog"]):
+                    raise SweepStopped("the controller refused set_payload(0 kg)")
+                if not robot.move_j(limits.home_q):
+                    raise SweepStopped("move_j to the start joints (robot limits home_q) failed")
+                _hold(robot, settle_s, rate, "while settling at the start pose")
+                if not robot.zero_ft_sensor():
+                    raise SweepStopped("the controller refused zero_ft_sensor")
+                zeroed_truth = robot.ground_truth()
+                if zeroed_truth is not None:
+                    # The sensor's true bias during the sweep is the one right after zeroing; written at close.
+                    writer.meta["ground_truth_at_zero"] = zeroed_truth
+                total = len(commands) + n_tail
+                for i in _cycles(total, progress, label):
+                    t0 = robot.init_period()
+                    state = robot.state()
+                    fault = _state_fault(robot, state)
+                    k = i if i < len(commands) else None
+                    t_sweep = float(commands.time[k]) if k is not None else \
+                        float(commands.time[-1]) + (i - len(commands) + 1) * dt
+                    if fault and fault.startswith("connection"):
+                        # After a lost connection the readings are stale: do not log them as new samples.
+                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+                    pose = commands.pose[k] if k is not None else commands.pose[-1]
+                    try:
+                        check_pose(pose, limits)
+                    except PreflightError as exc:
+                        raise SweepStopped(f"command refused at sweep time {t_sweep:.3f} s: {exc}") from None
+                    log_row(state, t_sweep, k)
+                    if fault:
+                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+                    if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
+                        raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
+                                           f"(pose {np.round(pose, 4).tolist()})")
+                    robot.wait_period(t0)
+            except RobotError as exc:
+                raise SweepStopped(f"robot error: {exc}") from None
+    except SweepStopped as exc:
+        status, reason = "fault", str(exc)
+    except KeyboardInterrupt as exc:
+        status = "interrupted"
+        reason = str(exc) if isinstance(exc, SweepInterrupted) else "interrupted by Ctrl-C (SIGINT)"
+    except BaseException as exc:
+        _safe_stop(robot)
+        writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error", **counters)
+        raise
+    stop_ok = _safe_stop(robot)
+    end_truth = robot.ground_truth()
+    extra: dict[str, Any] = dict(counters, outcome=status, servo_stop_ok=stop_ok)
+    if end_truth is not None:
+        extra["ground_truth_end"] = end_truth
+    writer.close(reason=reason, ok=status == "completed", **extra)
+    return SweepOutcome(Path(log_path), writer.rows, status, reason)
+
+
+def _safe_stop(robot: Robot) -> bool:
+    """``servo_stop`` that never raises (the log must still be closed after it); it also ends a moveJ in progress."""
+    try:
+        return bool(robot.servo_stop())
+    except Exception:  # noqa: BLE001 - a dead connection must not hide the reason the sweep stopped
+        return False
