@@ -11,6 +11,7 @@ import csv
 import datetime as _dt
 import io
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
@@ -213,6 +214,84 @@ def _parse_header(path: Path, line: str) -> list[str]:
     return header
 
 
+def read_header(path: str | Path) -> list[str]:
+    """Column names of a log (its first line), without reading the samples."""
+    p = Path(path)
+    if not p.is_file():
+        raise LogError(p, "file not found", "check the path")
+    with p.open("rb") as handle:
+        first = handle.readline()
+    if not first.strip():
+        raise LogError(p, "is empty")
+    return _parse_header(p, first.decode("utf-8", errors="replace").rstrip("\r\n"))
+
+
+_BLOCK_BYTES = 1 << 25  # 32 MiB of text per parse: bounded memory for hour-long logs
+
+
+def _parse_block_slow(path: Path, body: bytes, ncol: int, wanted: list[int], first_row: int) -> NDArray[np.float64]:
+    """Line-by-line parse of a block the fast path refused: says which row is bad."""
+    rows = []
+    for k, raw in enumerate(body.decode("utf-8", errors="replace").splitlines()):
+        if not raw.strip():
+            continue
+        parts = raw.split(",")
+        row_no = first_row + k + 2  # 1-based, after the header
+        if len(parts) != ncol:
+            raise LogError(path, f"has a row that is not numbers: row {row_no} has {len(parts)} fields, "
+                           f"the header {ncol}")
+        try:
+            rows.append([float(parts[i]) for i in wanted])
+        except ValueError:
+            raise LogError(path, f"has a row that is not numbers: row {row_no}: {raw[:80]!r}") from None
+    return np.array(rows, dtype=float).reshape(len(rows), len(wanted))
+
+
+def _parse_block(path: Path, body: bytes, ncol: int, wanted: list[int], first_row: int) -> NDArray[np.float64]:
+    """Parse whole lines of numbers (``body`` ends with a newline) and keep the ``wanted`` columns.
+
+    Fast path: one ``np.fromstring`` over the block with newlines turned into separators (C speed); anything
+    irregular (blank lines, a field that is not a number, a wrong field count) goes to the line-by-line parser.
+    """
+    if b"\r" in body:
+        body = body.replace(b"\r", b"")
+    nlines = body.count(b"\n")
+    if nlines == 0:
+        return np.zeros((0, len(wanted)))
+    if not body.startswith(b"\n") and b"\n\n" not in body:
+        flat = body[:-1].replace(b"\n", b",")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                values = np.fromstring(flat, dtype=float, sep=",")  # type: ignore[call-overload]
+        except (ValueError, DeprecationWarning):
+            values = None
+        if values is not None and values.size == nlines * ncol:
+            table = values.reshape(nlines, ncol)
+            if len(wanted) == ncol:
+                return table
+            return np.ascontiguousarray(table[:, wanted])
+    return _parse_block_slow(path, body, ncol, wanted, first_row)
+
+
+def _body_end(handle: Any, size: int, start: int, ncol: int) -> tuple[int, bool]:
+    """Byte offset where the usable samples end, and whether a torn last line (crash mid-write) is dropped."""
+    tail_len = min(size - start, 1 << 20)
+    handle.seek(size - tail_len)
+    tail = handle.read(tail_len)
+    stripped = tail.rstrip(b"\r\n \t")
+    if not stripped or size - start == 0:
+        return start, False
+    end = size - tail_len + len(stripped)  # end of the last non-blank line
+    last_start = stripped.rfind(b"\n") + 1
+    last = stripped[last_start:]
+    terminated = len(stripped) < len(tail.rstrip(b" \t")) or tail.endswith(b"\n")
+    torn = (not terminated) or last.count(b",") != ncol - 1
+    if torn:
+        return size - tail_len + last_start, True
+    return end + 1 if end < size else end, False
+
+
 def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time: bool = True) -> LogData:
     """Read a log (and its sidecar when present).
 
@@ -222,47 +301,62 @@ def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time:
         check_time: refuse non-monotonic or duplicated timestamps.
 
     A truncated last line (a crash mid-write) is dropped and counted in ``dropped_rows``; rows with NaN are kept
-    (the caller decides), others that do not parse raise :class:`LogError`.
+    (the caller decides), others that do not parse raise :class:`LogError`. The samples are parsed in blocks of
+    32 MiB and only the requested columns are kept, so memory stays near the size of the returned arrays.
     """
     p = Path(path)
     if not p.is_file():
         raise LogError(p, "file not found", "check the path")
-    text = p.read_text(encoding="utf-8", errors="replace")
-    lines = text.splitlines()
-    if not lines:
-        raise LogError(p, "is empty")
-    header = _parse_header(p, lines[0])
-    body = lines[1:]
-    dropped = 0
-    notes: list[str] = []
-    # A crash mid-write leaves a short (or unterminated) last line: drop it, keep the rest.
-    if body and (not text.endswith("\n") or body[-1].count(",") != len(header) - 1):
-        if body[-1].count(",") != len(header) - 1 or not text.endswith("\n"):
-            body = body[:-1]
-            dropped += 1
-            notes.append("dropped a truncated last line")
-    body = [b for b in body if b.strip()]
-    if columns is None:
-        wanted = list(range(len(header)))
-    else:
-        names = set()
-        for c in columns:
-            if c in header:
-                names.add(c)
-            else:
-                k = 0
-                while f"{c}_{k}" in header:
-                    names.add(f"{c}_{k}")
-                    k += 1
-        names.add("timestamp")
-        wanted = [i for i, h in enumerate(header) if h in names]
-    if not body:
+    size = p.stat().st_size
+    with p.open("rb") as handle:
+        first = handle.readline()
+        if not first.strip():
+            raise LogError(p, "is empty")
+        header = _parse_header(p, first.decode("utf-8", errors="replace").rstrip("\r\n"))
+        if columns is None:
+            wanted = list(range(len(header)))
+        else:
+            names = set()
+            for c in columns:
+                if c in header:
+                    names.add(c)
+                else:
+                    k = 0
+                    while f"{c}_{k}" in header:
+                        names.add(f"{c}_{k}")
+                        k += 1
+            names.add("timestamp")
+            wanted = [i for i, h in enumerate(header) if h in names]
+        start = handle.tell()
+        if not first.endswith(b"\n"):
+            raise LogError(p, "has a header but no samples")
+        end, torn = _body_end(handle, size, start, len(header))
+        dropped = 1 if torn else 0
+        notes: list[str] = ["dropped a truncated last line"] if torn else []
+        handle.seek(start)
+        blocks: list[NDArray[np.float64]] = []
+        rows = 0
+        pos = start
+        carry = b""
+        while pos < end:
+            chunk = handle.read(min(_BLOCK_BYTES, end - pos))
+            if not chunk:
+                break
+            pos += len(chunk)
+            chunk = carry + chunk
+            cut = chunk.rfind(b"\n") + 1 if pos < end else len(chunk)
+            body, carry = chunk[:cut], chunk[cut:]
+            if body and not body.endswith(b"\n"):
+                body += b"\n"
+            block = _parse_block(p, body, len(header), wanted, rows)
+            rows += body.count(b"\n")
+            blocks.append(block)
+    if not blocks or sum(len(b) for b in blocks) == 0:
         raise LogError(p, "has a header but no samples")
-    try:
-        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", usecols=wanted, ndmin=2, dtype=float)
-    except ValueError as exc:
-        raise LogError(p, f"has a row that is not numbers: {exc}") from None
+    data = blocks[0] if len(blocks) == 1 else np.vstack(blocks)
+    del blocks
     cols = {header[i]: np.ascontiguousarray(data[:, j]) for j, i in enumerate(wanted)}
+    del data
     t = cols["timestamp"]
     if check_time:
         if not np.all(np.isfinite(t)):

@@ -1,0 +1,95 @@
+"""``ident fit``: mass, CoM and full inertia from sweep logs (and b_t, λ_t, λ_r from coasts) into the config."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+from control.config import DEFAULT_MOCKUP
+from control.logs import LogError
+from ident.fit import METHODS, WRENCH_CHOICES, FitOptions, run_fit
+from ident.motion import DEFAULT_CUTOFF_HZ
+
+DESCRIPTION = """\
+Fit the mock-up's inertial parameters to identification sweep logs (ur_rtde column names; the project's own logs
+or plain ur_rtde recordings) and write them, with 1σ uncertainties and provenance, to the mock-up config.
+
+Sensor model: wrench (world axes, about the TCP) = Y(R, a_o, ω, α)·π + bias (constant in the sensor frame) + noise,
+π = the 10 inertial parameters about the flange. Motion comes from the logged actual pose/speed through a zero-phase
+low-pass filter (also applied to the wrench).
+
+methods:
+  paper       the paper's Section 2.2: mass by WLS of F = −m·a, CoM by τ = r × F, diagonal inertia per axis
+  wls         all 10 inertial + 6 bias parameters jointly, noise-weighted, with standard errors
+  consistent  (default) the same cost over physically consistent bodies only (CasADi)
+
+Controller logs (force_counter, model_velocity_* columns) and --coast logs give b_t, λ_t, λ_r from coasts.
+"""
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser("fit", help="inertial parameters (and damping) from logs into configs/mockup.yaml",
+                              description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("logs", nargs="*", metavar="LOG", help="sweep logs (CSV); controller logs are used for damping")
+    p.add_argument("--coast", nargs="+", default=[], metavar="LOG", help="controller logs with coasts (damping fit)")
+    p.add_argument("--method", choices=METHODS, default="consistent", help="estimator (default: consistent)")
+    p.add_argument("--wrench", choices=WRENCH_CHOICES, default="auto",
+                   help="wrench column (auto: ft_raw_wrench if present, else actual_TCP_force)")
+    p.add_argument("--motion", choices=("actual", "commanded"), default="actual",
+                   help="motion source: logged actual pose/speed (default) or target_TCP_pose (the paper's variant)")
+    p.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF_HZ, metavar="HZ",
+                   help=f"zero-phase low-pass cutoff for motion and wrench, Hz (default {DEFAULT_CUTOFF_HZ:g})")
+    p.add_argument("--config", type=Path, metavar="FILE",
+                   help="config whose controller section is kept (default: the --out file if it exists)")
+    p.add_argument("--out", type=Path, default=DEFAULT_MOCKUP, metavar="FILE",
+                   help=f"config to write (default {DEFAULT_MOCKUP}); the previous one is kept as FILE.bak")
+    p.add_argument("--prior", type=Path, metavar="FILE", help="consistent method: a mock-up config to pull toward")
+    p.add_argument("--prior-weight", type=float, default=1.0, metavar="W",
+                   help="prior weight: W = 1 is one extra measurement with 1σ of 10 g, 1 kg·mm, 1e-3 kg·m² per "
+                        "parameter (default 1; only with --prior)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout (messages go to stderr)")
+    p.add_argument("--report", type=Path, metavar="DIR", help="write plots and a markdown summary into DIR")
+    p.add_argument("--dry-run", action="store_true", help="fit and print, but write no config")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ident.config_out import build_config, json_summary, text_summary, write_config
+
+    if not args.logs and not args.coast:
+        raise LogError("ident fit", "no logs given", "name sweep logs (and/or --coast LOG...)")
+    if args.prior is not None and args.method != "consistent":
+        raise LogError("--prior", "only the consistent method takes a prior", "add --method consistent")
+    if not args.prior_weight >= 0:
+        raise LogError("--prior-weight", f"must be ≥ 0, got {args.prior_weight:g}")
+    options = FitOptions(
+        logs=[Path(p) for p in args.logs], coast_logs=[Path(p) for p in args.coast], method=args.method,
+        wrench=args.wrench, motion=args.motion, cutoff_hz=args.cutoff, config=args.config, out=args.out,
+        prior=args.prior, prior_weight=args.prior_weight if args.prior is not None else 0.0,
+        keep_arrays=args.report is not None,
+    )
+    result = run_fit(options)
+    command = "ident fit " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 2 else "ident fit"
+    cfg = build_config(result, command)
+    backup = None
+    if not args.dry_run:
+        backup = write_config(args.out, cfg)
+    if args.report is not None:
+        from ident.report import write_report
+
+        write_report(args.report, result)
+    out_stream = sys.stderr if args.json else sys.stdout
+    if args.json:
+        print(json.dumps(json_summary(result)))
+    print(text_summary(result), file=out_stream)
+    if args.dry_run:
+        print("dry run: no config written", file=out_stream)
+    else:
+        print(f"wrote {args.out}" + (f" (previous kept as {backup})" if backup else ""), file=out_stream)
+    if args.report is not None:
+        print(f"report in {args.report}", file=out_stream)
+    return 0

@@ -1,0 +1,201 @@
+"""What ``ident fit`` writes: the mock-up config (validated before it replaces anything), the ``--json`` object,
+and the values for the UR controller's payload setting."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import sys
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from control import __version__
+from control.config import ConfigError, ControllerParams, MockupConfig, load_mockup, mockup_to_dict, write_yaml_atomic
+from ident.fit import FitResult, finite_or_none
+from ident.regressor import PARAMETER_NAMES
+
+HEADER = ("# Written by `ident fit`. payload: SI units (kg, m in {T}, kg·m² about the CoM in {T} axes).\n"
+          "# controller: per-step values at controller.rate_hz. Informational sections follow.\n")
+
+
+def _floats(x: Any) -> Any:
+    return finite_or_none(np.asarray(x, dtype=float).tolist())
+
+
+def ur_payload(result: FitResult) -> dict[str, Any]:
+    """``set_target_payload(m, cog, inertia)`` (URScript) / ur_rtde ``setTargetPayload(mass, cog, inertia)``:
+    cog in m ({T}), inertia ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` in kg·m² about the CoG, flange axes."""
+    p = result.params
+    i = p.inertia
+    inertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
+    cog = [float(v) for v in p.com]
+    vals = ", ".join(f"{v:.6g}" for v in inertia)
+    return {
+        "mass": float(p.mass),
+        "cog": cog,
+        "inertia": [float(v) for v in inertia],
+        "urscript": f"set_target_payload({p.mass:.6g}, [{', '.join(f'{v:.6g}' for v in cog)}], [{vals}])",
+        "ur_rtde": f"rtde_c.setTargetPayload({p.mass:.6g}, [{', '.join(f'{v:.6g}' for v in cog)}], [{vals}])",
+        "inertia_identified": result.inertia_identified,
+    }
+
+
+def build_config(result: FitResult, command: str = "") -> MockupConfig:
+    """The output config: the fitted payload, the kept controller (damping updated), informational sections."""
+    base_ctrl = result.base.controller if result.base is not None else ControllerParams()
+    ctrl = base_ctrl
+    if result.damping is not None:
+        d = result.damping
+        ctrl = replace(base_ctrl, translational_damping=float(d.translational_damping),
+                       translational_decay=float(min(d.translational_decay, 1.0)),
+                       rotational_decay=float(min(d.rotational_decay, 1.0)))
+    u = result.uncertainty
+    extra: dict[str, Any] = {
+        "uncertainty": {
+            "mass_std": finite_or_none(u.mass_std),
+            "com_std": _floats(u.com_std),
+            "inertia_std": _floats(u.inertia_std),
+            "principal_moments_std": _floats(u.principal_moments_std),
+            "principal_axes_std_deg": _floats(np.degrees(u.principal_axes_std_rad)),
+            "bias": _floats(result.bias),
+            "bias_std": _floats(result.bias_std),
+            "noise_std": _floats(result.wls.noise_std) if result.wls is not None else None,
+            "note": "1σ; bias [N, N·m] in the sensor frame {T}; null = not determined by the data",
+        },
+        "principal": {"moments": _floats(u.principal_moments), "axes": _floats(u.principal_axes),
+                      "note": "moments ascending (kg·m²); axes are the columns, {T}"},
+        "ur_payload": ur_payload(result),
+        "provenance": {
+            "inputs": [p.summary() for p in result.logs] + result.coast_logs,
+            "method": result.method,
+            "software_version": __version__,
+            "time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "command": command,
+            "base_config": str(result.base.path) if result.base is not None and result.base.path else None,
+        },
+        "identification": identification_section(result),
+    }
+    if result.damping is not None:
+        extra["damping_fit"] = finite_or_none_dict(result.damping.to_dict())
+    return MockupConfig(result.params, ctrl, None, extra)
+
+
+def finite_or_none_dict(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: finite_or_none_dict(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [finite_or_none_dict(v) for v in d]
+    if isinstance(d, (np.generic,)):
+        d = d.item()
+    return finite_or_none(d)
+
+
+def identification_section(result: FitResult) -> dict[str, Any]:
+    out: dict[str, Any] = {"method": result.method, "consistent": bool(result.consistent),
+                           "condition_number": finite_or_none(result.condition_number),
+                           "inertia_identified": result.inertia_identified,
+                           "motion": result.options.motion, "cutoff_hz": result.options.cutoff_hz,
+                           "notes": list(result.notes)}
+    w = result.wls
+    if w is not None:
+        out["parameters_identified"] = {n: bool(v) for n, v in zip(PARAMETER_NAMES[:10], w.identified)}
+        out["chi2"] = float(w.chi2)
+        out["dof"] = int(w.dof)
+        out["wls_consistent"] = bool(w.consistent)
+    if result.paper is not None:
+        p = result.paper
+        out["paper"] = {"mass": p.mass, "mass_std": p.mass_std, "r2": p.r2, "com": _floats(p.com),
+                        "com_std": _floats(p.com_std),
+                        "inertia_diag": _floats(p.inertia_diag) if p.inertia_diag is not None else None,
+                        "inertia_diag_std": _floats(p.inertia_diag_std) if p.inertia_diag_std is not None else None,
+                        "sweeps": p.classification}
+    if result.options.prior is not None:
+        out["prior"] = {"file": str(result.options.prior), "weight": result.options.prior_weight}
+    return finite_or_none_dict(out)
+
+
+def write_config(path: str | Path, cfg: MockupConfig) -> Path | None:
+    """Validate (write to a temporary file, load it back with :func:`load_mockup`) and then write atomically,
+    keeping a backup of the previous file. A result that fails validation raises and writes nothing."""
+    data = finite_or_none_dict(mockup_to_dict(cfg))
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.check.", suffix=".yaml", dir=target.parent)
+    os.close(fd)
+    try:
+        write_yaml_atomic(tmp, data, header=HEADER, backup=False)
+        load_mockup(tmp)
+    except ConfigError as exc:
+        raise ConfigError(target, exc.key, f"the fitted config would not be valid, nothing written: {exc.problem}",
+                          exc.fix) from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return write_yaml_atomic(target, data, header=HEADER, backup=True)
+
+
+def json_summary(result: FitResult) -> dict[str, Any]:
+    """The ``--json`` object: exactly ``mass, com, inertia, mass_std, com_std, inertia_std, bias, consistent,
+    condition_number, method`` (+ ``damping`` with coast data); null where the data do not determine a value."""
+    p, u = result.params, result.uncertainty
+    out: dict[str, Any] = {
+        "mass": float(p.mass),
+        "com": _floats(p.com),
+        "inertia": _floats(p.inertia) if result.inertia_identified else None,
+        "mass_std": finite_or_none(float(u.mass_std)),
+        "com_std": _floats(u.com_std),
+        "inertia_std": _floats(u.inertia_std) if result.inertia_identified else None,
+        "bias": _floats(result.bias),
+        "consistent": bool(result.consistent),
+        "condition_number": finite_or_none(result.condition_number),
+        "method": result.method,
+    }
+    if result.damping is not None:
+        out["damping"] = finite_or_none_dict(result.damping.to_dict())
+    return out
+
+
+def text_summary(result: FitResult) -> str:
+    """Human-readable summary (mm and g·m² where they read better; the config stays SI)."""
+    p, u = result.params, result.uncertainty
+    lines = [f"method: {result.method}   samples: {sum(l.used_samples for l in result.logs)} "
+             f"from {len(result.logs)} log(s)"]
+    for log in result.logs:
+        for n in log.notes:
+            lines.append(f"  {log.path.name}: {n}")
+    if result.logs:
+        lines.append(f"mass  {p.mass:.4f} ± {u.mass_std:.4f} kg")
+        lines.append("CoM   [" + ", ".join(f"{1000 * c:.2f} ± {1000 * s:.2f}" for c, s in zip(p.com, u.com_std))
+                     + "] mm  ({T})")
+        if result.inertia_identified:
+            lines.append("inertia about the CoM ({T} axes), kg·m²:")
+            for i in range(3):
+                lines.append("  [" + ", ".join(f"{p.inertia[i, j]: .5f} ± {u.inertia_std[i, j]:.5f}" for j in range(3)) + "]")
+            lines.append("principal moments  " + ", ".join(f"{m:.5f} ± {s:.5f}" for m, s in
+                                                          zip(u.principal_moments, u.principal_moments_std)) + " kg·m²")
+        else:
+            lines.append("inertia: not determined by these logs (no rotation); kept from the existing config")
+        lines.append(f"bias ({{T}})  F [{', '.join(f'{b:.3f}' for b in result.bias[:3])}] N, "
+                     f"τ [{', '.join(f'{b:.4f}' for b in result.bias[3:])}] N·m")
+        lines.append(f"physically consistent: {'yes' if result.consistent else 'NO'}   condition number: "
+                     + (f"{result.condition_number:.1f}" if result.condition_number else "n/a"))
+        lines.append(f"UR controller: {ur_payload(result)['urscript']}")
+    if result.paper is not None and result.method != "paper":
+        pass
+    if result.damping is not None:
+        d = result.damping
+        lines.append(f"damping: b_t {d.translational_damping:.4f} N·s/m, λ_t {d.translational_decay:.6f}, "
+                     f"λ_r {d.rotational_decay:.5f} per step at {d.rate_hz:g} Hz  ({d.identifiable})")
+        for n in d.notes:
+            lines.append(f"  {n}")
+    for n in result.notes:
+        lines.append(f"note: {n}")
+    return "\n".join(lines)
+
+
+def warn(msg: str) -> None:
+    print(msg, file=sys.stderr)

@@ -1,0 +1,223 @@
+"""Damping and decay of the emulated body from coasts (and pushes): b_t, λ_t, λ_r.
+
+Controller model (Eqs. 10–11, 15), per step ``dt = 1/f_c``::
+
+    v_{k+1} = λ_t · (v_k + (F_k − b_t v_k)/m · dt),        ω_{k+1} = λ_r · (ω_k + α_k dt)
+
+In a coast (``F = 0``) the speed decays geometrically, ``s(t) = s₀ · exp(−k t)`` with (Eq. 17)::
+
+    k = −f_c · ln(λ_t (1 − b_t dt/m)) ≈ b_t/m − f_c ln λ_t        (1/s)
+
+so a pure coast determines only ``k`` (this module uses the exact per-step form); b_t and λ_t separately need
+pushes, where the filtered force ``F_k`` (logged ``wrench_filtered``) enters with gain ``λ_t dt/m``. The angular
+rate ``k_r = −f_c ln λ_r`` comes from the angular-speed decay. All fits are least squares in CasADi/IPOPT with
+bounds ``k ≥ 0`` (i.e. ``0 < λ ≤ 1`` and ``b_t ≥ 0``); 1σ from the Gauss–Newton covariance ``σ²(JᵀJ)⁻¹``.
+
+Pure math: no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.coasts import CoastSegment
+
+
+@dataclass
+class DecayFit:
+    """A rate ``k`` (1/s) fitted to speed profiles ``s₀,i·exp(−k (t − t₀,i))`` over coast segments."""
+
+    k: float
+    k_std: float
+    s0: list[float]
+    rms: float  # speed RMS error (m/s or rad/s)
+    correlation: float  # Pearson, measured vs fitted, all segments
+    samples: int
+    segments: int
+
+
+@dataclass
+class DampingResult:
+    """Fitted damping/decay, as per-step values at ``rate_hz`` (the config's rate)."""
+
+    rate_hz: float
+    mass: float
+    translational: DecayFit | None
+    rotational: DecayFit | None
+    translational_damping: float
+    translational_decay: float
+    rotational_decay: float
+    translational_damping_std: float | None
+    translational_decay_std: float | None
+    rotational_decay_std: float | None
+    identifiable: str  # 'k only' | 'b_t and λ_t' | 'none'
+    kept: str | None  # which parameter was kept as configured
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        def fit_d(f: DecayFit | None) -> dict[str, Any] | None:
+            if f is None:
+                return None
+            return {"k_per_s": f.k, "k_std_per_s": f.k_std, "rms": f.rms, "correlation": f.correlation,
+                    "segments": f.segments, "samples": f.samples}
+        return {
+            "rate_hz": self.rate_hz, "mass": self.mass,
+            "translational_damping": self.translational_damping,
+            "translational_damping_std": self.translational_damping_std,
+            "translational_decay": self.translational_decay,
+            "translational_decay_std": self.translational_decay_std,
+            "rotational_decay": self.rotational_decay, "rotational_decay_std": self.rotational_decay_std,
+            "translational_fit": fit_d(self.translational), "rotational_fit": fit_d(self.rotational),
+            "identifiable": self.identifiable, "kept_as_configured": self.kept, "notes": list(self.notes),
+        }
+
+
+def fit_decay(times: list[NDArray[np.float64]], speeds: list[NDArray[np.float64]]) -> DecayFit:
+    """Joint fit of one rate ``k ≥ 0`` and one ``s₀`` per segment to speed profiles (CasADi + IPOPT)."""
+    import casadi as ca
+
+    if not times:
+        raise ValueError("no coast segments")
+    nseg = len(times)
+    x = ca.SX.sym("x", 1 + nseg)
+    k = x[0]
+    resid = []
+    s0_guess = []
+    k_guess = []
+    for i, (t, s) in enumerate(zip(times, speeds)):
+        tt = t - t[0]
+        resid.append(ca.DM(s) - x[1 + i] * ca.exp(-k * ca.DM(tt)))
+        s0_guess.append(float(max(s[0], 1e-9)))
+        pos = s > 0.2 * s[0]
+        if pos.sum() >= 3 and s[0] > 0:
+            slope = np.polyfit(tt[pos], np.log(np.maximum(s[pos], 1e-12)), 1)[0]
+            k_guess.append(max(-slope, 1e-6))
+    r = ca.vertcat(*resid)
+    scale = 1.0 / max(float(np.mean([np.mean(s**2) for s in speeds])), 1e-30)
+    solver = ca.nlpsol("decay", "ipopt", {"x": x, "f": scale * ca.sumsqr(r)},
+                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-12})
+    x0 = [float(np.median(k_guess)) if k_guess else 0.5] + s0_guess
+    lbx = [0.0] + [0.0] * nseg
+    sol = solver(x0=x0, lbx=lbx, ubx=[np.inf] * (1 + nseg))
+    xs = np.asarray(sol["x"], dtype=float).reshape(-1)
+    # Gauss–Newton covariance from the residual Jacobian.
+    jac_fn = ca.Function("j", [x], [ca.jacobian(r, x), r])
+    jm, rv = jac_fn(xs)
+    jm, rv = np.asarray(jm, dtype=float), np.asarray(rv, dtype=float).reshape(-1)
+    n, p = len(rv), len(xs)
+    sigma2 = float(rv @ rv) / max(n - p, 1)
+    try:
+        cov = np.linalg.inv(jm.T @ jm) * sigma2
+        k_std = float(np.sqrt(max(cov[0, 0], 0.0)))
+    except np.linalg.LinAlgError:
+        k_std = float("nan")
+    meas = np.concatenate(speeds)
+    fitted = meas - rv
+    corr = float(np.corrcoef(meas, fitted)[0, 1]) if np.std(meas) > 0 and np.std(fitted) > 0 else float("nan")
+    return DecayFit(float(xs[0]), k_std, [float(v) for v in xs[1:]], float(np.sqrt(np.mean(rv**2))), corr, n, nseg)
+
+
+@dataclass
+class PushFit:
+    """b_t, λ_t from the one-step model recursion over pushes and coasts (model velocity and filtered force)."""
+
+    damping: float
+    decay: float
+    damping_std: float
+    decay_std: float
+    rms: float
+    samples: int
+    rate_hz: float  # the log's rate, at which ``decay`` holds per step
+
+
+def fit_push_recursion(v_prev: NDArray[np.float64], v_next: NDArray[np.float64], force: NDArray[np.float64],
+                       dt: float, mass: float) -> PushFit:
+    """Least squares of ``v_{k+1} = λ_t (v_k (1 − b_t dt/m) + F_k dt/m)`` (3 axes stacked) in b_t ≥ 0, 0 < λ_t ≤ 1.
+
+    ``λ_t`` is the gain of the force, ``b_t`` then follows from the velocity coefficient: this needs force
+    variation (pushes); in a coast the two are not separable.
+    """
+    import casadi as ca
+
+    x = ca.SX.sym("x", 2)
+    b, lam = x[0], x[1]
+    vp, vn, f = (ca.DM(np.asarray(a, dtype=float).reshape(-1)) for a in (v_prev, v_next, force))
+    r = vn - lam * (vp * (1 - b * dt / mass) + f * dt / mass)
+    scale = 1.0 / max(float(np.mean(np.asarray(v_next) ** 2)), 1e-30)
+    solver = ca.nlpsol("push", "ipopt", {"x": x, "f": scale * ca.sumsqr(r)},
+                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-14})
+    sol = solver(x0=[1.0, 0.999], lbx=[0.0, 1e-6], ubx=[np.inf, 1.0])
+    xs = np.asarray(sol["x"], dtype=float).reshape(-1)
+    jm, rv = ca.Function("j", [x], [ca.jacobian(r, x), r])(xs)
+    jm, rv = np.asarray(jm, dtype=float), np.asarray(rv, dtype=float).reshape(-1)
+    sigma2 = float(rv @ rv) / max(len(rv) - 2, 1)
+    cov = np.linalg.pinv(jm.T @ jm) * sigma2
+    return PushFit(float(xs[0]), float(xs[1]), float(np.sqrt(max(cov[0, 0], 0))), float(np.sqrt(max(cov[1, 1], 0))),
+                   float(np.sqrt(np.mean(rv**2))), len(rv), 1.0 / dt)
+
+
+def per_step_decay(k: float, b_t: float, mass: float, rate_hz: float) -> float:
+    """λ_t with ``λ_t (1 − b_t/(m f_c)) = exp(−k/f_c)`` (exact per-step form of ``k``)."""
+    return math.exp(-k / rate_hz) / (1.0 - b_t / (mass * rate_hz))
+
+
+def combine(trans: DecayFit | None, rot: DecayFit | None, push: PushFit | None, mass: float,
+            configured_damping: float, configured_decay: float, configured_rot_decay: float,
+            rate_hz: float) -> DampingResult:
+    """Per-step parameters at ``rate_hz`` from the fits, keeping what the data cannot determine as configured.
+
+    Pure coast: ``b_t`` is kept and λ_t solved from k; when that would need ``λ_t > 1`` (the coast decays slower
+    than b_t alone allows), λ_t = 1 and ``b_t = m f_c (1 − exp(−k/f_c))`` instead. With pushes both come from
+    :func:`fit_push_recursion`.
+    """
+    notes: list[str] = []
+    b_t, lam_t, lam_r = configured_damping, configured_decay, configured_rot_decay
+    b_std = lam_std = lam_r_std = None
+    kept: str | None = None
+    identifiable = "none"
+    if push is not None:
+        identifiable = "b_t and λ_t"
+        b_t, b_std = push.damping, push.damping_std
+        # The push fit is at the log rate; the rate-invariant k carries λ_t to the config rate.
+        ratio = push.rate_hz / rate_hz
+        lam_t = push.decay**ratio
+        lam_std = ratio * push.decay ** (ratio - 1.0) * push.decay_std
+        notes.append("b_t and λ_t fitted jointly from pushes (filtered force) and coasts")
+    elif trans is not None:
+        identifiable = "k only"
+        lam_t = per_step_decay(trans.k, b_t, mass, rate_hz)
+        kept = "translational_damping"
+        if lam_t > 1.0:
+            lam_t = 1.0
+            b_t = mass * rate_hz * (1.0 - math.exp(-trans.k / rate_hz))
+            b_std = mass * math.exp(-trans.k / rate_hz) * trans.k_std
+            kept = None
+            notes.append("the coasts decay slower than the configured b_t allows with λ_t ≤ 1: λ_t = 1, b_t fitted")
+        else:
+            lam_std = lam_t * trans.k_std / rate_hz
+        notes.append(f"pure coasts determine only k = b_t/m − f_c·ln λ_t = {trans.k:.5f} ± {trans.k_std:.5f} 1/s; "
+                     + ("b_t kept as configured" if kept else "λ_t at its bound"))
+    if rot is not None:
+        lam_r = math.exp(-rot.k / rate_hz)
+        lam_r_std = lam_r * rot.k_std / rate_hz
+    return DampingResult(rate_hz, mass, trans, rot, b_t, lam_t, lam_r, b_std, lam_std, lam_r_std, identifiable,
+                         kept, notes)
+
+
+def coast_profiles(t: NDArray[np.float64], vel: NDArray[np.float64], segments: list[CoastSegment],
+                   skip_s: float = 0.0, min_speed: float = 0.0) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """Time and speed ``‖v‖`` of each coast segment (optionally skipping its first ``skip_s`` s)."""
+    times, speeds = [], []
+    for seg in segments:
+        tt = t[seg.start:seg.stop]
+        ss = np.linalg.norm(vel[seg.start:seg.stop], axis=1)
+        keep = tt >= tt[0] + skip_s
+        if keep.sum() >= 5 and float(np.max(ss[keep])) > min_speed:
+            times.append(tt[keep])
+            speeds.append(ss[keep])
+    return times, speeds

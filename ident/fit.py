@@ -1,0 +1,491 @@
+"""``ident fit`` pipeline: logs → checked, filtered motion and wrench → normal equations → estimators → result.
+
+This module does the I/O (reading logs, hashing inputs); the math lives in :mod:`ident.motion`,
+:mod:`ident.regressor`, :mod:`ident.inertial`, :mod:`ident.paper_method` and :mod:`ident.damping`.
+Every problem with an input becomes one :class:`control.logs.LogError` naming the file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control import __version__
+from control.coasts import coast_segments
+from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
+from control.logs import LogData, LogError, read_header, read_log
+from control.payload import InertialParams
+from ident.damping import DampingResult, DecayFit, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion
+from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
+                            propagate_uncertainty)
+from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, edge_samples, estimate_motion,
+                          lowpass)
+from ident.paper_method import PaperResult, PaperSweep, fit_paper
+from ident.regressor import N_INERTIAL, NormalEquations, wrench_regressor
+from trajectories.frames import GRAVITY
+
+METHODS = ("paper", "wls", "consistent")
+WRENCH_CHOICES = ("auto", "ft_raw_wrench", "actual_TCP_force")
+CONTROLLER_COLUMNS = ("force_counter", "model_velocity_0")
+MAX_NAN_FRACTION = 0.01
+MIN_DURATION_S = 1.0
+MIN_ACCEL = 0.05  # m/s²: below this everywhere a log has no translational excitation
+MIN_ALPHA = 0.05  # rad/s²
+CHUNK = 65_536
+
+
+@dataclass
+class FitOptions:
+    logs: list[Path]
+    coast_logs: list[Path] = field(default_factory=list)
+    method: str = "consistent"
+    wrench: str = "auto"
+    motion: str = "actual"  # 'actual' (logged pose/speed) | 'commanded' (target_TCP_pose, the paper's variant)
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ
+    config: Path | None = None  # base config (controller section kept); default: --out if it exists
+    out: Path | None = None
+    prior: Path | None = None
+    prior_weight: float = 0.0
+    keep_arrays: bool = False  # keep per-log motion/wrench for plots
+
+
+@dataclass
+class PreparedLog:
+    """One inertial log after checks, with what the report needs to say about it."""
+
+    path: Path
+    sha256: str
+    samples: int
+    used_samples: int
+    rate_hz: float
+    wrench_column: str
+    sidecar: bool
+    controller_payload: dict[str, Any] | None
+    nan_rows: int
+    notes: list[str]
+    motion: Motion | None = None
+    position: NDArray[np.float64] | None = None
+    omega_raw: NDArray[np.float64] | None = None
+    wrench_raw: NDArray[np.float64] | None = None
+    wrench_filtered: NDArray[np.float64] | None = None
+    valid: NDArray[np.bool_] | None = None
+
+    def summary(self) -> dict[str, Any]:
+        return {"path": str(self.path), "sha256": self.sha256, "samples": self.samples,
+                "used_samples": self.used_samples, "rate_hz": round(self.rate_hz, 6),
+                "wrench_column": self.wrench_column, "sidecar": self.sidecar,
+                "controller_payload_added_back": self.controller_payload, "nan_rows_dropped": self.nan_rows,
+                "notes": list(self.notes)}
+
+
+@dataclass
+class FitResult:
+    method: str
+    params: InertialParams
+    inertia_identified: bool
+    uncertainty: DerivedUncertainty
+    bias: NDArray[np.float64]
+    bias_std: NDArray[np.float64]
+    consistent: bool
+    condition_number: float | None
+    wls: InertialEstimate | None
+    estimate: InertialEstimate | None
+    paper: PaperResult | None
+    logs: list[PreparedLog]
+    coast_logs: list[dict[str, Any]]
+    damping: DampingResult | None
+    base: MockupConfig | None
+    fallback: InertialParams
+    notes: list[str]
+    options: FitOptions
+
+
+def sha256_file(path: Path, block: int = 1 << 22) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as handle:
+        while True:
+            chunk = handle.read(block)
+            if not chunk:
+                break
+            h.update(chunk)
+    return h.hexdigest()
+
+
+# --------------------------------------------------------------------------------------------- log checks
+
+
+def _check_rate(log: LogData) -> float:
+    t = log.time
+    n = len(t)
+    if n < 2:
+        raise LogError(log.path, f"is too short: {n} sample(s)")
+    dt = np.diff(t)
+    rate = float(1.0 / np.median(dt))
+    # A rate change inside one file (two recordings glued together, a changed frequency) breaks the filter.
+    blocks = np.array_split(dt, min(10, max(1, len(dt) // 50)))
+    meds = np.array([np.median(b) for b in blocks if len(b)])
+    if meds.max() > 1.2 * meds.min():
+        raise LogError(log.path, f"mixes sample rates ({1 / meds.max():.4g} Hz to {1 / meds.min():.4g} Hz in parts of "
+                       "the file)", "record one rate per file, or split the file")
+    return rate
+
+
+def _nan_mask(log: LogData, arrays: list[NDArray[np.float64]]) -> NDArray[np.bool_]:
+    bad = np.zeros(len(log), dtype=bool)
+    for a in arrays:
+        bad |= ~np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    return bad
+
+
+def _fill_rows(t: NDArray[np.float64], a: NDArray[np.float64], bad: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Linear interpolation over dropped rows, only so the filter sees an unbroken series (they are not fitted)."""
+    if not bad.any():
+        return a
+    out = a.copy()
+    good = ~bad
+    flat = out.reshape(len(out), -1)
+    for j in range(flat.shape[1]):
+        flat[bad, j] = np.interp(t[bad], t[good], flat[good, j])
+    return out
+
+
+def choose_wrench(header: list[str], choice: str, path: Path) -> str:
+    has = {name: f"{name}_0" in header for name in ("ft_raw_wrench", "actual_TCP_force")}
+    if choice == "auto":
+        if has["ft_raw_wrench"]:
+            return "ft_raw_wrench"
+        if has["actual_TCP_force"]:
+            return "actual_TCP_force"
+        raise LogError(path, "has no wrench column (ft_raw_wrench_* or actual_TCP_force_*)",
+                       "record getFtRawWrench or getActualTCPForce")
+    if not has[choice]:
+        raise LogError(path, f"has no column {choice}_0", f"pick another --wrench (present: "
+                       f"{', '.join(k for k, v in has.items() if v) or 'none'})")
+    return choice
+
+
+def is_controller_log(header: list[str]) -> bool:
+    return all(c in header for c in CONTROLLER_COLUMNS)
+
+
+def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
+    """Read the needed columns of one log, check them and compute its filtered motion and wrench."""
+    header = read_header(path)
+    wrench_col = choose_wrench(header, options.wrench, path)
+    pose_col = "target_TCP_pose" if options.motion == "commanded" else "actual_TCP_pose"
+    if f"{pose_col}_0" not in header:
+        raise LogError(path, f"has no column {pose_col}_0",
+                       "the fit needs the flange pose" + (" (or use --motion actual)" if options.motion == "commanded" else ""))
+    use_speed = options.motion == "actual" and "actual_TCP_speed_0" in header
+    wanted = [pose_col, wrench_col] + (["actual_TCP_speed"] if use_speed else [])
+    log = read_log(path, columns=wanted)
+    notes = list(log.notes)
+    rate = _check_rate(log)
+    t = log.time
+    pose = log.vector(pose_col, 6)
+    wrench = log.vector(wrench_col, 6)
+    speed = log.vector("actual_TCP_speed", 6) if use_speed else None
+    if not use_speed and options.motion == "actual":
+        notes.append("no actual_TCP_speed: velocities differentiated from the pose")
+    bad = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []))
+    nan_rows = int(bad.sum())
+    if nan_rows > MAX_NAN_FRACTION * len(t):
+        raise LogError(path, f"has {nan_rows} rows with NaN or missing values ({100 * nan_rows / len(t):.1f} % of "
+                       f"{len(t)}); at most {100 * MAX_NAN_FRACTION:g} % are dropped", "check the recording")
+    if nan_rows:
+        notes.append(f"dropped {nan_rows} rows with NaN values")
+        pose = _fill_rows(t, pose, bad)
+        wrench = _fill_rows(t, wrench, bad)
+        speed = _fill_rows(t, speed, bad) if speed is not None else None
+    meta = log.meta
+    payload_cfg = None
+    if wrench_col == "actual_TCP_force":
+        payload_cfg = (meta or {}).get("controller_payload")
+        if meta is None:
+            notes.append("no sidecar: assumed no payload was configured on the controller (payload 0)")
+        elif payload_cfg is None:
+            notes.append("the sidecar names no controller_payload: assumed payload 0 on the controller")
+        if payload_cfg:
+            try:
+                pm = float(payload_cfg.get("mass", 0.0))
+                pc = np.asarray(payload_cfg.get("cog", payload_cfg.get("com", [0, 0, 0])), dtype=float).reshape(3)
+            except (TypeError, ValueError, AttributeError):
+                raise LogError(path, f"sidecar controller_payload is not {{mass: kg, cog: [x, y, z] m}}: {payload_cfg!r}") from None
+            if pm != 0.0:
+                from ident.motion import rotvec_to_matrix_batch
+
+                rot = rotvec_to_matrix_batch(log.vector("actual_TCP_pose", 6) if pose_col == "actual_TCP_pose" else pose)
+                force = pm * GRAVITY
+                c_w = rot @ pc
+                wrench = wrench + np.hstack([np.broadcast_to(force, (len(t), 3)), np.cross(c_w, force)])
+                notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
+            payload_cfg = {"mass": pm, "cog": pc.tolist()}
+    motion = estimate_motion(t, pose, speed, rate, options.cutoff_hz)
+    valid = motion.valid.copy()
+    if nan_rows:
+        # Dropped rows and the filter's reach around them stay out of the fit.
+        e = edge_samples(rate, options.cutoff_hz)
+        grow = np.convolve(bad.astype(float), np.ones(2 * e + 1), mode="same") > 0
+        valid &= ~grow
+    if valid.sum() < max(50, MIN_DURATION_S * rate):
+        raise LogError(path, f"is too short: {len(t)} samples ({t[-1] - t[0]:.2f} s at {rate:.4g} Hz), "
+                       f"{int(valid.sum())} usable after the filter's edges", "record at least a few seconds of sweep")
+    wrench_f = lowpass(wrench, rate, options.cutoff_hz)
+    omega_raw = speed[:, 3:] if speed is not None else angular_velocity_from_rotations(motion.rotation, t)
+    a_max = float(np.max(np.linalg.norm(motion.accel[valid], axis=1)))
+    al_max = float(np.max(np.linalg.norm(motion.alpha[valid], axis=1)))
+    prepared = PreparedLog(path, sha256_file(path), len(t), int(valid.sum()), rate, wrench_col, meta is not None,
+                           payload_cfg, nan_rows, notes, motion, pose[:, :3].copy(), omega_raw, wrench, wrench_f, valid)
+    prepared.notes.append(f"peak |a_o| {a_max:.3g} m/s², peak |α| {al_max:.3g} rad/s²")
+    if a_max < MIN_ACCEL and al_max < MIN_ALPHA:
+        prepared.notes.append("no excitation")
+    return prepared
+
+
+def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK) -> None:
+    """Add one log's valid samples to the normal equations, ``chunk`` samples at a time."""
+    m = prepared.motion
+    assert m is not None and prepared.valid is not None
+    idx = np.flatnonzero(prepared.valid)
+    for s in range(0, len(idx), chunk):
+        k = idx[s:s + chunk]
+        y = wrench_regressor(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k])
+        ne.add(y, prepared.wrench_filtered[k], prepared.wrench_raw[k])
+
+
+def release_arrays(prepared: PreparedLog) -> None:
+    prepared.motion = prepared.position = prepared.omega_raw = None
+    prepared.wrench_raw = prepared.wrench_filtered = prepared.valid = None
+
+
+# -------------------------------------------------------------------------------------------------- damping
+
+
+def _controller_from_meta(meta: dict[str, Any] | None, fallback: ControllerParams, path: Path) -> tuple[ControllerParams, float | None]:
+    """Controller parameters (and payload mass) the recording ran with, from the sidecar's ``config`` section."""
+    cfg = (meta or {}).get("config")
+    if not isinstance(cfg, dict):
+        return fallback, None
+    ctrl = cfg.get("controller") or {}
+    mass = None
+    try:
+        mass = float((cfg.get("payload") or {}).get("mass")) if (cfg.get("payload") or {}).get("mass") is not None else None
+        params = ControllerParams(
+            rate_hz=float(ctrl.get("rate_hz", fallback.rate_hz)),
+            confirmation_steps=int(ctrl.get("confirmation_steps", fallback.confirmation_steps)),
+            translational_damping=float(ctrl.get("translational_damping", fallback.translational_damping)),
+            translational_decay=float(ctrl.get("translational_decay", fallback.translational_decay)),
+            rotational_decay=float(ctrl.get("rotational_decay", fallback.rotational_decay)),
+            max_speed=float(ctrl.get("max_speed", fallback.max_speed)),
+        )
+    except (TypeError, ValueError):
+        raise LogError(path, "sidecar config.controller has non-numeric values") from None
+    return params, mass
+
+
+def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float) -> tuple[DampingResult, list[dict[str, Any]]]:
+    """Coasts (force counter leaves saturation, ≥ 1 s) → decay rates; pushes → b_t and λ_t when logged."""
+    t_tr, s_tr, t_rot, s_rot = [], [], [], []
+    push_rows: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = []
+    push_dt: list[float] = []
+    push_mass: list[float] = []
+    summaries = []
+    notes: list[str] = []
+    for path in paths:
+        header = read_header(path)
+        if "force_counter" not in header:
+            raise LogError(path, "has no column force_counter", "coasts come from a `control run` log")
+        cols = ["force_counter", "actual_TCP_speed", "actual_TCP_pose", "model_velocity", "wrench_filtered",
+                "brake_factor"]
+        log = read_log(path, columns=cols)
+        rate = _check_rate(log)
+        t = log.time
+        if log.has("actual_TCP_speed"):
+            sp = log.vector("actual_TCP_speed", 6)
+            v, w = sp[:, :3], sp[:, 3:]
+        elif log.has("actual_TCP_pose"):
+            pose = log.vector("actual_TCP_pose", 6)
+            from ident.motion import central_derivative, rotvec_to_matrix_batch
+
+            v = central_derivative(pose[:, :3], t)
+            w = angular_velocity_from_rotations(rotvec_to_matrix_batch(pose[:, 3:]), t)
+        else:
+            raise LogError(path, "has neither actual_TCP_speed nor actual_TCP_pose")
+        counter = log.scalar("force_counter")
+        finite = np.isfinite(counter) & np.all(np.isfinite(v), axis=1) & np.all(np.isfinite(w), axis=1)
+        if (~finite).sum() > MAX_NAN_FRACTION * len(t):
+            raise LogError(path, f"has {(~finite).sum()} rows with NaN values")
+        ctrl, rec_mass = _controller_from_meta(log.meta, base, path)
+        n_conf = ctrl.at_rate(rate).confirmation_steps if abs(ctrl.rate_hz - rate) > 1e-3 * rate else ctrl.confirmation_steps
+        segs, short = coast_segments(t, np.where(finite, counter, 0.0), n_conf)
+        brake = log.scalar("brake_factor") if log.has("brake_factor") else np.ones(len(t))
+        clean = [s for s in segs if np.all(brake[s.start:s.stop] >= 0.999) and np.all(finite[s.start:s.stop])]
+        if len(clean) < len(segs):
+            notes.append(f"{path.name}: {len(segs) - len(clean)} coast(s) with brake activity or NaN left out")
+        tt, ss = coast_profiles(t, v, clean, min_speed=0.005)
+        t_tr += tt
+        s_tr += ss
+        tr_, sr_ = coast_profiles(t, w, clean, min_speed=0.01)
+        t_rot += tr_
+        s_rot += sr_
+        if log.has("wrench_filtered") and log.has("model_velocity"):
+            f = log.vector("wrench_filtered", 6)[:, :3]
+            mv = log.vector("model_velocity", 3)
+            ok = finite[1:] & finite[:-1] & (brake[1:] >= 0.999) & np.all(np.isfinite(f[1:]), axis=1)
+            ok &= np.linalg.norm(mv[1:], axis=1) < 0.99 * ctrl.max_speed
+            if np.max(np.abs(f[1:][ok]), initial=0.0) > 1.0:
+                push_rows.append((mv[:-1][ok], mv[1:][ok], f[1:][ok]))
+                push_dt.append(1.0 / rate)
+                push_mass.append(rec_mass if rec_mass is not None else mass_out)
+        summaries.append({"path": str(path), "sha256": sha256_file(path), "rate_hz": round(rate, 6),
+                          "coasts": len(clean), "short_coasts_left_out": len(short),
+                          "confirmation_steps": int(n_conf)})
+    trans = fit_decay(t_tr, s_tr) if t_tr else None
+    rot = fit_decay(t_rot, s_rot) if t_rot else None
+    push: PushFit | None = None
+    if push_rows:
+        if len(set(round(d, 9) for d in push_dt)) > 1 or len(set(push_mass)) > 1:
+            notes.append("push phases at different rates or masses: only the first log's pushes are fitted")
+        vp, vn, f = push_rows[0]
+        push = fit_push_recursion(vp, vn, f, push_dt[0], push_mass[0])
+    if trans is None and push is None:
+        notes.append("no usable translational coast (≥ 1 s, ≥ 5 mm/s at entry): translational damping kept")
+    if rot is None:
+        notes.append("no coast with angular motion (≥ 0.01 rad/s): λ_r kept as configured")
+    result = combine(trans, rot, push, mass_out, base.translational_damping, base.translational_decay,
+                     base.rotational_decay, base.rate_hz)
+    result.notes = notes + result.notes
+    return result, summaries
+
+
+# ----------------------------------------------------------------------------------------------------- fit
+
+
+def load_base(options: FitOptions) -> MockupConfig | None:
+    """The config whose controller section is kept: --config, else the existing --out file, else None."""
+    if options.config is not None:
+        return load_mockup(options.config)
+    if options.out is not None and Path(options.out).is_file():
+        try:
+            return load_mockup(options.out)
+        except ConfigError:
+            return None
+    return None
+
+
+def run_fit(options: FitOptions) -> FitResult:
+    """The whole fit. Raises LogError/ConfigError (bad input) with the file named."""
+    if options.method not in METHODS:
+        raise ValueError(f"unknown method {options.method!r}")
+    if not options.cutoff_hz > 0:
+        raise LogError("--cutoff", f"must be > 0 Hz, got {options.cutoff_hz:g}")
+    base = load_base(options)
+    fallback = base.payload if base is not None else load_mockup(DEFAULT_MOCKUP).payload
+    prior = load_mockup(options.prior).payload if options.prior is not None else None
+    notes: list[str] = []
+    inertial_paths: list[Path] = []
+    coast_paths = [Path(p) for p in options.coast_logs]
+    for p in options.logs:
+        path = Path(p)
+        if not path.is_file():
+            raise LogError(path, "file not found", "check the path")
+        if is_controller_log(read_header(path)):
+            coast_paths.append(path)
+            notes.append(f"{path.name}: a controller log (operator pushes act on the mock-up): used for damping only")
+        else:
+            inertial_paths.append(path)
+    prepared: list[PreparedLog] = []
+    ne = NormalEquations()
+    for path in inertial_paths:
+        pl = prepare_log(path, options)
+        rate = pl.rate_hz
+        if prepared and abs(rate - prepared[0].rate_hz) > 1e-3 * rate:
+            notes.append(f"{path.name} is at {rate:.4g} Hz, {prepared[0].path.name} at {prepared[0].rate_hz:.4g} Hz: "
+                         "each log is filtered at its own rate")
+        sub = NormalEquations()
+        accumulate(pl, sub)
+        ne.merge(sub)
+        if not (options.keep_arrays or options.method == "paper"):
+            release_arrays(pl)
+        prepared.append(pl)
+    wls = est = None
+    paper = None
+    if prepared:
+        excited = [p for p in prepared if "no excitation" not in p.notes]
+        if not excited:
+            raise LogError(", ".join(str(p.path) for p in prepared), "has no excitation (the payload hardly moves: "
+                           f"peak acceleration below {MIN_ACCEL} m/s² and {MIN_ALPHA} rad/s²)",
+                           "run identification sweeps (`ident sweep`)")
+        for p in prepared:
+            if p not in excited:
+                notes.append(f"{p.path.name}: no excitation; it only helps the bias estimate")
+        names = ", ".join(str(p.path) for p in prepared)
+        try:
+            wls = fit_wls(ne, fallback)
+            est = wls
+            if options.method == "consistent":
+                est = fit_consistent(ne, wls, fallback, prior, options.prior_weight)
+        except IdentificationError as exc:
+            raise LogError(names, str(exc)) from None
+        if options.method == "paper":
+            sweeps = [PaperSweep(p.path.name, p.motion.time, p.motion.rotation, p.position, p.motion.accel,
+                                 p.omega_raw, p.wrench_raw, p.valid, p.wrench_filtered) for p in prepared]  # type: ignore[union-attr]
+            try:
+                paper = fit_paper(sweeps)
+            except ValueError as exc:
+                raise LogError(names, str(exc)) from None
+            if not options.keep_arrays:
+                for p in prepared:
+                    release_arrays(p)
+    damping = None
+    coast_summ: list[dict[str, Any]] = []
+    if options.method == "paper" and paper is not None:
+        params = paper.params(fallback.inertia)
+        inertia_ok = paper.inertia_diag is not None
+        derived = propagate_uncertainty(params, np.full((16, 16), np.nan), np.ones(10, dtype=bool))
+        inertia_std = np.full((3, 3), np.nan)
+        if paper.inertia_diag_std is not None:
+            np.fill_diagonal(inertia_std, paper.inertia_diag_std)
+        derived.mass_std, derived.com_std, derived.inertia_std = paper.mass_std, paper.com_std, inertia_std
+        derived.principal_moments_std = np.full(3, np.nan)
+        derived.principal_axes_std_rad = np.full(3, np.nan)
+        bias, bias_std = paper.bias, np.full(6, np.nan)
+        consistent = params.is_physically_consistent()
+        cond = wls.condition_number if wls else None
+        notes += paper.notes
+    elif est is not None:
+        params = est.params
+        inertia_ok = est.inertia_identified
+        derived = propagate_uncertainty(params, est.cov, est.identified)
+        bias = est.bias
+        bias_std = np.sqrt(np.abs(np.diag(est.cov)[N_INERTIAL:]))
+        consistent, cond = est.consistent, est.condition_number
+        notes += est.notes
+    else:
+        params, inertia_ok = fallback, False
+        derived = propagate_uncertainty(params, np.full((16, 16), np.nan), np.zeros(10, dtype=bool))
+        derived.mass_std, derived.com_std = float("nan"), np.full(3, np.nan)
+        bias, bias_std, consistent, cond = np.full(6, np.nan), np.full(6, np.nan), params.is_physically_consistent(), None
+        notes.append("no sweep logs: the payload is kept from the existing config")
+    if coast_paths:
+        ctrl = base.controller if base is not None else ControllerParams()
+        damping, coast_summ = fit_damping_logs(coast_paths, ctrl, params.mass)
+    return FitResult(options.method, params, inertia_ok, derived, bias, bias_std, consistent, cond, wls, est, paper,
+                     prepared, coast_summ, damping, base, fallback, notes, options)
+
+
+def finite_or_none(x: Any) -> Any:
+    """JSON-safe: NaN/inf → None, recursively through lists."""
+    if isinstance(x, (list, tuple)):
+        return [finite_or_none(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return finite_or_none(x.tolist())
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(float(x)) else None
+    return x

@@ -1,0 +1,95 @@
+"""``ident fit --report DIR``: measured vs predicted wrench per channel, residuals, parameters with 95 % intervals,
+and a short markdown summary. Plots use mm and g where they read better; everything else stays SI."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ident.fit import FitResult
+from ident.regressor import CHANNELS, N_PARAMS, wrench_regressor
+
+MAX_POINTS = 4000
+
+
+def _theta(result: FitResult) -> np.ndarray:
+    return np.concatenate([result.params.to_vector(), np.nan_to_num(result.bias)])[:N_PARAMS]
+
+
+def write_report(directory: str | Path, result: FitResult) -> Path:
+    """Write ``wrench_<log>.png``, ``residuals.png``, ``parameters.png`` and ``summary.md``; returns the summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    theta = _theta(result)
+    rms_rows = []
+    fig_r, axes_r = plt.subplots(6, 1, figsize=(10, 11), sharex=False)
+    for log in result.logs:
+        m = log.motion
+        if m is None or log.valid is None:
+            continue
+        idx = np.flatnonzero(log.valid)
+        step = max(1, len(idx) // MAX_POINTS)
+        k = idx[::step]
+        pred = np.einsum("nkp,p->nk", wrench_regressor(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k]), theta)
+        meas = log.wrench_filtered[k]
+        t = m.time[k] - m.time[0]
+        fig, axes = plt.subplots(6, 1, figsize=(10, 11), sharex=True)
+        for j in range(6):
+            axes[j].plot(t, meas[:, j], lw=0.8, label="measured (filtered)")
+            axes[j].plot(t, pred[:, j], lw=0.8, ls="--", label="predicted")
+            axes[j].set_ylabel(CHANNELS[j] + (" (N)" if j < 3 else " (N·m)"))
+            axes_r[j].plot(t, meas[:, j] - pred[:, j], lw=0.5, label=log.path.name)
+            axes_r[j].set_ylabel(CHANNELS[j])
+        axes[0].legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("time (s)")
+        fig.suptitle(f"{log.path.name}: measured vs predicted wrench (world axes, about the TCP)")
+        fig.tight_layout()
+        fig.savefig(out / f"wrench_{log.path.stem}.png", dpi=90)
+        plt.close(fig)
+        rms_rows.append((log.path.name, np.sqrt(np.mean((meas - pred) ** 2, axis=0))))
+    axes_r[0].legend(fontsize=7, loc="upper right")
+    axes_r[-1].set_xlabel("time (s)")
+    fig_r.suptitle("residuals: filtered measurement − prediction (N, N·m)")
+    fig_r.tight_layout()
+    fig_r.savefig(out / "residuals.png", dpi=90)
+    plt.close(fig_r)
+
+    p, u = result.params, result.uncertainty
+    labels = ["m (kg)", "cx (mm)", "cy (mm)", "cz (mm)"]
+    values = [p.mass, *(1000 * p.com)]
+    errs = [u.mass_std, *(1000 * u.com_std)]
+    if result.inertia_identified:
+        for (i, j) in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
+            labels.append(f"I{'xyz'[i]}{'xyz'[j]} (g·m²)")
+            values.append(1000 * p.inertia[i, j])
+            errs.append(1000 * u.inertia_std[i, j])
+    fig, axes = plt.subplots(1, len(labels), figsize=(1.6 * len(labels), 3))
+    for ax, lab, v, e in zip(np.atleast_1d(axes), labels, values, errs):
+        e = float(e) if np.isfinite(e) else 0.0
+        ax.errorbar([0], [v], yerr=[1.96 * e], fmt="o", capsize=6)
+        ax.set_xticks([])
+        ax.set_title(lab, fontsize=8)
+        ax.ticklabel_format(useOffset=False, axis="y")
+    fig.suptitle(f"parameters with 95 % intervals ({result.method})")
+    fig.tight_layout()
+    fig.savefig(out / "parameters.png", dpi=90)
+    plt.close(fig)
+
+    from ident.config_out import text_summary
+
+    md = [f"# ident fit: {result.method}", "", "```", text_summary(result), "```", "",
+          "| log | " + " | ".join(f"RMS {c}" for c in CHANNELS) + " |", "|---" * 7 + "|"]
+    for name, rms in rms_rows:
+        md.append(f"| {name} | " + " | ".join(f"{r:.3g}" for r in rms) + " |")
+    md += ["", "Residual RMS of the filtered wrench (N, N·m).", "",
+           "![parameters](parameters.png)", "", "![residuals](residuals.png)", ""]
+    md += [f"![{log.path.stem}](wrench_{log.path.stem}.png)" for log in result.logs if log.motion is not None]
+    summary = out / "summary.md"
+    summary.write_text("\n".join(md) + "\n", encoding="utf-8")
+    return summary

@@ -1,0 +1,121 @@
+"""Synthetic identification sweeps with a known payload, for tests and benchmarks.
+
+The wrench comes from the project's forward model :func:`control.payload.sensor_wrench` (independent of the
+regressor) along analytic motions: the paper's protocol (Eqs. 1 and 4) of sinusoidal translations along world
+axes and sinusoidal rotations about world axes through the flange origin, composed as true rotations
+``R(t) = R_world(θ(t))·R_0``. Noise is white (per channel, N and N·m), plus a constant bias in the sensor frame.
+
+:func:`sweep_columns` is pure; :func:`write_sweep_log` writes a log in the ur_rtde column convention.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.payload import InertialParams, gravity_wrench, sensor_wrench
+from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
+
+HOME_ROTATION = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+"""Flange orientation at the UR10e home pose (tool pointing down)."""
+HOME_POSITION = np.array([-0.493, -0.174, 0.644])
+PAPER_NOISE_STD = np.array([0.3, 0.3, 0.3, 0.02, 0.02, 0.02])
+"""The paper's sensor noise floor: 0.9 N and 0.06 N·m at 3σ."""
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """One sweep: ``kind`` 'translation' (amplitude m) or 'rotation' (amplitude rad) along/about world ``axis``."""
+
+    kind: str
+    axis: int
+    amplitude: float
+    frequency_hz: float
+    duration_s: float
+
+
+def paper_protocol(cycles: int = 4, rotation_s: float = 12.0) -> list[SweepSpec]:
+    """Section 2.2: X/Y translations 100 mm, Z 40 mm, at 0.5 Hz for ``cycles`` periods; rotations 12° at 0.5 Hz."""
+    out = [SweepSpec("translation", i, a, 0.5, cycles / 0.5) for i, a in ((0, 0.1), (1, 0.1), (2, 0.04))]
+    out += [SweepSpec("rotation", i, math.radians(12.0), 0.5, rotation_s) for i in range(3)]
+    return out
+
+
+def sweep_columns(spec: SweepSpec, params: InertialParams, rate_hz: float = 500.0,
+                  noise_std: NDArray[np.float64] | None = PAPER_NOISE_STD,
+                  bias_tcp: NDArray[np.float64] | None = None, rng: np.random.Generator | None = None,
+                  controller_payload: tuple[float, NDArray[np.float64]] | None = None,
+                  rotation0: NDArray[np.float64] = HOME_ROTATION, t0: float = 0.0) -> dict[str, NDArray[np.float64]]:
+    """Log columns of one sweep: ``timestamp``, ``actual_TCP_pose``, ``actual_TCP_speed``, ``target_TCP_pose``,
+    ``ft_raw_wrench`` and ``actual_TCP_force`` (raw minus the gravity of ``controller_payload = (m, c)``)."""
+    rng = rng or np.random.default_rng(0)
+    n = int(round(spec.duration_s * rate_hz))
+    t = t0 + np.arange(n) / rate_hz
+    w = 2.0 * math.pi * spec.frequency_hz
+    s, c = np.sin(w * (t - t0)), np.cos(w * (t - t0))
+    e = np.eye(3)[spec.axis]
+    pose = np.zeros((n, 6))
+    speed = np.zeros((n, 6))
+    raw = np.zeros((n, 6))
+    bias = np.zeros(6) if bias_tcp is None else np.asarray(bias_tcp, dtype=float)
+    for k in range(n):
+        if spec.kind == "translation":
+            rot = rotation0
+            pos = HOME_POSITION + e * spec.amplitude * s[k]
+            vel = e * spec.amplitude * w * c[k]
+            acc = -e * spec.amplitude * w * w * s[k]
+            om = np.zeros(3)
+            al = np.zeros(3)
+        else:
+            theta = spec.amplitude * s[k]
+            rot = rotvec_to_matrix(e * theta) @ rotation0
+            pos, vel, acc = HOME_POSITION, np.zeros(3), np.zeros(3)
+            om = e * spec.amplitude * w * c[k]
+            al = -e * spec.amplitude * w * w * s[k]
+        pose[k, :3], pose[k, 3:] = pos, matrix_to_rotvec(rot)
+        speed[k, :3], speed[k, 3:] = vel, om
+        raw[k] = sensor_wrench(params, rot, acc, om, al) + np.concatenate([rot @ bias[:3], rot @ bias[3:]])
+    if noise_std is not None:
+        raw = raw + rng.normal(size=(n, 6)) * np.asarray(noise_std)[None, :]
+    force = raw.copy()
+    if controller_payload is not None:
+        for k in range(n):
+            force[k] -= gravity_wrench(controller_payload[0], controller_payload[1], rotvec_to_matrix(pose[k, 3:]))
+    return {"timestamp": t, "actual_TCP_pose": pose, "actual_TCP_speed": speed, "target_TCP_pose": pose.copy(),
+            "ft_raw_wrench": raw, "actual_TCP_force": force}
+
+
+def write_columns_csv(path: str | Path, columns: dict[str, NDArray[np.float64]], names: list[str] | None = None) -> Path:
+    """Write columns as a ur_rtde-style CSV (vectors as ``name_0 … name_5``), full precision."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    names = names or list(columns)
+    header: list[str] = []
+    blocks = []
+    for name in names:
+        arr = np.asarray(columns[name], dtype=float)
+        if arr.ndim == 1:
+            header.append(name)
+            blocks.append(arr[:, None])
+        else:
+            header += [f"{name}_{i}" for i in range(arr.shape[1])]
+            blocks.append(arr)
+    data = np.hstack(blocks)
+    np.savetxt(p, data, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+    return p
+
+
+def write_sweep_log(path: str | Path, columns: dict[str, NDArray[np.float64]], meta: dict[str, Any] | None = None,
+                    names: list[str] | None = None) -> Path:
+    """CSV plus (when ``meta`` is given) a ``NAME.meta.yaml`` sidecar."""
+    from control.logs import meta_path, write_meta
+
+    p = write_columns_csv(path, columns, names)
+    if meta is not None:
+        write_meta(meta_path(p), meta)
+    return p
