@@ -1,0 +1,832 @@
+"""Inertial-reaction compensation for the push phase (issue 8), and the stability limits of that feedback.
+
+Pure math: no I/O. The derivation, the stability region and the measured figures are in ``docs/push-phase.md``.
+
+Why
+---
+The F/T sensor sits between the flange and the physical mock-up, so it reads the external wrench *minus* the
+mock-up's own inertial reaction (``shared/docs/conventions.md``). With the UR controller's payload configured to the
+identified ``(m, c)`` its gravity is removed and, with ``c_w = R c``, ``I_w = R I_c Rᵀ`` and the CoM acceleration
+``a_c = a_o + α × c_w + ω × (ω × c_w)``::
+
+    F_read = F_ext − m a_c
+    τ_read = τ_ext,TCP − c_w × m a_c − (I_w α + ω × I_w ω)
+
+Fed unchanged to the admittance model ``m_v a = F − b v`` while the robot tracks the model (``a_c ≈ a``), the body
+responds as ``(m_v + m) a = F_ext − b v``: a push transfers only ``m_v / (m_v + m)`` of its impulse to the emulated
+body (one half when the virtual and physical masses match), and the rotation likewise sees ``I_v + I_p``.
+
+What
+----
+:class:`InertialCompensator` adds back ``g · w_inertial`` (``g`` = ``compensation_gain``) with::
+
+    w_inertial = [ m a_c ,  c_w × m a_c + I_w α + ω × I_w ω ]         (N, N·m; world axes, about the TCP)
+
+from the identified payload and an estimate of the motion ``(a_o, ω, α)``:
+
+* ``"commanded"``: the emulated body's own last step, one control step behind,
+  ``a = (v_k − v_{k−1})/dt``, ``α = (ω_k − ω_{k−1})/dt``, ``ω = ω_k``: noise-free, deterministic from the model state.
+* ``"measured"``: the robot's joints, ``[v, ω] = J(q) q̇`` and ``[a_o, α] = J(q) q̈ + J̇ q̇`` with
+  ``q̈ = (q̇_k − q̇_{k−1})/dt`` (half a step behind the sensor; differencing noise), optionally smoothed.
+* ``"servo"``: the robot's joints and the servo follower's law, ``q̈ = ω_s² (q_c − q) − 2 ω_s q̇`` with
+  ``q_c − q ≈ J⁻¹ (x_c ⊖ x)`` (``x_c`` the pose streamed last step, ``x`` the flange pose from ``q``), taken back by
+  the sensor's sampling delay: the robot's acceleration *at the instant the sensor samples*, which the two
+  others only see averaged over the period. It matters when the target is held between steps, as in the simulator
+  at 125 Hz: the robot then jerks within every period, and the sampled inertial reaction carries a
+  velocity-proportional part (``docs/push-phase.md``, 'The held-target artefact').
+
+When the UR's configured payload ``(m_cfg, c_cfg)`` differs from the identified one, the reading also carries the
+gravity residual ``G(R) = [(m − m_cfg) g, c_w × m g − c_cfg,w × m_cfg g]``; the static bias calibrated at ``R0``
+removed ``G(R0)``, so the compensator also subtracts ``G(R) − G(R0)``.
+
+The torque path
+---------------
+Eq. 13 moves the filtered torque to the CoM, ``τ_CoM = τ_filt − c_w × F_filt``. Two things matter:
+
+1. The compensation must add the torque ``c_w × m a_c`` together with the force ``m a_c``. Compensating the force
+   alone makes Eq. 13 subtract ``c_w × m a_c`` once more: ``τ_CoM = τ_ext,CoM − I_w α − ω × I_w ω − c_w × m a_c``,
+   a spurious torque that grows with the push. :func:`inertial_reaction` is consistent by construction, and with
+   it ``τ_CoM = τ_ext,CoM`` exactly (plus estimate errors).
+2. Eq. 13 is linear but the conditioning before it is not: per-axis deadbands, separate confirmation counters and
+   different EMA coefficients for force and torque process ``τ_TCP = τ_CoM + c_w × F`` and ``F`` differently, so
+   ``EMA_τ(db(τ_TCP)) − c_w × EMA_F(db(F)) ≠ EMA_τ(db(τ_CoM))``. A push through the CoM (``τ_CoM = 0``) then drives a
+   rotation of up to the deadband (0.2 N·m per axis) during every rise and fall of the force, and through the
+   filter mismatch, ``c_w × F`` times the difference of the two EMA step responses. The fix
+   (``com_referenced_torque``) conditions the torque *about the CoM*: :func:`wrench_to_com` before the deadband,
+   :func:`wrench_to_tcp` with the filtered force after the EMA, so the logged filtered torque is still about the TCP
+   and the model's own Eq. 13 recovers the conditioned CoM torque. The force gating of the torque (Section 2.3)
+   stays right: contact always has a force, and with the compensation the force reading is ``≈ F_ext`` so the gate
+   opens and closes with the real contact.
+
+Stability
+---------
+The compensation is a positive feedback of the measured or commanded acceleration through the EMA, the model and the
+servo. :func:`closed_loop_matrix` builds the exact discrete-time closed loop of one channel (translation per axis, or
+rotation about one principal axis) with the simulator's servo follower (critically damped, ``ω_s = 2/T_lag``,
+``T_lag = lookahead + 2.5/gain``), and :func:`check_compensation_settings` refuses settings whose loop is not
+stable with a margin (:class:`CompensationSettingsError`, a :class:`~control.config.ConfigError`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm
+
+from control.config import ConfigError, ControllerParams
+from control.payload import InertialParams
+from trajectories.frames import GRAVITY, matrix_to_rotvec, rotvec_to_matrix
+
+SOURCES = ("commanded", "measured", "servo")
+"""Where the compensator takes the motion from (module docstring)."""
+
+SERVO_GAIN_LAG = 2.5
+"""``T_lag = lookahead + SERVO_GAIN_LAG / gain`` (s·gain): the simulator's servoL follower (control/simulator.py)."""
+
+DEFAULT_SAFETY_FACTOR = 1.25
+"""Settings are accepted when the loop is still stable with the compensation this much stronger (a 25 % mass
+over-estimate, or a gain of 1.25)."""
+
+RADIUS_TOLERANCE = 1e-9
+"""A loop is accepted when its spectral radius is below 1 (or, if the paper's own loop already has a pole on the unit
+circle — no damping and no decay, a truly free body — not above that) by at least this much."""
+
+
+class CompensationSettingsError(ConfigError):
+    """Compensation settings outside the documented stability region (``docs/push-phase.md``)."""
+
+
+# ================================================================================================ settings
+
+
+@dataclass(frozen=True)
+class CompensationSettings:
+    """How the improved mode conditions the push phase. All off/neutral = the paper's pipeline.
+
+    Attributes:
+        gain: fraction ``g`` of the inertial reaction added back (``compensation_gain``), 0 … 1.
+        source: ``"commanded"``, ``"measured"`` or ``"servo"`` (module docstring).
+        servo_omega: ``ω_s`` (rad/s) of the servo follower for the ``"servo"`` source (``None``: from the
+            controller's lookahead and gain, :class:`ServoModel`).
+        sample_delay_s: how long before the sample the sensor's reading was taken (one 2 ms tick in the simulator).
+        extra_delay_steps: control steps of additional delay on the motion estimate (for the analysis and for
+            robots whose reading lags the joint data).
+        accel_filter_alpha: EMA coefficient per step on the measured acceleration (1 = none).
+        com_referenced_torque: condition the torque about the CoM (the Eq. 13 fix, module docstring).
+        confirmation_catch_up: when the force counter confirms, release the force (and torque) that the
+            confirmation held back during the ``N_conf`` steps, so the push's impulse is not cut (Eq. 8 drops
+            the first 64 ms of every push: ~10 % of a 0.3 s half-sine).
+        contact_ema_gain: multiplier of ``α0`` used while the force is confirmed, instead of the speed-switched
+            ``1.5·α0`` / ``0.4·α0`` of Eq. 9 (``None`` keeps Eq. 9). The high-speed ``0.4·α0`` was chosen against
+            motion-induced artifacts that the compensation removes; it lags a push by ``(1 − α)/α`` steps.
+    """
+
+    gain: float = 1.0
+    source: str = "commanded"
+    servo_omega: float | None = None
+    sample_delay_s: float = 0.002
+    extra_delay_steps: int = 0
+    accel_filter_alpha: float = 1.0
+    com_referenced_torque: bool = True
+    confirmation_catch_up: bool = True
+    contact_ema_gain: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.source not in SOURCES:
+            raise ValueError(f"source must be one of {SOURCES}, got {self.source!r}")
+        if not 0.0 <= self.gain <= 2.0:
+            raise ValueError(f"gain must be in [0, 2], got {self.gain}")
+        if not 0.0 < self.accel_filter_alpha <= 1.0:
+            raise ValueError(f"accel_filter_alpha must be in (0, 1], got {self.accel_filter_alpha}")
+        if self.extra_delay_steps < 0:
+            raise ValueError("extra_delay_steps must be ≥ 0")
+
+    @classmethod
+    def from_params(cls, params: ControllerParams, **overrides: object) -> "CompensationSettings":
+        """The improved mode's settings for a controller config: gain from ``compensation_gain``."""
+        kw: dict[str, object] = {"gain": float(params.compensation_gain)}
+        kw.update(overrides)
+        return cls(**kw)  # type: ignore[arg-type]
+
+
+# ============================================================================================ the wrench math
+
+
+def _cross(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+
+
+def _matvec(m: NDArray[np.float64], v: Sequence[float]) -> tuple[float, float, float]:
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m.tolist()
+    x, y, z = v
+    return (m00 * x + m01 * y + m02 * z, m10 * x + m11 * y + m12 * z, m20 * x + m21 * y + m22 * z)
+
+
+def com_acceleration(accel_origin: ArrayLike, omega: ArrayLike, alpha: ArrayLike, com_world: ArrayLike) -> NDArray[np.float64]:
+    """CoM acceleration of a rigid body: ``a_c = a_o + α × c_w + ω × (ω × c_w)`` (m/s², world)."""
+    a_o = np.asarray(accel_origin, dtype=float)
+    w, al, c = (tuple(float(x) for x in np.asarray(v, dtype=float)) for v in (omega, alpha, com_world))
+    return a_o + np.array(_cross(al, c)) + np.array(_cross(w, _cross(w, c)))
+
+
+def inertial_reaction(params: InertialParams, rotation: ArrayLike, accel_origin: ArrayLike, omega: ArrayLike,
+                      alpha: ArrayLike) -> NDArray[np.float64]:
+    """The wrench the mock-up's own inertia takes out of a push (world axes, torque about the TCP).
+
+    ``w = [m a_c, c_w × m a_c + I_w α + ω × I_w ω]`` with ``c_w = R c``, ``I_w = R I_c Rᵀ`` and
+    ``a_c = a_o + α × c_w + ω × (ω × c_w)``. With the UR payload configured to ``params`` the sensor reads
+    ``w_ext − w``; adding ``w`` back gives the external wrench.
+
+    Args:
+        params: identified payload (mass kg, CoM m in ``{T}``, inertia kg·m² about the CoM in ``{T}`` axes).
+        rotation: ``R`` of ``{T}`` in ``{W}``.
+        accel_origin: classical acceleration ``a_o`` of the flange origin (m/s², world).
+        omega: angular velocity ``ω`` (rad/s, world).
+        alpha: angular acceleration ``α`` (rad/s², world).
+    """
+    rm = np.asarray(rotation, dtype=float)
+    c_w = _matvec(rm, params.com.tolist())
+    w = tuple(float(x) for x in np.asarray(omega, dtype=float))
+    al = tuple(float(x) for x in np.asarray(alpha, dtype=float))
+    a_o = tuple(float(x) for x in np.asarray(accel_origin, dtype=float))
+    ac_rot = _cross(al, c_w)
+    ac_cen = _cross(w, _cross(w, c_w))
+    m = params.mass
+    f = (m * (a_o[0] + ac_rot[0] + ac_cen[0]), m * (a_o[1] + ac_rot[1] + ac_cen[1]), m * (a_o[2] + ac_rot[2] + ac_cen[2]))
+    i_w = rm @ params.inertia @ rm.T
+    iw_al = _matvec(i_w, al)
+    gyro = _cross(w, _matvec(i_w, w))
+    t_f = _cross(c_w, f)
+    return np.array([f[0], f[1], f[2], t_f[0] + iw_al[0] + gyro[0], t_f[1] + iw_al[1] + gyro[1], t_f[2] + iw_al[2] + gyro[2]])
+
+
+def gravity_residual(params: InertialParams, configured_mass: float, configured_com: ArrayLike, rotation: ArrayLike,
+                     gravity: ArrayLike = GRAVITY) -> NDArray[np.float64]:
+    """Gravity left in ``actual_TCP_force`` when the UR's payload ``(m_cfg, c_cfg)`` differs from the true one.
+
+    ``G(R) = [m g − m_cfg g, (R c) × m g − (R c_cfg) × m_cfg g]`` (N, N·m; world, about the TCP).
+    """
+    rm = np.asarray(rotation, dtype=float)
+    g = np.asarray(gravity, dtype=float)
+    f_true, f_cfg = params.mass * g, float(configured_mass) * g
+    c_true, c_cfg = rm @ params.com, rm @ np.asarray(configured_com, dtype=float)
+    return np.concatenate([f_true - f_cfg, np.cross(c_true, f_true) - np.cross(c_cfg, f_cfg)])
+
+
+def wrench_to_com(wrench: Sequence[float], com_world: Sequence[float]) -> tuple[float, ...]:
+    """``[F, τ_TCP] → [F, τ_CoM]`` with ``τ_CoM = τ_TCP − c_w × F`` (Eq. 13 applied to one sample)."""
+    f = tuple(wrench[:3])
+    cf = _cross(com_world, f)
+    return (f[0], f[1], f[2], wrench[3] - cf[0], wrench[4] - cf[1], wrench[5] - cf[2])
+
+
+def wrench_to_tcp(wrench_com: Sequence[float], com_world: Sequence[float]) -> tuple[float, ...]:
+    """Inverse of :func:`wrench_to_com`: ``τ_TCP = τ_CoM + c_w × F``."""
+    f = tuple(wrench_com[:3])
+    cf = _cross(com_world, f)
+    return (f[0], f[1], f[2], wrench_com[3] + cf[0], wrench_com[4] + cf[1], wrench_com[5] + cf[2])
+
+
+# ============================================================================================ the compensator
+
+
+class InertialCompensator:
+    """Per-step inertial-reaction compensation (stateful, deterministic, no I/O).
+
+    Call :meth:`wrench` once per control step, *before* the model step, with the model's state at the start of the
+    step (``v_k, ω_k`` and its rotation) and the robot's joints. It returns the 6-vector to add to the
+    bias-corrected reading.
+
+    Args:
+        physical: the identified mock-up (what physically hangs on the sensor).
+        dt: control period (s).
+        settings: gain, source, delays, filter.
+        configured_payload: ``(mass, com)`` the UR controller compensates; ``None`` = ``physical``'s (the paper's
+            setup: ``actual_TCP_force`` then carries no gravity of the mock-up).
+        bias_rotation: ``R0`` at which the static bias was calibrated (only used when the configured payload
+            differs from ``physical``).
+        kinematics: a ``trajectories.ur10e.UR10eModel`` for the ``"measured"`` source (created when needed).
+    """
+
+    def __init__(self, physical: InertialParams, dt: float, settings: CompensationSettings | None = None,
+                 configured_payload: tuple[float, ArrayLike] | None = None,
+                 bias_rotation: ArrayLike | None = None, kinematics: object | None = None,
+                 servo_omega: float = 2.0 / (0.05 + SERVO_GAIN_LAG / 500.0)) -> None:
+        self.physical = physical
+        self.dt = float(dt)
+        self.settings = settings or CompensationSettings()
+        self._kin = kinematics
+        self._servo_omega = float(self.settings.servo_omega or servo_omega)
+        if configured_payload is None:
+            self._gravity_mismatch = False
+            self._cfg_mass, self._cfg_com = physical.mass, physical.com.copy()
+        else:
+            self._cfg_mass, self._cfg_com = float(configured_payload[0]), np.asarray(configured_payload[1], dtype=float)
+            self._gravity_mismatch = not (self._cfg_mass == physical.mass and np.array_equal(self._cfg_com, physical.com))
+        r0 = np.eye(3) if bias_rotation is None else np.asarray(bias_rotation, dtype=float)
+        self._g0 = gravity_residual(physical, self._cfg_mass, self._cfg_com, r0) if self._gravity_mismatch else np.zeros(6)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the motion history (at rest)."""
+        self._prev_v: tuple[float, ...] | None = None
+        self._prev_w: tuple[float, ...] | None = None
+        self._prev_qd: NDArray[np.float64] | None = None
+        self._filtered = (0.0,) * 6
+        self._history: deque[tuple[float, ...]] = deque([(0.0,) * 9] * self.settings.extra_delay_steps)
+        self.last_motion: tuple[float, ...] = (0.0,) * 9  # [a_o, ω, α] used on the last step
+
+    # ------------------------------------------------------------------------------------------- estimates
+    def _commanded(self, velocity: Sequence[float], angular_velocity: Sequence[float]) -> tuple[float, ...]:
+        v = tuple(float(x) for x in velocity)
+        w = tuple(float(x) for x in angular_velocity)
+        if self._prev_v is None or self._prev_w is None:
+            a = al = (0.0, 0.0, 0.0)
+        else:
+            inv = 1.0 / self.dt
+            a = tuple((v[i] - self._prev_v[i]) * inv for i in range(3))
+            al = tuple((w[i] - self._prev_w[i]) * inv for i in range(3))
+        self._prev_v, self._prev_w = v, w
+        return (*a, *w, *al)
+
+    def _kinematics(self) -> object:
+        if self._kin is None:
+            from trajectories.ur10e import UR10eModel  # pinocchio only when a joint-based source is used
+
+            self._kin = UR10eModel()
+        return self._kin
+
+    def _servo(self, q: ArrayLike, qd: ArrayLike, commanded_pose: Sequence[float]) -> tuple[float, ...]:
+        """Acceleration from the follower's law at the sensor's sample instant ``t − h``.
+
+        With ``q(t−h) ≈ q − q̇h + ½q̈h²`` and ``q̇(t−h) ≈ q̇ − q̈h``, ``q̈ = ω²(q_c − q(t−h)) − 2ω q̇(t−h)`` solves to
+        ``q̈ = [ω²(Δq + q̇h) − 2ωq̇] / (1 − 2ωh + ½ω²h²)``, ``Δq = J⁻¹ (x_c ⊖ x)``.
+        """
+        kin = self._kinematics()
+        qv, qdv = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        rot, pos = kin.fk(qv)  # type: ignore[attr-defined]
+        cp = np.asarray(commanded_pose, dtype=float)
+        err = np.concatenate([cp[:3] - pos, matrix_to_rotvec(rotvec_to_matrix(cp[3:]) @ rot.T)])
+        dq = np.linalg.solve(kin.jacobian(qv), err)  # type: ignore[attr-defined]
+        w, h = self._servo_omega, self.settings.sample_delay_s
+        qdd = (w * w * (dq + qdv * h) - 2.0 * w * qdv) / (1.0 - 2.0 * w * h + 0.5 * w * w * h * h)
+        acc = kin.tcp_acceleration(qv, qdv, qdd)  # type: ignore[attr-defined]
+        twist = kin.tcp_twist(qv, qdv)  # type: ignore[attr-defined]
+        return (*acc[:3].tolist(), *twist[3:].tolist(), *acc[3:].tolist())
+
+    def _measured(self, q: ArrayLike, qd: ArrayLike) -> tuple[float, ...]:
+        kin = self._kinematics()
+        qv, qdv = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        qdd = np.zeros(6) if self._prev_qd is None else (qdv - self._prev_qd) / self.dt
+        self._prev_qd = qdv.copy()
+        acc = kin.tcp_acceleration(qv, qdv, qdd)  # type: ignore[attr-defined]
+        twist = kin.tcp_twist(qv, qdv)  # type: ignore[attr-defined]
+        raw = (*acc[:3].tolist(), *acc[3:].tolist())
+        b = self.settings.accel_filter_alpha
+        if b < 1.0:
+            raw = tuple(b * x + (1.0 - b) * y for x, y in zip(raw, self._filtered))
+        self._filtered = raw
+        return (*raw[:3], *twist[3:].tolist(), *raw[3:])
+
+    # ------------------------------------------------------------------------------------------- the wrench
+    def wrench(self, rotation: ArrayLike, velocity: Sequence[float], angular_velocity: Sequence[float],
+               q: ArrayLike | None = None, qd: ArrayLike | None = None,
+               commanded_pose: Sequence[float] | None = None) -> NDArray[np.float64]:
+        """Wrench to add to the bias-corrected reading this step (N, N·m; world, about the TCP).
+
+        Args:
+            rotation: ``R`` of the emulated body (model) at the start of the step.
+            velocity, angular_velocity: the model's ``v_k`` (m/s) and ``ω_k`` (rad/s) at the start of the step.
+            q, qd: the robot's joints (rad, rad/s), needed for the ``"measured"`` and ``"servo"`` sources.
+            commanded_pose: the pose streamed on the previous step (the model's pose at the start of this step),
+                needed for the ``"servo"`` source.
+        """
+        s = self.settings
+        if s.source == "commanded":
+            motion = self._commanded(velocity, angular_velocity)
+        elif q is None or qd is None:
+            raise ValueError(f"the {s.source} source needs q and qd")
+        elif s.source == "measured":
+            motion = self._measured(q, qd)
+        else:
+            if commanded_pose is None:
+                raise ValueError("the servo source needs the commanded pose")
+            motion = self._servo(q, qd, commanded_pose)
+        if s.extra_delay_steps:
+            self._history.append(motion)
+            motion = self._history.popleft()
+        self.last_motion = motion
+        comp = s.gain * inertial_reaction(self.physical, rotation, motion[0:3], motion[3:6], motion[6:9])
+        if self._gravity_mismatch:
+            comp = comp - (gravity_residual(self.physical, self._cfg_mass, self._cfg_com, rotation) - self._g0)
+        return comp
+
+
+# ====================================================================================== confirmation catch-up
+
+
+class ConfirmationCatchUp:
+    """Give back what the confirmation counters (Eq. 8) held back once a contact is confirmed.
+
+    While a channel's counter climbs to ``N_conf`` its deadbanded components are summed; on the step the channel
+    first passes (force: its counter saturates; torque: its counter and the force's), the sum is added to that
+    step's confirmed value and the EMA spreads it (an EMA preserves the sum of its input). A transient that never
+    confirms (a spike, Eq. 8's 3-step test) is never released: the sum is dropped whenever the channel's counter
+    returns to 0.
+    """
+
+    __slots__ = ("_held", "_passing")
+
+    def __init__(self) -> None:
+        self._held = [0.0] * 6
+        self._passing = [False, False]
+
+    def reset(self) -> None:
+        self._held = [0.0] * 6
+        self._passing = [False, False]
+
+    def update(self, deadband: Sequence[float], confirmed: Sequence[float], force_counter: int,
+               torque_counter: int, force_ok: bool, torque_ok: bool) -> Sequence[float]:
+        """The confirmed wrench, with the held-back part added on a channel's first passing step.
+
+        Returns ``confirmed`` itself (the same object) when nothing is released.
+        """
+        out: list[float] | None = None
+        for ch, (i, counter, ok) in enumerate(((0, force_counter, force_ok), (3, torque_counter, torque_ok))):
+            held = self._held
+            if ok:
+                if not self._passing[ch]:
+                    if out is None:
+                        out = [float(x) for x in confirmed]
+                    out[i] += held[i]
+                    out[i + 1] += held[i + 1]
+                    out[i + 2] += held[i + 2]
+                    held[i] = held[i + 1] = held[i + 2] = 0.0
+                self._passing[ch] = True
+            else:
+                self._passing[ch] = False
+                if counter == 0:
+                    held[i] = held[i + 1] = held[i + 2] = 0.0
+                else:
+                    held[i] += deadband[i]
+                    held[i + 1] += deadband[i + 1]
+                    held[i + 2] += deadband[i + 2]
+        return confirmed if out is None else tuple(out)
+
+
+# ============================================================================================ the improved step
+
+
+def _conditioner_base() -> type:
+    from control.admittance import WrenchConditioner
+
+    return WrenchConditioner
+
+
+class PushPhasePipeline:
+    """The improved mode's step: compensation → (CoM torque) → conditioning (+ catch-up, contact EMA) → model.
+
+    Used by :class:`control.admittance.AdmittanceController` when ``params.inertial_compensation`` is true; with it
+    off the controller never builds one, so the paper's pipeline is untouched bit for bit.
+
+    One step, ``w_u`` the bias-corrected reading, ``R, v_k, ω_k`` the model's state at the start of the step:
+
+    1. ``w_c = w_u + g·w_inertial(â)`` (:class:`InertialCompensator`);
+    2. with ``com_referenced_torque``: ``w_c ← [F, τ − c_w × F]`` (:func:`wrench_to_com`, ``c_w = R c``);
+    3. spike, deadband, counters, EMA (:class:`control.admittance.WrenchConditioner`), then the catch-up
+       (:class:`ConfirmationCatchUp`) and the contact EMA (``contact_ema_gain``) when set;
+    4. back to the TCP, ``τ_f ← τ_f + c_w × F_f`` (:func:`wrench_to_tcp`), so ``wrench_filtered`` keeps its meaning
+       (torque about the TCP) and the model's Eq. 13 recovers the conditioned CoM torque; brake; model step.
+
+    The log's ``wrench_deadband`` / ``wrench_confirmed`` then hold the compensated wrench with the torque about the
+    CoM; ``wrench_unbiased`` stays the reading minus the bias; :attr:`last_compensation` is the added wrench.
+
+    Args:
+        virtual: the emulated body (the controller's payload: its mass, CoM and inertia drive the model).
+        params: controller parameters at the loop's rate.
+        physical: the identified mock-up hanging on the sensor (defaults to ``virtual``, the paper's setup).
+        settings: the improved mode's settings (defaults from ``params``).
+        check: refuse settings outside the stability region (:func:`check_compensation_settings`).
+    """
+
+    def __init__(self, virtual: InertialParams, params: ControllerParams, physical: InertialParams | None = None,
+                 settings: CompensationSettings | None = None, check: bool = True,
+                 configured_payload: tuple[float, ArrayLike] | None = None,
+                 kinematics: object | None = None) -> None:
+        self.params = params
+        self.settings = settings or CompensationSettings.from_params(params)
+        self.physical = physical or virtual
+        self.report = check_compensation_settings(params, virtual, self.physical, self.settings) if check else None
+        servo = ServoModel.from_params(params)
+        self.compensator = InertialCompensator(self.physical, params.dt, self.settings, configured_payload,
+                                               kinematics=kinematics, servo_omega=servo.omega_n)
+        self.conditioner = _make_conditioner(params, self.settings)
+        self._c = tuple(float(x) for x in virtual.com)
+        self.last_compensation: tuple[float, ...] = (0.0,) * 6
+
+    def step(self, ctrl: object, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float]) -> object:
+        """One improved step of ``ctrl`` (an :class:`~control.admittance.AdmittanceController`): a ``StepResult``."""
+        from control.admittance import StepResult, brake_factor, quat_to_matrix
+
+        model = ctrl.model  # type: ignore[attr-defined]
+        rm = quat_to_matrix(model.quaternion)
+        rot = np.array(rm).reshape(3, 3)
+        comp = self.compensator.wrench(rot, model.velocity, model.angular_velocity, q, qd, model.pose())
+        self.last_compensation = tuple(comp.tolist())
+        w = tuple(u + c for u, c in zip(unbiased, self.last_compensation))
+        cx, cy, cz = self._c
+        c_w = (rm[0] * cx + rm[1] * cy + rm[2] * cz, rm[3] * cx + rm[4] * cy + rm[5] * cz,
+               rm[6] * cx + rm[7] * cy + rm[8] * cz)
+        if self.settings.com_referenced_torque:
+            w = wrench_to_com(w, c_w)
+        rejected, dead, cf, ct, conf, filt, f_ok, t_ok = self.conditioner.step(w, model.speed)
+        if self.settings.com_referenced_torque:
+            filt = wrench_to_tcp(filt, c_w)
+        beta = brake_factor(q, qd, self.params)
+        model.step(filt, beta)
+        return StepResult(tuple(unbiased), rejected, dead, cf, ct, conf, tuple(filt), model.velocity,
+                          model.angular_velocity, model.pose(), beta, f_ok, t_ok)
+
+
+def _make_conditioner(params: ControllerParams, settings: CompensationSettings) -> object:
+    base = _conditioner_base()
+
+    class PushPhaseConditioner(base):  # type: ignore[misc, valid-type]
+        """Eq. 7–9 as the paper's conditioner, plus the confirmation catch-up and the contact EMA."""
+
+        __slots__ = ("catch_up", "_contact_af", "_contact_at")
+
+        def __init__(self) -> None:
+            super().__init__(params)
+            self.catch_up = ConfirmationCatchUp() if settings.confirmation_catch_up else None
+            g = settings.contact_ema_gain
+            self._contact_af = None if g is None else min(1.0, g * params.force_ema_alpha)
+            self._contact_at = None if g is None else min(1.0, g * params.torque_ema_alpha)
+
+        def reset(self) -> None:
+            super().reset()
+            if getattr(self, "catch_up", None) is not None:
+                self.catch_up.reset()
+
+        def step(self, unbiased: Sequence[float], model_speed: float) -> tuple:  # type: ignore[override]
+            prev = self.filtered
+            rejected, dead, cf, ct, conf, filt, f_ok, t_ok = super().step(unbiased, model_speed)
+            released = conf
+            if self.catch_up is not None:
+                released = self.catch_up.update(dead, conf, cf, ct, f_ok, t_ok)
+            if released is not conf or (f_ok and self._contact_af is not None):
+                if f_ok and self._contact_af is not None:
+                    af, at = self._contact_af, self._contact_at
+                elif model_speed < params.ema_speed_threshold:
+                    af, at = params.ema_low_speed_gain * params.force_ema_alpha, params.ema_low_speed_gain * params.torque_ema_alpha
+                else:
+                    af, at = params.ema_high_speed_gain * params.force_ema_alpha, params.ema_high_speed_gain * params.torque_ema_alpha
+                filt = tuple((af if i < 3 else at) * released[i] + (1.0 - (af if i < 3 else at)) * prev[i]
+                             for i in range(6))
+                self.filtered = filt
+            return rejected, dead, cf, ct, conf, filt, f_ok, t_ok
+
+    return PushPhaseConditioner()
+
+
+# ========================================================================================= stability analysis
+
+
+@dataclass(frozen=True)
+class ServoModel:
+    """Linear model of servoL tracking, per Cartesian axis: a critically damped follower of the streamed target.
+
+    ``ẍ_r = ω_s² (x_c − x_r) − 2 ω_s ẋ_r`` with ``ω_s = 2 / T_lag``, ``T_lag = lookahead + 2.5/gain`` s (the
+    simulator's follower). The target ``x_c`` either jumps to each new pose and is held (``hold=True``: the
+    simulator, which applies the IK solution of the last streamed pose at once) or moves to it at constant speed over
+    the period (``hold=False``: servoL's ``time`` argument on a real UR). Either switches ``command_delay_s`` after
+    the sample (one 2 ms tick in the simulator).
+    """
+
+    omega_n: float  # rad/s
+    command_delay_s: float = 0.002
+    hold: bool = True
+
+    @classmethod
+    def from_params(cls, params: ControllerParams, command_delay_s: float = 0.002, hold: bool = True) -> "ServoModel":
+        lag = params.servo_lookahead + SERVO_GAIN_LAG / params.servo_gain
+        return cls(2.0 / lag, command_delay_s, hold)
+
+    @property
+    def lag_s(self) -> float:
+        """Tracking lag of a ramp (s)."""
+        return 2.0 / self.omega_n
+
+
+@dataclass(frozen=True)
+class LoopChannel:
+    """One scalar channel of the push-phase loop (module docstring of :func:`closed_loop_matrix`).
+
+    Translation: ``virtual = m_v`` (kg), ``physical = m_p``, ``estimate = m̂``, ``damping = b_t``.
+    Rotation about a principal axis: the inertias (kg·m²) about the CoM, ``damping = 0``.
+    """
+
+    virtual: float
+    physical: float
+    estimate: float
+    damping: float
+    decay: float  # λ per step
+    ema_alpha: float  # α per step
+    name: str = ""
+
+
+def _layout(settings: CompensationSettings) -> dict[str, int]:
+    d = settings.extra_delay_steps
+    names = (["F", "v"] + [f"vh{i}" for i in range(d + 1)] + ["e", "vr"] + [f"vrh{i}" for i in range(d + 1)]
+             + [f"arh{i}" for i in range(d)] + ["ahat"])
+    return {n: i for i, n in enumerate(names)}
+
+
+def _servo_maps(servo: ServoModel, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Exact transition maps of ``[e = x_c − x_r, v_r, u]`` over the command delay and the rest of the period;
+    ``u`` is the target's speed (``0`` for a held target, whose jump is applied between the two maps)."""
+    w = servo.omega_n
+    ramp = 0.0 if servo.hold else 1.0
+    a = np.array([[0.0, -1.0, ramp], [w * w, -2.0 * w, 0.0], [0.0, 0.0, 0.0]])
+    h = min(max(servo.command_delay_s, 0.0), dt)
+    return expm(a * h), expm(a * (dt - h))
+
+
+def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settings: CompensationSettings,
+              servo: ServoModel, dt: float, maps: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+              layout: dict[str, int] | None = None) -> NDArray[np.float64]:
+    """One control step of the linearised push-phase loop of one channel (contact confirmed, β = 1, no caps).
+
+    With ``e = x_c − x_r`` the servo's tracking error and ``v_r`` the robot's velocity::
+
+        a_r   = ω_s² e − 2 ω_s v_r                          robot acceleration seen by the sensor
+        â     = (v_{k−d} − v_{k−d−1})/dt (commanded), (v_r,k−d − v_r,k−d−1)/dt (measured, then EMA β),
+                or a_r,k−d (servo: the follower's law gives the sampled acceleration)
+        F_c   = F_ext − m_p a_r + g m̂ â                    compensated reading
+        F_f   = α F_c + (1 − α) F_f                          Eq. 9
+        v⁺    = λ (v (1 − b dt/m_v) + dt F_f / m_v)          Eqs. 10–11
+        servo: [e, v_r] follow ẍ_r = ω_s²(x_c − x_r) − 2ω_s ẋ_r exactly over the period; the new target
+               takes over h after the sample, held (e += v⁺ dt) or ramping at v⁺ (ServoModel.hold)
+
+    ``g`` = 0 is the paper's loop. Linear in ``(x, F_ext)``.
+    """
+    lay = layout or _layout(settings)
+    phi1, phi2 = maps or _servo_maps(servo, dt)
+    d = settings.extra_delay_steps
+    w = servo.omega_n
+    y = x.copy()
+    e, vr = x[lay["e"]], x[lay["vr"]]
+    a_r = w * w * e - 2.0 * w * vr
+    if settings.source == "commanded":
+        hist = [x[lay["v"]]] + [x[lay[f"vh{i}"]] for i in range(d + 1)]
+        a_raw = (hist[d] - hist[d + 1]) / dt
+    elif settings.source == "measured":
+        hist = [vr] + [x[lay[f"vrh{i}"]] for i in range(d + 1)]
+        a_raw = (hist[d] - hist[d + 1]) / dt
+    else:  # the follower's law gives the sampled acceleration itself
+        a_raw = a_r if d == 0 else x[lay[f"arh{d - 1}"]]
+    b = settings.accel_filter_alpha if settings.source == "measured" else 1.0
+    ahat = b * a_raw + (1.0 - b) * x[lay["ahat"]]
+    f_c = f_ext - channel.physical * a_r + settings.gain * channel.estimate * ahat
+    f_f = channel.ema_alpha * f_c + (1.0 - channel.ema_alpha) * x[lay["F"]]
+    v = x[lay["v"]]
+    v_next = channel.decay * (v * (1.0 - channel.damping * dt / channel.virtual) + dt * f_f / channel.virtual)
+    s = phi1 @ np.array([e, vr, v])  # until the new target takes over: the previous one (ramping at v_k)
+    if servo.hold:
+        s[0] += v_next * dt  # the held target jumps by one step of the model
+    s[2] = v_next
+    s = phi2 @ s
+    y[lay["F"]] = f_f
+    y[lay["v"]] = v_next
+    for i in range(d, 0, -1):
+        y[lay[f"vh{i}"]] = x[lay[f"vh{i - 1}"]]
+        y[lay[f"vrh{i}"]] = x[lay[f"vrh{i - 1}"]]
+    for i in range(d - 1, 0, -1):
+        y[lay[f"arh{i}"]] = x[lay[f"arh{i - 1}"]]
+    if d:
+        y[lay["arh0"]] = a_r
+    y[lay["vh0"]] = v
+    y[lay["vrh0"]] = vr
+    y[lay["e"]], y[lay["vr"]] = s[0], s[1]
+    y[lay["ahat"]] = ahat
+    return y
+
+
+def closed_loop_matrix(channel: LoopChannel, settings: CompensationSettings, servo: ServoModel,
+                       dt: float) -> NDArray[np.float64]:
+    """State-transition matrix ``A`` of :func:`loop_step` (``x⁺ = A x`` with ``F_ext = 0``), column by column."""
+    lay = _layout(settings)
+    maps = _servo_maps(servo, dt)
+    n = len(lay)
+    a = np.empty((n, n))
+    for i in range(n):
+        x = np.zeros(n)
+        x[i] = 1.0
+        a[:, i] = loop_step(x, 0.0, channel, settings, servo, dt, maps, lay)
+    return a
+
+
+def spectral_radius(channel: LoopChannel, settings: CompensationSettings, servo: ServoModel, dt: float) -> float:
+    """Largest closed-loop pole magnitude ``max |z_i|`` (< 1: stable)."""
+    return float(np.max(np.abs(np.linalg.eigvals(closed_loop_matrix(channel, settings, servo, dt)))))
+
+
+def simulate_loop(channel: LoopChannel, settings: CompensationSettings, servo: ServoModel, dt: float,
+                  f_ext: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Run the linear loop on a force sequence: model velocity ``v`` and robot velocity ``v_r`` per step."""
+    lay = _layout(settings)
+    maps = _servo_maps(servo, dt)
+    x = np.zeros(len(lay))
+    f = np.asarray(f_ext, dtype=float)
+    v, vr = np.empty(len(f)), np.empty(len(f))
+    for k, fk in enumerate(f):
+        x = loop_step(x, float(fk), channel, settings, servo, dt, maps, lay)
+        v[k], vr[k] = x[lay["v"]], x[lay["vr"]]
+    return v, vr
+
+
+# ---------------------------------------------------------------------------------------- the region
+
+
+def _ema_alphas(params: ControllerParams, alpha0: float, settings: CompensationSettings) -> list[float]:
+    gains = [params.ema_low_speed_gain, params.ema_high_speed_gain]
+    if settings.contact_ema_gain is not None:
+        gains.append(settings.contact_ema_gain)
+    return sorted({min(1.0, alpha0 * gain) for gain in gains})
+
+
+def loop_channels(params: ControllerParams, virtual: InertialParams, physical: InertialParams | None = None,
+                  settings: CompensationSettings | None = None,
+                  estimate: InertialParams | None = None) -> list[LoopChannel]:
+    """The channels a config gives: translation, and rotation about each principal axis of the virtual inertia,
+    each at every EMA coefficient the pipeline can use (low speed, high speed, contact)."""
+    settings = settings or CompensationSettings()
+    physical = physical or virtual
+    estimate = estimate or physical
+    out = []
+    for alpha in _ema_alphas(params, params.force_ema_alpha, settings):
+        out.append(LoopChannel(virtual.mass, physical.mass, estimate.mass, params.translational_damping,
+                               params.translational_decay, alpha, f"translation α={alpha:.4g}"))
+    moments, axes = np.linalg.eigh(virtual.inertia)
+    for i in range(3):
+        u = axes[:, i]
+        ip, ie = float(u @ physical.inertia @ u), float(u @ estimate.inertia @ u)
+        for alpha in _ema_alphas(params, params.torque_ema_alpha, settings):
+            out.append(LoopChannel(float(moments[i]), ip, ie, 0.0, params.rotational_decay, alpha,
+                                   f"rotation axis {i + 1} (I_v={moments[i]:.3f}) α={alpha:.4g}"))
+    return out
+
+
+@dataclass(frozen=True)
+class StabilityReport:
+    """Spectral radius per channel: the paper's loop, at the settings, and at ``safety_factor`` times the gain."""
+
+    radii: dict[str, float]
+    radii_safety: dict[str, float]
+    radii_paper: dict[str, float]
+    safety_factor: float
+
+    def limit(self, name: str) -> float:
+        """Largest accepted radius of a channel: below 1, or not above the paper's own unit pole (a free body)."""
+        paper = self.radii_paper[name]
+        return 1.0 - RADIUS_TOLERANCE if paper < 1.0 - RADIUS_TOLERANCE else paper + RADIUS_TOLERANCE
+
+    @property
+    def margins(self) -> dict[str, float]:
+        """``limit − radius`` per channel (the worse of the settings and the stronger gain); < 0 = outside."""
+        return {k: self.limit(k) - max(self.radii[k], self.radii_safety[k]) for k in self.radii}
+
+    @property
+    def worst(self) -> float:
+        return max(list(self.radii.values()) + list(self.radii_safety.values()))
+
+    @property
+    def stable(self) -> bool:
+        return min(self.margins.values()) > 0.0
+
+
+def stability_report(params: ControllerParams, virtual: InertialParams, physical: InertialParams | None = None,
+                     settings: CompensationSettings | None = None, servo: ServoModel | None = None,
+                     safety_factor: float = DEFAULT_SAFETY_FACTOR) -> StabilityReport:
+    """Closed-loop spectral radii of every channel (:func:`loop_channels`) with the servo model of ``params``."""
+    settings = settings or CompensationSettings.from_params(params)
+    servo = servo or ServoModel.from_params(params, hold=False)
+    dt = params.dt
+    radii, radii_s, radii_p = {}, {}, {}
+    strong = replace(settings, gain=min(2.0, settings.gain * safety_factor))
+    paper = replace(settings, gain=0.0)
+    for ch in loop_channels(params, virtual, physical, settings):
+        radii[ch.name] = spectral_radius(ch, settings, servo, dt)
+        radii_s[ch.name] = spectral_radius(ch, strong, servo, dt)
+        radii_p[ch.name] = spectral_radius(ch, paper, servo, dt)
+    return StabilityReport(radii, radii_s, radii_p, safety_factor)
+
+
+def check_compensation_settings(params: ControllerParams, virtual: InertialParams,
+                                physical: InertialParams | None = None,
+                                settings: CompensationSettings | None = None, servo: ServoModel | None = None,
+                                safety_factor: float = DEFAULT_SAFETY_FACTOR,
+                                where: str = "controller") -> StabilityReport:
+    """Refuse compensation settings outside the stability region; return the report when inside.
+
+    Inside means: every channel's closed loop (translation; rotation about each principal axis; each EMA
+    coefficient in use) has all poles strictly inside the unit circle (:meth:`StabilityReport.limit`) both at the
+    settings and with the compensation ``safety_factor`` times stronger. The servo model defaults to servoL's
+    interpolating follower (:class:`ServoModel`, ``hold=False``).
+
+    Raises:
+        CompensationSettingsError: naming the worst channel, its pole radius, and what to change.
+    """
+    settings = settings or CompensationSettings.from_params(params)
+    report = stability_report(params, virtual, physical, settings, servo, safety_factor)
+    if not report.stable:
+        name = min(report.margins.items(), key=lambda kv: kv[1])[0]
+        radius = max(report.radii[name], report.radii_safety[name])
+        ratio = virtual.mass / (physical or virtual).mass
+        raise CompensationSettingsError(
+            where, "compensation_gain",
+            f"inertial compensation (gain {settings.gain:g}, source {settings.source}, delay "
+            f"{settings.extra_delay_steps} step(s), {params.rate_hz:g} Hz, virtual/physical mass {ratio:.3g}) is "
+            f"outside the stability region: {name} has a closed-loop pole at |z| = {radius:.6f} "
+            f"(limit {report.limit(name):.6f}, checked up to gain ×{safety_factor:g})",
+            "lower compensation_gain, make the virtual body heavier relative to the mock-up, use the measured "
+            "source or less delay (docs/push-phase.md, 'Stability region')")
+    return report
+
+
+def min_stable_ratio(params: ControllerParams, physical: InertialParams, settings: CompensationSettings,
+                     servo: ServoModel | None = None, safety_factor: float = 1.0, lo: float = 0.02,
+                     hi: float = 20.0, iterations: int = 40) -> float:
+    """Smallest virtual/physical ratio (mass and inertia scaled together) still inside the region, by bisection.
+
+    Returns ``lo`` if even ``lo`` is stable and ``inf`` if ``hi`` is not.
+    """
+
+    def ok(r: float) -> bool:
+        virtual = InertialParams(physical.mass * r, physical.com, physical.inertia * r)
+        return stability_report(params, virtual, physical, settings, servo, safety_factor).stable
+
+    if ok(lo):
+        return lo
+    if not ok(hi):
+        return math.inf
+    for _ in range(iterations):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+    return hi
+
+
+__all__: list[str] = [
+    "CompensationSettings", "CompensationSettingsError", "ConfirmationCatchUp", "InertialCompensator", "LoopChannel",
+    "PushPhasePipeline",
+    "ServoModel", "StabilityReport", "check_compensation_settings", "closed_loop_matrix", "com_acceleration",
+    "gravity_residual", "inertial_reaction", "loop_channels", "loop_step", "min_stable_ratio",
+    "simulate_loop", "spectral_radius", "stability_report", "wrench_to_com", "wrench_to_tcp", "SOURCES",
+]
