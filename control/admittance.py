@@ -524,7 +524,7 @@ class AdmittanceController:
         bias: static wrench bias ``[F, τ]`` (N, N·m) from :func:`calibrate_bias`.
     """
 
-    __slots__ = ("payload", "params", "bias", "conditioner", "model")
+    __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase")
 
     def __init__(self, payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
                  bias: Sequence[float] | BiasEstimate = ZERO6) -> None:
@@ -538,12 +538,21 @@ class AdmittanceController:
         self.bias: Vec6 = b  # type: ignore[assignment]
         self.conditioner = WrenchConditioner(params)
         self.model = FloatingBodyModel(payload, params, pose0)
+        # Issue 8 (docs/push-phase.md): the improved push phase only when asked for; off = the paper, bit for bit.
+        self.push_phase = None
+        if params.inertial_compensation:
+            from control.compensation import PushPhasePipeline
+
+            self.push_phase = PushPhasePipeline(payload, params)
+            self.conditioner = self.push_phase.conditioner
 
     def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float]) -> StepResult:
         """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s)."""
         w0, w1, w2, w3, w4, w5 = wrench
         b0, b1, b2, b3, b4, b5 = self.bias
         unbiased: Vec6 = (w0 - b0, w1 - b1, w2 - b2, w3 - b3, w4 - b4, w5 - b5)
+        if self.push_phase is not None:
+            return self.push_phase.step(self, unbiased, q, qd)
         model = self.model
         rejected, dead, cf, ct, conf, filt, f_ok, t_ok = self.conditioner.step(unbiased, model.speed)
         beta = brake_factor(q, qd, self.params)
