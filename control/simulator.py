@@ -53,6 +53,7 @@ PROTECTIVE_STOP_DECEL = 10.0
 """Joint deceleration after a protective stop or a lost connection (rad/s²)."""
 SERVO_GAIN_LAG = 2.5
 """``T_lag = lookahead + SERVO_GAIN_LAG / gain`` (s·gain): a low gain follows more loosely."""
+_TIME_EPS = 1e-9  # s: scenario times are compared with this slack, so "0.3 s" means tick 150 despite rounding
 _NOISE_BLOCK = 2048  # ticks of pre-drawn random numbers: one RNG call per 4 s of simulated time, not one per tick
 
 # ur_rtde / RTDE numeric codes.
@@ -625,7 +626,7 @@ class SimulatedUR10e:
 
     def _fire_faults(self, t: float) -> None:
         for i, f in enumerate(self._faults):
-            if t < f.start_s:
+            if t < f.start_s - _TIME_EPS:
                 continue
             if i in self._faults_fired and f.type != "disconnect":
                 continue
@@ -636,14 +637,14 @@ class SimulatedUR10e:
                 self._faults_fired.add(i)
                 self._disconnect_locked()
             elif f.type == "disconnect" and f.duration_s > 0.0 and i in self._faults_fired \
-                    and i not in self._faults_restored and t >= f.start_s + f.duration_s:
+                    and i not in self._faults_restored and t >= f.start_s + f.duration_s - _TIME_EPS:
                 # duration_s > 0: the link comes back (readouts live again); the stopped motion does not resume.
                 self._faults_restored.add(i)
                 self._connected = True
 
     def _fault_active(self, kind: str, t: float) -> Fault | None:
         for f in self._faults_by_type.get(kind, ()):
-            if f.start_s <= t < f.start_s + f.duration_s:
+            if f.start_s - _TIME_EPS <= t < f.start_s + f.duration_s - _TIME_EPS:
                 return f
         return None
 
@@ -694,8 +695,9 @@ class SimulatedUR10e:
         total = np.zeros(6)
         for push in self._pushes:
             dt = t - push.start_s
-            if dt < 0.0 or dt >= push.duration_s:
+            if dt < -_TIME_EPS or dt >= push.duration_s - _TIME_EPS:
                 continue
+            dt = max(dt, 0.0)
             s = math.sin(math.pi * dt / push.duration_s) if push.profile == "half_sine" else 1.0
             point = self._payload.com if push.point is None else push.point
             total += s * external_wrench_at_tcp(push.force, point, rot)
