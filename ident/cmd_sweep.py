@@ -220,7 +220,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             reports.append(preflight(sweep, limits, float(args.rate), model=model))
         except PreflightError as exc:
-            raise PreflightError(f"{sweep.kind} sweep along/about {sweep.axis_name}: {exc}") from None
+            where = "along" if sweep.kind == "translation" else "about"
+            raise PreflightError(f"{sweep.kind} sweep {where} {sweep.axis_name}: {exc}") from None
 
     outcomes: list[SweepOutcome] = []
     robot = open_robot(args.robot, scenario, rate_hz=float(args.rate), realtime=args.realtime)
