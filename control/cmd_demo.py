@@ -127,15 +127,20 @@ def run(args: argparse.Namespace) -> int:
             print(f"{PROG}: stage {i}/{STAGES} ({title}) is not available yet: module {mod} is missing",
                   file=sys.stderr)
         return 2
+    run_code = 0
     for i, (_, title, func) in enumerate(stages, start=1):
         t0 = _banner(i, title)
         code = func()
-        if code:
+        if code and i == 3 and run_log.is_file():
+            # The run stopped on a fault but kept its log (as it always does): validate what was recorded.
+            print(f"{PROG}: the run stopped early (exit {code}); validating the samples it logged", file=sys.stderr)
+            run_code = code
+        elif code:
             return _stage_failed(i, title, code)
         _done(t0)
-    print(f"\n{PROG}: finished; the validation report is")
+    print(f"\n{PROG}: finished{' (the run stopped early, see above)' if run_code else ''}; the validation report is")
     print(report / "report.md")
-    return 0
+    return run_code
 
 
 def main(argv: Sequence[str] | None = None) -> int:

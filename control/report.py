@@ -215,10 +215,13 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
     (out / "metrics.json").write_text(json.dumps(jsonable(full_metrics(loaded, result)), indent=2) + "\n",
                                       encoding="utf-8")
     meta = loaded.log.meta or {}
+    backend = meta.get("robot", meta.get("backend", "unknown"))
+    if isinstance(backend, dict):
+        backend = " ".join(f"{k}={v}" for k, v in backend.items() if k in ("backend", "scenario", "host", "rate_hz"))
     md = [f"# Free-floating emulation: coast-phase validation of `{loaded.log.path.name}`\n",
           f"- Log: `{loaded.log.path}` ({len(loaded.log)} samples at {result.rate_hz:g} Hz, "
           f"{loaded.log.time[-1] - loaded.log.time[0]:.2f} s)",
-          f"- Recorded by: {meta.get('command', 'unknown')} on {meta.get('robot', meta.get('backend', 'unknown'))}, "
+          f"- Recorded by: `{meta.get('command', 'unknown')}` on {backend}, "
           f"started {meta.get('start_time', 'unknown')}",
           f"- Mock-up: m = {loaded.payload.mass:.3f} kg, CoM = {np.round(loaded.payload.com * 1e3, 1).tolist()} mm; "
           f"b_t = {result.params.translational_damping:g} N·s/m, λ_t = {result.params.translational_decay:.6g}, "
@@ -234,7 +237,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
     md.append("## Figures\n")
     for name, caption, path in figures:
         if path is None:
-            md.append(f"- {caption}: not drawn, the log lacks what it needs (see the notes).")
+            md.append(f"- {caption}: not drawn, the log lacks what it needs (see the notes).\n")
         else:
             md.append(f"### {caption}\n\n![{caption}]({name})\n")
     (out / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")

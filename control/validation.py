@@ -458,6 +458,8 @@ def validate(
                                    wf, b, model_pose)  # type: ignore[arg-type]
         except ImportError as exc:
             notes.append(f"Simulation A skipped: the controller model is not available ({exc})")
+        except (ValueError, ArithmeticError) as exc:  # e.g. a non-finite logged wrench the model refuses
+            notes.append(f"Simulation A could not replay this log: {exc}")
 
     # --- coasts
     coasts: list[CoastResult] = []
@@ -482,8 +484,11 @@ def validate(
                 except ImportError as exc:
                     notes.append(f"Simulation B skipped: the controller model is not available ({exc})")
                     break
-            coasts.append(_coast(i, seg, t, p, payload, factory, actual, v_robot, w_robot, unbiased, replica,
-                                 model_pose, notes))
+            try:
+                coasts.append(_coast(i, seg, t, p, payload, factory, actual, v_robot, w_robot, unbiased, replica,
+                                     model_pose, notes))
+            except (ValueError, ArithmeticError) as exc:
+                notes.append(f"coast at t = {seg.start_s:.2f} s could not be analysed: {exc}")
         if coasts and unbiased is None:
             notes.append("no wrench_unbiased column: residual force and torque not computed")
 

@@ -112,3 +112,46 @@ def test_unusable_file_is_one_line_and_exit_2(tmp_path, capsys, content):
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("control validate: error:") and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------------------- the paper's three push scenarios
+
+SCENARIOS = ("push_x", "push_y", "push_z")
+
+
+@pytest.fixture(scope="module")
+def scenario_runs(tmp_path_factory: pytest.TempPathFactory):
+    """`control run` on each push scenario (simulator, 125 Hz, default 20 s), then the validation of its log."""
+    from configs import SCENARIO_DIR
+    from control.report import run_validation
+
+    out = {}
+    folder = tmp_path_factory.mktemp("scenarios")
+    for name in SCENARIOS:
+        scenario = SCENARIO_DIR / f"{name}.yaml"
+        if not scenario.is_file():
+            out[name] = None
+            continue
+        log = folder / f"{name}.csv"
+        code = main(["run", "--scenario", str(scenario), "--log", str(log), "--quiet"])
+        assert code == 0, f"control run on {name} exited {code}"
+        out[name] = run_validation(log)[1]
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_push_scenario_validates(scenario_runs, name):
+    res = scenario_runs[name]
+    if res is None:
+        pytest.skip(f"configs/scenarios/{name}.yaml not present")
+    assert len(res.coasts) >= 1, res.notes
+    assert res.replica is not None and res.replica.rms_mm == 0.0
+    for c in res.coasts:
+        assert c.replica_rms_mm == 0.0
+        # Sim B and Eq. 17 (discrete damping factor) agree to rounding: relative 1e-12 of v0.
+        assert c.analytic_vs_sim_b_max_mm_s <= 1e-9 * max(c.v0_mm_s, 1.0)
+    main_coast = max(res.coasts, key=lambda c: c.duration_s)
+    assert main_coast.axis == name[-1].upper()
+    assert main_coast.correlation >= 0.999
+    assert res.brake_activations == 0
