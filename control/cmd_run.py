@@ -1,0 +1,97 @@
+"""``control run``: the free-floating emulator (the paper's Section 2.3 admittance controller) as a real-time loop."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+from configs import SCENARIO_DIR
+from control.config import DEFAULT_MOCKUP, DEFAULT_ROBOT, load_mockup, load_robot_limits, load_scenario
+from control.logs import utc_stamp
+
+DEFAULT_RUN_SCENARIO = SCENARIO_DIR / "push_x.yaml"
+"""The simulator scenario of a plain ``control run``: one impulsive push along world X, then a coast."""
+DEFAULT_SIM_DURATION_S = 20.0
+RATES = (125.0, 500.0)
+
+HELP = """\
+Run the admittance controller: the arm moves the mock-up as if it floated free, driven by the wrench a person
+applies (paper Section 2.3). On the simulator by default (scenario push_x: one push along world X after the 4 s
+bias calibration); a real UR10e only with --robot HOST.
+
+Sequence: set the payload (config mass and CoM), moveJ to robot.yaml home_q, calibrate the static bias at rest
+(refused if someone touches the mock-up), then per period: read, controller step, workspace check, servoL
+(lookahead 0.05 s, gain 500), log. Stops (always servoStop, log closed, reason in NAME.meta.yaml): duration reached
+(exit 0); Ctrl-C or SIGTERM (exit 130); connection lost, protective/emergency stop, NaN or missing wrench, servoL
+refused, workspace box, loop overruns (exit 3).
+"""
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("run", help="the admittance controller as a real-time loop (simulator by default)",
+                              description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", type=Path, default=DEFAULT_MOCKUP, metavar="FILE",
+                   help=f"mock-up and controller config (payload kg, m, kg·m²; Table 1 parameters) [{DEFAULT_MOCKUP}]")
+    p.add_argument("--scenario", type=Path, default=None, metavar="FILE",
+                   help=f"simulator scenario (true mock-up, sensor, pushes, faults) [{DEFAULT_RUN_SCENARIO}]")
+    p.add_argument("--robot", default=None, metavar="HOST",
+                   help="IP address of a real UR10e (or `control fake-ur`); without it, the simulator")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help=f"run time after the bias calibration, s [{DEFAULT_SIM_DURATION_S:g} on the simulator, "
+                        "until Ctrl-C on a robot]")
+    p.add_argument("--rate", type=float, default=125.0, metavar="HZ",
+                   help="control rate, Hz: 125 (the paper's) or 500 (RTDE native); per-step parameters are "
+                        "rescaled to keep the physical behaviour [125]")
+    p.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
+    p.add_argument("--log", type=Path, default=None, metavar="FILE.csv",
+                   help="log file (ur_rtde column names + NAME.meta.yaml) [logs/run-UTCSTAMP.csv]")
+    p.add_argument("--limits", type=Path, default=DEFAULT_ROBOT, metavar="FILE",
+                   help=f"robot limits: home_q, workspace box (m) [{DEFAULT_ROBOT}]")
+    p.add_argument("--max-overruns", type=int, default=10, metavar="N",
+                   help="late periods tolerated within 1 s before a fault stop [10]")
+    p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from control.runner import RunOptions, format_summary
+    from control.runner import run as run_loop
+
+    if args.rate not in RATES:
+        print(f"control run: error: --rate must be 125 or 500 Hz, got {args.rate:g}", file=sys.stderr)
+        return 2
+    if args.duration is not None and not args.duration > 0.0:
+        print(f"control run: error: --duration must be > 0 s, got {args.duration:g}", file=sys.stderr)
+        return 2
+    if args.max_overruns < 0:
+        print("control run: error: --max-overruns must be ≥ 0", file=sys.stderr)
+        return 2
+    config = load_mockup(args.config)
+    limits = load_robot_limits(args.limits)
+    scenario = None
+    scenario_path = None
+    if args.robot is None:
+        scenario_path = args.scenario or DEFAULT_RUN_SCENARIO
+        scenario = load_scenario(scenario_path)
+    elif args.scenario is not None:
+        print("control run: note: --scenario is for the simulator; ignored with --robot", file=sys.stderr)
+    duration = args.duration if args.duration is not None else (DEFAULT_SIM_DURATION_S if args.robot is None else None)
+    log_path = args.log if args.log is not None else Path("logs") / f"run-{utc_stamp()}.csv"
+    opts = RunOptions(
+        config=config, limits=limits, rate_hz=float(args.rate), duration_s=duration, log_path=log_path,
+        command=" ".join(shlex.quote(a) for a in sys.argv),
+        status=not args.quiet, overrun_budget=args.max_overruns, limits_path=str(args.limits),
+        scenario_path=str(scenario_path) if scenario_path is not None else None,
+        extra_meta={"realtime": bool(args.realtime),
+                    "arguments": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()
+                                  if k != "func"}},
+    )
+    target = f"robot {args.robot}" if args.robot else f"simulator ({scenario.name if scenario else ''})"
+    print(f"control run: {target} at {args.rate:g} Hz, config {args.config}, log {log_path}", file=sys.stderr)
+    result = run_loop(opts, host=args.robot, scenario=scenario, realtime=bool(args.realtime))
+    print(format_summary(result), file=sys.stderr)
+    return result.exit_code

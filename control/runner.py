@@ -1,0 +1,560 @@
+"""``control run``'s real-time loop: the admittance controller (:mod:`control.admittance`) around a robot, with its
+safety stops and its log.
+
+Sequence (:func:`run_session`), against the :class:`control.robot.Robot` interface only:
+
+1. ``set_payload(mass, CoM)`` of the config: the UR compensates the mock-up's gravity, as in the paper.
+2. ``move_j`` to ``robot.yaml``'s ``home_q``.
+3. Static bias calibration at rest: ``bias_samples`` paced readings of ``actual_TCP_force`` averaged; refused when they
+   vary (someone touching the mock-up, :class:`control.admittance.BiasCalibrationError`).
+4. ``set_watchdog``, then per period ``dt = 1/rate``::
+
+       t0 = init_period(); state = state()
+       checks (connection, protective / emergency stop, stale state, NaN or missing wrench, overruns)
+       result = controller.step(actual_TCP_force, q, q̇)
+       check_pose(result.pose)        # finite, inside the workspace box
+       servo_l(result.pose, 0, 0, dt, lookahead 0.05 s, gain 500)
+       log row; kick_watchdog(); wait_period(t0)
+
+Every stop goes through ``servo_stop(STOP_DECELERATION)`` and closes the log (flushed row by row anyway) with the
+reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the duration is reached,
+:data:`~control.cli_common.EXIT_INTERRUPTED` on Ctrl-C / SIGTERM, :data:`~control.cli_common.EXIT_FAULT` on any fault:
+
+* ``disconnected``: ``is_connected()`` false (ur_rtde getters would keep returning stale values);
+* ``protective_stop`` / ``emergency_stop``;
+* ``stale_state``: the state's timestamp did not advance for more than ``bad_cycles`` periods;
+* ``nan_wrench`` / ``missing_wrench``: a non-finite wrench, or one repeated bit for bit (a live sensor's noise never
+  repeats), for more than ``bad_cycles`` consecutive periods (:func:`default_bad_cycles`: 40 ms, at least 3);
+  shorter runs go through the controller, whose spike rejection turns a NaN sample into "no contact";
+* ``workspace``: the commanded pose left the workspace box or is not finite (``trajectories.preflight.check_pose``);
+* ``servo_refused``: ``servo_l`` returned False (no IK solution near the current joints);
+* ``overruns``: more than ``overrun_budget`` late periods within the last second, or one gap over
+  ``max(0.1 s, 10 periods)``. A period is late when the state's timestamp advanced by more than 1.5 periods, or,
+  when paced by the wall clock (a real robot, or ``--realtime``), the wall-clock period exceeded 1.5 periods.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import signal
+import statistics
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, TextIO
+
+import numpy as np
+
+from control.admittance import AdmittanceController, BiasCalibrationError, BiasEstimate, StepResult, calibrate_bias
+from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
+from control.config import ControllerParams, MockupConfig, RobotLimits, mockup_to_dict
+from control.errors import PreflightError
+from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
+from control.robot import Robot, RobotError, RobotState
+
+try:  # the shared per-command check (trajectories/preflight.py)
+    from trajectories.preflight import check_pose
+except ImportError:  # pragma: no cover - preflight is part of the project; this keeps the loop usable without it
+    def check_pose(pose: Any, limits: RobotLimits) -> None:
+        p = np.asarray(pose, dtype=float).reshape(-1)
+        if p.shape != (6,) or not np.all(np.isfinite(p)):
+            raise PreflightError(f"commanded pose {p.tolist()} is not 6 finite numbers: not sent")
+        if not limits.in_workspace(p[:3]):
+            raise PreflightError(f"workspace box: commanded position {p[:3].round(4).tolist()} m is outside "
+                                 f"{limits.workspace_min.tolist()}…{limits.workspace_max.tolist()} m: not sent")
+
+STOP_DECELERATION = 5.0
+"""Joint deceleration of every stop (rad/s²)."""
+WATCHDOG_MIN_FREQUENCY = 20.0
+"""ur_rtde watchdog: the robot stops by itself when not kicked for 1/20 s (Hz)."""
+OVERRUN_FACTOR = 1.5
+"""A period longer than this many nominal periods is an overrun."""
+OVERRUN_WINDOW_S = 1.0
+"""The overrun budget counts overruns within this trailing window (s)."""
+SETTLE_S = 0.5
+"""Rest after the move home before the bias calibration starts (s)."""
+
+
+def default_bad_cycles(rate_hz: float) -> int:
+    """How many consecutive NaN / missing-wrench / stale-state periods are tolerated: 40 ms, at least 3."""
+    return max(3, int(math.ceil(0.04 * rate_hz - 1e-9)))
+
+
+def params_for_rate(params: ControllerParams, rate_hz: float) -> ControllerParams:
+    """The config's per-step parameters at the loop rate: unchanged when the config holds at that rate, else
+    :meth:`ControllerParams.at_rate` (the same rule as the validation's replay)."""
+    if abs(params.rate_hz - rate_hz) <= 1e-3 * rate_hz:
+        return params
+    return params.at_rate(rate_hz)
+
+
+# ------------------------------------------------------------------------------------------------ log layout
+
+CONTROLLER_FIELDS: tuple[tuple[str, int], ...] = (
+    ("wrench_unbiased", 6),
+    ("spike_rejected", 1),
+    ("wrench_deadband", 6),
+    ("force_counter", 1),
+    ("torque_counter", 1),
+    ("wrench_confirmed", 6),
+    ("wrench_filtered", 6),
+    ("model_velocity", 3),
+    ("model_angular_velocity", 3),
+    ("model_pose", 6),
+    ("brake_factor", 1),
+    ("loop_period_s", 1),
+    ("loop_compute_s", 1),
+    ("overrun", 1),
+)
+"""``control run``'s own columns after the ur_rtde ones (README 'Log columns')."""
+
+
+def log_fields(ground_truth: bool) -> list[tuple[str, int]]:
+    """The log's fields: ``timestamp``, the ur_rtde vectors, ``true_external_wrench`` (simulator), the pipeline."""
+    fields: list[tuple[str, int]] = [("timestamp", 1)]
+    fields += list(UR_VECTOR_COLUMNS.items())
+    if ground_truth:
+        fields += list(GROUND_TRUTH_COLUMNS.items())
+    fields += list(CONTROLLER_FIELDS)
+    return fields
+
+
+# ------------------------------------------------------------------------------------------------- options
+
+
+@dataclass
+class RunOptions:
+    """What ``control run`` was asked to do. Units: Hz, s, rad/s²."""
+
+    config: MockupConfig
+    limits: RobotLimits
+    rate_hz: float = 125.0
+    duration_s: float | None = 20.0  # None: until stopped
+    log_path: Path | None = None  # None: no log (tests, benchmarks)
+    command: str = "control run"
+    status: bool = True  # live status line on stderr
+    status_stream: TextIO | None = None  # default sys.stderr
+    overrun_budget: int = 10  # overruns tolerated within OVERRUN_WINDOW_S
+    bad_cycles: int | None = None  # default_bad_cycles(rate)
+    stop_deceleration: float = STOP_DECELERATION
+    limits_path: str | None = None
+    scenario_path: str | None = None
+    extra_meta: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RunResult:
+    """How a run ended."""
+
+    code: str  # duration | interrupted | terminated | disconnected | protective_stop | … | bias_refused | error
+    reason: str  # one human sentence
+    exit_code: int
+    steps: int
+    log_path: Path | None
+    summary: dict[str, Any] = field(default_factory=dict)
+    bias: BiasEstimate | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.exit_code == 0
+
+
+class StopRequest:
+    """A thread- and signal-safe stop flag: the loop finishes its period, then stops with this reason."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self.code = ""
+        self.reason = ""
+
+    def request(self, code: str, reason: str) -> None:
+        if not self._event.is_set():
+            self.code, self.reason = code, reason
+            self._event.set()
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+
+class _Stop(Exception):
+    """Internal: leave the loop with a code, a reason and an exit code."""
+
+    def __init__(self, code: str, reason: str, exit_code: int = EXIT_FAULT) -> None:
+        super().__init__(reason)
+        self.code, self.reason, self.exit_code = code, reason, exit_code
+
+
+def _robot_check(robot: Robot, st: RobotState | None) -> None:
+    """Raise :class:`_Stop` when the robot is disconnected or stopped."""
+    if not robot.is_connected() or (st is not None and not st.connected):
+        raise _Stop("disconnected", "connection to the robot lost (is_connected() false): readings would be stale")
+    if st is not None and st.emergency_stopped:
+        raise _Stop("emergency_stop", "emergency stop on the robot")
+    if st is not None and st.protective_stopped:
+        raise _Stop("protective_stop", "protective stop on the robot")
+
+
+# ------------------------------------------------------------------------------------------------- preparation
+
+
+def prepare(robot: Robot, opts: RunOptions, stop: StopRequest | None = None
+            ) -> tuple[BiasEstimate, RobotState, float]:
+    """Steps 1–3 of the module docstring. Returns the bias, the last state at rest and its wall-clock time.
+
+    Raises :class:`_Stop` (connection, stop, interruption, bias refused) or :class:`RobotError`.
+    """
+    params = params_for_rate(opts.config.controller, opts.rate_hz)
+    payload = opts.config.payload
+    _robot_check(robot, None)
+    if not robot.set_payload(payload.mass, [float(x) for x in payload.com]):
+        raise _Stop("setup", f"set_payload({payload.mass:g} kg, {payload.com.tolist()} m) refused by the robot")
+    if not robot.move_j([float(x) for x in opts.limits.home_q]):
+        _robot_check(robot, robot.state())
+        raise _Stop("setup", f"move_j to home_q {np.round(opts.limits.home_q, 4).tolist()} rad failed")
+    n_settle = int(round(SETTLE_S * opts.rate_hz))
+    samples: list[list[float]] = []
+    st = robot.state()
+    wall = time.perf_counter()
+    for k in range(n_settle + params.bias_samples):
+        t0 = robot.init_period()
+        st = robot.state()
+        wall = time.perf_counter()
+        _robot_check(robot, st)
+        if stop is not None and stop.is_set():
+            raise _Stop(stop.code, stop.reason + " (during the bias calibration)", EXIT_INTERRUPTED)
+        if k >= n_settle:
+            samples.append(st.tcp_force.tolist())
+        robot.kick_watchdog()
+        robot.wait_period(t0)
+    try:
+        bias = calibrate_bias(samples, params)
+    except BiasCalibrationError as exc:
+        raise _Stop("bias_refused", str(exc)) from None
+    return bias, st, wall
+
+
+# ---------------------------------------------------------------------------------------------------- loop
+
+
+class _Status:
+    """One live line on stderr: time, speed, contact state, brake, overruns."""
+
+    def __init__(self, enabled: bool, stream: TextIO | None) -> None:
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.interval = 0.25 if self.tty else 2.0
+        self.next_t = 0.0
+
+    def update(self, t: float, r: StepResult, overruns: int) -> None:
+        if not self.enabled or t < self.next_t:
+            return
+        self.next_t = t + self.interval
+        v = math.sqrt(sum(x * x for x in r.velocity))
+        w = math.sqrt(sum(x * x for x in r.angular_velocity))
+        state = "CONTACT" if r.force_confirmed else ("coast" if v > 1e-3 else "idle")
+        line = (f"t {t:7.2f} s | speed {v * 1e3:6.1f} mm/s | ω {w:5.3f} rad/s | {state:7s} | "
+                f"brake {r.brake_factor:4.2f} | overruns {overruns}")
+        self.stream.write(("\r" + line) if self.tty else (line + "\n"))
+        self.stream.flush()
+
+    def end(self) -> None:
+        if self.enabled and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class _Stats:
+    """Running figures for the end-of-run summary."""
+
+    def __init__(self) -> None:
+        self.max_speed = 0.0
+        self.max_angular_speed = 0.0
+        self.contacts = 0
+        self.spikes = 0
+        self.min_brake = 1.0
+        self.overruns = 0
+        self.compute: list[float] = []
+        self._contact = False
+
+    def add(self, r: StepResult, compute_s: float, overrun: bool) -> None:
+        self.max_speed = max(self.max_speed, math.sqrt(sum(x * x for x in r.velocity)))
+        self.max_angular_speed = max(self.max_angular_speed, math.sqrt(sum(x * x for x in r.angular_velocity)))
+        if r.force_confirmed and not self._contact:
+            self.contacts += 1
+        self._contact = r.force_confirmed
+        self.spikes += int(r.spike_rejected)
+        self.min_brake = min(self.min_brake, r.brake_factor)
+        self.overruns += int(overrun)
+        self.compute.append(compute_s)
+
+    def as_dict(self, steps: int, duration_s: float) -> dict[str, Any]:
+        c = sorted(self.compute) or [0.0]
+        return {
+            "steps": steps,
+            "duration_s": round(duration_s, 6),
+            "max_model_speed_mm_s": round(self.max_speed * 1e3, 3),
+            "max_model_angular_speed_rad_s": round(self.max_angular_speed, 5),
+            "contacts": self.contacts,
+            "spikes_rejected": self.spikes,
+            "min_brake_factor": round(self.min_brake, 4),
+            "overruns": self.overruns,
+            "compute_median_us": round(statistics.median(c) * 1e6, 1),
+            "compute_max_us": round(c[-1] * 1e6, 1),
+        }
+
+
+def _metadata(robot: Robot, opts: RunOptions, params: ControllerParams, bias: BiasEstimate,
+              pose0: list[float]) -> dict[str, Any]:
+    cfg = opts.config
+    try:
+        truth = robot.ground_truth()
+    except Exception as exc:  # noqa: BLE001 - informational only
+        truth = {"error": str(exc)}
+    meta: dict[str, Any] = {
+        "command": opts.command,
+        "config_path": str(cfg.path) if cfg.path is not None else None,
+        "config": mockup_to_dict(cfg),
+        "rate_hz": float(opts.rate_hz),
+        "controller_at_rate": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()},
+        "initial_pose": [float(x) for x in pose0],
+        "controller_payload": {"mass": float(cfg.payload.mass), "cog": [float(x) for x in cfg.payload.com]},
+        "bias": bias.as_dict(),
+        "duration_s": opts.duration_s,
+        "limits_path": opts.limits_path,
+        "workspace": {"min": opts.limits.workspace_min.tolist(), "max": opts.limits.workspace_max.tolist()},
+        "home_q": opts.limits.home_q.tolist(),
+        "scenario_path": opts.scenario_path,
+        "backend": robot.describe(),
+        "ground_truth": truth,
+        "servo": {"lookahead_s": params.servo_lookahead, "gain": params.servo_gain, "time_s": 1.0 / opts.rate_hz},
+        "safety": {"overrun_budget_per_s": opts.overrun_budget,
+                   "bad_cycles": opts.bad_cycles or default_bad_cycles(opts.rate_hz),
+                   "stop_deceleration_rad_s2": opts.stop_deceleration,
+                   "watchdog_min_frequency_hz": WATCHDOG_MIN_FREQUENCY},
+    }
+    meta.update(opts.extra_meta)
+    return meta
+
+
+def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
+                on_step: Callable[[int, RobotState, StepResult], None] | None = None) -> RunResult:
+    """Prepare (payload, home, bias) and run the loop on an open ``robot``; always ends in a controlled stop.
+
+    ``on_step`` (tests) is called after each logged step. The robot is not disconnected here.
+    """
+    stop = stop or StopRequest()
+    rate = float(opts.rate_hz)
+    period = 1.0 / rate
+    params = params_for_rate(opts.config.controller, rate)
+    bad_limit = opts.bad_cycles or default_bad_cycles(rate)
+    status = _Status(opts.status, opts.status_stream)
+    stats = _Stats()
+    log: LogWriter | None = None
+    steps = 0
+    t_first = math.nan
+    t_last = math.nan
+    servo_started = False
+    bias: BiasEstimate | None = None
+    code, reason, exit_code = "error", "", EXIT_FAULT
+    pending: BaseException | None = None
+    try:
+        bias, st_rest, wall_prev = prepare(robot, opts, stop)
+        pose0 = [float(x) for x in st_rest.tcp_pose]
+        ctrl = AdmittanceController(opts.config.payload, params, pose0, bias)
+        if opts.log_path is not None:
+            log = LogWriter(opts.log_path, log_fields(st_rest.true_external_wrench is not None),
+                            _metadata(robot, opts, params, bias, pose0))
+        with_truth = log is not None and st_rest.true_external_wrench is not None
+        robot.set_watchdog(WATCHDOG_MIN_FREQUENCY)
+        paced = bool(getattr(robot, "realtime", True))
+        ts_prev = float(st_rest.timestamp)
+        prev_wrench: list[float] | None = st_rest.tcp_force.tolist()
+        last_pose = pose0
+        nan_run = stale_run = missing_run = 0
+        overrun_steps: collections.deque[int] = collections.deque()
+        max_gap = max(0.1, 10.0 * period)
+        lookahead, gain = params.servo_lookahead, params.servo_gain
+        k = 0
+        while True:
+            t0 = robot.init_period()
+            wall = time.perf_counter()
+            st = robot.state()
+            _robot_check(robot, st)
+            ts = float(st.timestamp)
+            dts = ts - ts_prev
+            if not dts > 0.0:  # the state did not advance: hold the last target, do not log a duplicate time
+                stale_run += 1
+                if stale_run > bad_limit:
+                    raise _Stop("stale_state", f"the robot state did not update for {stale_run} periods "
+                                               "(timestamp frozen): connection lost?")
+                robot.servo_l(last_pose, 0.0, 0.0, period, lookahead, gain)
+                robot.kick_watchdog()
+                robot.wait_period(t0)
+                continue
+            stale_run = 0
+            wall_dt = wall - wall_prev
+            loop_period = wall_dt if paced else dts
+            overrun = k > 0 and (dts > OVERRUN_FACTOR * period or (paced and wall_dt > OVERRUN_FACTOR * period))
+            if k > 0 and max(dts, wall_dt if paced else 0.0) > max_gap:
+                raise _Stop("overruns", f"a control period took {max(dts, wall_dt) * 1e3:.1f} ms "
+                                        f"(limit {max_gap * 1e3:.0f} ms): the loop lost real time")
+            ts_prev, wall_prev = ts, wall
+            wrench = st.tcp_force.tolist()
+            if not all(math.isfinite(x) for x in wrench) or len(wrench) != 6:
+                nan_run += 1
+                if nan_run > bad_limit:
+                    raise _Stop("nan_wrench", f"the wrench was NaN or missing for {nan_run} consecutive periods "
+                                              f"(limit {bad_limit})")
+            else:
+                nan_run = 0
+            if wrench == prev_wrench:
+                missing_run += 1
+                if missing_run > bad_limit:
+                    raise _Stop("missing_wrench", f"the wrench did not change for {missing_run} consecutive periods "
+                                                  f"(limit {bad_limit}): the F/T sensor stopped delivering")
+            else:
+                missing_run = 0
+            prev_wrench = wrench
+            if len(wrench) != 6:
+                wrench = [math.nan] * 6
+            r = ctrl.step(wrench, st.q.tolist(), st.qd.tolist())
+            fault: _Stop | None = None
+            try:
+                check_pose(r.pose, opts.limits)
+            except PreflightError as exc:
+                fault = _Stop("workspace", str(exc))
+            if fault is None:
+                if robot.servo_l(r.pose, 0.0, 0.0, period, lookahead, gain):
+                    servo_started = True
+                    last_pose = list(r.pose)
+                else:
+                    _robot_check(robot, robot.state())
+                    fault = _Stop("servo_refused", "servo_l refused the target pose "
+                                                   f"{[round(x, 4) for x in r.pose]} (no IK solution near the "
+                                                   "current joints: out of reach or at a singularity)")
+            compute = time.perf_counter() - wall
+            if paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
+                overrun = True
+            if overrun:
+                overrun_steps.append(k)
+            while overrun_steps and overrun_steps[0] <= k - rate * OVERRUN_WINDOW_S:
+                overrun_steps.popleft()
+            if log is not None:
+                row: list[Any] = [ts, st.tcp_pose, st.tcp_speed, st.tcp_force, st.ft_raw_wrench, st.target_tcp_pose,
+                                  st.q, st.qd]
+                if with_truth:
+                    row.append(st.true_external_wrench)
+                row += [r.unbiased, float(r.spike_rejected), r.deadband, r.force_counter, r.torque_counter,
+                        r.confirmed, r.filtered, r.velocity, r.angular_velocity, r.pose, r.brake_factor,
+                        loop_period, compute, float(overrun)]
+                log.write(*row)
+            steps += 1
+            if k == 0:
+                t_first = ts
+            t_last = ts
+            stats.add(r, compute, overrun)
+            if on_step is not None:
+                on_step(k, st, r)
+            if fault is not None:
+                raise fault
+            if len(overrun_steps) > opts.overrun_budget:
+                raise _Stop("overruns", f"{len(overrun_steps)} loop overruns within {OVERRUN_WINDOW_S:g} s "
+                                        f"(budget {opts.overrun_budget}): the loop cannot keep {rate:g} Hz")
+            robot.kick_watchdog()
+            status.update(ts - t_first, r, stats.overruns)
+            if stop.is_set():
+                raise _Stop(stop.code, stop.reason, EXIT_INTERRUPTED)
+            if opts.duration_s is not None and ts - t_first + period >= opts.duration_s - 1e-9:
+                raise _Stop("duration", f"duration reached ({opts.duration_s:g} s)", 0)
+            k += 1
+            robot.wait_period(t0)
+    except _Stop as s:
+        code, reason, exit_code = s.code, s.reason, s.exit_code
+    except KeyboardInterrupt:
+        code, reason, exit_code = "interrupted", "interrupted (Ctrl-C)", EXIT_INTERRUPTED
+    except RobotError as exc:
+        code, reason, exit_code = "robot_error", f"robot error: {exc}", EXIT_FAULT
+    except BaseException as exc:  # a bug: stop the robot and keep the log, then let it surface
+        code, reason, exit_code = "error", f"{type(exc).__name__}: {exc}", EXIT_FAULT
+        pending = exc
+    finally:
+        status.end()
+        try:
+            stopped = robot.servo_stop(opts.stop_deceleration)
+        except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
+            stopped = False
+            reason += f"; servo_stop failed: {exc}"
+        duration = (t_last - t_first + period) if steps else 0.0
+        summary = stats.as_dict(steps, duration)
+        summary["servo_started"] = servo_started
+        summary["servo_stop_acknowledged"] = bool(stopped)
+        if log is not None:
+            log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary)
+    if pending is not None:
+        raise pending
+    return RunResult(code, reason, exit_code, steps, opts.log_path if log is not None else None, summary, bias)
+
+
+# ------------------------------------------------------------------------------------------------- signals
+
+
+class _Signals:
+    """SIGINT / SIGTERM set the stop flag (the loop ends its period and stops cleanly); restored on exit."""
+
+    def __init__(self, stop: StopRequest) -> None:
+        self.stop = stop
+        self.saved: dict[int, Any] = {}
+
+    def __enter__(self) -> "_Signals":
+        if threading.current_thread() is threading.main_thread():
+            for sig, code, text in ((signal.SIGINT, "interrupted", "interrupted (Ctrl-C)"),
+                                    (signal.SIGTERM, "terminated", "terminated (SIGTERM)")):
+                self.saved[sig] = signal.signal(sig, self._handler(code, text))
+        return self
+
+    def _handler(self, code: str, text: str) -> Callable[[int, Any], None]:
+        def handle(signum: int, frame: Any) -> None:
+            if self.stop.is_set() and signum == signal.SIGINT:
+                raise KeyboardInterrupt  # a second Ctrl-C: leave now (the finally still stops the robot)
+            self.stop.request(code, text)
+        return handle
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+
+
+def run(opts: RunOptions, host: str | None = None, scenario: Any = None, realtime: bool = False,
+        on_step: Callable[[int, RobotState, StepResult], None] | None = None) -> RunResult:
+    """Open the backend (the simulator unless ``host``), run a session under signal handlers, disconnect."""
+    from control.robot import open_robot
+
+    robot = open_robot(host, scenario=scenario, rate_hz=opts.rate_hz, realtime=realtime)
+    stop = StopRequest()
+    try:
+        with _Signals(stop):
+            return run_session(robot, opts, stop, on_step)
+    finally:
+        robot.disconnect()
+
+
+def format_summary(result: RunResult) -> str:
+    """The end-of-run summary, a few lines."""
+    s = result.summary
+    lines = [f"stopped: {result.reason} [{result.code}, exit {result.exit_code}]"]
+    if s.get("steps"):
+        lines.append(f"  {s['steps']} steps, {s['duration_s']:.2f} s; max model speed {s['max_model_speed_mm_s']:.1f} "
+                     f"mm/s, max ω {s['max_model_angular_speed_rad_s']:.3f} rad/s; contacts {s['contacts']}; "
+                     f"spikes rejected {s['spikes_rejected']}; min brake {s['min_brake_factor']:.2f}")
+        lines.append(f"  loop compute median {s['compute_median_us']:.0f} µs, max {s['compute_max_us']:.0f} µs; "
+                     f"overruns {s['overruns']}")
+    if result.bias is not None:
+        b = result.bias.bias
+        lines.append(f"  bias F [{b[0]:.3f}, {b[1]:.3f}, {b[2]:.3f}] N, τ [{b[3]:.4f}, {b[4]:.4f}, {b[5]:.4f}] N·m")
+    if result.log_path is not None:
+        lines.append(f"  log: {result.log_path}")
+    return "\n".join(lines)
