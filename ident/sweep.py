@@ -30,7 +30,7 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -170,15 +170,10 @@ def _hold(robot: Robot, seconds: float, rate_hz: float, when: str) -> None:
         robot.wait_period(t0)
 
 
-def _cycles(n: int, progress: bool, label: str) -> Iterator[int]:
-    bar = tqdm(total=n, desc=label, unit="cycle", file=sys.stderr, disable=not progress, leave=True,
-               dynamic_ncols=True, mininterval=0.2)
-    try:
-        for k in range(n):
-            yield k
-            bar.update(1)
-    finally:
-        bar.close()
+def _progress(n: int, progress: bool, label: str) -> tqdm:
+    """Progress bar on stderr (a context manager: closed however the loop ends)."""
+    return tqdm(total=n, desc=label, unit="cycle", file=sys.stderr, disable=not progress, leave=True,
+                dynamic_ncols=True, mininterval=0.2)
 
 
 def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport, limits: RobotLimits,
@@ -263,28 +258,30 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
                     # The sensor's true bias during the sweep is the one right after zeroing; written at close.
                     writer.meta["ground_truth_at_zero"] = zeroed_truth
                 total = len(commands) + n_tail
-                for i in _cycles(total, progress, label):
-                    t0 = robot.init_period()
-                    state = robot.state()
-                    fault = _state_fault(robot, state)
-                    k = i if i < len(commands) else None
-                    t_sweep = float(commands.time[k]) if k is not None else \
-                        float(commands.time[-1]) + (i - len(commands) + 1) * dt
-                    if fault and fault.startswith("connection"):
-                        # After a lost connection the readings are stale: do not log them as new samples.
-                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
-                    pose = commands.pose[k] if k is not None else commands.pose[-1]
-                    try:
-                        check_pose(pose, limits)
-                    except PreflightError as exc:
-                        raise SweepStopped(f"command refused at sweep time {t_sweep:.3f} s: {exc}") from None
-                    log_row(state, t_sweep, k)
-                    if fault:
-                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
-                    if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
-                        raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
-                                           f"(pose {np.round(pose, 4).tolist()})")
-                    robot.wait_period(t0)
+                with _progress(total, progress, label) as bar:
+                    for i in range(total):
+                        t0 = robot.init_period()
+                        state = robot.state()
+                        fault = _state_fault(robot, state)
+                        k = i if i < len(commands) else None
+                        t_sweep = float(commands.time[k]) if k is not None else \
+                            float(commands.time[-1]) + (i - len(commands) + 1) * dt
+                        if fault and fault.startswith("connection"):
+                            # After a lost connection the readings are stale: do not log them as new samples.
+                            raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+                        pose = commands.pose[k] if k is not None else commands.pose[-1]
+                        try:
+                            check_pose(pose, limits)
+                        except PreflightError as exc:
+                            raise SweepStopped(f"command refused at sweep time {t_sweep:.3f} s: {exc}") from None
+                        log_row(state, t_sweep, k)
+                        if fault:
+                            raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+                        if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
+                            raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
+                                               f"(pose {np.round(pose, 4).tolist()})")
+                        robot.wait_period(t0)
+                        bar.update(1)
             except RobotError as exc:
                 raise SweepStopped(f"robot error: {exc}") from None
     except SweepStopped as exc:
