@@ -1,0 +1,76 @@
+"""``control fake-ur``: serve the simulated UR10e over RTDE on loopback, so the real ur_rtde client connects to it."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from typing import Any
+
+from control.cli_common import EXIT_BAD_INPUT
+
+READY_LINE = "fake-ur ready"
+"""Printed (and flushed) on stdout once the three ports listen: what a supervising process waits for."""
+
+_EPILOG = """\
+ports (fixed by ur_rtde): 30004 RTDE, 29999 dashboard, 30003 script. One stand-in per address.
+
+examples:
+  control fake-ur                                  # default scenario on 127.0.0.1, 500 Hz
+  control fake-ur --scenario configs/scenarios/default.yaml
+  ident sweep --robot 127.0.0.1 --axis x           # in another terminal: the real ur_rtde path
+
+The dashboard also answers stand-in extensions, e.g. `echo "fakeur state" | nc 127.0.0.1 29999`
+(state, truth, stats, freeze, thaw, drop [SECONDS], restore, protective_stop, unlock): see docs/fake-ur.md.
+"""
+
+
+def add_parser(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "fake-ur", help="serve the simulator as a UR controller over RTDE (loopback)",
+        description=__doc__, epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", metavar="FILE", default=None,
+                   help="simulator scenario YAML (default: configs/scenarios/default.yaml)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1); anything but loopback needs --allow-remote")
+    p.add_argument("--rate", type=float, default=500.0, metavar="HZ",
+                   help="controller rate in Hz (default 500, as a UR e-Series)")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow binding a non-loopback address (anyone on that network could drive the robot)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="stop after S seconds of wall-clock time (default: until Ctrl-C or SIGTERM)")
+    p.add_argument("--verbose", action="store_true", help="log every connection and dashboard request")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from control.config import load_scenario
+    from control.fake_ur.server import FakeUR, FakeURError
+
+    scenario = load_scenario(args.scenario) if args.scenario else load_scenario()
+    try:
+        server = FakeUR(scenario, host=args.host, rate_hz=args.rate, allow_remote=args.allow_remote,
+                        verbose=args.verbose)
+        server.start()
+    except FakeURError as exc:
+        print(f"control fake-ur: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    done = threading.Event()
+
+    def _stop(signum: int, _frame: Any) -> None:
+        done.set()
+
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        print(f"{READY_LINE} on {server.host} (scenario {scenario.name}, {server.rate_hz:g} Hz); Ctrl-C stops",
+              flush=True)
+        done.wait(args.duration)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        server.stop()
+        st = server.stats
+        print(f"fake-ur stopped: {st.ticks} ticks, {st.missed_cycles} late, {st.skipped_cycles} skipped, "
+              f"{st.packets_sent} packets", flush=True)
+    return 0

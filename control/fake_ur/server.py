@@ -1,0 +1,837 @@
+"""The loopback UR controller: RTDE (30004), dashboard (29999) and script (30003) servers around the simulator.
+
+Two threads:
+
+* the **tick thread** runs at the controller rate (500 Hz) in real time: the control script's register loop
+  (:class:`~control.fake_ur.registers.ControlScript`), one simulator tick, then one data package to every
+  started RTDE client whose frequency is due;
+* the **I/O thread** accepts connections and reads requests on all three ports (one selector), answering
+  setups and writing received inputs into the shared register file.
+
+Sockets are non-blocking and writes are buffered per connection, so a slow client never stalls the
+simulator; a client that stops reading altogether is dropped, as the real controller does.
+
+Use it as a context manager::
+
+    with FakeUR(load_scenario()) as ur:          # binds 127.0.0.1 and starts ticking
+        rx = rtde_receive.RTDEReceiveInterface("127.0.0.1")
+"""
+
+from __future__ import annotations
+
+import collections
+import ipaddress
+import math
+import selectors
+import socket
+import struct
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Deque
+
+import numpy as np
+import pinocchio as pin
+
+from control.fake_ur import dashboard, protocol
+from control.fake_ur.protocol import Recipe
+from control.fake_ur.registers import RUNTIME_PAUSED, RUNTIME_PLAYING, ControlScript, Registers
+from control.fake_ur.script import QUIET_S, classify
+
+RTDE_PORT, DASHBOARD_PORT, SCRIPT_PORT = 30004, 29999, 30003
+_GRAVITY = np.array([0.0, 0.0, -9.81])
+MAX_BACKLOG_BYTES = 1 << 20
+"""A client that lets this much output pile up (≈ 2 s of the receive interface's stream) is dropped."""
+RESYNC_S = 0.05
+"""When the tick thread falls this far behind wall-clock time it gives up catching up (counted as missed)."""
+
+
+@dataclass(frozen=True)
+class Ports:
+    rtde: int = RTDE_PORT
+    dashboard: int = DASHBOARD_PORT
+    script: int = SCRIPT_PORT
+
+
+DEFAULT_PORTS = Ports()
+
+
+class FakeURError(RuntimeError):
+    """The stand-in cannot start (address refused, port taken). The message says how to fix it."""
+
+
+def check_bind_address(host: str, allow_remote: bool = False) -> str:
+    """``host`` as an IP address to bind; anything but loopback needs ``allow_remote``."""
+    addr = "127.0.0.1" if host == "localhost" else host
+    try:
+        ip = ipaddress.ip_address(addr)
+    except ValueError:
+        raise FakeURError(f"--host {host!r} is not an IP address (give 127.0.0.1 or another numeric address)") from None
+    if not ip.is_loopback and not allow_remote:
+        raise FakeURError(f"refusing to serve a robot controller on {host}, which is not a loopback address: anyone "
+                          "on that network could drive it (pass --allow-remote if that is really what you want)")
+    if ip.version != 4:
+        raise FakeURError(f"--host {host!r}: ur_rtde connects over IPv4; give an IPv4 address")
+    return addr
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise FakeURError(f"cannot listen on {host}:{port} ({exc.strerror}); is another controller (or fake-ur) "
+                          "already running on this address?") from None
+    sock.listen(8)
+    sock.setblocking(False)
+    return sock
+
+
+# ------------------------------------------------------------------------------------------------ connections
+
+
+class _Conn:
+    """One accepted connection with a buffered, non-blocking writer (thread-safe)."""
+
+    kind = "conn"
+
+    def __init__(self, sock: socket.socket, peer: Any) -> None:
+        self.sock = sock
+        self.peer = peer
+        self.inbuf = bytearray()
+        self._out = bytearray()
+        self._send_lock = threading.Lock()
+        self.closed = False
+        sock.setblocking(False)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
+    def send(self, data: bytes) -> bool:
+        """Queue and try to write; False when the connection is (now) unusable."""
+        with self._send_lock:
+            if self.closed:
+                return False
+            self._out += data
+            return self._flush_locked()
+
+    def flush(self) -> bool:
+        with self._send_lock:
+            return False if self.closed else self._flush_locked()
+
+    def _flush_locked(self) -> bool:
+        while self._out:
+            try:
+                n = self.sock.send(self._out)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                self.closed = True
+                return False
+            del self._out[:n]
+        if len(self._out) > MAX_BACKLOG_BYTES:
+            self.closed = True
+            return False
+        return True
+
+    @property
+    def pending(self) -> int:
+        return len(self._out)
+
+    def close(self, reset: bool = False) -> None:
+        with self._send_lock:
+            self.closed = True
+            try:
+                if reset:  # RST, as when a cable is pulled and the stack gives up: the peer sees an error at once
+                    self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+                self.sock.close()
+            except OSError:
+                pass
+
+
+class _RTDEConn(_Conn):
+    kind = "rtde"
+
+    def __init__(self, sock: socket.socket, peer: Any) -> None:
+        super().__init__(sock, peer)
+        self.protocol_version = 1
+        self.output: Recipe | None = None
+        self.getters: list[Callable[[], Any]] = []
+        self.decimation = 1
+        self.inputs: dict[int, Recipe] = {}
+        self.started = False
+        self.owned_inputs: set[str] = set()
+        self.delayed: Deque[tuple[float, bytes]] = collections.deque()
+        self.packets_sent = 0
+
+
+class _DashboardConn(_Conn):
+    kind = "dashboard"
+
+
+class _ScriptConn(_Conn):
+    kind = "script"
+
+    def __init__(self, sock: socket.socket, peer: Any) -> None:
+        super().__init__(sock, peer)
+        self.deadline: float | None = None
+
+
+# ------------------------------------------------------------------------------------------------- the server
+
+
+@dataclass
+class Stats:
+    """Counters for the benchmark and the tests."""
+
+    ticks: int = 0
+    missed_cycles: int = 0  # ticks that started more than one period late
+    skipped_cycles: int = 0  # ticks given up when more than RESYNC_S behind
+    max_lateness_s: float = 0.0
+    tick_compute_s: Deque[float] = field(default_factory=lambda: collections.deque(maxlen=5000))
+    packets_sent: int = 0
+    connections: int = 0
+    dropped: int = 0
+
+
+class FakeUR:
+    """A loopback UR10e controller serving a :class:`control.simulator.SimulatedUR10e` over RTDE.
+
+    Args:
+        scenario: the simulator scenario (``control.config.Scenario``); the default scenario when ``None``.
+        host: address to bind; must be loopback unless ``allow_remote``.
+        rate_hz: controller rate (the simulator ticks at ``1/rate_hz``); 500 Hz like an e-Series.
+        sim: an already built simulator (overrides ``scenario``); anything with the same API.
+        ports: the three TCP ports (fixed by ur_rtde; other values only for protocol-level tests).
+        log: where status lines go (default: stderr); ``verbose`` adds connection-level lines.
+    """
+
+    def __init__(self, scenario: Any = None, *, host: str = "127.0.0.1", rate_hz: float = 500.0,
+                 allow_remote: bool = False, sim: Any = None, ports: Ports = DEFAULT_PORTS,
+                 log: Callable[[str], None] | None = None, verbose: bool = False) -> None:
+        if not 1.0 <= rate_hz <= 1000.0:
+            raise FakeURError(f"--rate {rate_hz:g} Hz is outside 1–1000 Hz (a UR e-Series runs at 500 Hz)")
+        self.host = check_bind_address(host, allow_remote)
+        self.rate_hz = float(rate_hz)
+        self.period = 1.0 / self.rate_hz
+        self.ports = ports
+        self.verbose = verbose
+        self._log_fn = log or (lambda msg: print(f"fake-ur: {msg}", file=sys.stderr, flush=True))
+        if sim is None:
+            from control.config import load_scenario
+            from control.simulator import SimulatedUR10e
+
+            sim = SimulatedUR10e(scenario if scenario is not None else load_scenario(), tick_s=self.period)
+        self.sim = sim
+        self.scenario = scenario if scenario is not None else getattr(sim, "scenario", None)
+        self.lock = threading.RLock()
+        self.registers = Registers()
+        self.script = ControlScript(sim, self.registers, log=self.log)
+        self.stats = Stats()
+        self._conns: set[_Conn] = set()
+        self._conns_lock = threading.Lock()
+        self._input_owners: dict[str, _RTDEConn] = {}
+        self._listeners: dict[socket.socket, str] = {}
+        self._sel: selectors.BaseSelector | None = None
+        self._wake_r: socket.socket | None = None
+        self._wake_w: socket.socket | None = None
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._sim_refusing = False  # the scenario's "disconnect" fault is active: connections are refused
+        self._refuse_until = 0.0  # monotonic time until which connections are refused (drop_connections)
+        self.frozen = False
+        """When True the simulator and the script loop are held (the stream goes on, repeating one tick)."""
+        self._extra_delay_s = 0.0  # a "late_cycles" fault is active: packets leave this late
+        self._memo: dict[str, Any] = {}
+        self._getters = self._build_getters()
+        self._constant: dict[str, Any] = {}
+        self.started = False
+        self.tick_hooks: list[Callable[["FakeUR"], None]] = []
+        """Called in the tick thread (lock held) after each simulator tick: test instrumentation."""
+
+    # --------------------------------------------------------------------------------------------- lifecycle
+    def log(self, msg: str) -> None:
+        self._log_fn(msg)
+
+    def start(self) -> "FakeUR":
+        """Bind the three ports and start the threads. Idempotent."""
+        if self.started:
+            return self
+        listeners = []
+        try:
+            for kind, port in (("rtde", self.ports.rtde), ("dashboard", self.ports.dashboard),
+                               ("script", self.ports.script)):
+                listeners.append((_listen(self.host, port), kind))
+        except FakeURError:
+            for sock, _ in listeners:
+                sock.close()
+            raise
+        self._sel = selectors.DefaultSelector()
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._wake_r.setblocking(False)
+        self._sel.register(self._wake_r, selectors.EVENT_READ, "wake")
+        for sock, kind in listeners:
+            self._listeners[sock] = kind
+            self._sel.register(sock, selectors.EVENT_READ, ("listen", kind))
+        self._stop.clear()
+        self._threads = [threading.Thread(target=self._io_loop, name="fake-ur-io", daemon=True),
+                         threading.Thread(target=self._tick_loop, name="fake-ur-tick", daemon=True)]
+        for t in self._threads:
+            t.start()
+        self.started = True
+        self.log(f"UR10e controller stand-in on {self.host} (RTDE {self.ports.rtde}, dashboard "
+                 f"{self.ports.dashboard}, script {self.ports.script}) at {self.rate_hz:g} Hz")
+        return self
+
+    def stop(self) -> None:
+        """Stop the threads, close every connection and free the ports. Idempotent, never raises."""
+        if not self.started:
+            return
+        self._stop.set()
+        self._wake()
+        for t in self._threads:
+            if t is not threading.current_thread():
+                t.join(timeout=5.0)
+        with self._conns_lock:
+            conns = list(self._conns)
+            self._conns.clear()
+        for c in conns:
+            c.close()
+        for sock in list(self._listeners):
+            try:
+                sock.close()
+            except OSError:
+                pass
+        self._listeners.clear()
+        for s in (self._wake_r, self._wake_w):
+            if s is not None:
+                s.close()
+        if self._sel is not None:
+            self._sel.close()
+        self.started = False
+        self.log(f"stopped after {self.stats.ticks} ticks ({self.stats.missed_cycles} late)")
+
+    def __enter__(self) -> "FakeUR":
+        return self.start()
+
+    def __exit__(self, *exc: Any) -> None:
+        self.stop()
+
+    def serve_forever(self) -> None:
+        """Block until :meth:`stop` is called from elsewhere (or KeyboardInterrupt)."""
+        self.start()
+        try:
+            while not self._stop.wait(0.2):
+                pass
+        finally:
+            self.stop()
+
+    def _wake(self) -> None:
+        if self._wake_w is not None:
+            try:
+                self._wake_w.send(b"x")
+            except OSError:
+                pass
+
+    # ------------------------------------------------------------------------------------------ test hooks
+    @property
+    def refusing(self) -> bool:
+        """True while new connections are reset at once (a pulled cable)."""
+        return self._sim_refusing or time.monotonic() < self._refuse_until
+
+    def drop_connections(self, kinds: tuple[str, ...] = ("rtde", "dashboard", "script"), refuse_s: float = 0.0) -> int:
+        """Reset every connection of those kinds, as a pulled cable eventually does, and refuse new ones for
+        ``refuse_s`` seconds (``math.inf``: until :meth:`restore_connections`); returns how many were reset."""
+        if refuse_s > 0.0:
+            self._refuse_until = time.monotonic() + min(refuse_s, 1e9)
+        with self._conns_lock:
+            victims = [c for c in self._conns if c.kind in kinds]
+        for c in victims:
+            self._close(c, reset=True, why="dropped")
+        return len(victims)
+
+    def restore_connections(self) -> None:
+        """Accept connections again after :meth:`drop_connections` with a refusal window."""
+        self._refuse_until = 0.0
+
+    def rtde_clients(self) -> int:
+        with self._conns_lock:
+            return sum(1 for c in self._conns if c.kind == "rtde" and not c.closed)
+
+    # ------------------------------------------------------------------------------------------- I/O thread
+    def _io_loop(self) -> None:
+        assert self._sel is not None
+        while not self._stop.is_set():
+            timeout = 0.05
+            now = time.monotonic()
+            with self._conns_lock:
+                scripts = [c for c in self._conns if isinstance(c, _ScriptConn) and c.deadline is not None]
+            for c in scripts:
+                if c.deadline is not None and now >= c.deadline:
+                    self._program_received(c)
+                elif c.deadline is not None:
+                    timeout = min(timeout, max(0.0, c.deadline - now))
+            try:
+                events = self._sel.select(timeout)
+            except (OSError, ValueError):
+                if self._stop.is_set():
+                    return
+                continue
+            for key, _ in events:
+                data = key.data
+                if data == "wake":
+                    try:
+                        self._wake_r.recv(4096)  # type: ignore[union-attr]
+                    except OSError:
+                        pass
+                elif isinstance(data, tuple):
+                    self._accept(key.fileobj, data[1])  # type: ignore[arg-type]
+                else:
+                    self._readable(data)
+
+    def _accept(self, lsock: socket.socket, kind: str) -> None:
+        try:
+            sock, peer = lsock.accept()
+        except (BlockingIOError, OSError):
+            return
+        if self.refusing:
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+                sock.close()
+            except OSError:
+                pass
+            return
+        conn: _Conn
+        if kind == "rtde":
+            conn = _RTDEConn(sock, peer)
+        elif kind == "dashboard":
+            conn = _DashboardConn(sock, peer)
+            conn.send((dashboard.WELCOME + "\n").encode())
+        else:
+            conn = _ScriptConn(sock, peer)
+        with self._conns_lock:
+            self._conns.add(conn)
+        self.stats.connections += 1
+        assert self._sel is not None
+        self._sel.register(sock, selectors.EVENT_READ, conn)
+        if self.verbose:
+            self.log(f"{kind} connection from {peer[0]}:{peer[1]}")
+
+    def _readable(self, conn: _Conn) -> None:
+        try:
+            chunk = conn.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            chunk = b""
+        if not chunk:
+            if isinstance(conn, _ScriptConn) and conn.inbuf:
+                self._program_received(conn)
+            self._close(conn, why="closed by the client")
+            return
+        conn.inbuf += chunk
+        try:
+            if isinstance(conn, _RTDEConn):
+                self._rtde_messages(conn)
+            elif isinstance(conn, _DashboardConn):
+                self._dashboard_lines(conn)
+            elif isinstance(conn, _ScriptConn):
+                conn.deadline = time.monotonic() + QUIET_S
+        except (protocol.ProtocolError, struct.error, ValueError, IndexError) as exc:
+            self.log(f"{conn.kind} client {conn.peer[0]}:{conn.peer[1]}: bad request ({exc}); closing")
+            self._close(conn, why="protocol error")
+
+    def _close(self, conn: _Conn, reset: bool = False, why: str = "") -> None:
+        with self._conns_lock:
+            known = conn in self._conns
+            self._conns.discard(conn)
+        if self._sel is not None:
+            try:
+                self._sel.unregister(conn.sock)
+            except (KeyError, ValueError, OSError):
+                pass
+        if isinstance(conn, _RTDEConn):
+            with self.lock:
+                for name in conn.owned_inputs:
+                    if self._input_owners.get(name) is conn:
+                        del self._input_owners[name]
+        conn.close(reset=reset)
+        if known:
+            if reset:
+                self.stats.dropped += 1
+            if self.verbose or reset:
+                self.log(f"{conn.kind} connection {conn.peer[0]}:{conn.peer[1]} {why}")
+
+    # ---------------------------------------------------------------------------------------------- RTDE
+    def _rtde_messages(self, conn: _RTDEConn) -> None:
+        buf = conn.inbuf
+        while len(buf) >= protocol.HEADER_SIZE:
+            size, msg_type = protocol.HEADER.unpack_from(buf)
+            if size < protocol.HEADER_SIZE:
+                raise protocol.ProtocolError(f"message size {size}")
+            if len(buf) < size:
+                return
+            body = bytes(buf[protocol.HEADER_SIZE:size])
+            del buf[:size]
+            self._rtde_message(conn, msg_type, body)
+
+    def _rtde_message(self, conn: _RTDEConn, msg_type: int, body: bytes) -> None:
+        P = protocol
+        if msg_type == P.DATA_PACKAGE:
+            recipe = conn.inputs.get(body[0]) if body else None
+            if recipe is None or len(body) != recipe.struct.size:
+                return  # the real controller ignores packages for unknown recipes
+            fields = recipe.unpack(body)
+            now = time.monotonic()
+            with self.lock:
+                self.registers.write(fields, now)
+            return
+        if msg_type == P.REQUEST_PROTOCOL_VERSION:
+            version = struct.unpack(">H", body[:2])[0] if len(body) >= 2 else 0
+            ok = version in (1, 2)
+            if ok:
+                conn.protocol_version = version
+            conn.send(P.pack_message(msg_type, bytes([1 if ok else 0])))
+        elif msg_type == P.GET_URCONTROL_VERSION:
+            conn.send(P.pack_message(msg_type, struct.pack(">IIII", *P.CONTROLLER_VERSION)))
+        elif msg_type == P.CONTROL_PACKAGE_SETUP_OUTPUTS:
+            if conn.protocol_version >= 2:
+                frequency = struct.unpack(">d", body[:8])[0]
+                names = P.split_names(body[8:])
+            else:
+                frequency, names = 125.0, P.split_names(body)
+            recipe = P.make_output_recipe(1, names, frequency)
+            if recipe.valid:
+                if not (0.0 < frequency <= self.rate_hz) or not math.isfinite(frequency):
+                    recipe = P._invalid_recipe(names, recipe.types, frequency)
+                    self.log(f"output setup at {frequency:g} Hz refused (1–{self.rate_hz:g} Hz)")
+                else:
+                    conn.getters = [self.getter(n) for n in names]
+                    conn.output = recipe
+                    conn.decimation = max(1, int(round(self.rate_hz / frequency)))
+            else:
+                missing = [n for n, t in zip(names, recipe.types) if t == P.NOT_FOUND]
+                self.log(f"output setup: unknown names {missing} (NOT_FOUND)")
+            conn.send(P.pack_message(msg_type, recipe.reply()))
+        elif msg_type == P.CONTROL_PACKAGE_SETUP_INPUTS:
+            names = P.split_names(body)
+            with self.lock:
+                in_use = {n for n in names if self._input_owners.get(n, conn) is not conn}
+                recipe = P.make_input_recipe(len(conn.inputs) + 1, names, in_use)
+                if recipe.valid:
+                    conn.inputs[recipe.recipe_id] = recipe
+                    for n in names:
+                        self._input_owners[n] = conn
+                        conn.owned_inputs.add(n)
+            if not recipe.valid:
+                bad = [f"{n} ({t})" for n, t in zip(names, recipe.types) if t in (P.NOT_FOUND, P.IN_USE)]
+                self.log(f"input setup refused: {', '.join(bad)}")
+            conn.send(P.pack_message(msg_type, recipe.reply()))
+        elif msg_type == P.CONTROL_PACKAGE_START:
+            ok = conn.output is not None or bool(conn.inputs)
+            conn.started = ok
+            conn.send(P.pack_message(msg_type, bytes([1 if ok else 0])))
+        elif msg_type == P.CONTROL_PACKAGE_PAUSE:
+            conn.started = False
+            conn.send(P.pack_message(msg_type, bytes([1])))
+        elif msg_type == P.TEXT_MESSAGE:
+            pass
+        else:
+            self.log(f"RTDE message type {msg_type} not understood; ignored")
+
+    # ------------------------------------------------------------------------------------ dashboard, script
+    def _dashboard_lines(self, conn: _DashboardConn) -> None:
+        while b"\n" in conn.inbuf:
+            line, _, rest = bytes(conn.inbuf).partition(b"\n")
+            conn.inbuf[:] = rest
+            request = line.decode("utf-8", errors="replace").strip("\r ")
+            if not request:
+                continue
+            with self.lock:
+                reply = dashboard.answer(request, self)
+            conn.send((reply + "\n").encode())
+            if self.verbose:
+                self.log(f"dashboard: {request!r} → {reply!r}")
+            if request.lower() in ("quit", "shutdown"):
+                self._close(conn, why="quit")
+                return
+
+    def dashboard_stop(self) -> None:
+        self.script.stop("dashboard stop")
+
+    def dashboard_unlock_protective_stop(self) -> bool:
+        fn = getattr(self.sim, "unlock_protective_stop", None)
+        return bool(fn()) if fn is not None else False
+
+    def _program_received(self, conn: _ScriptConn) -> None:
+        program = conn.inbuf.decode("utf-8", errors="replace")
+        conn.inbuf.clear()
+        conn.deadline = None
+        kind = classify(program)
+        with self.lock:
+            if kind == "control":
+                self.script.load(program, time.monotonic())
+                if self.verbose:
+                    self.log(f"control script received ({len(program.splitlines())} lines)")
+            elif kind == "program":
+                self.script.stop("replaced by another program (not interpreted by the stand-in)")
+                self.log("a URScript program other than ur_rtde's control script was sent; it is not interpreted")
+            else:
+                self.log(f"URScript {kind} ignored: {program.strip()[:60]!r}")
+
+    # ------------------------------------------------------------------------------------------ tick thread
+    def _tick_loop(self) -> None:
+        period = self.period
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            t0 = time.monotonic()
+            late = t0 - next_t
+            if late > period:
+                self.stats.missed_cycles += 1
+            if late > RESYNC_S:
+                skipped = int(late / period)
+                self.stats.skipped_cycles += skipped
+                next_t = t0
+                late = 0.0
+            self.stats.max_lateness_s = max(self.stats.max_lateness_s, late)
+            try:
+                self._tick(t0)
+            except Exception as exc:  # never let the controller die silently mid-test
+                self.log(f"tick failed: {type(exc).__name__}: {exc}")
+                import traceback
+
+                traceback.print_exc()
+                self._stop.set()
+                return
+            self.stats.tick_compute_s.append(time.monotonic() - t0)
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                self._stop.wait(delay) if delay > 0.02 else time.sleep(delay)
+
+    def _tick(self, now: float) -> None:
+        with self._conns_lock:
+            rtde = [c for c in self._conns if isinstance(c, _RTDEConn)]
+        with self.lock:
+            if not self.frozen:
+                self.script.step(now)
+                self.sim.tick()
+                for hook in self.tick_hooks:
+                    hook(self)
+                self._faults()
+            self.stats.ticks += 1
+            due = [c for c in rtde if c.started and c.output is not None and not c.closed
+                   and self.stats.ticks % c.decimation == 0]
+            packets = []
+            if due:
+                self._memo.clear()
+                for c in due:
+                    recipe = c.output
+                    assert recipe is not None
+                    body = recipe.pack([g() for g in c.getters])
+                    packets.append((c, protocol.pack_message(protocol.DATA_PACKAGE, body)))
+        release = now + self._extra_delay_s
+        for c, pkt in packets:
+            if self._extra_delay_s > 0.0 or c.delayed:
+                c.delayed.append((release, pkt))
+            else:
+                c.send(pkt)
+            c.packets_sent += 1
+            self.stats.packets_sent += 1
+        for c in rtde:
+            while c.delayed and c.delayed[0][0] <= now and c.send(c.delayed.popleft()[1]):
+                pass
+            if c.pending:
+                c.flush()
+        for c in rtde:
+            if c.closed and not self._stop.is_set():
+                self._close(c, why="not reading its data (backlog over 1 MiB)")
+                self._wake()
+
+    # ---------------------------------------------------------------------------------------------- faults
+    def _faults(self) -> None:
+        """Scenario faults that live on the wire: a dropped connection and late packets (the simulator's
+        ``protective_stop`` fault needs nothing here: it shows in the safety fields and pauses the script)."""
+        connected = bool(self.sim.connected)
+        if not connected and not self._sim_refusing:
+            self._sim_refusing = True
+            self.log("fault: connection lost (scenario); resetting every client connection")
+            self.script.stop("connection lost: the control script dies with it")
+            self.drop_connections()
+        elif connected and self._sim_refusing:
+            self._sim_refusing = False
+            self.log("fault over: accepting connections again")
+        delay = float(self.sim.late_cycle_delay()) if hasattr(self.sim, "late_cycle_delay") else 0.0
+        if delay != self._extra_delay_s:
+            self.log(f"fault: late packets, +{delay * 1e3:.1f} ms each" if delay else "fault over: packets on time")
+        self._extra_delay_s = delay
+
+    # ------------------------------------------------------------------------------- dashboard extensions
+    def dashboard_extension(self, request: str) -> str:
+        """``fakeur …`` dashboard requests (a stand-in extension; a real controller answers "could not
+        understand"): ``state``, ``truth``, ``stats``, ``freeze``, ``thaw``, ``drop [SECONDS]``, ``restore``,
+        ``protective_stop``, ``unlock``. Called with the lock held."""
+        import json
+
+        words = request.split()
+        verb = words[1].lower() if len(words) > 1 else "help"
+        if verb == "state":
+            snap = self.sim.snapshot
+            mass, cog = self.sim.configured_payload
+            return json.dumps({
+                "time": snap.time, "q": snap.q.tolist(), "qd": snap.qd.tolist(),
+                "tcp_pose": snap.tcp_pose.tolist(), "tcp_speed": snap.tcp_speed.tolist(),
+                "tcp_force": snap.tcp_force.tolist(), "ft_raw_wrench": snap.ft_raw_wrench.tolist(),
+                "target_tcp_pose": snap.target_tcp_pose.tolist(),
+                "true_external_wrench": snap.true_external_wrench.tolist(),
+                "protective_stopped": bool(self.sim.protective_stopped),
+                "emergency_stopped": bool(self.sim.emergency_stopped), "connected": bool(self.sim.connected),
+                "safety_mode": int(self.sim.safety_mode), "safety_status_bits": int(self.sim.safety_status_bits),
+                "robot_mode": int(self.sim.robot_mode), "runtime_state": int(self.script.runtime_state),
+                "program_stop_reason": self.script.stop_reason, "payload_mass": float(mass),
+                "payload_cog": [float(x) for x in cog], "frozen": self.frozen,
+            })
+        if verb == "truth":
+            return json.dumps(self.sim.ground_truth())
+        if verb == "stats":
+            st = self.stats
+            comp = sorted(st.tick_compute_s)
+            return json.dumps({
+                "ticks": st.ticks, "missed_cycles": st.missed_cycles, "skipped_cycles": st.skipped_cycles,
+                "max_lateness_s": st.max_lateness_s, "packets_sent": st.packets_sent,
+                "connections": st.connections, "dropped": st.dropped, "rtde_clients": self.rtde_clients(),
+                "tick_compute_p50_s": comp[len(comp) // 2] if comp else 0.0,
+                "tick_compute_p99_s": comp[int(len(comp) * 0.99)] if comp else 0.0,
+                "commands": {str(k): v for k, v in sorted(self.script.commands_seen.items())},
+            })
+        if verb == "freeze":
+            self.frozen = True
+            return "frozen"
+        if verb == "thaw":
+            self.frozen = False
+            return "running"
+        if verb == "drop":
+            seconds = float(words[2]) if len(words) > 2 else math.inf
+            n = self.drop_connections(("rtde", "script"), refuse_s=seconds)
+            return f"dropped {n} connections"
+        if verb == "restore":
+            self.restore_connections()
+            return "accepting connections"
+        if verb == "protective_stop":
+            self.sim.trigger_protective_stop("dashboard fakeur protective_stop")
+            return "protective stop"
+        if verb == "unlock":
+            return "unlocked" if self.sim.unlock_protective_stop() else "still moving"
+        return "fakeur commands: state, truth, stats, freeze, thaw, drop [SECONDS], restore, protective_stop, unlock"
+
+    # ----------------------------------------------------------------------------------------------- outputs
+    def _m(self, key: str, fn: Callable[[], Any]) -> Any:
+        v = self._memo.get(key)
+        if v is None:
+            v = self._memo[key] = fn()
+        return v
+
+    def getter(self, name: str) -> Callable[[], Any]:
+        """A function returning the current value of output ``name`` (resolved once per recipe)."""
+        getter = self._getters.get(name)
+        if getter is not None:
+            return getter
+        reg = self.registers
+        for prefix, table in (("output_int_register_", reg.output_int), ("output_double_register_", reg.output_double),
+                              ("input_int_register_", reg.input_int), ("input_double_register_", reg.input_double)):
+            if name.startswith(prefix):
+                i = int(name[len(prefix):])
+                return lambda table=table, i=i: table[i]  # type: ignore[misc]
+        if name.startswith("output_bit_register_"):
+            i = int(name[20:])
+            return lambda: reg.output_bit_high.get(i, False)
+        if name.startswith("input_bit_register_"):
+            i = int(name[19:])
+            return lambda: reg.input_bit_high.get(i, False)
+        zero = self._zero(name)
+        return lambda: zero
+
+    def _value(self, name: str) -> Any:
+        return self.getter(name)()
+
+    def _zero(self, name: str) -> Any:
+        v = self._constant.get(name)
+        if v is None:
+            t = protocol.OUTPUT_TYPES[name]
+            fmt = protocol.TYPE_FORMATS[t]
+            n = protocol.TYPE_SIZES.get(fmt, 1)
+            zero: Any = False if t == "BOOL" else (0.0 if "d" in fmt else 0)
+            v = self._constant[name] = (zero,) * n if n > 1 else zero
+        return v
+
+    def _build_getters(self) -> dict[str, Callable[[], Any]]:
+        sim = self.sim
+        m = self._m
+
+        def snap() -> Any:
+            return m("snap", lambda: sim.snapshot)
+
+        def vec(attr: str) -> Callable[[], tuple[float, ...]]:
+            return lambda: m(attr, lambda: tuple(getattr(snap(), attr).tolist()))
+
+        def accelerometer() -> tuple[float, ...]:
+            # Specific force in the tool frame: (a − g) in {T}; at rest [0, 0, 9.81] rotated into the tool.
+            s_ = snap()
+            r = pin.exp3(s_.tcp_pose[3:])
+            return tuple((r.T @ (s_.tcp_acceleration[:3] - _GRAVITY)).tolist())
+
+        zeros6 = (0.0,) * 6
+        g: dict[str, Callable[[], Any]] = {
+            "timestamp": lambda: float(snap().time),
+            "target_q": vec("q"),  # the servo target is internal to the engine; at rest they agree
+            "target_qd": vec("qd"),
+            "target_qdd": vec("qdd"),
+            "target_current": lambda: zeros6,
+            "target_moment": lambda: zeros6,
+            "actual_q": vec("q"),
+            "actual_qd": vec("qd"),
+            "actual_current": lambda: zeros6,
+            "joint_control_output": lambda: zeros6,
+            "actual_TCP_pose": vec("tcp_pose"),
+            "actual_TCP_speed": vec("tcp_speed"),
+            "actual_TCP_force": vec("tcp_force"),
+            "target_TCP_pose": vec("target_tcp_pose"),
+            "target_TCP_speed": vec("tcp_speed"),
+            "ft_raw_wrench": vec("ft_raw_wrench"),
+            "joint_temperatures": lambda: (32.0,) * 6,
+            "actual_execution_time": lambda: 1e3 * (self.stats.tick_compute_s[-1] if self.stats.tick_compute_s else 0.0),
+            "robot_mode": lambda: int(sim.robot_mode),
+            "joint_mode": lambda: (253,) * 6,  # JOINT_RUNNING_MODE
+            "safety_mode": lambda: int(sim.safety_mode),
+            "safety_status": lambda: int(sim.safety_mode),
+            "safety_status_bits": lambda: int(sim.safety_status_bits),
+            "robot_status_bits": lambda: self.script.robot_status_bits(),
+            "runtime_state": lambda: int(self.script.runtime_state),
+            "actual_tool_accelerometer": accelerometer,
+            "speed_scaling": lambda: 1.0,
+            "target_speed_fraction": lambda: 1.0,
+            "actual_main_voltage": lambda: 48.0,
+            "actual_robot_voltage": lambda: 48.0,
+            "actual_robot_current": lambda: 1.2,
+            "actual_joint_voltage": lambda: (47.5,) * 6,
+            "payload": lambda: float(sim.configured_payload[0]),
+            "payload_cog": lambda: tuple(float(x) for x in sim.configured_payload[1]),
+            "payload_inertia": lambda: self.script.payload_inertia,
+            "output_bit_registers0_to_31": lambda: self.registers.output_bits & 0xFFFFFFFF,
+            "output_bit_registers32_to_63": lambda: self.registers.output_bits >> 32,
+            "input_bit_registers0_to_31": lambda: self.registers.input_bits & 0xFFFFFFFF,
+            "input_bit_registers32_to_63": lambda: self.registers.input_bits >> 32,
+            "tool_output_voltage": lambda: 24,
+            "tool_temperature": lambda: 35.0,
+        }
+        return g
+
+    # --------------------------------------------------------------------------------------- introspection
+    @property
+    def program_running(self) -> bool:
+        return self.script.runtime_state == RUNTIME_PLAYING
+
+    @property
+    def program_paused(self) -> bool:
+        return self.script.runtime_state == RUNTIME_PAUSED
