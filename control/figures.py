@@ -109,7 +109,7 @@ def fig_timeline(log: LogLike, result: ValidationResult, path: Path, frame: str 
     actual = _vec(log, "actual_TCP_pose", 6)
     if actual is None:
         return None
-    t = log.time - log.time[0]
+    t = log.time
     model = _vec(log, "model_pose", 6)
     speed = _vec(log, "actual_TCP_speed", 6)
     v_robot = speed[:, :3] if speed is not None else np.gradient(actual[:, :3], log.time, axis=0)
@@ -156,12 +156,12 @@ def fig_timeline(log: LogLike, result: ValidationResult, path: Path, frame: str 
         ax_v.set_title(f"Velocity {labels[j]}{star}", fontsize=10)
         ax_f.set_title(f"Force {labels[j]}{star}", fontsize=10)
         for ax in axes[j]:
-            _mark_coasts(ax, result, log.time[0], label=(j == 0))
+            _mark_coasts(ax, result, 0.0, label=(j == 0))
             ax.grid(alpha=0.3)
     for ax in axes[0]:
         _legend(ax, fontsize=8, loc="best")
     for ax in axes[2]:
-        ax.set_xlabel("time (s)")
+        ax.set_xlabel("controller time (s), as in the log")
     name = "world frame {W}" if frame == "world" else "TCP frame {T} (projected on the robot's instantaneous TCP axes)"
     fig.suptitle(f"Experiment timeline in the {name}: position, velocity, force")
     fig.tight_layout()
@@ -209,7 +209,7 @@ def fig_rotation(log: LogLike, result: ValidationResult, path: Path) -> Path | N
     rot = result.rotation
     if rot is None:
         return None
-    t = log.time - log.time[0]
+    t = log.time
     fig, axes = plt.subplots(3, 2, figsize=(14, 9), sharex=True)
     for j in range(3):
         ax, ax_e = axes[j]
@@ -221,11 +221,11 @@ def fig_rotation(log: LogLike, result: ValidationResult, path: Path) -> Path | N
         ax_e.set_ylabel(f"|ΔR_{AXES[j]}| (°)")
         ax_e.set_title(f"Absolute rotation error about {AXES[j]}", fontsize=10)
         for a in (ax, ax_e):
-            _mark_coasts(a, result, log.time[0], label=(j == 0))
+            _mark_coasts(a, result, 0.0, label=(j == 0))
             a.grid(alpha=0.3)
             _legend(a, fontsize=8)
     for a in axes[2]:
-        a.set_xlabel("time (s)")
+        a.set_xlabel("controller time (s), as in the log")
     fig.suptitle(f"Per-axis rotation: robot vs controller model (total RMS error {rot.total_rms_deg:.3f}°)")
     fig.tight_layout()
     return _save(fig, path)
@@ -236,7 +236,7 @@ def fig_angular_velocity(log: LogLike, result: ValidationResult, path: Path) -> 
     rot = result.rotation
     if rot is None:
         return None
-    t = log.time - log.time[0]
+    t = log.time
     fig, axes = plt.subplots(3, 1, figsize=(12, 9), sharex=True)
     for j, ax in enumerate(axes):
         ax.plot(t, rot.robot_omega_deg_s[:, j], color="black", lw=1.3,
@@ -246,10 +246,10 @@ def fig_angular_velocity(log: LogLike, result: ValidationResult, path: Path) -> 
             ax.plot(t, rot.model_omega_deg_s[:, j], color="tab:orange", lw=1.2, label=f"controller model{extra}")
         ax.set_ylabel(f"ω_{AXES[j]} (°/s)")
         ax.set_title(f"Angular velocity about world {AXES[j]}", fontsize=10)
-        _mark_coasts(ax, result, log.time[0], label=(j == 0))
+        _mark_coasts(ax, result, 0.0, label=(j == 0))
         ax.grid(alpha=0.3)
         _legend(ax, fontsize=8)
-    axes[-1].set_xlabel("time (s)")
+    axes[-1].set_xlabel("controller time (s), as in the log")
     fig.suptitle("Per-axis angular velocity: robot vs controller model")
     fig.tight_layout()
     return _save(fig, path)
@@ -356,7 +356,7 @@ def fig_tracking(log: LogLike, result: ValidationResult, path: Path) -> Path | N
     trk = result.tracking
     if trk is None:
         return None
-    t = log.time - log.time[0]
+    t = log.time
     fig, axes = plt.subplots(2, 1, figsize=(12, 8), sharex=True)
     for j in range(3):
         axes[0].plot(t, trk.pos_error_mm[:, j], lw=0.9, label=f"Δ{AXES[j]}")
@@ -368,10 +368,10 @@ def fig_tracking(log: LogLike, result: ValidationResult, path: Path) -> Path | N
     axes[0].set_title(f"Position: commanded − actual, RMS {trk.pos_rms_mm:.3f} mm, peak {trk.pos_peak_mm:.3f} mm", fontsize=10)
     axes[1].set_title(f"Rotation: log(R_cmd·R_actᵀ), RMS {trk.rot_rms_deg:.4f}°, peak {trk.rot_peak_deg:.4f}°", fontsize=10)
     for ax in axes:
-        _mark_coasts(ax, result, log.time[0], label=(ax is axes[0]))
+        _mark_coasts(ax, result, 0.0, label=(ax is axes[0]))
         ax.grid(alpha=0.3)
         _legend(ax, fontsize=8, ncol=5)
-    axes[1].set_xlabel("time (s)")
+    axes[1].set_xlabel("controller time (s), as in the log")
     fig.suptitle(f"Servo tracking error ({trk.source} vs actual_TCP_pose, world axes)")
     fig.tight_layout()
     return _save(fig, path)
