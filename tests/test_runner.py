@@ -1,0 +1,278 @@
+"""``control run``'s loop on the simulator: every stop is controlled, logged and explained; replays are exact."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from configs import SCENARIO_DIR
+from control.admittance import replay_controller, replay_model
+from control.backends.sim import SimRobot
+from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
+from control.config import Fault, MockupConfig, Push, load_mockup, load_robot_limits, load_scenario
+from control.logs import read_log
+from control.runner import RunOptions, StopRequest, run, run_session
+
+RATE = 125.0
+BIAS_SAMPLES = 50  # 0.4 s instead of 4 s: the tests are about the loop, not the calibration length
+LOOP_START_S = 0.5 + BIAS_SAMPLES / RATE  # settle + calibration, simulated time at which the loop starts
+
+README_CONTROLLER_COLUMNS = (
+    [f"wrench_unbiased_{i}" for i in range(6)] + ["spike_rejected"] + [f"wrench_deadband_{i}" for i in range(6)]
+    + ["force_counter", "torque_counter"] + [f"wrench_confirmed_{i}" for i in range(6)]
+    + [f"wrench_filtered_{i}" for i in range(6)] + [f"model_velocity_{i}" for i in range(3)]
+    + [f"model_angular_velocity_{i}" for i in range(3)] + [f"model_pose_{i}" for i in range(6)]
+    + ["brake_factor", "loop_period_s", "loop_compute_s", "overrun"]
+)
+UR_COLUMNS = [f"{n}_{i}" for n in ("actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force", "ft_raw_wrench",
+                                   "target_TCP_pose", "actual_q", "actual_qd") for i in range(6)]
+
+
+class SpyRobot(SimRobot):
+    """The simulator, recording every servo_l target and servo_stop; optionally refusing servo_l after N calls."""
+
+    def __init__(self, *args, refuse_after: int | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.sent: list[np.ndarray] = []
+        self.stops: list[float] = []
+        self.refuse_after = refuse_after
+
+    def servo_l(self, pose, speed, acceleration, time, lookahead, gain) -> bool:
+        if self.refuse_after is not None and len(self.sent) >= self.refuse_after:
+            return False
+        self.sent.append(np.array(pose, dtype=float))
+        return super().servo_l(pose, speed, acceleration, time, lookahead, gain)
+
+    def servo_stop(self, deceleration: float = 10.0) -> bool:
+        self.stops.append(deceleration)
+        return super().servo_stop(deceleration)
+
+
+def config() -> MockupConfig:
+    cfg = load_mockup()
+    return dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, bias_samples=BIAS_SAMPLES))
+
+
+def scenario(name: str = "push_x", pushes=None, faults=(), **sensor):
+    sc = load_scenario(SCENARIO_DIR / f"{name}.yaml")
+    kw = {}
+    if pushes is not None:
+        kw["pushes"] = tuple(pushes)
+    else:  # the file's push, moved to 0.5 s after the (shortened) calibration
+        shift = LOOP_START_S + 0.5 - sc.pushes[0].start_s
+        kw["pushes"] = tuple(dataclasses.replace(p, start_s=p.start_s + shift) for p in sc.pushes)
+    if sensor:
+        kw["sensor"] = dataclasses.replace(sc.sensor, **sensor)
+    return dataclasses.replace(sc, faults=tuple(faults), **kw)
+
+
+def options(tmp_path: Path, duration: float = 3.0, rate: float = RATE, limits=None, **kw) -> RunOptions:
+    return RunOptions(config(), limits or load_robot_limits(), rate, duration, tmp_path / "run.csv", status=False,
+                      **kw)
+
+
+def session(tmp_path, sc, rate=RATE, duration=3.0, refuse_after=None, limits=None, **kw):
+    robot = SpyRobot(sc, rate_hz=rate, refuse_after=refuse_after)
+    result = run_session(robot, options(tmp_path, duration, rate, limits), **kw)
+    return robot, result
+
+
+def assert_controlled_stop(robot: SpyRobot, result, code: str, exit_code: int = EXIT_FAULT):
+    assert (result.code, result.exit_code) == (code, exit_code), result.reason
+    assert robot.stops, "every stop goes through servo_stop"
+    log = read_log(result.log_path)
+    assert log.dropped_rows == 0 and len(log) == result.steps > 0
+    meta = log.meta
+    assert meta["stop_code"] == code and meta["stop_reason"] == result.reason and meta["exit_code"] == exit_code
+    assert meta["status"] == ("completed" if exit_code == 0 else "stopped on fault")
+    assert meta["samples"] == len(log)
+    return log
+
+
+# --------------------------------------------------------------------------------------------- normal run
+
+
+def test_duration_run_logs_every_stage_with_the_contract_columns(tmp_path):
+    robot, result = session(tmp_path, scenario(pushes=[]), duration=2.0)
+    log = assert_controlled_stop(robot, result, "duration", 0)
+    header = list(log.columns)
+    assert header == ["timestamp"] + UR_COLUMNS + [f"true_external_wrench_{i}" for i in range(6)] \
+        + README_CONTROLLER_COLUMNS
+    assert len(log) == 250  # 2 s at 125 Hz
+    np.testing.assert_allclose(np.diff(log.time), 1.0 / RATE, atol=1e-9)
+    meta = log.meta
+    for key in ("command", "config", "rate_hz", "initial_pose", "controller_payload", "bias", "backend",
+                "ground_truth", "stop_reason"):
+        assert key in meta, key
+    assert meta["config"]["controller"]["bias_samples"] == BIAS_SAMPLES
+    assert meta["controller_payload"] == {"mass": 7.148, "cog": [0.1228, -0.0145, -0.0142]}
+    assert meta["backend"]["backend"] == "sim" and meta["rate_hz"] == RATE
+    # The bias is the mean at rest: the sensor's static bias was removed by set_payload's re-zeroing, so what is
+    # left is noise and drift: well within 4σ/√50 = 0.17 N of zero.
+    assert np.all(np.abs(meta["bias"]["wrench"][:3]) < 0.17)
+    # No push: nothing is confirmed, the model does not move, every command is the start pose.
+    assert np.all(log.scalar("force_counter") < 8)
+    np.testing.assert_allclose(log.vector("model_pose")[:, :3], np.tile(meta["initial_pose"][:3], (250, 1)),
+                               atol=1e-15)
+    assert len(robot.sent) == 250 and robot.stops == [5.0]
+
+
+def test_replay_of_a_recorded_run_reproduces_its_commands_exactly(tmp_path):
+    robot, result = session(tmp_path, scenario("push_x"), rate=500.0, duration=3.5)
+    log = assert_controlled_stop(robot, result, "duration", 0)
+    speed = np.linalg.norm(log.vector("model_velocity"), axis=1)
+    assert speed.max() > 0.05  # the push moved it
+    meta = log.meta
+    mock = load_mockup()  # the sidecar's config is Table 1 with bias_samples changed: rebuild it from the sidecar
+    params = dataclasses.replace(mock.controller, **{k: v for k, v in meta["config"]["controller"].items()
+                                                     if k not in ("brake_joint_speed", "brake_zone")}
+                                 ).at_rate(meta["rate_hz"])
+    poses, vels, omegas = replay_model(mock.payload, params, meta["initial_pose"], log.vector("wrench_filtered"),
+                                       log.scalar("brake_factor"))
+    assert np.array_equal(poses, log.vector("model_pose"))  # Simulation A: RMS 0.0 mm
+    assert np.array_equal(vels, log.vector("model_velocity"))
+    assert np.array_equal(omegas, log.vector("model_angular_velocity"))
+    sent = np.array(robot.sent)
+    assert np.array_equal(sent, log.vector("model_pose"))  # what was logged is what was sent
+    # The whole pipeline from the raw logged inputs, with the sidecar's bias.
+    full = replay_controller(mock.payload, params, meta["initial_pose"], meta["bias"]["wrench"],
+                             log.vector("actual_TCP_force"), log.vector("actual_q"), log.vector("actual_qd"))
+    assert np.array_equal(np.array([s.filtered for s in full]), log.vector("wrench_filtered"))
+    assert np.array_equal(np.array([s.force_counter for s in full]), log.scalar("force_counter"))
+    assert np.array_equal(np.array([s.pose for s in full]), sent)
+
+
+# ------------------------------------------------------------------------------------------------ faults
+
+
+@pytest.mark.parametrize("kind, code", [("disconnect", "disconnected"), ("protective_stop", "protective_stop")])
+def test_robot_faults_stop_the_loop(tmp_path, kind, code):
+    fault = Fault(kind, start_s=LOOP_START_S + 1.0)
+    robot, result = session(tmp_path, scenario(pushes=[], faults=[fault]))
+    log = assert_controlled_stop(robot, result, code)
+    assert log.time[-1] < fault.start_s + 2.0 / RATE  # within a period of the fault
+    assert log.time[-1] > fault.start_s - 2.0 / RATE
+
+
+def test_nan_wrench_beyond_a_few_cycles_stops(tmp_path):
+    fault = Fault("nan_wrench", start_s=LOOP_START_S + 1.0, duration_s=0.5)
+    robot, result = session(tmp_path, scenario(pushes=[], faults=[fault]))
+    log = assert_controlled_stop(robot, result, "nan_wrench")
+    nan_rows = ~np.isfinite(log.vector("actual_TCP_force")[:, 0])
+    assert nan_rows.sum() == 5  # 40 ms at 125 Hz tolerated (5 periods, logged); the 6th stops before a step
+    assert np.all(log.scalar("spike_rejected")[nan_rows] == 1.0)  # and rejected, never reaching the model
+    assert np.all(np.isfinite(log.vector("model_pose")))
+
+
+def test_a_short_nan_burst_is_ridden_through(tmp_path):
+    fault = Fault("nan_wrench", start_s=LOOP_START_S + 1.0, duration_s=0.02)
+    robot, result = session(tmp_path, scenario(pushes=[], faults=[fault]), duration=2.0)
+    log = assert_controlled_stop(robot, result, "duration", 0)
+    assert 2 <= np.sum(log.scalar("spike_rejected")) <= 3
+
+
+def test_missing_wrench_stops(tmp_path):
+    fault = Fault("missing_wrench", start_s=LOOP_START_S + 1.0, duration_s=0.5)
+    robot, result = session(tmp_path, scenario(pushes=[], faults=[fault]))
+    log = assert_controlled_stop(robot, result, "missing_wrench")
+    assert log.time[-1] < fault.start_s + 0.06
+
+
+def test_late_cycles_exhaust_the_overrun_budget(tmp_path):
+    fault = Fault("late_cycles", start_s=LOOP_START_S + 1.0, duration_s=1.0, magnitude=0.006)  # 14 ms periods
+    robot, result = session(tmp_path, scenario(pushes=[], faults=[fault]))
+    log = assert_controlled_stop(robot, result, "overruns")
+    overrun = log.scalar("overrun")
+    assert overrun.sum() == 11 and np.all(overrun[-11:] == 1.0)  # budget 10 per second, the 11th stops
+    assert np.all(log.scalar("loop_period_s")[-11:] > 1.5 / RATE)
+
+
+def test_servo_refusal_stops(tmp_path):
+    robot, result = session(tmp_path, scenario(pushes=[]), refuse_after=40)
+    log = assert_controlled_stop(robot, result, "servo_refused")
+    assert len(log) == 41 and "servo_l refused" in result.reason
+
+
+def test_workspace_box_is_never_left(tmp_path):
+    limits = load_robot_limits()
+    home_x = -0.4933204823827315
+    limits = dataclasses.replace(limits, workspace_min=np.array([home_x - 0.03, -0.75, 0.2]))
+    robot, result = session(tmp_path, scenario("push_x"), rate=500.0, duration=4.0, limits=limits)
+    log = assert_controlled_stop(robot, result, "workspace")
+    sent = np.array(robot.sent)
+    assert np.all(sent[:, 0] >= home_x - 0.03)
+    assert log.vector("model_pose")[-1, 0] < home_x - 0.03  # the offending pose is logged, not sent
+    assert "workspace box" in result.reason
+
+
+def test_bias_calibration_refuses_a_push(tmp_path):
+    push = Push(start_s=0.6, duration_s=0.3, force=np.array([6.0, 0.0, 0.0]))  # during the calibration
+    robot, result = session(tmp_path, scenario(pushes=[push]))
+    assert (result.code, result.exit_code) == ("bias_refused", EXIT_FAULT)
+    assert "touching" in result.reason and result.steps == 0 and not robot.sent
+    assert robot.stops and not (tmp_path / "run.csv").exists()
+
+
+def test_stop_request_and_signals(tmp_path):
+    stop = StopRequest()
+
+    def on_step(k, st, r):
+        if k == 30:
+            stop.request("interrupted", "interrupted (Ctrl-C)")
+
+    robot, result = session(tmp_path, scenario(pushes=[]), stop=stop, on_step=on_step)
+    log = assert_controlled_stop(robot, result, "interrupted", EXIT_INTERRUPTED)
+    assert len(log) == 31
+    for sig, code in ((signal.SIGTERM, "terminated"), (signal.SIGINT, "interrupted")):
+        out = tmp_path / code
+        out.mkdir()
+
+        def send(k, st, r, sig=sig):
+            if k == 20:
+                os.kill(os.getpid(), sig)
+
+        result = run(options(out), None, scenario(pushes=[]), on_step=send)
+        assert (result.code, result.exit_code) == (code, EXIT_INTERRUPTED)
+        meta = read_log(result.log_path).meta
+        assert meta["stop_code"] == code and meta["samples"] == 21
+
+
+def test_cli_run(tmp_path):
+    from control.cli import main
+
+    log = tmp_path / "cli.csv"
+    code = main(["run", "--duration", "0.5", "--rate", "500", "--log", str(log), "--quiet",
+                 "--scenario", str(SCENARIO_DIR / "push_y.yaml")])
+    assert code == 0
+    data = read_log(log)
+    assert len(data) == 250 and data.meta["stop_code"] == "duration"
+    assert main(["run", "--rate", "200", "--log", str(log)]) == 2
+
+
+# -------------------------------------------------------------------------------------------- property
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(5.0, 40.0), st.floats(0.1, 0.6))
+def test_any_push_keeps_every_command_in_the_box(tmp_path_factory, ux, uy, uz, force, duration):
+    u = np.array([ux, uy, uz])
+    if np.linalg.norm(u) < 0.1:
+        u = np.array([1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    limits = load_robot_limits()
+    home = np.array([-0.4933204823827315, -0.17415, 0.6439480637260788])
+    limits = dataclasses.replace(limits, workspace_min=home - 0.05, workspace_max=home + 0.05)
+    push = Push(start_s=LOOP_START_S + 0.2, duration_s=duration, force=force * u)
+    tmp = tmp_path_factory.mktemp("prop")
+    robot, result = session(tmp, scenario(pushes=[push]), duration=2.0, limits=limits)
+    assert result.code in ("duration", "workspace"), result.reason
+    sent = np.array(robot.sent)
+    assert np.all(np.isfinite(sent))
+    assert np.all(sent[:, :3] >= limits.workspace_min) and np.all(sent[:, :3] <= limits.workspace_max)
