@@ -118,6 +118,18 @@ def test_a_fault_stops_the_sweep_and_keeps_a_readable_partial_log(tmp_path: Path
     assert words in meta["stop_reason"] and meta["samples"] == len(log)
 
 
+def test_nan_wrench_samples_are_logged_and_counted_not_a_fault(tmp_path: Path) -> None:
+    # 50 ms of NaN wrench at 500 Hz: 25 rows, kept in the log for the fit to drop; the arm keeps going.
+    scenario = _scenario(tmp_path, [{"type": "nan_wrench", "start_s": 1.0, "duration_s": 0.05}])
+    out = tmp_path / "nan.csv"
+    assert main(["sweep", "--axis", "x", "--amplitude", "30", *SHORT, "--scenario", str(scenario),
+                 "--out", str(out)]) == 0
+    log = read_log(out)
+    nan_rows = int(np.sum(~np.all(np.isfinite(log.vector("actual_TCP_force")), axis=1)))
+    assert abs(nan_rows - 25) <= 1
+    assert _sidecar(out)["nan_wrench_samples"] == nan_rows
+
+
 class _HookedSim(SimRobot):
     """The simulator with a hook run on the n-th servo_l call (to inject interrupts and refusals)."""
 
@@ -180,6 +192,42 @@ def test_servo_l_refusal_is_a_fault(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     assert code == EXIT_FAULT and robot.stops >= 1
     assert "servo_l refused" in _sidecar(out)["stop_reason"]
     assert len(read_log(out)) == 300
+
+
+class _NaNStateSim(SimRobot):
+    """The simulator whose joint readings turn to NaN after the 200th servo command."""
+
+    def __init__(self, **kw: Any) -> None:
+        super().__init__(load_scenario(), **kw)
+        self.calls, self.stops = 0, 0
+
+    def servo_l(self, *args: Any) -> bool:
+        self.calls += 1
+        return super().servo_l(*args)
+
+    def state(self) -> Any:
+        state = super().state()
+        if self.calls >= 200:
+            state.q = np.full(6, np.nan)
+        return state
+
+    def servo_stop(self, deceleration: float = 10.0) -> bool:
+        self.stops += 1
+        return super().servo_stop(deceleration)
+
+
+def test_a_nan_joint_state_is_a_fault(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    robots: list[_NaNStateSim] = []
+    monkeypatch.setattr(cmd_sweep, "open_robot",
+                        lambda host, scenario, rate_hz=500.0, realtime=False:
+                        robots.append(_NaNStateSim(rate_hz=rate_hz)) or robots[0])
+    out = tmp_path / "nan_q.csv"
+    assert main(["sweep", "--axis", "x", "--amplitude", "30", *SHORT, "--out", str(out)]) == EXIT_FAULT
+    assert robots[0].stops >= 1
+    meta = _sidecar(out)
+    assert "non-finite robot state (q" in meta["stop_reason"]
+    log = read_log(out)
+    assert len(log) == 201 and np.all(np.isnan(log.vector("actual_q")[-1]))
 
 
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
