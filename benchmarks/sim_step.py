@@ -23,8 +23,9 @@ from control.backends.sim import SimRobot
 from control.config import load_scenario
 
 
-def run_once(rate_hz: float, seconds: float) -> tuple[float, float]:
-    """Wall time (s) of ``seconds`` of simulated servoing at ``rate_hz``, and the simulated time covered (s)."""
+def run_once(rate_hz: float, seconds: float) -> tuple[float, float, float]:
+    """Wall time (s), CPU time of this process (s) and simulated time covered (s) of ``seconds`` of simulated
+    servoing at ``rate_hz``."""
     robot = SimRobot(load_scenario(), rate_hz=rate_hz)
     robot.set_payload(0.0, [0.0, 0.0, 0.0])
     start = robot.state().tcp_pose.copy()
@@ -32,7 +33,7 @@ def run_once(rate_hz: float, seconds: float) -> tuple[float, float]:
     dt = 1.0 / rate_hz
     target = start.copy()
     sim_t0 = robot.state().timestamp
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     for k in range(n):
         t0 = robot.init_period()
         robot.state()
@@ -41,8 +42,8 @@ def run_once(rate_hz: float, seconds: float) -> tuple[float, float]:
         if not robot.servo_l(target, 0.0, 0.0, dt, 0.05, 500.0):
             raise SystemExit(f"servoL refused at t = {t:.3f} s: {robot.sim.stop_reason}")
         robot.wait_period(t0)
-    wall = time.perf_counter() - wall0
-    return wall, robot.state().timestamp - sim_t0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    return wall, cpu, robot.state().timestamp - sim_t0
 
 
 def main() -> None:
@@ -51,18 +52,21 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="runs per rate; best and median are printed")
     args = parser.parse_args()
     run_once(500.0, 0.2)  # warm-up: imports, pinocchio data, first noise block
-    print(f"simulator step cost, {args.seconds:g} s simulated per run, {args.repeats} runs (best / median)")
+    print(f"simulator step cost, {args.seconds:g} s simulated per run, {args.repeats} runs; best / median of wall "
+          f"time, and of CPU time (what the run costs when the shared machine's other load is set aside)")
     for rate in (500.0, 125.0):
-        walls = []
+        walls, cpus = [], []
         for _ in range(args.repeats):
-            wall, sim_s = run_once(rate, args.seconds)
+            wall, cpu, sim_s = run_once(rate, args.seconds)
             walls.append(wall)
+            cpus.append(cpu)
         ticks = sim_s / 0.002
         periods = sim_s * rate
-        best, med = min(walls), statistics.median(walls)
-        print(f"{rate:5.0f} Hz control: {best / ticks * 1e6:6.1f} / {med / ticks * 1e6:6.1f} µs per 2 ms tick, "
-              f"{best / periods * 1e6:6.1f} / {med / periods * 1e6:6.1f} µs per period (state + servoL + wait), "
-              f"real-time factor {sim_s / best:5.1f}× / {sim_s / med:5.1f}×")
+        for label, xs in (("wall", walls), ("cpu ", cpus)):
+            best, med = min(xs), statistics.median(xs)
+            print(f"{rate:5.0f} Hz control, {label}: {best / ticks * 1e6:6.1f} / {med / ticks * 1e6:6.1f} µs per 2 ms "
+                  f"tick, {best / periods * 1e6:6.1f} / {med / periods * 1e6:6.1f} µs per period "
+                  f"(state + servoL + wait), real-time factor {sim_s / best:5.1f}× / {sim_s / med:5.1f}×")
 
 
 if __name__ == "__main__":

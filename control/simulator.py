@@ -35,8 +35,7 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -51,6 +50,8 @@ JOINT_ACCEL_MAX = 20.0
 """Joint acceleration bound of the servo follower (rad/s²)."""
 PROTECTIVE_STOP_DECEL = 10.0
 """Joint deceleration after a protective stop or a lost connection (rad/s²)."""
+SERVO_IK_TOLERANCE = 1e-8
+"""IK residual accepted for a servo target (m and rad): 10 nm, far below the UR10e's ±50 µm repeatability."""
 SERVO_GAIN_LAG = 2.5
 """``T_lag = lookahead + SERVO_GAIN_LAG / gain`` (s·gain): a low gain follows more loosely."""
 _TIME_EPS = 1e-9  # s: scenario times are compared with this slack, so "0.3 s" means tick 150 despite rounding
@@ -76,9 +77,11 @@ def _servo_lag(lookahead: float, gain: float) -> float:
     return la + SERVO_GAIN_LAG / k
 
 
-@dataclass(frozen=True, slots=True)
-class SimSnapshot:
-    """Everything the robot reports for one tick (arrays are not shared with the engine)."""
+class SimSnapshot(NamedTuple):
+    """Everything the robot reports for one tick (arrays are not shared with the engine; do not modify them).
+
+    A NamedTuple rather than a frozen dataclass: built every 2 ms tick, and tuple construction is ~5× cheaper.
+    """
 
     time: float  # s since the engine started
     q: NDArray[np.float64]  # rad
@@ -175,6 +178,7 @@ class SimulatedUR10e:
         # Motion mode: "idle" | "servo" | "move" | "stop".
         self._mode = "idle"
         self._q_cmd = self._q.copy()
+        self._q_cmd_prev = self._q_cmd
         self._servo_omega = 2.0 / 0.055
         self._target_pose: NDArray[np.float64] | None = None
         self._stop_decel = PROTECTIVE_STOP_DECEL
@@ -337,17 +341,27 @@ class SimulatedUR10e:
         with self._lock:
             if not self._can_move():
                 return False
-            seed = self._q_cmd if self._mode == "servo" else self._q
+            if self._mode == "servo":
+                # Warm start: the previous target extrapolated by the last change (a streamed target moves
+                # smoothly), so one Newton step usually lands within the 10 nm / 10 nrad tolerance.
+                seed = 2.0 * self._q_cmd - self._q_cmd_prev
+            else:
+                seed = self._q
             try:
-                # Warm start from the previous target: for a streamed target 2 Newton steps suffice.
-                q_c = self.kin.ik(target, seed, tolerance=1e-9, max_iterations=20)
+                q_c = self.kin.ik(target, seed, tolerance=SERVO_IK_TOLERANCE, max_iterations=20)
             except IKError:
-                return False
-            if (q_c < self._pos_min).any() or (q_c > self._pos_max).any():
+                if self._mode != "servo":
+                    return False
+                try:  # the extrapolation overshot into trouble: retry from the previous target
+                    q_c = self.kin.ik(target, self._q_cmd, tolerance=SERVO_IK_TOLERANCE, max_iterations=30)
+                except IKError:
+                    return False
+            if np.count_nonzero(q_c < self._pos_min) or np.count_nonzero(q_c > self._pos_max):
                 self._protective_stop_locked("servoL target beyond a joint position limit")
                 return False
             lag = _servo_lag(lookahead, gain)
             self._servo_omega = 2.0 / lag
+            self._q_cmd_prev = self._q_cmd if self._mode == "servo" else q_c
             self._q_cmd = q_c
             self._target_pose = target
             self._mode = "servo"
@@ -365,6 +379,7 @@ class SimulatedUR10e:
                 return False
             lag = _servo_lag(lookahead, gain)
             self._servo_omega = 2.0 / lag
+            self._q_cmd_prev = self._q_cmd if self._mode == "servo" else q_c
             self._q_cmd = q_c
             self._target_pose = self.kin.fk_pose(q_c)
             self._mode = "servo"
@@ -614,7 +629,8 @@ class SimulatedUR10e:
         """Protective stop on a joint beyond its position range or faster than its speed limit."""
         # One vector test per tick for the common case (within limits); the message is built only on a violation.
         q, qd = self._q, self._qd
-        if (np.maximum(q - self._pos_max, self._pos_min - q) > 0.0).any():
+        # count_nonzero is a plain C call; ndarray.any() goes through a Python wrapper (~1.5 µs each).
+        if np.count_nonzero(q > self._pos_max) or np.count_nonzero(q < self._pos_min):
             i = int(np.argmax(np.maximum(self._pos_min - q, q - self._pos_max)))
             self._protective_stop_locked(f"joint {i + 1} position limit: q = {q[i]:.4f} rad")
             return

@@ -535,6 +535,24 @@ def test_sim_robot_interface() -> None:
         pass
 
 
+def test_watchdog_stops_the_robot_when_not_kicked() -> None:
+    robot = SimRobot(make_scenario(), rate_hz=125.0)
+    assert robot.set_watchdog(50.0)  # kick at least every 20 ms
+    start = robot.state().tcp_pose
+    for k in range(1, 40):
+        t0 = robot.init_period()
+        p = start.copy()
+        p[0] += 0.05 * k / 125.0
+        ok = robot.servo_l(p, 0, 0, 1 / 125.0, 0.05, 500.0)
+        if k < 20:
+            assert ok
+            robot.kick_watchdog()
+        robot.wait_period(t0)
+    assert robot.watchdog_expired and not ok
+    robot.advance(0.5)
+    assert robot.sim.at_rest
+
+
 def test_open_robot_defaults_to_the_simulator() -> None:
     from control.robot import open_robot
 

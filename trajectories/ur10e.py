@@ -156,9 +156,9 @@ class UR10eModel:
         """Classical acceleration ``[a, α]`` of the flange origin (m/s², rad/s², world axes)."""
         qv, qdv, qddv = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
         pin.forwardKinematics(self.model, self.data, qv, qdv, qddv)
-        pin.updateFramePlacements(self.model, self.data)
+        pin.updateFramePlacement(self.model, self.data, self.tool_frame)
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
-        return np.concatenate([acc.linear, acc.angular])
+        return acc.vector  # [linear, angular], a fresh array
 
     def ik(
         self,

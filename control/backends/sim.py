@@ -46,26 +46,29 @@ class SimRobot(Robot):
         self._ticks_per_period = max(1, int(round(1.0 / (self.rate_hz * tick))))
         self._wall_t0: float | None = None
         self._sim_t0 = 0.0
+        self._watchdog_period: float | None = None  # s; None = no watchdog
+        self._watchdog_kicked = 0.0
+        self.watchdog_expired = False
 
-    # ---- motion
+    # ---- motion (all refused once the watchdog has shut the control script down, as with ur_rtde)
     def servo_l(self, pose: ArrayLike, speed: float, acceleration: float, time: float, lookahead: float,
                 gain: float) -> bool:
-        return self.sim.servo_l(pose, time, lookahead, gain)
+        return not self.watchdog_expired and self.sim.servo_l(pose, time, lookahead, gain)
 
     def servo_j(self, q: ArrayLike, speed: float, acceleration: float, time: float, lookahead: float,
                 gain: float) -> bool:
-        return self.sim.servo_j(q, time, lookahead, gain)
+        return not self.watchdog_expired and self.sim.servo_j(q, time, lookahead, gain)
 
     def servo_stop(self, deceleration: float = 10.0) -> bool:
         return self.sim.servo_stop(deceleration)
 
     def move_l(self, pose: ArrayLike, speed: float = 0.25, acceleration: float = 1.2, asynchronous: bool = False) -> bool:
-        if not self.sim.move_l(pose, speed, acceleration):
+        if self.watchdog_expired or not self.sim.move_l(pose, speed, acceleration):
             return False
         return True if asynchronous else self._wait_motion()
 
     def move_j(self, q: ArrayLike, speed: float = 1.05, acceleration: float = 1.4, asynchronous: bool = False) -> bool:
-        if not self.sim.move_j(q, speed, acceleration):
+        if self.watchdog_expired or not self.sim.move_j(q, speed, acceleration):
             return False
         return True if asynchronous else self._wait_motion()
 
@@ -112,10 +115,27 @@ class SimRobot(Robot):
         self._advance(n)
         self._pace(t_start)
 
+    def set_watchdog(self, min_frequency: float) -> bool:
+        """ur_rtde ``setWatchdog``: unless kicked at least every ``1/min_frequency`` s (simulated), the control
+        script shuts down: the robot decelerates to rest and motion commands return False."""
+        if not min_frequency > 0.0:
+            return False
+        self._watchdog_period = 1.0 / float(min_frequency)
+        self._watchdog_kicked = self.sim.time
+        return True
+
+    def kick_watchdog(self) -> bool:
+        self._watchdog_kicked = self.sim.time
+        return not self.watchdog_expired
+
     def _advance(self, n: int) -> None:
         tick = self.sim.tick
         for _ in range(n):
             tick()
+        if self._watchdog_period is not None and not self.watchdog_expired \
+                and self.sim.time - self._watchdog_kicked > self._watchdog_period + 1e-9:
+            self.watchdog_expired = True
+            self.sim.servo_stop(10.0)
 
     def _pace(self, t_start: float) -> None:
         if not self.realtime:
