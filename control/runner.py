@@ -36,6 +36,7 @@ reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the d
 from __future__ import annotations
 
 import collections
+import gc
 import math
 import signal
 import statistics
@@ -378,6 +379,10 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         overrun_steps: collections.deque[int] = collections.deque()
         max_gap = max(0.1, 10.0 * period)
         lookahead, gain = params.servo_lookahead, params.servo_gain
+        # Everything allocated so far (numpy, pinocchio, configs) out of the collector's sight: a full collection
+        # mid-loop then scans only what the loop allocates.
+        gc.collect()
+        gc.freeze()
         k = 0
         while True:
             t0 = robot.init_period()
@@ -482,6 +487,7 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         code, reason, exit_code = "error", f"{type(exc).__name__}: {exc}", EXIT_FAULT
         pending = exc
     finally:
+        gc.unfreeze()
         status.end()
         try:
             stopped = robot.servo_stop(opts.stop_deceleration)

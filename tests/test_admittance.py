@@ -398,3 +398,15 @@ def test_replay_of_a_logged_run_is_bit_exact(tmp_path):
     assert np.array_equal(vels, data.vector("model_velocity"))
     full = replay_controller(PAYLOAD, P, pose0, (0.0,) * 6, wrench, np.tile(HOME_Q, (n, 1)), qd)
     assert np.array_equal(np.array([s.pose for s in full]), poses)
+
+
+def test_set_velocity_keeps_the_pose_and_restarts_the_decay():
+    b = model()
+    b.step((7.148, 0, 0, 0, 0, 0), 1.0)
+    pose = b.pose()
+    b.set_velocity((0.05, 0.0, 0.0), (0.0, 0.0, 0.1))
+    assert b.pose() == pose and b.velocity == (0.05, 0.0, 0.0) and b.angular_velocity == (0.0, 0.0, 0.1)
+    b.step((0.0,) * 6, 1.0)
+    assert b.velocity[0] == pytest.approx((0.05 - 3.0 * 0.05 / 7.148 * DT) * 0.9998, rel=1e-15)
+    with pytest.raises(ValueError):
+        b.set_velocity((math.nan, 0, 0), (0, 0, 0))
