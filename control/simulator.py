@@ -7,10 +7,13 @@ model (servo dynamics, sensor, pushes, faults) is written up in ``docs/simulator
 
 Joints (per joint i, every tick of length ``h``):
 
-* servoL / servoJ: ``q̈ = ω²(q_c − q) − 2ω q̇`` — a critically damped second-order follower of the IK solution
-  ``q_c`` of the last streamed pose, ``ω = 2 / T_lag`` with ``T_lag = lookahead + 2.5 s / gain``, so a target moving
-  at constant speed is followed with a lag of ``T_lag`` (55 ms at the paper's lookahead 0.05 s, gain 500; a real
-  UR10e lags by about its lookahead time). ``|q̈| ≤ JOINT_ACCEL_MAX``.
+* servoL / servoJ: the IK solution ``q_c`` of the last streamed pose (nearest the previous one) is followed in two
+  stages, as in the UR controller: a set-point ``q̈_s = ω²(q_c − q_s) − 2ω q̇_s`` with ``ω = 2/lookahead``
+  (critically damped: a target moving at constant speed is trailed by exactly the lookahead time, 50 ms at the
+  paper's 0.05 s; a real UR10e lags its servoj targets by about the lookahead time), ``|q̈_s| ≤ JOINT_ACCEL_MAX``;
+  then the joints ``q̈ = K_p(q_s − q) + K_d(q̇_s − q̇)`` with ``K_p = gain`` (1/s²), ``K_d = 2√K_p``: velocity
+  feed-forward, no acceleration feed-forward, so they trail the set-point by one tick plus ``q̈_s/K_p``.
+  ``target_TCP_pose`` is the set-point (as RTDE reports it), :attr:`commanded_pose` what was streamed.
 * moveJ / moveL: a trapezoidal profile of the path parameter, executed exactly.
 * servoStop / protective stop: every joint decelerates in proportion (straight line in joint space) at the
   given rate, so all joints reach rest together.
@@ -47,13 +50,13 @@ from trajectories.frames import GRAVITY
 from trajectories.ur10e import IKError, UR10eModel
 
 JOINT_ACCEL_MAX = 20.0
-"""Joint acceleration bound of the servo follower (rad/s²)."""
+"""Joint acceleration bound of the servo set-point (rad/s²)."""
 PROTECTIVE_STOP_DECEL = 10.0
 """Joint deceleration after a protective stop or a lost connection (rad/s²)."""
 SERVO_IK_TOLERANCE = 1e-8
 """IK residual accepted for a servo target (m and rad): 10 nm, far below the UR10e's ±50 µm repeatability."""
-SERVO_GAIN_LAG = 2.5
-"""``T_lag = lookahead + SERVO_GAIN_LAG / gain`` (s·gain): a low gain follows more loosely."""
+SERVO_ACCEL_MAX = 40.0
+"""Joint acceleration bound of the joint servo tracking the set-point (rad/s²)."""
 _TIME_EPS = 1e-9  # s: scenario times are compared with this slack, so "0.3 s" means tick 150 despite rounding
 _NOISE_BLOCK = 2048  # ticks of pre-drawn random numbers: one RNG call per 4 s of simulated time, not one per tick
 
@@ -67,14 +70,6 @@ RUNTIME_STATE_PLAYING = 2
 _SAFETY_BIT_NORMAL = 0
 _SAFETY_BIT_PROTECTIVE = 2
 _SAFETY_BIT_EMERGENCY = 7
-
-
-def _servo_lag(lookahead: float, gain: float) -> float:
-    """Ramp-following lag of the servo follower (s): ``T_lag = lookahead + 2.5/gain``, arguments clamped to
-    ur_rtde's ranges (lookahead 0.03–0.2 s, gain 100–2000)."""
-    la = min(max(float(lookahead), 0.03), 0.2)
-    k = min(max(float(gain), 100.0), 2000.0)
-    return la + SERVO_GAIN_LAG / k
 
 
 class SimSnapshot(NamedTuple):
@@ -179,7 +174,12 @@ class SimulatedUR10e:
         self._mode = "idle"
         self._q_cmd = self._q.copy()
         self._q_cmd_prev = self._q_cmd
-        self._servo_omega = 2.0 / 0.055
+        # Servo: the controller's set-point (q_s, q̇_s) trails the streamed target; the joints track the set-point.
+        self._q_s = self._q.copy()
+        self._qd_s = np.zeros(6)
+        self._servo_omega = 2.0 / 0.05
+        self._servo_kp = 500.0
+        self._servo_kd = 2.0 * math.sqrt(500.0)
         self._target_pose: NDArray[np.float64] | None = None
         self._stop_decel = PROTECTIVE_STOP_DECEL
         self._move: dict[str, Any] | None = None
@@ -359,12 +359,11 @@ class SimulatedUR10e:
             if np.count_nonzero(q_c < self._pos_min) or np.count_nonzero(q_c > self._pos_max):
                 self._protective_stop_locked("servoL target beyond a joint position limit")
                 return False
-            lag = _servo_lag(lookahead, gain)
-            self._servo_omega = 2.0 / lag
+            self._set_servo_params(lookahead, gain)
             self._q_cmd_prev = self._q_cmd if self._mode == "servo" else q_c
             self._q_cmd = q_c
             self._target_pose = target
-            self._mode = "servo"
+            self._enter_servo()
             self._move = None
             return True
 
@@ -377,14 +376,35 @@ class SimulatedUR10e:
             if np.any(q_c < self._pos_min) or np.any(q_c > self._pos_max):
                 self._protective_stop_locked("servoJ target beyond a joint position limit")
                 return False
-            lag = _servo_lag(lookahead, gain)
-            self._servo_omega = 2.0 / lag
+            self._set_servo_params(lookahead, gain)
             self._q_cmd_prev = self._q_cmd if self._mode == "servo" else q_c
             self._q_cmd = q_c
             self._target_pose = self.kin.fk_pose(q_c)
-            self._mode = "servo"
+            self._enter_servo()
             self._move = None
             return True
+
+    def _set_servo_params(self, lookahead: float, gain: float) -> None:
+        """Set-point filter ``ω = 2/lookahead`` and joint servo ``K_p = gain`` (1/s²), ``K_d = 2√K_p`` (1/s);
+        arguments clamped to ur_rtde's ranges (lookahead 0.03–0.2 s, gain 100–2000)."""
+        la = min(max(float(lookahead), 0.03), 0.2)
+        kp = min(max(float(gain), 100.0), 2000.0)
+        self._servo_omega = 2.0 / la
+        self._servo_kp = kp
+        self._servo_kd = 2.0 * math.sqrt(kp)
+
+    def _enter_servo(self) -> None:
+        if self._mode != "servo":
+            # A new servo stream starts its set-point at the actual joints (moving or not).
+            self._q_s = self._q.copy()
+            self._qd_s = self._qd.copy()
+        self._mode = "servo"
+
+    @property
+    def commanded_pose(self) -> NDArray[np.float64] | None:
+        """The last pose streamed with servoL (or FK of the last servoJ target); None outside servo mode."""
+        target = self._target_pose
+        return None if target is None or self._mode != "servo" else target.copy()
 
     def servo_stop(self, deceleration: float = 10.0) -> bool:
         """Leave servo (or move) mode; the joints decelerate together at ``deceleration`` (rad/s²) to rest."""
@@ -539,10 +559,20 @@ class SimulatedUR10e:
             q, qd = self._q, self._qd
             mode = self._mode
             if mode == "servo":
+                # Set-point: critically damped follower of the streamed target, ramp lag = lookahead.
                 w = self._servo_omega
-                qdd = w * w * (self._q_cmd - q) - 2.0 * w * qd
-                np.minimum(qdd, JOINT_ACCEL_MAX, out=qdd)
-                np.maximum(qdd, -JOINT_ACCEL_MAX, out=qdd)
+                qs, qds = self._q_s, self._qd_s
+                qdd_s = (w * w) * (self._q_cmd - qs) - (2.0 * w) * qds
+                np.minimum(qdd_s, JOINT_ACCEL_MAX, out=qdd_s)
+                np.maximum(qdd_s, -JOINT_ACCEL_MAX, out=qdd_s)
+                qs = qs + h * qds + (0.5 * h * h) * qdd_s
+                qds = qds + h * qdd_s
+                self._q_s, self._qd_s = qs, qds
+                # Joints: PD on the set-point with velocity feed-forward, no acceleration feed-forward, so
+                # they trail it by ≈ q̈_s / K_p (about 2 mm at 1 m/s² for gain 500).
+                qdd = self._servo_kp * (qs - q) + self._servo_kd * (qds - qd)
+                np.minimum(qdd, SERVO_ACCEL_MAX, out=qdd)
+                np.maximum(qdd, -SERVO_ACCEL_MAX, out=qdd)
                 q_new = q + h * qd + (0.5 * h * h) * qdd
                 qd_new = qd + h * qdd
             elif mode == "move":
@@ -767,8 +797,8 @@ class SimulatedUR10e:
                  raw: NDArray[np.float64], force: NDArray[np.float64], ext: NDArray[np.float64]) -> None:
         if not self._connected and hasattr(self, "_snap"):
             return  # ur_rtde getters keep returning the last values received
-        if self._mode == "servo" and self._target_pose is not None:
-            target = self._target_pose
+        if self._mode == "servo":
+            target = self._pose_of(self._q_s)  # target_TCP_pose: the controller's set-point
         elif self._mode == "move" and self._move is not None:
             target = self._move_target_pose()
         else:
@@ -779,6 +809,13 @@ class SimulatedUR10e:
             tcp_force=force, ft_raw_wrench=raw, true_external_wrench=ext,
             protective_stopped=self._protective, emergency_stopped=self._emergency,
         )
+
+    def _pose_of(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Flange pose of joints ``q`` (one pinocchio pass and log3; ``fk_pose`` costs 5× more)."""
+        kin = self.kin
+        pin.forwardKinematics(kin.model, kin.data, q)
+        placement = pin.updateFramePlacement(kin.model, kin.data, kin.tool_frame)
+        return np.concatenate([placement.translation, pin.log3(placement.rotation)])
 
     def _move_target_pose(self) -> NDArray[np.float64]:
         mv = self._move

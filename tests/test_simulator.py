@@ -290,7 +290,12 @@ def test_servo_l_lag_is_tens_of_ms() -> None:
     # The actual x at time t equals the target of time t − lag: lag = Δx / v on the ramp.
     lag = (targets[-1][0] - snaps[-1].tcp_pose[0]) / speed
     assert 0.02 < lag < 0.1
-    assert np.allclose(snaps[-1].target_tcp_pose, targets[-1])
+    assert np.allclose(sim.commanded_pose, targets[-1])
+    # target_TCP_pose is the controller's set-point: it trails the command, the joints track it closely.
+    setpoint_lag = (targets[-1][0] - snaps[-1].target_tcp_pose[0]) / speed
+    assert 0.02 < setpoint_lag < 0.1
+    tracking = np.array([np.linalg.norm(s.target_tcp_pose[:3] - s.tcp_pose[:3]) for s in snaps])
+    assert tracking.max() < 1e-3 and tracking[-1] < 1.5 * speed * H  # one tick behind on the ramp
     # Tighter tracking with a shorter lookahead and a higher gain, looser with a longer one.
     sim2 = SimulatedUR10e(make_scenario())
     snaps2 = run_servo(sim2, targets, lookahead=0.03, gain=2000.0)
