@@ -16,12 +16,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control import __version__
 from control.coasts import coast_segments
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
 from control.logs import LogData, LogError, read_header, read_log
 from control.payload import InertialParams
-from ident.damping import DampingResult, DecayFit, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion
+from ident.damping import DampingResult, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, edge_samples, estimate_motion,
@@ -220,7 +219,7 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
             if pm != 0.0:
                 from ident.motion import rotvec_to_matrix_batch
 
-                rot = rotvec_to_matrix_batch(log.vector("actual_TCP_pose", 6) if pose_col == "actual_TCP_pose" else pose)
+                rot = rotvec_to_matrix_batch(pose[:, 3:])
                 force = pm * GRAVITY
                 c_w = rot @ pc
                 wrench = wrench + np.hstack([np.broadcast_to(force, (len(t), 3)), np.cross(c_w, force)])

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from control.payload import InertialParams, sensor_wrench
 from ident.regressor import N_PARAMS, NormalEquations, information_matrix, wrench_regressor

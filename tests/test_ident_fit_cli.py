@@ -1,0 +1,250 @@
+"""`ident fit` as a user runs it: outputs, ur_rtde recordings, bad input, and the simulator end to end."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from control.config import load_mockup, load_scenario
+from ident.cli import main
+from ident.synthetic import paper_protocol, sweep_columns, write_columns_csv, write_sweep_log
+
+JSON_KEYS = {"mass", "com", "inertia", "mass_std", "com_std", "inertia_std", "bias", "consistent",
+             "condition_number", "method"}
+TRUTH = load_scenario().payload
+SHORT = paper_protocol(cycles=2, rotation_s=5.0)
+RAW = ["timestamp", "actual_TCP_pose", "actual_TCP_speed", "ft_raw_wrench"]
+
+
+@functools.lru_cache(maxsize=None)
+def _columns(i: int, seed: int = 21) -> dict[str, np.ndarray]:
+    return sweep_columns(SHORT[i], TRUTH, 500.0, bias_tcp=np.array([1.0, -0.5, 1.5, 0.04, -0.03, 0.02]),
+                         rng=np.random.default_rng(seed + i), controller_payload=(5.0, np.array([0.0, 0.0, 0.05])))
+
+
+def _sweeps(folder: Path, names: list[str] = RAW, meta: dict | None = None, count: int = 6) -> list[str]:
+    folder.mkdir(parents=True, exist_ok=True)
+    return [str(write_sweep_log(folder / f"s{i}.csv", _columns(i), meta, names=names)) for i in range(count)]
+
+
+def _fit(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(["fit", *args])
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def _within(value: float, truth: float, std: float, k: float = 4.0) -> bool:
+    return abs(value - truth) <= k * std
+
+
+def test_json_config_provenance_and_backup(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    logs = _sweeps(tmp_path / "logs", meta={"produced_by": "test"})
+    out = tmp_path / "mockup.yaml"
+    code, stdout, stderr = _fit([*logs, "--out", str(out), "--json"], capsys)
+    assert code == 0, stderr
+    data = json.loads(stdout)
+    assert set(data) == JSON_KEYS and data["method"] == "consistent" and data["consistent"] is True
+    assert _within(data["mass"], TRUTH.mass, data["mass_std"])
+    assert all(_within(c, t, s) for c, t, s in zip(data["com"], TRUTH.com, data["com_std"]))
+    assert np.all(np.abs(np.array(data["inertia"]) - TRUTH.inertia) <= 4 * np.array(data["inertia_std"]))
+    cfg = load_mockup(out)  # the written file is a valid config
+    assert cfg.payload.mass == pytest.approx(data["mass"])
+    prov = cfg.extra["provenance"]
+    assert prov["method"] == "consistent" and prov["software_version"]
+    assert prov["inputs"][0]["sha256"] == hashlib.sha256(Path(logs[0]).read_bytes()).hexdigest()
+    ur = cfg.extra["ur_payload"]
+    assert ur["urscript"].startswith("set_target_payload(") and len(ur["inertia"]) == 6
+    assert ur["inertia"][3] == pytest.approx(cfg.payload.inertia[0, 1])  # [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]
+    assert cfg.extra["principal"]["moments"] == pytest.approx(sorted(np.linalg.eigvalsh(cfg.payload.inertia)))
+    # A second run keeps the previous file as a backup.
+    code, _, _ = _fit([*logs, "--out", str(out), "--method", "wls"], capsys)
+    assert code == 0 and (tmp_path / "mockup.yaml.bak").is_file()
+    assert load_mockup(out).extra["provenance"]["method"] == "wls"
+
+
+def test_ur_rtde_recording_without_sidecar_and_without_speed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """actual_TCP_force only, no actual_TCP_speed, no sidecar: payload 0 assumed and said; velocities from the pose.
+    The synthetic controller had no payload here, so the fit must recover the truth."""
+    folder = tmp_path / "rec"
+    folder.mkdir()
+    logs = []
+    for i in range(6):
+        cols = dict(_columns(i))
+        cols["actual_TCP_force"] = cols["ft_raw_wrench"]
+        logs.append(str(write_columns_csv(folder / f"rec{i}.csv", cols, ["timestamp", "actual_TCP_pose",
+                                                                         "actual_TCP_force"])))
+    code, stdout, stderr = _fit([*logs, "--out", str(tmp_path / "o.yaml"), "--json", "--method", "wls"], capsys)
+    assert code == 0, stderr
+    data = json.loads(stdout)
+    assert "payload 0" in stderr and "no actual_TCP_speed" in stderr
+    assert _within(data["mass"], TRUTH.mass, data["mass_std"])
+    assert all(_within(c, t, s) for c, t, s in zip(data["com"], TRUTH.com, data["com_std"]))
+    assert np.all(np.abs(np.array(data["inertia"]) - TRUTH.inertia) <= 4 * np.array(data["inertia_std"]) + 1e-4)
+
+
+def test_controller_payload_gravity_is_added_back(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    meta = {"controller_payload": {"mass": 5.0, "cog": [0.0, 0.0, 0.05]}}
+    logs = _sweeps(tmp_path / "logs", names=["timestamp", "actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force"],
+                   meta=meta)
+    code, stdout, stderr = _fit([*logs, "--out", str(tmp_path / "o.yaml"), "--json"], capsys)
+    assert code == 0, stderr
+    data = json.loads(stdout)
+    assert "added back" in stderr
+    assert _within(data["mass"], TRUTH.mass, data["mass_std"])
+
+
+def test_translation_only_is_reported_not_printed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    logs = _sweeps(tmp_path / "logs", count=3)
+    code, stdout, stderr = _fit([*logs, "--out", str(tmp_path / "o.yaml"), "--json"], capsys)
+    assert code == 0
+    data = json.loads(stdout)
+    assert data["inertia"] is None and data["inertia_std"] is None
+    assert "inertia: not determined" in stderr
+    cfg = load_mockup(tmp_path / "o.yaml")
+    assert cfg.extra["identification"]["inertia_identified"] is False
+    assert cfg.extra["identification"]["parameters_identified"]["Izz"] is False
+
+
+def test_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    logs = _sweeps(tmp_path / "logs")
+    code, _, stderr = _fit([*logs[:3], logs[3], "--out", str(tmp_path / "o.yaml"), "--report", str(tmp_path / "rep"),
+                            "--method", "wls"], capsys)
+    assert code == 0, stderr
+    for name in ("summary.md", "residuals.png", "parameters.png", "wrench_s0.png"):
+        assert (tmp_path / "rep" / name).stat().st_size > 0
+
+
+# ------------------------------------------------------------------------------------------------ bad input
+
+
+def _write_csv(path: Path, t: np.ndarray, cols: dict[str, np.ndarray]) -> str:
+    return str(write_columns_csv(path, {"timestamp": t, **cols}))
+
+
+def _bad_case(tmp_path: Path, kind: str) -> tuple[list[str], str]:
+    base = _columns(0)
+    t, pose, wr = base["timestamp"], base["actual_TCP_pose"], base["ft_raw_wrench"]
+    p = tmp_path / f"{kind}.csv"
+    if kind == "missing_wrench":
+        return [_write_csv(p, t, {"actual_TCP_pose": pose})], "no wrench column"
+    if kind == "missing_pose":
+        return [_write_csv(p, t, {"ft_raw_wrench": wr})], "no column actual_TCP_pose_0"
+    if kind == "wrench_choice":
+        return [_write_csv(p, t, {"actual_TCP_pose": pose, "ft_raw_wrench": wr}), "--wrench", "actual_TCP_force"], \
+            "no column actual_TCP_force_0"
+    if kind == "duplicated":
+        t2 = t.copy()
+        t2[100] = t2[99]
+        return [_write_csv(p, t2, {"actual_TCP_pose": pose, "ft_raw_wrench": wr})], "duplicated"
+    if kind == "backwards":
+        t2 = t.copy()
+        t2[100] = t2[98]
+        return [_write_csv(p, t2, {"actual_TCP_pose": pose, "ft_raw_wrench": wr})], "backwards"
+    if kind == "many_nan":
+        w2 = wr.copy()
+        w2[::20] = np.nan
+        return [_write_csv(p, t, {"actual_TCP_pose": pose, "ft_raw_wrench": w2})], "NaN"
+    if kind == "too_short":
+        return [_write_csv(p, t[:20], {"actual_TCP_pose": pose[:20], "ft_raw_wrench": wr[:20]})], "too short"
+    if kind == "no_excitation":
+        still = np.tile(pose[:1], (len(t), 1))
+        return [_write_csv(p, t, {"actual_TCP_pose": still, "ft_raw_wrench": wr})], "no excitation"
+    if kind == "mixed_rates":
+        t2 = np.concatenate([t[:1000], t[999] + np.arange(1, len(t) - 999) * 0.008])
+        return [_write_csv(p, t2, {"actual_TCP_pose": pose, "ft_raw_wrench": wr})], "mixes sample rates"
+    if kind == "not_numbers":
+        path = _write_csv(p, t, {"actual_TCP_pose": pose, "ft_raw_wrench": wr})
+        lines = Path(path).read_text().splitlines()
+        lines[50] = lines[50].replace(lines[50].split(",")[3], "abc", 1)
+        Path(path).write_text("\n".join(lines) + "\n")
+        return [path], "not numbers"
+    if kind == "missing_file":
+        return [str(tmp_path / "nope.csv")], "file not found"
+    raise AssertionError(kind)
+
+
+@pytest.mark.parametrize("kind", ["missing_wrench", "missing_pose", "wrench_choice", "duplicated", "backwards",
+                                  "many_nan", "too_short", "no_excitation", "mixed_rates", "not_numbers",
+                                  "missing_file"])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                          kind: str) -> None:
+    args, words = _bad_case(tmp_path, kind)
+    out = tmp_path / "out.yaml"
+    code, stdout, stderr = _fit([*args, "--out", str(out)], capsys)
+    assert code == 2
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and words in lines[0], stderr
+    if kind != "missing_file":
+        assert args[0] in lines[0] or Path(args[0]).name in lines[0]
+    assert not out.exists()
+
+
+def test_a_few_nan_rows_are_dropped_and_counted(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    logs = _sweeps(tmp_path / "logs")
+    text = Path(logs[0]).read_text().splitlines()
+    for row in (300, 301, 1200):
+        parts = text[row].split(",")
+        parts[-1] = "nan"
+        text[row] = ",".join(parts)
+    Path(logs[0]).write_text("\n".join(text) + "\n")
+    code, stdout, stderr = _fit([*logs, "--out", str(tmp_path / "o.yaml"), "--json"], capsys)
+    assert code == 0, stderr
+    assert "dropped 3 rows with NaN" in stderr
+    cfg = load_mockup(tmp_path / "o.yaml")
+    assert cfg.extra["provenance"]["inputs"][0]["nan_rows_dropped"] == 3
+
+
+def test_prior_requires_consistent_and_pulls_toward_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    logs = _sweeps(tmp_path / "logs", count=3)  # no rotations: the prior alone decides the inertia direction
+    prior = tmp_path / "prior.yaml"
+    cfg = yaml.safe_load(Path(load_mockup().path).read_text())  # type: ignore[arg-type]
+    prior.write_text(yaml.safe_dump(cfg))
+    code, _, stderr = _fit([*logs, "--method", "wls", "--prior", str(prior), "--out", str(tmp_path / "o.yaml")], capsys)
+    assert code == 2 and "consistent" in stderr
+    code, stdout, stderr = _fit([*logs, "--prior", str(prior), "--prior-weight", "1", "--out", str(tmp_path / "o.yaml"),
+                                 "--json"], capsys)
+    assert code == 0, stderr
+    assert json.loads(stdout)["consistent"] is True
+
+
+# ------------------------------------------------------------------------------------------------ simulator
+
+
+@pytest.fixture(scope="module")
+def sim_sweeps(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
+    """Short sweeps on the simulator (scenario default: the truth has products of inertia, CoM off every axis)."""
+    folder = tmp_path_factory.mktemp("sim")
+    paths = []
+    for axis in "xyz":
+        for rot in (False, True):
+            path = folder / f"{'r' if rot else 't'}{axis}.csv"
+            args = ["sweep", "--axis", axis, "--quiet", "--out", str(path)]
+            args += ["--rotation", "--duration", "5"] if rot else ["--cycles", "3"]
+            assert main(args) == 0
+            paths.append(str(path))
+    return paths
+
+
+@pytest.mark.parametrize("method", ["wls", "consistent", "paper"])
+def test_simulator_sweeps_recover_the_scenario_truth(sim_sweeps: list[str], tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str], method: str) -> None:
+    capsys.readouterr()
+    code, stdout, stderr = _fit([*sim_sweeps, "--method", method, "--out", str(tmp_path / "o.yaml"), "--json"], capsys)
+    assert code == 0, stderr
+    d = json.loads(stdout)
+    assert _within(d["mass"], TRUTH.mass, d["mass_std"])
+    assert all(_within(c, t, s) for c, t, s in zip(d["com"], TRUTH.com, d["com_std"]))
+    inertia, std = np.array(d["inertia"], dtype=float), np.array(d["inertia_std"], dtype=float)
+    if method == "paper":
+        # Diagonal only (products are not estimated); the paper's sensor-zeroing assumption costs up to ~0.5 %.
+        diag_err = np.abs(np.diag(inertia) - np.diag(TRUTH.inertia))
+        assert np.all(diag_err <= 4 * np.diag(std) + 0.005 * np.diag(TRUTH.inertia))
+    else:
+        assert np.all(np.abs(inertia - TRUTH.inertia) <= 4 * std)
+        assert d["consistent"] is True
