@@ -91,6 +91,8 @@ class SimSnapshot(NamedTuple):
     true_external_wrench: NDArray[np.float64]  # world axes, about the TCP
     protective_stopped: bool
     emergency_stopped: bool
+    target_q: NDArray[np.float64] | None = None  # rad, the controller's joint set-point (= q outside servo mode)
+    target_qd: NDArray[np.float64] | None = None  # rad/s
 
 
 class _Profile:
@@ -338,6 +340,8 @@ class SimulatedUR10e:
         A target beyond a joint's position range triggers a protective stop.
         """
         target = np.array(pose, dtype=float)
+        if target.shape != (6,) or not np.isfinite(target).all():
+            return False
         with self._lock:
             if not self._can_move():
                 return False
@@ -370,6 +374,8 @@ class SimulatedUR10e:
     def servo_j(self, q: ArrayLike, time: float = 0.008, lookahead: float = 0.1, gain: float = 300.0) -> bool:
         """Stream one joint target (ur_rtde ``servoJ``), followed as in :meth:`servo_l`."""
         q_c = np.array(q, dtype=float)
+        if q_c.shape != (6,) or not np.isfinite(q_c).all():
+            return False
         with self._lock:
             if not self._can_move():
                 return False
@@ -797,17 +803,19 @@ class SimulatedUR10e:
                  raw: NDArray[np.float64], force: NDArray[np.float64], ext: NDArray[np.float64]) -> None:
         if not self._connected and hasattr(self, "_snap"):
             return  # ur_rtde getters keep returning the last values received
+        q, qd = self._q.copy(), self._qd.copy()
         if self._mode == "servo":
             target = self._pose_of(self._q_s)  # target_TCP_pose: the controller's set-point
-        elif self._mode == "move" and self._move is not None:
-            target = self._move_target_pose()
+            target_q, target_qd = self._q_s.copy(), self._qd_s.copy()
         else:
-            target = pose
+            target = self._move_target_pose() if self._mode == "move" and self._move is not None else pose.copy()
+            target_q, target_qd = q, qd
         self._snap = SimSnapshot(
-            time=t, q=self._q.copy(), qd=self._qd.copy(), qdd=np.array(self._qdd, dtype=float),
-            tcp_pose=pose, tcp_speed=twist, tcp_acceleration=acc, target_tcp_pose=target.copy(),
+            time=t, q=q, qd=qd, qdd=np.array(self._qdd, dtype=float),
+            tcp_pose=pose, tcp_speed=twist, tcp_acceleration=acc, target_tcp_pose=target,
             tcp_force=force, ft_raw_wrench=raw, true_external_wrench=ext,
             protective_stopped=self._protective, emergency_stopped=self._emergency,
+            target_q=target_q, target_qd=target_qd,
         )
 
     def _pose_of(self, q: NDArray[np.float64]) -> NDArray[np.float64]:

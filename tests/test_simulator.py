@@ -294,6 +294,7 @@ def test_servo_l_lag_is_tens_of_ms() -> None:
     # target_TCP_pose is the controller's set-point: it trails the command, the joints track it closely.
     setpoint_lag = (targets[-1][0] - snaps[-1].target_tcp_pose[0]) / speed
     assert 0.02 < setpoint_lag < 0.1
+    assert np.allclose(sim.kin.fk_pose(snaps[-1].target_q), snaps[-1].target_tcp_pose)
     tracking = np.array([np.linalg.norm(s.target_tcp_pose[:3] - s.tcp_pose[:3]) for s in snaps])
     assert tracking.max() < 1e-3 and tracking[-1] < 1.5 * speed * H  # one tick behind on the ramp
     # Tighter tracking with a shorter lookahead and a higher gain, looser with a longer one.
@@ -303,6 +304,17 @@ def test_servo_l_lag_is_tens_of_ms() -> None:
     sim3 = SimulatedUR10e(make_scenario())
     lag3 = (targets[-1][0] - run_servo(sim3, targets, lookahead=0.2, gain=100.0)[-1].tcp_pose[0]) / speed
     assert lag2 < lag < lag3
+
+
+def test_bad_servo_targets_are_refused() -> None:
+    sim = SimulatedUR10e(make_scenario())
+    pose = sim.tcp_pose()
+    assert not sim.servo_l(pose + np.nan, H, 0.05, 500.0)
+    assert not sim.servo_l(pose[:3], H, 0.05, 500.0)
+    far = pose.copy()
+    far[:3] = [3.0, 0.0, 0.5]
+    assert not sim.servo_l(far, H, 0.05, 500.0)  # out of reach: refused, nothing else happens
+    assert not sim.protective_stopped and sim.servo_l(pose, H, 0.05, 500.0)
 
 
 def test_servo_target_reached_at_rest() -> None:
