@@ -575,3 +575,30 @@ def test_open_robot_defaults_to_the_simulator() -> None:
 
     robot = open_robot(None)
     assert isinstance(robot, SimRobot) and robot.describe()["backend"] == "sim"
+
+
+def test_fault_scenario_file_end_to_end() -> None:
+    """configs/scenarios/sim_faults.yaml through load_scenario and SimRobot at 125 Hz: each fault shows up."""
+    from configs import SCENARIO_DIR
+
+    sc = load_scenario(SCENARIO_DIR / "sim_faults.yaml")
+    robot = SimRobot(sc, rate_hz=125.0)
+    rows = []
+    for _ in range(int(2.8 * 125)):
+        t0 = robot.init_period()
+        robot.wait_period(t0)
+        s = robot.state()
+        rows.append((robot.sim.time, s))
+    def at(t0: float, t1: float) -> list:
+        return [s for t, s in rows if t0 - 1e-9 <= t < t1 - 1e-9]
+    assert any(np.linalg.norm(s.true_external_wrench) > 10.0 for s in at(0.1, 0.3))
+    assert all(np.isnan(s.ft_raw_wrench).all() for s in at(0.5, 0.55))
+    stale = at(0.7, 0.75)
+    assert all(np.array_equal(s.ft_raw_wrench, stale[0].ft_raw_wrench) for s in stale)
+    assert any(np.linalg.norm(s.ft_raw_wrench[:3] - rows[0][1].ft_raw_wrench[:3]) > 100.0 for s in at(0.9, 0.92))
+    stamps = np.array([s.timestamp for t, s in rows if t < 1.9])
+    assert np.isclose(np.diff(stamps).max(), 0.012) and np.isclose(np.diff(stamps).min(), 0.008)
+    assert all(s.protective_stopped for s in at(1.5, 2.0)) and not any(s.protective_stopped for s in at(0.0, 1.49))
+    frozen = at(2.0, 2.5)
+    assert all(not s.connected for s in frozen) and len({s.timestamp for s in frozen}) == 1
+    assert all(s.connected for s in at(2.5, 2.8))
