@@ -26,7 +26,7 @@ from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEst
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, edge_samples, estimate_motion,
                           lowpass)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
-from ident.regressor import N_INERTIAL, NormalEquations, wrench_regressor
+from ident.regressor import N_INERTIAL, NormalEquations, regressor_channels
 from trajectories.frames import GRAVITY
 
 METHODS = ("paper", "wls", "consistent")
@@ -254,8 +254,8 @@ def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK) -
     idx = np.flatnonzero(prepared.valid)
     for s in range(0, len(idx), chunk):
         k = idx[s:s + chunk]
-        y = wrench_regressor(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k])
-        ne.add(y, prepared.wrench_filtered[k], prepared.wrench_raw[k])
+        yc = regressor_channels(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k])
+        ne.add_channels(yc, prepared.wrench_filtered[k], prepared.wrench_raw[k])
 
 
 def release_arrays(prepared: PreparedLog) -> None:

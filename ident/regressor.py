@@ -57,25 +57,77 @@ PARAMETER_NAMES: tuple[str, ...] = (
 CHANNELS: tuple[str, ...] = ("Fx", "Fy", "Fz", "tx", "ty", "tz")
 
 
-def _skew_batch(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``S(v)`` for each row of an ``(N, 3)`` array → ``(N, 3, 3)``."""
-    n = v.shape[0]
-    s = np.zeros((n, 3, 3))
-    s[:, 0, 1], s[:, 0, 2] = -v[:, 2], v[:, 1]
-    s[:, 1, 0], s[:, 1, 2] = v[:, 2], -v[:, 0]
-    s[:, 2, 0], s[:, 2, 1] = -v[:, 1], v[:, 0]
-    return s
+def _to_tcp(r: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``Rᵀ v`` per sample, written out per component (much faster than batched tiny matmuls)."""
+    return r[:, 0, :] * v[:, 0:1] + r[:, 1, :] * v[:, 1:2] + r[:, 2, :] * v[:, 2:3]
 
 
-def _l_batch(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``L(v)`` with ``I·v = L(v)·[Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`` for each row → ``(N, 3, 6)``."""
-    n = v.shape[0]
-    x, y, z = v[:, 0], v[:, 1], v[:, 2]
-    out = np.zeros((n, 3, 6))
-    out[:, 0, 0], out[:, 0, 1], out[:, 0, 3] = x, y, z
-    out[:, 1, 1], out[:, 1, 2], out[:, 1, 4] = x, y, z
-    out[:, 2, 3], out[:, 2, 4], out[:, 2, 5] = x, y, z
-    return out
+def regressor_channels(
+    rotation: ArrayLike,
+    accel_origin: ArrayLike,
+    omega: ArrayLike,
+    alpha: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    bias: bool = True,
+) -> NDArray[np.float64]:
+    """:func:`wrench_regressor` laid out channel-major, ``(6, N, p)``: each channel's block is contiguous, which
+    is what the normal equations need. Same arguments and content."""
+    r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+    n = r.shape[0]
+    a = np.asarray(accel_origin, dtype=float).reshape(n, 3)
+    w = np.asarray(omega, dtype=float).reshape(n, 3)
+    al = np.asarray(alpha, dtype=float).reshape(n, 3)
+    g = np.asarray(gravity, dtype=float).reshape(3)
+    gx, gy, gz = np.moveaxis(_to_tcp(r, g[None, :] - a), 1, 0)  # γ = Rᵀ(g − a_o)
+    wx, wy, wz = np.moveaxis(_to_tcp(r, w), 1, 0)  # ω_T
+    ax, ay, az = np.moveaxis(_to_tcp(r, al), 1, 0)  # α_T
+    p = N_PARAMS if bias else N_INERTIAL
+    yt = np.zeros((6, n, p))
+    # Force rows: γ·m − (S(α_T) + S(ω_T)²)·h, with S(ω)² = ωωᵀ − |ω|²·1.
+    yt[0, :, 0], yt[1, :, 0], yt[2, :, 0] = gx, gy, gz
+    yt[0, :, 1] = wy * wy + wz * wz
+    yt[0, :, 2] = az - wx * wy
+    yt[0, :, 3] = -ay - wx * wz
+    yt[1, :, 1] = -az - wx * wy
+    yt[1, :, 2] = wx * wx + wz * wz
+    yt[1, :, 3] = ax - wy * wz
+    yt[2, :, 1] = ay - wx * wz
+    yt[2, :, 2] = -ax - wy * wz
+    yt[2, :, 3] = wx * wx + wy * wy
+    # Torque rows: −S(γ)·h − (L(α_T) + S(ω_T)·L(ω_T))·[Ixx, Ixy, Iyy, Ixz, Iyz, Izz].
+    yt[3, :, 2], yt[3, :, 3] = gz, -gy
+    yt[4, :, 1], yt[4, :, 3] = -gz, gx
+    yt[5, :, 1], yt[5, :, 2] = gy, -gx
+    # L(α) columns (Ixx, Ixy, Iyy, Ixz, Iyz, Izz): x-row [ax, ay, 0, az, 0, 0], y-row [0, ax, ay, 0, az, 0],
+    # z-row [0, 0, 0, ax, ay, az]. S(ω)L(ω) = ω × (columns of L(ω)), written out.
+    yt[3, :, 4] = -ax
+    yt[3, :, 5] = -ay + wz * wx
+    yt[3, :, 6] = wz * wy
+    yt[3, :, 7] = -az - wy * wx
+    yt[3, :, 8] = -wy * wy + wz * wz
+    yt[3, :, 9] = -wy * wz
+    yt[4, :, 4] = -wz * wx
+    yt[4, :, 5] = -ax - wz * wy
+    yt[4, :, 6] = -ay
+    yt[4, :, 7] = wx * wx - wz * wz
+    yt[4, :, 8] = -az + wx * wy
+    yt[4, :, 9] = wx * wz
+    yt[5, :, 4] = wy * wx
+    yt[5, :, 5] = wy * wy - wx * wx
+    yt[5, :, 6] = -wx * wy
+    yt[5, :, 7] = -ax + wy * wz
+    yt[5, :, 8] = -ay - wx * wz
+    yt[5, :, 9] = -az
+    if bias:
+        for j in range(6):
+            yt[j, :, N_INERTIAL + j] = 1.0
+    # World axes: both the force and the torque rows rotate by R.
+    y = np.empty_like(yt)
+    for blk in (0, 3):
+        for i in range(3):
+            y[blk + i] = (r[:, i, 0, None] * yt[blk] + r[:, i, 1, None] * yt[blk + 1]
+                          + r[:, i, 2, None] * yt[blk + 2])
+    return y
 
 
 def wrench_regressor(
@@ -100,30 +152,7 @@ def wrench_regressor(
         ``(N, 6, 16)`` (``(N, 6, 10)`` without bias); rows ``[Fx, Fy, Fz, τx, τy, τz]``, columns
         :data:`PARAMETER_NAMES`. A single sample in gives ``(1, 6, ·)``.
     """
-    r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
-    n = r.shape[0]
-    a = np.asarray(accel_origin, dtype=float).reshape(n, 3)
-    w = np.asarray(omega, dtype=float).reshape(n, 3)
-    al = np.asarray(alpha, dtype=float).reshape(n, 3)
-    g = np.asarray(gravity, dtype=float).reshape(3)
-    rt = np.transpose(r, (0, 2, 1))
-    # Body-frame quantities: x_T = Rᵀ x_W.
-    gamma = np.einsum("nij,nj->ni", rt, g[None, :] - a)
-    w_t = np.einsum("nij,nj->ni", rt, w)
-    a_t = np.einsum("nij,nj->ni", rt, al)
-    s_w = _skew_batch(w_t)
-    y_t = np.zeros((n, 6, N_PARAMS if bias else N_INERTIAL))
-    y_t[:, 0:3, 0] = gamma
-    y_t[:, 0:3, 1:4] = -(_skew_batch(a_t) + s_w @ s_w)
-    y_t[:, 3:6, 1:4] = -_skew_batch(gamma)
-    y_t[:, 3:6, 4:10] = -(_l_batch(a_t) + s_w @ _l_batch(w_t))
-    if bias:
-        y_t[:, np.arange(6), N_INERTIAL + np.arange(6)] = 1.0
-    # World axes: both the force and the torque rows rotate by R.
-    y = np.empty_like(y_t)
-    y[:, 0:3, :] = r @ y_t[:, 0:3, :]
-    y[:, 3:6, :] = r @ y_t[:, 3:6, :]
-    return y
+    return np.ascontiguousarray(np.moveaxis(regressor_channels(rotation, accel_origin, omega, alpha, gravity, bias), 0, 1))
 
 
 @dataclass
@@ -169,6 +198,19 @@ class NormalEquations:
             self.b_raw[j] += yj.T @ wr[:, j]
             self.c_raw[j] += float(wr[:, j] @ wr[:, j])
         self.samples += y.shape[0]
+
+    def add_channels(self, yc: NDArray[np.float64], wrench: ArrayLike, wrench_raw: ArrayLike | None = None) -> None:
+        """Like :meth:`add` with the channel-major ``(6, N, p)`` regressor of :func:`regressor_channels`."""
+        w = np.asarray(wrench, dtype=float).reshape(-1, 6)
+        wr = w if wrench_raw is None else np.asarray(wrench_raw, dtype=float).reshape(-1, 6)
+        for j in range(6):
+            yj = yc[j]
+            self.a[j] += yj.T @ yj
+            self.b[j] += w[:, j] @ yj
+            self.c[j] += float(w[:, j] @ w[:, j])
+            self.b_raw[j] += wr[:, j] @ yj
+            self.c_raw[j] += float(wr[:, j] @ wr[:, j])
+        self.samples += yc.shape[1]
 
     def merge(self, other: "NormalEquations") -> None:
         """Add another data set's sums (e.g. another log)."""
@@ -221,8 +263,7 @@ def information_matrix(
     p = N_PARAMS if bias else N_INERTIAL
     info = np.zeros((p, p))
     for s in range(0, r.shape[0], chunk):
-        y = wrench_regressor(r[s:s + chunk], a[s:s + chunk], w[s:s + chunk], al[s:s + chunk], bias=bias)
-        ys = y * np.sqrt(q)[None, :, None]
-        flat = ys.reshape(-1, p)
-        info += flat.T @ flat
+        yc = regressor_channels(r[s:s + chunk], a[s:s + chunk], w[s:s + chunk], al[s:s + chunk], bias=bias)
+        for j in range(6):
+            info += q[j] * (yc[j].T @ yc[j])
     return info

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from control.payload import InertialParams, sensor_wrench
-from ident.regressor import N_PARAMS, NormalEquations, information_matrix, wrench_regressor
+from ident.regressor import N_PARAMS, NormalEquations, information_matrix, regressor_channels, wrench_regressor
 from trajectories.frames import rotvec_to_matrix
 
 
@@ -72,6 +72,10 @@ def test_normal_equations_reproduce_direct_weighted_least_squares() -> None:
     for s in range(0, n, 128):  # chunked accumulation
         ne.add(y[s:s + 128], w[s:s + 128])
     q = 1 / sig**2
+    ne_c = NormalEquations()
+    ne_c.add_channels(regressor_channels(rots, acc, om, al), w)  # channel-major path, as ident fit uses
+    np.testing.assert_allclose(ne_c.a, ne.a, rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(ne_c.b, ne.b, rtol=1e-10, atol=1e-9)
     theta = np.linalg.solve(ne.information(q), ne.rhs(q))
     ys = (y / sig[None, :, None]).reshape(-1, N_PARAMS)
     ref, *_ = np.linalg.lstsq(ys, (w / sig).reshape(-1), rcond=None)
