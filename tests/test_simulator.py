@@ -570,6 +570,23 @@ def test_watchdog_stops_the_robot_when_not_kicked() -> None:
     assert robot.sim.at_rest
 
 
+def test_realtime_pacing_follows_the_wall_clock() -> None:
+    import time
+
+    robot = SimRobot(make_scenario(), rate_hz=125.0, realtime=True)
+    wall0 = time.perf_counter()
+    stamps = []
+    for k in range(10):
+        t0 = robot.init_period()
+        if k == 5:
+            time.sleep(0.03)  # a slow cycle: the robot's clock does not wait
+        robot.wait_period(t0)
+        stamps.append(robot.state().timestamp)
+    wall = time.perf_counter() - wall0
+    assert wall >= stamps[-1] - 1e-3  # never ahead of the wall clock
+    assert np.diff(stamps).max() > 0.02  # the slow cycle shows as a jump (a normal period is 0.008 s)
+
+
 def test_open_robot_defaults_to_the_simulator() -> None:
     from control.robot import open_robot
 

@@ -2,8 +2,9 @@
 
 Time is simulated time: :meth:`SimRobot.init_period` returns it and :meth:`SimRobot.wait_period` advances the engine
 by one control period (``1/rate_hz`` s, in 2 ms engine ticks), plus any ``late_cycles`` delay of the scenario.
-Unpaced (the default) a run goes as fast as the CPU allows; with ``realtime=True`` each period also waits for the
-wall clock. Deterministic for a given scenario seed and command sequence.
+Unpaced (the default) a run goes as fast as the CPU allows; with ``realtime=True`` the simulated clock follows the
+wall clock: each period waits for it, and a loop slower than its period finds the robot's clock moved on (the
+timestamps jump, as on a robot). Deterministic for a given scenario seed and command sequence.
 """
 
 from __future__ import annotations
@@ -142,8 +143,12 @@ class SimRobot(Robot):
             return
         if self._wall_t0 is None:
             self._wall_t0, self._sim_t0 = _time.perf_counter(), float(t_start)
-        wall_target = self._wall_t0 + (self.sim.time - self._sim_t0)
-        delay = wall_target - _time.perf_counter()
+        tick = self.sim.tick_s
+        behind = (_time.perf_counter() - self._wall_t0) - (self.sim.time - self._sim_t0)
+        if behind > tick:
+            # The robot's clock does not wait for a slow loop: catch up, so its timestamps jump as on a robot.
+            self._advance(int(behind / tick))
+        delay = self._wall_t0 + (self.sim.time - self._sim_t0) - _time.perf_counter()
         if delay > 0.0:
             _time.sleep(delay)
 
