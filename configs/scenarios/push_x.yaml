@@ -1,6 +1,6 @@
 name: push_x
 description: >
-  The paper's Test 2: one impulsive hand push along world −X through the mock-up's CoM, after the 4 s bias
+  The paper's Test 2: one impulsive hand push (a short shove of constant force) along world −X through the mock-up's CoM, after the 4 s bias
   calibration, then a free coast of more than 10 s. True mock-up = Table 1 (= configs/mockup.yaml, so the
   controller is correctly configured); the paper's sensor noise (0.9 N / 0.06 N·m at 3σ), a static bias, slow
   drift, rare electrical spikes and a small velocity-proportional residual force (the paper's ~1–2 N residual).
@@ -22,7 +22,9 @@ sensor:
 pushes:
   - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s)
     duration_s: 0.25
-    force: [-9.0, 0.0, 0.0]   # N, world, half-sine peak
-    profile: half_sine
+    force: [-7.0, 0.0, 0.0]   # N, world, held constant over duration_s
+    profile: constant                # a shove: on, held, off (a half sine's reading, push minus the
+                                     # mock-up's inertial reaction, drops below the deadband mid-push)
 faults: []
-# At 500 Hz (seed 2): coast entry ≈ 88 mm/s, coast > 10 s, flange ends near x = −0.90 m (inside the box).
+# Seeded run: coast entry ≈ 84 mm/s at 125 Hz, 93 mm/s at 500 Hz; coast > 10 s; flange ends at x ≈ −0.90 / −0.85 m,
+# inside the robot.yaml workspace box. The body responds as with about twice its mass during the push.

@@ -1,6 +1,6 @@
 name: push_z
 description: >
-  The paper's Test 1: one impulsive hand push along world −Z through the mock-up's CoM, after the 4 s bias
+  The paper's Test 1: one impulsive hand push (a short shove of constant force) along world −Z through the mock-up's CoM, after the 4 s bias
   calibration, then a free coast of more than 10 s. True mock-up = Table 1 (= configs/mockup.yaml, so the
   controller is correctly configured); the paper's sensor noise (0.9 N / 0.06 N·m at 3σ), a static bias, slow
   drift, rare electrical spikes and a small velocity-proportional residual force (the paper's ~1–2 N residual).
@@ -21,8 +21,10 @@ sensor:
   velocity_drag: 8.0                 # N·s/m: 0.8 N at 100 mm/s, below the 2.5 N deadband
 pushes:
   - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s)
-    duration_s: 0.25
-    force: [0.0, 0.0, -9.5]   # N, world, half-sine peak
-    profile: half_sine
+    duration_s: 0.2
+    force: [0.0, 0.0, -8.0]   # N, world, held constant over duration_s
+    profile: constant                # a shove: on, held, off (a half sine's reading, push minus the
+                                     # mock-up's inertial reaction, drops below the deadband mid-push)
 faults: []
-# At 500 Hz (seed 1): coast entry ≈ 91 mm/s, coast > 10 s, flange ends near z = 0.24 m (inside the box).
+# Seeded run: coast entry ≈ 75 mm/s at 125 Hz, 81 mm/s at 500 Hz; coast > 10 s; flange ends at z ≈ 0.26 / 0.31 m,
+# inside the robot.yaml workspace box. The body responds as with about twice its mass during the push.
