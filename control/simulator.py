@@ -789,7 +789,7 @@ class SimulatedUR10e:
                 force = self._last_force.copy()
             self._last_raw, self._last_force = raw, force
         pose = np.concatenate([pos, pin.log3(rot)])
-        return t, pose, twist.copy(), acc, raw, force, ext
+        return t, pose, twist, acc, raw, force, ext  # twist and acc are fresh arrays (pinocchio temporaries)
 
     @staticmethod
     def _unit_pair(rng: np.random.Generator) -> NDArray[np.float64]:
@@ -803,7 +803,9 @@ class SimulatedUR10e:
                  raw: NDArray[np.float64], force: NDArray[np.float64], ext: NDArray[np.float64]) -> None:
         if not self._connected and hasattr(self, "_snap"):
             return  # ur_rtde getters keep returning the last values received
-        q, qd = self._q.copy(), self._qd.copy()
+        # The engine replaces q, q̇, q̈ with new arrays every tick and never writes into them: the snapshot can
+        # hold them without copies (readouts hand out copies).
+        q, qd = self._q, self._qd
         if self._mode == "servo":
             target = self._pose_of(self._q_s)  # target_TCP_pose: the controller's set-point
             target_q, target_qd = self._q_s.copy(), self._qd_s.copy()
@@ -811,7 +813,7 @@ class SimulatedUR10e:
             target = self._move_target_pose() if self._mode == "move" and self._move is not None else pose.copy()
             target_q, target_qd = q, qd
         self._snap = SimSnapshot(
-            time=t, q=q, qd=qd, qdd=np.array(self._qdd, dtype=float),
+            time=t, q=q, qd=qd, qdd=self._qdd,
             tcp_pose=pose, tcp_speed=twist, tcp_acceleration=acc, target_tcp_pose=target,
             tcp_force=force, ft_raw_wrench=raw, true_external_wrench=ext,
             protective_stopped=self._protective, emergency_stopped=self._emergency,
