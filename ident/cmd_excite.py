@@ -1,0 +1,256 @@
+"""``ident excite``: an optimised multi-axis excitation (all ten inertial parameters at once), checked, executed, logged.
+
+The trajectory is a Fourier series per TCP axis whose coefficients maximise the log-determinant of the
+noise-weighted information matrix of the 10 inertial + 6 bias parameters, under the robot's limits
+(:mod:`trajectories.excitation`). It is preflighted exactly like a sweep and executed by the same function as
+``ident sweep`` (:func:`ident.sweep.execute_sweep`); its log is an identification log for ``ident fit``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from control.cli_common import EXIT_BAD_INPUT
+from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
+from control.errors import PreflightError
+from control.logs import meta_path, utc_stamp
+from control.robot import open_robot
+from ident.sweep import SETTLE_S, execute_sweep
+from trajectories.excitation import (
+    PARAMETER_LABELS,
+    PARAMETER_UNITS,
+    DesignOptions,
+    ExcitationLimits,
+    ExcitationTrajectory,
+    design_information,
+    log_det,
+    optimise_excitation,
+    predicted_std,
+    user_std,
+)
+from trajectories.preflight import preflight
+from trajectories.ur10e import UR10eModel
+
+PROG = "ident excite"
+
+EPILOG = """\
+units: --duration in s, --rate in Hz, --max-rotation in degrees. Inside the code, the trajectory files and the
+logs everything is SI (m, rad, s).
+
+design: per TCP axis (x, y, z translations, world rotation vector about the TCP) a Fourier series of --harmonics
+harmonics with a period of about 10 s (the duration is a whole number of periods), at rest at both ends; the
+coefficients maximise log det of the information matrix of the 10 inertial + 6 sensor-bias parameters weighted by
+the sensor noise (the scenario's, or the paper's 0.3 N / 0.02 N·m with --robot), under the workspace box, TCP
+speed/acceleration, angular speed/acceleration, joint limits and speeds and the elbow/wrist singularity margins of
+the robot limits file. The predicted 1σ of every parameter is printed before anything moves.
+
+sequence: design (or --trajectory FILE) -> preflight at --rate (nothing moves if it fails) -> [--save-trajectory]
+-> connect (simulator unless --robot HOST) -> payload 0 -> moveJ home_q -> settle -> zero the F/T sensor ->
+servoL at --rate -> servoStop. Default log: logs/excite-<UTC>.csv with a .meta.yaml sidecar (the trajectory's
+coefficients and predicted σ included). Then: ident fit --method wls LOG.
+
+exit status: 0 done; 2 bad input, design infeasible or refused by preflight (nothing moved); 3 fault during the
+run (log kept); 130 interrupted (log kept).
+
+examples:
+  ident excite                                         # 20 s optimised excitation on the simulator
+  ident excite --save-trajectory exc.yaml --dry-run    # design and check only
+  ident excite --trajectory exc.yaml --robot 192.168.1.10
+"""
+
+
+def _positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"{kind} must be a positive number, got {text!r}")
+        return value
+    parse.__name__ = kind
+    return parse
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``ident excite``."""
+    p = subparsers.add_parser(
+        "excite", help="optimised multi-axis excitation for all ten inertial parameters, checked, logged",
+        description=__doc__.replace("``", "").split("\n\n")[0], epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    d = p.add_argument_group("design")
+    d.add_argument("--duration", type=_positive("duration"), default=20.0, metavar="S",
+                   help="length of the excitation in s (default 20)")
+    d.add_argument("--harmonics", type=int, default=10, metavar="H",
+                   help="harmonics per axis (default 10: up to 1 Hz with a 10 s period)")
+    d.add_argument("--max-rotation", type=_positive("max-rotation"), default=34.0, metavar="DEG",
+                   help="largest rotation away from the start orientation, degrees (default 34)")
+    d.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the optimiser's random initial guess (default 0); same seed, same design")
+    d.add_argument("--trajectory", type=Path, metavar="FILE",
+                   help="run a saved trajectory (YAML/JSON from --save-trajectory) instead of optimising")
+    d.add_argument("--save-trajectory", type=Path, metavar="FILE",
+                   help="write the trajectory (coefficients, duration, start pose, predicted σ) as YAML or JSON")
+    how = p.add_argument_group("how to run it")
+    how.add_argument("--rate", type=int, choices=(125, 500), default=500,
+                     help="servoL control and logging rate in Hz (default 500)")
+    how.add_argument("--robot", metavar="HOST", help="a real UR controller's address; without it, the simulator")
+    how.add_argument("--scenario", type=Path, metavar="FILE",
+                     help="simulator scenario YAML (default configs/scenarios/default.yaml); its sensor noise "
+                          "weights the design")
+    how.add_argument("--limits", type=Path, metavar="FILE", default=DEFAULT_ROBOT,
+                     help="robot limits YAML (default configs/robot.yaml)")
+    how.add_argument("--settle", type=float, default=SETTLE_S, metavar="S",
+                     help=f"rest at the start pose before zeroing the sensor, s (default {SETTLE_S:g})")
+    how.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
+    how.add_argument("--quiet", action="store_true", help="no progress bar or optimiser progress")
+    how.add_argument("--dry-run", action="store_true", help="design, check and print; do not move")
+    out = p.add_argument_group("output")
+    out.add_argument("--out", type=Path, metavar="FILE.csv", help="log file (default logs/excite-<UTC>.csv)")
+    p.set_defaults(func=run)
+    return p
+
+
+def _error(message: str) -> int:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def format_design(traj: ExcitationTrajectory, information: np.ndarray, params: Any | None,
+                  rate_hz: float) -> str:
+    """The trajectory and its predicted 1σ per parameter, as printed before moving."""
+    samples = traj.sample_at_rate(rate_hz)
+    pos = samples.pose[:, :3] - traj.start_pose[:3]
+    lines = [
+        f"excitation: {traj.duration:g} s = {traj.periods} × {traj.period:g} s period, {traj.harmonics} harmonics "
+        f"(up to {traj.harmonics / traj.period:g} Hz), start pose {np.round(traj.start_pose, 4).tolist()}",
+        f"  peaks: |v| {np.linalg.norm(samples.twist[:, :3], axis=1).max():.3f} m/s, "
+        f"|a| {np.linalg.norm(samples.accel[:, :3], axis=1).max():.3f} m/s², "
+        f"|ω| {np.linalg.norm(samples.twist[:, 3:], axis=1).max():.3f} rad/s, "
+        f"|α| {np.linalg.norm(samples.accel[:, 3:], axis=1).max():.3f} rad/s², "
+        f"excursion ±{np.abs(pos).max(axis=0).round(3).tolist()} m",
+        f"  log det M = {log_det(information):.2f}, condition number (parameters scaled to unit diagonal) "
+        f"{_scaled_condition(information):.3g}",
+        "  predicted 1σ (regressor parameters, about the flange):",
+    ]
+    std = predicted_std(information)
+    for name, unit, s in zip(PARAMETER_LABELS, PARAMETER_UNITS, std):
+        lines.append(f"    {name:<4} {s:.3e} {unit}")
+    if params is not None:
+        u = user_std(information, params)
+        lines.append("  predicted 1σ of the user-facing values (at the configured body):")
+        lines.append(f"    mass {u.mass_std * 1e3:.3f} g, CoM [" + ", ".join(f"{1e3 * c:.4f}" for c in u.com_std) + "] mm")
+        lines.append("    inertia about the CoM [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] = [" + ", ".join(
+            f"{u.inertia_std[i, j]:.2e}" for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))) + "] kg·m²")
+    return "\n".join(lines)
+
+
+def _scaled_condition(information: np.ndarray) -> float:
+    d = np.sqrt(np.clip(np.diag(information), 1e-300, None))
+    return float(np.linalg.cond(information / np.outer(d, d)))
+
+
+def _command_line(args: argparse.Namespace, traj_file: Path | None) -> str:
+    parts = ["ident", "excite", "--duration", f"{args.duration:g}", "--rate", str(args.rate),
+             "--limits", str(args.limits), "--settle", f"{args.settle:g}"]
+    if traj_file is not None:
+        parts += ["--trajectory", str(traj_file)]
+    else:
+        parts += ["--harmonics", str(args.harmonics), "--max-rotation", f"{args.max_rotation:g}",
+                  "--seed", str(args.seed)]
+    parts += ["--robot", args.robot] if args.robot else (["--scenario", str(args.scenario)] if args.scenario else [])
+    return shlex.join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Design or load, preflight, (save,) execute and log."""
+    if args.robot and args.scenario:
+        return _error("--scenario configures the simulator; it cannot be used with --robot")
+    if not (math.isfinite(args.settle) and 0.0 <= args.settle <= 60.0):
+        return _error(f"--settle must be between 0 and 60 s, got {args.settle:g}")
+    if not 1 <= args.harmonics <= 40:
+        return _error(f"--harmonics must be between 1 and 40, got {args.harmonics}")
+    if args.out is not None and args.out.suffix != ".csv":
+        return _error(f"--out must name a .csv file, got {args.out}")
+    out = args.out or Path("logs") / f"excite-{utc_stamp()}.csv"
+    if not args.dry_run and (out.exists() or meta_path(out).exists()):
+        return _error(f"{out} already exists; choose another --out or remove it")
+    limits = load_robot_limits(args.limits)
+    scenario = load_scenario(args.scenario) if args.scenario else (None if args.robot else load_scenario())
+    sensor = scenario.sensor if scenario is not None else SensorModel()
+    model = UR10eModel()
+
+    if args.trajectory is not None:
+        try:
+            traj = ExcitationTrajectory.load(args.trajectory)
+        except ValueError as exc:
+            return _error(str(exc))
+        if not np.allclose(traj.start_q, limits.home_q, atol=1e-6):
+            return _error(f"{args.trajectory} starts at joints {np.round(traj.start_q, 4).tolist()} rad, but the "
+                          f"limits file's home_q is {np.round(limits.home_q, 4).tolist()} rad")
+    else:
+        exc_limits = ExcitationLimits.from_robot(limits, max_rotation=math.radians(args.max_rotation))
+        options = DesignOptions(harmonics=args.harmonics, seed=args.seed)
+        progress = None if args.quiet else (lambda msg: print(f"{PROG}: {msg}", file=sys.stderr))
+        try:
+            design = optimise_excitation(args.duration, exc_limits, sensor.force_noise_std, sensor.torque_noise_std,
+                                         rate_hz=float(args.rate), start_q=limits.home_q, options=options,
+                                         model=model, progress=progress)
+        except RuntimeError as exc:
+            return _error(f"no excitation design within the limits: {exc}")
+        traj = design.trajectory
+        print(f"optimised in {design.solve_time_s:.1f} s: log det {design.log_det_initial:.2f} (initial guess) -> "
+              f"{design.log_det:.2f}")
+    information = design_information(traj, sensor.force_noise_std, sensor.torque_noise_std, float(args.rate))
+    params = scenario.payload if scenario is not None else None
+    print(format_design(traj, information, params, float(args.rate)))
+    try:
+        report = preflight(traj, limits, float(args.rate), model=model)
+    except PreflightError as exc:
+        raise PreflightError(f"excitation: {exc}") from None
+    if args.save_trajectory is not None:
+        traj.metadata.setdefault("predicted_std", {n: float(s) for n, s in zip(PARAMETER_LABELS,
+                                                                                predicted_std(information))})
+        print(f"trajectory saved to {traj.save(args.save_trajectory)}")
+    if args.dry_run:
+        print("dry run: preflight passed; nothing moved")
+        return 0
+
+    std = predicted_std(information)
+    meta = {
+        "produced_by": "ident excite",
+        "command": _command_line(args, args.trajectory or args.save_trajectory),
+        "argv": list(sys.argv),
+        "kind": "excitation",
+        "duration_s": traj.duration,
+        "sweep": traj.describe(),
+        "design": {
+            "criterion": "max log det of the noise-weighted information matrix (10 inertial + 6 bias)",
+            "noise_std": {"force_N": sensor.force_noise_std, "torque_Nm": sensor.torque_noise_std},
+            "log_det": log_det(information),
+            "predicted_std": {n: float(s) for n, s in zip(PARAMETER_LABELS, std)},
+        },
+        "limits_file": str(args.limits),
+        "scenario_file": str(args.scenario) if args.scenario else None,
+        "trajectory_file": str(args.trajectory) if args.trajectory else None,
+    }
+    robot = open_robot(args.robot, scenario, rate_hz=float(args.rate), realtime=args.realtime)
+    try:
+        outcome = execute_sweep(robot, traj, report, limits, out, meta, settle_s=args.settle,
+                                progress=not args.quiet, label="excitation")
+    finally:
+        robot.disconnect()
+    if not outcome.ok:
+        print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
+              f"{outcome.log_path} (reason in {meta_path(outcome.log_path)})", file=sys.stderr)
+        return outcome.exit_code
+    print(f"{outcome.log_path}  ({outcome.samples} samples, excitation {traj.duration:g} s at {args.rate} Hz; "
+          f"sidecar {meta_path(outcome.log_path).name}); next: ident fit --method wls {outcome.log_path}")
+    return 0

@@ -1,0 +1,929 @@
+"""Optimal multi-axis excitation: a finite Fourier series per TCP axis, optimised with CasADi for identification.
+
+Trajectory (Swevers' form)
+--------------------------
+Six axes ``i``: three translations of the flange origin (m, world axes) and the three components of a world
+rotation vector θ (rad). With period ``T`` (s), ``H`` harmonics, ``ω_k = 2πk/T`` and coefficients ``a_ik, b_ik``:
+
+* ``x_i(t)  = x_i0 + Σ_k (a_ik/ω_k) sin(ω_k t) − (b_ik/ω_k) cos(ω_k t)``  with ``x_i0 = Σ_k b_ik/ω_k`` so ``x_i(0) = 0``
+* ``ẋ_i(t)  = Σ_k a_ik cos(ω_k t) + b_ik sin(ω_k t)``                         (m/s or rad/s)
+* ``ẍ_i(t)  = Σ_k −a_ik ω_k sin(ω_k t) + b_ik ω_k cos(ω_k t)``                (m/s² or rad/s²)
+
+Rest at both ends: ``Σ_k a_ik = 0`` (zero velocity) and ``Σ_k ω_k b_ik = 0`` (zero acceleration) at ``t = 0``; the
+series is ``T``-periodic, so it is at rest again, at the start pose, after every whole period. The trajectory runs
+``periods`` whole periods: ``duration = periods·T``.
+
+Pose: ``p(t) = p_start + x_{0:3}(t)``, ``R(t) = exp(S(θ(t)))·R_start`` (rotation about world axes through the TCP,
+composed on SO(3), never by adding rotation-vector components). With the left Jacobian of SO(3)
+``J_l(θ) = 1 + B(|θ|) S(θ) + C(|θ|) S(θ)²``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³``:
+
+* angular velocity ``ω = J_l(θ) θ̇`` (world, rad/s) — exactly ``S(ω) = Ṙ Rᵀ``;
+* angular acceleration ``α = J_l(θ) θ̈ + J̇_l(θ, θ̇) θ̇`` (world, rad/s²).
+
+Identification model (conventions)
+----------------------------------
+Parameters ``π = [m, m·cx, m·cy, m·cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`` (about the flange origin, ``{T}`` axes) and a
+sensor bias ``b_T`` (6, constant in the sensor frame). With ``h_w = R h``, ``I_w = R I_o Rᵀ``, gravity ``g``:
+
+* ``F = m (g − a_o) − α × h_w − ω × (ω × h_w) + R b_F``
+* ``τ = h_w × (g − a_o) − I_w α − ω × (I_w ω) + R b_τ``
+
+so ``w = Y(R, a_o, ω, α) [π; b_T]`` with the 6×16 regressor ``Y`` of :func:`regressor_function`. The
+noise-weighted information matrix of a design sampled at ``rate`` Hz is ``M = Σ_t Yᵀ W Y`` with
+``W = diag(σ_F⁻², σ_F⁻², σ_F⁻², σ_τ⁻², σ_τ⁻², σ_τ⁻²)``; the predicted covariance of the estimate is ``M⁻¹``.
+
+Optimisation
+------------
+Maximise ``log det M`` (D-optimal: invariant to the units of each parameter) over the coefficients, subject on a
+grid over one period to: workspace box, ``|v| ≤ v_max``, ``|a| ≤ a_max``, ``|ω| ≤ ω_max``, ``|α| ≤ α_max``,
+``|θ| ≤ θ_max``, joint position limits, joint speeds and elbow/wrist singularity margins, plus the rest conditions as
+linear equalities. Joints enter through a linearised robot model, re-linearised along the previous solution
+(sequential linearisation, see :func:`optimise_excitation`): at grid time ``t_j`` with the previous iterate's pose
+``(p_j', θ_j')``, its exact IK solution ``q_j'`` and Jacobian ``J_j = J(q_j')``,
+
+* ``q(t_j)  ≈ q_j' + J_j⁻¹ [p(t_j) − p_j'; J_l(θ_j') (θ(t_j) − θ_j')]``
+* ``q̇(t_j)  ≈ J_j⁻¹ [v(t_j); ω(t_j)]``
+
+(first order in the change of the trajectory; exact at the linearisation point). The bounds carry a small safety
+factor and the result is checked exactly (IK on a dense grid) afterwards; a violation triggers another
+re-linearisation with tighter margins.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import casadi as ca
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike, NDArray
+
+from trajectories.frames import GRAVITY, matrix_to_rotvec, rotvec_to_matrix, skew
+from trajectories.sweeps import Trajectory, TrajectorySamples
+from trajectories.ur10e import HOME_Q, IKError, UR10eModel
+
+N_INERTIAL = 10
+N_BIAS = 6
+N_PARAMS = N_INERTIAL + N_BIAS
+PARAMETER_LABELS: tuple[str, ...] = (
+    "m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz",
+    "bFx", "bFy", "bFz", "btx", "bty", "btz",
+)
+"""Columns of the regressor: the 10 inertial parameters (pinocchio order, about the flange) and the sensor bias."""
+PARAMETER_UNITS: tuple[str, ...] = ("kg",) + ("kg·m",) * 3 + ("kg·m²",) * 6 + ("N",) * 3 + ("N·m",) * 3
+
+FORMAT_NAME = "ur-floating-excitation"
+FORMAT_VERSION = 1
+
+# Taylor coefficients in x = θ² of A = sinθ/θ, B = (1 − cosθ)/θ², C = (θ − sinθ)/θ³ and of their derivatives.
+# Truncated after x⁷: relative error < 1e-15 for |θ| ≤ 1 rad, < 1e-9 for |θ| ≤ 1.6 rad.
+_TAYLOR_A = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(8)]
+_TAYLOR_B = [(-1.0) ** n / math.factorial(2 * n + 2) for n in range(8)]
+_TAYLOR_C = [(-1.0) ** n / math.factorial(2 * n + 3) for n in range(8)]
+MAX_ROTATION_LIMIT = 1.5
+"""Hard upper bound of the rotation amplitude |θ| (rad) the symbolic series are accurate for."""
+
+
+# ================================================================================================ Fourier series
+
+
+def harmonic_frequencies(period: float, harmonics: int) -> NDArray[np.float64]:
+    """Angular frequencies ``ω_k = 2πk/T`` (rad/s), ``k = 1..H``."""
+    return 2.0 * math.pi * np.arange(1, harmonics + 1) / period
+
+
+def fourier_basis(times: ArrayLike, period: float, harmonics: int) -> tuple[NDArray[np.float64], ...]:
+    """Matrices ``(Φ_x, Φ_v, Φ_a, Φ_j)``, each ``(N, 2H)``, mapping coefficients ``[a_1..a_H, b_1..b_H]`` of one
+    axis to its position offset, velocity, acceleration and jerk at ``times`` (s) — see the module docstring.
+
+    The position basis includes the offset ``x_0 = Σ b_k/ω_k`` so that ``x(0) = 0``.
+    """
+    t = np.asarray(times, dtype=float).reshape(-1, 1)
+    w = harmonic_frequencies(period, harmonics).reshape(1, -1)
+    s, c = np.sin(w * t), np.cos(w * t)
+    phi_x = np.hstack([s / w, (1.0 - c) / w])
+    phi_v = np.hstack([c, s])
+    phi_a = np.hstack([-w * s, w * c])
+    phi_j = np.hstack([-w**2 * c, -w**2 * s])
+    return phi_x, phi_v, phi_a, phi_j
+
+
+def rest_constraint_matrix(period: float, harmonics: int) -> NDArray[np.float64]:
+    """2×2H matrix ``E`` with ``E c = 0`` ⇔ zero velocity and acceleration at ``t = 0`` (hence at every ``kT``)."""
+    w = harmonic_frequencies(period, harmonics)
+    e = np.zeros((2, 2 * harmonics))
+    e[0, :harmonics] = 1.0
+    e[1, harmonics:] = w
+    return e
+
+
+# ================================================================================================ SO(3) helpers
+
+
+def _abc(theta: float) -> tuple[float, float, float]:
+    """``A = sinθ/θ``, ``B = (1 − cosθ)/θ²``, ``C = (θ − sinθ)/θ³`` (series near 0)."""
+    if theta < 1e-3:
+        x = theta * theta
+        return 1.0 - x / 6.0 + x * x / 120.0, 0.5 - x / 24.0 + x * x / 720.0, 1.0 / 6.0 - x / 120.0 + x * x / 5040.0
+    s, c = math.sin(theta), math.cos(theta)
+    return s / theta, (1.0 - c) / theta**2, (theta - s) / theta**3
+
+
+def _dbc(theta: float) -> tuple[float, float]:
+    """``dB/dθ`` and ``dC/dθ`` (1/rad), series near 0."""
+    if theta < 1e-3:
+        return -theta / 12.0 + theta**3 / 180.0, -theta / 60.0 + theta**3 / 1260.0
+    s, c = math.sin(theta), math.cos(theta)
+    db = (theta * s - 2.0 * (1.0 - c)) / theta**3
+    dc = (1.0 - c) / theta**3 - 3.0 * (theta - s) / theta**4
+    return db, dc
+
+
+def left_jacobian(theta: ArrayLike) -> NDArray[np.float64]:
+    """Left Jacobian of SO(3): ``d/dt exp(S(θ)) = S(J_l(θ) θ̇) exp(S(θ))``."""
+    th = np.asarray(theta, dtype=float)
+    n = math.sqrt(float(th @ th))
+    _, b, c = _abc(n)
+    s = skew(th)
+    return np.eye(3) + b * s + c * (s @ s)
+
+
+def left_jacobian_rate(theta: ArrayLike, theta_dot: ArrayLike) -> NDArray[np.float64]:
+    """``J̇_l = d/dt J_l(θ(t))`` for ``θ̇`` (1/s)."""
+    th, thd = np.asarray(theta, dtype=float), np.asarray(theta_dot, dtype=float)
+    n = math.sqrt(float(th @ th))
+    _, b, c = _abc(n)
+    db, dc = _dbc(n)
+    n_dot = float(th @ thd) / n if n > 0.0 else 0.0
+    s, sd = skew(th), skew(thd)
+    return db * n_dot * s + b * sd + dc * n_dot * (s @ s) + c * (sd @ s + s @ sd)
+
+
+# ================================================================================================ trajectory
+
+
+class ExcitationTrajectory(Trajectory):
+    """A Fourier-series excitation of the TCP about a start pose (see the module docstring); a
+    :class:`~trajectories.sweeps.Trajectory`, so preflight and :func:`ident.sweep.execute_sweep` take it as a sweep.
+
+    Args:
+        start_pose: ur_rtde pose ``[x, y, z, rx, ry, rz]`` (m, rad) where the motion starts and ends at rest.
+        period: ``T`` (s).
+        periods: whole periods executed; ``duration = periods·T``.
+        coefficients: ``(6, 2H)``: per axis (x, y, z in m; θx, θy, θz in rad) ``[a_1..a_H, b_1..b_H]``
+            in m/s (rad/s).
+        start_q: joints at the start pose (rad), the IK seed of the path.
+        metadata: design figures carried into the saved file and the log sidecar.
+    """
+
+    def __init__(self, start_pose: ArrayLike, period: float, periods: int, coefficients: ArrayLike,
+                 start_q: ArrayLike = HOME_Q, metadata: dict[str, Any] | None = None) -> None:
+        self._start_pose = np.asarray(start_pose, dtype=float).reshape(6).copy()
+        self.coefficients = np.asarray(coefficients, dtype=float).copy()
+        self.start_q = np.asarray(start_q, dtype=float).reshape(6).copy()
+        self.period = float(period)
+        self.periods = int(periods)
+        self.metadata = dict(metadata or {})
+        if self.coefficients.ndim != 2 or self.coefficients.shape[0] != 6 or self.coefficients.shape[1] % 2:
+            raise ValueError(f"coefficients must have shape (6, 2H), got {self.coefficients.shape}")
+        if not (self.period > 0.0 and math.isfinite(self.period)) or self.periods < 1:
+            raise ValueError("period must be > 0 s and periods ≥ 1")
+        if not np.all(np.isfinite(self.coefficients)):
+            raise ValueError("coefficients must be finite")
+
+    @property
+    def start_pose(self) -> NDArray[np.float64]:
+        """The start (and end) pose ``[x, y, z, rx, ry, rz]`` (m, rad)."""
+        return self._start_pose.copy()
+
+    @property
+    def harmonics(self) -> int:
+        return self.coefficients.shape[1] // 2
+
+    @property
+    def duration(self) -> float:
+        """Total time (s)."""
+        return self.period * self.periods
+
+    def describe(self) -> dict[str, Any]:
+        """Sidecar description: kind, timing, and the whole trajectory file content (coefficients included)."""
+        return {"kind": "excitation", "duration_s": self.duration, "period_s": self.period, "periods": self.periods,
+                "harmonics": self.harmonics, "trajectory": self.to_dict()}
+
+    def axes(self, t: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """Per-axis ``(x, ẋ, ẍ, x⃛)`` at ``t``, each ``(N, 6)`` (translations m…, rotation vector rad…)."""
+        tt = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        phis = fourier_basis(tt, self.period, self.harmonics)
+        return tuple(phi @ self.coefficients.T for phi in phis)
+
+    def sample(self, t: ArrayLike) -> TrajectorySamples:
+        """Pose, twist and acceleration at times ``t`` (s, clipped to ``[0, duration]``)."""
+        tt = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        x, v, a, _ = self.axes(tt)
+        r_start = rotvec_to_matrix(self._start_pose[3:])
+        n = tt.size
+        pose, twist, accel = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
+        pose[:, :3] = self._start_pose[:3] + x[:, :3]
+        twist[:, :3] = v[:, :3]
+        accel[:, :3] = a[:, :3]
+        for j in range(n):
+            th, thd, thdd = x[j, 3:], v[j, 3:], a[j, 3:]
+            jl = left_jacobian(th)
+            pose[j, 3:] = matrix_to_rotvec(rotvec_to_matrix(th) @ r_start)
+            twist[j, 3:] = jl @ thd
+            accel[j, 3:] = jl @ thdd + left_jacobian_rate(th, thd) @ thd
+        return TrajectorySamples(tt, pose, twist, accel)
+
+    def rotations(self, t: ArrayLike) -> NDArray[np.float64]:
+        """Rotation matrices ``R(t)`` (N, 3, 3)."""
+        x = self.axes(t)[0]
+        r_start = rotvec_to_matrix(self._start_pose[3:])
+        return np.stack([rotvec_to_matrix(th) @ r_start for th in x[:, 3:]])
+
+    # ------------------------------------------------------------------------------------------------ storage
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (YAML/JSON) form: format tag, timing, start pose/joints, coefficients per axis."""
+        names = ("x", "y", "z", "rx", "ry", "rz")
+        h = self.harmonics
+        return {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "duration_s": self.duration,
+            "period_s": self.period,
+            "periods": self.periods,
+            "harmonics": h,
+            "start_pose": [float(v) for v in self.start_pose],
+            "start_q": [float(v) for v in self.start_q],
+            "coefficients": {
+                name: {"a": [float(v) for v in self.coefficients[i, :h]], "b": [float(v) for v in self.coefficients[i, h:]]}
+                for i, name in enumerate(names)
+            },
+            "units": "translations: a, b in m/s; rotations (world rotation vector): a, b in rad/s; "
+                     "x(t) = Σ a_k/ω_k sin ω_k t + b_k/ω_k (1 − cos ω_k t), ω_k = 2πk/period",
+            "metadata": _plain(self.metadata),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<data>") -> "ExcitationTrajectory":
+        """Inverse of :meth:`to_dict`; raises ``ValueError`` naming ``source`` on a malformed file."""
+        try:
+            if data.get("format") != FORMAT_NAME:
+                raise ValueError(f"not an excitation trajectory (format {data.get('format')!r}, expected {FORMAT_NAME!r})")
+            names = ("x", "y", "z", "rx", "ry", "rz")
+            h = int(data["harmonics"])
+            coeffs = np.zeros((6, 2 * h))
+            for i, name in enumerate(names):
+                coeffs[i, :h] = np.asarray(data["coefficients"][name]["a"], dtype=float).reshape(h)
+                coeffs[i, h:] = np.asarray(data["coefficients"][name]["b"], dtype=float).reshape(h)
+            traj = cls(
+                start_pose=np.asarray(data["start_pose"], dtype=float),
+                period=float(data["period_s"]),
+                periods=int(data["periods"]),
+                coefficients=coeffs,
+                start_q=np.asarray(data.get("start_q", HOME_Q.tolist()), dtype=float),
+                metadata=dict(data.get("metadata") or {}),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{source}: bad excitation trajectory: {exc}") from None
+        rest = rest_constraint_matrix(traj.period, h) @ coeffs.T
+        if not np.allclose(rest, 0.0, atol=1e-9):
+            raise ValueError(f"{source}: coefficients do not start and end at rest (residual {np.abs(rest).max():.2e})")
+        return traj
+
+    def save(self, path: str | Path) -> Path:
+        """Write as YAML (``.yaml``/``.yml``) or JSON (anything else)."""
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        data = self.to_dict()
+        if p.suffix.lower() in (".yaml", ".yml"):
+            p.write_text(yaml.safe_dump(data, sort_keys=False, allow_unicode=True), encoding="utf-8")
+        else:
+            p.write_text(json.dumps(data, indent=1), encoding="utf-8")
+        return p
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ExcitationTrajectory":
+        """Read a file written by :meth:`save`."""
+        p = Path(path)
+        if not p.is_file():
+            raise ValueError(f"{p}: file not found")
+        text = p.read_text(encoding="utf-8")
+        try:
+            data = json.loads(text) if p.suffix.lower() == ".json" else yaml.safe_load(text)
+        except (json.JSONDecodeError, yaml.YAMLError) as exc:
+            raise ValueError(f"{p}: unreadable: {exc}") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{p}: not an excitation trajectory")
+        return cls.from_dict(data, str(p))
+
+
+def _plain(value: Any) -> Any:
+    """Numpy-free copy for YAML/JSON."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+# ================================================================================================ regressor
+
+
+def _sx_skew(v: ca.SX) -> ca.SX:
+    return ca.vertcat(
+        ca.horzcat(0, -v[2], v[1]),
+        ca.horzcat(v[2], 0, -v[0]),
+        ca.horzcat(-v[1], v[0], 0),
+    )
+
+
+def _sx_inertia_map(v: ca.SX) -> ca.SX:
+    """3×6 ``L(v)`` with ``I v = L(v) [Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``."""
+    z = 0
+    return ca.vertcat(
+        ca.horzcat(v[0], v[1], z, v[2], z, z),
+        ca.horzcat(z, v[0], v[1], z, v[2], z),
+        ca.horzcat(z, z, z, v[0], v[1], v[2]),
+    )
+
+
+def regressor_expression(rotation: ca.SX, accel: ca.SX, omega: ca.SX, alpha: ca.SX,
+                         gravity: Sequence[float] = tuple(GRAVITY)) -> ca.SX:
+    """Symbolic 6×16 regressor ``Y`` with ``[F; τ] = Y [π; b_T]`` (module docstring; world axes, about the TCP).
+
+    Derivation: ``F = (g − a_o) m − (S(α) + S(ω)²) R h + R b_F``;
+    ``τ = −S(g − a_o) R h − R (L(α_T) + S(ω_T) L(ω_T)) ι + R b_τ`` with ``α_T = Rᵀα``, ``ω_T = Rᵀω`` and ``ι`` the
+    six inertia entries, since ``R I_o Rᵀ α = R I_o α_T = R L(α_T) ι`` and ``ω × (R I_o Rᵀ ω) = R (ω_T × I_o ω_T)``.
+    """
+    g = ca.SX(ca.DM(list(gravity)))
+    ga = g - accel
+    sw, sa = _sx_skew(omega), _sx_skew(alpha)
+    alpha_t = ca.mtimes(rotation.T, alpha)
+    omega_t = ca.mtimes(rotation.T, omega)
+    zeros36 = ca.SX.zeros(3, 6)
+    force = ca.horzcat(ga, -ca.mtimes(sa + ca.mtimes(sw, sw), rotation), zeros36, rotation, ca.SX.zeros(3, 3))
+    inertia_part = -ca.mtimes(rotation, _sx_inertia_map(alpha_t) + ca.mtimes(_sx_skew(omega_t), _sx_inertia_map(omega_t)))
+    torque = ca.horzcat(ca.SX.zeros(3, 1), -ca.mtimes(_sx_skew(ga), rotation), inertia_part, ca.SX.zeros(3, 3), rotation)
+    return ca.vertcat(force, torque)
+
+
+_REGRESSOR_FN: ca.Function | None = None
+
+
+def regressor_function() -> ca.Function:
+    """CasADi function ``Y(R (3×3), a_o (3), ω (3), α (3)) → (6×16)`` of :func:`regressor_expression`."""
+    global _REGRESSOR_FN
+    if _REGRESSOR_FN is None:
+        r = ca.SX.sym("R", 3, 3)
+        a, w, al = ca.SX.sym("a", 3), ca.SX.sym("w", 3), ca.SX.sym("alpha", 3)
+        _REGRESSOR_FN = ca.Function("wrench_regressor", [r, a, w, al], [regressor_expression(r, a, w, al)],
+                                    ["R", "a", "omega", "alpha"], ["Y"])
+    return _REGRESSOR_FN
+
+
+def regressor(rotations: ArrayLike, accel: ArrayLike, omega: ArrayLike, alpha: ArrayLike) -> NDArray[np.float64]:
+    """Numeric regressors, shape (N, 6, 16), for rotations (N, 3, 3) and a_o, ω, α (N, 3), world axes, SI."""
+    rs = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    n = rs.shape[0]
+    fn = regressor_function().map(n)
+    # CasADi is column-major: a 3×3N input holds R_j in columns 3j..3j+2.
+    r_in = np.concatenate(list(rs), axis=1)
+    y = np.asarray(fn(r_in, np.asarray(accel, float).reshape(n, 3).T, np.asarray(omega, float).reshape(n, 3).T,
+                      np.asarray(alpha, float).reshape(n, 3).T))
+    return y.reshape(6, n, N_PARAMS).transpose(1, 0, 2)
+
+
+def noise_weights(force_std: float, torque_std: float) -> NDArray[np.float64]:
+    """Per-channel weights ``W = diag(σ_F⁻² ×3, σ_τ⁻² ×3)`` (1/N², 1/(N·m)²)."""
+    return np.array([force_std**-2] * 3 + [torque_std**-2] * 3)
+
+
+def information_matrix(samples: Any, force_std: float, torque_std: float,
+                       rotations: ArrayLike | None = None) -> NDArray[np.float64]:
+    """``M = Σ_t Yᵀ W Y`` (16×16) of a sampled trajectory (one regressor row block per sample).
+
+    ``samples`` has ``pose``, ``twist`` and ``accel`` (N, 6) (:class:`~trajectories.sweeps.TrajectorySamples`);
+    ``rotations`` (N, 3, 3) may be given to skip the rotation-vector conversion.
+    """
+    pose, twist, accel = (np.asarray(getattr(samples, k), dtype=float) for k in ("pose", "twist", "accel"))
+    rs = np.asarray(rotations) if rotations is not None else np.stack([rotvec_to_matrix(r) for r in pose[:, 3:]])
+    y = regressor(rs, accel[:, :3], twist[:, 3:], accel[:, 3:])
+    w = noise_weights(force_std, torque_std)
+    return np.einsum("nip,i,niq->pq", y, w, y)
+
+
+def predicted_std(information: ArrayLike) -> NDArray[np.float64]:
+    """Predicted 1σ of each of the 16 parameters: ``sqrt(diag(M⁻¹))`` (``inf`` where M is singular)."""
+    m = np.asarray(information, dtype=float)
+    d = np.sqrt(np.clip(np.diag(m), 1e-300, None))
+    scaled = m / np.outer(d, d)
+    try:
+        cov = np.linalg.inv(scaled) / np.outer(d, d)
+    except np.linalg.LinAlgError:
+        return np.full(m.shape[0], np.inf)
+    diag = np.diag(cov)
+    return np.where(diag > 0, np.sqrt(np.abs(diag)), np.inf)
+
+
+def user_std(information: ArrayLike, params: Any) -> Any:
+    """Predicted 1σ of the user-facing quantities (mass, CoM, inertia about the CoM, principal moments) at the
+    body ``params`` (:class:`control.payload.InertialParams`): ``M⁻¹`` propagated to first order by
+    :func:`ident.inertial.propagate_uncertainty` (the same propagation ``ident fit`` reports)."""
+    from ident.inertial import propagate_uncertainty
+
+    m = np.asarray(information, dtype=float)
+    d = np.sqrt(np.clip(np.diag(m), 1e-300, None))
+    cov = np.linalg.inv(m / np.outer(d, d)) / np.outer(d, d)
+    return propagate_uncertainty(params, cov[:N_INERTIAL, :N_INERTIAL], np.ones(N_INERTIAL, dtype=bool))
+
+
+def log_det(information: ArrayLike) -> float:
+    """``log det M`` (−inf when not positive definite)."""
+    sign, value = np.linalg.slogdet(np.asarray(information, dtype=float))
+    return float(value) if sign > 0 else -math.inf
+
+
+# ================================================================================================ symbolic pieces
+
+
+def _sx_series(x: ca.SX, coeffs: Sequence[float]) -> ca.SX:
+    out = ca.SX(coeffs[-1])
+    for c in reversed(coeffs[:-1]):
+        out = out * x + c
+    return out
+
+
+def _sx_rotation_and_rates(theta: ca.SX, theta_d: ca.SX, theta_dd: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``exp(S(θ))``, ``ω = J_l θ̇`` and ``α = J_l θ̈ + (∂(J_l θ̇)/∂θ) θ̇`` as polynomial series (exact to 1e-15
+    for |θ| ≤ 1 rad; smooth at θ = 0 where the closed forms divide by zero)."""
+    x = ca.dot(theta, theta)
+    a, b, c = _sx_series(x, _TAYLOR_A), _sx_series(x, _TAYLOR_B), _sx_series(x, _TAYLOR_C)
+    s = _sx_skew(theta)
+    s2 = ca.mtimes(s, s)
+    rot = ca.SX.eye(3) + a * s + b * s2
+    jl = ca.SX.eye(3) + b * s + c * s2
+    omega = ca.mtimes(jl, theta_d)
+    alpha = ca.mtimes(jl, theta_dd) + ca.jtimes(omega, theta, theta_d)
+    return rot, omega, alpha
+
+
+def _sx_cholesky_logdet(m: ca.SX, n: int) -> ca.SX:
+    """``log det M`` through a symbolic Cholesky factorisation (``2 Σ log L_ii``) of a symmetric n×n SX."""
+    lower = [[ca.SX(0.0)] * n for _ in range(n)]
+    out = ca.SX(0.0)
+    for j in range(n):
+        acc = m[j, j]
+        for k in range(j):
+            acc = acc - lower[j][k] ** 2
+        ljj = ca.sqrt(acc)
+        lower[j][j] = ljj
+        out = out + 2.0 * ca.log(ljj)
+        for i in range(j + 1, n):
+            acc = m[i, j]
+            for k in range(j):
+                acc = acc - lower[i][k] * lower[j][k]
+            lower[i][j] = acc / ljj
+    return out
+
+
+# ================================================================================================ design problem
+
+
+@dataclass(frozen=True)
+class ExcitationLimits:
+    """Bounds the optimiser enforces (SI). Built from :class:`control.config.RobotLimits` by :meth:`from_robot`."""
+
+    workspace_min: NDArray[np.float64]
+    workspace_max: NDArray[np.float64]
+    max_speed: float  # m/s
+    max_acceleration: float  # m/s²
+    max_angular_speed: float  # rad/s
+    max_angular_acceleration: float  # rad/s²
+    joint_position_min: NDArray[np.float64]
+    joint_position_max: NDArray[np.float64]
+    joint_speed_max: NDArray[np.float64]
+    singularity_margin: float  # rad
+    max_rotation: float = 0.6  # rad, |θ| of the rotation from the start orientation
+
+    @classmethod
+    def from_robot(cls, limits: Any, max_rotation: float = 0.6) -> "ExcitationLimits":
+        return cls(
+            workspace_min=np.asarray(limits.workspace_min, float), workspace_max=np.asarray(limits.workspace_max, float),
+            max_speed=float(limits.max_tcp_speed), max_acceleration=float(limits.max_tcp_acceleration),
+            max_angular_speed=float(limits.max_tcp_angular_speed),
+            max_angular_acceleration=float(limits.max_tcp_angular_acceleration),
+            joint_position_min=np.asarray(limits.joint_position_min, float),
+            joint_position_max=np.asarray(limits.joint_position_max, float),
+            joint_speed_max=np.asarray(limits.joint_speed_max, float),
+            singularity_margin=float(limits.singularity_margin),
+            max_rotation=min(float(max_rotation), MAX_ROTATION_LIMIT),
+        )
+
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """Knobs of :func:`optimise_excitation`.
+
+    Attributes:
+        harmonics: H per axis (highest frequency ``H/period``).
+        period: Fourier period (s); ``None``: the duration divided into whole periods of about 10 s.
+        grid_per_second: constraint/information grid density over one period (1/s).
+        safety: factor (< 1) on the speed/acceleration/joint-speed bounds covering the grid's gaps and the
+            linearisation; the workspace and singularity margins get ``singularity_buffer`` (rad) / 1 cm extra.
+        relinearisations: sequential-linearisation passes of the robot model.
+        max_iter, tol: IPOPT iteration cap and tolerance.
+        seed: seed of the random initial guess.
+    """
+
+    harmonics: int = 10
+    period: float | None = None
+    grid_per_second: float = 25.0
+    safety: float = 0.96
+    singularity_buffer: float = 0.05
+    workspace_buffer: float = 0.01
+    relinearisations: int = 2
+    max_iter: int = 150
+    tol: float = 1e-5
+    seed: int = 0
+    initial_fill: float = 0.4
+    symmetric: bool = True
+
+
+@dataclass
+class DesignResult:
+    """An optimised excitation with its design figures."""
+
+    trajectory: ExcitationTrajectory
+    information: NDArray[np.float64]  # at ``rate_hz`` over the whole duration
+    information_initial: NDArray[np.float64]
+    log_det: float
+    log_det_initial: float
+    solve_time_s: float
+    rate_hz: float
+    force_std: float
+    torque_std: float
+    iterations: list[dict[str, Any]]
+
+    @property
+    def std(self) -> NDArray[np.float64]:
+        """Predicted 1σ of the 16 parameters (``PARAMETER_LABELS``)."""
+        return predicted_std(self.information)
+
+
+def _default_period(duration: float) -> tuple[float, int]:
+    periods = max(1, int(round(duration / 10.0)))
+    return duration / periods, periods
+
+
+def _joint_path(model: UR10eModel, poses: NDArray[np.float64], q_seed: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Exact IK along consecutive poses, each seeded by the previous solution."""
+    qs = np.zeros((poses.shape[0], 6))
+    q = np.asarray(q_seed, float)
+    for j, pose in enumerate(poses):
+        q = model.ik(pose, q)
+        qs[j] = q
+    return qs
+
+
+def _interval(value: float, margin: float) -> tuple[float, float]:
+    """The interval ``[kπ + margin, (k+1)π − margin]`` containing ``value``."""
+    k = math.floor(value / math.pi)
+    return k * math.pi + margin, (k + 1) * math.pi - margin
+
+
+class _Problem:
+    """The NLP over one period: symbolic model built once, robot linearisation passed as parameters."""
+
+    def __init__(self, period: float, harmonics: int, grid: NDArray[np.float64], r_start: NDArray[np.float64],
+                 weights: NDArray[np.float64], scale_info: float) -> None:
+        self.period, self.harmonics, self.grid = period, harmonics, grid
+        n = grid.size
+        nc = 2 * harmonics
+        phi_x, phi_v, phi_a, _ = fourier_basis(grid, period, harmonics)
+
+        # Per-sample function: axes values → (information contribution, constraint values).
+        x, v, a = ca.SX.sym("x", 6), ca.SX.sym("v", 6), ca.SX.sym("a", 6)
+        lin = ca.SX.sym("lin", 36 + 36 + 6 + 3 + 3)  # J⁻¹·blkdiag(1, J_l(θ')), J⁻¹, q', θ', p'
+        scale = ca.SX.sym("scale", N_PARAMS)
+        m_lin = ca.reshape(lin[0:36], 6, 6)
+        jinv = ca.reshape(lin[36:72], 6, 6)
+        q_prev, th_prev, p_prev = lin[72:78], lin[78:81], lin[81:84]
+        rot_th, omega, alpha = _sx_rotation_and_rates(x[3:], v[3:], a[3:])
+        rot = ca.mtimes(rot_th, ca.SX(ca.DM(r_start)))
+        y = regressor_expression(rot, a[:3], omega, alpha)
+        yw = ca.mtimes(ca.diag(ca.SX(ca.DM(np.sqrt(weights)))), y)
+        yw = ca.mtimes(yw, ca.diag(scale))
+        info = ca.mtimes(yw.T, yw)
+        iu = np.triu_indices(N_PARAMS)
+        info_vec = ca.vertcat(*[info[int(i), int(j)] for i, j in zip(*iu)])
+        q_lin = q_prev + ca.mtimes(m_lin, ca.vertcat(x[:3] - p_prev, x[3:] - th_prev))
+        qd_lin = ca.mtimes(jinv, ca.vertcat(v[:3], omega))
+        cons = ca.vertcat(ca.dot(v[:3], v[:3]), ca.dot(a[:3], a[:3]), ca.dot(omega, omega), ca.dot(alpha, alpha),
+                          ca.dot(x[3:], x[3:]), x[:3], q_lin, qd_lin)
+        self.n_cons_per_sample = int(cons.shape[0])
+        # Two functions, so the constraint Jacobian never differentiates the (larger) information part.
+        info_sample = ca.Function("info_sample", [x, v, a, scale], [info_vec])
+        cons_sample = ca.Function("cons_sample", [x, v, a, lin], [cons])
+        info_map = info_sample.map("info_samples", "serial", n, [3], [0])
+        cons_map = cons_sample.map(n, "serial")
+
+        # Lifted formulation: the axis values at the grid points are decision variables too, tied to the
+        # coefficients by linear equalities. Every nonlinear constraint then touches 18 variables only, so the
+        # constraint Jacobian and the KKT system stay sparse (dense rows × 2H·6 columns would dominate the solve).
+        coeffs = ca.MX.sym("c", 6, nc)
+        states = ca.MX.sym("s", 18, n)
+        self.lin = ca.MX.sym("lin", lin.shape[0], n)
+        self.scale = ca.MX.sym("scale", N_PARAMS)
+        self._phis = (phi_x, phi_v, phi_a)
+        xs, vs, as_ = states[0:6, :], states[6:12, :], states[12:18, :]
+        info_sum = info_map(xs, vs, as_, self.scale) * scale_info
+        cons_all = cons_map(xs, vs, as_, self.lin)
+        link = ca.vertcat(xs - ca.mtimes(coeffs, ca.DM(phi_x.T)), vs - ca.mtimes(coeffs, ca.DM(phi_v.T)),
+                          as_ - ca.mtimes(coeffs, ca.DM(phi_a.T)))
+        # Rebuild the symmetric matrix and take log det by a symbolic Cholesky (SX function called on MX).
+        mvec = ca.SX.sym("mvec", len(iu[0]))
+        msym = ca.SX.zeros(N_PARAMS, N_PARAMS)
+        for k, (i, j) in enumerate(zip(*iu)):
+            msym[int(i), int(j)] = mvec[k]
+            msym[int(j), int(i)] = mvec[k]
+        logdet_fn = ca.Function("logdet", [mvec], [_sx_cholesky_logdet(msym, N_PARAMS)])
+        objective = -logdet_fn(info_sum) / N_PARAMS
+        rest = ca.mtimes(coeffs, ca.DM(rest_constraint_matrix(period, harmonics).T))
+        g = ca.vertcat(ca.vec(rest), ca.vec(link), ca.vec(cons_all))
+        self.n_equal = 12 + 18 * n
+        self.n_coeffs = 6 * nc
+        self.coeffs = coeffs
+        self.info_fn = ca.Function("info", [states, self.scale], [info_sum])
+        params = ca.vertcat(ca.vec(self.lin), self.scale)
+        self.nlp = {"x": ca.vertcat(ca.vec(coeffs), ca.vec(states)), "p": params, "f": objective, "g": g}
+        self.solver: ca.Function | None = None
+
+    def lift(self, coeffs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Decision vector ``[vec(c); vec(S)]`` for coefficients ``c`` (6, 2H), column-major as CasADi."""
+        phi_x, phi_v, phi_a = self._phis
+        states = np.vstack([coeffs @ phi_x.T, coeffs @ phi_v.T, coeffs @ phi_a.T])
+        return np.concatenate([coeffs.reshape(-1, order="F"), states.reshape(-1, order="F")])
+
+    def states(self, coeffs: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self.lift(coeffs)[self.n_coeffs:].reshape(18, -1, order="F")
+
+    def build_solver(self, max_iter: int, tol: float) -> ca.Function:
+        opts = {
+            "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter, "ipopt.tol": tol,
+            "ipopt.acceptable_tol": 1e-3, "ipopt.acceptable_iter": 5, "ipopt.mu_strategy": "adaptive",
+        }
+        self.solver = ca.nlpsol("excitation", "ipopt", self.nlp, opts)
+        return self.solver
+
+
+def _unpack_upper(vec: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Symmetric 16×16 matrix from its row-major upper triangle (``np.triu_indices`` order)."""
+    m = np.zeros((N_PARAMS, N_PARAMS))
+    iu = np.triu_indices(N_PARAMS)
+    m[iu] = vec
+    return m + np.triu(m, 1).T
+
+
+def _linearisation(model: UR10eModel, traj: ExcitationTrajectory, grid: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Columns ``[J⁻¹·blkdiag(1, J_l(θ')), J⁻¹, q', θ', p']`` (column-major matrices) along ``traj`` at ``grid``,
+    and the joint path ``q'`` (N, 6)."""
+    x = traj.axes(grid)[0]
+    samples = traj.sample(grid)
+    qs = _joint_path(model, samples.pose, traj.start_q)
+    cols = np.zeros((84, grid.size))
+    for j in range(grid.size):
+        jinv = np.linalg.inv(model.jacobian(qs[j]))
+        m_lin = jinv.copy()
+        m_lin[:, 3:] = jinv[:, 3:] @ left_jacobian(x[j, 3:])
+        cols[0:36, j] = m_lin.reshape(-1, order="F")
+        cols[36:72, j] = jinv.reshape(-1, order="F")
+        cols[72:78, j] = qs[j]
+        cols[78:81, j] = x[j, 3:]
+        cols[81:84, j] = x[j, :3]
+    return cols, qs
+
+
+def _bounds(limits: ExcitationLimits, options: DesignOptions, start_pose: NDArray[np.float64],
+            qs: NDArray[np.float64], n: int, shrink: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per-sample lower/upper bounds of the constraint vector of :class:`_Problem` (stacked column-major)."""
+    s = options.safety * shrink
+    big = 1e19
+    lo, hi = np.zeros((20, n)), np.zeros((20, n))
+    hi[0] = (s * limits.max_speed) ** 2
+    hi[1] = (s * limits.max_acceleration) ** 2
+    hi[2] = (s * limits.max_angular_speed) ** 2
+    hi[3] = (s * limits.max_angular_acceleration) ** 2
+    hi[4] = (s * limits.max_rotation) ** 2
+    buf = options.workspace_buffer / shrink
+    lo[5:8] = (limits.workspace_min - start_pose[:3] + buf)[:, None]
+    hi[5:8] = (limits.workspace_max - start_pose[:3] - buf)[:, None]
+    lo[8:14] = limits.joint_position_min[:, None] + 0.02
+    hi[8:14] = limits.joint_position_max[:, None] - 0.02
+    margin = limits.singularity_margin + options.singularity_buffer / shrink
+    for row, joint in ((10, 2), (12, 4)):
+        lo_s, hi_s = _interval(float(qs[0, joint]), margin)
+        lo[row] = np.maximum(lo[row], lo_s)
+        hi[row] = np.minimum(hi[row], hi_s)
+    lo[14:20] = -s * limits.joint_speed_max[:, None]
+    hi[14:20] = s * limits.joint_speed_max[:, None]
+    lo[0:5] = -big
+    return lo.reshape(-1, order="F"), hi.reshape(-1, order="F")
+
+
+def _initial_guess(period: float, harmonics: int, limits: ExcitationLimits, seed: int,
+                   fill: float, symmetric: bool = True) -> NDArray[np.float64]:
+    """Random coefficients with 1/k decay, projected onto the rest constraints and scaled so the peak speeds and
+    accelerations reach ``fill`` of their limits (a feasible, full-rank start)."""
+    rng = np.random.default_rng(seed)
+    k = np.arange(1, harmonics + 1)
+    c = rng.standard_normal((6, 2 * harmonics)) / np.concatenate([k, k])[None, :]
+    if symmetric:
+        c[:, :harmonics] = 0.0
+    e = rest_constraint_matrix(period, harmonics)
+    proj = np.eye(2 * harmonics) - e.T @ np.linalg.solve(e @ e.T, e)
+    c = c @ proj.T
+    grid = np.linspace(0.0, period, int(period * 50) + 1)
+    phi_x, phi_v, phi_a, _ = fourier_basis(grid, period, harmonics)
+    for rows, vmax, amax, xmax in (((0, 1, 2), limits.max_speed, limits.max_acceleration, 0.08),
+                                   ((3, 4, 5), limits.max_angular_speed, limits.max_angular_acceleration,
+                                    limits.max_rotation)):
+        sub = c[list(rows)]
+        ratio = max(np.linalg.norm(phi_v @ sub.T, axis=1).max() / vmax,
+                    np.linalg.norm(phi_a @ sub.T, axis=1).max() / amax,
+                    np.linalg.norm(phi_x @ sub.T, axis=1).max() / xmax)
+        c[list(rows)] = sub * (fill / ratio)
+    return c
+
+
+def optimise_excitation(
+    duration: float,
+    limits: ExcitationLimits,
+    force_std: float,
+    torque_std: float,
+    rate_hz: float = 500.0,
+    start_q: ArrayLike = HOME_Q,
+    options: DesignOptions = DesignOptions(),
+    model: UR10eModel | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> DesignResult:
+    """Optimise a ``duration``-second excitation starting and ending at rest at the flange pose of ``start_q``.
+
+    Criterion: maximise ``log det M`` of the noise-weighted information matrix at ``rate_hz`` (module docstring);
+    the grid sum over one period is scaled by ``rate_hz·duration/N_grid`` to the whole design.
+
+    Sequential linearisation: pass 0 linearises the joints at the start pose along the initial guess; each further
+    pass re-solves (warm-started) with the robot model linearised along the previous solution. After the last pass
+    the design is checked exactly (:func:`check_trajectory`, IK on a dense grid); if it violates anything, one more
+    pass with margins tightened is run, up to three times.
+
+    Raises:
+        RuntimeError: the solver found no feasible design.
+    """
+    model = model or UR10eModel()
+    q0 = np.asarray(start_q, dtype=float)
+    start_pose = model.fk_pose(q0)
+    if options.period is None:
+        period, periods = _default_period(duration)
+    else:
+        period = float(options.period)
+        periods = max(1, int(round(duration / period)))
+        period = duration / periods
+    h = options.harmonics
+    n = max(int(round(period * options.grid_per_second)), 4 * h + 1)
+    grid = np.arange(n) * (period / n)  # one period, periodic: t = T is t = 0
+    weights = noise_weights(force_std, torque_std)
+    scale_info = rate_hz * duration / n
+    r_start = rotvec_to_matrix(start_pose[3:])
+    t_start = time.perf_counter()
+    problem = _Problem(period, h, grid, r_start, weights, scale_info)
+    solver = problem.build_solver(options.max_iter, options.tol)
+
+    c0 = _initial_guess(period, h, limits, options.seed, options.initial_fill, options.symmetric)
+    traj0 = ExcitationTrajectory(start_pose, period, periods, c0, q0)
+    lin, qs = _linearisation(model, traj0, grid)
+    ones = np.ones(N_PARAMS)
+    info0 = _unpack_upper(np.asarray(problem.info_fn(problem.states(c0), ones)).ravel())
+    # Parameter scaling for a well-conditioned log det: the initial guess's own diagonal.
+    scale = 1.0 / np.sqrt(np.clip(np.diag(info0), 1e-12, None))
+    iterations: list[dict[str, Any]] = []
+    coeffs = c0
+    # Time-symmetric design: the sine coefficients a_k are fixed at 0 (module docstring, "Latency").
+    lbx = np.full(problem.n_coeffs + 18 * n, -np.inf)
+    ubx = np.full(problem.n_coeffs + 18 * n, np.inf)
+    if options.symmetric:
+        a_index = np.zeros((6, 2 * h), dtype=bool)
+        a_index[:, :h] = True
+        fixed = np.flatnonzero(a_index.reshape(-1, order="F"))
+        lbx[fixed] = 0.0
+        ubx[fixed] = 0.0
+    shrink = 1.0
+    passes = 1 + max(0, options.relinearisations)
+    extra = 0
+    k = 0
+    while True:
+        lbg_s, ubg_s = _bounds(limits, options, start_pose, qs, n, shrink)
+        lbg = np.concatenate([np.zeros(problem.n_equal), lbg_s])
+        ubg = np.concatenate([np.zeros(problem.n_equal), ubg_s])
+        p = np.concatenate([lin.reshape(-1, order="F"), scale])
+        sol = solver(x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
+        stats = solver.stats()
+        coeffs = np.asarray(sol["x"]).ravel()[:problem.n_coeffs].reshape(6, 2 * h, order="F")
+        # Enforce the rest equalities exactly (remove the solver's ~tol residual).
+        e = rest_constraint_matrix(period, h)
+        coeffs = coeffs - (coeffs @ e.T) @ np.linalg.solve(e @ e.T, e)
+        traj = ExcitationTrajectory(start_pose, period, periods, coeffs, q0)
+        iterations.append({"pass": k, "status": stats.get("return_status"), "iterations": stats.get("iter_count"),
+                           "objective": float(sol["f"]), "time_s": time.perf_counter() - t_start})
+        if progress:
+            progress(f"pass {k}: {stats.get('return_status')}, {stats.get('iter_count')} iterations, "
+                     f"log det {-float(sol['f']) * N_PARAMS:.2f}")
+        k += 1
+        try:
+            lin, qs = _linearisation(model, traj, grid)
+        except IKError as exc:
+            raise RuntimeError(f"optimised excitation leaves the reachable workspace: {exc}") from None
+        if k < passes:
+            continue
+        violations = check_trajectory(traj, limits, model, rate_hz=min(rate_hz, 250.0))
+        if not violations:
+            break
+        extra += 1
+        if extra > 3:
+            raise RuntimeError("excitation design violates limits after re-linearisation: " + "; ".join(violations[:3]))
+        shrink *= 0.97
+        if progress:
+            progress(f"tightening margins: {violations[0]}")
+    solve_time = time.perf_counter() - t_start
+    info = design_information(traj, force_std, torque_std, rate_hz)
+    info_init = design_information(traj0, force_std, torque_std, rate_hz)
+    metadata = {
+        "criterion": "max log det of the noise-weighted information matrix (10 inertial + 6 bias parameters)",
+        "force_std_N": force_std, "torque_std_Nm": torque_std, "rate_hz": rate_hz,
+        "log_det": log_det(info), "log_det_initial": log_det(info_init), "solve_time_s": solve_time,
+        "seed": options.seed, "harmonics": h,
+        "predicted_std": {name: float(s) for name, s in zip(PARAMETER_LABELS, predicted_std(info))},
+    }
+    traj = ExcitationTrajectory(start_pose, period, periods, coeffs, q0, metadata)
+    return DesignResult(traj, info, info_init, log_det(info), log_det(info_init), solve_time, rate_hz,
+                        force_std, torque_std, iterations)
+
+
+def design_information(traj: ExcitationTrajectory, force_std: float, torque_std: float,
+                       rate_hz: float = 500.0) -> NDArray[np.float64]:
+    """Information matrix of ``traj`` sampled at ``rate_hz`` over its whole duration (exact kinematics)."""
+    n = int(round(traj.duration * rate_hz))
+    t = np.arange(n) / rate_hz
+    samples = traj.sample(t)
+    return information_matrix(samples, force_std, torque_std, traj.rotations(t))
+
+
+# ================================================================================================ checks
+
+
+def check_trajectory(traj: ExcitationTrajectory, limits: ExcitationLimits, model: UR10eModel | None = None,
+                     rate_hz: float = 500.0) -> list[str]:
+    """Exact check on a dense grid (``rate_hz``): every bound of the design, joints through IK. Returns the
+    violations as messages (empty when the trajectory is fine)."""
+    model = model or UR10eModel()
+    n = int(round(traj.duration * rate_hz)) + 1
+    t = np.linspace(0.0, traj.duration, n)
+    s = traj.sample(t)
+    out: list[str] = []
+
+    def worst(values: NDArray[np.float64], bound: float, what: str, unit: str) -> None:
+        j = int(np.argmax(values))
+        if values[j] > bound * (1 + 1e-9):
+            out.append(f"{what} {values[j]:.4g} {unit} > {bound:.4g} {unit} at t = {t[j]:.3f} s")
+
+    worst(np.linalg.norm(s.twist[:, :3], axis=1), limits.max_speed, "TCP speed", "m/s")
+    worst(np.linalg.norm(s.accel[:, :3], axis=1), limits.max_acceleration, "TCP acceleration", "m/s²")
+    worst(np.linalg.norm(s.twist[:, 3:], axis=1), limits.max_angular_speed, "TCP angular speed", "rad/s")
+    worst(np.linalg.norm(s.accel[:, 3:], axis=1), limits.max_angular_acceleration, "TCP angular acceleration", "rad/s²")
+    for i, axis in enumerate("xyz"):
+        worst(s.pose[:, i] - limits.workspace_max[i], 0.0, f"workspace {axis} above max by", "m")
+        worst(limits.workspace_min[i] - s.pose[:, i], 0.0, f"workspace {axis} below min by", "m")
+    try:
+        qs = _joint_path(model, s.pose, traj.start_q)
+    except IKError as exc:
+        return out + [f"IK: {exc}"]
+    for i in range(6):
+        worst(qs[:, i] - limits.joint_position_max[i], 0.0, f"joint {i + 1} above its max by", "rad")
+        worst(limits.joint_position_min[i] - qs[:, i], 0.0, f"joint {i + 1} below its min by", "rad")
+    qd = np.stack([np.linalg.solve(model.jacobian(q), tw) for q, tw in zip(qs, s.twist)])
+    for i in range(6):
+        worst(np.abs(qd[:, i]), float(limits.joint_speed_max[i]), f"joint {i + 1} speed", "rad/s")
+    elbow = np.array([UR10eModel.elbow_margin(q) for q in qs])
+    wrist = np.array([UR10eModel.wrist_margin(q) for q in qs])
+    worst(limits.singularity_margin - elbow, 0.0, "elbow q3 inside the singularity margin by", "rad")
+    worst(limits.singularity_margin - wrist, 0.0, "wrist q5 inside the singularity margin by", "rad")
+    return out
