@@ -30,6 +30,18 @@ from control.fake_ur.server import DEFAULT_PORTS, Ports
 
 
 
+def _die_with_parent() -> None:
+    """In the child, before exec: SIGTERM when the parent dies, so a crashed test run never leaves a stand-in
+    holding the fixed ports (Linux ``PR_SET_PDEATHSIG``)."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:  # pragma: no cover - not glibc
+        pass
+
+
 def ports_free(host: str = "127.0.0.1", ports: Ports = DEFAULT_PORTS) -> bool:
     """True when all three ports can be bound on ``host`` (nobody listens on them)."""
     for port in (ports.rtde, ports.dashboard, ports.script):
@@ -106,7 +118,8 @@ class FakeURProcess:
             raise RuntimeError("the RTDE/dashboard/script ports on 127.0.0.1 are taken (another fake-ur or "
                                "controller is running); loopback tests must run one at a time")
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.proc = subprocess.Popen(self.command(), stdout=subprocess.PIPE, stderr=self._log, env=env)
+        self.proc = subprocess.Popen(self.command(), stdout=subprocess.PIPE, stderr=self._log, env=env,
+                                     preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
         assert self.proc.stdout is not None
         sel = selectors.DefaultSelector()
         sel.register(self.proc.stdout, selectors.EVENT_READ)

@@ -191,6 +191,7 @@ class Stats:
     max_lateness_s: float = 0.0
     tick_compute_s: Deque[float] = field(default_factory=lambda: collections.deque(maxlen=5000))
     packets_sent: int = 0
+    delayed_packets: int = 0  # held back by a late_cycles fault
     connections: int = 0
     dropped: int = 0
 
@@ -240,6 +241,8 @@ class FakeUR:
         self._threads: list[threading.Thread] = []
         self._sim_refusing = False  # the scenario's "disconnect" fault is active: connections are refused
         self._refuse_until = 0.0  # monotonic time until which connections are refused (drop_connections)
+        self._refuse_kinds: tuple[str, ...] = ()
+        self._pending_drop: tuple[float, float] | None = None  # (when, refuse_s): a dashboard-requested drop
         self.frozen = False
         """When True the simulator and the script loop are held (the stream goes on, repeating one tick)."""
         self._extra_delay_s = 0.0  # a "late_cycles" fault is active: packets leave this late
@@ -335,21 +338,30 @@ class FakeUR:
                 pass
 
     # ------------------------------------------------------------------------------------------ test hooks
-    @property
-    def refusing(self) -> bool:
-        """True while new connections are reset at once (a pulled cable)."""
-        return self._sim_refusing or time.monotonic() < self._refuse_until
+    def refusing(self, kind: str = "rtde") -> bool:
+        """True while new connections of that kind are reset at once (a pulled cable)."""
+        return self._sim_refusing or (kind in self._refuse_kinds and time.monotonic() < self._refuse_until)
 
     def drop_connections(self, kinds: tuple[str, ...] = ("rtde", "dashboard", "script"), refuse_s: float = 0.0) -> int:
         """Reset every connection of those kinds, as a pulled cable eventually does, and refuse new ones for
         ``refuse_s`` seconds (``math.inf``: until :meth:`restore_connections`); returns how many were reset."""
         if refuse_s > 0.0:
             self._refuse_until = time.monotonic() + min(refuse_s, 1e9)
+            self._refuse_kinds = kinds
         with self._conns_lock:
             victims = [c for c in self._conns if c.kind in kinds]
         for c in victims:
             self._close(c, reset=True, why="dropped")
         return len(victims)
+
+    def client_info(self) -> list[dict[str, Any]]:
+        """Per RTDE client: its output frequency, decimation, field count and packets sent so far."""
+        with self._conns_lock:
+            conns = [c for c in self._conns if isinstance(c, _RTDEConn)]
+        return [{"peer": f"{c.peer[0]}:{c.peer[1]}", "frequency": c.output.frequency if c.output else 0.0,
+                 "decimation": c.decimation, "outputs": len(c.output.names) if c.output else 0,
+                 "input_recipes": len(c.inputs), "started": c.started, "packets": c.packets_sent}
+                for c in conns]
 
     def restore_connections(self) -> None:
         """Accept connections again after :meth:`drop_connections` with a refusal window."""
@@ -395,7 +407,7 @@ class FakeUR:
             sock, peer = lsock.accept()
         except (BlockingIOError, OSError):
             return
-        if self.refusing:
+        if self.refusing(kind):
             try:
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
                 sock.close()
@@ -621,6 +633,11 @@ class FakeUR:
                     hook(self)
                 self._faults()
             self.stats.ticks += 1
+            if self._pending_drop is not None and now >= self._pending_drop[0]:
+                refuse_s = self._pending_drop[1]
+                self._pending_drop = None
+                self.log(f"dropping every connection (dashboard request); refusing new ones for {refuse_s:g} s")
+                self.drop_connections(refuse_s=refuse_s)
             due = [c for c in rtde if c.started and c.output is not None and not c.closed
                    and self.stats.ticks % c.decimation == 0]
             packets = []
@@ -635,6 +652,7 @@ class FakeUR:
         for c, pkt in packets:
             if self._extra_delay_s > 0.0 or c.delayed:
                 c.delayed.append((release, pkt))
+                self.stats.delayed_packets += 1
             else:
                 c.send(pkt)
             c.packets_sent += 1
@@ -701,6 +719,7 @@ class FakeUR:
                 "ticks": st.ticks, "missed_cycles": st.missed_cycles, "skipped_cycles": st.skipped_cycles,
                 "max_lateness_s": st.max_lateness_s, "packets_sent": st.packets_sent,
                 "connections": st.connections, "dropped": st.dropped, "rtde_clients": self.rtde_clients(),
+                "delayed_packets": st.delayed_packets, "clients": self.client_info(),
                 "tick_compute_p50_s": comp[len(comp) // 2] if comp else 0.0,
                 "tick_compute_p99_s": comp[int(len(comp) * 0.99)] if comp else 0.0,
                 "commands": {str(k): v for k, v in sorted(self.script.commands_seen.items())},
@@ -712,9 +731,10 @@ class FakeUR:
             self.frozen = False
             return "running"
         if verb == "drop":
-            seconds = float(words[2]) if len(words) > 2 else math.inf
-            n = self.drop_connections(("rtde", "script"), refuse_s=seconds)
-            return f"dropped {n} connections"
+            # Done by the tick thread 20 ms from now, once this answer has left on the connection it resets.
+            seconds = float(words[2]) if len(words) > 2 else 5.0
+            self._pending_drop = (time.monotonic() + 0.02, seconds)
+            return f"dropping every connection and refusing new ones for {seconds:g} s"
         if verb == "restore":
             self.restore_connections()
             return "accepting connections"

@@ -1,0 +1,533 @@
+"""The loopback UR controller (``control fake-ur``) against the real, unmodified ur_rtde client on 127.0.0.1.
+
+Every test here is marked ``loopback``: the ports are fixed (30004, 29999, 30003), so these tests must never
+run two at a time (``pytest -m loopback`` in one process; ``-m "not loopback"`` for parallel runs). Servers are
+started by context managers that always stop them and wait for the ports to be free, even when a test fails.
+
+Nothing here asserts on wall-clock timing: rates are checked by counting packets per simulator tick, lags in
+simulated time (the stream's own timestamps).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from control.fake_ur import protocol as P
+from control.fake_ur.dashboard import answer as dashboard_answer
+from control.fake_ur.harness import FakeURProcess, ports_free, wait_ports_free
+from control.fake_ur.registers import (REALTIME_COMMANDS, RUNTIME_PAUSED, RUNTIME_PLAYING, RUNTIME_STOPPED,
+                                       SCRIPT_DONE, SCRIPT_READY, ControlScript, Registers, async_progress_value)
+from control.fake_ur.server import FakeUR, FakeURError, check_bind_address
+from control.payload import gravity_wrench
+
+pytestmark = pytest.mark.loopback
+
+HOST = "127.0.0.1"
+rtde_receive = pytest.importorskip("rtde_receive")
+rtde_control = pytest.importorskip("rtde_control")
+
+
+def wait_until(predicate: Callable[[], Any], timeout: float = 5.0, poll: float = 0.005) -> Any:
+    """Poll ``predicate`` until truthy; returns its last value (a generous timeout, not a timing assertion)."""
+    deadline = time.monotonic() + timeout
+    value = predicate()
+    while not value and time.monotonic() < deadline:
+        time.sleep(poll)
+        value = predicate()
+    return value
+
+
+# ------------------------------------------------------------------------------------------------ fixtures
+
+
+@pytest.fixture(scope="class")
+def server() -> Iterator[FakeURProcess]:
+    """One stand-in (default scenario) for the tests of one class, in a subprocess (ur_rtde's constructors
+    hold the GIL, so the server cannot share this process with them); stopped before the next class or test
+    that starts its own."""
+    with FakeURProcess() as ur:
+        yield ur
+    assert ports_free(HOST)
+
+
+@pytest.fixture
+def rx(server: FakeURProcess) -> Iterator[Any]:
+    r = rtde_receive.RTDEReceiveInterface(HOST, 500.0)
+    try:
+        yield r
+    finally:
+        r.disconnect()
+
+
+@pytest.fixture
+def ctrl(server: FakeURProcess, rx: Any) -> Iterator[Any]:
+    c = rtde_control.RTDEControlInterface(HOST, 500.0)
+    try:
+        yield c
+    finally:
+        try:
+            if c.isConnected():
+                c.servoStop()
+                c.stopScript()
+            c.disconnect()
+        except RuntimeError:
+            pass
+
+
+def frozen_state(server: FakeURProcess, rx: Any) -> dict[str, Any]:
+    """Hold the simulator and wait until the receive interface has the held tick; the caller thaws."""
+    server.dashboard("fakeur freeze")
+    state = server.state()
+    assert wait_until(lambda: rx.getTimestamp() == state["time"], timeout=5.0), "stream never showed the held tick"
+    return state
+
+
+def write_scenario(path: Path, **overrides: Any) -> Path:
+    """The default scenario with some keys replaced (faults, pushes)."""
+    from configs import SCENARIO_DIR
+
+    data = yaml.safe_load((SCENARIO_DIR / "default.yaml").read_text())
+    data.update(overrides)
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+# -------------------------------------------------------------------------------- protocol (no sockets)
+
+
+def test_recipes_pack_the_controller_types_and_refuse_unknown_names() -> None:
+    recipe = P.make_output_recipe(1, ["timestamp", "actual_q", "robot_mode", "runtime_state",
+                                      "actual_digital_input_bits", "joint_mode", "payload_cog"], 500.0)
+    assert recipe.valid and recipe.types == ["DOUBLE", "VECTOR6D", "INT32", "UINT32", "UINT64", "VECTOR6INT32",
+                                             "VECTOR3D"]
+    body = recipe.pack([1.5, tuple(range(6)), 7, 2, 1 << 40, (253,) * 6, (0.1, 0.2, 0.3)])
+    assert len(body) == 1 + 8 + 48 + 4 + 4 + 8 + 24 + 24
+    assert recipe.unpack(body)["robot_mode"] == 7
+    assert P.split_names(b"a,b,") == ["a", "b"]  # ur_rtde ends its lists with a comma
+    bad = P.make_output_recipe(1, ["actual_q", "no_such_output"], 500.0)
+    assert not bad.valid and bad.types == ["VECTOR6D", P.NOT_FOUND] and bad.reply()[0] == 0
+    taken = P.make_input_recipe(1, ["input_int_register_0", "input_double_register_0"], {"input_int_register_0"})
+    assert not taken.valid and taken.types[0] == P.IN_USE
+    # Names a real e-Series knows but ur_rtde's receive interface does not ask for are still served.
+    assert all(P.output_type(n) != P.NOT_FOUND for n in ("elbow_position", "actual_current_window",
+                                                         "output_bit_register_64", "input_double_register_47"))
+    assert P.output_type("output_int_register_48") == P.NOT_FOUND
+
+
+def test_only_loopback_addresses_are_served_without_allow_remote() -> None:
+    assert check_bind_address("127.0.0.1") == "127.0.0.1"
+    assert check_bind_address("localhost") == "127.0.0.1"
+    for host in ("0.0.0.0", "192.168.1.10", "10.0.0.2"):
+        with pytest.raises(FakeURError, match="--allow-remote"):
+            check_bind_address(host)
+        with pytest.raises(FakeURError):
+            FakeUR(sim=object(), host=host)  # refused before anything is bound
+    assert check_bind_address("192.168.1.10", allow_remote=True) == "192.168.1.10"
+    rc = subprocess.run([sys.executable, "-m", "control.cli", "fake-ur", "--host", "0.0.0.0", "--duration", "0.1"],
+                        capture_output=True, text=True, timeout=60)
+    assert rc.returncode == 2 and "not a loopback address" in rc.stderr
+
+
+class _StubSim:
+    """The simulator API the control script uses, recording calls (no physics)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, tuple[Any, ...]]] = []
+        self.protective_stopped = self.emergency_stopped = False
+        self.connected = True
+        self.motion_done = True
+        self.at_rest = True
+        self.configured_payload = (0.0, np.zeros(3))
+        self.q = np.zeros(6)
+        self.move_failed = False
+        self.stop_reason = ""
+
+    def __getattr__(self, name: str) -> Callable[..., bool]:
+        def call(*args: Any) -> bool:
+            self.calls.append((name, args))
+            if name == "set_payload":
+                self.configured_payload = (args[0], np.asarray(args[1]))
+            if name in ("move_l", "move_j"):
+                self.motion_done = False
+            if name == "trigger_protective_stop":
+                self.protective_stopped = True
+            return True
+        return call
+
+
+def _script() -> tuple[ControlScript, _StubSim, Registers]:
+    sim, reg = _StubSim(), Registers()
+    script = ControlScript(sim, reg, log=lambda msg: None)
+    script.load("textmsg(\"RTDE Control Script Loaded\")", now=0.0, start_delay=0.0)
+    script.step(0.0)
+    assert script.runtime_state == RUNTIME_PLAYING and reg.output_int[0] == SCRIPT_READY
+    return script, sim, reg
+
+
+def test_control_script_handshake_done_then_ready_after_clear() -> None:
+    script, sim, reg = _script()
+    reg.write({"input_int_register_0": 17, "input_double_register_0": 2.0, "input_double_register_1": 0.0,
+               "input_double_register_2": 0.0, "input_double_register_3": 0.1}, now=0.0)
+    script.step(0.002)
+    assert sim.calls[-1][0] == "set_payload" and sim.calls[-1][1][0] == 2.0
+    assert reg.output_int[0] == SCRIPT_DONE
+    script.step(0.004)  # still the same command: processed once only
+    assert sum(1 for c in sim.calls if c[0] == "set_payload") == 1 and reg.output_int[0] == SCRIPT_DONE
+    reg.write({"input_int_register_0": 0}, now=0.004)
+    script.step(0.006)
+    assert reg.output_int[0] == SCRIPT_READY
+    # setPayload with an all-zero CoM keeps the configured CoM (as the real script's get_target_payload_cog()).
+    reg.write({"input_int_register_0": 17, "input_double_register_0": 3.0, "input_double_register_1": 0.0,
+               "input_double_register_2": 0.0, "input_double_register_3": 0.0}, now=0.006)
+    script.step(0.008)
+    assert sim.calls[-1][1][0] == 3.0 and sim.calls[-1][1][1].tolist() == [0.0, 0.0, 0.1]
+
+
+def test_control_script_realtime_servo_blocking_move_and_async_progress() -> None:
+    script, sim, reg = _script()
+    assert 24 in REALTIME_COMMANDS and 1 not in REALTIME_COMMANDS
+    pose = {f"input_double_register_{i}": 0.1 * i for i in range(11)}
+    reg.write({"input_int_register_0": 24, **pose}, now=0.0)
+    script.step(0.002)
+    assert sim.calls[-1][0] == "servo_l" and reg.output_int[0] == SCRIPT_READY  # fire and forget
+    reg.write({"input_int_register_0": 3, "input_int_register_1": 0, **pose}, now=0.002)
+    script.step(0.004)
+    assert sim.calls[-1][0] == "move_l" and reg.output_int[0] == SCRIPT_READY  # blocked inside movel
+    script.step(0.006)
+    assert reg.output_int[0] != SCRIPT_DONE
+    sim.motion_done = True
+    script.step(0.008)
+    assert reg.output_int[0] == SCRIPT_DONE
+    reg.write({"input_int_register_0": 0}, now=0.008)
+    script.step(0.010)
+    reg.write({"input_int_register_0": 1, "input_int_register_1": 1, **pose}, now=0.010)  # async moveJ
+    script.step(0.012)
+    assert reg.output_int[0] == SCRIPT_DONE
+    assert reg.output_int[2] & 0x8000  # "running" bit of the async progress register
+    sim.motion_done = True
+    script.step(0.014)
+    assert not reg.output_int[2] & 0x8000
+    assert async_progress_value(3, 2, -1) == 3 * 65536 + 2 * 16777216
+    assert async_progress_value(1, 1, 5) == 65536 + 16777216 + 32768 + 5
+
+
+def test_control_script_watchdog_stop_script_and_protective_stop() -> None:
+    script, sim, reg = _script()
+    reg.write({"input_int_register_0": 35, "input_double_register_0": 10.0}, now=1.0)
+    script.step(1.0)
+    reg.write({"input_int_register_0": 0}, now=1.05)
+    script.step(1.09)
+    assert script.running
+    script.step(1.16)  # > 0.1 s since the last write of input_int_register_0
+    assert script.runtime_state == RUNTIME_STOPPED and "watchdog" in script.stop_reason
+    script, sim, reg = _script()
+    reg.write({"input_int_register_0": 31}, now=0.0)
+    script.step(0.002)
+    script.step(0.004)
+    assert script.runtime_state == RUNTIME_PAUSED and "protective" in script.stop_reason
+    assert not script.robot_status_bits() & 2
+    script, sim, reg = _script()
+    reg.write({"input_int_register_0": 255}, now=0.0)
+    script.step(0.002)
+    assert script.runtime_state == RUNTIME_STOPPED
+
+
+def test_dashboard_answers_like_polyscope() -> None:
+    class Ctl:
+        script = type("S", (), {"runtime_state": RUNTIME_PLAYING, "running": True})()
+        sim = type("Sim", (), {"robot_mode": 7, "safety_mode": 1})()
+
+        def dashboard_stop(self) -> None: ...
+
+        def dashboard_unlock_protective_stop(self) -> bool:
+            return True
+
+        def dashboard_extension(self, request: str) -> str:
+            return "ext"
+
+    ctl = Ctl()
+    assert P.CONTROLLER_VERSION[0] >= 5
+    version = dashboard_answer("PolyscopeVersion", ctl)  # type: ignore[arg-type]
+    assert any(part.count(".") == 3 for part in version.split())
+    assert dashboard_answer("get serial number", ctl).isdigit()  # type: ignore[arg-type]
+    assert dashboard_answer("is in remote control", ctl) == "true"  # type: ignore[arg-type]
+    assert dashboard_answer("programState", ctl).startswith("PLAYING")  # type: ignore[arg-type]
+    assert dashboard_answer("robotmode", ctl) == "Robotmode: RUNNING"  # type: ignore[arg-type]
+    assert dashboard_answer("fakeur state", ctl) == "ext"  # type: ignore[arg-type]
+    assert dashboard_answer("frobnicate", ctl).startswith("could not understand")  # type: ignore[arg-type]
+
+
+def _raw_stream_timestamps(n: int, frequency: float) -> np.ndarray:
+    """A minimal RTDE client (protocol v2) reading ``n`` packages of ``timestamp``; returns the differences."""
+    with socket.create_connection((HOST, 30004), timeout=5.0) as sock:
+        def request(msg_type: int, body: bytes = b"") -> bytes:
+            sock.sendall(P.pack_message(msg_type, body))
+            t, reply = P.read_message(sock)
+            assert t == msg_type
+            return reply
+
+        assert request(P.REQUEST_PROTOCOL_VERSION, struct.pack(">H", 2)) == b"\x01"
+        major = struct.unpack(">IIII", request(P.GET_URCONTROL_VERSION))[0]
+        assert major >= 5
+        reply = request(P.CONTROL_PACKAGE_SETUP_OUTPUTS, struct.pack(">d", frequency) + b"timestamp,actual_q")
+        assert reply[1:] == b"DOUBLE,VECTOR6D"
+        assert request(P.CONTROL_PACKAGE_START) == b"\x01"
+        stamps = []
+        while len(stamps) < n:
+            t, body = P.read_message(sock)
+            if t == P.DATA_PACKAGE:
+                stamps.append(struct.unpack_from(">d", body, 1)[0])
+    return np.diff(stamps)
+
+def _dashboard_reachable(server: FakeURProcess) -> bool:
+    try:
+        return server.dashboard("fakeur stats").startswith("{")
+    except OSError:
+        return False
+
+
+class TestAgainstTheDefaultScenario:
+    """The receive and control interfaces, and faults injected through the dashboard, on one stand-in."""
+
+    # ------------------------------------------------------------------------------------- receive interface
+
+
+    def test_receive_interface_default_recipe_streams_every_tick(self, server: FakeURProcess, rx: Any) -> None:
+        """The receive interface's full default recipe (~58 outputs) is accepted and streamed at 500 Hz: one
+        data package per 2 ms controller tick, consecutive timestamps exactly one tick apart."""
+        assert rx.isConnected()
+        t0 = rx.getTimestamp()
+        assert wait_until(lambda: rx.getTimestamp() > t0 + 0.1)
+        clients = server.stats()["clients"]
+        mine = [c for c in clients if c["outputs"] > 50]
+        assert len(mine) == 1 and mine[0]["frequency"] == 500.0 and mine[0]["decimation"] == 1
+        # Timestamps seen by the client are whole ticks of the simulator.
+        seen = set()
+        deadline = time.monotonic() + 0.3
+        while time.monotonic() < deadline:
+            seen.add(rx.getTimestamp())
+        ticks = np.array(sorted(seen)) / 0.002
+        assert np.allclose(ticks, np.round(ticks), atol=1e-6) and len(seen) > 10
+        # Every tick, one package: the raw protocol client below sees no gap and no repeat.
+        assert _raw_stream_timestamps(n=200, frequency=500.0).tolist() == pytest.approx([0.002] * 199, abs=1e-12)
+        assert _raw_stream_timestamps(n=20, frequency=125.0).tolist() == pytest.approx([0.008] * 19, abs=1e-12)
+
+
+    def test_receive_values_match_the_simulator_state(self, server: FakeURProcess, rx: Any, ctrl: Any) -> None:
+        """Pose, speed, force, raw wrench, q, qd, target pose, safety and modes equal the simulator's tick
+        exactly (the simulator held on one tick mid-motion, so the speeds are not zero)."""
+        q = rx.getActualQ()
+        target = list(q)
+        target[0] += 0.3
+        assert ctrl.moveJ(target, 0.5, 1.0, True)
+        assert wait_until(lambda: max(abs(v) for v in rx.getActualQd()) > 0.05)
+        try:
+            state = frozen_state(server, rx)
+            assert rx.getActualTCPPose() == state["tcp_pose"]
+            assert rx.getActualTCPSpeed() == state["tcp_speed"]
+            assert rx.getActualTCPForce() == state["tcp_force"]
+            assert rx.getFtRawWrench() == state["ft_raw_wrench"]
+            assert rx.getActualQ() == state["q"]
+            assert rx.getActualQd() == state["qd"]
+            assert rx.getTargetTCPPose() == state["target_tcp_pose"]
+            assert max(abs(v) for v in state["qd"]) > 0.05
+            assert rx.getSafetyMode() == state["safety_mode"] == 1
+            assert rx.getSafetyStatusBits() == state["safety_status_bits"] == 1
+            assert rx.getRobotMode() == state["robot_mode"] == 7
+            assert rx.getRuntimeState() == state["runtime_state"] == 2
+            assert not rx.isProtectiveStopped() and not rx.isEmergencyStopped()
+            assert rx.getRobotStatus() & 0b11 == 0b11  # power on, program running
+        finally:
+            server.dashboard("fakeur thaw")
+        assert ctrl.servoStop()
+
+
+    def test_receive_interface_refuses_names_the_controller_does_not_know(self, server: FakeURProcess) -> None:
+        ok = rtde_receive.RTDEReceiveInterface(HOST, 500.0, ["timestamp", "actual_q", "elbow_position"])
+        try:
+            assert wait_until(lambda: ok.getTimestamp() > 0.0)
+        finally:
+            ok.disconnect()
+        with pytest.raises(RuntimeError):
+            rtde_receive.RTDEReceiveInterface(HOST, 500.0, ["timestamp", "actual_q", "no_such_output"])
+
+
+    # ------------------------------------------------------------------------------------- control interface
+
+
+    def test_move_l_reaches_the_pose_and_move_j_async_reports_progress(self, rx: Any, ctrl: Any) -> None:
+        start = rx.getActualTCPPose()
+        goal = list(start)
+        goal[0] += 0.05
+        goal[1] -= 0.03
+        goal[2] += 0.04
+        assert ctrl.moveL(goal, 0.25, 1.2)  # blocking: returns when the motion is over
+        assert np.allclose(rx.getActualTCPPose(), goal, atol=1e-7)
+        assert max(abs(v) for v in rx.getActualQd()) == 0.0
+        assert ctrl.moveL(start, 0.25, 1.2, True)  # asynchronous: returns at once
+        assert ctrl.getAsyncOperationProgress() >= 0
+        assert wait_until(lambda: ctrl.getAsyncOperationProgress() < 0, timeout=10.0)
+        assert np.allclose(rx.getActualTCPPose(), start, atol=1e-7)
+        q = rx.getActualQ()
+        q_goal = list(q)
+        q_goal[5] += 0.2
+        assert ctrl.moveJ(q_goal, 1.0, 2.0)
+        assert np.allclose(rx.getActualQ(), q_goal, atol=1e-12)
+        assert ctrl.moveJ(q, 1.0, 2.0)
+
+
+    def test_servo_l_follows_with_a_realistic_lag(self, rx: Any, ctrl: Any) -> None:
+        """2 s of servoL at 500 Hz along a ramp: the actual pose follows the streamed target with a lag of about
+        the lookahead time (the simulator's T_lag = lookahead + 2.5/gain = 0.108 s here). Times are the stream's
+        (simulated) timestamps, so a loaded machine changes the samples, not the measured lag."""
+        lookahead, gain, speed = 0.1, 300.0, 0.05
+        start = rx.getActualTCPPose()
+        samples = []
+        for i in range(1000):
+            t_start = ctrl.initPeriod()
+            target = list(start)
+            target[1] += speed * min(i, 750) * 0.002  # 1.5 s ramp, 0.5 s hold
+            assert ctrl.servoL(target, 0.0, 0.0, 0.002, lookahead, gain)
+            samples.append((rx.getTimestamp(), target[1], rx.getActualTCPPose()[1]))
+            ctrl.waitPeriod(t_start)
+        assert ctrl.servoStop()
+        t, target_y, actual_y = (np.array(c) for c in zip(*samples))
+        # Lag: for each actual sample late in the ramp, when was that position commanded?
+        ramp = (actual_y - start[1] > 0.03) & (actual_y - start[1] < 0.06)
+        assert ramp.sum() > 50
+        rising = np.concatenate([[True], np.diff(target_y) > 0])
+        t_target = np.interp(actual_y[ramp], target_y[rising], t[rising])
+        lag = float(np.median(t[ramp] - t_target))
+        assert 0.07 < lag < 0.16, lag
+        assert wait_until(lambda: abs(rx.getActualTCPPose()[1] - target_y[-1]) < 1e-3)  # settles on the hold
+
+
+    def test_set_payload_changes_tcp_force_by_the_payload_gravity(self, server: FakeURProcess, rx: Any,
+                                                                  ctrl: Any) -> None:
+        mass, cog = 3.25, [0.01, -0.02, 0.08]
+        assert ctrl.setPayload(mass, cog)
+        assert wait_until(lambda: rx.getPayload() == mass)
+        assert rx.getPayloadCog() == cog
+        try:
+            frozen_state(server, rx)
+            raw, force, pose = (np.array(v) for v in (rx.getFtRawWrench(), rx.getActualTCPForce(), rx.getActualTCPPose()))
+        finally:
+            server.dashboard("fakeur thaw")
+        expected = gravity_wrench(mass, cog, pin.exp3(pose[3:]))
+        assert np.allclose(raw - force, expected, atol=1e-9)
+        assert ctrl.setPayload(0.0, [0.0, 0.0, 0.0])
+        assert wait_until(lambda: rx.getPayload() == 0.0)
+        try:
+            frozen_state(server, rx)
+            assert rx.getFtRawWrench() == rx.getActualTCPForce()
+        finally:
+            server.dashboard("fakeur thaw")
+        assert ctrl.setTargetPayload(1.5, [0.0, 0.0, 0.05], [0.01, 0.02, 0.03, 0.0, 0.0, 0.0])
+        assert wait_until(lambda: rx.getPayload() == 1.5)
+        assert rx.getPayloadInertia() == [0.01, 0.02, 0.03, 0.0, 0.0, 0.0]
+        assert ctrl.zeroFtSensor()
+        assert ctrl.setPayload(0.0, [0.0, 0.0, 0.0])
+
+
+    # ------------------------------------------------------------------------------------------------ faults
+
+
+    def test_watchdog_stops_the_program_when_kicks_stop(self, server: FakeURProcess, rx: Any, ctrl: Any) -> None:
+        assert ctrl.setWatchdog(5.0)  # ≥ 5 Hz: 200 ms without a kick stops the program
+        for _ in range(30):
+            assert ctrl.kickWatchdog()
+            time.sleep(0.01)
+        assert ctrl.isProgramRunning() and rx.getRuntimeState() == 2
+        assert wait_until(lambda: not ctrl.isProgramRunning(), timeout=5.0)
+        assert wait_until(lambda: rx.getRuntimeState() == 1)
+        assert "watchdog" in server.state()["program_stop_reason"]
+        assert not ctrl.servoL(rx.getActualTCPPose(), 0.0, 0.0, 0.002, 0.1, 300)
+
+
+    def test_protective_stop_is_reported_and_refuses_motion(self, server: FakeURProcess, rx: Any, ctrl: Any) -> None:
+        pose = rx.getActualTCPPose()
+        ctrl.triggerProtectiveStop()
+        assert wait_until(lambda: rx.isProtectiveStopped())
+        assert rx.getSafetyMode() == 3 and rx.getSafetyStatusBits() & (1 << 2)
+        assert wait_until(lambda: rx.getRuntimeState() == 4)  # PAUSED
+        assert not ctrl.servoL(pose, 0.0, 0.0, 0.002, 0.1, 300)
+        assert not ctrl.moveL(pose, 0.25, 1.2)
+        # Recovery as on the robot: unlock (at rest), then play.
+        assert server.dashboard("unlock protective stop") == "Protective stop releasing"
+        assert server.dashboard("play") == "Starting program"
+        assert wait_until(lambda: not rx.isProtectiveStopped() and rx.getRuntimeState() == 2)
+        assert wait_until(lambda: ctrl.servoL(pose, 0.0, 0.0, 0.002, 0.1, 300), timeout=2.0)
+        assert ctrl.servoStop()
+
+
+    def test_killed_connection_is_detected(self, server: FakeURProcess, rx: Any, ctrl: Any) -> None:
+        """Every connection reset and new ones refused for 2 s (a pulled cable): both interfaces notice."""
+        assert rx.isConnected() and ctrl.isConnected()
+        try:
+            assert server.dashboard("fakeur drop 2").startswith("dropping")
+            assert wait_until(lambda: not rx.isConnected(), timeout=3.0)
+            assert wait_until(lambda: not ctrl.isConnected(), timeout=3.0)
+            stale = rx.getTimestamp()
+            time.sleep(0.05)
+            assert rx.getTimestamp() == stale  # the getters keep the last values: isConnected() is the only sign
+        finally:
+            assert wait_until(lambda: _dashboard_reachable(server), timeout=10.0)
+
+
+def test_scenario_faults_reach_the_wire(tmp_path: Path) -> None:
+    """A scenario's protective stop, late packets and dropped connection, seen by the real client."""
+    path = write_scenario(tmp_path / "faults.yaml", faults=[
+        {"type": "late_cycles", "start_s": 0.5, "duration_s": 0.4, "magnitude": 0.006},
+        {"type": "protective_stop", "start_s": 1.5},
+        {"type": "disconnect", "start_s": 3.0},
+    ])
+    with FakeURProcess(path) as ur:
+        rx = rtde_receive.RTDEReceiveInterface(HOST, 500.0)
+        try:
+            assert wait_until(lambda: rx.isProtectiveStopped(), timeout=10.0)
+            assert rx.getTimestamp() >= 1.5 and rx.getSafetyMode() == 3
+            assert ur.stats()["delayed_packets"] >= 100  # ≈ 0.4 s of 500 Hz packages held 6 ms each
+            assert wait_until(lambda: not rx.isConnected(), timeout=10.0)
+            assert rx.getTimestamp() < 3.1
+        finally:
+            rx.disconnect()
+        log = ur.log_text()
+    assert "late packets" in log and "connection lost" in log
+
+
+# -------------------------------------------------------------------------------------- harness hygiene
+
+
+def test_servers_always_release_the_ports(tmp_path: Path) -> None:
+    assert wait_ports_free(HOST)
+    with pytest.raises(ZeroDivisionError):
+        with FakeURProcess():
+            1 / 0
+    assert ports_free(HOST)
+    # In-process (threads), with the client in another process (ur_rtde's constructor holds the GIL).
+    from control.config import load_scenario
+
+    with FakeUR(load_scenario(), log=lambda msg: None) as ur:
+        with pytest.raises(FakeURError, match="already running"):
+            FakeUR(sim=ur.sim).start()  # the ports are taken
+        code = ("import rtde_receive; r = rtde_receive.RTDEReceiveInterface('127.0.0.1', 500.0); "
+                "import time; time.sleep(0.2); print(r.getTimestamp(), r.getActualQ()[1]); r.disconnect()")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+        stamp, q1 = (float(x) for x in out.stdout.split()[-2:])
+        assert stamp > 0.0 and q1 == float(ur.sim.q[1])
+    assert ports_free(HOST)
