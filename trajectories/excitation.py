@@ -13,6 +13,16 @@ Rest at both ends: ``Σ_k a_ik = 0`` (zero velocity) and ``Σ_k ω_k b_ik = 0`` 
 series is ``T``-periodic, so it is at rest again, at the start pose, after every whole period. The trajectory runs
 ``periods`` whole periods: ``duration = periods·T``.
 
+Latency (why the designs are time-symmetric by default). If the wrench and the motion samples are offset by a small
+time ``δ`` (sensor/pose latency, or a simulator's half-tick between the acceleration it applies and the state it
+reports), least squares is biased by ``δ·M⁻¹ Σ Yᵀ W Ẏ θ`` to first order. For a trajectory that is even in time,
+``x(−t) = x(t)`` (only the cosine terms: ``a_ik = 0``), ``R``, ``a``, ``α`` and every product ``ω ω`` are even and
+``Ẏ`` is odd about ``t = 0`` and ``t = T/2``, so ``Σ Yᵀ W Ẏ = 0`` over the whole periods and the first-order
+latency bias vanishes. Then ``x_i(t) = Σ_k (b_ik/ω_k)(1 − cos ω_k t)``, ``ẋ_i = Σ_k b_ik sin ω_k t``, ``ẍ_i =
+Σ_k b_ik ω_k cos ω_k t``, and zero velocity at the ends holds by construction. On the simulator a general design
+(sines too) gave inertia errors of 2·10⁻³ kg·m² (≈ 25σ) from its 1 ms half-tick; the symmetric one stays within
+its σ. :attr:`DesignOptions.symmetric` = False frees the sine terms.
+
 Pose: ``p(t) = p_start + x_{0:3}(t)``, ``R(t) = exp(S(θ(t)))·R_start`` (rotation about world axes through the TCP,
 composed on SO(3), never by adding rotation-vector components). With the left Jacobian of SO(3)
 ``J_l(θ) = 1 + B(|θ|) S(θ) + C(|θ|) S(θ)²``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³``:
@@ -542,6 +552,8 @@ class DesignOptions:
         relinearisations: sequential-linearisation passes of the robot model.
         max_iter, tol: IPOPT iteration cap and tolerance.
         seed: seed of the random initial guess.
+        initial_fill: the initial guess's peak speeds/accelerations as a fraction of their limits.
+        symmetric: time-symmetric design (cosine terms only), insensitive to wrench/motion latency to first order.
     """
 
     harmonics: int = 10
@@ -817,7 +829,8 @@ def optimise_excitation(
     scale = 1.0 / np.sqrt(np.clip(np.diag(info0), 1e-12, None))
     iterations: list[dict[str, Any]] = []
     coeffs = c0
-    # Time-symmetric design: the sine coefficients a_k are fixed at 0 (module docstring, "Latency").
+    # Time-symmetric design: the sine coefficients a_k are fixed at 0 (module docstring, "Latency"); IPOPT
+    # removes fixed variables from the problem.
     lbx = np.full(problem.n_coeffs + 18 * n, -np.inf)
     ubx = np.full(problem.n_coeffs + 18 * n, np.inf)
     if options.symmetric:
