@@ -28,12 +28,6 @@ from the identified payload and an estimate of the motion ``(a_o, ω, α)``:
   ``a = (v_k − v_{k−1})/dt``, ``α = (ω_k − ω_{k−1})/dt``, ``ω = ω_k``: noise-free, deterministic from the model state.
 * ``"measured"``: the robot's joints, ``[v, ω] = J(q) q̇`` and ``[a_o, α] = J(q) q̈ + J̇ q̇`` with
   ``q̈ = (q̇_k − q̇_{k−1})/dt`` (half a step behind the sensor; differencing noise), optionally smoothed.
-* ``"servo"``: the robot's joints and the servo follower's law, ``q̈ = ω_s² (q_c − q) − 2 ω_s q̇`` with
-  ``q_c − q ≈ J⁻¹ (x_c ⊖ x)`` (``x_c`` the pose streamed last step, ``x`` the flange pose from ``q``), taken back by
-  the sensor's sampling delay: the robot's acceleration *at the instant the sensor samples*, which the two
-  others only see averaged over the period. It matters when the target is held between steps, as in the simulator
-  at 125 Hz: the robot then jerks within every period, and the sampled inertial reaction carries a
-  velocity-proportional part (``docs/push-phase.md``, 'The held-target artefact').
 
 When the UR's configured payload ``(m_cfg, c_cfg)`` differs from the identified one, the reading also carries the
 gravity residual ``G(R) = [(m − m_cfg) g, c_w × m g − c_cfg,w × m_cfg g]``; the static bias calibrated at ``R0``
@@ -82,11 +76,8 @@ from control.config import ConfigError, ControllerParams
 from control.payload import InertialParams
 from trajectories.frames import GRAVITY, matrix_to_rotvec, rotvec_to_matrix
 
-SOURCES = ("commanded", "measured", "servo")
+SOURCES = ("commanded", "measured")
 """Where the compensator takes the motion from (module docstring)."""
-
-SERVO_GAIN_LAG = 2.5
-"""``T_lag = lookahead + SERVO_GAIN_LAG / gain`` (s·gain): the simulator's servoL follower (control/simulator.py)."""
 
 DEFAULT_SAFETY_FACTOR = 1.25
 """Settings are accepted when the loop is still stable with the compensation this much stronger (a 25 % mass
@@ -110,31 +101,37 @@ class CompensationSettings:
 
     Attributes:
         gain: fraction ``g`` of the inertial reaction added back (``compensation_gain``), 0 … 1.
-        source: ``"commanded"``, ``"measured"`` or ``"servo"`` (module docstring).
-        servo_omega: ``ω_s`` (rad/s) of the servo follower for the ``"servo"`` source (``None``: from the
-            controller's lookahead and gain, :class:`ServoModel`).
-        sample_delay_s: how long before the sample the sensor's reading was taken (one 2 ms tick in the simulator).
+        source: ``"commanded"`` or ``"measured"`` (module docstring).
+        measured_lead: extrapolate the differenced acceleration by half a step,
+            ``â = a_{k−½} + ½ (a_{k−½} − a_{k−3/2})``, to the instant the sensor samples (``"measured"`` only).
         extra_delay_steps: control steps of additional delay on the motion estimate (for the analysis and for
             robots whose reading lags the joint data).
         accel_filter_alpha: EMA coefficient per step on the measured acceleration (1 = none).
         com_referenced_torque: condition the torque about the CoM (the Eq. 13 fix, module docstring).
-        confirmation_catch_up: when the force counter confirms, release the force (and torque) that the
-            confirmation held back during the ``N_conf`` steps, so the push's impulse is not cut (Eq. 8 drops
-            the first 64 ms of every push: ~10 % of a 0.3 s half-sine).
+        impulse_gate: give back what Eq. 8's confirmation and Eq. 7's deadband cut out of a confirmed contact
+            (:class:`ImpulseGate`); spikes still pass nothing.
+        residual_drag: ``k`` (N·s/m) of a known velocity-proportional residual ``−k v`` in the reading (the paper's
+            residual sensor force, the simulator's ``velocity_drag``), added back as ``+k v`` with ``v`` the measured
+            (or, for the commanded source, the model's) TCP velocity. 0 = not compensated.
         contact_ema_gain: multiplier of ``α0`` used while the force is confirmed, instead of the speed-switched
             ``1.5·α0`` / ``0.4·α0`` of Eq. 9 (``None`` keeps Eq. 9). The high-speed ``0.4·α0`` was chosen against
             motion-induced artifacts that the compensation removes; it lags a push by ``(1 − α)/α`` steps.
+        impulse_preserving_ema: when α changes (Eq. 9's speed switch, the contact EMA), rescale the filter state so
+            that what is still to come out of it, ``y (1 − α)/α``, is unchanged. Eq. 9 as written multiplies it by
+            ``(1 − α2)/α2 · α1/(1 − α1)`` (×3.9 when the body passes 5 mm/s early in a push, 1.5·α0 → 0.4·α0), so
+            the emulated body receives more than the push gave.
     """
 
     gain: float = 1.0
-    source: str = "commanded"
-    servo_omega: float | None = None
-    sample_delay_s: float = 0.002
+    source: str = "measured"
+    measured_lead: bool = False
     extra_delay_steps: int = 0
     accel_filter_alpha: float = 1.0
     com_referenced_torque: bool = True
-    confirmation_catch_up: bool = True
-    contact_ema_gain: float | None = None
+    impulse_gate: bool = True
+    residual_drag: float = 0.0
+    contact_ema_gain: float | None = 1.5
+    impulse_preserving_ema: bool = True
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -257,13 +254,11 @@ class InertialCompensator:
 
     def __init__(self, physical: InertialParams, dt: float, settings: CompensationSettings | None = None,
                  configured_payload: tuple[float, ArrayLike] | None = None,
-                 bias_rotation: ArrayLike | None = None, kinematics: object | None = None,
-                 servo_omega: float = 2.0 / (0.05 + SERVO_GAIN_LAG / 500.0)) -> None:
+                 bias_rotation: ArrayLike | None = None, kinematics: object | None = None) -> None:
         self.physical = physical
         self.dt = float(dt)
         self.settings = settings or CompensationSettings()
         self._kin = kinematics
-        self._servo_omega = float(self.settings.servo_omega or servo_omega)
         if configured_payload is None:
             self._gravity_mismatch = False
             self._cfg_mass, self._cfg_com = physical.mass, physical.com.copy()
@@ -279,6 +274,8 @@ class InertialCompensator:
         self._prev_v: tuple[float, ...] | None = None
         self._prev_w: tuple[float, ...] | None = None
         self._prev_qd: NDArray[np.float64] | None = None
+        self._prev_qdd = np.zeros(6)
+        self._last_velocity: tuple[float, ...] = (0.0, 0.0, 0.0)
         self._filtered = (0.0,) * 6
         self._history: deque[tuple[float, ...]] = deque([(0.0,) * 9] * self.settings.extra_delay_steps)
         self.last_motion: tuple[float, ...] = (0.0,) * 9  # [a_o, ω, α] used on the last step
@@ -303,31 +300,18 @@ class InertialCompensator:
             self._kin = UR10eModel()
         return self._kin
 
-    def _servo(self, q: ArrayLike, qd: ArrayLike, commanded_pose: Sequence[float]) -> tuple[float, ...]:
-        """Acceleration from the follower's law at the sensor's sample instant ``t − h``.
-
-        With ``q(t−h) ≈ q − q̇h + ½q̈h²`` and ``q̇(t−h) ≈ q̇ − q̈h``, ``q̈ = ω²(q_c − q(t−h)) − 2ω q̇(t−h)`` solves to
-        ``q̈ = [ω²(Δq + q̇h) − 2ωq̇] / (1 − 2ωh + ½ω²h²)``, ``Δq = J⁻¹ (x_c ⊖ x)``.
-        """
-        kin = self._kinematics()
-        qv, qdv = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
-        rot, pos = kin.fk(qv)  # type: ignore[attr-defined]
-        cp = np.asarray(commanded_pose, dtype=float)
-        err = np.concatenate([cp[:3] - pos, matrix_to_rotvec(rotvec_to_matrix(cp[3:]) @ rot.T)])
-        dq = np.linalg.solve(kin.jacobian(qv), err)  # type: ignore[attr-defined]
-        w, h = self._servo_omega, self.settings.sample_delay_s
-        qdd = (w * w * (dq + qdv * h) - 2.0 * w * qdv) / (1.0 - 2.0 * w * h + 0.5 * w * w * h * h)
-        acc = kin.tcp_acceleration(qv, qdv, qdd)  # type: ignore[attr-defined]
-        twist = kin.tcp_twist(qv, qdv)  # type: ignore[attr-defined]
-        return (*acc[:3].tolist(), *twist[3:].tolist(), *acc[3:].tolist())
-
     def _measured(self, q: ArrayLike, qd: ArrayLike) -> tuple[float, ...]:
         kin = self._kinematics()
         qv, qdv = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         qdd = np.zeros(6) if self._prev_qd is None else (qdv - self._prev_qd) / self.dt
         self._prev_qd = qdv.copy()
+        if self.settings.measured_lead:
+            qdd_half = qdd
+            qdd = qdd_half + 0.5 * (qdd_half - self._prev_qdd)
+            self._prev_qdd = qdd_half
         acc = kin.tcp_acceleration(qv, qdv, qdd)  # type: ignore[attr-defined]
         twist = kin.tcp_twist(qv, qdv)  # type: ignore[attr-defined]
+        self._last_velocity = tuple(twist[:3].tolist())
         raw = (*acc[:3].tolist(), *acc[3:].tolist())
         b = self.settings.accel_filter_alpha
         if b < 1.0:
@@ -344,26 +328,26 @@ class InertialCompensator:
         Args:
             rotation: ``R`` of the emulated body (model) at the start of the step.
             velocity, angular_velocity: the model's ``v_k`` (m/s) and ``ω_k`` (rad/s) at the start of the step.
-            q, qd: the robot's joints (rad, rad/s), needed for the ``"measured"`` and ``"servo"`` sources.
-            commanded_pose: the pose streamed on the previous step (the model's pose at the start of this step),
-                needed for the ``"servo"`` source.
+            q, qd: the robot's joints (rad, rad/s), needed for the ``"measured"`` source.
+            commanded_pose: the pose streamed on the previous step (unused; kept for sources that need it).
         """
         s = self.settings
         if s.source == "commanded":
             motion = self._commanded(velocity, angular_velocity)
         elif q is None or qd is None:
             raise ValueError(f"the {s.source} source needs q and qd")
-        elif s.source == "measured":
-            motion = self._measured(q, qd)
         else:
-            if commanded_pose is None:
-                raise ValueError("the servo source needs the commanded pose")
-            motion = self._servo(q, qd, commanded_pose)
+            motion = self._measured(q, qd)
         if s.extra_delay_steps:
             self._history.append(motion)
             motion = self._history.popleft()
         self.last_motion = motion
         comp = s.gain * inertial_reaction(self.physical, rotation, motion[0:3], motion[3:6], motion[6:9])
+        if s.residual_drag:
+            v = self._last_velocity if s.source == "measured" else tuple(float(x) for x in velocity)
+            comp[0] += s.residual_drag * v[0]
+            comp[1] += s.residual_drag * v[1]
+            comp[2] += s.residual_drag * v[2]
         if self._gravity_mismatch:
             comp = comp - (gravity_residual(self.physical, self._cfg_mass, self._cfg_com, rotation) - self._g0)
         return comp
@@ -372,53 +356,63 @@ class InertialCompensator:
 # ====================================================================================== confirmation catch-up
 
 
-class ConfirmationCatchUp:
-    """Give back what the confirmation counters (Eq. 8) held back once a contact is confirmed.
+class ImpulseGate:
+    """Eq. 8's gate without its impulse losses: what the confirmation and the deadband cut out of a real contact
+    is given back, and a transient that never confirms still passes nothing.
 
-    While a channel's counter climbs to ``N_conf`` its deadbanded components are summed; on the step the channel
-    first passes (force: its counter saturates; torque: its counter and the force's), the sum is added to that
-    step's confirmed value and the EMA spreads it (an EMA preserves the sum of its input). A transient that never
-    confirms (a spike, Eq. 8's 3-step test) is never released: the sum is dropped whenever the channel's counter
-    returns to 0.
+    Per channel (force; torque, which as in Section 2.3 only passes while the force does):
+
+    * while the counter climbs (``0 < c < N_conf``) the *un-deadbanded* samples are held, starting with the
+      ``lookback`` samples before the counter left 0 (the rise below the deadband);
+    * on the first confirmed step the held sum is released into the EMA with that step's sample; while confirmed,
+      samples pass whole (the deadband decided that there is contact; it does not clip the contact's force);
+    * when the counter returns to 0 without having confirmed (a spike, Eq. 8's 3-step test), the held sum is dropped.
+
+    Eq. 8 as written drops the first ``N_conf`` steps of every push (64 ms: 26 % of a 0.25 s constant shove, 11 % of
+    a 0.3 s half-sine) and the deadband clips 2.5 N off every sample. What is not given back: the fall below the
+    deadband after the last confirmed step (passing it would also pass the residuals that follow a contact).
     """
 
-    __slots__ = ("_held", "_passing")
+    __slots__ = ("_held", "_passing", "_prev_counter", "_history", "_lookback")
 
-    def __init__(self) -> None:
-        self._held = [0.0] * 6
-        self._passing = [False, False]
+    def __init__(self, lookback: int) -> None:
+        self._lookback = max(0, int(lookback))
+        self.reset()
 
     def reset(self) -> None:
         self._held = [0.0] * 6
         self._passing = [False, False]
+        self._prev_counter = [0, 0]
+        self._history: deque[tuple[float, ...]] = deque(maxlen=self._lookback or 1)
 
-    def update(self, deadband: Sequence[float], confirmed: Sequence[float], force_counter: int,
-               torque_counter: int, force_ok: bool, torque_ok: bool) -> Sequence[float]:
-        """The confirmed wrench, with the held-back part added on a channel's first passing step.
-
-        Returns ``confirmed`` itself (the same object) when nothing is released.
-        """
-        out: list[float] | None = None
+    def update(self, sample: Sequence[float], force_counter: int, torque_counter: int, force_ok: bool,
+               torque_ok: bool) -> tuple[float, ...]:
+        """The wrench to feed the EMA this step, from the (compensated, spike-checked, un-deadbanded) sample."""
+        out = [0.0] * 6
+        held = self._held
         for ch, (i, counter, ok) in enumerate(((0, force_counter, force_ok), (3, torque_counter, torque_ok))):
-            held = self._held
+            x0, x1, x2 = float(sample[i]), float(sample[i + 1]), float(sample[i + 2])
             if ok:
-                if not self._passing[ch]:
-                    if out is None:
-                        out = [float(x) for x in confirmed]
-                    out[i] += held[i]
-                    out[i + 1] += held[i + 1]
-                    out[i + 2] += held[i + 2]
-                    held[i] = held[i + 1] = held[i + 2] = 0.0
+                out[i], out[i + 1], out[i + 2] = x0 + held[i], x1 + held[i + 1], x2 + held[i + 2]
+                held[i] = held[i + 1] = held[i + 2] = 0.0
                 self._passing[ch] = True
             else:
                 self._passing[ch] = False
                 if counter == 0:
                     held[i] = held[i + 1] = held[i + 2] = 0.0
                 else:
-                    held[i] += deadband[i]
-                    held[i + 1] += deadband[i + 1]
-                    held[i + 2] += deadband[i + 2]
-        return confirmed if out is None else tuple(out)
+                    if self._prev_counter[ch] == 0 and self._lookback:
+                        for past in self._history:
+                            held[i] += past[i]
+                            held[i + 1] += past[i + 1]
+                            held[i + 2] += past[i + 2]
+                    held[i] += x0
+                    held[i + 1] += x1
+                    held[i + 2] += x2
+            self._prev_counter[ch] = counter
+        if self._lookback:
+            self._history.append(tuple(float(x) for x in sample))
+        return tuple(out)
 
 
 # ============================================================================================ the improved step
@@ -440,8 +434,8 @@ class PushPhasePipeline:
 
     1. ``w_c = w_u + g·w_inertial(â)`` (:class:`InertialCompensator`);
     2. with ``com_referenced_torque``: ``w_c ← [F, τ − c_w × F]`` (:func:`wrench_to_com`, ``c_w = R c``);
-    3. spike, deadband, counters, EMA (:class:`control.admittance.WrenchConditioner`), then the catch-up
-       (:class:`ConfirmationCatchUp`) and the contact EMA (``contact_ema_gain``) when set;
+    3. spike, deadband, counters (:class:`control.admittance.WrenchConditioner`), the impulse gate
+       (:class:`ImpulseGate`), the EMA with the contact coefficient and impulse-preserving switching;
     4. back to the TCP, ``τ_f ← τ_f + c_w × F_f`` (:func:`wrench_to_tcp`), so ``wrench_filtered`` keeps its meaning
        (torque about the TCP) and the model's Eq. 13 recovers the conditioned CoM torque; brake; model step.
 
@@ -464,9 +458,8 @@ class PushPhasePipeline:
         self.settings = settings or CompensationSettings.from_params(params)
         self.physical = physical or virtual
         self.report = check_compensation_settings(params, virtual, self.physical, self.settings) if check else None
-        servo = ServoModel.from_params(params)
         self.compensator = InertialCompensator(self.physical, params.dt, self.settings, configured_payload,
-                                               kinematics=kinematics, servo_omega=servo.omega_n)
+                                               kinematics=kinematics)
         self.conditioner = _make_conditioner(params, self.settings)
         self._c = tuple(float(x) for x in virtual.com)
         self.last_compensation: tuple[float, ...] = (0.0,) * 6
@@ -497,40 +490,52 @@ class PushPhasePipeline:
 
 def _make_conditioner(params: ControllerParams, settings: CompensationSettings) -> object:
     base = _conditioner_base()
+    lo, hi, thr = params.ema_low_speed_gain, params.ema_high_speed_gain, params.ema_speed_threshold
+    a0f, a0t = params.force_ema_alpha, params.torque_ema_alpha
+    g = settings.contact_ema_gain
+    contact = None if g is None else (min(1.0, g * a0f), min(1.0, g * a0t))
 
     class PushPhaseConditioner(base):  # type: ignore[misc, valid-type]
-        """Eq. 7–9 as the paper's conditioner, plus the confirmation catch-up and the contact EMA."""
+        """Eqs. 7–8 as the paper's conditioner; the impulse gate; Eq. 9 with the contact EMA and, when α changes, the
+        filter state rescaled so that the impulse still to come out of it is kept (``impulse_preserving_ema``)."""
 
-        __slots__ = ("catch_up", "_contact_af", "_contact_at")
+        __slots__ = ("gate", "_alphas")
 
         def __init__(self) -> None:
             super().__init__(params)
-            self.catch_up = ConfirmationCatchUp() if settings.confirmation_catch_up else None
-            g = settings.contact_ema_gain
-            self._contact_af = None if g is None else min(1.0, g * params.force_ema_alpha)
-            self._contact_at = None if g is None else min(1.0, g * params.torque_ema_alpha)
+            self.gate = ImpulseGate(params.confirmation_steps) if settings.impulse_gate else None
+            self._alphas = (lo * a0f, lo * a0t)  # at rest
 
         def reset(self) -> None:
             super().reset()
-            if getattr(self, "catch_up", None) is not None:
-                self.catch_up.reset()
+            if getattr(self, "gate", None) is not None:
+                self.gate.reset()
+            self._alphas = (lo * a0f, lo * a0t)
 
         def step(self, unbiased: Sequence[float], model_speed: float) -> tuple:  # type: ignore[override]
             prev = self.filtered
-            rejected, dead, cf, ct, conf, filt, f_ok, t_ok = super().step(unbiased, model_speed)
-            released = conf
-            if self.catch_up is not None:
-                released = self.catch_up.update(dead, conf, cf, ct, f_ok, t_ok)
-            if released is not conf or (f_ok and self._contact_af is not None):
-                if f_ok and self._contact_af is not None:
-                    af, at = self._contact_af, self._contact_at
-                elif model_speed < params.ema_speed_threshold:
-                    af, at = params.ema_low_speed_gain * params.force_ema_alpha, params.ema_low_speed_gain * params.torque_ema_alpha
-                else:
-                    af, at = params.ema_high_speed_gain * params.force_ema_alpha, params.ema_high_speed_gain * params.torque_ema_alpha
-                filt = tuple((af if i < 3 else at) * released[i] + (1.0 - (af if i < 3 else at)) * prev[i]
-                             for i in range(6))
-                self.filtered = filt
+            rejected, dead, cf, ct, conf, _, f_ok, t_ok = super().step(unbiased, model_speed)
+            if self.gate is None:
+                released = conf
+            else:
+                released = self.gate.update((0.0,) * 6 if rejected else unbiased, cf, ct, f_ok, t_ok)
+            if f_ok and contact is not None:
+                af, at = contact
+            elif model_speed < thr:
+                af, at = lo * a0f, lo * a0t
+            else:
+                af, at = hi * a0f, hi * a0t
+            if settings.impulse_preserving_ema:
+                # Pending output of an EMA in state y: Σ_{j>k} y_j = y (1 − α)/α with no more input. Keep it.
+                pf, pt = self._alphas
+                kf = (1.0 - pf) / pf * af / (1.0 - af) if af < 1.0 else 0.0
+                kt = (1.0 - pt) / pt * at / (1.0 - at) if at < 1.0 else 0.0
+                prev = (prev[0] * kf, prev[1] * kf, prev[2] * kf, prev[3] * kt, prev[4] * kt, prev[5] * kt)
+            self._alphas = (af, at)
+            bf, bt = 1.0 - af, 1.0 - at
+            filt = (af * released[0] + bf * prev[0], af * released[1] + bf * prev[1], af * released[2] + bf * prev[2],
+                    at * released[3] + bt * prev[3], at * released[4] + bt * prev[4], at * released[5] + bt * prev[5])
+            self.filtered = filt
             return rejected, dead, cf, ct, conf, filt, f_ok, t_ok
 
     return PushPhaseConditioner()
@@ -541,27 +546,29 @@ def _make_conditioner(params: ControllerParams, settings: CompensationSettings) 
 
 @dataclass(frozen=True)
 class ServoModel:
-    """Linear model of servoL tracking, per Cartesian axis: a critically damped follower of the streamed target.
+    """Linear model of servoL tracking per Cartesian axis: the simulator's two-stage follower (docs/simulator.md).
 
-    ``ẍ_r = ω_s² (x_c − x_r) − 2 ω_s ẋ_r`` with ``ω_s = 2 / T_lag``, ``T_lag = lookahead + 2.5/gain`` s (the
-    simulator's follower). The target ``x_c`` either jumps to each new pose and is held (``hold=True``: the
-    simulator, which applies the IK solution of the last streamed pose at once) or moves to it at constant speed over
-    the period (``hold=False``: servoL's ``time`` argument on a real UR). Either switches ``command_delay_s`` after
-    the sample (one 2 ms tick in the simulator).
+    A set-point ``ẍ_s = ω_s² (x_c − x_s) − 2 ω_s ẋ_s`` (``ω_s = 2/lookahead``) follows the streamed target ``x_c``;
+    the joints follow the set-point, ``ẍ = K_p (x_s − x) + K_d (ẋ_s − ẋ)`` (``K_p = gain``, ``K_d = 2√K_p``). The target
+    jumps to each new pose and is held (``hold=True``, the simulator) or moves to it at constant speed over the
+    period (``hold=False``), ``command_delay_s`` after the sample (one 2 ms tick in the simulator). The robot's
+    acceleration seen by the sensor is ``ẍ``.
     """
 
-    omega_n: float  # rad/s
+    omega_n: float  # rad/s, set-point filter
+    kp: float = 500.0  # 1/s²
+    kd: float = 2.0 * math.sqrt(500.0)  # 1/s
     command_delay_s: float = 0.002
     hold: bool = True
 
     @classmethod
     def from_params(cls, params: ControllerParams, command_delay_s: float = 0.002, hold: bool = True) -> "ServoModel":
-        lag = params.servo_lookahead + SERVO_GAIN_LAG / params.servo_gain
-        return cls(2.0 / lag, command_delay_s, hold)
+        gain = float(params.servo_gain)
+        return cls(2.0 / params.servo_lookahead, gain, 2.0 * math.sqrt(gain), command_delay_s, hold)
 
     @property
     def lag_s(self) -> float:
-        """Tracking lag of a ramp (s)."""
+        """Tracking lag of a ramp (s): the set-point's ``2/ω_s`` plus the joints' ``K_d/K_p − 2/√K_p·…`` (≈ 0)."""
         return 2.0 / self.omega_n
 
 
@@ -584,17 +591,21 @@ class LoopChannel:
 
 def _layout(settings: CompensationSettings) -> dict[str, int]:
     d = settings.extra_delay_steps
-    names = (["F", "v"] + [f"vh{i}" for i in range(d + 1)] + ["e", "vr"] + [f"vrh{i}" for i in range(d + 1)]
-             + [f"arh{i}" for i in range(d)] + ["ahat"])
+    names = (["F", "v"] + [f"vh{i}" for i in range(d + 1)] + ["p", "vs", "q", "vr"]
+             + [f"vrh{i}" for i in range(d + 1)] + ["ahat"])
     return {n: i for i, n in enumerate(names)}
 
 
 def _servo_maps(servo: ServoModel, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Exact transition maps of ``[e = x_c − x_r, v_r, u]`` over the command delay and the rest of the period;
-    ``u`` is the target's speed (``0`` for a held target, whose jump is applied between the two maps)."""
-    w = servo.omega_n
+    """Exact transition maps of ``[p = x_c − x_s, v_s, q = x_s − x, v_r, u]`` over the command delay and the rest of
+    the period; ``u`` is the target's speed (used only for a ramped target; a held one jumps between the maps)."""
+    w, kp, kd = servo.omega_n, servo.kp, servo.kd
     ramp = 0.0 if servo.hold else 1.0
-    a = np.array([[0.0, -1.0, ramp], [w * w, -2.0 * w, 0.0], [0.0, 0.0, 0.0]])
+    a = np.array([[0.0, -1.0, 0.0, 0.0, ramp],
+                  [w * w, -2.0 * w, 0.0, 0.0, 0.0],
+                  [0.0, 1.0, 0.0, -1.0, 0.0],
+                  [0.0, kd, kp, -kd, 0.0],
+                  [0.0, 0.0, 0.0, 0.0, 0.0]])
     h = min(max(servo.command_delay_s, 0.0), dt)
     return expm(a * h), expm(a * (dt - h))
 
@@ -604,57 +615,49 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
               layout: dict[str, int] | None = None) -> NDArray[np.float64]:
     """One control step of the linearised push-phase loop of one channel (contact confirmed, β = 1, no caps).
 
-    With ``e = x_c − x_r`` the servo's tracking error and ``v_r`` the robot's velocity::
+    With the servo's states (:class:`ServoModel`: set-point error ``p = x_c − x_s``, set-point speed ``v_s``,
+    joint error ``q = x_s − x``, robot velocity ``v_r``)::
 
-        a_r   = ω_s² e − 2 ω_s v_r                          robot acceleration seen by the sensor
-        â     = (v_{k−d} − v_{k−d−1})/dt (commanded), (v_r,k−d − v_r,k−d−1)/dt (measured, then EMA β),
-                or a_r,k−d (servo: the follower's law gives the sampled acceleration)
+        a_r   = K_p q + K_d (v_s − v_r)                        robot acceleration seen by the sensor
+        â     = (v_{k−d} − v_{k−d−1})/dt (commanded)  or  (v_r,k−d − v_r,k−d−1)/dt (measured, then EMA β)
         F_c   = F_ext − m_p a_r + g m̂ â                    compensated reading
         F_f   = α F_c + (1 − α) F_f                          Eq. 9
         v⁺    = λ (v (1 − b dt/m_v) + dt F_f / m_v)          Eqs. 10–11
-        servo: [e, v_r] follow ẍ_r = ω_s²(x_c − x_r) − 2ω_s ẋ_r exactly over the period; the new target
-               takes over h after the sample, held (e += v⁺ dt) or ramping at v⁺ (ServoModel.hold)
+        servo: the two stages integrated exactly over the period; the new target takes over h after the
+               sample, held (p += v⁺ dt) or ramping at v⁺ (ServoModel.hold)
 
     ``g`` = 0 is the paper's loop. Linear in ``(x, F_ext)``.
     """
     lay = layout or _layout(settings)
     phi1, phi2 = maps or _servo_maps(servo, dt)
     d = settings.extra_delay_steps
-    w = servo.omega_n
     y = x.copy()
-    e, vr = x[lay["e"]], x[lay["vr"]]
-    a_r = w * w * e - 2.0 * w * vr
+    p, vs, q, vr = x[lay["p"]], x[lay["vs"]], x[lay["q"]], x[lay["vr"]]
+    a_r = servo.kp * q + servo.kd * (vs - vr)
     if settings.source == "commanded":
         hist = [x[lay["v"]]] + [x[lay[f"vh{i}"]] for i in range(d + 1)]
-        a_raw = (hist[d] - hist[d + 1]) / dt
-    elif settings.source == "measured":
+    else:
         hist = [vr] + [x[lay[f"vrh{i}"]] for i in range(d + 1)]
-        a_raw = (hist[d] - hist[d + 1]) / dt
-    else:  # the follower's law gives the sampled acceleration itself
-        a_raw = a_r if d == 0 else x[lay[f"arh{d - 1}"]]
+    a_raw = (hist[d] - hist[d + 1]) / dt
     b = settings.accel_filter_alpha if settings.source == "measured" else 1.0
     ahat = b * a_raw + (1.0 - b) * x[lay["ahat"]]
     f_c = f_ext - channel.physical * a_r + settings.gain * channel.estimate * ahat
     f_f = channel.ema_alpha * f_c + (1.0 - channel.ema_alpha) * x[lay["F"]]
     v = x[lay["v"]]
     v_next = channel.decay * (v * (1.0 - channel.damping * dt / channel.virtual) + dt * f_f / channel.virtual)
-    s = phi1 @ np.array([e, vr, v])  # until the new target takes over: the previous one (ramping at v_k)
+    z = phi1 @ np.array([p, vs, q, vr, v])  # until the new target takes over: the previous one (ramping at v_k)
     if servo.hold:
-        s[0] += v_next * dt  # the held target jumps by one step of the model
-    s[2] = v_next
-    s = phi2 @ s
+        z[0] += v_next * dt  # the held target jumps by one step of the model
+    z[4] = v_next
+    z = phi2 @ z
     y[lay["F"]] = f_f
     y[lay["v"]] = v_next
     for i in range(d, 0, -1):
         y[lay[f"vh{i}"]] = x[lay[f"vh{i - 1}"]]
         y[lay[f"vrh{i}"]] = x[lay[f"vrh{i - 1}"]]
-    for i in range(d - 1, 0, -1):
-        y[lay[f"arh{i}"]] = x[lay[f"arh{i - 1}"]]
-    if d:
-        y[lay["arh0"]] = a_r
     y[lay["vh0"]] = v
     y[lay["vrh0"]] = vr
-    y[lay["e"]], y[lay["vr"]] = s[0], s[1]
+    y[lay["p"]], y[lay["vs"]], y[lay["q"]], y[lay["vr"]] = z[0], z[1], z[2], z[3]
     y[lay["ahat"]] = ahat
     return y
 
@@ -752,34 +755,49 @@ class StabilityReport:
         return min(self.margins.values()) > 0.0
 
 
+def default_servos(params: ControllerParams) -> tuple[ServoModel, ...]:
+    """The servo model the region is drawn for: the target ramped over the period (servoL's ``time``; the
+    simulator's set-point follower behaves so too). :class:`ServoModel` with ``hold=True`` is the worst case of a
+    target applied at once and held, analysed in ``docs/push-phase.md``."""
+    return (ServoModel.from_params(params, hold=False),)
+
+
 def stability_report(params: ControllerParams, virtual: InertialParams, physical: InertialParams | None = None,
-                     settings: CompensationSettings | None = None, servo: ServoModel | None = None,
+                     settings: CompensationSettings | None = None,
+                     servo: ServoModel | Sequence[ServoModel] | None = None,
                      safety_factor: float = DEFAULT_SAFETY_FACTOR) -> StabilityReport:
-    """Closed-loop spectral radii of every channel (:func:`loop_channels`) with the servo model of ``params``."""
+    """Closed-loop spectral radii of every channel (:func:`loop_channels`) under each servo model
+    (:func:`default_servos` unless given): at the settings, at ``safety_factor`` times the gain, and with no
+    compensation (the paper's loop, the reference for :meth:`StabilityReport.limit`)."""
     settings = settings or CompensationSettings.from_params(params)
-    servo = servo or ServoModel.from_params(params, hold=False)
+    servos = default_servos(params) if servo is None else ((servo,) if isinstance(servo, ServoModel) else tuple(servo))
     dt = params.dt
     radii, radii_s, radii_p = {}, {}, {}
     strong = replace(settings, gain=min(2.0, settings.gain * safety_factor))
     paper = replace(settings, gain=0.0)
-    for ch in loop_channels(params, virtual, physical, settings):
-        radii[ch.name] = spectral_radius(ch, settings, servo, dt)
-        radii_s[ch.name] = spectral_radius(ch, strong, servo, dt)
-        radii_p[ch.name] = spectral_radius(ch, paper, servo, dt)
+    for sv in servos:
+        tag = f", {'held' if sv.hold else 'ramped'} target" if len(servos) > 1 else ""
+        for ch in loop_channels(params, virtual, physical, settings):
+            name = ch.name + tag
+            radii[name] = spectral_radius(ch, settings, sv, dt)
+            radii_s[name] = spectral_radius(ch, strong, sv, dt)
+            radii_p[name] = spectral_radius(ch, paper, sv, dt)
     return StabilityReport(radii, radii_s, radii_p, safety_factor)
 
 
 def check_compensation_settings(params: ControllerParams, virtual: InertialParams,
                                 physical: InertialParams | None = None,
-                                settings: CompensationSettings | None = None, servo: ServoModel | None = None,
+                                settings: CompensationSettings | None = None,
+                                servo: ServoModel | Sequence[ServoModel] | None = None,
                                 safety_factor: float = DEFAULT_SAFETY_FACTOR,
                                 where: str = "controller") -> StabilityReport:
     """Refuse compensation settings outside the stability region; return the report when inside.
 
     Inside means: every channel's closed loop (translation; rotation about each principal axis; each EMA
     coefficient in use) has all poles strictly inside the unit circle (:meth:`StabilityReport.limit`) both at the
-    settings and with the compensation ``safety_factor`` times stronger. The servo model defaults to servoL's
-    interpolating follower (:class:`ServoModel`, ``hold=False``).
+    settings and with the compensation ``safety_factor`` times stronger, under both servo models
+    (:func:`default_servos`). Where the paper's own loop is not stable (the held target at 125 Hz, see
+    ``docs/push-phase.md``) the compensation must not make it worse.
 
     Raises:
         CompensationSettingsError: naming the worst channel, its pole radius, and what to change.
@@ -796,13 +814,13 @@ def check_compensation_settings(params: ControllerParams, virtual: InertialParam
             f"{settings.extra_delay_steps} step(s), {params.rate_hz:g} Hz, virtual/physical mass {ratio:.3g}) is "
             f"outside the stability region: {name} has a closed-loop pole at |z| = {radius:.6f} "
             f"(limit {report.limit(name):.6f}, checked up to gain ×{safety_factor:g})",
-            "lower compensation_gain, make the virtual body heavier relative to the mock-up, use the measured "
-            "source or less delay (docs/push-phase.md, 'Stability region')")
+            "lower compensation_gain, make the virtual body heavier relative to the mock-up, or take the motion "
+            "with less lag (no extra delay, less acceleration filtering) (docs/push-phase.md, 'Stability region')")
     return report
 
 
 def min_stable_ratio(params: ControllerParams, physical: InertialParams, settings: CompensationSettings,
-                     servo: ServoModel | None = None, safety_factor: float = 1.0, lo: float = 0.02,
+                     servo: ServoModel | Sequence[ServoModel] | None = None, safety_factor: float = 1.0, lo: float = 0.02,
                      hi: float = 20.0, iterations: int = 40) -> float:
     """Smallest virtual/physical ratio (mass and inertia scaled together) still inside the region, by bisection.
 
@@ -824,9 +842,9 @@ def min_stable_ratio(params: ControllerParams, physical: InertialParams, setting
 
 
 __all__: list[str] = [
-    "CompensationSettings", "CompensationSettingsError", "ConfirmationCatchUp", "InertialCompensator", "LoopChannel",
+    "CompensationSettings", "CompensationSettingsError", "ImpulseGate", "InertialCompensator", "LoopChannel",
     "PushPhasePipeline",
-    "ServoModel", "StabilityReport", "check_compensation_settings", "closed_loop_matrix", "com_acceleration",
+    "ServoModel", "StabilityReport", "check_compensation_settings", "closed_loop_matrix", "com_acceleration", "default_servos",
     "gravity_residual", "inertial_reaction", "loop_channels", "loop_step", "min_stable_ratio",
     "simulate_loop", "spectral_radius", "stability_report", "wrench_to_com", "wrench_to_tcp", "SOURCES",
 ]
