@@ -11,6 +11,8 @@ import csv
 import datetime as _dt
 import io
 import math
+import multiprocessing as mp
+import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -292,6 +294,67 @@ def _body_end(handle: Any, size: int, start: int, ncol: int) -> tuple[int, bool]
     return end + 1 if end < size else end, False
 
 
+_PARALLEL_MIN_BYTES = 1 << 26  # below 64 MiB one process is faster than starting workers
+
+
+def _parse_range(path: str, start: int, end: int, ncol: int, wanted: list[int]) -> list[NDArray[np.float64]]:
+    """Parse the whole lines in bytes ``[start, end)`` of a log, block by block."""
+    p = Path(path)
+    blocks: list[NDArray[np.float64]] = []
+    with p.open("rb") as handle:
+        handle.seek(start)
+        pos, carry, rows = start, b"", 0
+        while pos < end:
+            chunk = handle.read(min(_BLOCK_BYTES, end - pos))
+            if not chunk:
+                break
+            pos += len(chunk)
+            chunk = carry + chunk
+            cut = chunk.rfind(b"\n") + 1 if pos < end else len(chunk)
+            body, carry = chunk[:cut], chunk[cut:]
+            if body and not body.endswith(b"\n"):
+                body += b"\n"
+            blocks.append(_parse_block(p, body, ncol, wanted, rows))
+            rows += body.count(b"\n")
+    return blocks
+
+
+def _split_ranges(path: Path, start: int, end: int) -> list[tuple[int, int]]:
+    """Byte ranges on line boundaries, one per CPU, for files large enough to be worth parallel parsing."""
+    workers = min(os.cpu_count() or 1, 4)
+    if end - start < _PARALLEL_MIN_BYTES or workers < 2 or "fork" not in mp.get_all_start_methods():
+        return [(start, end)]
+    cuts = [start]
+    with path.open("rb") as handle:
+        for k in range(1, workers):
+            handle.seek(start + (end - start) * k // workers)
+            handle.readline()  # to the next line start
+            cuts.append(min(handle.tell(), end))
+    cuts.append(end)
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+
+
+def _parse_range_safe(path: str, start: int, end: int, ncol: int,
+                      wanted: list[int]) -> tuple[list[NDArray[np.float64]] | None, str | None]:
+    """Worker side: a LogError comes back as its problem text (exceptions with custom signatures do not pickle)."""
+    try:
+        return _parse_range(path, start, end, ncol, wanted), None
+    except LogError as exc:
+        return None, exc.problem
+
+
+def _parse_parallel(path: Path, ranges: list[tuple[int, int]], ncol: int, wanted: list[int]) -> list[NDArray[np.float64]]:
+    """:func:`_parse_range` over ``ranges`` in forked worker processes (parsing text is CPU-bound)."""
+    ctx = mp.get_context("fork")
+    with ctx.Pool(len(ranges)) as pool:
+        parts = pool.starmap(_parse_range_safe, [(str(path), a, b, ncol, wanted) for a, b in ranges])
+    for k, (_, problem) in enumerate(parts):
+        if problem is not None:
+            raise LogError(path, problem.replace("row ", f"row (in part {k + 1} of {len(parts)}) ", 1)
+                           if k else problem)
+    return [blk for part, _ in parts for blk in part]  # type: ignore[union-attr]
+
+
 def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time: bool = True) -> LogData:
     """Read a log (and its sidecar when present).
 
@@ -333,24 +396,11 @@ def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time:
         end, torn = _body_end(handle, size, start, len(header))
         dropped = 1 if torn else 0
         notes: list[str] = ["dropped a truncated last line"] if torn else []
-        handle.seek(start)
-        blocks: list[NDArray[np.float64]] = []
-        rows = 0
-        pos = start
-        carry = b""
-        while pos < end:
-            chunk = handle.read(min(_BLOCK_BYTES, end - pos))
-            if not chunk:
-                break
-            pos += len(chunk)
-            chunk = carry + chunk
-            cut = chunk.rfind(b"\n") + 1 if pos < end else len(chunk)
-            body, carry = chunk[:cut], chunk[cut:]
-            if body and not body.endswith(b"\n"):
-                body += b"\n"
-            block = _parse_block(p, body, len(header), wanted, rows)
-            rows += body.count(b"\n")
-            blocks.append(block)
+    ranges = _split_ranges(p, start, end)
+    if len(ranges) > 1:
+        blocks = _parse_parallel(p, ranges, len(header), wanted)
+    else:
+        blocks = _parse_range(str(p), start, end, len(header), wanted)
     if not blocks or sum(len(b) for b in blocks) == 0:
         raise LogError(p, "has a header but no samples")
     data = blocks[0] if len(blocks) == 1 else np.vstack(blocks)

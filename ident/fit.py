@@ -26,7 +26,7 @@ from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEst
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, edge_samples, estimate_motion,
                           lowpass)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
-from ident.regressor import N_INERTIAL, NormalEquations, regressor_channels
+from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_to_tcp
 from trajectories.frames import GRAVITY
 
 METHODS = ("paper", "wls", "consistent")
@@ -36,7 +36,7 @@ MAX_NAN_FRACTION = 0.01
 MIN_DURATION_S = 1.0
 MIN_ACCEL = 0.05  # m/s²: below this everywhere a log has no translational excitation
 MIN_ALPHA = 0.05  # rad/s²
-CHUNK = 65_536
+CHUNK = 8_192  # samples per regressor block: small enough to stay in cache and malloc arenas
 
 
 @dataclass
@@ -225,22 +225,37 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
                 wrench = wrench + np.hstack([np.broadcast_to(force, (len(t), 3)), np.cross(c_w, force)])
                 notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
             payload_cfg = {"mass": pm, "cog": pc.tolist()}
-    motion = estimate_motion(t, pose, speed, rate, options.cutoff_hz)
+    return prepare_arrays(path, t, pose, wrench, speed, rate, options.cutoff_hz, bad, notes,
+                          sha256_file(path), wrench_col, meta is not None, payload_cfg)
+
+
+def prepare_arrays(path: Path, t: NDArray[np.float64], pose: NDArray[np.float64], wrench: NDArray[np.float64],
+                   speed: NDArray[np.float64] | None, rate: float, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+                   bad: NDArray[np.bool_] | None = None, notes: list[str] | None = None, sha256: str = "",
+                   wrench_col: str = "ft_raw_wrench", sidecar: bool = False,
+                   payload_cfg: dict[str, Any] | None = None) -> PreparedLog:
+    """Filtered motion and wrench of one log's arrays (already checked; ``bad`` rows were filled and are left out).
+
+    ``path`` only names the data in messages. Used by :func:`prepare_log` and by benchmarks that skip files.
+    """
+    notes = [] if notes is None else notes
+    bad = np.zeros(len(t), dtype=bool) if bad is None else bad
+    nan_rows = int(bad.sum())
+    motion = estimate_motion(t, pose, speed, rate, cutoff_hz)
     valid = motion.valid.copy()
     if nan_rows:
         # Dropped rows and the filter's reach around them stay out of the fit.
-        e = edge_samples(rate, options.cutoff_hz)
+        e = edge_samples(rate, cutoff_hz)
         grow = np.convolve(bad.astype(float), np.ones(2 * e + 1), mode="same") > 0
         valid &= ~grow
     if valid.sum() < max(50, MIN_DURATION_S * rate):
         raise LogError(path, f"is too short: {len(t)} samples ({t[-1] - t[0]:.2f} s at {rate:.4g} Hz), "
                        f"{int(valid.sum())} usable after the filter's edges", "record at least a few seconds of sweep")
-    wrench_f = lowpass(wrench, rate, options.cutoff_hz)
+    wrench_f = lowpass(wrench, rate, cutoff_hz)
     omega_raw = speed[:, 3:] if speed is not None else angular_velocity_from_rotations(motion.rotation, t)
     a_max = float(np.max(np.linalg.norm(motion.accel[valid], axis=1)))
     al_max = float(np.max(np.linalg.norm(motion.alpha[valid], axis=1)))
-    prepared = PreparedLog(path, sha256_file(path), len(t), int(valid.sum()), rate, wrench_col, meta is not None,
-                           payload_cfg, nan_rows, notes, motion, pose[:, :3].copy(), omega_raw, wrench, wrench_f, valid)
+    prepared = PreparedLog(path, sha256, len(t), int(valid.sum()), rate, wrench_col, sidecar, payload_cfg, nan_rows, notes, motion, pose[:, :3].copy(), omega_raw, wrench, wrench_f, valid)
     prepared.notes.append(f"peak |a_o| {a_max:.3g} m/s², peak |α| {al_max:.3g} rad/s²")
     if a_max < MIN_ACCEL and al_max < MIN_ALPHA:
         prepared.notes.append("no excitation")
@@ -254,8 +269,10 @@ def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK) -
     idx = np.flatnonzero(prepared.valid)
     for s in range(0, len(idx), chunk):
         k = idx[s:s + chunk]
-        yc = regressor_channels(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k])
-        ne.add_channels(yc, prepared.wrench_filtered[k], prepared.wrench_raw[k])
+        rot = m.rotation[k]
+        rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
+        # Sensor frame: where the noise lives per channel; the rotation goes onto the 6-vector, not the regressor.
+        ne.add_rows(rows, wrench_to_tcp(rot, prepared.wrench_filtered[k]), wrench_to_tcp(rot, prepared.wrench_raw[k]))
 
 
 def release_arrays(prepared: PreparedLog) -> None:

@@ -248,3 +248,21 @@ def test_simulator_sweeps_recover_the_scenario_truth(sim_sweeps: list[str], tmp_
     else:
         assert np.all(np.abs(inertia - TRUTH.inertia) <= 4 * std)
         assert d["consistent"] is True
+
+
+def test_parallel_log_parsing_matches_serial(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """control.logs parses big files in worker processes; the result must be the same, errors still one LogError."""
+    import control.logs as logs
+
+    path = Path(_sweeps(tmp_path / "logs", count=1)[0])
+    serial = logs.read_log(path, columns=["actual_TCP_pose", "ft_raw_wrench"])
+    monkeypatch.setattr(logs, "_PARALLEL_MIN_BYTES", 0)
+    parallel = logs.read_log(path, columns=["actual_TCP_pose", "ft_raw_wrench"])
+    assert set(parallel.columns) == set(serial.columns)
+    for name, col in serial.columns.items():
+        np.testing.assert_array_equal(parallel.columns[name], col)
+    lines = path.read_text().splitlines()
+    lines[-10] = lines[-10].replace(",", ",x", 1)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(logs.LogError, match="not numbers"):
+        logs.read_log(path)
