@@ -176,6 +176,7 @@ class ValidationResult:
     tracking: TrackingResult | None
     brake_activations: int | None
     notes: list[str] = field(default_factory=list)
+    push_phase: dict[str, Any] | None = None  # issue 8: control.push_phase.push_phase_section (JSON key push_phase)
 
 
 # ------------------------------------------------------------------------------------------- small helpers
@@ -511,7 +512,14 @@ def validate(
     brakes = None if brake is None else brake_episodes(brake)
     if brake is None:
         notes.append("no brake_factor column: brake activations unknown")
-    return ValidationResult(rate_hz, p, coasts, short, replica, rotation, tracking, brakes, notes)
+    # --- push phase (issue 8, docs/push-phase.md): needs the simulator's ground truth, says so otherwise
+    from control.push_phase import push_phase_section
+
+    try:
+        push_phase = push_phase_section(log, payload, p)
+    except (ValueError, ArithmeticError) as exc:
+        push_phase = {"available": False, "reason": f"could not be computed: {exc}", "pushes": []}
+    return ValidationResult(rate_hz, p, coasts, short, replica, rotation, tracking, brakes, notes, push_phase)
 
 
 def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParams, payload: InertialParams,
@@ -581,6 +589,8 @@ def metrics(result: ValidationResult) -> dict[str, Any]:
         "tracking": None if trk is None else {"pos_rms_mm": _num(trk.pos_rms_mm), "pos_peak_mm": _num(trk.pos_peak_mm),
                                               "rot_rms_deg": _num(trk.rot_rms_deg), "rot_peak_deg": _num(trk.rot_peak_deg)},
         "brake_activations": result.brake_activations,
+        # issue 8: only with ground truth (a simulator log); metrics.json always carries it, with the reason if not
+        **({"push_phase": result.push_phase} if result.push_phase and result.push_phase.get("available") else {}),
     }
 
 
