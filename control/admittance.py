@@ -17,7 +17,13 @@ Pipeline of one step at rate ``f`` (``dt = 1/f`` s), all vectors in ``{W}``, tor
    force counter is saturated too.
 5. **EMA** (Eq. 9): ``w_filt ← α·w_conf + (1 − α)·w_filt`` with ``α = 1.5·α0`` while the model speed ``‖v‖``
    (before this step) is below 5 mm/s, ``0.4·α0`` above; ``α0 = 0.06`` force, ``0.03`` torque (per step at 125 Hz;
-   :meth:`ControllerParams.at_rate` rescales ``α0``).
+   :meth:`ControllerParams.at_rate` rescales ``α0``). With ``ema_reset_unconfirmed`` (the default) a channel's
+   filtered output and state are zero while the channel is not confirmed, so nothing reaches the integrator during a
+   coast, as the paper's Sections 3–4 state ("no torque is forwarded to the rigid-body integrator", "no spurious
+   translational inputs reach the rigid-body integrator", the filtered force "drops to zero once the confirmation
+   counter clears", Simulation B with ``F_filt = 0`` from coast entry). Without it, Eq. 9 read literally lets the
+   filtered wrench decay with ``(1 − α)^k`` after the counter drops (0.33 s for the force at speed), which keeps
+   accelerating the body into the coast.
 6. **Singularity brake** (Eq. 16, :func:`brake_factor`): ``β = min(β_vel, β_elbow, β_wrist) ∈ [0, 1]``.
 7. **Floating body** (:class:`FloatingBodyModel`), translation (Eqs. 10–11) and rotation (Eqs. 12–15), then
    ``β`` and the integration of the pose (position explicitly, orientation exactly on SO(3)).
@@ -144,7 +150,7 @@ class WrenchConditioner:
     """
 
     __slots__ = ("params", "force_counter", "torque_counter", "filtered", "_fspike2", "_tspike2", "_fdb", "_tdb",
-                 "_n", "_speed_thr", "_af_lo", "_af_hi", "_at_lo", "_at_hi")
+                 "_n", "_speed_thr", "_af_lo", "_af_hi", "_at_lo", "_at_hi", "_reset")
 
     def __init__(self, params: ControllerParams) -> None:
         self.params = params
@@ -158,6 +164,7 @@ class WrenchConditioner:
         self._af_hi = params.ema_high_speed_gain * params.force_ema_alpha
         self._at_lo = params.ema_low_speed_gain * params.torque_ema_alpha
         self._at_hi = params.ema_high_speed_gain * params.torque_ema_alpha
+        self._reset = bool(params.ema_reset_unconfirmed)
         self.reset()
 
     def reset(self) -> None:
@@ -223,6 +230,13 @@ class WrenchConditioner:
             af, at = self._af_hi, self._at_hi
         bf, bt = 1.0 - af, 1.0 - at
         p0, p1, p2, p3, p4, p5 = self.filtered
+        if self._reset:  # an unconfirmed channel outputs zero and restarts from zero
+            if not force_ok:
+                p0 = p1 = p2 = 0.0
+                af = 0.0
+            if not torque_ok:
+                p3 = p4 = p5 = 0.0
+                at = 0.0
         filt: Vec6 = (af * cfx + bf * p0, af * cfy + bf * p1, af * cfz + bf * p2,
                       at * ctx + bt * p3, at * cty + bt * p4, at * ctz + bt * p5)
         self.filtered = filt

@@ -177,6 +177,7 @@ class ControllerParams:
     ema_speed_threshold: float = 0.005  # m/s
     ema_low_speed_gain: float = 1.5
     ema_high_speed_gain: float = 0.4
+    ema_reset_unconfirmed: bool = True  # the EMA's output and state are zero while its channel is unconfirmed
     max_speed: float = 0.2  # m/s
     max_angular_speed: float = 0.5  # rad/s
     servo_lookahead: float = 0.05  # s
@@ -227,6 +228,7 @@ def _controller(sec: _Section) -> ControllerParams:
         ema_speed_threshold=n("ema_speed_threshold", d.ema_speed_threshold, lo=0.0, unit="m/s"),
         ema_low_speed_gain=n("ema_low_speed_gain", d.ema_low_speed_gain, lo=0.0, lo_open=True),
         ema_high_speed_gain=n("ema_high_speed_gain", d.ema_high_speed_gain, lo=0.0, lo_open=True),
+        ema_reset_unconfirmed=sec.boolean("ema_reset_unconfirmed", d.ema_reset_unconfirmed),
         max_speed=n("max_speed", d.max_speed, lo=0.0, lo_open=True, hi=1.0, unit="m/s"),
         max_angular_speed=n("max_angular_speed", d.max_angular_speed, lo=0.0, lo_open=True, hi=3.0, unit="rad/s"),
         servo_lookahead=n("servo_lookahead", d.servo_lookahead, lo=0.03, hi=0.2, unit="s"),

@@ -152,8 +152,22 @@ def test_ema_coefficients_eq9():
         filt = c.step((10.0, 0, 0, 1.0, 0, 0), speed)[5]
         assert filt[0] == pytest.approx(af * 10 + (1 - af) * af * 10, rel=1e-15)
         assert filt[3] == pytest.approx(at + (1 - at) * at, rel=1e-15)
-        filt = c.step((0.0,) * 6, speed)[5]  # released: the counter drops to 6, input 0, the filter decays
-        assert filt[0] == pytest.approx((1 - af) * (af * 10 + (1 - af) * af * 10), rel=1e-15)
+        filt = c.step((0.0,) * 6, speed)[5]  # released: the counter drops to 6, the output is zero at once
+        assert filt == (0.0,) * 6
+        filt = c.step((10.0, 0, 0, 1.0, 0, 0), speed)[5]  # counter 7: still zero
+        assert filt == (0.0,) * 6
+        filt = c.step((10.0, 0, 0, 1.0, 0, 0), speed)[5]  # counter 8: confirmed again, restarting from zero
+        assert filt[0] == pytest.approx(af * 10.0, rel=1e-15) and filt[3] == pytest.approx(at * 1.0, rel=1e-15)
+
+
+def test_ema_read_literally_decays_after_release():
+    """ema_reset_unconfirmed off: Eq. 9 over the gated input, w_f ← (1 − α)·w_f once the counter drops."""
+    c = WrenchConditioner(ControllerParams(ema_reset_unconfirmed=False))
+    for _ in range(9):
+        filt = c.step((10.0, 0, 0, 1.0, 0, 0), 0.01)[5]
+    assert filt[0] == pytest.approx(0.024 * 10 + 0.976 * 0.024 * 10, rel=1e-15)
+    after = c.step((0.0,) * 6, 0.01)[5]
+    assert after[0] == pytest.approx(0.976 * filt[0], rel=1e-15) and after[3] == pytest.approx(0.988 * filt[3])
 
 
 # ---------------------------------------------------------------------------------------------- brake (Eq. 16)

@@ -22,9 +22,9 @@ sensor:
 pushes:
   - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s)
     duration_s: 0.25
-    force: [-7.0, 0.0, 0.0]   # N, world, held constant over duration_s
+    force: [-8.0, 0.0, 0.0]   # N, world, held constant over duration_s
     profile: constant                # a shove: on, held, off (a half sine's reading, push minus the
                                      # mock-up's inertial reaction, drops below the deadband mid-push)
 faults: []
-# Seeded run: coast entry ≈ 84 mm/s at 125 Hz, 93 mm/s at 500 Hz; coast > 10 s; flange ends at x ≈ −0.90 / −0.85 m,
+# Seeded run: coast entry ≈ 111 mm/s at 125 Hz, 105 mm/s at 500 Hz; coast > 10 s; flange ends at x ≈ −0.78 / −0.76 m,
 # inside the robot.yaml workspace box. The body responds as with about twice its mass during the push.

@@ -22,9 +22,9 @@ sensor:
 pushes:
   - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s)
     duration_s: 0.25
-    force: [0.0, 6.0, 0.0]   # N, world, held constant over duration_s
+    force: [0.0, 6.5, 0.0]   # N, world, held constant over duration_s
     profile: constant                # a shove: on, held, off (a half sine's reading, push minus the
                                      # mock-up's inertial reaction, drops below the deadband mid-push)
 faults: []
-# Seeded run: coast entry ≈ 72 mm/s at 125 Hz, 69 mm/s at 500 Hz; coast > 10 s; flange ends at y ≈ +0.22 / +0.17 m,
+# Seeded run: coast entry ≈ 77 mm/s at 125 Hz, 79 mm/s at 500 Hz; coast > 10 s; flange ends at y ≈ +0.03 / +0.03 m,
 # inside the robot.yaml workspace box. The body responds as with about twice its mass during the push.
