@@ -1,9 +1,10 @@
 name: push_y
 description: >
-  The paper's Test 3: one impulsive hand push (a short shove of constant force)
-  along world +Y through the mock-up's CoM, after the 4 s bias calibration, then a free coast of more
-  than 10 s. True mock-up = Table 1 (= configs/mockup.yaml, so the controller is correctly configured); the paper's sensor noise (0.9 N / 0.06 N·m at 3σ), a static bias, slow
-  drift, rare electrical spikes and a small velocity-proportional residual force (the paper's ~1–2 N residual).
+  The paper's Test 3: one impulsive hand push (a short shove of constant force) along world +Y through the
+  mock-up's CoM after the 4 s bias calibration, then a free coast of more than 10 s. True mock-up = Table 1
+  (= configs/mockup.yaml, so the controller is correctly configured); the paper's sensor noise (0.9 N and
+  0.06 N·m at 3σ), a static bias, slow drift, rare electrical spikes and a small velocity-proportional
+  residual force (the paper's ~1–2 N residual).
 seed: 3
 payload:                             # the TRUE mock-up: Table 1
   mass: 7.148
