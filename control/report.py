@@ -202,6 +202,7 @@ def full_metrics(loaded: LoadedLog, result: ValidationResult) -> dict[str, Any]:
         out["replica"] = {"rms_mm": result.replica.rms_mm, "max_rotation_deg": result.replica.max_rotation_deg}
     if result.rotation is not None and result.rotation.omega_rms_deg_s is not None:
         out["rotation"]["omega_rms_deg_s"] = [float(x) for x in result.rotation.omega_rms_deg_s]
+    out["push_phase"] = result.push_phase  # issue 8: always here, with the reason when it cannot be computed
     return out
 
 
@@ -234,6 +235,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
         md.extend(f"- {n}" for n in result.notes)
         md.append("")
     md.append(tables_markdown(result))
+    md.append(_push_phase_markdown(loaded, result, out))  # issue 8 (docs/push-phase.md)
     md.append("## Figures\n")
     for name, caption, path in figures:
         if path is None:
@@ -242,6 +244,22 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
             md.append(f"### {caption}\n\n![{caption}]({name})\n")
     (out / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
     return out / "report.md"
+
+
+def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path) -> str:
+    """Issue 8's section: the push-phase table and, with ground truth, its figure (``fig11_push_phase.png``)."""
+    from control.push_phase import push_phase_figure, push_phase_markdown
+
+    text = push_phase_markdown(result.push_phase)
+    if result.push_phase and result.push_phase.get("pushes"):
+        try:
+            fig = push_phase_figure(loaded.log, loaded.payload, result.params)
+        except (ValueError, ArithmeticError):
+            fig = None
+        if fig is not None:
+            fig.savefig(out / "fig11_push_phase.png", dpi=110)
+            text += "\n### Push phase: emulated body vs target dynamics\n\n![Push phase](fig11_push_phase.png)\n"
+    return text
 
 
 def jsonable(x: Any) -> Any:
