@@ -202,57 +202,71 @@ class SimulatedUR10e:
         self._last_raw = np.zeros(6)
         self._last_force = np.zeros(6)
         self._snap: SimSnapshot
+        self._pending = False  # the last tick's readings are not computed yet (tick(publish=False))
+        self._tick_noise = np.zeros(6)  # this tick's sensor noise σ·n in {T}
+        self._tick_spike: NDArray[np.float64] | None = None  # this tick's spike (scenario rate or spike_burst)
+        self._flush_faults = any(f.type in ("disconnect", "missing_wrench") for f in self._faults)
         # Not zeroed at start: until zero_ft_sensor or set_payload the reading carries the scenario's bias.
         self._publish(*self._sense(first=True))
 
     # ------------------------------------------------------------------------------------------ readouts
     @property
     def snapshot(self) -> SimSnapshot:
-        """The last published tick (lock-free read)."""
+        """The readings of the last tick (lock-free once computed; ``tick(publish=False)`` defers them to here)."""
+        if self._pending:
+            with self._lock:
+                self._flush()
         return self._snap
+
+    def _flush(self) -> None:
+        """Compute and publish the readings of the last tick if they were deferred (call with the lock held)."""
+        if self._pending:
+            self._pending = False
+            if self._connected:
+                self._publish(*self._sense())
 
     @property
     def q(self) -> NDArray[np.float64]:
         """Actual joint positions (rad)."""
-        return self._snap.q.copy()
+        return self.snapshot.q.copy()
 
     @property
     def qd(self) -> NDArray[np.float64]:
         """Actual joint speeds (rad/s)."""
-        return self._snap.qd.copy()
+        return self.snapshot.qd.copy()
 
     @property
     def qdd(self) -> NDArray[np.float64]:
         """Joint accelerations of the last tick (rad/s²)."""
-        return self._snap.qdd.copy()
+        return self.snapshot.qdd.copy()
 
     def tcp_pose(self) -> NDArray[np.float64]:
         """``actual_TCP_pose`` ``[x, y, z, rx, ry, rz]`` (m, rad)."""
-        return self._snap.tcp_pose.copy()
+        return self.snapshot.tcp_pose.copy()
 
     def tcp_speed(self) -> NDArray[np.float64]:
         """``actual_TCP_speed`` ``[v, ω]`` (m/s, rad/s, world axes)."""
-        return self._snap.tcp_speed.copy()
+        return self.snapshot.tcp_speed.copy()
 
     def tcp_acceleration(self) -> NDArray[np.float64]:
         """Classical flange acceleration ``[a_o, α]`` of the last tick (m/s², rad/s², world axes)."""
-        return self._snap.tcp_acceleration.copy()
+        return self.snapshot.tcp_acceleration.copy()
 
     def target_tcp_pose(self) -> NDArray[np.float64]:
         """``target_TCP_pose``: the last servoL pose, the move's current set-point, or the actual pose at rest."""
-        return self._snap.target_tcp_pose.copy()
+        return self.snapshot.target_tcp_pose.copy()
 
     def tcp_force(self) -> NDArray[np.float64]:
         """``actual_TCP_force``: raw wrench minus the configured payload's gravity (N, N·m; world, about the TCP)."""
-        return self._snap.tcp_force.copy()
+        return self.snapshot.tcp_force.copy()
 
     def ft_raw_wrench(self) -> NDArray[np.float64]:
         """``ft_raw_wrench``: the sensor reading, not payload-compensated (N, N·m; world, about the TCP)."""
-        return self._snap.ft_raw_wrench.copy()
+        return self.snapshot.ft_raw_wrench.copy()
 
     def true_external_wrench(self) -> NDArray[np.float64]:
         """Ground truth: the operator's wrench on the mock-up (N, N·m; world axes, about the TCP)."""
-        return self._snap.true_external_wrench.copy()
+        return self.snapshot.true_external_wrench.copy()
 
     @property
     def protective_stopped(self) -> bool:
@@ -310,12 +324,14 @@ class SimulatedUR10e:
     def sensor_bias_tcp(self) -> NDArray[np.float64]:
         """Ground truth: the sensor's current bias in ``{T}``: ``bias_T + drift_T − offset_T`` (N, N·m)."""
         with self._lock:
+            self._flush()
             return self._bias_t + self._drift_t - self._offset_t
 
     def ground_truth(self) -> dict[str, Any]:
         """True payload and sensor state, for a log's sidecar (plain lists)."""
         p = self._payload
         with self._lock:
+            self._flush()
             return {
                 "payload": {"mass": float(p.mass), "com": p.com.tolist(), "inertia": p.inertia.tolist()},
                 "sensor_bias_tcp": (self._bias_t + self._drift_t - self._offset_t).tolist(),
@@ -343,6 +359,7 @@ class SimulatedUR10e:
         if target.shape != (6,) or not np.isfinite(target).all():
             return False
         with self._lock:
+            self._flush()
             if not self._can_move():
                 return False
             if self._mode == "servo":
@@ -377,6 +394,7 @@ class SimulatedUR10e:
         if q_c.shape != (6,) or not np.isfinite(q_c).all():
             return False
         with self._lock:
+            self._flush()
             if not self._can_move():
                 return False
             if np.any(q_c < self._pos_min) or np.any(q_c > self._pos_max):
@@ -415,6 +433,7 @@ class SimulatedUR10e:
     def servo_stop(self, deceleration: float = 10.0) -> bool:
         """Leave servo (or move) mode; the joints decelerate together at ``deceleration`` (rad/s²) to rest."""
         with self._lock:
+            self._flush()
             if not self._connected:
                 return False
             if self._mode in ("servo", "move"):
@@ -431,6 +450,7 @@ class SimulatedUR10e:
         tick until :attr:`motion_done`. Returns False when stopped, disconnected or ``q`` is beyond a limit."""
         q1 = np.array(q, dtype=float)
         with self._lock:
+            self._flush()
             if not self._can_move() or q1.shape != (6,) or not np.all(np.isfinite(q1)):
                 return False
             if np.any(q1 < self._pos_min) or np.any(q1 > self._pos_max):
@@ -453,6 +473,7 @@ class SimulatedUR10e:
         Returns False when stopped, disconnected or the end pose has no IK solution near the current joints."""
         target = np.array(pose, dtype=float)
         with self._lock:
+            self._flush()
             if not self._can_move() or target.shape != (6,) or not np.all(np.isfinite(target)):
                 return False
             try:
@@ -484,6 +505,7 @@ class SimulatedUR10e:
         """Configure the payload compensated in ``actual_TCP_force`` (kg, m in ``{T}``); re-zeroes the sensor
         as the UR does."""
         with self._lock:
+            self._flush()
             if not self._connected:
                 return False
             self._cfg_mass = float(mass)
@@ -495,6 +517,7 @@ class SimulatedUR10e:
         """``setTargetPayload``: as :meth:`set_payload`; the inertia (kg·m², diagonal ``[Ixx, Iyy, Izz]`` or 3×3)
         is stored but, as in ``actual_TCP_force``, only gravity is compensated."""
         with self._lock:
+            self._flush()
             ok = self.set_payload(mass, cog)
             if ok:
                 self._cfg_inertia = np.array(inertia, dtype=float)
@@ -503,6 +526,7 @@ class SimulatedUR10e:
     def zero_ft_sensor(self) -> bool:
         """Offset the sensor (in ``{T}``) so that the current noise-free ``actual_TCP_force`` reads zero."""
         with self._lock:
+            self._flush()
             if not self._connected:
                 return False
             self._zero_locked()
@@ -511,12 +535,14 @@ class SimulatedUR10e:
     def trigger_protective_stop(self, reason: str = "triggered") -> bool:
         """Protective stop: motion commands return False; the robot decelerates to rest."""
         with self._lock:
+            self._flush()
             self._protective_stop_locked(reason)
             return True
 
     def trigger_emergency_stop(self) -> bool:
         """Emergency stop (until :meth:`release_emergency_stop`): like a protective stop, with the e-stop flags."""
         with self._lock:
+            self._flush()
             self._emergency = True
             self.stop_reason = "emergency stop"
             self._begin_stop(PROTECTIVE_STOP_DECEL)
@@ -524,6 +550,7 @@ class SimulatedUR10e:
 
     def release_emergency_stop(self) -> bool:
         with self._lock:
+            self._flush()
             if not self.at_rest:
                 return False
             self._emergency = False
@@ -533,6 +560,7 @@ class SimulatedUR10e:
         """Clear a protective stop once the robot is at rest (the real UR also waits 5 s; not modelled).
         Returns False while it is still moving or still beyond a joint limit."""
         with self._lock:
+            self._flush()
             if not self._protective:
                 return True
             if not self.at_rest or not self._joints_within_limits():
@@ -545,20 +573,29 @@ class SimulatedUR10e:
     def disconnect(self) -> None:
         """Drop the connection for good (as a pulled cable): readouts freeze, the robot stops."""
         with self._lock:
+            self._flush()
             self._disconnect_locked()
 
     def reconnect(self) -> bool:
         with self._lock:
+            self._flush()
             self._connected = True
             return True
 
     # ------------------------------------------------------------------------------------------ the tick
-    def tick(self) -> SimSnapshot:
-        """Advance one controller step: faults, joint motion, kinematics, sensor; publish and return the snapshot."""
+    def tick(self, publish: bool = True) -> SimSnapshot | None:
+        """Advance one controller step: faults, joint motion, sensor noise; publish and return the snapshot.
+
+        With ``publish=False`` the tick's readings (kinematics, wrench) are computed only when first read
+        (:attr:`snapshot` or any readout) and ``None`` is returned: a 125 Hz client reads one tick in four. The
+        readings are the same either way (every tick draws its random numbers; a reading depends only on its tick).
+        """
         with self._lock:
             h = self.tick_s
+            t = (self._ticks + 1) * h  # no accumulated rounding: tick n is at exactly n·h
+            if self._pending and self._flush_faults and self._flush_needed(t):
+                self._flush()  # a disconnect freezes, a missing wrench repeats, the readings of the tick before it
             self._ticks += 1
-            t = self._ticks * h  # no accumulated rounding: tick n is at exactly n·h
             self.time = t
             if self._has_event_faults:
                 self._fire_faults(t)
@@ -590,8 +627,37 @@ class SimulatedUR10e:
             self._q, self._qd, self._qdd = q_new, qd_new, qdd
             if not self._protective and not self._emergency:
                 self._check_limits()
-            self._publish(*self._sense())
-            return self._snap
+            self._draw_sensor(t)
+            self._pending = True
+            if publish:
+                self._flush()
+                return self._snap
+            return None
+
+    def _flush_needed(self, t: float) -> bool:
+        """True when the tick at ``t`` starts a disconnect or is inside a missing-wrench window."""
+        if self._connected:
+            for f in self._faults_by_type.get("disconnect", ()):
+                if f.start_s - _TIME_EPS <= t and (f.duration_s <= 0.0 or t < f.start_s + f.duration_s - _TIME_EPS):
+                    return True
+        return self._fault_active("missing_wrench", t) is not None
+
+    def _draw_sensor(self, t: float) -> None:
+        """This tick's random sensor terms (always drawn, read or not, so a run is the same however it is read):
+        drift step, noise, a scenario spike, a spike-burst spike."""
+        rnd = self._next_random()
+        self._drift_t += rnd[6:]
+        self._tick_noise = rnd[:6]
+        spike = None
+        if self._spike_u < self._spike_p:
+            spike = self._spike_sizes * self._unit_pair(self._rng_spike)
+        if self._wrench_faults:
+            burst = self._fault_active("spike_burst", t)
+            if burst is not None:
+                scale = np.array([1.0] * 3 + [self._spike_sizes[3] / max(self._spike_sizes[0], 1e-9)] * 3)
+                b = float(burst.magnitude) * scale * self._unit_pair(self._rng_fault)
+                spike = b if spike is None else spike + b
+        self._tick_spike = spike
 
     # ------------------------------------------------------------------------------------------ internals
     def _move_step(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -763,16 +829,9 @@ class SimulatedUR10e:
         if first:
             sensor_t = self._bias_t + self._drift_t - self._offset_t
         else:
-            rnd = self._next_random()
-            self._drift_t += rnd[6:]
-            sensor_t = self._sensor_const + self._drift_t + rnd[:6]
-            if self._spike_u < self._spike_p:
-                sensor_t += self._spike_sizes * self._unit_pair(self._rng_spike)
-        if self._wrench_faults:
-            burst = self._fault_active("spike_burst", t)
-            if burst is not None:
-                scale = np.array([1.0] * 3 + [self._spike_sizes[3] / max(self._spike_sizes[0], 1e-9)] * 3)
-                sensor_t = sensor_t + float(burst.magnitude) * scale * self._unit_pair(self._rng_fault)
+            sensor_t = self._sensor_const + self._drift_t + self._tick_noise
+            if self._tick_spike is not None:
+                sensor_t += self._tick_spike
         # B·s with B = blockdiag(R, R): rotate the force and torque halves in one product.
         raw = phys + (rot @ sensor_t.reshape(2, 3).T).T.reshape(6)
         if self._cfg_mass != 0.0:

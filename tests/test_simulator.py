@@ -619,3 +619,30 @@ def test_fault_scenario_file_end_to_end() -> None:
     frozen = at(2.0, 2.5)
     assert all(not s.connected for s in frozen) and len({s.timestamp for s in frozen}) == 1
     assert all(s.connected for s in at(2.5, 2.8))
+
+
+def test_deferred_readings_equal_eager_ones() -> None:
+    """SimRobot computes a tick's readings only when read; an engine publishing every tick gives the same values."""
+    from configs import SCENARIO_DIR
+
+    sc = load_scenario(SCENARIO_DIR / "sim_faults.yaml")
+    sc = replace(sc, sensor=replace(sc.sensor, spike_rate_hz=20.0, velocity_drag=3.0))
+    robot = SimRobot(sc, rate_hz=125.0)
+    eager = SimulatedUR10e(sc)
+    start = robot.state().tcp_pose
+    for k in range(1, 330):
+        p = start.copy()
+        p[0] += 0.02 * math.sin(2 * math.pi * k / 125.0)
+        t0 = robot.init_period()
+        ok = robot.servo_l(p, 0, 0, 1 / 125.0, 0.05, 500.0)
+        assert ok == eager.servo_l(p, 1 / 125.0, 0.05, 500.0)
+        if k == 100:
+            assert robot.zero_ft_sensor() and eager.zero_ft_sensor()
+        robot.wait_period(t0)
+        while eager.time < robot.sim.time - 1e-9:
+            snap = eager.tick()
+        lazy = robot.sim.snapshot
+        assert lazy.time == snap.time and lazy.protective_stopped == snap.protective_stopped, k
+        for name in ("q", "qd", "tcp_pose", "tcp_speed", "target_tcp_pose", "tcp_force", "ft_raw_wrench",
+                     "true_external_wrench"):
+            assert np.array_equal(getattr(lazy, name), getattr(snap, name), equal_nan=True), (k, name)

@@ -132,7 +132,7 @@ class SimRobot(Robot):
     def _advance(self, n: int) -> None:
         tick = self.sim.tick
         for _ in range(n):
-            tick()
+            tick(False)  # readings computed when state() reads them: one tick in four at 125 Hz
         if self._watchdog_period is not None and not self.watchdog_expired \
                 and self.sim.time - self._watchdog_kicked > self._watchdog_period + 1e-9:
             self.watchdog_expired = True
