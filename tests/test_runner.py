@@ -276,3 +276,33 @@ def test_any_push_keeps_every_command_in_the_box(tmp_path_factory, ux, uy, uz, f
     sent = np.array(robot.sent)
     assert np.all(np.isfinite(sent))
     assert np.all(sent[:, :3] >= limits.workspace_min) and np.all(sent[:, :3] <= limits.workspace_max)
+
+
+def test_emergency_stop_and_a_frozen_state_stop_the_loop(tmp_path):
+    def estop(k, st, r):
+        if k == 25:
+            robot.sim.trigger_emergency_stop()
+
+    robot = SpyRobot(scenario(pushes=[]), rate_hz=RATE)
+    result = run_session(robot, options(tmp_path / "e"), on_step=estop)
+    assert len(assert_controlled_stop(robot, result, "emergency_stop")) == 26
+
+    class Frozen(SpyRobot):
+        """ur_rtde's receive side hanging: the same state again and again, still 'connected'."""
+
+        frozen = None
+
+        def state(self):
+            if self.frozen is not None:
+                return self.frozen
+            return super().state()
+
+    robot = Frozen(scenario(pushes=[]), rate_hz=RATE)
+
+    def freeze(k, st, r):
+        if k == 30:
+            robot.frozen = st
+
+    result = run_session(robot, options(tmp_path / "f"), on_step=freeze)
+    log = assert_controlled_stop(robot, result, "stale_state")
+    assert len(log) == 31 and len(robot.sent) == 31 + 5  # the last target held for the 5 tolerated periods
