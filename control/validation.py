@@ -562,10 +562,10 @@ def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParam
 # ------------------------------------------------------------------------------------------------- metrics
 
 
-def _num(x: float | None, digits: int = 6) -> float | None:
+def _num(x: float | None, digits: int | None = 6) -> float | None:
     if x is None or not math.isfinite(float(x)):
         return None
-    return round(float(x), digits)
+    return float(x) if digits is None else round(float(x), digits)
 
 
 def metrics(result: ValidationResult) -> dict[str, Any]:
@@ -578,7 +578,7 @@ def metrics(result: ValidationResult) -> dict[str, Any]:
         "speed_rms_mm_s": _num(c.speed_rms_mm_s), "correlation": _num(c.correlation, 8),
         "residual_force_n": _num(c.residual_force_n), "residual_torque_nm": _num(c.residual_torque_nm),
         "v0_tcp_mm_s": [_num(x) for x in c.v0_tcp_mm_s], "replica_rms_mm": _num(c.replica_rms_mm, 12),
-        "analytic_vs_sim_b_max_mm_s": _num(c.analytic_vs_sim_b_max_mm_s, 9),
+        "analytic_vs_sim_b_max_mm_s": _num(c.analytic_vs_sim_b_max_mm_s, None),  # unrounded: shows the rounding level
     } for c in result.coasts]
     rot = result.rotation
     trk = result.tracking

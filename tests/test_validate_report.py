@@ -149,9 +149,20 @@ def test_push_scenario_validates(scenario_runs, name):
     assert res.replica is not None and res.replica.rms_mm == 0.0
     for c in res.coasts:
         assert c.replica_rms_mm == 0.0
-        # Sim B and Eq. 17 (discrete damping factor) agree to rounding: relative 1e-12 of v0.
-        assert c.analytic_vs_sim_b_max_mm_s <= 1e-9 * max(c.v0_mm_s, 1.0)
+        # Sim B and Eq. 17 (discrete damping factor) agree to rounding: within 1e-11 of v0 (seen: ~1e-14).
+        assert c.analytic_vs_sim_b_max_mm_s <= 1e-11 * max(c.v0_mm_s, 1.0)
     main_coast = max(res.coasts, key=lambda c: c.duration_s)
     assert main_coast.axis == name[-1].upper()
-    assert main_coast.correlation >= 0.999
     assert res.brake_activations == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_push_scenario_correlation(scenario_runs, name):
+    res = scenario_runs[name]
+    if res is None:
+        pytest.skip(f"configs/scenarios/{name}.yaml not present")
+    main_coast = max(res.coasts, key=lambda c: c.duration_s)
+    # The paper's criterion (its Table 2: 0.9988–0.9995). The robot lags the model by ~0.1 s through the servo, so
+    # at coast entry it is still catching up; a scenario with a harder shove shows that as a lower r.
+    assert main_coast.correlation >= 0.999, (main_coast.correlation, main_coast.speed_rms_mm_s, main_coast.v0_mm_s)
