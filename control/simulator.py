@@ -791,7 +791,10 @@ class SimulatedUR10e:
         kin = self.kin
         acc = kin.tcp_acceleration(self._q, self._qd, self._qdd)
         placement = kin.data.oMf[kin.tool_frame]
-        twist = pin.getFrameVelocity(kin.model, kin.data, kin.tool_frame, pin.LOCAL_WORLD_ALIGNED).vector
+        velocity = pin.getFrameVelocity(kin.model, kin.data, kin.tool_frame, pin.LOCAL_WORLD_ALIGNED)
+        # Motion.vector is a view with no reference to its Motion: copy while `velocity` is alive. R and p are
+        # views into kin.data (alive with the engine, overwritten by the next pinocchio pass: use them at once).
+        twist = velocity.vector.copy()
         return placement.rotation, placement.translation, twist, acc
 
     def _physics(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
@@ -848,7 +851,7 @@ class SimulatedUR10e:
                 force = self._last_force.copy()
             self._last_raw, self._last_force = raw, force
         pose = np.concatenate([pos, pin.log3(rot)])
-        return t, pose, twist, acc, raw, force, ext  # twist and acc are fresh arrays (pinocchio temporaries)
+        return t, pose, twist, acc, raw, force, ext  # twist and acc are fresh copies
 
     @staticmethod
     def _unit_pair(rng: np.random.Generator) -> NDArray[np.float64]:

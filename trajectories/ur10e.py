@@ -158,7 +158,8 @@ class UR10eModel:
         pin.forwardKinematics(self.model, self.data, qv, qdv, qddv)
         pin.updateFramePlacement(self.model, self.data, self.tool_frame)
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
-        return acc.vector  # [linear, angular], a fresh array
+        # .vector is a view into `acc` with no reference to it: copy while `acc` is alive.
+        return acc.vector.copy()  # [linear, angular]
 
     def ik(
         self,
