@@ -564,7 +564,7 @@ class DesignOptions:
     workspace_buffer: float = 0.01
     relinearisations: int = 2
     max_iter: int = 150
-    tol: float = 1e-5
+    tol: float = 1e-4
     seed: int = 0
     initial_fill: float = 0.4
     symmetric: bool = True
@@ -688,14 +688,18 @@ class _Problem:
     def states(self, coeffs: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.lift(coeffs)[self.n_coeffs:].reshape(18, -1, order="F")
 
-    def build_solver(self, max_iter: int, tol: float) -> ca.Function:
-        opts = {
+    def build_solver(self, max_iter: int, tol: float, warm: bool = False) -> ca.Function:
+        """IPOPT with a limited-memory Hessian; ``warm``: start from given primal and dual values (re-solves)."""
+        opts: dict[str, Any] = {
             "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter, "ipopt.tol": tol,
             "ipopt.acceptable_tol": 1e-3, "ipopt.acceptable_iter": 5, "ipopt.mu_strategy": "adaptive",
         }
-        self.solver = ca.nlpsol("excitation", "ipopt", self.nlp, opts)
-        return self.solver
+        if warm:
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                         "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
+                         "ipopt.mu_init": 1e-5})
+        return ca.nlpsol("excitation_warm" if warm else "excitation", "ipopt", self.nlp, opts)
 
 
 def _unpack_upper(vec: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -819,6 +823,7 @@ def optimise_excitation(
     t_start = time.perf_counter()
     problem = _Problem(period, h, grid, r_start, weights, scale_info)
     solver = problem.build_solver(options.max_iter, options.tol)
+    warm_solver: ca.Function | None = None
 
     c0 = _initial_guess(period, h, limits, options.seed, options.initial_fill, options.symmetric)
     traj0 = ExcitationTrajectory(start_pose, period, periods, c0, q0)
@@ -848,8 +853,15 @@ def optimise_excitation(
         lbg = np.concatenate([np.zeros(problem.n_equal), lbg_s])
         ubg = np.concatenate([np.zeros(problem.n_equal), ubg_s])
         p = np.concatenate([lin.reshape(-1, order="F"), scale])
-        sol = solver(x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
-        stats = solver.stats()
+        if k == 0:
+            sol = solver(x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
+            stats = solver.stats()
+        else:
+            # Re-solve from the previous solution and its multipliers: only the linearisation moved.
+            warm_solver = warm_solver or problem.build_solver(options.max_iter, options.tol, warm=True)
+            sol = warm_solver(x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx,
+                              lam_x0=sol["lam_x"], lam_g0=sol["lam_g"])
+            stats = warm_solver.stats()
         coeffs = np.asarray(sol["x"]).ravel()[:problem.n_coeffs].reshape(6, 2 * h, order="F")
         # Enforce the rest equalities exactly (remove the solver's ~tol residual).
         e = rest_constraint_matrix(period, h)
