@@ -140,6 +140,9 @@ class SimulatedUR10e:
         self._pos_min = np.asarray(self.kin.limits.position_min, dtype=float)
         self._pos_max = np.asarray(self.kin.limits.position_max, dtype=float)
         self._speed_max = np.asarray(self.kin.limits.speed_max, dtype=float)
+        self._pos_min_list = self._pos_min.tolist()
+        self._pos_max_list = self._pos_max.tolist()
+        self._speed_max_list = self._speed_max.tolist()
         self._lock = threading.RLock()
         self._payload: InertialParams = scenario.payload
         sensor = scenario.sensor
@@ -602,22 +605,7 @@ class SimulatedUR10e:
             q, qd = self._q, self._qd
             mode = self._mode
             if mode == "servo":
-                # Set-point: critically damped follower of the streamed target, ramp lag = lookahead.
-                w = self._servo_omega
-                qs, qds = self._q_s, self._qd_s
-                qdd_s = (w * w) * (self._q_cmd - qs) - (2.0 * w) * qds
-                np.minimum(qdd_s, JOINT_ACCEL_MAX, out=qdd_s)
-                np.maximum(qdd_s, -JOINT_ACCEL_MAX, out=qdd_s)
-                qs = qs + h * qds + (0.5 * h * h) * qdd_s
-                qds = qds + h * qdd_s
-                self._q_s, self._qd_s = qs, qds
-                # Joints: PD on the set-point with velocity feed-forward, no acceleration feed-forward, so
-                # they trail it by ≈ q̈_s / K_p (about 2 mm at 1 m/s² for gain 500).
-                qdd = self._servo_kp * (qs - q) + self._servo_kd * (qds - qd)
-                np.minimum(qdd, SERVO_ACCEL_MAX, out=qdd)
-                np.maximum(qdd, -SERVO_ACCEL_MAX, out=qdd)
-                q_new = q + h * qd + (0.5 * h * h) * qdd
-                qd_new = qd + h * qdd
+                q_new, qd_new, qdd = self._servo_step(h)
             elif mode == "move":
                 q_new, qd_new, qdd = self._move_step(t)
             elif mode == "stop":
@@ -633,6 +621,36 @@ class SimulatedUR10e:
                 self._flush()
                 return self._snap
             return None
+
+    def _servo_step(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """One tick of the two-stage servo (module docstring), per joint in plain floats (2× cheaper than numpy
+        on 6-vectors):
+
+        * set-point: ``q̈_s = ω²(q_c − q_s) − 2ω q̇_s``, clamped to ±JOINT_ACCEL_MAX — a critically damped follower
+          of the streamed target whose ramp lag is the lookahead time ``2/ω``;
+        * joints: ``q̈ = K_p(q_s⁺ − q) + K_d(q̇_s⁺ − q̇)``, clamped to ±SERVO_ACCEL_MAX — velocity feed-forward, no
+          acceleration feed-forward, so the joints trail the set-point by one tick plus ``q̈_s/K_p``.
+        """
+        w = self._servo_omega
+        w2, w2x, hh = w * w, 2.0 * w, 0.5 * h * h
+        kp, kd = self._servo_kp, self._servo_kd
+        amax, smax = JOINT_ACCEL_MAX, SERVO_ACCEL_MAX
+        qs_out, qds_out, q_out, qd_out, qdd_out = [], [], [], [], []
+        for c, s, sd, x, xd in zip(self._q_cmd.tolist(), self._q_s.tolist(), self._qd_s.tolist(),
+                                   self._q.tolist(), self._qd.tolist()):
+            a = w2 * (c - s) - w2x * sd
+            a = amax if a > amax else (-amax if a < -amax else a)
+            s += h * sd + hh * a
+            sd += h * a
+            b = kp * (s - x) + kd * (sd - xd)
+            b = smax if b > smax else (-smax if b < -smax else b)
+            qs_out.append(s)
+            qds_out.append(sd)
+            q_out.append(x + h * xd + hh * b)
+            qd_out.append(xd + h * b)
+            qdd_out.append(b)
+        self._q_s, self._qd_s = np.array(qs_out), np.array(qds_out)
+        return np.array(q_out), np.array(qd_out), np.array(qdd_out)
 
     def _flush_needed(self, t: float) -> bool:
         """True when the tick at ``t`` starts a disconnect or is inside a missing-wrench window."""
@@ -729,18 +747,15 @@ class SimulatedUR10e:
 
     def _check_limits(self) -> None:
         """Protective stop on a joint beyond its position range or faster than its speed limit."""
-        # One vector test per tick for the common case (within limits); the message is built only on a violation.
-        q, qd = self._q, self._qd
-        # count_nonzero is a plain C call; ndarray.any() goes through a Python wrapper (~1.5 µs each).
-        if np.count_nonzero(q > self._pos_max) or np.count_nonzero(q < self._pos_min):
-            i = int(np.argmax(np.maximum(self._pos_min - q, q - self._pos_max)))
-            self._protective_stop_locked(f"joint {i + 1} position limit: q = {q[i]:.4f} rad")
-            return
-        excess = np.abs(qd) - self._speed_max
-        if (excess > 0.0).any():
-            i = int(np.argmax(excess))
-            self._protective_stop_locked(
-                f"joint {i + 1} speed limit: |q̇| = {abs(qd[i]):.3f} > {self._speed_max[i]:.3f} rad/s")
+        # Plain floats: one pass over 6 joints costs less than the numpy comparisons it replaces.
+        lo, hi, vmax = self._pos_min_list, self._pos_max_list, self._speed_max_list
+        for i, (x, xd) in enumerate(zip(self._q.tolist(), self._qd.tolist())):
+            if x < lo[i] or x > hi[i]:
+                self._protective_stop_locked(f"joint {i + 1} position limit: q = {x:.4f} rad")
+                return
+            if xd > vmax[i] or xd < -vmax[i]:
+                self._protective_stop_locked(f"joint {i + 1} speed limit: |q̇| = {abs(xd):.3f} > {vmax[i]:.3f} rad/s")
+                return
 
     def _fire_faults(self, t: float) -> None:
         for i, f in enumerate(self._faults):
