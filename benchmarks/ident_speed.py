@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -81,10 +82,12 @@ t_imp = time.perf_counter()
 from pathlib import Path
 from ident.fit import FitOptions, run_fit
 t_imp = time.perf_counter() - t_imp
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 r = run_fit(FitOptions([Path(sys.argv[1])], method=sys.argv[2], out=Path(sys.argv[3])))
-dt = time.perf_counter() - t0
-print(json.dumps({"fit_s": dt, "import_s": t_imp, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(json.dumps({"fit_s": dt, "cpu_s": cpu + ch.ru_utime + ch.ru_stime, "import_s": t_imp,
+                  "peak_rss_mb": max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, ch.ru_maxrss) / 1024,
                   "mass": r.params.mass, "samples": sum(l.used_samples for l in r.logs)}))
 """
 
@@ -103,7 +106,10 @@ def main() -> None:
     block = block_60s()
     print(f"method {args.method}, {len(sum(([n] if block[n].ndim == 1 else [n] * block[n].shape[1] for n in names), []))}"
           f" columns, 500 Hz, logs in {folder}")
-    print(f"{'length':>8} {'samples':>9} {'file MB':>8} {'fit s':>7} {'s per 1e6':>10} {'peak MB':>8} {'import s':>9}")
+    print(f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs (wall time grows with other load; "
+          "CPU s = this fit's own CPU time incl. parser workers)")
+    print(f"{'length':>8} {'samples':>9} {'file MB':>8} {'wall s':>7} {'CPU s':>7} {'wall s/1e6':>10} {'peak MB':>8} "
+          f"{'import s':>9}")
     for minutes in args.minutes:
         path = folder / f"sweep_{minutes:g}min.csv"
         if not path.exists():
@@ -114,8 +120,8 @@ def main() -> None:
                              capture_output=True, text=True, cwd=ROOT, check=True)
         r = json.loads(out.stdout.strip().splitlines()[-1])
         mb = path.stat().st_size / 1e6
-        print(f"{minutes:>6g} m {r['samples']:>9d} {mb:>8.0f} {r['fit_s']:>7.2f} {r['fit_s'] / r['samples'] * 1e6:>10.2f} "
-              f"{r['peak_rss_mb']:>8.0f} {r['import_s']:>9.2f}")
+        print(f"{minutes:>6g} m {r['samples']:>9d} {mb:>8.0f} {r['fit_s']:>7.2f} {r['cpu_s']:>7.2f} "
+              f"{r['fit_s'] / r['samples'] * 1e6:>10.2f} {r['peak_rss_mb']:>8.0f} {r['import_s']:>9.2f}")
 
 
 if __name__ == "__main__":

@@ -403,10 +403,9 @@ def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time:
         blocks = _parse_range(str(p), start, end, len(header), wanted)
     if not blocks or sum(len(b) for b in blocks) == 0:
         raise LogError(p, "has a header but no samples")
-    data = blocks[0] if len(blocks) == 1 else np.vstack(blocks)
+    # One copy per column straight from the blocks (no intermediate full table).
+    cols = {header[i]: np.concatenate([b[:, j] for b in blocks]) for j, i in enumerate(wanted)}
     del blocks
-    cols = {header[i]: np.ascontiguousarray(data[:, j]) for j, i in enumerate(wanted)}
-    del data
     t = cols["timestamp"]
     if check_time:
         if not np.all(np.isfinite(t)):

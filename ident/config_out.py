@@ -184,8 +184,10 @@ def text_summary(result: FitResult) -> str:
         lines.append(f"physically consistent: {'yes' if result.consistent else 'NO'}   condition number: "
                      + (f"{result.condition_number:.1f}" if result.condition_number else "n/a"))
         lines.append(f"UR controller: {ur_payload(result)['urscript']}")
-    if result.paper is not None and result.method != "paper":
-        pass
+    if result.paper is not None:
+        pr = result.paper
+        lines.append("paper method: R² of F = −m·a per sweep: " + ", ".join(f"{k} {v:.3f}" for k, v in pr.r2.items()))
+        lines.append("  sweeps: " + ", ".join(f"{k}: {v}" for k, v in pr.classification.items()))
     if result.damping is not None:
         d = result.damping
         lines.append(f"damping: b_t {d.translational_damping:.4f} N·s/m, λ_t {d.translational_decay:.6f}, "

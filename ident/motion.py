@@ -23,27 +23,32 @@ FILTER_ORDER = 4
 
 
 def rotvec_to_matrix_batch(rotvec: ArrayLike) -> NDArray[np.float64]:
-    """Rodrigues' formula for each row of an ``(N, 3)`` array of rotation vectors (rad) → ``(N, 3, 3)``."""
+    """Rodrigues' formula for each row of an ``(N, 3)`` array of rotation vectors (rad) → ``(N, 3, 3)``.
+
+    ``R = cos θ·1 + sin θ·S(u) + (1 − cos θ)·u uᵀ``, written per entry; below 1e-9 rad the first-order ``1 + S(r)``.
+    """
     r = np.asarray(rotvec, dtype=float).reshape(-1, 3)
-    theta = np.linalg.norm(r, axis=1)
+    theta = np.sqrt(np.einsum("ij,ij->i", r, r))
     small = theta < 1e-9
     safe = np.where(small, 1.0, theta)
-    k = r / safe[:, None]
-    s = np.where(small, 1.0, np.sin(theta))[:, None, None]
-    c1 = np.where(small, 0.0, 1.0 - np.cos(theta))[:, None, None]
-    kx = np.zeros((len(r), 3, 3))
-    kx[:, 0, 1], kx[:, 0, 2] = -k[:, 2], k[:, 1]
-    kx[:, 1, 0], kx[:, 1, 2] = k[:, 2], -k[:, 0]
-    kx[:, 2, 0], kx[:, 2, 1] = -k[:, 1], k[:, 0]
-    out = np.eye(3)[None] + s * kx + c1 * (kx @ kx)
+    x, y, z = (r / safe[:, None]).T
+    c = np.cos(theta)
+    s = np.sin(theta)
+    c1 = 1.0 - c
     if np.any(small):
-        # First order for tiny angles: 1 + S(r).
-        rs = r[small]
-        sm = np.zeros((len(rs), 3, 3))
-        sm[:, 0, 1], sm[:, 0, 2] = -rs[:, 2], rs[:, 1]
-        sm[:, 1, 0], sm[:, 1, 2] = rs[:, 2], -rs[:, 0]
-        sm[:, 2, 0], sm[:, 2, 1] = -rs[:, 1], rs[:, 0]
-        out[small] = np.eye(3)[None] + sm
+        # First order: c = 1, s·u = r, (1 − c) = 0.
+        c[small], c1[small] = 1.0, 0.0
+        s[small] = 1.0
+        x[small], y[small], z[small] = r[small, 0], r[small, 1], r[small, 2]
+    out = np.empty((len(r), 3, 3))
+    xs, ys, zs = x * s, y * s, z * s
+    out[:, 0, 0] = c + c1 * x * x
+    out[:, 1, 1] = c + c1 * y * y
+    out[:, 2, 2] = c + c1 * z * z
+    xy, xz, yz = c1 * x * y, c1 * x * z, c1 * y * z
+    out[:, 0, 1], out[:, 1, 0] = xy - zs, xy + zs
+    out[:, 0, 2], out[:, 2, 0] = xz + ys, xz - ys
+    out[:, 1, 2], out[:, 2, 1] = yz - xs, yz + xs
     return out
 
 
@@ -115,8 +120,9 @@ class Motion:
 
 
 def edge_samples(rate_hz: float, cutoff_hz: float) -> int:
-    """Samples dropped at each end: about one filter settling time (``1/f_c``) and at least 5."""
-    return max(5, int(np.ceil(rate_hz / cutoff_hz)))
+    """Samples dropped at each end: the filter's edge transient after two differentiations, ``2.5/f_c``
+    (measured: below 0.1 % of the signal after that), and at least 5."""
+    return max(5, int(np.ceil(2.5 * rate_hz / cutoff_hz)))
 
 
 def estimate_motion(

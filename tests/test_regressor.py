@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from control.payload import InertialParams, sensor_wrench
-from ident.regressor import N_PARAMS, NormalEquations, information_matrix, regressor_channels, wrench_regressor
+from ident.regressor import (N_PARAMS, NormalEquations, information_matrix, regressor_channels, tcp_regressor_rows,
+                             wrench_regressor, wrench_to_tcp)
 from trajectories.frames import rotvec_to_matrix
 
 
@@ -73,7 +74,7 @@ def test_normal_equations_reproduce_direct_weighted_least_squares() -> None:
         ne.add(y[s:s + 128], w[s:s + 128])
     q = 1 / sig**2
     ne_c = NormalEquations()
-    ne_c.add_channels(regressor_channels(rots, acc, om, al), w)  # channel-major path, as ident fit uses
+    ne_c.add_channels(regressor_channels(rots, acc, om, al), w)  # channel-major path
     np.testing.assert_allclose(ne_c.a, ne.a, rtol=1e-10, atol=1e-9)
     np.testing.assert_allclose(ne_c.b, ne.b, rtol=1e-10, atol=1e-9)
     theta = np.linalg.solve(ne.information(q), ne.rhs(q))
@@ -82,4 +83,55 @@ def test_normal_equations_reproduce_direct_weighted_least_squares() -> None:
     np.testing.assert_allclose(theta, ref, rtol=1e-8, atol=1e-10)
     resid = w - np.einsum("nkp,p->nk", y, theta)
     np.testing.assert_allclose(ne.rss(theta), np.sum(resid**2, axis=0), rtol=1e-8)
+    # Sensor-frame path (what ident fit accumulates): the same fit when the noise is isotropic per block.
+    ne_t = NormalEquations()
+    ne_t.add_rows(tcp_regressor_rows(rots, acc, om, al), wrench_to_tcp(rots, w))
+    theta_t = np.linalg.solve(ne_t.information(q), ne_t.rhs(q))
+    np.testing.assert_allclose(theta_t, ref, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(information_matrix(rots, acc, om, al, sig, chunk=77), ys.T @ ys, rtol=1e-10, atol=1e-8)
+
+
+# ------------------------------------------------------------------------------------------ motion (ident.motion)
+
+
+def test_batch_rotations_match_frames() -> None:
+    from ident.motion import rotvec_to_matrix_batch
+
+    rng = np.random.default_rng(4)
+    r = np.vstack([rng.normal(size=(50, 3)) * 2, rng.normal(size=(3, 3)) * 1e-11, np.zeros((1, 3))])
+    batch = rotvec_to_matrix_batch(r)
+    for k in range(len(r)):
+        np.testing.assert_allclose(batch[k], rotvec_to_matrix(r[k]), atol=1e-14)
+
+
+def test_motion_from_pose_only_matches_analytic_derivatives() -> None:
+    """A combined sinusoidal translation and rotation about a tilted axis: filtered derivatives vs closed forms."""
+    from ident.motion import estimate_motion
+
+    rate, f = 500.0, 0.5
+    t = np.arange(0, 8.0, 1 / rate)
+    w = 2 * np.pi * f
+    axis = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5])
+    r0 = rotvec_to_matrix([0.3, -0.2, 2.0])
+    th, dth, ddth = 0.2 * np.sin(w * t), 0.2 * w * np.cos(w * t), -0.2 * w * w * np.sin(w * t)
+    pose = np.zeros((len(t), 6))
+    from trajectories.frames import matrix_to_rotvec
+
+    for k in range(len(t)):
+        pose[k, :3] = [0.1 * np.sin(w * t[k]), 0.0, 0.04 * np.cos(w * t[k])]
+        pose[k, 3:] = matrix_to_rotvec(rotvec_to_matrix(axis * th[k]) @ r0)
+    m = estimate_motion(t, pose, None, rate, cutoff_hz=8.0)
+    v = m.valid
+    acc = np.column_stack([-0.1 * w * w * np.sin(w * t), 0 * t, -0.04 * w * w * np.cos(w * t)])
+    np.testing.assert_allclose(m.accel[v], acc[v], atol=2e-3)
+    np.testing.assert_allclose(m.omega[v], np.outer(dth, axis)[v], atol=1e-4)
+    np.testing.assert_allclose(m.alpha[v], np.outer(ddth, axis)[v], atol=2e-3)
+
+
+def test_lowpass_is_zero_phase() -> None:
+    from ident.motion import lowpass
+
+    t = np.arange(0, 10, 1 / 500)
+    x = np.sin(2 * np.pi * 0.5 * t)
+    y = lowpass(x + 0.1 * np.sin(2 * np.pi * 60 * t), 500.0, 8.0)
+    np.testing.assert_allclose(y[500:-500], x[500:-500], atol=2e-3)  # no delay, unit gain in the pass band
