@@ -185,6 +185,7 @@ class SimulatedUR10e:
         self._servo_omega = 2.0 / 0.05
         self._servo_kp = 500.0
         self._servo_kd = 2.0 * math.sqrt(500.0)
+        self._servo_args: tuple[float, float] = (0.05, 500.0)
         self._target_pose: NDArray[np.float64] | None = None
         self._stop_decel = PROTECTIVE_STOP_DECEL
         self._move: dict[str, Any] | None = None
@@ -354,12 +355,13 @@ class SimulatedUR10e:
         """Stream one Cartesian target (ur_rtde ``servoL``; ``speed``/``acceleration`` are unused there too).
 
         The IK solution nearest the previous target (or the current joints) becomes the joint target ``q_c``;
-        the joints follow it with lag ``T_lag = lookahead + 2.5/gain`` s (module docstring). Returns False, and
+        a set-point trails it by ``lookahead`` s and the joints track the set-point with gain ``gain``
+        (module docstring, :meth:`_servo_step`). Returns False, and
         keeps the previous target, when the robot is stopped or disconnected or the pose has no IK solution.
         A target beyond a joint's position range triggers a protective stop.
         """
         target = np.array(pose, dtype=float)
-        if target.shape != (6,) or not np.isfinite(target).all():
+        if target.shape != (6,) or not math.isfinite(float(target @ target)):  # one call instead of isfinite().all()
             return False
         with self._lock:
             self._flush()
@@ -380,10 +382,11 @@ class SimulatedUR10e:
                     q_c = self.kin.ik(target, self._q_cmd, tolerance=SERVO_IK_TOLERANCE, max_iterations=30)
                 except IKError:
                     return False
-            if np.count_nonzero(q_c < self._pos_min) or np.count_nonzero(q_c > self._pos_max):
+            if not self._within_position_limits(q_c):
                 self._protective_stop_locked("servoL target beyond a joint position limit")
                 return False
-            self._set_servo_params(lookahead, gain)
+            if (lookahead, gain) != self._servo_args:
+                self._set_servo_params(lookahead, gain)
             self._q_cmd_prev = self._q_cmd if self._mode == "servo" else q_c
             self._q_cmd = q_c
             self._target_pose = target
@@ -414,6 +417,7 @@ class SimulatedUR10e:
     def _set_servo_params(self, lookahead: float, gain: float) -> None:
         """Set-point filter ``ω = 2/lookahead`` and joint servo ``K_p = gain`` (1/s²), ``K_d = 2√K_p`` (1/s);
         arguments clamped to ur_rtde's ranges (lookahead 0.03–0.2 s, gain 100–2000)."""
+        self._servo_args = (lookahead, gain)
         la = min(max(float(lookahead), 0.03), 0.2)
         kp = min(max(float(gain), 100.0), 2000.0)
         self._servo_omega = 2.0 / la
@@ -744,6 +748,10 @@ class SimulatedUR10e:
     def _joints_within_limits(self) -> bool:
         q = self._q
         return not ((q < self._pos_min).any() or (q > self._pos_max).any())
+
+    def _within_position_limits(self, q: NDArray[np.float64]) -> bool:
+        lo, hi = self._pos_min_list, self._pos_max_list
+        return all(lo[i] <= x <= hi[i] for i, x in enumerate(q.tolist()))
 
     def _check_limits(self) -> None:
         """Protective stop on a joint beyond its position range or faster than its speed limit."""
