@@ -31,7 +31,8 @@ with the logged motion. ``zero_ft_sensor`` (and ``set_payload``) choose ``offset
 ``actual_TCP_force`` is zero at that instant.
 
 Threading: one lock serialises ``tick`` and the commands; every tick publishes an immutable :class:`SimSnapshot`
-with one reference assignment, so readers never take the lock and always see one consistent tick.
+with one reference assignment, so readers always see one consistent tick without the lock (only the first read
+of a tick deferred with ``tick(publish=False)`` takes it, to evaluate that tick).
 """
 
 from __future__ import annotations
