@@ -161,6 +161,14 @@ def tables_markdown(result: ValidationResult) -> str:
         out.append("| --- | --- | --- | --- |")
         out.append(f"| {_f(trk.pos_rms_mm, '.3f')} | {_f(trk.pos_peak_mm, '.3f')} | {_f(trk.rot_rms_deg, '.4f')} | "
                    f"{_f(trk.rot_peak_deg, '.4f')} |")
+        cmd = result.command_tracking
+        if cmd is not None:
+            out.append("\nThe pose sent to servoL (`model_pose`) against the actual pose, i.e. the whole servo lag "
+                       "(lookahead and gain included), for comparison:\n")
+            out.append("| pos. RMS (mm) | pos. peak (mm) | rot. RMS (°) | rot. peak (°) |")
+            out.append("| --- | --- | --- | --- |")
+            out.append(f"| {_f(cmd.pos_rms_mm, '.3f')} | {_f(cmd.pos_peak_mm, '.3f')} | {_f(cmd.rot_rms_deg, '.4f')} | "
+                       f"{_f(cmd.rot_peak_deg, '.4f')} |")
     else:
         out.append("Not computed (see the notes).")
     out.append("\n## Singularity brake\n")
@@ -200,6 +208,10 @@ def full_metrics(loaded: LoadedLog, result: ValidationResult) -> dict[str, Any]:
     out["short_coasts"] = [{"start_s": s.start_s, "duration_s": s.duration_s} for s in result.short_coasts]
     if result.replica is not None:
         out["replica"] = {"rms_mm": result.replica.rms_mm, "max_rotation_deg": result.replica.max_rotation_deg}
+    cmd = result.command_tracking
+    if cmd is not None:
+        out["command_tracking"] = {"source": cmd.source, "pos_rms_mm": cmd.pos_rms_mm, "pos_peak_mm": cmd.pos_peak_mm,
+                                   "rot_rms_deg": cmd.rot_rms_deg, "rot_peak_deg": cmd.rot_peak_deg}
     if result.rotation is not None and result.rotation.omega_rms_deg_s is not None:
         out["rotation"]["omega_rms_deg_s"] = [float(x) for x in result.rotation.omega_rms_deg_s]
     out["push_phase"] = result.push_phase  # issue 8: always here, with the reason when it cannot be computed

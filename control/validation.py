@@ -177,6 +177,9 @@ class ValidationResult:
     brake_activations: int | None
     notes: list[str] = field(default_factory=list)
     push_phase: dict[str, Any] | None = None  # issue 8: control.push_phase.push_phase_section (JSON key push_phase)
+    # model_pose (what servoL was sent) against actual_TCP_pose, when target_TCP_pose is the Table 4 reference:
+    # the whole servo lag, not only the UR's internal tracking.
+    command_tracking: TrackingResult | None = None
 
 
 # ------------------------------------------------------------------------------------------- small helpers
@@ -472,7 +475,7 @@ def validate(
     else:
         segments, short = coast_segments(t, counter, p.confirmation_steps, min_coast_s)
         for seg in short:
-            notes.append(f"a coast at t = {seg.start_s:.2f} s lasted {seg.duration_s:.2f} s < {min_coast_s:g} s: "
+            notes.append(f"a coast at t = {seg.start_s:.3f} s lasted {seg.duration_s:.3f} s < {min_coast_s:g} s: "
                          "left out (a brief contact interruption)")
         if not segments:
             notes.append("no coast found: the force confirmation counter never left saturation for "
@@ -508,6 +511,9 @@ def validate(
         notes.append("servo tracking skipped: it needs actual_TCP_pose and target_TCP_pose (or model_pose)")
     else:
         tracking = tracking_section(commanded, actual, source)
+    command_tracking = None
+    if actual is not None and target is not None and model_pose is not None:
+        command_tracking = tracking_section(model_pose, actual, "model_pose")
 
     brakes = None if brake is None else brake_episodes(brake)
     if brake is None:
@@ -519,7 +525,8 @@ def validate(
         push_phase = push_phase_section(log, payload, p)
     except (ValueError, ArithmeticError) as exc:
         push_phase = {"available": False, "reason": f"could not be computed: {exc}", "pushes": []}
-    return ValidationResult(rate_hz, p, coasts, short, replica, rotation, tracking, brakes, notes, push_phase)
+    return ValidationResult(rate_hz, p, coasts, short, replica, rotation, tracking, brakes, notes, push_phase,
+                            command_tracking)
 
 
 def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParams, payload: InertialParams,
