@@ -646,3 +646,15 @@ def test_deferred_readings_equal_eager_ones() -> None:
         for name in ("q", "qd", "tcp_pose", "tcp_speed", "target_tcp_pose", "tcp_force", "ft_raw_wrench",
                      "true_external_wrench"):
             assert np.array_equal(getattr(lazy, name), getattr(snap, name), equal_nan=True), (k, name)
+
+
+def test_rate_that_does_not_divide_500_hz_keeps_its_mean() -> None:
+    robot = SimRobot(make_scenario(), rate_hz=200.0)
+    stamps = [robot.state().timestamp]
+    for _ in range(100):
+        t0 = robot.init_period()
+        robot.wait_period(t0)
+        stamps.append(robot.state().timestamp)
+    periods = np.round(np.diff(stamps), 9)
+    assert set(periods.tolist()) == {0.004, 0.006}
+    assert math.isclose(stamps[-1] - stamps[0], 100 / 200.0, abs_tol=0.002)

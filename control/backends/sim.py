@@ -42,9 +42,11 @@ class SimRobot(Robot):
         self.realtime = bool(realtime)
         self.sim = SimulatedUR10e(scenario)
         tick = self.sim.tick_s
-        # Whole engine ticks per period: 500 Hz → 1, 125 Hz → 4. A rate that is not a divisor of 500 Hz is
-        # rounded to the nearest whole number of ticks (the UR controller itself only runs in 2 ms steps).
-        self._ticks_per_period = max(1, int(round(1.0 / (self.rate_hz * tick))))
+        # One period is 1/rate_hz of simulated time, in whole 2 ms engine ticks (500 Hz → 1, 125 Hz → 4). At a rate
+        # that does not divide 500 Hz the periods alternate (200 Hz: 2 and 3 ticks) on an ideal schedule, so the
+        # mean rate is right, as a loop paced by the controller's 2 ms clock sees it.
+        self._period = 1.0 / self.rate_hz
+        self._deadline: float | None = None
         self._wall_t0: float | None = None
         self._sim_t0 = 0.0
         self._watchdog_period: float | None = None  # s; None = no watchdog
@@ -109,12 +111,16 @@ class SimRobot(Robot):
 
     def wait_period(self, t_start: Any) -> None:
         """Tick until one control period (plus any late-cycle delay) has passed since ``t_start`` (sim s)."""
-        period = self._ticks_per_period * self.sim.tick_s
-        late = self.sim.late_cycle_delay()
-        end = float(t_start) + period + late
-        n = max(0, int(math.ceil((end - self.sim.time) / self.sim.tick_s - 1e-9)))
+        tick = self.sim.tick_s
+        t0 = float(t_start)
+        previous = self._deadline
+        # Continue the schedule while the loop keeps up; restart it after a gap (a blocking move, a pause).
+        base = previous if previous is not None and abs(t0 - previous) < tick - 1e-9 else t0
+        end = base + self._period + self.sim.late_cycle_delay()
+        self._deadline = end
+        n = max(0, int(math.ceil((end - self.sim.time) / tick - 1e-9)))
         self._advance(n)
-        self._pace(t_start)
+        self._pace(t0)
 
     def set_watchdog(self, min_frequency: float) -> bool:
         """ur_rtde ``setWatchdog``: unless kicked at least every ``1/min_frequency`` s (simulated), the control
