@@ -820,25 +820,37 @@ def check_compensation_settings(params: ControllerParams, virtual: InertialParam
 
 
 def min_stable_ratio(params: ControllerParams, physical: InertialParams, settings: CompensationSettings,
-                     servo: ServoModel | Sequence[ServoModel] | None = None, safety_factor: float = 1.0, lo: float = 0.02,
-                     hi: float = 20.0, iterations: int = 40) -> float:
-    """Smallest virtual/physical ratio (mass and inertia scaled together) still inside the region, by bisection.
+                     servo: ServoModel | Sequence[ServoModel] | None = None,
+                     safety_factor: float = DEFAULT_SAFETY_FACTOR, lo: float = 0.02, hi: float = 20.0,
+                     iterations: int = 12, grid: int = 16) -> float:
+    """Edge of the region in the virtual/physical ratio ``r`` (mass and inertia scaled together).
 
-    Returns ``lo`` if even ``lo`` is stable and ``inf`` if ``hi`` is not.
+    Scans ``r`` from ``hi`` down a geometric grid to the first setting outside the region, then bisects between it
+    and the last one inside. Returns ``lo`` when the whole grid is inside and ``inf`` when ``hi`` is not.
     """
 
     def ok(r: float) -> bool:
         virtual = InertialParams(physical.mass * r, physical.com, physical.inertia * r)
         return stability_report(params, virtual, physical, settings, servo, safety_factor).stable
 
-    if ok(lo):
-        return lo
     if not ok(hi):
         return math.inf
+    ratios = np.geomspace(hi, lo, grid)
+    inside = hi
+    for r in ratios[1:]:
+        if not ok(float(r)):
+            bad = float(r)
+            break
+        inside = float(r)
+    else:
+        return lo
     for _ in range(iterations):
-        mid = math.sqrt(lo * hi)
-        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
-    return hi
+        mid = math.sqrt(bad * inside)
+        if ok(mid):
+            inside = mid
+        else:
+            bad = mid
+    return inside
 
 
 __all__: list[str] = [
