@@ -78,8 +78,9 @@ def goals_line(name: str, est: np.ndarray, truth: np.ndarray) -> str:
     com_mm = 1000 * np.max(np.abs(err[1:4]))
     inertia = np.max(np.abs(err[4:]))
     ok = mass_pct <= 0.3 and com_mm <= 0.5 and inertia <= 0.003
-    return (f"{name:>11}  mass {mass_pct:6.3f} %   CoM {com_mm:6.3f} mm   max |ΔI| {inertia:.5f} kg·m²   "
-            f"{'meets the goals' if ok else 'MISSES a goal'}")
+    diag = np.max(np.abs(err[4:7]))
+    return (f"{name:>11}  mass {mass_pct:6.3f} %   CoM {com_mm:6.3f} mm   max |ΔI| {inertia:.5f} kg·m² "
+            f"(diagonal {diag:.5f})   {'meets the goals' if ok else 'MISSES a goal'}")
 
 
 def main() -> None:
@@ -109,7 +110,9 @@ def main() -> None:
     inside = {m: [] for m in ("consistent", "wls", "paper")}
     zs = {m: [] for m in inside}
     for seed in range(args.trials):
-        res = run_trial(clean0 if False else clean, np.random.default_rng(1000 + seed), fallback, paper=True)
+        res = run_trial(clean, np.random.default_rng(1000 + seed), fallback, paper=False)
+        # The paper's method on the same noise with a zeroed sensor (its assumption, Section 2.3).
+        res["paper"] = run_trial(clean0, np.random.default_rng(1000 + seed), fallback, paper=True)["paper"]
         for m, (est, std) in res.items():
             z = (est - tv) / std
             zs[m].append(z)
@@ -124,8 +127,8 @@ def main() -> None:
                                                     zip(np.array(NAMES)[valid], per, valid)))
         print(f"{'':>11}  all {int(valid.sum())} at once: {100 * ins[:, valid].all(axis=1).mean():5.1f} % of trials; "
               f"std of the normalised errors {np.nanstd(z[:, valid]):.3f} (1 = honest)")
-    print(f"({dt:.1f} s, {dt / args.trials:.2f} s per trial; the paper method's intervals assume a zeroed sensor, "
-          "so with a bias they are not honest for the moments)")
+    print(f"({dt:.1f} s, {dt / args.trials:.2f} s per trial; the paper method runs on the same noise with a zeroed "
+          "sensor, its own assumption)")
 
     if args.sim:
         with tempfile.TemporaryDirectory() as d:

@@ -57,6 +57,20 @@ def add_parser(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+def _command_line(args: argparse.Namespace) -> str:
+    """The fit as a command line, for provenance (rebuilt from the options, so it is right in-process too)."""
+    parts = ["ident", "fit", *args.logs]
+    if args.coast:
+        parts += ["--coast", *args.coast]
+    parts += ["--method", args.method, "--wrench", args.wrench, "--motion", args.motion, "--cutoff", f"{args.cutoff:g}",
+              "--out", str(args.out)]
+    if args.config:
+        parts += ["--config", str(args.config)]
+    if args.prior:
+        parts += ["--prior", str(args.prior), "--prior-weight", f"{args.prior_weight:g}"]
+    return " ".join(shlex.quote(str(p)) for p in parts)
+
+
 def run(args: argparse.Namespace) -> int:
     from ident.config_out import build_config, json_summary, text_summary, write_config
 
@@ -73,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         keep_arrays=args.report is not None,
     )
     result = run_fit(options)
-    command = "ident fit " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 2 else "ident fit"
+    command = _command_line(args)
     cfg = build_config(result, command)
     backup = None
     if not args.dry_run:

@@ -274,8 +274,8 @@ def fit_consistent(ne: NormalEquations, wls: InertialEstimate, fallback: Inertia
     if prior is not None and prior_weight > 0:
         dp = (pi_sym - prior.to_vector()) / PARAM_SCALE
         cost = cost + norm * prior_weight * ca.sumsqr(dp)
-    start_pi = theta_hat[:N_INERTIAL] if prior is None or prior_weight <= 0 else theta_hat[:N_INERTIAL]
-    x0 = np.concatenate([log_cholesky_from_pi(start_pi), theta_hat[N_INERTIAL:]])
+    # Start at the WLS estimate (projected onto physical bodies when it is not one).
+    x0 = np.concatenate([log_cholesky_from_pi(theta_hat[:N_INERTIAL]), theta_hat[N_INERTIAL:]])
     solver = ca.nlpsol("consistent", "ipopt", {"x": x, "f": cost},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-14,
                         "ipopt.max_iter": 1000})

@@ -13,7 +13,8 @@ Per sweep (one log = one sweep, classified from its motion):
 
 Like the paper, this assumes a zeroed sensor: a bias fixed in the sensor frame rotates with the tool during the
 rotation sweeps, in phase with α, and biases the single-channel moments (the ``wls``/``consistent`` fits estimate it).
-Standard errors: the WLS sandwich for the mass (weights are not inverse variances), OLS for the others.
+Standard errors: sandwich covariances with batch means over 0.5 s blocks (:func:`block_sandwich`): the weights are
+not inverse variances and the residuals are serially correlated.
 Pure math: no I/O.
 """
 
@@ -28,6 +29,7 @@ from control.payload import InertialParams
 from ident.motion import five_point_derivative, small_rotation_log
 
 MIN_TRANSLATION_M = 0.005
+BLOCK_S = 0.5  # s: batch length for the sandwich covariance, several times the filter's correlation time
 MIN_ROTATION_RAD = np.radians(2.0)
 
 
@@ -101,8 +103,9 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
     cov_u = np.linalg.inv(xtw @ x)
     beta = cov_u @ (xtw @ y)
     resid = y - x @ beta
-    sigma2 = float(resid @ resid) / max(len(y) - x.shape[1], 1)
-    cov_m = cov_u @ ((x.T * w**2) @ x) @ cov_u * sigma2
+    rate = 1.0 / float(np.median(np.diff(trans[0][0].time)))
+    block = max(1, int(BLOCK_S * rate))
+    cov_m = block_sandwich(x * w[:, None], resid, cov_u, block)
     mass, mass_std = float(beta[0]), float(np.sqrt(cov_m[0, 0]))
     start = 0
     for j, (s, ax) in enumerate(trans):
@@ -127,8 +130,7 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
     xc, yc = np.vstack(blocks_x), np.concatenate(blocks_y)
     sol, *_ = np.linalg.lstsq(xc, yc, rcond=None)
     rc = yc - xc @ sol
-    s2c = float(rc @ rc) / max(len(yc) - xc.shape[1], 1)
-    cov_c = np.linalg.inv(xc.T @ xc) * s2c
+    cov_c = block_sandwich(xc, rc, np.linalg.inv(xc.T @ xc), 3 * block)
     r0 = trans[0][0].rotation[trans[0][0].valid].mean(axis=0)
     u, _, vt = np.linalg.svd(r0)
     r0 = u @ vt
@@ -141,17 +143,25 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
     # --- inertia: single channel per rotation sweep.
     diag_w = np.full(3, np.nan)
     diag_w_std = np.full(3, np.nan)
+    cov_com = r0.T @ cov_c[:3, :3] @ r0
     for s, ax in rots:
         dt = float(np.median(np.diff(s.time)))
         alpha = five_point_derivative(s.omega, dt)
-        c_w = np.einsum("nij,j->ni", s.rotation, com)
-        tau_com = s.wrench[:, 3:] - np.cross(c_w, s.wrench[:, :3])
-        a_i, t_i = alpha[s.valid, ax], tau_com[s.valid, ax]
+        a_i = alpha[s.valid, ax]
         xi = np.column_stack([-a_i, np.ones_like(a_i)])
-        bi, *_ = np.linalg.lstsq(xi, t_i, rcond=None)
-        ri = t_i - xi @ bi
-        cov_i = np.linalg.inv(xi.T @ xi) * float(ri @ ri) / max(len(ri) - 2, 1)
-        diag_w[ax], diag_w_std[ax] = bi[0], np.sqrt(cov_i[0, 0])
+        bread = np.linalg.inv(xi.T @ xi)
+
+        def moment(c: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+            c_w = np.einsum("nij,j->ni", s.rotation[s.valid], c)
+            t_i = (s.wrench[s.valid, 3:] - np.cross(c_w, s.wrench[s.valid, :3]))[:, ax]
+            b = bread @ (xi.T @ t_i)
+            return float(b[0]), t_i - xi @ b
+
+        value, ri = moment(com)
+        var = block_sandwich(xi, ri, bread, max(1, int(BLOCK_S / dt)))[0, 0]
+        # The CoM estimate enters τ_CoM = τ − (R c) × F; its uncertainty adds (R c × m g changes with θ ∝ α).
+        grad = np.array([(moment(com + h)[0] - moment(com - h)[0]) / 2e-4 for h in np.eye(3) * 1e-4])
+        diag_w[ax], diag_w_std[ax] = value, float(np.sqrt(var + grad @ cov_com @ grad))
     inertia_diag = inertia_std = None
     if rots:
         missing = [("xyz")[i] for i in range(3) if not np.isfinite(diag_w[i])]
@@ -170,6 +180,23 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
         notes.append("no rotation sweeps: inertia not estimated by the paper method")
     classification = {name: (k if k == "none" else f"{k} {'xyz'[ax]}") for name, (k, ax) in kinds.items()}
     return PaperResult(mass, mass_std, r2, com, com_std, inertia_diag, inertia_std, bias, classification, notes)
+
+
+def block_sandwich(score_x: NDArray[np.float64], resid: NDArray[np.float64], bread: NDArray[np.float64],
+                   block: int) -> NDArray[np.float64]:
+    """Covariance ``B·Ω·B`` of a least-squares estimate with serially correlated residuals (batch means).
+
+    ``Ω = Σ_b (Σ_{t∈b} x_t e_t)(Σ_{t∈b} x_t e_t)ᵀ`` over consecutive blocks of ``block`` rows: the filtered force
+    in a regressor and the robot's smooth tracking errors make neighbouring residuals correlated, which the plain
+    ``σ²(XᵀX)⁻¹`` would ignore (too small intervals). ``score_x`` is ``X`` (times the weights for WLS).
+    """
+    sc = score_x * resid[:, None]
+    n, p = sc.shape
+    nb = n // block
+    sums = sc[:nb * block].reshape(nb, block, p).sum(axis=1)
+    if n > nb * block:
+        sums = np.vstack([sums, sc[nb * block:].sum(axis=0)])
+    return bread @ (sums.T @ sums) @ bread
 
 
 def _skew_rows(f: NDArray[np.float64]) -> NDArray[np.float64]:
