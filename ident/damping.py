@@ -183,11 +183,24 @@ def combine(trans: DecayFit | None, rot: DecayFit | None, push: PushFit | None, 
     if push is not None:
         identifiable = "b_t and λ_t"
         b_t, b_std = push.damping, push.damping_std
-        # The push fit is at the log rate; the rate-invariant k carries λ_t to the config rate.
+        # λ_t per step at the log rate → the config rate (conventions: λ_f = λ^(f_log/f)).
         ratio = push.rate_hz / rate_hz
         lam_t = push.decay**ratio
         lam_std = ratio * push.decay ** (ratio - 1.0) * push.decay_std
-        notes.append("b_t and λ_t fitted jointly from pushes (filtered force) and coasts")
+        if trans is not None:
+            # The split comes from the pushes (the force's gain fixes λ_t), the rate from the robot's coasts:
+            # b_t = m f (1 − e^(−k/f)/λ_t), so the written pair reproduces the decay the robot showed.
+            e = math.exp(-trans.k / rate_hz)
+            b_coast = mass * rate_hz * (1.0 - e / lam_t)
+            if b_coast >= 0.0:
+                b_t = b_coast
+                b_std = math.hypot(mass * e / lam_t * trans.k_std, mass * rate_hz * e / lam_t**2 * (lam_std or 0.0))
+                notes.append("λ_t from the pushes (filtered force → model velocity), b_t from the robot's coast rate "
+                             f"k = {trans.k:.5f} ± {trans.k_std:.5f} 1/s")
+            else:
+                notes.append("the robot's coasts decay slower than λ_t alone allows: b_t from the pushes")
+        else:
+            notes.append("b_t and λ_t fitted jointly from pushes (filtered force and model velocity); no coast")
     elif trans is not None:
         identifiable = "k only"
         lam_t = per_step_decay(trans.k, b_t, mass, rate_hz)

@@ -266,3 +266,23 @@ def test_parallel_log_parsing_matches_serial(tmp_path: Path, monkeypatch: pytest
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(logs.LogError, match="not numbers"):
         logs.read_log(path)
+
+
+def test_damping_from_a_simulated_control_run_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`control run` on the push scenario: its log is recognised as a controller log, coasts give the decay."""
+    from control.cli import main as control_main
+
+    log = tmp_path / "run.csv"
+    root = Path(__file__).resolve().parents[1]
+    assert control_main(["run", "--scenario", str(root / "configs/scenarios/push_x.yaml"), "--duration", "12",
+                         "--log", str(log), "--quiet"]) == 0
+    capsys.readouterr()
+    code, stdout, stderr = _fit([str(log), "--config", str(root / "configs/mockup.yaml"), "--out", str(tmp_path / "o.yaml"),
+                                 "--json"], capsys)
+    assert code == 0, stderr
+    d = json.loads(stdout)["damping"]
+    assert d["translational_fit"]["correlation"] > 0.99
+    # The simulated robot follows the model closely: the fitted values stay near the configured Table 1 ones.
+    assert d["translational_damping"] == pytest.approx(3.0, rel=0.1)
+    assert d["translational_decay"] == pytest.approx(0.9998, abs=1e-4)
+    assert d["rotational_decay"] == pytest.approx(0.970, abs=0.01)
