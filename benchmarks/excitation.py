@@ -131,6 +131,7 @@ def main() -> None:
     rms_exc = np.sqrt(np.mean(np.square(err_exc), axis=0))
     rms_pap = np.sqrt(np.mean(np.square(err_pap), axis=0))
     rep_exc_m, rep_pap_m = np.mean(rep_exc, axis=0), np.mean(rep_pap, axis=0)
+    mean_exc, mean_pap = np.mean(err_exc, axis=0), np.mean(err_pap, axis=0)
 
     print(f"\nsimulator, scenario '{scenario.name}', noise 1σ {sf} N / {st} N·m, {args.rate:g} Hz, "
           f"{args.seeds} noise seeds; ident fit --method wls")
@@ -144,6 +145,9 @@ def main() -> None:
         print(f"{name:<5} {UNITS[k]:<6} | {pred_pap[k]:12.3e} {pred_exc[k]:11.3e} {pred_pap[k] / pred_exc[k]:6.2f} | "
               f"{rms_pap[k]:13.3e} {rms_exc[k]:11.3e} {rms_pap[k] / rms_exc[k]:6.2f} | "
               f"{rep_pap_m[k]:11.3e} {rep_exc_m[k]:10.3e}")
+    print("\nmean error over the seeds (systematic part; its own 1σ is RMS/√seeds):")
+    for k, name in enumerate(NAMES):
+        print(f"  {name:<4} paper {mean_pap[k]: .2e}   excitation {mean_exc[k]: .2e} {UNITS[k]}")
     better = rms_exc <= rms_pap
     print(f"\nexcitation at least as accurate as the paper protocol (RMS error) on {int(better.sum())}/10 parameters"
           + ("" if better.all() else f"; not on {[n for n, b in zip(NAMES, better) if not b]}"))

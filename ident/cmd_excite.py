@@ -185,6 +185,11 @@ def run(args: argparse.Namespace) -> int:
     limits = load_robot_limits(args.limits)
     scenario = load_scenario(args.scenario) if args.scenario else (None if args.robot else load_scenario())
     sensor = scenario.sensor if scenario is not None else SensorModel()
+    if not (sensor.force_noise_std > 0.0 and sensor.torque_noise_std > 0.0):
+        # A noiseless scenario has no natural weighting; design for the paper's noise instead.
+        print(f"{PROG}: the scenario's sensor noise is zero; the design is weighted with the paper's "
+              f"{SensorModel().force_noise_std} N / {SensorModel().torque_noise_std} N·m", file=sys.stderr)
+        sensor = SensorModel()
     model = UR10eModel()
 
     if args.trajectory is not None:

@@ -268,3 +268,9 @@ def test_excite_refuses_bad_input(tmp_path: Path) -> None:
         assert main(["excite", "--out", str(tmp_path / "a.txt")]) == 2
     assert "missing.yaml" in err.getvalue()
     assert not (tmp_path / "a.csv").exists()
+
+
+def test_noise_weights_need_positive_noise() -> None:
+    np.testing.assert_allclose(ex.noise_weights(0.5, 0.01), [4, 4, 4, 1e4, 1e4, 1e4])
+    with pytest.raises(ValueError, match="> 0"):
+        ex.noise_weights(0.0, 0.02)

@@ -413,7 +413,9 @@ def regressor(rotations: ArrayLike, accel: ArrayLike, omega: ArrayLike, alpha: A
 
 
 def noise_weights(force_std: float, torque_std: float) -> NDArray[np.float64]:
-    """Per-channel weights ``W = diag(σ_F⁻² ×3, σ_τ⁻² ×3)`` (1/N², 1/(N·m)²)."""
+    """Per-channel weights ``W = diag(σ_F⁻² ×3, σ_τ⁻² ×3)`` (1/N², 1/(N·m)²); both σ must be > 0."""
+    if not (force_std > 0.0 and torque_std > 0.0):
+        raise ValueError(f"noise standard deviations must be > 0, got {force_std} N and {torque_std} N·m")
     return np.array([force_std**-2] * 3 + [torque_std**-2] * 3)
 
 
