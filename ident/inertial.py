@@ -26,6 +26,8 @@ from ident.regressor import N_INERTIAL, N_PARAMS, NormalEquations
 
 PARAM_SCALE = np.array([1.0, 0.01, 0.01, 0.01, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
 """Natural scale of the 10 inertial parameters (kg, kg·m, kg·m²) for scaling, priors and identifiability."""
+PRIOR_STD = np.array([0.01, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
+"""1σ of a prior with weight 1 (kg, kg·m, kg·m²): 10 g, 1 kg·mm, 1e-3 kg·m² per parameter."""
 BIAS_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 THETA_SCALE = np.concatenate([PARAM_SCALE, BIAS_SCALE])
 
@@ -251,8 +253,9 @@ def fit_consistent(ne: NormalEquations, wls: InertialEstimate, fallback: Inertia
 
         (θ − θ̂)ᵀ A (θ − θ̂) + W · Σ_i ((π_i − π_prior,i)/s_i)² + ε‖(θ − θ̂)/s‖²
 
-    with ``s`` = :data:`PARAM_SCALE` (1 kg, 0.01 kg·m, 1e-3 kg·m²): ``W = 1`` weighs the prior like one extra
-    measurement of each parameter with those standard deviations. ``ε = 1e-9·λ_max`` only fixes directions the
+    with ``s`` = :data:`PRIOR_STD` (10 g, 1 kg·mm, 1e-3 kg·m²): ``W = 1`` weighs the prior like one extra
+    measurement of each parameter with those standard deviations (the data term is χ², so both are in units of
+    σ²). ``ε = 1e-9·λ_max`` only fixes directions the
     data do not determine (to the WLS/fallback value). When θ̂ is already consistent and there is no prior the
     optimum is θ̂ itself. The covariance reported is the WLS one (linearisation; exact when no bound is active).
     """
@@ -272,7 +275,7 @@ def fit_consistent(ne: NormalEquations, wls: InertialEstimate, fallback: Inertia
     dz = (theta_sym - theta_hat) / s
     cost = norm * (ca.mtimes([dz.T, ca.DM(a_s), dz]) + 1e-9 * lam_max * ca.sumsqr(dz))
     if prior is not None and prior_weight > 0:
-        dp = (pi_sym - prior.to_vector()) / PARAM_SCALE
+        dp = (pi_sym - prior.to_vector()) / PRIOR_STD
         cost = cost + norm * prior_weight * ca.sumsqr(dp)
     # Start at the WLS estimate (projected onto physical bodies when it is not one).
     x0 = np.concatenate([log_cholesky_from_pi(theta_hat[:N_INERTIAL]), theta_hat[N_INERTIAL:]])

@@ -157,3 +157,18 @@ def test_uncertainty_propagation_matches_sampling() -> None:
     np.testing.assert_allclose(derived.com_std, com.std(axis=0), rtol=0.05)
     np.testing.assert_allclose(derived.inertia_std, inertia.std(axis=0), rtol=0.05)
     np.testing.assert_allclose(derived.principal_moments_std, moments.std(axis=0), rtol=0.05)
+
+
+def test_prior_weight_moves_the_consistent_fit_from_the_data_to_the_prior(logs_dir: str, tmp_path: Path) -> None:
+    from control.config import DEFAULT_MOCKUP, load_mockup
+
+    logs = list(_protocol_logs(logs_dir))
+    prior = load_mockup(DEFAULT_MOCKUP).payload  # Table 1: 7.148 kg, diagonal inertia; the truth is 7.2 kg
+    wls = run_fit(FitOptions(logs, method="wls", out=tmp_path / "n.yaml"))
+    weak = run_fit(FitOptions(logs, method="consistent", out=tmp_path / "n.yaml", prior=DEFAULT_MOCKUP,
+                              prior_weight=1e-6))
+    strong = run_fit(FitOptions(logs, method="consistent", out=tmp_path / "n.yaml", prior=DEFAULT_MOCKUP,
+                                prior_weight=1e8))
+    np.testing.assert_allclose(weak.params.to_vector(), wls.params.to_vector(), rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(strong.params.to_vector(), prior.to_vector(), rtol=1e-3, atol=1e-4)
+    assert strong.consistent
