@@ -39,6 +39,7 @@ from trajectories.preflight import preflight
 from trajectories.ur10e import UR10eModel
 
 PROG = "ident excite"
+DEFAULT_DURATION_S = 20.0
 
 EPILOG = """\
 units: --duration in s, --rate in Hz, --max-rotation in degrees. Inside the code, the trajectory files and the
@@ -86,8 +87,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description=__doc__.replace("``", "").split("\n\n")[0], epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     d = p.add_argument_group("design")
-    d.add_argument("--duration", type=_positive("duration"), default=20.0, metavar="S",
-                   help="length of the excitation in s (default 20)")
+    d.add_argument("--duration", type=_positive("duration"), metavar="S",
+                   help="length of the excitation in s (default 20; with --trajectory, the file's)")
     d.add_argument("--harmonics", type=int, default=10, metavar="H",
                    help="harmonics per axis (default 10: up to 1 Hz with a 10 s period)")
     d.add_argument("--max-rotation", type=_positive("max-rotation"), default=34.0, metavar="DEG",
@@ -158,13 +159,12 @@ def _scaled_condition(information: np.ndarray) -> float:
 
 
 def _command_line(args: argparse.Namespace, traj_file: Path | None) -> str:
-    parts = ["ident", "excite", "--duration", f"{args.duration:g}", "--rate", str(args.rate),
-             "--limits", str(args.limits), "--settle", f"{args.settle:g}"]
+    parts = ["ident", "excite", "--rate", str(args.rate), "--limits", str(args.limits), "--settle", f"{args.settle:g}"]
     if traj_file is not None:
         parts += ["--trajectory", str(traj_file)]
     else:
-        parts += ["--harmonics", str(args.harmonics), "--max-rotation", f"{args.max_rotation:g}",
-                  "--seed", str(args.seed)]
+        parts += ["--duration", f"{args.duration:g}", "--harmonics", str(args.harmonics),
+                  "--max-rotation", f"{args.max_rotation:g}", "--seed", str(args.seed)]
     parts += ["--robot", args.robot] if args.robot else (["--scenario", str(args.scenario)] if args.scenario else [])
     return shlex.join(parts)
 
@@ -197,10 +197,14 @@ def run(args: argparse.Namespace) -> int:
             traj = ExcitationTrajectory.load(args.trajectory)
         except ValueError as exc:
             return _error(str(exc))
+        if args.duration is not None and abs(args.duration - traj.duration) > 1e-9:
+            return _error(f"{args.trajectory} lasts {traj.duration:g} s, not --duration {args.duration:g} s "
+                          "(omit --duration to run the file as it is)")
         if not np.allclose(traj.start_q, limits.home_q, atol=1e-6):
             return _error(f"{args.trajectory} starts at joints {np.round(traj.start_q, 4).tolist()} rad, but the "
                           f"limits file's home_q is {np.round(limits.home_q, 4).tolist()} rad")
     else:
+        args.duration = args.duration if args.duration is not None else DEFAULT_DURATION_S
         exc_limits = ExcitationLimits.from_robot(limits, max_rotation=math.radians(args.max_rotation))
         options = DesignOptions(harmonics=args.harmonics, seed=args.seed)
         progress = None if args.quiet else (lambda msg: print(f"{PROG}: {msg}", file=sys.stderr))

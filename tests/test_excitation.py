@@ -274,3 +274,12 @@ def test_noise_weights_need_positive_noise() -> None:
     np.testing.assert_allclose(ex.noise_weights(0.5, 0.01), [4, 4, 4, 1e4, 1e4, 1e4])
     with pytest.raises(ValueError, match="> 0"):
         ex.noise_weights(0.0, 0.02)
+
+
+def test_excite_refuses_a_trajectory_of_another_duration(design: ex.DesignResult, tmp_path: Path) -> None:
+    traj_file = design.trajectory.save(tmp_path / "exc.json")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["excite", "--trajectory", str(traj_file), "--duration", "7", "--out",
+                     str(tmp_path / "a.csv")]) == 2
+    assert "lasts 6 s" in err.getvalue() and not (tmp_path / "a.csv").exists()

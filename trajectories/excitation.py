@@ -679,7 +679,6 @@ class _Problem:
         self.info_fn = ca.Function("info", [states, self.scale], [info_sum])
         params = ca.vertcat(ca.vec(self.lin), self.scale)
         self.nlp = {"x": ca.vertcat(ca.vec(coeffs), ca.vec(states)), "p": params, "f": objective, "g": g}
-        self.solver: ca.Function | None = None
 
     def lift(self, coeffs: NDArray[np.float64]) -> NDArray[np.float64]:
         """Decision vector ``[vec(c); vec(S)]`` for coefficients ``c`` (6, 2H), column-major as CasADi."""
