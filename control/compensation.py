@@ -84,8 +84,8 @@ DEFAULT_SAFETY_FACTOR = 1.25
 over-estimate, or a gain of 1.25)."""
 
 RADIUS_TOLERANCE = 1e-9
-"""A loop is accepted when its spectral radius is below 1 (or, if the paper's own loop already has a pole on the unit
-circle — no damping and no decay, a truly free body — not above that) by at least this much."""
+"""A loop is accepted when its spectral radius is below 1 by at least this much (or, when the paper's own loop has a
+pole on the unit circle — no damping and no decay, a truly free body — not above 1 by more)."""
 
 
 class CompensationSettingsError(ConfigError):
@@ -113,9 +113,12 @@ class CompensationSettings:
         residual_drag: ``k`` (N·s/m) of a known velocity-proportional residual ``−k v`` in the reading (the paper's
             residual sensor force, the simulator's ``velocity_drag``), added back as ``+k v`` with ``v`` the measured
             (or, for the commanded source, the model's) TCP velocity. 0 = not compensated.
-        contact_ema_gain: multiplier of ``α0`` used while the force is confirmed, instead of the speed-switched
-            ``1.5·α0`` / ``0.4·α0`` of Eq. 9 (``None`` keeps Eq. 9). The high-speed ``0.4·α0`` was chosen against
-            motion-induced artifacts that the compensation removes; it lags a push by ``(1 − α)/α`` steps.
+        contact_ema_gain: one EMA coefficient ``α = gain·α0`` (force and torque) at every speed, instead of Eq. 9's
+            switch between ``1.5·α0`` and ``0.4·α0`` (``None`` keeps Eq. 9). The high-speed ``0.4·α0`` was chosen
+            against motion-induced artefacts that the compensation removes; it lags a push by ``(1 − α)/α`` steps
+            (41 at 125 Hz) and drains what a push left in the filter into the first second of the coast.
+        torque_ema_gain: the same for the torque alone (``None``: ``contact_ema_gain``). 3 (``α = 0.09`` at 125 Hz,
+            the force's own low-speed coefficient) halves the rotation lag of 1.5 (0.3° → 0.15° RMS on a 4° turn).
         impulse_preserving_ema: when α changes (Eq. 9's speed switch, the contact EMA), rescale the filter state so
             that what is still to come out of it, ``y (1 − α)/α``, is unchanged. Eq. 9 as written multiplies it by
             ``(1 − α2)/α2 · α1/(1 − α1)`` (×3.9 when the body passes 5 mm/s early in a push, 1.5·α0 → 0.4·α0), so
@@ -131,6 +134,7 @@ class CompensationSettings:
     impulse_gate: bool = True
     residual_drag: float = 0.0
     contact_ema_gain: float | None = 1.5
+    torque_ema_gain: float | None = 3.0
     impulse_preserving_ema: bool = True
 
     def __post_init__(self) -> None:
@@ -506,7 +510,8 @@ def _make_conditioner(params: ControllerParams, settings: CompensationSettings) 
     lo, hi, thr = params.ema_low_speed_gain, params.ema_high_speed_gain, params.ema_speed_threshold
     a0f, a0t = params.force_ema_alpha, params.torque_ema_alpha
     g = settings.contact_ema_gain
-    contact = None if g is None else (min(1.0, g * a0f), min(1.0, g * a0t))
+    gt = settings.torque_ema_gain if settings.torque_ema_gain is not None else g
+    contact = None if g is None else (min(1.0, g * a0f), min(1.0, (gt if gt is not None else g) * a0t))
 
     class PushPhaseConditioner(base):  # type: ignore[misc, valid-type]
         """Eqs. 7–8 as the paper's conditioner; the impulse gate; Eq. 9 with the contact EMA and, when α changes, the
@@ -532,7 +537,7 @@ def _make_conditioner(params: ControllerParams, settings: CompensationSettings) 
                 released = conf
             else:
                 released = self.gate.update((0.0,) * 6 if rejected else unbiased, cf, ct, f_ok, t_ok, dead)
-            if f_ok and contact is not None:
+            if contact is not None:
                 af, at = contact
             elif model_speed < thr:
                 af, at = lo * a0f, lo * a0t
@@ -711,11 +716,13 @@ def simulate_loop(channel: LoopChannel, settings: CompensationSettings, servo: S
 # ---------------------------------------------------------------------------------------- the region
 
 
-def _ema_alphas(params: ControllerParams, alpha0: float, settings: CompensationSettings) -> list[float]:
-    gains = [params.ema_low_speed_gain, params.ema_high_speed_gain]
-    if settings.contact_ema_gain is not None:
-        gains.append(settings.contact_ema_gain)
-    return sorted({min(1.0, alpha0 * gain) for gain in gains})
+def _ema_alphas(params: ControllerParams, alpha0: float, settings: CompensationSettings, torque: bool = False) -> list[float]:
+    """The EMA coefficients the pipeline can run with: Eq. 9's two, or the improved mode's fixed one."""
+    gain = settings.contact_ema_gain
+    if torque and settings.torque_ema_gain is not None and gain is not None:
+        gain = settings.torque_ema_gain
+    gains = [params.ema_low_speed_gain, params.ema_high_speed_gain] if gain is None else [gain]
+    return sorted({min(1.0, alpha0 * g) for g in gains})
 
 
 def loop_channels(params: ControllerParams, virtual: InertialParams, physical: InertialParams | None = None,
@@ -734,7 +741,7 @@ def loop_channels(params: ControllerParams, virtual: InertialParams, physical: I
     for i in range(3):
         u = axes[:, i]
         ip, ie = float(u @ physical.inertia @ u), float(u @ estimate.inertia @ u)
-        for alpha in _ema_alphas(params, params.torque_ema_alpha, settings):
+        for alpha in _ema_alphas(params, params.torque_ema_alpha, settings, torque=True):
             out.append(LoopChannel(float(moments[i]), ip, ie, 0.0, params.rotational_decay, alpha,
                                    f"rotation axis {i + 1} (I_v={moments[i]:.3f}) α={alpha:.4g}"))
     return out
@@ -750,9 +757,10 @@ class StabilityReport:
     safety_factor: float
 
     def limit(self, name: str) -> float:
-        """Largest accepted radius of a channel: below 1, or not above the paper's own unit pole (a free body)."""
+        """Largest accepted radius of a channel: below 1 by :data:`RADIUS_TOLERANCE`; on the unit circle only when
+        the paper's own loop has its pole there too (no damping and no decay: a truly free body)."""
         paper = self.radii_paper[name]
-        return 1.0 - RADIUS_TOLERANCE if paper < 1.0 - RADIUS_TOLERANCE else paper + RADIUS_TOLERANCE
+        return 1.0 + RADIUS_TOLERANCE if abs(paper - 1.0) <= RADIUS_TOLERANCE else 1.0 - RADIUS_TOLERANCE
 
     @property
     def margins(self) -> dict[str, float]:
@@ -808,9 +816,8 @@ def check_compensation_settings(params: ControllerParams, virtual: InertialParam
 
     Inside means: every channel's closed loop (translation; rotation about each principal axis; each EMA
     coefficient in use) has all poles strictly inside the unit circle (:meth:`StabilityReport.limit`) both at the
-    settings and with the compensation ``safety_factor`` times stronger, under both servo models
-    (:func:`default_servos`). Where the paper's own loop is not stable (the held target at 125 Hz, see
-    ``docs/push-phase.md``) the compensation must not make it worse.
+    settings and with the compensation ``safety_factor`` times stronger, under the servo model(s) of
+    :func:`default_servos`.
 
     Raises:
         CompensationSettingsError: naming the worst channel, its pole radius, and what to change.

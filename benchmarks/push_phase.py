@@ -1,0 +1,290 @@
+"""Push-phase fidelity benchmark (issue 8): the paper's mode against the improved mode on the simulator.
+
+    python benchmarks/push_phase.py [--rate 125] [--quick] [--plot FILE.png]
+
+1. The three push scenarios (``configs/scenarios/push_{x,y,z}.yaml``) as shipped, paper vs improved: momentum
+   error, velocity and rotation RMS error during the push against the target dynamics (``control.push_phase``),
+   and the coast-phase correlation of ``control.validation`` (Table 2). The scenarios carry the simulator's
+   velocity-proportional residual force (``velocity_drag`` 8 N·s/m, the paper's residual sensor force), which no
+   inertia compensation removes; the rows "improved + drag" add it back with the known coefficient, and the rows
+   "(no drag)" run the same scenarios without it, to separate the two effects.
+2. Sweeps inside and across the stability region (``control.compensation``): push strength, push point (offset
+   from the CoM: rotation) and the virtual/physical mass ratio. Each row gives the region's verdict (the
+   closed-loop check, with its 25 % margin) and what the simulator did: ``diverged`` when the emulated body's
+   speed grows after the push or oscillates (sign changes), or the run stops on a fault.
+
+The loop is the runner's (``control.runner``) sequence, driven here directly so that the virtual body, the
+physical mock-up and the improved settings can differ (the sweep); the UR's payload is set to the physical one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from control.admittance import AdmittanceController, calibrate_bias  # noqa: E402
+from control.backends.sim import SimRobot  # noqa: E402
+from control.compensation import CompensationSettings, PushPhasePipeline, min_stable_ratio, stability_report  # noqa: E402
+from control.config import ControllerParams, Scenario, load_mockup, load_robot_limits, load_scenario  # noqa: E402
+from control.payload import InertialParams  # noqa: E402
+from control.push_phase import push_phase_section  # noqa: E402
+from control.validation import validate  # noqa: E402
+
+SCENARIOS = ("push_x", "push_y", "push_z")
+
+
+class MemoryLog:
+    """The columns a run produced, with the :class:`control.logs.LogData` reading interface."""
+
+    def __init__(self, columns: dict[str, np.ndarray]) -> None:
+        self.columns = columns
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.columns["timestamp"]
+
+    def has(self, name: str) -> bool:
+        return name in self.columns
+
+    def vector(self, name: str, size: int | None = None) -> np.ndarray:
+        return self.columns[name]
+
+    def scalar(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+
+def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, settings: CompensationSettings | None,
+        rate: float, duration_s: float, check: bool = False) -> tuple[MemoryLog, list[float], str]:
+    """One run: UR payload = the scenario's (physical) mock-up, 0.5 s settle, bias, then the loop (as the runner)."""
+    p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
+    robot = SimRobot(scenario, rate_hz=rate)
+    physical = scenario.payload
+    robot.set_payload(physical.mass, physical.com.tolist())
+    limits = load_robot_limits()
+    robot.move_j(limits.home_q.tolist())
+    samples = []
+    settle = int(0.5 * rate)
+    for k in range(settle + p.bias_samples):
+        t0 = robot.init_period()
+        st = robot.state()
+        if k >= settle:
+            samples.append(st.tcp_force.tolist())
+        robot.wait_period(t0)
+    bias = calibrate_bias(samples, p)
+    st = robot.state()
+    pose0 = st.tcp_pose.tolist()
+    ctrl = AdmittanceController(virtual, p, pose0, bias)
+    if settings is not None:
+        ctrl.push_phase = PushPhasePipeline(virtual, p, physical=physical, settings=settings, check=check)
+        ctrl.conditioner = ctrl.push_phase.conditioner
+    cols: dict[str, list[Any]] = {k: [] for k in (
+        "timestamp", "actual_TCP_pose", "actual_TCP_speed", "true_external_wrench", "wrench_unbiased",
+        "force_counter", "wrench_filtered", "model_velocity", "model_angular_velocity", "model_pose", "brake_factor")}
+    t_end = st.timestamp + duration_s
+    reason = "completed"
+    while True:
+        t0 = robot.init_period()
+        st = robot.state()
+        if st.timestamp > t_end:
+            break
+        if st.protective_stopped:
+            reason = "protective stop"
+            break
+        r = ctrl.step(st.tcp_force.tolist(), st.q.tolist(), st.qd.tolist())
+        if not all(map(math.isfinite, r.pose)) or not limits.in_workspace(np.asarray(r.pose[:3])):
+            reason = "left the workspace"
+            break
+        if not robot.servo_l(r.pose, 0.0, 0.0, 1.0 / rate, p.servo_lookahead, p.servo_gain):
+            reason = "servo refused"
+            break
+        for k, v in (("timestamp", st.timestamp), ("actual_TCP_pose", st.tcp_pose), ("actual_TCP_speed", st.tcp_speed),
+                     ("true_external_wrench", st.true_external_wrench), ("wrench_unbiased", r.unbiased),
+                     ("force_counter", r.force_counter), ("wrench_filtered", r.filtered),
+                     ("model_velocity", r.velocity), ("model_angular_velocity", r.angular_velocity),
+                     ("model_pose", r.pose), ("brake_factor", r.brake_factor)):
+            cols[k].append(v)
+        robot.wait_period(t0)
+    log = MemoryLog({k: np.asarray(v, dtype=float) for k, v in cols.items()})
+    return log, pose0, reason
+
+
+def evaluate(log: MemoryLog, virtual: InertialParams, params: ControllerParams, rate: float, pose0: list[float],
+             coasts: bool = True) -> dict[str, Any]:
+    p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
+    out: dict[str, Any] = {}
+    section = push_phase_section(log, virtual, p)
+    push = section["pushes"][0] if section.get("pushes") else {}
+    out.update({k: push.get(k) for k in ("momentum_error_pct", "velocity_rms_mm_s", "rotation_rms_deg",
+                                         "robot_rotation_rms_deg", "target_rotation_deg")})
+    if coasts:
+        res = validate(log, virtual, p, pose0, rate)
+        cors = [c.correlation for c in res.coasts if c.correlation is not None and math.isfinite(c.correlation)]
+        out["coast_correlation"] = float(np.mean(cors)) if cors else None
+        out["coast_v0_mm_s"] = float(res.coasts[0].v0_mm_s) if res.coasts else None
+        out["coast_s"] = float(res.coasts[0].duration_s) if res.coasts else None
+    v = log.vector("model_velocity")
+    speed = np.linalg.norm(v, axis=1)
+    out["peak_speed_mm_s"] = float(1e3 * speed.max()) if len(speed) else None
+    return out
+
+
+def diverged(log: MemoryLog, reason: str, cap: float) -> tuple[bool, str]:
+    """Growing or oscillating emulated body after the push, or a fault."""
+    if reason != "completed":
+        return True, reason
+    w = log.vector("true_external_wrench")
+    t = log.time
+    on = np.flatnonzero(np.linalg.norm(w[:, :3], axis=1) > 0.05)
+    if on.size == 0:
+        return False, "no push"
+    end = on[-1]
+    v = log.vector("model_velocity")
+    after = np.flatnonzero(t > t[end] + 0.5)
+    if after.size < 10:
+        return False, "short"
+    s = np.linalg.norm(v[after], axis=1)
+    u = v[end + 1] / max(np.linalg.norm(v[end + 1]), 1e-9)
+    along = v[after] @ u
+    flips = int(np.sum(np.diff(np.sign(along[np.abs(along) > 1e-3])) != 0))
+    if flips > 2:
+        return True, f"oscillates ({flips} sign changes)"
+    if s[-1] > 1.05 * s[0] + 1e-3:
+        return True, f"speed grows {1e3 * s[0]:.0f} → {1e3 * s[-1]:.0f} mm/s"
+    if np.max(s) >= 0.999 * cap and s[-1] >= 0.99 * cap:
+        return True, "held at the speed cap"
+    return False, ""
+
+
+def fmt(x: Any, spec: str) -> str:
+    return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+
+
+def with_push(sc: Scenario, scale: float = 1.0, point: Any = None, drag: float | None = None,
+              mass_scale: float = 1.0) -> Scenario:
+    pushes = tuple(dataclasses.replace(p, force=p.force * scale, point=None if point is None else np.asarray(point, float))
+                   for p in sc.pushes)
+    sensor = sc.sensor if drag is None else dataclasses.replace(sc.sensor, velocity_drag=drag)
+    payload = InertialParams(sc.payload.mass * mass_scale, sc.payload.com, sc.payload.inertia * mass_scale)
+    return dataclasses.replace(sc, pushes=pushes, sensor=sensor, payload=payload)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--rate", type=float, default=125.0, help="control rate, Hz (default 125, the paper's)")
+    ap.add_argument("--quick", action="store_true", help="fewer sweep points")
+    ap.add_argument("--plot", metavar="PNG", help="write the sweep figure here")
+    args = ap.parse_args(argv)
+    rate = args.rate
+    cfg = load_mockup()
+    params = cfg.controller
+    virtual = cfg.payload
+    cap = params.max_speed
+    improved = CompensationSettings.from_params(params)
+    t_start = time.perf_counter()
+
+    print(f"# Push phase, paper vs improved, simulator at {rate:g} Hz (improved: {improved})\n")
+    print("| scenario | mode | momentum err (%) | velocity RMS (mm/s) | rotation RMS (°) | robot rot. RMS (°) "
+          "| coast corr. | coast v0 (mm/s) | coast (s) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    rows = []
+    for name in SCENARIOS:
+        base = load_scenario(ROOT / "configs" / "scenarios" / f"{name}.yaml")
+        drag = base.sensor.velocity_drag
+        half = with_push(base, scale=0.5)
+        cases = [("paper", base, None), ("improved", base, improved),
+                 ("improved + drag", base, dataclasses.replace(improved, residual_drag=drag)),
+                 ("paper, ½ push", half, None), ("improved, ½ push", half, improved),
+                 ("improved + drag, ½ push", half, dataclasses.replace(improved, residual_drag=drag)),
+                 ("paper, ½ push, no drag", with_push(half, drag=0.0), None),
+                 ("improved, ½ push, no drag", with_push(half, drag=0.0), improved)]
+        for mode, sc, st in cases:
+            log, pose0, reason = run(sc, params, virtual, st, rate, 14.0)
+            m = evaluate(log, virtual, params, rate, pose0)
+            rows.append((name, mode, m))
+            print(f"| {name} | {mode} | {fmt(m['momentum_error_pct'], '.2f')} | {fmt(m['velocity_rms_mm_s'], '.1f')} | "
+                  f"{fmt(m['rotation_rms_deg'], '.3f')} | {fmt(m['robot_rotation_rms_deg'], '.3f')} | "
+                  f"{fmt(m['coast_correlation'], '.5f')} | {fmt(m['coast_v0_mm_s'], '.1f')} | "
+                  f"{fmt(m['coast_s'], '.1f')} |", flush=True)
+
+    print("\n# Sweeps (push_x; improved settings; region verdict from the closed-loop check with its 25 % margin)\n")
+    base = with_push(load_scenario(ROOT / "configs" / "scenarios" / "push_x.yaml"), drag=0.0)
+    p_rate = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
+    r_edge = min_stable_ratio(p_rate, virtual, improved)
+    print(f"Region edge (virtual/physical ratio, gain {improved.gain:g}): r ≥ {r_edge:.3f}\n")
+    print("| sweep | value | in region | momentum err (%) | rotation RMS (°) | target rotation (°) | peak speed (mm/s) "
+          "| behaviour |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    strengths = (0.25, 0.5, 1.0, 1.25) if args.quick else (0.25, 0.5, 0.75, 1.0, 1.25)
+    # {T} points (the home pose turns {T}'s y onto the world x of the push: x and z offsets make a lever).
+    points = ([0.1228, -0.0145, -0.0142], [0.2028, -0.0145, -0.0142], [0.1228, -0.0145, 0.1]) if args.quick else \
+        ([0.1228, -0.0145, -0.0142], [0.1728, -0.0145, -0.0142], [0.2228, -0.0145, -0.0142],
+         [0.1228, -0.0145, 0.1], [0.0, 0.0, 0.0], [0.2228, -0.0145, 0.1])
+    ratios = (0.05, 0.1, 0.15, 0.3, 1.0, 3.0) if args.quick else (0.05, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 4.0)
+    sweep_rows = []
+
+    def sweep_row(kind: str, value: str, sc: Scenario, virt: InertialParams, scale_r: float) -> None:
+        inside = stability_report(p_rate, virt, sc.payload, improved).stable
+        log, pose0, reason = run(sc, params, virt, improved, rate, 6.0, check=False)
+        m = evaluate(log, virt, params, rate, pose0, coasts=False)
+        bad, why = diverged(log, reason, cap)
+        sweep_rows.append((kind, scale_r, inside, bad, m))
+        print(f"| {kind} | {value} | {'yes' if inside else 'NO'} | {fmt(m['momentum_error_pct'], '.2f')} | "
+              f"{fmt(m['rotation_rms_deg'], '.3f')} | {fmt(m['target_rotation_deg'], '.2f')} | "
+              f"{fmt(m['peak_speed_mm_s'], '.0f')} | {'DIVERGED: ' + why if bad else 'settles'} |", flush=True)
+
+    for s in strengths:
+        sweep_row("strength", f"×{s:g} ({abs(base.pushes[0].force[0]) * s:.1f} N)", with_push(base, scale=s), virtual, 1.0)
+    for pt in points:
+        sweep_row("point", f"{np.round(np.asarray(pt) * 1e3).astype(int).tolist()} mm", with_push(base, scale=0.5, point=pt),
+                  virtual, 1.0)
+    for r in ratios:
+        # Physical mock-up fixed (the scenario's); the virtual body r times as heavy; the same 4 N shove (a light
+        # virtual body then runs into the 200 mm/s cap: its momentum error is the cap's, the behaviour is the point).
+        virt = InertialParams(virtual.mass * r, virtual.com, virtual.inertia * r)
+        sweep_row("ratio", f"{r:g}", with_push(base, scale=0.5), virt, r)
+    print(f"\n({time.perf_counter() - t_start:.0f} s)")
+    if args.plot:
+        plot(sweep_rows, r_edge, args.plot)
+        print(f"figure: {args.plot}")
+    return 0
+
+
+def plot(sweep_rows: list[Any], r_edge: float, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    rr = [(r, m["momentum_error_pct"], bad) for kind, r, _, bad, m in sweep_rows if kind == "ratio"]
+    for r, e, bad in rr:
+        ax[0].semilogx(r, e if e is not None and e < 100 else 100, "x" if bad else "o", color="C3" if bad else "C0")
+    ax[0].axvline(r_edge, color="k", ls="--", label=f"region edge r = {r_edge:.3f} (25 % margin)")
+    ax[0].set_xlabel("virtual / physical mass ratio")
+    ax[0].set_ylabel("momentum error (%), capped at 100")
+    ax[0].set_title("Mass-ratio sweep: o settles, x diverges")
+    ax[0].legend()
+    ss = [(m["peak_speed_mm_s"], m["momentum_error_pct"], m["rotation_rms_deg"]) for kind, _, _, _, m in sweep_rows
+          if kind in ("strength", "point")]
+    ax[1].plot([s[0] for s in ss], [s[1] for s in ss], "o", label="momentum error (%)")
+    ax[1].plot([s[0] for s in ss], [s[2] for s in ss], "s", label="rotation RMS (°)")
+    ax[1].axhline(2.0, color="C0", ls=":")
+    ax[1].axhline(0.5, color="C1", ls=":")
+    ax[1].set_xlabel("peak speed of the emulated body (mm/s)")
+    ax[1].set_title("Strength and push-point sweeps (improved mode)")
+    ax[1].legend()
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
