@@ -249,6 +249,53 @@ def _parse_block_slow(path: Path, body: bytes, ncol: int, wanted: list[int], fir
     return np.array(rows, dtype=float).reshape(len(rows), len(wanted))
 
 
+def _pick_fields(body: bytes, nlines: int, ncol: int, wanted: list[int]) -> NDArray[np.float64] | None:
+    """Parse only the ``wanted`` fields of regular lines: cut them out of the text first (numpy on the bytes),
+    so a wide log costs the parser only the bytes of the columns asked for. ``None`` when the block is not regular
+    (then the caller parses it whole, or line by line for a clear error).
+
+    Each line has exactly ``ncol − 1`` commas, so the commas of line ``i`` are ``commas[i·(ncol−1) …]``. A run of
+    wanted fields ``[a, b]`` spans from just after comma ``a−1`` (or the line start) to just after comma ``b`` (or
+    the newline); the kept bytes then read ``v,v,…,v,`` (newlines turned into commas), one flat list of numbers.
+    """
+    buf = np.frombuffer(body, dtype=np.uint8)
+    commas = np.flatnonzero(buf == 44)
+    newlines = np.flatnonzero(buf == 10)
+    per = ncol - 1
+    if len(newlines) != nlines or len(commas) != nlines * per:
+        return None
+    cm = commas.reshape(nlines, per) if per else np.zeros((nlines, 0), dtype=np.int64)
+    # Every line's commas lie between its own line start and its newline.
+    if per and (np.any(cm[:, -1] > newlines) or np.any(cm[1:, 0] < newlines[:-1])):
+        return None
+    line_start = np.concatenate([[0], newlines[:-1] + 1])
+    runs: list[tuple[int, int]] = []
+    for i in wanted:
+        if runs and runs[-1][1] == i - 1:
+            runs[-1] = (runs[-1][0], i)
+        else:
+            runs.append((i, i))
+    starts, ends = [], []
+    for a, b in runs:
+        starts.append(line_start if a == 0 else cm[:, a - 1] + 1)
+        ends.append(newlines + 1 if b == ncol - 1 else cm[:, b] + 1)
+    # Byte indices of every kept interval, line-major and in field order: repeat each start, add a running count.
+    st = np.column_stack(starts).ravel()
+    ln = np.column_stack(ends).ravel() - st
+    offsets = np.cumsum(ln) - ln
+    index = np.repeat(st - offsets, ln) + np.arange(int(ln.sum()))
+    text = buf[index].tobytes().replace(b"\n", b",")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            values = np.fromstring(text[:-1], dtype=float, sep=",")  # type: ignore[call-overload]
+    except (ValueError, DeprecationWarning):
+        return None
+    if values.size != nlines * len(wanted):
+        return None
+    return values.reshape(nlines, len(wanted))
+
+
 def _parse_block(path: Path, body: bytes, ncol: int, wanted: list[int], first_row: int) -> NDArray[np.float64]:
     """Parse whole lines of numbers (``body`` ends with a newline) and keep the ``wanted`` columns.
 
@@ -261,6 +308,10 @@ def _parse_block(path: Path, body: bytes, ncol: int, wanted: list[int], first_ro
     if nlines == 0:
         return np.zeros((0, len(wanted)))
     if not body.startswith(b"\n") and b"\n\n" not in body:
+        if len(wanted) < ncol:
+            picked = _pick_fields(body, nlines, ncol, wanted)
+            if picked is not None:
+                return picked
         flat = body[:-1].replace(b"\n", b",")
         try:
             with warnings.catch_warnings():

@@ -286,3 +286,27 @@ def test_damping_from_a_simulated_control_run_log(tmp_path: Path, capsys: pytest
     assert d["translational_damping"] == pytest.approx(3.0, rel=0.1)
     assert d["translational_decay"] == pytest.approx(0.9998, abs=1e-4)
     assert d["rotational_decay"] == pytest.approx(0.970, abs=0.01)
+
+
+def test_reading_a_column_subset_is_exact(tmp_path: Path) -> None:
+    """control.logs cuts the requested fields out of the text before parsing; values must be bit-identical."""
+    from control.logs import LogError, read_log
+
+    rng = np.random.default_rng(7)
+    data = rng.normal(size=(500, 12)) * rng.choice([1e-9, 1.0, 1e6], size=(500, 12))
+    data[:, 0] = np.arange(500) * 0.002
+    data[10, 3], data[11, 11], data[12, 5] = np.nan, np.inf, -0.0
+    names = ["timestamp"] + [f"a_{i}" for i in range(6)] + [f"b_{i}" for i in range(5)]
+    path = tmp_path / "wide.csv"
+    path.write_text(",".join(names) + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in data) + "\n")
+    full = read_log(path)
+    for cols in (["a"], ["b_4"], ["a_1", "b"], ["a_5", "b_0"]):
+        sub = read_log(path, columns=cols)
+        for name, col in sub.columns.items():
+            np.testing.assert_array_equal(col, full.columns[name])
+            np.testing.assert_array_equal(col, data[:, names.index(name)])
+    lines = path.read_text().splitlines()
+    lines[200] += ",5"  # one line with an extra field: still one clear error
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LogError, match="row 201 has 13 fields"):
+        read_log(path, columns=["a"])
