@@ -31,6 +31,9 @@ from ident.synthetic import PAPER_NOISE_STD, paper_protocol, sweep_columns  # no
 RATE = 500.0
 MINIMAL = ["timestamp", "actual_TCP_pose", "actual_TCP_speed", "ft_raw_wrench"]
 FULL = MINIMAL + ["actual_TCP_force", "target_TCP_pose", "actual_q", "actual_qd"]
+SWEEP = ["timestamp", "actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force", "ft_raw_wrench", "target_TCP_pose",
+         "actual_q", "actual_qd", "sweep_time", "commanded_pose", "commanded_twist", "commanded_accel",
+         "true_external_wrench"]  # the layout `ident sweep` writes (68 columns)
 
 
 def block_60s() -> dict[str, np.ndarray]:
@@ -44,8 +47,11 @@ def block_60s() -> dict[str, np.ndarray]:
         parts.append(cols)
         t0 = cols["timestamp"][-1] + 1.0 / RATE
     out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    out["actual_q"] = np.zeros((len(out["timestamp"]), 6))
-    out["actual_qd"] = np.zeros((len(out["timestamp"]), 6))
+    n = len(out["timestamp"])
+    for name in ("actual_q", "actual_qd", "commanded_twist", "commanded_accel", "true_external_wrench"):
+        out[name] = np.zeros((n, 6))
+    out["commanded_pose"] = out["target_TCP_pose"]
+    out["sweep_time"] = out["timestamp"].copy()
     return out
 
 
@@ -95,12 +101,13 @@ print(json.dumps({"fit_s": dt, "cpu_s": cpu + ch.ru_utime + ch.ru_stime, "import
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--minutes", type=float, nargs="+", default=[1, 5, 15, 60])
-    ap.add_argument("--columns", choices=("minimal", "full"), default="minimal",
-                    help="minimal: timestamp, pose, speed, ft_raw_wrench (19); full: + force, target, q, qd (43)")
+    ap.add_argument("--columns", choices=("minimal", "full", "sweep"), default="minimal",
+                    help="minimal: timestamp, pose, speed, ft_raw_wrench (19); full: + force, target, q, qd (43); "
+                         "sweep: the 68 columns `ident sweep` writes")
     ap.add_argument("--method", default="consistent", choices=("wls", "consistent", "paper"))
     ap.add_argument("--dir", type=Path, default=None, help="where to write the logs (default: a temp folder)")
     args = ap.parse_args()
-    names = MINIMAL if args.columns == "minimal" else FULL
+    names = {"minimal": MINIMAL, "full": FULL, "sweep": SWEEP}[args.columns]
     folder = args.dir or Path(tempfile.mkdtemp(prefix="ident_speed_"))
     folder.mkdir(parents=True, exist_ok=True)
     block = block_60s()

@@ -310,3 +310,20 @@ def test_reading_a_column_subset_is_exact(tmp_path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(LogError, match="row 201 has 13 fields"):
         read_log(path, columns=["a"])
+
+
+def test_a_result_that_fails_validation_is_never_written(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A 15 kg payload fits fine but exceeds the config's 12.5 kg limit: exit 2, the existing config untouched."""
+    from control.payload import InertialParams as Body
+
+    heavy = Body(15.0, [0.05, 0.0, 0.02], np.diag([0.3, 0.3, 0.3]))
+    rng = np.random.default_rng(0)
+    logs = [str(write_columns_csv(tmp_path / f"h{i}.csv", sweep_columns(SHORT[i], heavy, 500.0, rng=rng), RAW))
+            for i in range(3)]
+    out = tmp_path / "mockup.yaml"
+    out.write_text(Path(load_mockup().path).read_text())  # type: ignore[arg-type]
+    before = out.read_bytes()
+    code, _, stderr = _fit([*logs, "--out", str(out)], capsys)
+    assert code == 2 and "would not be valid" in stderr and "12.5" in stderr
+    assert out.read_bytes() == before and not (tmp_path / "mockup.yaml.bak").exists()
+    assert not list(tmp_path.glob(".mockup.yaml*"))  # no temporary file left behind
