@@ -64,8 +64,12 @@ class MemoryLog:
 
 
 def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, settings: CompensationSettings | None,
-        rate: float, duration_s: float, check: bool = False) -> tuple[MemoryLog, list[float], str]:
-    """One run: UR payload = the scenario's (physical) mock-up, 0.5 s settle, bias, then the loop (as the runner)."""
+        rate: float, duration_s: float, check: bool = False,
+        estimate_scale: float = 1.0) -> tuple[MemoryLog, list[float], str]:
+    """One run: UR payload = the scenario's (physical) mock-up, 0.5 s settle, bias, then the loop (as the runner).
+
+    ``estimate_scale`` scales the mass and inertia the compensator believes the mock-up has (1.25: a 25 % over-estimate,
+    the margin the region is drawn with)."""
     p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
     robot = SimRobot(scenario, rate_hz=rate)
     physical = scenario.payload
@@ -85,7 +89,8 @@ def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, s
     pose0 = st.tcp_pose.tolist()
     ctrl = AdmittanceController(virtual, p, pose0, bias)
     if settings is not None:
-        ctrl.push_phase = PushPhasePipeline(virtual, p, physical=physical, settings=settings, check=check)
+        believed = InertialParams(physical.mass * estimate_scale, physical.com, physical.inertia * estimate_scale)
+        ctrl.push_phase = PushPhasePipeline(virtual, p, physical=believed, settings=settings, check=check)
         ctrl.conditioner = ctrl.push_phase.conditioner
     cols: dict[str, list[Any]] = {k: [] for k in (
         "timestamp", "actual_TCP_pose", "actual_TCP_speed", "true_external_wrench", "wrench_unbiased",
@@ -222,25 +227,33 @@ def main(argv: list[str] | None = None) -> int:
     r_edge = min_stable_ratio(p_rate, virtual, improved)
     print(f"Region edge (virtual/physical ratio, gain {improved.gain:g}): r ≥ {r_edge:.3f}\n")
     print("| sweep | value | in region | momentum err (%) | rotation RMS (°) | target rotation (°) | peak speed (mm/s) "
-          "| behaviour |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| behaviour | behaviour, mass over-estimated 25 % |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     strengths = (0.25, 0.5, 1.0, 1.25) if args.quick else (0.25, 0.5, 0.75, 1.0, 1.25)
     # {T} points (the home pose turns {T}'s y onto the world x of the push: x and z offsets make a lever).
     points = ([0.1228, -0.0145, -0.0142], [0.2028, -0.0145, -0.0142], [0.1228, -0.0145, 0.1]) if args.quick else \
         ([0.1228, -0.0145, -0.0142], [0.1728, -0.0145, -0.0142], [0.2228, -0.0145, -0.0142],
          [0.1228, -0.0145, 0.1], [0.0, 0.0, 0.0], [0.2228, -0.0145, 0.1])
-    ratios = (0.05, 0.1, 0.15, 0.3, 1.0, 3.0) if args.quick else (0.05, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 4.0)
+    ratios = (0.05, 0.15, 0.3, 1.0, 3.0) if args.quick else (0.03, 0.05, 0.08, 0.12, 0.17, 0.2, 0.25, 0.3, 0.5, 1.0, 2.0, 4.0)
     sweep_rows = []
 
-    def sweep_row(kind: str, value: str, sc: Scenario, virt: InertialParams, scale_r: float) -> None:
+    def sweep_row(kind: str, value: str, sc: Scenario, virt: InertialParams, scale_r: float,
+                  margin_run: bool = False) -> None:
         inside = stability_report(p_rate, virt, sc.payload, improved).stable
         log, pose0, reason = run(sc, params, virt, improved, rate, 6.0, check=False)
         m = evaluate(log, virt, params, rate, pose0, coasts=False)
         bad, why = diverged(log, reason, cap)
-        sweep_rows.append((kind, scale_r, inside, bad, m))
-        print(f"| {kind} | {value} | {'yes' if inside else 'NO'} | {fmt(m['momentum_error_pct'], '.2f')} | "
+        over = "–"
+        bad2 = False
+        if margin_run:
+            log2, _, reason2 = run(sc, params, virt, improved, rate, 6.0, check=False, estimate_scale=1.25)
+            bad2, why2 = diverged(log2, reason2, cap)
+            over = "DIVERGED: " + why2 if bad2 else "settles"
+        sweep_rows.append((kind, scale_r, inside, bad or bad2, m))
+        note = " (below the deadband: no contact)" if m["peak_speed_mm_s"] == 0.0 else ""
+        print(f"| {kind} | {value}{note} | {'yes' if inside else 'NO'} | {fmt(m['momentum_error_pct'], '.2f')} | "
               f"{fmt(m['rotation_rms_deg'], '.3f')} | {fmt(m['target_rotation_deg'], '.2f')} | "
-              f"{fmt(m['peak_speed_mm_s'], '.0f')} | {'DIVERGED: ' + why if bad else 'settles'} |", flush=True)
+              f"{fmt(m['peak_speed_mm_s'], '.0f')} | {'DIVERGED: ' + why if bad else 'settles'} | {over} |", flush=True)
 
     for s in strengths:
         sweep_row("strength", f"×{s:g} ({abs(base.pushes[0].force[0]) * s:.1f} N)", with_push(base, scale=s), virtual, 1.0)
@@ -251,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
         # Physical mock-up fixed (the scenario's); the virtual body r times as heavy; the same 4 N shove (a light
         # virtual body then runs into the 200 mm/s cap: its momentum error is the cap's, the behaviour is the point).
         virt = InertialParams(virtual.mass * r, virtual.com, virtual.inertia * r)
-        sweep_row("ratio", f"{r:g}", with_push(base, scale=0.5), virt, r)
+        sweep_row("ratio", f"{r:g}", with_push(base, scale=0.5), virt, r, margin_run=True)
     print(f"\n({time.perf_counter() - t_start:.0f} s)")
     if args.plot:
         plot(sweep_rows, r_edge, args.plot)
@@ -272,7 +285,7 @@ def plot(sweep_rows: list[Any], r_edge: float, path: str) -> None:
     ax[0].axvline(r_edge, color="k", ls="--", label=f"region edge r = {r_edge:.3f} (25 % margin)")
     ax[0].set_xlabel("virtual / physical mass ratio")
     ax[0].set_ylabel("momentum error (%), capped at 100")
-    ax[0].set_title("Mass-ratio sweep: o settles, x diverges")
+    ax[0].set_title("Mass-ratio sweep: o settles, x diverges (nominal or 25 % over-estimate)")
     ax[0].legend()
     ss = [(m["peak_speed_mm_s"], m["momentum_error_pct"], m["rotation_rms_deg"]) for kind, _, _, _, m in sweep_rows
           if kind in ("strength", "point")]

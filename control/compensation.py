@@ -102,8 +102,9 @@ class CompensationSettings:
     Attributes:
         gain: fraction ``g`` of the inertial reaction added back (``compensation_gain``), 0 … 1.
         source: ``"commanded"`` or ``"measured"`` (module docstring).
-        measured_lead: extrapolate the differenced acceleration by half a step,
-            ``â = a_{k−½} + ½ (a_{k−½} − a_{k−3/2})``, to the instant the sensor samples (``"measured"`` only).
+        measured_lead: extrapolate the differenced acceleration (the mean over the last period) by this many
+            steps, ``â = a_{k−½} + L (a_{k−½} − a_{k−3/2})``, towards the instant the sensor samples
+            (``"measured"`` only). The simulator's reading holds the last 2 ms tick: ``L = (dt − 2 ms)/(2 dt)``.
         extra_delay_steps: control steps of additional delay on the motion estimate (for the analysis and for
             robots whose reading lags the joint data).
         accel_filter_alpha: EMA coefficient per step on the measured acceleration (1 = none).
@@ -117,8 +118,11 @@ class CompensationSettings:
             switch between ``1.5·α0`` and ``0.4·α0`` (``None`` keeps Eq. 9). The high-speed ``0.4·α0`` was chosen
             against motion-induced artefacts that the compensation removes; it lags a push by ``(1 − α)/α`` steps
             (41 at 125 Hz) and drains what a push left in the filter into the first second of the coast.
-        torque_ema_gain: the same for the torque alone (``None``: ``contact_ema_gain``). 3 (``α = 0.09`` at 125 Hz,
-            the force's own low-speed coefficient) halves the rotation lag of 1.5 (0.3° → 0.15° RMS on a 4° turn).
+        torque_ema_gain: the same for the torque alone (``None``: ``contact_ema_gain``). The defaults, 4·0.06 and
+            8·0.03 (``α = 0.24`` for both at 125 Hz, a 25 ms time constant), trade the last of the filter's lag
+            (velocity RMS 13 → 6 mm/s, rotation 0.3° → < 0.1° on a 4° turn, coast correlation 0.992 → 0.998) against
+            the simulator's 125 Hz velocity-proportional ripple, which a faster filter lets through (momentum
+            error up by ~1 %; docs/push-phase.md).
         impulse_preserving_ema: when α changes (Eq. 9's speed switch, the contact EMA), rescale the filter state so
             that what is still to come out of it, ``y (1 − α)/α``, is unchanged. Eq. 9 as written multiplies it by
             ``(1 − α2)/α2 · α1/(1 − α1)`` (×3.9 when the body passes 5 mm/s early in a push, 1.5·α0 → 0.4·α0), so
@@ -127,14 +131,14 @@ class CompensationSettings:
 
     gain: float = 1.0
     source: str = "measured"
-    measured_lead: bool = False
+    measured_lead: float = 0.0
     extra_delay_steps: int = 0
     accel_filter_alpha: float = 1.0
     com_referenced_torque: bool = True
     impulse_gate: bool = True
     residual_drag: float = 0.0
-    contact_ema_gain: float | None = 1.5
-    torque_ema_gain: float | None = 3.0
+    contact_ema_gain: float | None = 4.0
+    torque_ema_gain: float | None = 8.0
     impulse_preserving_ema: bool = True
 
     def __post_init__(self) -> None:
@@ -309,9 +313,10 @@ class InertialCompensator:
         qv, qdv = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         qdd = np.zeros(6) if self._prev_qd is None else (qdv - self._prev_qd) / self.dt
         self._prev_qd = qdv.copy()
-        if self.settings.measured_lead:
+        lead = float(self.settings.measured_lead)
+        if lead:
             qdd_half = qdd
-            qdd = qdd_half + 0.5 * (qdd_half - self._prev_qdd)
+            qdd = qdd_half + lead * (qdd_half - self._prev_qdd)
             self._prev_qdd = qdd_half
         acc = kin.tcp_acceleration(qv, qdv, qdd)  # type: ignore[attr-defined]
         twist = kin.tcp_twist(qv, qdv)  # type: ignore[attr-defined]

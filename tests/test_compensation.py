@@ -241,7 +241,7 @@ def test_the_check_accepts_the_defaults_and_refuses_outside_the_region():
     with pytest.raises(CompensationSettingsError) as info:
         check_compensation_settings(P, light, TABLE1)
     assert isinstance(info.value, ConfigError) and "stability region" in str(info.value)
-    check_compensation_settings(P, light, TABLE1, settings=CompensationSettings(gain=0.5))  # half the gain: inside
+    check_compensation_settings(P, light, TABLE1, settings=CompensationSettings(gain=0.75))  # 3/4 of it: inside
     # The same refusal when the improved pipeline is built for such a body.
     with pytest.raises(CompensationSettingsError):
         PushPhasePipeline(light, ControllerParams(inertial_compensation=True), physical=TABLE1)
