@@ -228,7 +228,7 @@ def read_header(path: str | Path) -> list[str]:
     return _parse_header(p, first.decode("utf-8", errors="replace").rstrip("\r\n"))
 
 
-_BLOCK_BYTES = 1 << 25  # 32 MiB of text per parse: bounded memory for hour-long logs
+_BLOCK_BYTES = 1 << 21  # 2 MiB of text per parse: temporaries stay small (and in reused memory), so faster too
 
 
 def _parse_block_slow(path: Path, body: bytes, ncol: int, wanted: list[int], first_row: int) -> NDArray[np.float64]:
@@ -416,7 +416,7 @@ def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time:
 
     A truncated last line (a crash mid-write) is dropped and counted in ``dropped_rows``; rows with NaN are kept
     (the caller decides), others that do not parse raise :class:`LogError`. The samples are parsed in blocks of
-    32 MiB and only the requested columns are kept, so memory stays near the size of the returned arrays.
+    2 MiB (only the requested fields are cut out and parsed), so memory stays near the size of the returned arrays.
     """
     p = Path(path)
     if not p.is_file():
