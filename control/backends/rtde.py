@@ -40,6 +40,8 @@ class RTDERobot(Robot):
         return bool(self._ctrl.servoL(list(map(float, pose)), speed, acceleration, time, lookahead, gain))
 
     def servo_stop(self, deceleration: float = 10.0) -> bool:
+        if not self.is_connected():  # ur_rtde would block in its reconnect loop (a pulled cable)
+            return False
         return bool(self._ctrl.servoStop(deceleration))
 
     def move_l(self, pose: ArrayLike, speed: float = 0.25, acceleration: float = 1.2, asynchronous: bool = False) -> bool:
@@ -103,7 +105,7 @@ class RTDERobot(Robot):
             if iface is None:
                 continue
             try:
-                if iface is self._ctrl:
+                if iface is self._ctrl and iface.isConnected():  # stopScript would block when disconnected
                     iface.stopScript()
                 iface.disconnect()
             except RuntimeError:
