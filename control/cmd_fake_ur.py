@@ -40,6 +40,9 @@ def add_parser(subparsers: Any) -> None:
                    help="allow binding a non-loopback address (anyone on that network could drive the robot)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after S seconds of wall-clock time (default: until Ctrl-C or SIGTERM)")
+    p.add_argument("--wait-for-client", action="store_true",
+                   help="hold the simulator at t = 0 until the first RTDE client connects, so scenario times "
+                        "(pushes, faults) count from the client's start as with the in-process simulator")
     p.add_argument("--verbose", action="store_true", help="log every connection and dashboard request")
     p.set_defaults(func=run)
 
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario) if args.scenario else load_scenario()
     try:
         server = FakeUR(scenario, host=args.host, rate_hz=args.rate, allow_remote=args.allow_remote,
-                        verbose=args.verbose)
+                        verbose=args.verbose, wait_for_client=args.wait_for_client)
         server.start()
     except FakeURError as exc:
         print(f"control fake-ur: error: {exc}", file=sys.stderr)

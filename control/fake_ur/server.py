@@ -164,6 +164,7 @@ class _RTDEConn(_Conn):
         self.owned_inputs: set[str] = set()
         self.delayed: Deque[tuple[float, bytes]] = collections.deque()
         self.packets_sent = 0
+        self.read_lock = threading.Lock()
 
 
 class _DashboardConn(_Conn):
@@ -206,11 +207,15 @@ class FakeUR:
         sim: an already built simulator (overrides ``scenario``); anything with the same API.
         ports: the three TCP ports (fixed by ur_rtde; other values only for protocol-level tests).
         log: where status lines go (default: stderr); ``verbose`` adds connection-level lines.
+        wait_for_client: hold the simulator at t = 0 until the first RTDE client starts its stream, so the
+            scenario's pushes and faults happen at the same times after connecting as with the in-process
+            simulator backend.
     """
 
     def __init__(self, scenario: Any = None, *, host: str = "127.0.0.1", rate_hz: float = 500.0,
                  allow_remote: bool = False, sim: Any = None, ports: Ports = DEFAULT_PORTS,
-                 log: Callable[[str], None] | None = None, verbose: bool = False) -> None:
+                 log: Callable[[str], None] | None = None, verbose: bool = False,
+                 wait_for_client: bool = False) -> None:
         if not 1.0 <= rate_hz <= 1000.0:
             raise FakeURError(f"--rate {rate_hz:g} Hz is outside 1–1000 Hz (a UR e-Series runs at 500 Hz)")
         self.host = check_bind_address(host, allow_remote)
@@ -243,6 +248,7 @@ class FakeUR:
         self._refuse_until = 0.0  # monotonic time until which connections are refused (drop_connections)
         self._refuse_kinds: tuple[str, ...] = ()
         self._pending_drop: tuple[float, float] | None = None  # (when, refuse_s): a dashboard-requested drop
+        self.wait_for_client = wait_for_client
         self.frozen = False
         """When True the simulator and the script loop are held (the stream goes on, repeating one tick)."""
         self._extra_delay_s = 0.0  # a "late_cycles" fault is active: packets leave this late
@@ -431,17 +437,37 @@ class FakeUR:
             self.log(f"{kind} connection from {peer[0]}:{peer[1]}")
 
     def _readable(self, conn: _Conn) -> None:
+        if isinstance(conn, _RTDEConn):
+            # The tick thread also drains RTDE inputs (see _tick); one reader at a time keeps the framing.
+            with conn.read_lock:
+                self._read_once(conn)
+        else:
+            self._read_once(conn)
+
+    def _drain_rtde(self, conn: "_RTDEConn") -> None:
+        """Read every input already received on ``conn`` (tick thread, before the script's cycle)."""
+        if not conn.read_lock.acquire(blocking=False):
+            return  # the I/O thread is reading it right now
+        try:
+            for _ in range(64):
+                if conn.closed or not self._read_once(conn):
+                    break
+        finally:
+            conn.read_lock.release()
+
+    def _read_once(self, conn: _Conn) -> bool:
+        """One recv and the requests it completes; False when nothing was there (or the connection ended)."""
         try:
             chunk = conn.sock.recv(65536)
         except (BlockingIOError, InterruptedError):
-            return
+            return False
         except OSError:
             chunk = b""
         if not chunk:
             if isinstance(conn, _ScriptConn) and conn.inbuf:
                 self._program_received(conn)
             self._close(conn, why="closed by the client")
-            return
+            return False
         conn.inbuf += chunk
         try:
             if isinstance(conn, _RTDEConn):
@@ -453,6 +479,8 @@ class FakeUR:
         except (protocol.ProtocolError, struct.error, ValueError, IndexError) as exc:
             self.log(f"{conn.kind} client {conn.peer[0]}:{conn.peer[1]}: bad request ({exc}); closing")
             self._close(conn, why="protocol error")
+            return False
+        return True
 
     def _close(self, conn: _Conn, reset: bool = False, why: str = "") -> None:
         with self._conns_lock:
@@ -543,6 +571,9 @@ class FakeUR:
         elif msg_type == P.CONTROL_PACKAGE_START:
             ok = conn.output is not None or bool(conn.inputs)
             conn.started = ok
+            if ok and self.wait_for_client:
+                self.wait_for_client = False
+                self.log("first RTDE client started: the simulator runs")
             conn.send(P.pack_message(msg_type, bytes([1 if ok else 0])))
         elif msg_type == P.CONTROL_PACKAGE_PAUSE:
             conn.started = False
@@ -625,8 +656,13 @@ class FakeUR:
     def _tick(self, now: float) -> None:
         with self._conns_lock:
             rtde = [c for c in self._conns if isinstance(c, _RTDEConn)]
+        # Inputs first, as the controller reads its RTDE inputs at the start of a cycle: the newest servo
+        # target is used this tick, and the watchdog never blames a client for this process's own delays.
+        for c in rtde:
+            if c.inputs and not c.closed:
+                self._drain_rtde(c)
         with self.lock:
-            if not self.frozen:
+            if not (self.frozen or self.wait_for_client):
                 self.script.step(now)
                 self.sim.tick()
                 for hook in self.tick_hooks:
