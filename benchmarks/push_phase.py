@@ -175,8 +175,9 @@ def fmt(x: Any, spec: str) -> str:
 
 
 def with_push(sc: Scenario, scale: float = 1.0, point: Any = None, drag: float | None = None,
-              mass_scale: float = 1.0) -> Scenario:
-    pushes = tuple(dataclasses.replace(p, force=p.force * scale, point=None if point is None else np.asarray(point, float))
+              mass_scale: float = 1.0, duration_s: float | None = None) -> Scenario:
+    pushes = tuple(dataclasses.replace(p, force=p.force * scale, point=None if point is None else np.asarray(point, float),
+                                       duration_s=p.duration_s if duration_s is None else duration_s)
                    for p in sc.pushes)
     sensor = sc.sensor if drag is None else dataclasses.replace(sc.sensor, velocity_drag=drag)
     payload = InertialParams(sc.payload.mass * mass_scale, sc.payload.com, sc.payload.inertia * mass_scale)
@@ -238,16 +239,17 @@ def main(argv: list[str] | None = None) -> int:
     sweep_rows = []
 
     def sweep_row(kind: str, value: str, sc: Scenario, virt: InertialParams, scale_r: float,
-                  margin_run: bool = False) -> None:
-        inside = stability_report(p_rate, virt, sc.payload, improved).stable
-        log, pose0, reason = run(sc, params, virt, improved, rate, 6.0, check=False)
-        m = evaluate(log, virt, params, rate, pose0, coasts=False)
-        bad, why = diverged(log, reason, cap)
+                  margin_run: bool = False, prm: ControllerParams = params) -> None:
+        p_here = prm.at_rate(rate) if abs(prm.rate_hz - rate) > 1e-6 else prm
+        inside = stability_report(p_here, virt, sc.payload, improved).stable
+        log, pose0, reason = run(sc, prm, virt, improved, rate, 6.0, check=False)
+        m = evaluate(log, virt, prm, rate, pose0, coasts=False)
+        bad, why = diverged(log, reason, prm.max_speed)
         over = "–"
         bad2 = False
         if margin_run:
-            log2, _, reason2 = run(sc, params, virt, improved, rate, 6.0, check=False, estimate_scale=1.25)
-            bad2, why2 = diverged(log2, reason2, cap)
+            log2, _, reason2 = run(sc, prm, virt, improved, rate, 6.0, check=False, estimate_scale=1.25)
+            bad2, why2 = diverged(log2, reason2, prm.max_speed)
             over = "DIVERGED: " + why2 if bad2 else "settles"
         sweep_rows.append((kind, scale_r, inside, bad or bad2, m))
         note = " (below the deadband: no contact)" if m["peak_speed_mm_s"] == 0.0 else ""
@@ -260,11 +262,14 @@ def main(argv: list[str] | None = None) -> int:
     for pt in points:
         sweep_row("point", f"{np.round(np.asarray(pt) * 1e3).astype(int).tolist()} mm", with_push(base, scale=0.5, point=pt),
                   virtual, 1.0)
+    # Mass ratio: the physical mock-up fixed (the scenario's), the virtual body r times as heavy, the smallest push
+    # the gate confirms (3 N for 0.1 s) and the speed cap raised to 1 m/s so a light body is not held at 200 mm/s
+    # (the cap would hide an unstable loop: no acceleration at the cap).
+    fast = dataclasses.replace(params, max_speed=1.0, max_angular_speed=3.0)
     for r in ratios:
-        # Physical mock-up fixed (the scenario's); the virtual body r times as heavy; the same 4 N shove (a light
-        # virtual body then runs into the 200 mm/s cap: its momentum error is the cap's, the behaviour is the point).
         virt = InertialParams(virtual.mass * r, virtual.com, virtual.inertia * r)
-        sweep_row("ratio", f"{r:g}", with_push(base, scale=0.5), virt, r, margin_run=True)
+        sweep_row("ratio", f"{r:g}", with_push(base, scale=3.0 / 8.0, duration_s=0.1), virt, r, margin_run=True,
+                  prm=fast)
     print(f"\n({time.perf_counter() - t_start:.0f} s)")
     if args.plot:
         plot(sweep_rows, r_edge, args.plot)
