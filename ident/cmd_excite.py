@@ -24,6 +24,7 @@ from control.logs import meta_path, utc_stamp
 from control.robot import open_robot
 from ident.sweep import SETTLE_S, execute_sweep
 from trajectories.excitation import (
+    DEFAULT_MAX_ROTATION,
     PARAMETER_LABELS,
     PARAMETER_UNITS,
     DesignOptions,
@@ -91,8 +92,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="length of the excitation in s (default 20; with --trajectory, the file's)")
     d.add_argument("--harmonics", type=int, default=10, metavar="H",
                    help="harmonics per axis (default 10: up to 1 Hz with a 10 s period)")
-    d.add_argument("--max-rotation", type=_positive("max-rotation"), default=34.0, metavar="DEG",
-                   help="largest rotation away from the start orientation, degrees (default 34)")
+    d.add_argument("--max-rotation", type=_positive("max-rotation"), default=math.degrees(DEFAULT_MAX_ROTATION),
+                   metavar="DEG", help="largest rotation away from the start orientation, degrees (default 34)")
     d.add_argument("--seed", type=int, default=0, metavar="N",
                    help="seed of the optimiser's random initial guess (default 0); same seed, same design")
     d.add_argument("--trajectory", type=Path, metavar="FILE",
@@ -131,7 +132,7 @@ def format_design(traj: ExcitationTrajectory, information: np.ndarray, params: A
     pos = samples.pose[:, :3] - traj.start_pose[:3]
     lines = [
         f"excitation: {traj.duration:g} s = {traj.periods} × {traj.period:g} s period, {traj.harmonics} harmonics "
-        f"(up to {traj.harmonics / traj.period:g} Hz), start pose {np.round(traj.start_pose, 4).tolist()}",
+        f"(up to {traj.harmonics / traj.period:.3g} Hz), start pose {np.round(traj.start_pose, 4).tolist()}",
         f"  peaks: |v| {np.linalg.norm(samples.twist[:, :3], axis=1).max():.3f} m/s, "
         f"|a| {np.linalg.norm(samples.accel[:, :3], axis=1).max():.3f} m/s², "
         f"|ω| {np.linalg.norm(samples.twist[:, 3:], axis=1).max():.3f} rad/s, "

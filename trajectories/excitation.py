@@ -95,6 +95,8 @@ FORMAT_VERSION = 1
 _TAYLOR_A = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(8)]
 _TAYLOR_B = [(-1.0) ** n / math.factorial(2 * n + 2) for n in range(8)]
 _TAYLOR_C = [(-1.0) ** n / math.factorial(2 * n + 3) for n in range(8)]
+DEFAULT_MAX_ROTATION = math.radians(34.0)
+"""Default bound of the rotation away from the start orientation, |θ| (rad)."""
 MAX_ROTATION_LIMIT = 1.5
 """Hard upper bound of the rotation amplitude |θ| (rad) the symbolic series are accurate for."""
 
@@ -524,10 +526,10 @@ class ExcitationLimits:
     joint_position_max: NDArray[np.float64]
     joint_speed_max: NDArray[np.float64]
     singularity_margin: float  # rad
-    max_rotation: float = 0.6  # rad, |θ| of the rotation from the start orientation
+    max_rotation: float = DEFAULT_MAX_ROTATION  # rad, |θ| of the rotation from the start orientation
 
     @classmethod
-    def from_robot(cls, limits: Any, max_rotation: float = 0.6) -> "ExcitationLimits":
+    def from_robot(cls, limits: Any, max_rotation: float = DEFAULT_MAX_ROTATION) -> "ExcitationLimits":
         return cls(
             workspace_min=np.asarray(limits.workspace_min, float), workspace_max=np.asarray(limits.workspace_max, float),
             max_speed=float(limits.max_tcp_speed), max_acceleration=float(limits.max_tcp_acceleration),
