@@ -27,8 +27,10 @@ where ``S`` is the cross-product matrix and ``L(v)`` is defined by ``I·v = L(v)
 
 and the world-axis regressor is ``Y = blockdiag(R, R) · [Y_T | 1₆]`` (the last 6 columns are the bias).
 
-The information matrix of a data set for a design (what an optimal-excitation designer maximises) is
-``A = Σ_k Yₖᵀ W Yₖ`` with ``W = diag(1/σ_j²)`` the per-channel noise weights: see :class:`NormalEquations`.
+The fit works in the sensor frame: ``w_T = blockdiag(Rᵀ, Rᵀ)·w = [Y_T | 1₆]·θ + noise_T``, which is where the
+sensor's noise lives (per sensor channel), and which spares rotating the regressor. The information matrix of
+a data set for a design (what an optimal-excitation designer maximises) is ``A = Σ_k Y_T,kᵀ W Y_T,k`` with
+``W = diag(1/σ_j²)`` the per-channel noise weights: :func:`information_matrix`, :class:`NormalEquations`.
 
 Pure math: no I/O.
 """
@@ -62,6 +64,57 @@ def _to_tcp(r: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float6
     return r[:, 0, :] * v[:, 0:1] + r[:, 1, :] * v[:, 1:2] + r[:, 2, :] * v[:, 2:3]
 
 
+def tcp_regressor_rows(
+    rotation: ArrayLike,
+    accel_origin: ArrayLike,
+    omega: ArrayLike,
+    alpha: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    bias: bool = True,
+) -> NDArray[np.float64]:
+    """Sensor-frame regressor ``[Y_T | 1₆]`` laid out ``(6, p, N)``: ``w_T = blockdiag(Rᵀ, Rᵀ)·w = Y_T·θ``.
+
+    Row ``j`` (channel ``Fx … τz`` in ``{T}``) is a contiguous ``(p, N)`` block, so the normal equations are one
+    BLAS product per channel. Same arguments as :func:`wrench_regressor`.
+    """
+    r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+    n = r.shape[0]
+    a = np.asarray(accel_origin, dtype=float).reshape(n, 3)
+    w = np.asarray(omega, dtype=float).reshape(n, 3)
+    al = np.asarray(alpha, dtype=float).reshape(n, 3)
+    g = np.asarray(gravity, dtype=float).reshape(3)
+    gx, gy, gz = _to_tcp(r, g[None, :] - a).T  # γ = Rᵀ(g − a_o)
+    wx, wy, wz = _to_tcp(r, w).T  # ω_T
+    ax, ay, az = _to_tcp(r, al).T  # α_T
+    p = N_PARAMS if bias else N_INERTIAL
+    y = np.zeros((6, p, n))
+    # Force rows: γ·m − (S(α_T) + S(ω_T)²)·h, with S(ω)² = ωωᵀ − |ω|²·1.
+    y[0, 0], y[1, 0], y[2, 0] = gx, gy, gz
+    wxx, wyy, wzz, wxy, wxz, wyz = wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz
+    y[0, 1], y[0, 2], y[0, 3] = wyy + wzz, az - wxy, -ay - wxz
+    y[1, 1], y[1, 2], y[1, 3] = -az - wxy, wxx + wzz, ax - wyz
+    y[2, 1], y[2, 2], y[2, 3] = ay - wxz, -ax - wyz, wxx + wyy
+    # Torque rows: −S(γ)·h − (L(α_T) + S(ω_T)·L(ω_T))·[Ixx, Ixy, Iyy, Ixz, Iyz, Izz]; S(ω)L(ω) is ω × (columns
+    # of L(ω)), written out.
+    y[3, 2], y[3, 3] = gz, -gy
+    y[4, 1], y[4, 3] = -gz, gx
+    y[5, 1], y[5, 2] = gy, -gx
+    y[3, 4], y[3, 5], y[3, 6], y[3, 7], y[3, 8], y[3, 9] = -ax, -ay + wxz, wyz, -az - wxy, wzz - wyy, -wyz
+    y[4, 4], y[4, 5], y[4, 6], y[4, 7], y[4, 8], y[4, 9] = -wxz, -ax - wyz, -ay, wxx - wzz, -az + wxy, wxz
+    y[5, 4], y[5, 5], y[5, 6], y[5, 7], y[5, 8], y[5, 9] = wxy, wyy - wxx, -wxy, -ax + wyz, -ay - wxz, -az
+    if bias:
+        for j in range(6):
+            y[j, N_INERTIAL + j] = 1.0
+    return y
+
+
+def wrench_to_tcp(rotation: ArrayLike, wrench: ArrayLike) -> NDArray[np.float64]:
+    """World-axis wrenches ``(N, 6)`` expressed in ``{T}``: ``[RᵀF, Rᵀτ]`` (the torque point is unchanged)."""
+    r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+    w = np.asarray(wrench, dtype=float).reshape(-1, 6)
+    return np.hstack([_to_tcp(r, w[:, :3]), _to_tcp(r, w[:, 3:])])
+
+
 def regressor_channels(
     rotation: ArrayLike,
     accel_origin: ArrayLike,
@@ -70,64 +123,15 @@ def regressor_channels(
     gravity: ArrayLike = GRAVITY,
     bias: bool = True,
 ) -> NDArray[np.float64]:
-    """:func:`wrench_regressor` laid out channel-major, ``(6, N, p)``: each channel's block is contiguous, which
-    is what the normal equations need. Same arguments and content."""
+    """:func:`wrench_regressor` laid out channel-major, ``(6, N, p)`` (world axes). Same arguments and content."""
     r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
-    n = r.shape[0]
-    a = np.asarray(accel_origin, dtype=float).reshape(n, 3)
-    w = np.asarray(omega, dtype=float).reshape(n, 3)
-    al = np.asarray(alpha, dtype=float).reshape(n, 3)
-    g = np.asarray(gravity, dtype=float).reshape(3)
-    gx, gy, gz = np.moveaxis(_to_tcp(r, g[None, :] - a), 1, 0)  # γ = Rᵀ(g − a_o)
-    wx, wy, wz = np.moveaxis(_to_tcp(r, w), 1, 0)  # ω_T
-    ax, ay, az = np.moveaxis(_to_tcp(r, al), 1, 0)  # α_T
-    p = N_PARAMS if bias else N_INERTIAL
-    yt = np.zeros((6, n, p))
-    # Force rows: γ·m − (S(α_T) + S(ω_T)²)·h, with S(ω)² = ωωᵀ − |ω|²·1.
-    yt[0, :, 0], yt[1, :, 0], yt[2, :, 0] = gx, gy, gz
-    yt[0, :, 1] = wy * wy + wz * wz
-    yt[0, :, 2] = az - wx * wy
-    yt[0, :, 3] = -ay - wx * wz
-    yt[1, :, 1] = -az - wx * wy
-    yt[1, :, 2] = wx * wx + wz * wz
-    yt[1, :, 3] = ax - wy * wz
-    yt[2, :, 1] = ay - wx * wz
-    yt[2, :, 2] = -ax - wy * wz
-    yt[2, :, 3] = wx * wx + wy * wy
-    # Torque rows: −S(γ)·h − (L(α_T) + S(ω_T)·L(ω_T))·[Ixx, Ixy, Iyy, Ixz, Iyz, Izz].
-    yt[3, :, 2], yt[3, :, 3] = gz, -gy
-    yt[4, :, 1], yt[4, :, 3] = -gz, gx
-    yt[5, :, 1], yt[5, :, 2] = gy, -gx
-    # L(α) columns (Ixx, Ixy, Iyy, Ixz, Iyz, Izz): x-row [ax, ay, 0, az, 0, 0], y-row [0, ax, ay, 0, az, 0],
-    # z-row [0, 0, 0, ax, ay, az]. S(ω)L(ω) = ω × (columns of L(ω)), written out.
-    yt[3, :, 4] = -ax
-    yt[3, :, 5] = -ay + wz * wx
-    yt[3, :, 6] = wz * wy
-    yt[3, :, 7] = -az - wy * wx
-    yt[3, :, 8] = -wy * wy + wz * wz
-    yt[3, :, 9] = -wy * wz
-    yt[4, :, 4] = -wz * wx
-    yt[4, :, 5] = -ax - wz * wy
-    yt[4, :, 6] = -ay
-    yt[4, :, 7] = wx * wx - wz * wz
-    yt[4, :, 8] = -az + wx * wy
-    yt[4, :, 9] = wx * wz
-    yt[5, :, 4] = wy * wx
-    yt[5, :, 5] = wy * wy - wx * wx
-    yt[5, :, 6] = -wx * wy
-    yt[5, :, 7] = -ax + wy * wz
-    yt[5, :, 8] = -ay - wx * wz
-    yt[5, :, 9] = -az
-    if bias:
-        for j in range(6):
-            yt[j, :, N_INERTIAL + j] = 1.0
-    # World axes: both the force and the torque rows rotate by R.
+    yt = tcp_regressor_rows(r, accel_origin, omega, alpha, gravity, bias)
     y = np.empty_like(yt)
+    # World axes: both the force and the torque rows rotate by R.
     for blk in (0, 3):
         for i in range(3):
-            y[blk + i] = (r[:, i, 0, None] * yt[blk] + r[:, i, 1, None] * yt[blk + 1]
-                          + r[:, i, 2, None] * yt[blk + 2])
-    return y
+            y[blk + i] = r[None, :, i, 0] * yt[blk] + r[None, :, i, 1] * yt[blk + 1] + r[None, :, i, 2] * yt[blk + 2]
+    return np.transpose(y, (0, 2, 1))
 
 
 def wrench_regressor(
@@ -212,6 +216,20 @@ class NormalEquations:
             self.c_raw[j] += float(wr[:, j] @ wr[:, j])
         self.samples += yc.shape[1]
 
+    def add_rows(self, rows: NDArray[np.float64], wrench: ArrayLike, wrench_raw: ArrayLike | None = None) -> None:
+        """Like :meth:`add` with the row-major ``(6, p, N)`` regressor of :func:`tcp_regressor_rows` and the
+        wrench in the same frame (:func:`wrench_to_tcp`)."""
+        w = np.asarray(wrench, dtype=float).reshape(-1, 6)
+        wr = w if wrench_raw is None else np.asarray(wrench_raw, dtype=float).reshape(-1, 6)
+        for j in range(6):
+            yj = rows[j]
+            self.a[j] += yj @ yj.T
+            self.b[j] += yj @ w[:, j]
+            self.c[j] += float(w[:, j] @ w[:, j])
+            self.b_raw[j] += yj @ wr[:, j]
+            self.c_raw[j] += float(wr[:, j] @ wr[:, j])
+        self.samples += rows.shape[2]
+
     def merge(self, other: "NormalEquations") -> None:
         """Add another data set's sums (e.g. another log)."""
         self.a += other.a
@@ -250,10 +268,10 @@ def information_matrix(
     bias: bool = True,
     chunk: int = 50_000,
 ) -> NDArray[np.float64]:
-    """Fisher information ``Σ_k Y_kᵀ diag(1/σ²) Y_k`` of a motion (16×16, or 10×10 without bias).
+    """Fisher information ``Σ_k Y_T,kᵀ diag(1/σ²) Y_T,k`` of a motion (16×16, or 10×10 without bias).
 
-    For trajectory design: its inverse is the covariance of the WLS estimate under white noise ``σ``
-    (N, N·m per channel). Accumulated in chunks of ``chunk`` samples.
+    For trajectory design: its inverse is the covariance of the WLS estimate that ``ident fit`` computes, under
+    white sensor noise ``σ`` per sensor-frame channel (N, N·m). Accumulated in chunks of ``chunk`` samples.
     """
     r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
     a = np.asarray(accel_origin, dtype=float).reshape(-1, 3)
@@ -263,7 +281,7 @@ def information_matrix(
     p = N_PARAMS if bias else N_INERTIAL
     info = np.zeros((p, p))
     for s in range(0, r.shape[0], chunk):
-        yc = regressor_channels(r[s:s + chunk], a[s:s + chunk], w[s:s + chunk], al[s:s + chunk], bias=bias)
+        rows = tcp_regressor_rows(r[s:s + chunk], a[s:s + chunk], w[s:s + chunk], al[s:s + chunk], bias=bias)
         for j in range(6):
-            info += q[j] * (yc[j].T @ yc[j])
+            info += q[j] * (rows[j] @ rows[j].T)
     return info
