@@ -262,13 +262,13 @@ def main(argv: list[str] | None = None) -> int:
     for pt in points:
         sweep_row("point", f"{np.round(np.asarray(pt) * 1e3).astype(int).tolist()} mm", with_push(base, scale=0.5, point=pt),
                   virtual, 1.0)
-    # Mass ratio: the physical mock-up fixed (the scenario's), the virtual body r times as heavy, the smallest push
-    # the gate confirms (3 N for 0.1 s) and the speed cap raised to 1 m/s so a light body is not held at 200 mm/s
+    # Mass ratio: the physical mock-up fixed (the scenario's), the virtual body r times as heavy, a short push (4 N for
+    # 0.12 s, well above the 2.5 N deadband) and the speed cap raised to 1 m/s so a light body is not held at 200 mm/s
     # (the cap would hide an unstable loop: no acceleration at the cap).
     fast = dataclasses.replace(params, max_speed=1.0, max_angular_speed=3.0)
     for r in ratios:
         virt = InertialParams(virtual.mass * r, virtual.com, virtual.inertia * r)
-        sweep_row("ratio", f"{r:g}", with_push(base, scale=3.0 / 8.0, duration_s=0.1), virt, r, margin_run=True,
+        sweep_row("ratio", f"{r:g}", with_push(base, scale=0.5, duration_s=0.12), virt, r, margin_run=True,
                   prm=fast)
     print(f"\n({time.perf_counter() - t_start:.0f} s)")
     if args.plot:
