@@ -620,6 +620,15 @@ class _ControlRun:
         except OSError:
             return 0
 
+    def running_after(self, rows: int) -> None:
+        """Wait until the loop has logged ``rows`` rows; a run that ended before is a failure (or the known bug)."""
+        assert self.proc is not None
+        wait_until(lambda: self.rows() > rows or self.proc.poll() is not None, timeout=60.0)  # type: ignore[union-attr]
+        if self.proc.poll() is not None:
+            code, text, meta = self.wait()
+            pytest.fail(f"control run ended (exit {code}) before the fault was injected: "
+                        f"{meta.get('stop_reason')}\n{text}")
+
     def wait(self, timeout: float = 90.0) -> tuple[int, str, dict[str, Any]]:
         assert self.proc is not None
         out, err = self.proc.communicate(timeout=timeout)
@@ -646,29 +655,26 @@ def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -
 
 def test_control_run_notices_a_killed_connection_and_keeps_its_log(tmp_path: Path) -> None:
     with _ControlRun(tmp_path, duration=30.0, extra=("--max-overruns", "1000")) as run:
-        assert wait_until(lambda: run.rows() > 150 or run.proc.poll() is not None, timeout=60.0)  # type: ignore[union-attr]
-        if run.proc.poll() is None:  # type: ignore[union-attr]
-            with run.ur.lock:
-                t_drop = float(run.ur.sim.time)
-            run.ur.drop_connections(refuse_s=math.inf)
-            dropped_at = time.monotonic()
+        run.running_after(150)
+        with run.ur.lock:
+            t_drop = float(run.ur.sim.time)
+        run.ur.drop_connections(refuse_s=math.inf)
+        dropped_at = time.monotonic()
         code, text, meta = run.wait(timeout=60.0)
         assert time.monotonic() - dropped_at < 10.0
     assert code == 3, text
     assert "connect" in meta["stop_reason"].lower(), meta["stop_reason"]
     from control.logs import read_log
 
-    data = read_log(run.log_path)
-    stamps = data.columns["timestamp"]
+    stamps = read_log(run.log_path).columns["timestamp"]
     assert len(stamps) > 150 and stamps[-1] == pytest.approx(t_drop, abs=0.1)
 
 
 def test_control_run_protective_stop_mid_run_is_a_controlled_exit(tmp_path: Path) -> None:
     with _ControlRun(tmp_path, duration=30.0, extra=("--max-overruns", "1000")) as run:
-        assert wait_until(lambda: run.rows() > 150 or run.proc.poll() is not None, timeout=60.0)  # type: ignore[union-attr]
-        if run.proc.poll() is None:  # type: ignore[union-attr]
-            with run.ur.lock:
-                run.ur.sim.trigger_protective_stop("test: protective stop mid-run")
+        run.running_after(150)
+        with run.ur.lock:
+            run.ur.sim.trigger_protective_stop("test: protective stop mid-run")
         code, text, meta = run.wait()
     assert code == 3, text
     assert "protective" in meta["stop_reason"].lower(), meta["stop_reason"]
