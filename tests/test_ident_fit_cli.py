@@ -327,3 +327,17 @@ def test_a_result_that_fails_validation_is_never_written(tmp_path: Path, capsys:
     assert code == 2 and "would not be valid" in stderr and "12.5" in stderr
     assert out.read_bytes() == before and not (tmp_path / "mockup.yaml.bak").exists()
     assert not list(tmp_path.glob(".mockup.yaml*"))  # no temporary file left behind
+
+
+def test_commanded_motion_variant(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--motion commanded differentiates target_TCP_pose (here equal to the actual pose): the same body."""
+    logs = _sweeps(tmp_path / "logs", names=RAW + ["target_TCP_pose"])
+    code, stdout, stderr = _fit([*logs, "--motion", "commanded", "--method", "wls", "--out", str(tmp_path / "o.yaml"),
+                                 "--json"], capsys)
+    assert code == 0, stderr
+    d = json.loads(stdout)
+    assert _within(d["mass"], TRUTH.mass, d["mass_std"])
+    assert np.all(np.abs(np.array(d["inertia"]) - TRUTH.inertia) <= 4 * np.array(d["inertia_std"]))
+    code, _, stderr = _fit([*_sweeps(tmp_path / "raw"), "--motion", "commanded", "--out", str(tmp_path / "o.yaml")],
+                           capsys)
+    assert code == 2 and "target_TCP_pose_0" in stderr
