@@ -56,9 +56,16 @@ Stability
 ---------
 The compensation is a positive feedback of the measured or commanded acceleration through the EMA, the model and the
 servo. :func:`closed_loop_matrix` builds the exact discrete-time closed loop of one channel (translation per axis, or
-rotation about one principal axis) with the simulator's servo follower (critically damped, ``ω_s = 2/T_lag``,
-``T_lag = lookahead + 2.5/gain``), and :func:`check_compensation_settings` refuses settings whose loop is not
-stable with a margin (:class:`CompensationSettingsError`, a :class:`~control.config.ConfigError`).
+rotation about one principal axis) with the simulator's two-stage servo (:class:`ServoModel`), and
+:func:`check_compensation_settings` refuses settings whose loop is not stable with the compensation 25 % stronger
+(:class:`CompensationSettingsError`, a :class:`~control.config.ConfigError`).
+
+The improved step
+-----------------
+:class:`PushPhasePipeline` (used by :class:`control.admittance.AdmittanceController` when
+``inertial_compensation`` is on) adds, besides the compensation and the CoM torque, the :class:`ImpulseGate` (what
+Eq. 8's confirmation and Eq. 7's deadband cut out of a confirmed contact) and one EMA coefficient with
+impulse-preserving switching (Eq. 9's speed switch multiplies what is left in the filter by up to 3.9).
 """
 
 from __future__ import annotations
@@ -74,7 +81,7 @@ from scipy.linalg import expm
 
 from control.config import ConfigError, ControllerParams
 from control.payload import InertialParams
-from trajectories.frames import GRAVITY, matrix_to_rotvec, rotvec_to_matrix
+from trajectories.frames import GRAVITY
 
 SOURCES = ("commanded", "measured")
 """Where the compensator takes the motion from (module docstring)."""
