@@ -159,6 +159,11 @@ def json_summary(result: FitResult) -> dict[str, Any]:
     return out
 
 
+def _pm(std: float) -> str:
+    """A 1σ for text: 'n/a' where the method does not estimate it (e.g. the paper's products of inertia)."""
+    return f"{std:.5f}" if np.isfinite(std) else "n/a"
+
+
 def text_summary(result: FitResult) -> str:
     """Human-readable summary (mm and g·m² where they read better; the config stays SI)."""
     p, u = result.params, result.uncertainty
@@ -174,8 +179,8 @@ def text_summary(result: FitResult) -> str:
         if result.inertia_identified:
             lines.append("inertia about the CoM ({T} axes), kg·m²:")
             for i in range(3):
-                lines.append("  [" + ", ".join(f"{p.inertia[i, j]: .5f} ± {u.inertia_std[i, j]:.5f}" for j in range(3)) + "]")
-            lines.append("principal moments  " + ", ".join(f"{m:.5f} ± {s:.5f}" for m, s in
+                lines.append("  [" + ", ".join(f"{p.inertia[i, j]: .5f} ± {_pm(u.inertia_std[i, j])}" for j in range(3)) + "]")
+            lines.append("principal moments  " + ", ".join(f"{m:.5f} ± {_pm(s)}" for m, s in
                                                           zip(u.principal_moments, u.principal_moments_std)) + " kg·m²")
         else:
             lines.append("inertia: not determined by these logs (no rotation); kept from the existing config")
