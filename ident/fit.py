@@ -135,6 +135,27 @@ def _check_rate(log: LogData) -> float:
     return rate
 
 
+def _drop_bad_timestamps(log: LogData, notes: list[str]) -> None:
+    """Rows whose timestamp is not a number are dropped (a few) like NaN rows; then time must increase strictly."""
+    t = log.time
+    bad = ~np.isfinite(t)
+    if bad.any():
+        if bad.sum() > MAX_NAN_FRACTION * len(t):
+            raise LogError(log.path, f"has {int(bad.sum())} non-finite timestamps")
+        for name in list(log.columns):
+            log.columns[name] = log.columns[name][~bad]
+        notes.append(f"dropped {int(bad.sum())} rows without a timestamp")
+        log.dropped_rows += int(bad.sum())
+        t = log.time
+    steps = np.diff(t)
+    wrong = np.flatnonzero(steps <= 0.0)
+    if wrong.size:
+        i = int(wrong[0]) + 1
+        kind = "duplicated" if steps[wrong[0]] == 0.0 else "going backwards"
+        raise LogError(log.path, f"timestamps {kind} at row {i + 1} (t = {t[i]:.6f} s after {t[i - 1]:.6f} s)",
+                       "record one stream per file with a monotonic clock")
+
+
 def _nan_mask(log: LogData, arrays: list[NDArray[np.float64]]) -> NDArray[np.bool_]:
     bad = np.zeros(len(log), dtype=bool)
     for a in arrays:
@@ -183,8 +204,9 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
                        "the fit needs the flange pose" + (" (or use --motion actual)" if options.motion == "commanded" else ""))
     use_speed = options.motion == "actual" and "actual_TCP_speed_0" in header
     wanted = [pose_col, wrench_col] + (["actual_TCP_speed"] if use_speed else [])
-    log = read_log(path, columns=wanted)
+    log = read_log(path, columns=wanted, check_time=False)
     notes = list(log.notes)
+    _drop_bad_timestamps(log, notes)
     rate = _check_rate(log)
     t = log.time
     pose = log.vector(pose_col, 6)

@@ -341,3 +341,15 @@ def test_commanded_motion_variant(tmp_path: Path, capsys: pytest.CaptureFixture[
     code, _, stderr = _fit([*_sweeps(tmp_path / "raw"), "--motion", "commanded", "--out", str(tmp_path / "o.yaml")],
                            capsys)
     assert code == 2 and "target_TCP_pose_0" in stderr
+
+
+def test_rows_without_timestamp_are_dropped_and_counted(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    logs = _sweeps(tmp_path / "logs")
+    text = Path(logs[1]).read_text().splitlines()
+    parts = text[777].split(",")
+    parts[0] = "nan"
+    text[777] = ",".join(parts)
+    Path(logs[1]).write_text("\n".join(text) + "\n")
+    code, _, stderr = _fit([*logs, "--out", str(tmp_path / "o.yaml"), "--json"], capsys)
+    assert code == 0, stderr
+    assert "dropped 1 rows without a timestamp" in stderr
