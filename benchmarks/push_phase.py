@@ -161,13 +161,15 @@ def diverged(log: MemoryLog, reason: str, cap: float) -> tuple[bool, str]:
     u = v[end + 1] / max(np.linalg.norm(v[end + 1]), 1e-9)
     along = v[after] @ u
     flips = int(np.sum(np.diff(np.sign(along[np.abs(along) > 1e-3])) != 0))
-    if flips > 2:
-        return True, f"oscillates ({flips} sign changes)"
+    half = len(along) // 2
+    first, last = float(np.max(np.abs(along[:half]))), float(np.max(np.abs(along[half:])))
+    if flips > 2 and last > 0.5 * first:
+        return True, f"oscillates ({flips} sign changes, not decaying)"
     if s[-1] > 1.05 * s[0] + 1e-3:
         return True, f"speed grows {1e3 * s[0]:.0f} → {1e3 * s[-1]:.0f} mm/s"
     if np.max(s) >= 0.999 * cap and s[-1] >= 0.99 * cap:
         return True, "held at the speed cap"
-    return False, ""
+    return False, "rings, decays" if flips > 2 else ""
 
 
 def fmt(x: Any, spec: str) -> str:
@@ -250,12 +252,13 @@ def main(argv: list[str] | None = None) -> int:
         if margin_run:
             log2, _, reason2 = run(sc, prm, virt, improved, rate, 6.0, check=False, estimate_scale=1.25)
             bad2, why2 = diverged(log2, reason2, prm.max_speed)
-            over = "DIVERGED: " + why2 if bad2 else "settles"
+            over = "DIVERGED: " + why2 if bad2 else "settles" + (f" ({why2})" if why2 else "")
         sweep_rows.append((kind, scale_r, inside, bad or bad2, m))
         note = " (below the deadband: no contact)" if m["peak_speed_mm_s"] == 0.0 else ""
         print(f"| {kind} | {value}{note} | {'yes' if inside else 'NO'} | {fmt(m['momentum_error_pct'], '.2f')} | "
               f"{fmt(m['rotation_rms_deg'], '.3f')} | {fmt(m['target_rotation_deg'], '.2f')} | "
-              f"{fmt(m['peak_speed_mm_s'], '.0f')} | {'DIVERGED: ' + why if bad else 'settles'} | {over} |", flush=True)
+              f"{fmt(m['peak_speed_mm_s'], '.0f')} | {'DIVERGED: ' + why if bad else 'settles' + (f' ({why})' if why else '')} | "
+              f"{over} |", flush=True)
 
     for s in strengths:
         sweep_row("strength", f"×{s:g} ({abs(base.pushes[0].force[0]) * s:.1f} N)", with_push(base, scale=s), virtual, 1.0)
