@@ -191,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate", type=float, default=125.0, help="control rate, Hz (default 125, the paper's)")
     ap.add_argument("--quick", action="store_true", help="fewer sweep points")
     ap.add_argument("--plot", metavar="PNG", help="write the sweep figure here")
+    ap.add_argument("--sweeps-only", action="store_true", help="skip the scenario table")
     args = ap.parse_args(argv)
     rate = args.rate
     cfg = load_mockup()
@@ -205,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
           "| coast corr. | coast v0 (mm/s) | coast (s) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     rows = []
-    for name in SCENARIOS:
+    for name in () if args.sweeps_only else SCENARIOS:
         base = load_scenario(ROOT / "configs" / "scenarios" / f"{name}.yaml")
         drag = base.sensor.velocity_drag
         half = with_push(base, scale=0.5)
