@@ -37,7 +37,12 @@ class RTDERobot(Robot):
     # ---- motion
     def servo_l(self, pose: ArrayLike, speed: float, acceleration: float, time: float, lookahead: float,
                 gain: float) -> bool:
-        return bool(self._ctrl.servoL(list(map(float, pose)), speed, acceleration, time, lookahead, gain))
+        try:
+            return bool(self._ctrl.servoL(list(map(float, pose)), speed, acceleration, time, lookahead, gain))
+        except RuntimeError:  # the connection dropped mid-call: False, and is_connected() says why
+            if self.is_connected():
+                raise
+            return False
 
     def servo_stop(self, deceleration: float = 10.0) -> bool:
         if not self.is_connected():  # ur_rtde would block in its reconnect loop (a pulled cable)
@@ -66,7 +71,12 @@ class RTDERobot(Robot):
         return bool(self._ctrl.setWatchdog(min_frequency))
 
     def kick_watchdog(self) -> bool:
-        return bool(self._ctrl.kickWatchdog())
+        try:
+            return bool(self._ctrl.kickWatchdog())
+        except RuntimeError:  # the connection dropped mid-call
+            if self.is_connected():
+                raise
+            return False
 
     # ---- state
     def state(self) -> RobotState:
