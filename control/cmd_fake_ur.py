@@ -43,6 +43,8 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--wait-for-client", action="store_true",
                    help="hold the simulator at t = 0 until the first RTDE client connects, so scenario times "
                         "(pushes, faults) count from the client's start as with the in-process simulator")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="do not ask for SCHED_FIFO priority for the 500 Hz tick thread")
     p.add_argument("--verbose", action="store_true", help="log every connection and dashboard request")
     p.set_defaults(func=run)
 
@@ -52,9 +54,11 @@ def run(args: argparse.Namespace) -> int:
     from control.fake_ur.server import FakeUR, FakeURError
 
     scenario = load_scenario(args.scenario) if args.scenario else load_scenario()
+    sys.setswitchinterval(0.0005)  # this process is the controller: hand the GIL to the tick thread quickly
     try:
         server = FakeUR(scenario, host=args.host, rate_hz=args.rate, allow_remote=args.allow_remote,
-                        verbose=args.verbose, wait_for_client=args.wait_for_client)
+                        verbose=args.verbose, wait_for_client=args.wait_for_client,
+                        realtime_priority=0 if args.no_realtime else 20)
         server.start()
     except FakeURError as exc:
         print(f"control fake-ur: error: {exc}", file=sys.stderr)

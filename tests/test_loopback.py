@@ -294,6 +294,12 @@ def _raw_stream_timestamps(n: int, frequency: float) -> np.ndarray:
                 stamps.append(struct.unpack_from(">d", body, 1)[0])
     return np.diff(stamps)
 
+def _same_pose(a: Any, b: Any, tol: float = 1e-7) -> bool:
+    """Same position and rotation (the tool points down: angle π, where r and −r are the same rotation)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return bool(np.allclose(a[:3], b[:3], atol=tol) and np.allclose(pin.exp3(a[3:]), pin.exp3(b[3:]), atol=tol))
+
+
 def _dashboard_reachable(server: FakeURProcess) -> bool:
     try:
         return server.dashboard("fakeur stats").startswith("{")
@@ -377,12 +383,12 @@ class TestAgainstTheDefaultScenario:
         goal[1] -= 0.03
         goal[2] += 0.04
         assert ctrl.moveL(goal, 0.25, 1.2)  # blocking: returns when the motion is over
-        assert np.allclose(rx.getActualTCPPose(), goal, atol=1e-7)
+        assert _same_pose(rx.getActualTCPPose(), goal)
         assert max(abs(v) for v in rx.getActualQd()) == 0.0
         assert ctrl.moveL(start, 0.25, 1.2, True)  # asynchronous: returns at once
         assert ctrl.getAsyncOperationProgress() >= 0
         assert wait_until(lambda: ctrl.getAsyncOperationProgress() < 0, timeout=10.0)
-        assert np.allclose(rx.getActualTCPPose(), start, atol=1e-7)
+        assert _same_pose(rx.getActualTCPPose(), start)
         q = rx.getActualQ()
         q_goal = list(q)
         q_goal[5] += 0.2

@@ -22,6 +22,7 @@ from __future__ import annotations
 import collections
 import ipaddress
 import math
+import os
 import selectors
 import socket
 import struct
@@ -210,12 +211,14 @@ class FakeUR:
         wait_for_client: hold the simulator at t = 0 until the first RTDE client starts its stream, so the
             scenario's pushes and faults happen at the same times after connecting as with the in-process
             simulator backend.
+        realtime_priority: SCHED_FIFO priority for the tick thread when the OS allows it (0: never), as a
+            controller's loop is; it sleeps ~90 % of each period, so it costs others little.
     """
 
     def __init__(self, scenario: Any = None, *, host: str = "127.0.0.1", rate_hz: float = 500.0,
                  allow_remote: bool = False, sim: Any = None, ports: Ports = DEFAULT_PORTS,
                  log: Callable[[str], None] | None = None, verbose: bool = False,
-                 wait_for_client: bool = False) -> None:
+                 wait_for_client: bool = False, realtime_priority: int = 20) -> None:
         if not 1.0 <= rate_hz <= 1000.0:
             raise FakeURError(f"--rate {rate_hz:g} Hz is outside 1–1000 Hz (a UR e-Series runs at 500 Hz)")
         self.host = check_bind_address(host, allow_remote)
@@ -249,6 +252,8 @@ class FakeUR:
         self._refuse_kinds: tuple[str, ...] = ()
         self._pending_drop: tuple[float, float] | None = None  # (when, refuse_s): a dashboard-requested drop
         self.wait_for_client = wait_for_client
+        self.realtime_priority = int(realtime_priority)
+        self.realtime = False  # whether the tick thread got its real-time priority
         self.frozen = False
         """When True the simulator and the script loop are held (the stream goes on, repeating one tick)."""
         self._extra_delay_s = 0.0  # a "late_cycles" fault is active: packets leave this late
@@ -291,6 +296,9 @@ class FakeUR:
         self.started = True
         self.log(f"UR10e controller stand-in on {self.host} (RTDE {self.ports.rtde}, dashboard "
                  f"{self.ports.dashboard}, script {self.ports.script}) at {self.rate_hz:g} Hz")
+        time.sleep(0.01)  # let the tick thread report whether it got its real-time priority
+        if self.realtime_priority > 0 and not self.realtime:
+            self.log("tick thread at normal priority (no permission for SCHED_FIFO): ticks may be late under load")
         return self
 
     def stop(self) -> None:
@@ -624,7 +632,17 @@ class FakeUR:
                 self.log(f"URScript {kind} ignored: {program.strip()[:60]!r}")
 
     # ------------------------------------------------------------------------------------------ tick thread
+    def _set_realtime_priority(self) -> None:
+        if self.realtime_priority <= 0 or not hasattr(os, "sched_setscheduler"):
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))  # this thread only
+            self.realtime = True
+        except (PermissionError, OSError):
+            self.realtime = False
+
     def _tick_loop(self) -> None:
+        self._set_realtime_priority()
         period = self.period
         next_t = time.monotonic()
         while not self._stop.is_set():
