@@ -283,3 +283,29 @@ def test_excite_refuses_a_trajectory_of_another_duration(design: ex.DesignResult
         assert main(["excite", "--trajectory", str(traj_file), "--duration", "7", "--out",
                      str(tmp_path / "a.csv")]) == 2
     assert "lasts 6 s" in err.getvalue() and not (tmp_path / "a.csv").exists()
+
+
+def test_time_symmetric_design_cancels_first_order_latency_bias() -> None:
+    """Least squares on a wrench delayed by δ is biased by δ·M⁻¹ Σ Yᵀ W Ẏ θ; that sum vanishes for an even trajectory."""
+    theta = np.concatenate([load_scenario().payload.to_vector(), np.zeros(6)])
+    w = np.array([1 / 0.09] * 3 + [1 / 0.0004] * 3)
+
+    def latency_bias(traj: ex.ExcitationTrajectory) -> np.ndarray:
+        t = np.linspace(0.0, traj.duration, 2001)[:-1]  # whole periods, uniform: the sum over a period
+        h = 1e-5
+
+        def y_at(tt: np.ndarray) -> np.ndarray:
+            s = traj.sample(tt)
+            rs = Rotation.from_rotvec(s.pose[:, 3:]).as_matrix()
+            return wrench_regressor(rs, s.accel[:, :3], s.twist[:, 3:], s.accel[:, 3:])
+
+        y = y_at(t)
+        y_dot = (y_at(t + h) - y_at(np.clip(t - h, 0, None))) / (2 * h)
+        y_dot[0] = (y_at(t[:1] + h) - y_at(t[:1] + traj.duration - h))[0] / (2 * h)  # periodic at t = 0
+        m = np.einsum("nip,i,niq->pq", y, w, y)
+        return np.linalg.solve(m, np.einsum("nip,i,niq,q->p", y, w, y_dot, theta))[:10]
+
+    even = latency_bias(_random_trajectory(seed=3, symmetric=True))
+    general = latency_bias(_random_trajectory(seed=3, symmetric=False))
+    assert np.abs(general).max() > 1e-3  # per second of delay: a 1 ms delay gives > 1e-6 in some parameter
+    assert np.abs(even).max() < 1e-6 * np.abs(general).max() + 1e-12
