@@ -57,7 +57,7 @@ Stability
 The compensation is a positive feedback of the measured or commanded acceleration through the EMA, the model and the
 servo. :func:`closed_loop_matrix` builds the exact discrete-time closed loop of one channel (translation per axis, or
 rotation about one principal axis) with the simulator's two-stage servo (:class:`ServoModel`), and
-:func:`check_compensation_settings` refuses settings whose loop is not stable with the compensation 25 % stronger
+:func:`check_compensation_settings` refuses settings whose loop is not stable with the compensation 30 % stronger
 (:class:`CompensationSettingsError`, a :class:`~control.config.ConfigError`).
 
 The improved step
@@ -86,9 +86,11 @@ from trajectories.frames import GRAVITY
 SOURCES = ("commanded", "measured")
 """Where the compensator takes the motion from (module docstring)."""
 
-DEFAULT_SAFETY_FACTOR = 1.25
-"""Settings are accepted when the loop is still stable with the compensation this much stronger (a 25 % mass
-over-estimate, or a gain of 1.25)."""
+DEFAULT_SAFETY_FACTOR = 1.3
+"""Settings are accepted when the loop is still stable with the compensation this much stronger (a 30 % mass
+over-estimate, or a gain of 1.3). 1.25 would put the edge at r = 0.23, where the simulator at 125 Hz still rings
+with a 25 % over-estimate (its held-target ripple, a velocity-proportional +2.9 N·s/m, nearly cancels b_t on a
+light body); 1.3 puts it at 0.28."""
 
 RADIUS_TOLERANCE = 1e-9
 """A loop is accepted when its spectral radius is below 1 by at least this much (or, when the paper's own loop has a

@@ -245,7 +245,7 @@ def test_the_check_accepts_the_defaults_and_refuses_outside_the_region():
     # The same refusal when the improved pipeline is built for such a body.
     with pytest.raises(CompensationSettingsError):
         PushPhasePipeline(light, ControllerParams(inertial_compensation=True), physical=TABLE1)
-    # … and there the linear loop with the mass over-estimated by the margin (25 %) diverges; at the defaults it
+    # … and there the linear loop with the mass over-estimated by 25 % diverges; at the defaults it
     # settles.
     servo = ServoModel.from_params(P)
     f = np.where(np.arange(6000) < 30, 5.0, 0.0)
