@@ -175,6 +175,10 @@ class FakeURProcess:
     def __enter__(self) -> "FakeURProcess":
         return self.start()
 
-    def __exit__(self, *exc: Any) -> None:
+    def __exit__(self, exc_type: Any, *exc: Any) -> None:
         self.stop()
         self._log.close()
+        if exc_type is None:  # keep the stand-in's log only when something went wrong
+            self.log_path.unlink(missing_ok=True)
+        else:
+            print(f"fake-ur log kept: {self.log_path}", file=sys.stderr)
