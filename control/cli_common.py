@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
+from typing import Callable
 from typing import Sequence
 
 from control.errors import USER_ERRORS
@@ -12,6 +14,22 @@ from control.errors import USER_ERRORS
 EXIT_BAD_INPUT = 2
 EXIT_FAULT = 3
 EXIT_INTERRUPTED = 130
+
+
+def positive_number(kind: str) -> Callable[[str], float]:
+    """argparse ``type=`` for a finite number > 0; the error names the flag (``kind``)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"{kind} must be a positive number, got {text!r}")
+        return value
+
+    parse.__name__ = kind
+    return parse
 
 
 def build_parser(prog: str, description: str, modules: Sequence[str]) -> argparse.ArgumentParser:

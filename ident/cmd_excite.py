@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from control.cli_common import EXIT_BAD_INPUT
+from control.cli_common import EXIT_BAD_INPUT, positive_number
 from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
@@ -68,19 +68,6 @@ examples:
 """
 
 
-def _positive(kind: str):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0.0):
-            raise argparse.ArgumentTypeError(f"{kind} must be a positive number, got {text!r}")
-        return value
-    parse.__name__ = kind
-    return parse
-
-
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``ident excite``."""
     p = subparsers.add_parser(
@@ -88,11 +75,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description=__doc__.replace("``", "").split("\n\n")[0], epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     d = p.add_argument_group("design")
-    d.add_argument("--duration", type=_positive("duration"), metavar="S",
+    d.add_argument("--duration", type=positive_number("duration"), metavar="S",
                    help="length of the excitation in s (default 20; with --trajectory, the file's)")
     d.add_argument("--harmonics", type=int, default=10, metavar="H",
                    help="harmonics per axis (default 10: up to 1 Hz with a 10 s period)")
-    d.add_argument("--max-rotation", type=_positive("max-rotation"), default=math.degrees(DEFAULT_MAX_ROTATION),
+    d.add_argument("--max-rotation", type=positive_number("max-rotation"), default=math.degrees(DEFAULT_MAX_ROTATION),
                    metavar="DEG", help="largest rotation away from the start orientation, degrees (default 34)")
     d.add_argument("--seed", type=int, default=0, metavar="N",
                    help="seed of the optimiser's random initial guess (default 0); same seed, same design")

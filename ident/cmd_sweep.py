@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from control.cli_common import EXIT_BAD_INPUT
+from control.cli_common import EXIT_BAD_INPUT, positive_number
 from control.config import DEFAULT_ROBOT, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
@@ -57,19 +57,6 @@ examples:
 """
 
 
-def _positive(kind: str):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0.0):
-            raise argparse.ArgumentTypeError(f"{kind} must be a positive number, got {text!r}")
-        return value
-    parse.__name__ = kind
-    return parse
-
-
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``ident sweep``."""
     p = subparsers.add_parser(
@@ -83,16 +70,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                       help="rotate about the world axis through the TCP (Eq. 4) instead of translating (Eq. 1)")
     what.add_argument("--protocol", choices=("paper",),
                       help="run the paper's whole protocol: translations x, y, z then rotations x, y, z")
-    what.add_argument("--amplitude", type=_positive("amplitude"), metavar="A",
+    what.add_argument("--amplitude", type=positive_number("amplitude"), metavar="A",
                       help="amplitude: mm for translations (default 100 along x/y, 40 along z), "
                            "deg with --rotation (default 12)")
-    what.add_argument("--frequency", type=_positive("frequency"), metavar="F",
+    what.add_argument("--frequency", type=positive_number("frequency"), metavar="F",
                       help=f"sine frequency in Hz (default {DEFAULT_FREQUENCY_HZ:g})")
     length = what.add_mutually_exclusive_group()
-    length.add_argument("--cycles", type=_positive("cycles"), metavar="N",
+    length.add_argument("--cycles", type=positive_number("cycles"), metavar="N",
                         help="periods including the ramp-up and ramp-down ones "
                              f"(default {DEFAULT_TRANSLATION_CYCLES:g} for translations)")
-    length.add_argument("--duration", type=_positive("duration"), metavar="S",
+    length.add_argument("--duration", type=positive_number("duration"), metavar="S",
                         help=f"length in s (default {DEFAULT_ROTATION_DURATION_S:g} for rotations)")
     how = p.add_argument_group("how to run it")
     how.add_argument("--rate", type=int, choices=(125, 500), default=500,
