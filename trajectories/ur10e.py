@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
+from trajectories.frames import matrix_to_rotvec
 
 DH_D: tuple[float, ...] = (0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655)
 """DH offsets d_i (m)."""
