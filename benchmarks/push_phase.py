@@ -68,8 +68,8 @@ def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, s
         estimate_scale: float = 1.0) -> tuple[MemoryLog, list[float], str]:
     """One run: UR payload = the scenario's (physical) mock-up, 0.5 s settle, bias, then the loop (as the runner).
 
-    ``estimate_scale`` scales the mass and inertia the compensator believes the mock-up has (1.25: a 25 % over-estimate;
-    the margin the region is drawn with)."""
+    ``estimate_scale`` scales the mass and inertia the compensator believes the mock-up has (1.25: a 25 % over-estimate,
+    inside the 30 % margin the region is drawn with)."""
     p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
     robot = SimRobot(scenario, rate_hz=rate)
     physical = scenario.payload
