@@ -8,7 +8,7 @@ import sys
 import threading
 from typing import Any
 
-from control.cli_common import EXIT_BAD_INPUT
+from control.cli_common import EXIT_BAD_INPUT, positive_number
 
 READY_LINE = "fake-ur ready"
 """Printed (and flushed) on stdout once the three ports listen: what a supervising process waits for."""
@@ -34,11 +34,11 @@ def add_parser(subparsers: Any) -> None:
                    help="simulator scenario YAML (default: configs/scenarios/default.yaml)")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default 127.0.0.1); anything but loopback needs --allow-remote")
-    p.add_argument("--rate", type=float, default=500.0, metavar="HZ",
+    p.add_argument("--rate", type=positive_number("--rate"), default=500.0, metavar="HZ",
                    help="controller rate in Hz (default 500, as a UR e-Series)")
     p.add_argument("--allow-remote", action="store_true",
                    help="allow binding a non-loopback address (anyone on that network could drive the robot)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
+    p.add_argument("--duration", type=positive_number("--duration"), default=None, metavar="S",
                    help="stop after S seconds of wall-clock time (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--wait-for-client", action="store_true",
                    help="hold the simulator at t = 0 until the first RTDE client connects, so scenario times "

@@ -10,10 +10,8 @@ simulated time (the stream's own timestamps).
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import signal
 import socket
 import struct
 import subprocess

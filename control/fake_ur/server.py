@@ -826,9 +826,6 @@ class FakeUR:
         zero = self._zero(name)
         return lambda: zero
 
-    def _value(self, name: str) -> Any:
-        return self.getter(name)()
-
     def _zero(self, name: str) -> Any:
         v = self._constant.get(name)
         if v is None:
