@@ -120,6 +120,11 @@ class CompensationSettings:
         com_referenced_torque: condition the torque about the CoM (the Eq. 13 fix, module docstring).
         impulse_gate: give back what Eq. 8's confirmation and Eq. 7's deadband cut out of a confirmed contact
             (:class:`ImpulseGate`); spikes still pass nothing.
+        report_contact_until_settled: the reported force counter (``force_counter``/``force_confirmed`` of the
+            step, what the validation's coast detection reads) stays saturated after a contact while the filtered
+            force or the mock-up's reaction ``‖m â‖`` still exceeds the force deadband on an axis: the coast starts when
+            the push has stopped arriving, as the paper's counter, which sees that reaction, has it. Only the
+            reported value; the gating inside uses the counter as it is.
         residual_drag: ``k`` (N·s/m) of a known velocity-proportional residual ``−k v`` in the reading (the paper's
             residual sensor force, the simulator's ``velocity_drag``), added back as ``+k v`` with ``v`` the measured
             (or, for the commanded source, the model's) TCP velocity. 0 = not compensated.
@@ -145,6 +150,7 @@ class CompensationSettings:
     accel_filter_alpha: float = 1.0
     com_referenced_torque: bool = True
     impulse_gate: bool = True
+    report_contact_until_settled: bool = True
     residual_drag: float = 0.0
     contact_ema_gain: float | None = 4.0
     torque_ema_gain: float | None = 8.0
@@ -494,6 +500,7 @@ class PushPhasePipeline:
         self.conditioner = _make_conditioner(params, self.settings)
         self._c = tuple(float(x) for x in virtual.com)
         self.last_compensation: tuple[float, ...] = (0.0,) * 6
+        self._in_contact = False
 
     def step(self, ctrl: object, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float]) -> object:
         """One improved step of ``ctrl`` (an :class:`~control.admittance.AdmittanceController`): a ``StepResult``."""
@@ -515,8 +522,23 @@ class PushPhasePipeline:
             filt = wrench_to_tcp(filt, c_w)
         beta = brake_factor(q, qd, self.params)
         model.step(filt, beta)
-        return StepResult(tuple(unbiased), rejected, dead, cf, ct, conf, tuple(filt), model.velocity,
-                          model.angular_velocity, model.pose(), beta, f_ok, t_ok)
+        # The reported contact (the logged counter, which the validation's coast detection reads) lasts while the push
+        # is still arriving: after the last confirmed sample the filter still delivers it, and the robot is still
+        # catching up with the body (the mock-up's reaction ‖m â‖ on the sensor). In the paper's pipeline that
+        # reaction is in the reading itself and keeps the counter saturated just so.
+        cf_out, f_out = cf, f_ok
+        if f_ok:
+            self._in_contact = True
+        elif self._in_contact and self.settings.report_contact_until_settled:
+            db = self.params.force_deadband
+            comp = self.last_compensation
+            if (abs(filt[0]) >= db or abs(filt[1]) >= db or abs(filt[2]) >= db
+                    or abs(comp[0]) >= db or abs(comp[1]) >= db or abs(comp[2]) >= db):
+                cf_out, f_out = self.params.confirmation_steps, True
+            else:
+                self._in_contact = False
+        return StepResult(tuple(unbiased), rejected, dead, cf_out, ct, conf, tuple(filt), model.velocity,
+                          model.angular_velocity, model.pose(), beta, f_out, t_ok)
 
 
 def _make_conditioner(params: ControllerParams, settings: CompensationSettings) -> object:
