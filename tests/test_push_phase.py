@@ -178,6 +178,12 @@ def test_improved_mode_takes_up_the_impulse_within_2_percent_and_replays_exactly
     assert push["impulse_n_s"][0] == pytest.approx(-6.0 * 0.25, rel=0.01)  # the shove: 6 N for 0.25 s
     assert push["momentum_error_pct"] <= 2.0
     assert push["rotation_rms_deg"] <= 0.5  # a push through the CoM: the target does not turn
+    # The coast after it is the free rigid body of Simulation B (Table 2's correlation), as in the paper's mode.
+    from control.validation import validate
+
+    coasts = validate(log, cfg.payload, params.at_rate(RATE), log.meta["initial_pose"], RATE).coasts
+    assert len(coasts) == 1 and coasts[0].duration_s > 1.5
+    assert coasts[0].correlation >= 0.999
     # The replica check (Simulation A) holds in the improved mode: the model is the paper's, fed the logged input.
     p = params.at_rate(RATE)
     poses, _, _ = replay_model(cfg.payload, p, log.meta["initial_pose"], log.vector("wrench_filtered"),
