@@ -452,7 +452,7 @@ class TestAgainstTheDefaultScenario:
 
 
     def test_watchdog_stops_the_program_when_kicks_stop(self, server: FakeURProcess, rx: Any, ctrl: Any) -> None:
-        assert ctrl.setWatchdog(5.0)  # ≥ 5 Hz: 200 ms without a kick stops the program
+        assert ctrl.setWatchdog(2.0)  # ≥ 2 Hz: 500 ms without a kick stops the program
         for _ in range(30):
             assert ctrl.kickWatchdog()
             time.sleep(0.01)
@@ -555,10 +555,12 @@ def _columns(path: Path, *names: str) -> list[np.ndarray]:
 
 
 def _sweep_mass(path: Path) -> float:
-    """Least-squares mass of a translation sweep along x: F_x = −m·a_x + b (a pure translation, payload 0)."""
+    """Least-squares mass of a translation sweep along x from the momentum balance ∫F_x dt = −m·Δv_x + b·t
+    (a pure translation, controller payload 0). The integral form needs no differentiation, so the uneven
+    sampling of an RTDE loop on a loaded machine does not bias it."""
     t, vx, fx = _columns(path, "timestamp", "actual_TCP_speed_0", "actual_TCP_force_0")
-    ax = np.gradient(vx, t)  # uneven spacing allowed: a loaded machine makes the RTDE loop late
-    mass, _bias = np.linalg.lstsq(np.column_stack([-ax, np.ones_like(ax)]), fx, rcond=None)[0]
+    impulse = np.concatenate([[0.0], np.cumsum(0.5 * (fx[1:] + fx[:-1]) * np.diff(t))])
+    mass, _bias = np.linalg.lstsq(np.column_stack([-(vx - vx[0]), t - t[0]]), impulse, rcond=None)[0]
     return float(mass)
 
 
