@@ -2,11 +2,12 @@
 
 Two threads:
 
-* the **tick thread** runs at the controller rate (500 Hz) in real time: the control script's register loop
-  (:class:`~control.fake_ur.registers.ControlScript`), one simulator tick, then one data package to every
-  started RTDE client whose frequency is due;
-* the **I/O thread** accepts connections and reads requests on all three ports (one selector), answering
-  setups and writing received inputs into the shared register file.
+* the **tick thread** runs at the controller rate (500 Hz) in real time (SCHED_FIFO when allowed): it reads the
+  RTDE inputs already received, runs the control script's register loop
+  (:class:`~control.fake_ur.registers.ControlScript`) and one simulator tick, then sends one data package to
+  every started RTDE client whose frequency is due;
+* the **I/O thread** accepts connections and reads requests on all three ports (one selector): RTDE setups,
+  dashboard lines, uploaded scripts (and RTDE inputs arriving between ticks).
 
 Sockets are non-blocking and writes are buffered per connection, so a slow client never stalls the
 simulator; a client that stops reading altogether is dropped, as the real controller does.
