@@ -106,14 +106,17 @@ class CompensationSettingsError(ConfigError):
 
 @dataclass(frozen=True)
 class CompensationSettings:
-    """How the improved mode conditions the push phase. All off/neutral = the paper's pipeline.
+    """How the improved mode conditions the push phase; the defaults are the improved mode (docs/push-phase.md).
+
+    The paper's pipeline is the controller with ``inertial_compensation`` off, not any setting here.
 
     Attributes:
         gain: fraction ``g`` of the inertial reaction added back (``compensation_gain``), 0 … 1.
         source: ``"commanded"`` or ``"measured"`` (module docstring).
         measured_lead: extrapolate the differenced acceleration (the mean over the last period) by this many
             steps, ``â = a_{k−½} + L (a_{k−½} − a_{k−3/2})``, towards the instant the sensor samples
-            (``"measured"`` only). The simulator's reading holds the last 2 ms tick: ``L = (dt − 2 ms)/(2 dt)``.
+            (``"measured"`` only). 0 by default: on the simulator a lead made the momentum error larger, not smaller
+            (what separates its sampled reaction from the period's mean is the held-target ripple, not a lag).
         extra_delay_steps: control steps of additional delay on the motion estimate (for the analysis and for
             robots whose reading lags the joint data).
         accel_filter_alpha: EMA coefficient per step on the measured acceleration (1 = none).
