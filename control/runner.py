@@ -370,7 +370,6 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
             log = LogWriter(opts.log_path, log_fields(st_rest.true_external_wrench is not None),
                             _metadata(robot, opts, params, bias, pose0))
         with_truth = log is not None and st_rest.true_external_wrench is not None
-        robot.set_watchdog(WATCHDOG_MIN_FREQUENCY)
         paced = bool(getattr(robot, "realtime", True))
         ts_prev = float(st_rest.timestamp)
         prev_wrench: list[float] | None = st_rest.tcp_force.tolist()
@@ -383,6 +382,8 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         # mid-loop then scans only what the loop allocates.
         gc.collect()
         gc.freeze()
+        # Armed only now: the collection above takes tens of ms, longer than the watchdog's 1/20 s.
+        robot.set_watchdog(WATCHDOG_MIN_FREQUENCY)
         k = 0
         while True:
             t0 = robot.init_period()

@@ -587,11 +587,6 @@ def test_ident_sweep_over_loopback_matches_the_simulator(tmp_path: Path) -> None
     assert np.ptp(x_rtde) == pytest.approx(np.ptp(x_sim), abs=2e-3)
 
 
-_KNOWN_WATCHDOG_BUG = ("control/runner.py arms the 20 Hz RTDE watchdog before its gc.collect()/gc.freeze() "
-                       "(≈ 50 ms here), so the controller stops the program on the first loop cycles; "
-                       "arm the watchdog after gc.freeze()")
-
-
 class _ControlRun:
     """``control run --robot 127.0.0.1`` in a subprocess against an in-process stand-in."""
 
@@ -640,8 +635,6 @@ class _ControlRun:
         out, err = self.proc.communicate(timeout=timeout)
         meta_path = self.log_path.with_name(self.log_path.stem + ".meta.yaml")
         meta = yaml.safe_load(meta_path.read_text()) if meta_path.exists() else {}
-        if "watchdog" in self.ur.script.stop_reason and self.rows() < 20:
-            pytest.xfail(_KNOWN_WATCHDOG_BUG)
         return self.proc.returncode, out + err + "\n".join(self.lines), meta
 
 
