@@ -7,12 +7,14 @@ model (servo dynamics, sensor, pushes, faults) is written up in ``docs/simulator
 
 Joints (per joint i, every tick of length ``h``):
 
-* servoL / servoJ: the IK solution ``q_c`` of the last streamed pose (nearest the previous one) is followed in two
-  stages, as in the UR controller: a set-point ``q̈_s = ω²(q_c − q_s) − 2ω q̇_s`` with ``ω = 2/lookahead``
-  (critically damped: a target moving at constant speed is trailed by exactly the lookahead time, 50 ms at the
-  paper's 0.05 s; a real UR10e lags its servoj targets by about the lookahead time), ``|q̈_s| ≤ JOINT_ACCEL_MAX``;
-  then the joints ``q̈ = K_p(q_s − q) + K_d(q̇_s − q̇)`` with ``K_p = gain`` (1/s²), ``K_d = 2√K_p``: velocity
-  feed-forward, no acceleration feed-forward, so they trail the set-point by one tick plus ``q̈_s/K_p``.
+* servoL / servoJ: the IK solution of each streamed pose (nearest the previous one) is reached by the joint
+  target ``c(t)`` linearly over the command's ``time`` (from where ``c`` was when it arrived; at least one tick),
+  so a 125 Hz stream is a continuous target at 500 Hz, not a staircase. ``c`` is followed in two stages, as in the
+  UR controller: a set-point ``q̈_s = ω²(c − q_s) − 2ω q̇_s`` with ``ω = 2/lookahead`` (critically damped: a target
+  moving at constant speed is trailed by the lookahead time, 50 ms at the paper's 0.05 s; a real UR10e lags its
+  servoj targets by about the lookahead time), ``|q̈_s| ≤ JOINT_ACCEL_MAX``; then the joints
+  ``q̈ = K_p(q_s⁺ − q) + K_d(q̇_s⁺ − q̇)`` with ``K_p = gain`` (1/s²), ``K_d = 2√K_p``: velocity feed-forward, no
+  acceleration feed-forward. Both accelerations of a tick depend only on the state at its start.
   ``target_TCP_pose`` is the set-point (as RTDE reports it), :attr:`commanded_pose` what was streamed.
 * moveJ / moveL: a trapezoidal profile of the path parameter, executed exactly.
 * servoStop / protective stop: every joint decelerates in proportion (straight line in joint space) at the
@@ -26,9 +28,12 @@ Sensor (``{T}`` is the sensor frame, ``R`` its rotation in ``{W}``, ``B = blockd
           + B·(bias_T + drift_T(t) + noise_T + spike_T − offset_T)
     actual_TCP_force = raw − gravity_wrench(configured mass, configured CoM, R)
 
-with ``a_o, α`` the flange's classical acceleration from ``(q, q̇, q̈)`` of the same tick, so the reading is consistent
-with the logged motion. ``zero_ft_sensor`` (and ``set_payload``) choose ``offset_T`` so that the noise-free
-``actual_TCP_force`` is zero at that instant.
+with ``a_o, α`` the flange's classical acceleration from ``(q, q̇, q̈)`` of the same instant (the end of the tick):
+``q̈`` there is the mean of the constant accelerations of the ticks before and after it (the tick after is
+determined by the state of the instant), which is exactly what a central second difference of the positions
+gives, so pose, speed and wrench of one snapshot describe one instant of one motion at any read rate.
+``zero_ft_sensor`` (and ``set_payload``) choose ``offset_T`` so that the noise-free ``actual_TCP_force`` is zero
+at that instant.
 
 Threading: one lock serialises ``tick`` and the commands; every tick publishes an immutable :class:`SimSnapshot`
 with one reference assignment, so readers always see one consistent tick without the lock (only the first read
@@ -82,10 +87,10 @@ class SimSnapshot(NamedTuple):
     time: float  # s since the engine started
     q: NDArray[np.float64]  # rad
     qd: NDArray[np.float64]  # rad/s
-    qdd: NDArray[np.float64]  # rad/s², the tick's constant acceleration
+    qdd: NDArray[np.float64]  # rad/s², at this instant (mean of the ticks before and after it; a move's exact q̈)
     tcp_pose: NDArray[np.float64]  # [x, y, z, rx, ry, rz]
     tcp_speed: NDArray[np.float64]  # [v, ω], world
-    tcp_acceleration: NDArray[np.float64]  # [a_o, α], world, classical
+    tcp_acceleration: NDArray[np.float64]  # [a_o, α], world, classical, at this instant (from q, q̇, q̈)
     target_tcp_pose: NDArray[np.float64]
     tcp_force: NDArray[np.float64]  # actual_TCP_force
     ft_raw_wrench: NDArray[np.float64]
@@ -175,14 +180,26 @@ class SimulatedUR10e:
         self._ticks = 0
         self._q = np.asarray(scenario.initial_q, dtype=float).copy()
         self._qd = np.zeros(6)
-        self._qdd = np.zeros(6)
+        self._qdd = np.zeros(6)  # the last tick's constant acceleration (what moved the joints over it)
+        self._qdd_exact: NDArray[np.float64] | None = None  # a move's exact q̈ at the tick's end instant
+        self._qdd_now = np.zeros(6)  # q̈ at the instant of the published tick (what the readings use)
         # Motion mode: "idle" | "servo" | "move" | "stop".
         self._mode = "idle"
         self._q_cmd = self._q.copy()
         self._q_cmd_prev = self._q_cmd
+        # The servo's joint target c(t), interpolated linearly over each command's `time` from where it was when
+        # the command arrived (c0) to the new IK solution (c0 + cd): j ticks since then, fraction j·h/T.
+        self._c = self._q.tolist()
+        self._c0 = self._c
+        self._cd = [0.0] * 6
+        self._c_j = 0
+        self._c_rate = 1.0  # h/T: the fraction of the segment covered per tick
+        self._c_moving = False
+        self._plan: tuple[Any, ...] | None = None  # the next servo tick, from the state of now
+        self._servo_within = True  # the last servo tick ended inside the joint limits
         # Servo: the controller's set-point (q_s, q̇_s) trails the streamed target; the joints track the set-point.
-        self._q_s = self._q.copy()
-        self._qd_s = np.zeros(6)
+        self._q_s = self._q.tolist()  # plain floats: only the servo loop and the published target read them
+        self._qd_s = [0.0] * 6
         self._servo_omega = 2.0 / 0.05
         self._servo_kp = 500.0
         self._servo_kd = 2.0 * math.sqrt(500.0)
@@ -242,7 +259,7 @@ class SimulatedUR10e:
 
     @property
     def qdd(self) -> NDArray[np.float64]:
-        """Joint accelerations of the last tick (rad/s²)."""
+        """Joint accelerations at the instant of the last tick (rad/s²; see :meth:`_instant_qdd`)."""
         return self.snapshot.qdd.copy()
 
     def tcp_pose(self) -> NDArray[np.float64]:
@@ -254,7 +271,7 @@ class SimulatedUR10e:
         return self.snapshot.tcp_speed.copy()
 
     def tcp_acceleration(self) -> NDArray[np.float64]:
-        """Classical flange acceleration ``[a_o, α]`` of the last tick (m/s², rad/s², world axes)."""
+        """Classical flange acceleration ``[a_o, α]`` at the instant of the last tick (m/s², rad/s², world axes)."""
         return self.snapshot.tcp_acceleration.copy()
 
     def target_tcp_pose(self) -> NDArray[np.float64]:
@@ -355,9 +372,10 @@ class SimulatedUR10e:
     def servo_l(self, pose: ArrayLike, time: float = 0.008, lookahead: float = 0.1, gain: float = 300.0) -> bool:
         """Stream one Cartesian target (ur_rtde ``servoL``; ``speed``/``acceleration`` are unused there too).
 
-        The IK solution nearest the previous target (or the current joints) becomes the joint target ``q_c``;
-        a set-point trails it by ``lookahead`` s and the joints track the set-point with gain ``gain``
-        (module docstring, :meth:`_servo_step`). Returns False, and
+        The IK solution nearest the previous target (or the current joints) becomes the joint target ``q_c``,
+        reached by the interpolated target ``c(t)`` linearly over ``time`` s (at least one 2 ms tick; the stream's
+        period, as ``ident sweep`` and ``control run`` pass it); a set-point trails ``c`` by ``lookahead`` s and the
+        joints track the set-point with gain ``gain`` (module docstring, :meth:`_servo_plan`). Returns False, and
         keeps the previous target, when the robot is stopped or disconnected or the pose has no IK solution.
         A target beyond a joint's position range triggers a protective stop.
         """
@@ -392,6 +410,7 @@ class SimulatedUR10e:
             self._q_cmd = q_c
             self._target_pose = target
             self._enter_servo()
+            self._start_segment(q_c, time)
             self._move = None
             return True
 
@@ -407,11 +426,13 @@ class SimulatedUR10e:
             if np.any(q_c < self._pos_min) or np.any(q_c > self._pos_max):
                 self._protective_stop_locked("servoJ target beyond a joint position limit")
                 return False
-            self._set_servo_params(lookahead, gain)
+            if (lookahead, gain) != self._servo_args:
+                self._set_servo_params(lookahead, gain)
             self._q_cmd_prev = self._q_cmd if self._mode == "servo" else q_c
             self._q_cmd = q_c
             self._target_pose = self.kin.fk_pose(q_c)
             self._enter_servo()
+            self._start_segment(q_c, time)
             self._move = None
             return True
 
@@ -424,13 +445,30 @@ class SimulatedUR10e:
         self._servo_omega = 2.0 / la
         self._servo_kp = kp
         self._servo_kd = 2.0 * math.sqrt(kp)
+        self._plan = None
 
     def _enter_servo(self) -> None:
         if self._mode != "servo":
-            # A new servo stream starts its set-point at the actual joints (moving or not).
-            self._q_s = self._q.copy()
-            self._qd_s = self._qd.copy()
+            # A new servo stream starts its set-point and its interpolated target at the actual joints.
+            self._q_s = self._q.tolist()
+            self._qd_s = self._qd.tolist()
+            self._c = self._q.tolist()
+            self._plan = None
         self._mode = "servo"
+
+    def _start_segment(self, q_c: NDArray[np.float64], duration: float) -> None:
+        """Interpolate the joint target from where it is now, ``c(t)``, to ``q_c`` over ``duration`` s (servoL's
+        ``time``; at least one tick), then hold it. ``c(t)`` is continuous: a command does not change the target
+        of the current instant, so the accelerations of the instant (and the readings) do not depend on whether or
+        when the next command arrives."""
+        self._c_j = 0
+        self._c_moving = True
+        d = float(duration) if math.isfinite(float(duration)) else 0.0
+        self._c_rate = self.tick_s / d if d > self.tick_s else 1.0
+        if self._c_rate < 1.0:  # (a one-tick segment only needs its end, self._q_cmd)
+            c0 = self._c
+            self._c0 = c0
+            self._cd = [x - c for x, c in zip(q_c.tolist(), c0)]
 
     @property
     def commanded_pose(self) -> NDArray[np.float64] | None:
@@ -576,6 +614,7 @@ class SimulatedUR10e:
             self._protective = False
             self.stop_reason = ""
             self._q_cmd = self._q.copy()
+            self._c = self._q.tolist()
             return True
 
     def disconnect(self) -> None:
@@ -609,8 +648,11 @@ class SimulatedUR10e:
                 self._fire_faults(t)
             q, qd = self._q, self._qd
             mode = self._mode
+            self._qdd_exact = None
+            checked = False
             if mode == "servo":
                 q_new, qd_new, qdd = self._servo_step(h)
+                checked = self._servo_within  # the servo loop already compared the new joints with the limits
             elif mode == "move":
                 q_new, qd_new, qdd = self._move_step(t)
             elif mode == "stop":
@@ -618,7 +660,8 @@ class SimulatedUR10e:
             else:
                 q_new, qd_new, qdd = q, qd, np.zeros(6)
             self._q, self._qd, self._qdd = q_new, qd_new, qdd
-            if not self._protective and not self._emergency:
+            self._plan = None  # the next servo tick starts from the new state
+            if not checked and not self._protective and not self._emergency:
                 self._check_limits()
             self._draw_sensor(t)
             self._pending = True
@@ -627,35 +670,68 @@ class SimulatedUR10e:
                 return self._snap
             return None
 
-    def _servo_step(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """One tick of the two-stage servo (module docstring), per joint in plain floats (2× cheaper than numpy
-        on 6-vectors):
+    def _servo_plan(self) -> tuple[Any, ...]:
+        """The next servo tick from the state of this instant: set-point ``(q_s⁺, q̇_s⁺)``, joints ``(q⁺, q̇⁺)`` and
+        their constant acceleration ``q̈`` over the tick (module docstring), per joint in plain floats (2× cheaper
+        than numpy on 6-vectors):
 
-        * set-point: ``q̈_s = ω²(q_c − q_s) − 2ω q̇_s``, clamped to ±JOINT_ACCEL_MAX — a critically damped follower
-          of the streamed target whose ramp lag is the lookahead time ``2/ω``;
+        * set-point: ``q̈_s = ω²(c − q_s) − 2ω q̇_s``, clamped to ±JOINT_ACCEL_MAX, with ``c`` the interpolated target
+          of this instant — a critically damped follower of the streamed target whose ramp lag is ``2/ω``;
         * joints: ``q̈ = K_p(q_s⁺ − q) + K_d(q̇_s⁺ − q̇)``, clamped to ±SERVO_ACCEL_MAX — velocity feed-forward, no
-          acceleration feed-forward, so the joints trail the set-point by one tick plus ``q̈_s/K_p``.
+          acceleration feed-forward: on a ramp the joints are at the set-point of the tick's end, plus ``q̈_s/K_p``
+          behind while it accelerates;
+        * the position and speed limits of the new joints (the tick's check, for the servo done here).
+
+        Everything here is state of the instant (a servo command only changes ``c`` after it), so the plan
+        computed for a reading (:meth:`_instant_qdd`) is the one the next tick applies; it is cached until the
+        state changes.
         """
+        plan = self._plan
+        if plan is not None:
+            return plan
+        h = self.tick_s
         w = self._servo_omega
         w2, w2x, hh = w * w, 2.0 * w, 0.5 * h * h
         kp, kd = self._servo_kp, self._servo_kd
         amax, smax = JOINT_ACCEL_MAX, SERVO_ACCEL_MAX
-        qs_out, qds_out, q_out, qd_out, qdd_out = [], [], [], [], []
-        for c, s, sd, x, xd in zip(self._q_cmd.tolist(), self._q_s.tolist(), self._qd_s.tolist(),
-                                   self._q.tolist(), self._qd.tolist()):
+        qs_out, qds_out, q_out, qd_out, b_out = [], [], [], [], []
+        within = True  # the new joints inside their position and speed limits (the tick's check, done here)
+        for c, s, sd, x, xd, lo, hi, vmax in zip(self._c, self._q_s, self._qd_s, self._q.tolist(), self._qd.tolist(),
+                                                 self._pos_min_list, self._pos_max_list, self._speed_max_list):
             a = w2 * (c - s) - w2x * sd
             a = amax if a > amax else (-amax if a < -amax else a)
             s += h * sd + hh * a
             sd += h * a
             b = kp * (s - x) + kd * (sd - xd)
             b = smax if b > smax else (-smax if b < -smax else b)
+            x += h * xd + hh * b  # exact for the tick's constant q̈
+            xd += h * b
+            if x < lo or x > hi or xd > vmax or xd < -vmax:
+                within = False
             qs_out.append(s)
             qds_out.append(sd)
-            q_out.append(x + h * xd + hh * b)
-            qd_out.append(xd + h * b)
-            qdd_out.append(b)
-        self._q_s, self._qd_s = np.array(qs_out), np.array(qds_out)
-        return np.array(q_out), np.array(qd_out), np.array(qdd_out)
+            q_out.append(x)
+            qd_out.append(xd)
+            b_out.append(b)
+        plan = (qs_out, qds_out, q_out, qd_out, b_out, within)
+        self._plan = plan
+        return plan
+
+    def _servo_step(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """One tick of the two-stage servo (:meth:`_servo_plan`), integrated exactly for the tick's constant
+        accelerations; then the interpolated target moves on by one tick."""
+        qs, qds, q_out, qd_out, bs, self._servo_within = self._servo_plan()
+        self._q_s, self._qd_s = qs, qds
+        if self._c_moving:  # then the segment's end is held until the next command
+            j = self._c_j + 1
+            self._c_j = j
+            f = j * self._c_rate
+            if f >= 1.0 - 1e-9:
+                self._c = self._q_cmd.tolist()  # exactly the target at the segment's end
+                self._c_moving = False
+            else:
+                self._c = [c + f * d for c, d in zip(self._c0, self._cd)]
+        return np.array(q_out), np.array(qd_out), np.array(bs)
 
     def _flush_needed(self, t: float) -> bool:
         """True when the tick at ``t`` starts a disconnect or is inside a missing-wrench window."""
@@ -693,6 +769,7 @@ class SimulatedUR10e:
             q_new = mv["q0"] + s * mv["dq"]
             qd_new = sd * mv["dq"]
             qdd = sdd * mv["dq"]
+            self._qdd_exact = qdd  # the profile's own acceleration at this instant
         else:
             r = pin.exp3(s * mv["dth"]) @ mv["r0"]
             p = mv["p0"] + s * mv["dp"]
@@ -705,9 +782,17 @@ class SimulatedUR10e:
                 self._begin_stop(PROTECTIVE_STOP_DECEL)
                 return self._stop_step(h)
             twist = np.concatenate([sd * mv["dp"], sd * mv["dth"]])
-            qd_new = np.linalg.solve(self.kin.jacobian(q_new), twist)
-            # q̈ as the tick's constant acceleration between the two speeds: consistent with the logged q̇.
+            jac = self.kin.jacobian(q_new)
+            qd_new = np.linalg.solve(jac, twist)
+            # q̈ over the tick: the change of q̇ across it. At the instant: the set-point's classical acceleration
+            # [s̈·Δp, s̈·Δθ] (a fixed rotation axis) = J q̈ + (J̇ q̇), solved for q̈.
             qdd = (qd_new - self._qd) / h
+            if done:
+                self._qdd_exact = np.zeros(6)
+            else:
+                drift = self.kin.tcp_acceleration(q_new, qd_new, np.zeros(6))
+                accel = np.concatenate([sdd * mv["dp"], sdd * mv["dth"]])
+                self._qdd_exact = np.linalg.solve(jac, accel - drift)
         self._target_pose = None
         if done:
             self._mode = "idle"
@@ -715,17 +800,47 @@ class SimulatedUR10e:
             qd_new = np.zeros(6)
         return q_new, qd_new, qdd
 
-    def _stop_step(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """All joints decelerate in proportion: ``q̈ = −q̇·a/max|q̇|``, reaching rest together."""
-        q, qd = self._q, self._qd
+    def _stop_accel(self) -> tuple[NDArray[np.float64], bool]:
+        """The next stopping tick's ``q̈ = −q̇·a/max|q̇|`` (all joints in proportion, reaching rest together), and
+        whether that tick ends at rest."""
+        qd = self._qd
         peak = float(np.max(np.abs(qd)))
         a = self._stop_decel
-        if peak <= a * h:
-            qdd = -qd / h
+        if peak <= a * self.tick_s:
+            return -qd / self.tick_s, True
+        return qd * (-a / peak), False
+
+    def _stop_step(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """All joints decelerate in proportion (:meth:`_stop_accel`)."""
+        q, qd = self._q, self._qd
+        qdd, last = self._stop_accel()
+        if last:
             self._mode = "idle"
-        else:
-            qdd = qd * (-a / peak)
         return q + h * qd + (0.5 * h * h) * qdd, qd + h * qdd, qdd
+
+    def _instant_qdd(self) -> NDArray[np.float64]:
+        """Joint acceleration at the instant of the last tick's end, what the readings use.
+
+        The joints move with a constant q̈ per tick, so at a tick boundary q̈ steps from the tick before
+        (``_qdd``) to the tick after. The instant's value is the mean of the two, the second-order estimate of a
+        smooth motion's q̈ there, and exactly what a central second difference of the positions gives:
+        ``(q(t+h) − 2q(t) + q(t−h))/h² = (q̈_before + q̈_after)/2``. The tick after is known now: the servo's and the
+        stop's accelerations depend only on the state of this instant (the servo plan is cached for that tick).
+        A command changing the mode after the reading (a stop, a new stream) changes the tick after, as on the
+        robot. A move's q̈ comes from its profile, exact at the instant.
+        """
+        if self._qdd_exact is not None:
+            return self._qdd_exact
+        mode = self._mode
+        if mode == "servo":
+            after = np.array(self._servo_plan()[4])
+        elif mode == "stop":
+            after = self._stop_accel()[0]
+        elif mode == "idle":
+            return 0.5 * self._qdd
+        else:  # pragma: no cover - a move always sets its exact q̈
+            return self._qdd
+        return 0.5 * (self._qdd + after)
 
     def _begin_stop(self, deceleration: float) -> None:
         if self._mode == "move":
@@ -810,10 +925,11 @@ class SimulatedUR10e:
         self._spike_u = float(self._spike_block[i])
         return self._noise_block[i]
 
-    def _kinematics(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """``(R, p, [v, ω], [a_o, α])`` of the flange for the current ``(q, q̇, q̈)``, one pinocchio pass."""
+    def _kinematics(self, qdd: NDArray[np.float64]
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(R, p, [v, ω], [a_o, α])`` of the flange for the current ``(q, q̇)`` and ``q̈``, one pinocchio pass."""
         kin = self.kin
-        acc = kin.tcp_acceleration(self._q, self._qd, self._qdd)
+        acc = kin.tcp_acceleration(self._q, self._qd, qdd)
         placement = kin.data.oMf[kin.tool_frame]
         velocity = pin.getFrameVelocity(kin.model, kin.data, kin.tool_frame, pin.LOCAL_WORLD_ALIGNED)
         # Motion.vector is a view with no reference to its Motion: copy while `velocity` is alive. R and p are
@@ -823,12 +939,14 @@ class SimulatedUR10e:
 
     def _physics(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
                                           NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Kinematics of this tick and the noise-free payload + external wrench (world, about the TCP).
+        """Kinematics of this instant (``q, q̇`` and :meth:`_instant_qdd`, stored as ``_qdd_now``) and the
+        noise-free payload + external wrench (world, about the TCP).
 
         Returns ``(R, p, twist, accel, physics_wrench, external_wrench)``; the physics wrench includes the
         velocity-drag artefact ``−k_drag·v``.
         """
-        rot, pos, twist, acc = self._kinematics()
+        self._qdd_now = qdd = self._instant_qdd()
+        rot, pos, twist, acc = self._kinematics(qdd)
         ext = self._external_wrench(t, rot) if self._pushes else np.zeros(6)
         phys = sensor_wrench(self._payload, rot, acc[:3], twist[3:], acc[3:], ext if self._pushes else None, GRAVITY)
         if self._drag > 0.0:
@@ -893,13 +1011,13 @@ class SimulatedUR10e:
         # hold them without copies (readouts hand out copies).
         q, qd = self._q, self._qd
         if self._mode == "servo":
-            target = self._pose_of(self._q_s)  # target_TCP_pose: the controller's set-point
-            target_q, target_qd = self._q_s.copy(), self._qd_s.copy()
+            target_q, target_qd = np.array(self._q_s), np.array(self._qd_s)
+            target = self._pose_of(target_q)  # target_TCP_pose: the controller's set-point
         else:
             target = self._move_target_pose() if self._mode == "move" and self._move is not None else pose.copy()
             target_q, target_qd = q, qd
         self._snap = SimSnapshot(
-            time=t, q=q, qd=qd, qdd=self._qdd,
+            time=t, q=q, qd=qd, qdd=self._qdd_now,
             tcp_pose=pose, tcp_speed=twist, tcp_acceleration=acc, target_tcp_pose=target,
             tcp_force=force, ft_raw_wrench=raw, true_external_wrench=ext,
             protective_stopped=self._protective, emergency_stopped=self._emergency,

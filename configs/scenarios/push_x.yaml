@@ -27,5 +27,5 @@ pushes:
     profile: constant                # a shove: on, held, off (a half sine's reading, push minus the
                                      # mock-up's inertial reaction, drops below the deadband mid-push)
 faults: []
-# Seeded run: coast entry ≈ 111 mm/s at 125 Hz, 105 mm/s at 500 Hz; coast > 10 s; flange ends at x ≈ −0.78 / −0.76 m,
+# Seeded run: coast entry ≈ 110 mm/s at 125 Hz, 105 mm/s at 500 Hz; coast > 10 s; flange ends at x ≈ −0.77 / −0.76 m,
 # inside the robot.yaml workspace box. The body responds as with about twice its mass during the push.

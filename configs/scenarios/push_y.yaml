@@ -27,5 +27,5 @@ pushes:
     profile: constant                # a shove: on, held, off (a half sine's reading, push minus the
                                      # mock-up's inertial reaction, drops below the deadband mid-push)
 faults: []
-# Seeded run: coast entry ≈ 77 mm/s at 125 Hz, 79 mm/s at 500 Hz; coast > 10 s; flange ends at y ≈ +0.03 / +0.03 m,
+# Seeded run: coast entry ≈ 87 mm/s at 125 Hz, 78 mm/s at 500 Hz; coast > 10 s; flange ends at y ≈ +0.05 / +0.03 m,
 # inside the robot.yaml workspace box. The body responds as with about twice its mass during the push.

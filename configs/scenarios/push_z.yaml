@@ -23,9 +23,10 @@ sensor:
 pushes:
   - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s)
     duration_s: 0.25
-    force: [0.0, 0.0, -9.0]   # N, world, held constant over duration_s
+    force: [0.0, 0.0, -8.0]   # N, world, held constant over duration_s (−9 N entered the coast at 122 mm/s at
+                              # 125 Hz once the simulator interpolated servoL targets over `time`)
     profile: constant                # a shove: on, held, off (a half sine's reading, push minus the
                                      # mock-up's inertial reaction, drops below the deadband mid-push)
 faults: []
-# Seeded run: coast entry ≈ 120 mm/s at 125 Hz, 119 mm/s at 500 Hz; coast > 10 s; flange ends at z ≈ 0.34 / 0.35 m,
+# Seeded run: coast entry ≈ 114 mm/s at 125 Hz, 106 mm/s at 500 Hz; coast > 10 s; flange ends at z ≈ 0.36 / 0.38 m,
 # inside the robot.yaml workspace box. The body responds as with about twice its mass during the push.
