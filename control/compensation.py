@@ -607,19 +607,20 @@ class ServoModel:
 
     A set-point ``ẍ_s = ω_s² (x_c − x_s) − 2 ω_s ẋ_s`` (``ω_s = 2/lookahead``) follows the streamed target ``x_c``;
     the joints follow the set-point, ``ẍ = K_p (x_s − x) + K_d (ẋ_s − ẋ)`` (``K_p = gain``, ``K_d = 2√K_p``). The target
-    jumps to each new pose and is held (``hold=True``, the simulator) or moves to it at constant speed over the
-    period (``hold=False``), ``command_delay_s`` after the sample (one 2 ms tick in the simulator). The robot's
-    acceleration seen by the sensor is ``ẍ``.
+    moves to each new pose at constant speed over the period (``hold=False``: servoL's ``time``, and the simulator
+    since it interpolates) or jumps to it and is held (``hold=True``: the simulator's first versions, whose robot then
+    jerked within every 8 ms period), ``command_delay_s`` after the sample (one 2 ms tick). The robot's acceleration
+    seen by the sensor is ``ẍ``.
     """
 
     omega_n: float  # rad/s, set-point filter
     kp: float = 500.0  # 1/s²
     kd: float = 2.0 * math.sqrt(500.0)  # 1/s
     command_delay_s: float = 0.002
-    hold: bool = True
+    hold: bool = False
 
     @classmethod
-    def from_params(cls, params: ControllerParams, command_delay_s: float = 0.002, hold: bool = True) -> "ServoModel":
+    def from_params(cls, params: ControllerParams, command_delay_s: float = 0.002, hold: bool = False) -> "ServoModel":
         gain = float(params.servo_gain)
         return cls(2.0 / params.servo_lookahead, gain, 2.0 * math.sqrt(gain), command_delay_s, hold)
 
@@ -816,9 +817,9 @@ class StabilityReport:
 
 
 def default_servos(params: ControllerParams) -> tuple[ServoModel, ...]:
-    """The servo model the region is drawn for: the target ramped over the period (servoL's ``time``; the
-    simulator's set-point follower behaves so too). :class:`ServoModel` with ``hold=True`` is the worst case of a
-    target applied at once and held, analysed in ``docs/push-phase.md``."""
+    """The servo model the region is drawn for: the target ramped over the period (servoL's ``time``, as the
+    simulator does). :class:`ServoModel` with ``hold=True`` is a target applied at once and held
+    (``docs/push-phase.md``, §7)."""
     return (ServoModel.from_params(params, hold=False),)
 
 
