@@ -57,7 +57,7 @@ Stability
 The compensation is a positive feedback of the measured or commanded acceleration through the EMA, the model and the
 servo. :func:`closed_loop_matrix` builds the exact discrete-time closed loop of one channel (translation per axis, or
 rotation about one principal axis) with the simulator's two-stage servo (:class:`ServoModel`), and
-:func:`check_compensation_settings` refuses settings whose loop is not stable with the compensation 30 % stronger
+:func:`check_compensation_settings` refuses settings whose loop is not stable with the compensation 25 % stronger
 (:class:`CompensationSettingsError`, a :class:`~control.config.ConfigError`).
 
 The improved step
@@ -86,11 +86,10 @@ from trajectories.frames import GRAVITY
 SOURCES = ("commanded", "measured")
 """Where the compensator takes the motion from (module docstring)."""
 
-DEFAULT_SAFETY_FACTOR = 1.3
-"""Settings are accepted when the loop is still stable with the compensation this much stronger (a 30 % mass
-over-estimate, or a gain of 1.3). 1.25 would put the edge at r = 0.23, where the simulator at 125 Hz still rings
-with a 25 % over-estimate (its held-target ripple, a velocity-proportional +2.9 N·s/m, nearly cancels b_t on a
-light body); 1.3 puts it at 0.28."""
+DEFAULT_SAFETY_FACTOR = 1.25
+"""Settings are accepted when the loop is still stable with the compensation this much stronger (a 25 % mass
+over-estimate, or a gain of 1.25). The edge it gives, r = 0.23 for Table 1, is where the simulator's own edge under a
+25 % over-estimate lies (between 0.2 and 0.25, ``benchmarks/push_phase.py``)."""
 
 RADIUS_TOLERANCE = 1e-9
 """A loop is accepted when its spectral radius is below 1 by at least this much (or, when the paper's own loop has a
@@ -115,8 +114,9 @@ class CompensationSettings:
         source: ``"commanded"`` or ``"measured"`` (module docstring).
         measured_lead: extrapolate the differenced acceleration (the mean over the last period) by this many
             steps, ``â = a_{k−½} + L (a_{k−½} − a_{k−3/2})``, towards the instant the sensor samples
-            (``"measured"`` only). 0 by default: on the simulator a lead made the momentum error larger, not smaller
-            (what separates its sampled reaction from the period's mean is the held-target ripple, not a lag).
+            (``"measured"`` only). ½: the reading is the acceleration at the sample, the difference the mean over
+            the period before it, half a step earlier (125 Hz, half-push scenarios: momentum error 2.8/2.0/4.4 % →
+            1.2/0.4/2.9 %).
         extra_delay_steps: control steps of additional delay on the motion estimate (for the analysis and for
             robots whose reading lags the joint data).
         accel_filter_alpha: EMA coefficient per step on the measured acceleration (1 = none).
@@ -148,7 +148,7 @@ class CompensationSettings:
 
     gain: float = 1.0
     source: str = "measured"
-    measured_lead: float = 0.0
+    measured_lead: float = 0.5
     extra_delay_steps: int = 0
     accel_filter_alpha: float = 1.0
     com_referenced_torque: bool = True
