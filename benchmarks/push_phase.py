@@ -10,7 +10,7 @@
    "(no drag)" run the same scenarios without it, to separate the two effects.
 2. Sweeps inside and across the stability region (``control.compensation``): push strength, push point (offset
    from the CoM: rotation) and the virtual/physical mass ratio. Each row gives the region's verdict (the
-   closed-loop check, with its 25 % margin) and what the simulator did: ``diverged`` when the emulated body's
+   closed-loop check, with its 30 % margin) and what the simulator did: ``diverged`` when the emulated body's
    speed grows after the push or oscillates (sign changes), or the run stops on a fault.
 
 The loop is the runner's (``control.runner``) sequence, driven here directly so that the virtual body, the
@@ -69,7 +69,7 @@ def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, s
     """One run: UR payload = the scenario's (physical) mock-up, 0.5 s settle, bias, then the loop (as the runner).
 
     ``estimate_scale`` scales the mass and inertia the compensator believes the mock-up has (1.25: a 25 % over-estimate,
-    the margin the region is drawn with)."""
+    inside the 30 % margin the region is drawn with)."""
     p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
     robot = SimRobot(scenario, rate_hz=rate)
     physical = scenario.payload
@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{fmt(m['coast_correlation'], '.5f')} | {fmt(m['coast_v0_mm_s'], '.1f')} | "
                   f"{fmt(m['coast_s'], '.1f')} |", flush=True)
 
-    print("\n# Sweeps (push_x; improved settings; region verdict from the closed-loop check with its 25 % margin)\n")
+    print("\n# Sweeps (push_x; improved settings; region verdict from the closed-loop check with its 30 % margin)\n")
     base = with_push(load_scenario(ROOT / "configs" / "scenarios" / "push_x.yaml"), drag=0.0)
     p_rate = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
     r_edge = min_stable_ratio(p_rate, virtual, improved)
@@ -291,7 +291,7 @@ def plot(sweep_rows: list[Any], r_edge: float, path: str) -> None:
     rr = [(r, m["momentum_error_pct"], bad) for kind, r, _, bad, m in sweep_rows if kind == "ratio"]
     for r, e, bad in rr:
         ax[0].semilogx(r, e if e is not None and e < 100 else 100, "x" if bad else "o", color="C3" if bad else "C0")
-    ax[0].axvline(r_edge, color="k", ls="--", label=f"region edge r = {r_edge:.3f} (25 % margin)")
+    ax[0].axvline(r_edge, color="k", ls="--", label=f"region edge r = {r_edge:.3f} (30 % margin)")
     ax[0].set_xlabel("virtual / physical mass ratio")
     ax[0].set_ylabel("momentum error (%), capped at 100")
     ax[0].set_title("Mass-ratio sweep: o settles, x diverges (nominal or 25 % over-estimate)")

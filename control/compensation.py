@@ -57,7 +57,7 @@ Stability
 The compensation is a positive feedback of the measured or commanded acceleration through the EMA, the model and the
 servo. :func:`closed_loop_matrix` builds the exact discrete-time closed loop of one channel (translation per axis, or
 rotation about one principal axis) with the simulator's two-stage servo (:class:`ServoModel`), and
-:func:`check_compensation_settings` refuses settings whose loop is not stable with the compensation 25 % stronger
+:func:`check_compensation_settings` refuses settings whose loop is not stable with the compensation 30 % stronger
 (:class:`CompensationSettingsError`, a :class:`~control.config.ConfigError`).
 
 The improved step
@@ -86,10 +86,10 @@ from trajectories.frames import GRAVITY
 SOURCES = ("commanded", "measured")
 """Where the compensator takes the motion from (module docstring)."""
 
-DEFAULT_SAFETY_FACTOR = 1.25
-"""Settings are accepted when the loop is still stable with the compensation this much stronger (a 25 % mass
-over-estimate, or a gain of 1.25). The edge it gives, r = 0.23 for Table 1, is where the simulator's own edge under a
-25 % over-estimate lies (between 0.2 and 0.25, ``benchmarks/push_phase.py``)."""
+DEFAULT_SAFETY_FACTOR = 1.3
+"""Settings are accepted when the loop is still stable with the compensation this much stronger (a 30 % mass
+over-estimate, or a gain of 1.3). The linear loop puts the edge for a 25 % over-estimate at r = 0.24 (Table 1,
+125 Hz), the simulator between 0.25 and 0.3 (``benchmarks/push_phase.py``): the check asks for 30 %, edge 0.29."""
 
 RADIUS_TOLERANCE = 1e-9
 """A loop is accepted when its spectral radius is below 1 by at least this much (or, when the paper's own loop has a
@@ -650,7 +650,7 @@ class LoopChannel:
 def _layout(settings: CompensationSettings) -> dict[str, int]:
     d = settings.extra_delay_steps
     names = (["F", "v"] + [f"vh{i}" for i in range(d + 1)] + ["p", "vs", "q", "vr"]
-             + [f"vrh{i}" for i in range(d + 1)] + ["ahat"])
+             + [f"vrh{i}" for i in range(d + 1)] + ["ahat", "araw"])
     return {n: i for i, n in enumerate(names)}
 
 
@@ -677,7 +677,8 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
     joint error ``q = x_s − x``, robot velocity ``v_r``)::
 
         a_r   = K_p q + K_d (v_s − v_r)                        robot acceleration seen by the sensor
-        â     = (v_{k−d} − v_{k−d−1})/dt (commanded)  or  (v_r,k−d − v_r,k−d−1)/dt (measured, then EMA β)
+        â     = (v_{k−d} − v_{k−d−1})/dt (commanded)  or  (v_r,k−d − v_r,k−d−1)/dt (measured, then the lead L
+                and the EMA β: â ← â + L (â − â_prev))
         F_c   = F_ext − m_p a_r + g m̂ â                    compensated reading
         F_f   = α F_c + (1 − α) F_f                          Eq. 9
         v⁺    = λ (v (1 − b dt/m_v) + dt F_f / m_v)          Eqs. 10–11
@@ -697,8 +698,11 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
     else:
         hist = [vr] + [x[lay[f"vrh{i}"]] for i in range(d + 1)]
     a_raw = (hist[d] - hist[d + 1]) / dt
+    a_est = a_raw
+    if settings.source == "measured" and settings.measured_lead:
+        a_est = a_raw + settings.measured_lead * (a_raw - x[lay["araw"]])
     b = settings.accel_filter_alpha if settings.source == "measured" else 1.0
-    ahat = b * a_raw + (1.0 - b) * x[lay["ahat"]]
+    ahat = b * a_est + (1.0 - b) * x[lay["ahat"]]
     f_c = f_ext - channel.physical * a_r + settings.gain * channel.estimate * ahat
     f_f = channel.ema_alpha * f_c + (1.0 - channel.ema_alpha) * x[lay["F"]]
     v = x[lay["v"]]
@@ -717,6 +721,7 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
     y[lay["vrh0"]] = vr
     y[lay["p"]], y[lay["vs"]], y[lay["q"]], y[lay["vr"]] = z[0], z[1], z[2], z[3]
     y[lay["ahat"]] = ahat
+    y[lay["araw"]] = a_raw
     return y
 
 
