@@ -136,10 +136,9 @@ class CompensationSettings:
             against motion-induced artefacts that the compensation removes; it lags a push by ``(1 − α)/α`` steps
             (41 at 125 Hz) and drains what a push left in the filter into the first second of the coast.
         torque_ema_gain: the same for the torque alone (``None``: ``contact_ema_gain``). The defaults, 4·0.06 and
-            8·0.03 (``α = 0.24`` for both at 125 Hz, a 25 ms time constant), trade the last of the filter's lag
-            (velocity RMS 13 → 6 mm/s, rotation 0.3° → < 0.1° on a 4° turn, coast correlation 0.992 → 0.998) against
-            the simulator's 125 Hz velocity-proportional ripple, which a faster filter lets through (momentum
-            error up by ~1 %; docs/push-phase.md).
+            8·0.03 (``α = 0.24`` for both at 125 Hz, a 25 ms time constant), take most of the filter's lag out of
+            the push (velocity RMS 13 → 6 mm/s, rotation 0.3° → < 0.1° on a 4° turn, against 1.5·α0) and stay well
+            inside the stability region (docs/push-phase.md).
         impulse_preserving_ema: when α changes (Eq. 9's speed switch, the contact EMA), rescale the filter state so
             that what is still to come out of it, ``y (1 − α)/α``, is unchanged. Eq. 9 as written multiplies it by
             ``(1 − α2)/α2 · α1/(1 − α1)`` (×3.9 when the body passes 5 mm/s early in a push, 1.5·α0 → 0.4·α0), so
