@@ -14,7 +14,7 @@ Sequence (:func:`run_session`), against the :class:`control.robot.Robot` interfa
        result = controller.step(actual_TCP_force, q, q̇)
        check_pose(result.pose)        # finite, inside the workspace box
        servo_l(result.pose, 0, 0, dt, lookahead 0.05 s, gain 500)
-       log row; kick_watchdog(); wait_period(t0)
+       log row; wait_period(t0)      (servoL itself feeds the RTDE watchdog; see the loop)
 
 Every stop goes through ``servo_stop(STOP_DECELERATION)`` and closes the log (flushed row by row anyway) with the
 reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the duration is reached,
@@ -397,8 +397,7 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
                 if stale_run > bad_limit:
                     raise _Stop("stale_state", f"the robot state did not update for {stale_run} periods "
                                                "(timestamp frozen): connection lost?")
-                robot.servo_l(last_pose, 0.0, 0.0, period, lookahead, gain)
-                robot.kick_watchdog()
+                robot.servo_l(last_pose, 0.0, 0.0, period, lookahead, gain)  # also feeds the watchdog
                 robot.wait_period(t0)
                 continue
             stale_run = 0
@@ -470,7 +469,9 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
             if len(overrun_steps) > opts.overrun_budget:
                 raise _Stop("overruns", f"{len(overrun_steps)} loop overruns within {OVERRUN_WINDOW_S:g} s "
                                         f"(budget {opts.overrun_budget}): the loop cannot keep {rate:g} Hz")
-            robot.kick_watchdog()
+            # No kick_watchdog() here: servoL's write of input_int_register_0 is what the watchdog watches, and a
+            # kick right behind it overwrites the command register within the same 2 ms controller cycle, so the
+            # controller never sees the servoL (the robot stops following, then jumps).
             status.update(ts - t_first, r, stats.overruns)
             if stop.is_set():
                 raise _Stop(stop.code, stop.reason, EXIT_INTERRUPTED)

@@ -553,19 +553,25 @@ def test_sim_robot_interface() -> None:
 
 
 def test_watchdog_stops_the_robot_when_not_kicked() -> None:
+    """ur_rtde's watchdog watches writes of input_int_register_0: a servoL (or a kick) feeds it; silence stops."""
     robot = SimRobot(make_scenario(), rate_hz=125.0)
-    assert robot.set_watchdog(50.0)  # kick at least every 20 ms
+    assert robot.set_watchdog(50.0)  # fed at least every 20 ms
     start = robot.state().tcp_pose
-    for k in range(1, 40):
+    for k in range(1, 20):  # servoL alone, 8 ms apart, keeps it fed
         t0 = robot.init_period()
         p = start.copy()
         p[0] += 0.05 * k / 125.0
-        ok = robot.servo_l(p, 0, 0, 1 / 125.0, 0.05, 500.0)
-        if k < 20:
-            assert ok
-            robot.kick_watchdog()
+        assert robot.servo_l(p, 0, 0, 1 / 125.0, 0.05, 500.0)
         robot.wait_period(t0)
-    assert robot.watchdog_expired and not ok
+    for _ in range(3):  # a kick alone also feeds it
+        t0 = robot.init_period()
+        assert robot.kick_watchdog()
+        robot.wait_period(t0)
+    assert not robot.watchdog_expired
+    for _ in range(3):  # 24 ms of silence > 20 ms
+        robot.wait_period(robot.init_period())
+    assert robot.watchdog_expired
+    assert not robot.servo_l(p, 0, 0, 1 / 125.0, 0.05, 500.0)
     robot.advance(0.5)
     assert robot.sim.at_rest
 

@@ -56,10 +56,12 @@ class SimRobot(Robot):
     # ---- motion (all refused once the watchdog has shut the control script down, as with ur_rtde)
     def servo_l(self, pose: ArrayLike, speed: float, acceleration: float, time: float, lookahead: float,
                 gain: float) -> bool:
+        self._watchdog_kicked = self.sim.time  # the command's register write feeds the watchdog, as on the robot
         return not self.watchdog_expired and self.sim.servo_l(pose, time, lookahead, gain)
 
     def servo_j(self, q: ArrayLike, speed: float, acceleration: float, time: float, lookahead: float,
                 gain: float) -> bool:
+        self._watchdog_kicked = self.sim.time
         return not self.watchdog_expired and self.sim.servo_j(q, time, lookahead, gain)
 
     def servo_stop(self, deceleration: float = 10.0) -> bool:
