@@ -640,7 +640,7 @@ class _ControlRun:
 
 def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -> None:
     """push_x through ur_rtde and fake-ur, and in-process: the push is detected and sends the model off along
-    −X at a comparable speed. (Loose: over RTDE the loop is real time, so a loaded machine's late periods show.)"""
+    −X at the same speed within 20 % (over RTDE the loop is real time, so a loaded machine's late periods show)."""
     with _ControlRun(tmp_path, extra=("--max-overruns", "1000")) as run:
         code, text, meta = run.wait()
     assert code == 0, text
@@ -649,7 +649,8 @@ def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -
     assert local.returncode == 0, local.stderr
     (v_rtde,), (v_sim,) = (_columns(p, "model_velocity_0") for p in (run.log_path, tmp_path / "sim.csv"))
     assert v_rtde.min() < -0.03 and v_sim.min() < -0.03  # pushed along −X
-    assert v_rtde.min() == pytest.approx(v_sim.min(), rel=0.35)
+    # Over RTDE the loop is paced by the wall clock, so a late period or two shows; a lost servoL would not fit.
+    assert v_rtde.min() == pytest.approx(v_sim.min(), rel=0.2)
 
 
 def test_control_run_notices_a_killed_connection_and_keeps_its_log(tmp_path: Path) -> None:
