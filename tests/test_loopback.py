@@ -640,7 +640,7 @@ class _ControlRun:
 
 def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -> None:
     """push_x through ur_rtde and fake-ur, and in-process: the push is detected and sends the model off along
-    −X at the same speed within 20 % (over RTDE the loop is real time, so a loaded machine's late periods show)."""
+    −X, the robot following the model; speed compared loosely (over RTDE late periods lose part of the push)."""
     with _ControlRun(tmp_path, extra=("--max-overruns", "1000")) as run:
         code, text, meta = run.wait()
     assert code == 0, text
@@ -649,8 +649,15 @@ def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -
     assert local.returncode == 0, local.stderr
     (v_rtde,), (v_sim,) = (_columns(p, "model_velocity_0") for p in (run.log_path, tmp_path / "sim.csv"))
     assert v_rtde.min() < -0.03 and v_sim.min() < -0.03  # pushed along −X
-    # Over RTDE the loop is paced by the wall clock, so a late period or two shows; a lost servoL would not fit.
-    assert v_rtde.min() == pytest.approx(v_sim.min(), rel=0.2)
+    # The robot follows every servoL (a servoL lost to a watchdog kick in the same controller cycle left the robot
+    # behind the model, then made it jump: rejected spikes, brake < 1).
+    model_x, target_x, brake, spikes = _columns(run.log_path, "model_pose_0", "target_TCP_pose_0", "brake_factor",
+                                                "spike_rejected")
+    assert abs((target_x[-1] - target_x[0]) - (model_x[-1] - model_x[0])) < 0.005
+    assert brake.min() == 1.0 and spikes.sum() == 0
+    # Over RTDE the loop is paced by the wall clock and integrates the nominal period: a late period during the
+    # push loses its share of the impulse, so the speed is compared loosely (measured 0.57–1.03 of in-process).
+    assert v_rtde.min() == pytest.approx(v_sim.min(), rel=0.5)
 
 
 def test_control_run_notices_a_killed_connection_and_keeps_its_log(tmp_path: Path) -> None:
