@@ -32,6 +32,11 @@ Determinism: every stage is plain Python float arithmetic in a fixed order (no n
 time), so the same inputs give the same bits. Logs write floats with ``repr``, which reads back exactly, hence
 :func:`replay_model` fed a log's ``wrench_filtered_*`` and ``brake_factor`` from the sidecar's ``initial_pose``
 reproduces its ``model_pose_*`` bit for bit (the paper's Simulation A, RMS 0.0 mm).
+
+Late periods: a sample that stands for ``n`` elapsed periods (``periods`` of :meth:`AdmittanceController.step`, the
+log's ``model_periods``) runs the pipeline ``n`` times on that sample, so the body's time is the robot's time; such a
+log is reproduced bit for bit by :func:`replay_controller` from its raw columns (the filtered wrench of the runs in
+between is not logged).
 Plain floats are also for speed: numpy on 3-vectors costs ~100 µs a step; this costs a few µs.
 """
 
@@ -560,11 +565,23 @@ class AdmittanceController:
             self.push_phase = PushPhasePipeline(payload, params)
             self.conditioner = self.push_phase.conditioner
 
-    def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float]) -> StepResult:
-        """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s)."""
+    def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float], periods: int = 1) -> StepResult:
+        """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s).
+
+        ``periods`` is how many control periods this sample stands for: 1 on time; ``n > 1`` after a late period, when
+        the robot's clock says ``n·dt`` passed since the last sample. The whole pipeline then runs ``n`` times on this
+        sample (the samples that were never read are taken equal to it, a zero-order hold), so the emulated body
+        keeps the impulse ``F·n·dt`` and the counters, filters and decays keep the robot's time. Returns the last run.
+        """
         w0, w1, w2, w3, w4, w5 = wrench
         b0, b1, b2, b3, b4, b5 = self.bias
         unbiased: Vec6 = (w0 - b0, w1 - b1, w2 - b2, w3 - b3, w4 - b4, w5 - b5)
+        while periods > 1:
+            self._step_unbiased(unbiased, q, qd)
+            periods -= 1
+        return self._step_unbiased(unbiased, q, qd)
+
+    def _step_unbiased(self, unbiased: Vec6, q: Sequence[float], qd: Sequence[float]) -> StepResult:
         if self.push_phase is not None:
             return self.push_phase.step(self, unbiased, q, qd)
         model = self.model
@@ -605,10 +622,24 @@ def replay_model(payload: InertialParams, params: ControllerParams, pose0: Seque
 
 
 def replay_controller(payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
-                      bias: Sequence[float], wrench: ArrayLike, q: ArrayLike, qd: ArrayLike) -> list[StepResult]:
-    """The whole pipeline replayed from a log's raw inputs (``actual_TCP_force``, ``actual_q``, ``actual_qd``)."""
+                      bias: Sequence[float], wrench: ArrayLike, q: ArrayLike, qd: ArrayLike,
+                      periods: ArrayLike | None = None) -> list[StepResult]:
+    """The whole pipeline replayed from a log's raw inputs (``actual_TCP_force``, ``actual_q``, ``actual_qd``) and,
+    when given, its ``model_periods`` column (periods each sample stood for; default 1 each)."""
     ctrl = AdmittanceController(payload, params, pose0, bias)
     w = np.asarray(wrench, dtype=float).tolist()
     qq = np.asarray(q, dtype=float).tolist()
     qqd = np.asarray(qd, dtype=float).tolist()
-    return [ctrl.step(a, b, c) for a, b, c in zip(w, qq, qqd)]
+    if periods is None:
+        return [ctrl.step(a, b, c) for a, b, c in zip(w, qq, qqd)]
+    n = _periods_array(periods, len(w))
+    return [ctrl.step(a, b, c, k) for a, b, c, k in zip(w, qq, qqd, n)]
+
+
+def _periods_array(periods: ArrayLike, rows: int) -> list[int]:
+    arr = np.asarray(periods, dtype=float).reshape(-1)
+    if len(arr) != rows:
+        raise ValueError(f"periods must have one entry per row ({rows}), got {len(arr)}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 1) or np.any(arr != np.round(arr)):
+        raise ValueError("periods must be whole numbers ≥ 1 (the log's model_periods column)")
+    return [int(x) for x in arr]

@@ -33,6 +33,7 @@ class LoadedLog:
     initial_pose: NDArray[np.float64] | None
     rate_hz: float
     notes: list[str] = field(default_factory=list)
+    bias: NDArray[np.float64] | None = None  # the run's static bias (N, N·m), sidecar bias.wrench
 
 
 def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) -> tuple[InertialParams, ControllerParams]:
@@ -84,13 +85,19 @@ def load(log_path: str | Path) -> LoadedLog:
     if not isinstance(rate, (int, float)) or not math.isfinite(float(rate)) or rate <= 0:
         rate = log.rate_hz()
         notes.append(f"log rate taken from the timestamps: {rate:.2f} Hz")
-    return LoadedLog(log, payload, params, initial_pose, float(rate), notes)
+    bias = None
+    recorded = (meta.get("bias") or {}).get("wrench") if isinstance(meta.get("bias"), dict) else None
+    if recorded is not None:
+        arr = np.asarray(recorded, dtype=float).ravel()
+        bias = arr if arr.shape == (6,) and np.all(np.isfinite(arr)) else None
+    return LoadedLog(log, payload, params, initial_pose, float(rate), notes, bias)
 
 
 def run_validation(log_path: str | Path, min_coast_s: float = 1.0) -> tuple[LoadedLog, ValidationResult]:
     """Load and validate one log; the loader's notes come first in ``result.notes``."""
     loaded = load(log_path)
-    result = validate(loaded.log, loaded.payload, loaded.params, loaded.initial_pose, loaded.rate_hz, min_coast_s)
+    result = validate(loaded.log, loaded.payload, loaded.params, loaded.initial_pose, loaded.rate_hz, min_coast_s,
+                      bias=loaded.bias)
     result.notes[:0] = loaded.notes
     return loaded, result
 

@@ -11,7 +11,7 @@ Sequence (:func:`run_session`), against the :class:`control.robot.Robot` interfa
 
        t0 = init_period(); state = state()
        checks (connection, protective / emergency stop, stale state, NaN or missing wrench, overruns)
-       result = controller.step(actual_TCP_force, q, q̇)
+       result = controller.step(actual_TCP_force, q, q̇, periods)   # periods: elapsed on the robot's clock
        check_pose(result.pose)        # finite, inside the workspace box
        servo_l(result.pose, 0, 0, dt, lookahead 0.05 s, gain 500)
        log row; wait_period(t0)      (servoL itself feeds the RTDE watchdog; see the loop)
@@ -31,6 +31,10 @@ reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the d
 * ``overruns``: more than ``overrun_budget`` late periods within the last second, or one gap over
   ``max(0.1 s, 10 periods)``. A period is late when the state's timestamp advanced by more than 1.5 periods, or,
   when paced by the wall clock (a real robot, or ``--realtime``), the wall-clock period exceeded 1.5 periods.
+
+A late period below those limits is caught up: the controller steps once per period elapsed on the robot's clock
+(the state's timestamp), the sample held over the periods nobody read (log column ``model_periods``), so the
+emulated body neither loses impulse nor time.
 """
 
 from __future__ import annotations
@@ -109,6 +113,7 @@ CONTROLLER_FIELDS: tuple[tuple[str, int], ...] = (
     ("loop_period_s", 1),
     ("loop_compute_s", 1),
     ("overrun", 1),
+    ("model_periods", 1),
 )
 """``control run``'s own columns after the ur_rtde ones (README 'Log columns')."""
 
@@ -278,10 +283,11 @@ class _Stats:
         self.spikes = 0
         self.min_brake = 1.0
         self.overruns = 0
+        self.caught_up = 0  # periods run on a held sample after late periods
         self.compute: list[float] = []
         self._contact = False
 
-    def add(self, r: StepResult, compute_s: float, overrun: bool) -> None:
+    def add(self, r: StepResult, compute_s: float, overrun: bool, periods: int = 1) -> None:
         self.max_speed = max(self.max_speed, math.sqrt(sum(x * x for x in r.velocity)))
         self.max_angular_speed = max(self.max_angular_speed, math.sqrt(sum(x * x for x in r.angular_velocity)))
         if r.force_confirmed and not self._contact:
@@ -290,6 +296,7 @@ class _Stats:
         self.spikes += int(r.spike_rejected)
         self.min_brake = min(self.min_brake, r.brake_factor)
         self.overruns += int(overrun)
+        self.caught_up += periods - 1
         self.compute.append(compute_s)
 
     def as_dict(self, steps: int, duration_s: float) -> dict[str, Any]:
@@ -303,6 +310,7 @@ class _Stats:
             "spikes_rejected": self.spikes,
             "min_brake_factor": round(self.min_brake, 4),
             "overruns": self.overruns,
+            "periods_caught_up": self.caught_up,
             "compute_median_us": round(statistics.median(c) * 1e6, 1),
             "compute_max_us": round(c[-1] * 1e6, 1),
         }
@@ -377,6 +385,10 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         nan_run = stale_run = missing_run = 0
         overrun_steps: collections.deque[int] = collections.deque()
         max_gap = max(0.1, 10.0 * period)
+        # The model keeps the robot's clock: after a late period the sample stands for every period that passed
+        # (control.admittance: the pipeline runs once per period), so a late cycle during a push loses no impulse.
+        # Counted from the first sample, so jitter of ±1 period does not accumulate.
+        model_periods = 0
         lookahead, gain = params.servo_lookahead, params.servo_gain
         # Everything allocated so far (numpy, pinocchio, configs) out of the collector's sight: a full collection
         # mid-loop then scans only what the loop allocates.
@@ -426,7 +438,12 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
             prev_wrench = wrench
             if len(wrench) != 6:
                 wrench = [math.nan] * 6
-            r = ctrl.step(wrench, st.q.tolist(), st.qd.tolist())
+            if k == 0:
+                t_first = ts
+            periods = round((ts - t_first) / period) + 1 - model_periods
+            periods = periods if periods > 1 else 1
+            model_periods += periods
+            r = ctrl.step(wrench, st.q.tolist(), st.qd.tolist(), periods)
             fault: _Stop | None = None
             try:
                 check_pose(r.pose, opts.limits)
@@ -455,13 +472,11 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
                     row.append(st.true_external_wrench)
                 row += [r.unbiased, float(r.spike_rejected), r.deadband, r.force_counter, r.torque_counter,
                         r.confirmed, r.filtered, r.velocity, r.angular_velocity, r.pose, r.brake_factor,
-                        loop_period, compute, float(overrun)]
+                        loop_period, compute, float(overrun), float(periods)]
                 log.write(*row)
             steps += 1
-            if k == 0:
-                t_first = ts
             t_last = ts
-            stats.add(r, compute, overrun)
+            stats.add(r, compute, overrun, periods)
             if on_step is not None:
                 on_step(k, st, r)
             if fault is not None:
@@ -559,7 +574,7 @@ def format_summary(result: RunResult) -> str:
                      f"mm/s, max ω {s['max_model_angular_speed_rad_s']:.3f} rad/s; contacts {s['contacts']}; "
                      f"spikes rejected {s['spikes_rejected']}; min brake {s['min_brake_factor']:.2f}")
         lines.append(f"  loop compute median {s['compute_median_us']:.0f} µs, max {s['compute_max_us']:.0f} µs; "
-                     f"overruns {s['overruns']}")
+                     f"overruns {s['overruns']} ({s.get('periods_caught_up', 0)} periods caught up)")
     if result.bias is not None:
         b = result.bias.bias
         lines.append(f"  bias F [{b[0]:.3f}, {b[1]:.3f}, {b[2]:.3f}] N, τ [{b[3]:.4f}, {b[4]:.4f}, {b[5]:.4f}] N·m")

@@ -338,23 +338,38 @@ def _robot_twist(log: LogLike, notes: list[str]) -> tuple[NDArray[np.float64] | 
 
 
 def simulate_coast(model_factory: ModelFactory, payload: InertialParams, params: ControllerParams,
-                   pose0: ArrayLike, v0: ArrayLike, omega0: ArrayLike, steps: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                   pose0: ArrayLike, v0: ArrayLike, omega0: ArrayLike, steps: int | ArrayLike
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Simulation B: the controller's body model reset to ``(pose0, v0, ω0)`` and stepped with zero wrench, β = 1.
 
-    Returns the velocity and angular velocity before the first step and after each of the ``steps − 1`` steps
-    (``(steps, 3)`` each, m/s and rad/s, world), i.e. row ``k`` is the state ``k`` steps after coast entry.
+    ``steps``: an int ``n`` samples the state after ``0, 1, …, n − 1`` steps; an increasing array of step counts
+    (a log's rows after late periods: :func:`coast_step_counts`) samples it after each of those.
+    Returns the velocity and angular velocity at each sample (``(len, 3)`` each, m/s and rad/s, world).
     """
+    counts = np.arange(int(steps)) if np.ndim(steps) == 0 else np.asarray(steps, dtype=int)
+    if len(counts) and (counts[0] < 0 or np.any(np.diff(counts) < 0)):
+        raise ValueError("simulate_coast: step counts must be non-negative and non-decreasing")
     model = model_factory(payload, params, np.asarray(pose0, dtype=float))
     _set_twist(model, np.asarray(v0, dtype=float), np.asarray(omega0, dtype=float))
-    v = np.empty((steps, 3))
-    w = np.empty((steps, 3))
+    v = np.empty((len(counts), 3))
+    w = np.empty((len(counts), 3))
     zero = np.zeros(6)
-    for k in range(steps):
-        if k:
+    done = 0
+    for i, k in enumerate(counts.tolist()):
+        while done < k:
             model.step(zero, 1.0)
-        v[k] = np.asarray(model.velocity, dtype=float)
-        w[k] = np.asarray(model.angular_velocity, dtype=float)
+            done += 1
+        v[i] = np.asarray(model.velocity, dtype=float)
+        w[i] = np.asarray(model.angular_velocity, dtype=float)
     return v, w
+
+
+def coast_step_counts(periods: NDArray[np.float64] | None, start: int, stop: int) -> NDArray[np.int64]:
+    """Controller steps from a coast's entry row ``start`` to each of its rows: ``0, 1, 2, …`` for an on-time log,
+    the running sum of ``model_periods`` after the entry row when late periods were caught up (the body's time)."""
+    if periods is None:
+        return np.arange(stop - start)
+    return np.concatenate([[0], np.cumsum(np.asarray(periods[start + 1:stop], dtype=int))])
 
 
 def _set_twist(model: BodyModel, v: NDArray[np.float64], w: NDArray[np.float64]) -> None:
@@ -373,6 +388,31 @@ def simulation_a(replayer: Replayer, payload: InertialParams, params: Controller
                      for a, b in zip(poses[:, 3:], model_pose[:, 3:])])
     return ReplicaResult(rms_mm=rms(dpos) * 1e3, max_rotation_deg=float(np.degrees(np.nanmax(drot))) if len(drot) else 0.0,
                          poses=poses, velocities=np.asarray(velocities, dtype=float).reshape(len(model_pose), 3))
+
+
+def _simulation_a_pipeline(log: LogLike, pipeline_replayer: Callable[..., list[Any]] | None,
+                           payload: InertialParams, params: ControllerParams, pose0: ArrayLike,
+                           bias: ArrayLike | None, periods: NDArray[np.float64], model_pose: NDArray[np.float64],
+                           notes: list[str]) -> ReplicaResult | None:
+    """Simulation A of a log with caught-up late periods: the whole controller replayed from the raw wrench and
+    joints (the filtered wrench of the periods run in between is not logged, so the model alone cannot be)."""
+    raw = [_vec(log, "actual_TCP_force", 6), _vec(log, "actual_q", 6), _vec(log, "actual_qd", 6)]
+    if bias is None or any(a is None for a in raw):
+        notes.append("Simulation A skipped: a log with caught-up late periods is replayed from actual_TCP_force, "
+                     "actual_q, actual_qd and the sidecar's bias, and one of them is missing")
+        return None
+    if pipeline_replayer is None:
+        from control.admittance import replay_controller as pipeline_replayer  # late, as the default replayer
+    results = pipeline_replayer(payload, params, np.asarray(pose0, dtype=float), np.asarray(bias, dtype=float),
+                                raw[0], raw[1], raw[2], periods)
+
+    def fake(*_: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], None]:
+        return (np.array([r.pose for r in results], dtype=float).reshape(-1, 6),
+                np.array([r.velocity for r in results], dtype=float).reshape(-1, 3), None)
+
+    notes.append("Simulation A replayed the whole pipeline from the raw columns (late periods were caught up)")
+    return simulation_a(fake, payload, params, pose0, np.zeros((len(model_pose), 6)), np.ones(len(model_pose)),
+                        model_pose)
 
 
 def rotation_section(time_s: NDArray[np.float64], actual_pose: NDArray[np.float64], model_pose: NDArray[np.float64],
@@ -417,6 +457,8 @@ def validate(
     min_coast_s: float = 1.0,
     model_factory: ModelFactory | None = None,
     replayer: Replayer | None = None,
+    bias: ArrayLike | None = None,
+    pipeline_replayer: Callable[..., list[Any]] | None = None,
 ) -> ValidationResult:
     """Validate one controller log (see the module docstring for every quantity).
 
@@ -429,6 +471,9 @@ def validate(
             (:meth:`ControllerParams.at_rate`) when it holds at another rate.
         min_coast_s: shortest coast kept (s); shorter ones are listed in ``short_coasts``.
         model_factory, replayer: the controller model and its replay helper (default: :mod:`control.admittance`).
+        bias: the run's static bias (sidecar ``bias.bias``, N and N·m). Needed for Simulation A of a log whose
+            ``model_periods`` shows caught-up late periods: that log is replayed through the whole pipeline from its
+            raw columns (``pipeline_replayer``, default :func:`control.admittance.replay_controller`).
     """
     t = np.asarray(log.time, dtype=float)
     notes: list[str] = []
@@ -444,6 +489,13 @@ def validate(
     brake = _scalar(log, "brake_factor")
     unbiased = _vec(log, "wrench_unbiased", 6)
     counter = _scalar(log, "force_counter")
+    periods = _scalar(log, "model_periods")
+    caught_up = periods is not None and bool(np.any(periods > 1))
+    if periods is not None and not caught_up:
+        periods = None  # every sample stood for one period: the row index is the step count
+    if caught_up:
+        notes.append(f"{int(np.sum(periods - 1))} late periods were caught up in {int(np.sum(periods > 1))} samples "  # type: ignore[operator]
+                     "(model_periods > 1): Simulations A and B count steps on the robot's clock")
     v_robot, w_robot = _robot_twist(log, notes)
 
     # --- Simulation A
@@ -458,8 +510,12 @@ def validate(
             notes.append("no brake_factor column: Simulation A assumes β = 1")
         b = np.ones(len(t)) if brake is None else brake
         try:
-            replica = simulation_a(replayer or _default_replayer(), payload, p, np.asarray(initial_pose, dtype=float),
-                                   wf, b, model_pose)  # type: ignore[arg-type]
+            if caught_up:
+                replica = _simulation_a_pipeline(log, pipeline_replayer, payload, p, initial_pose, bias, periods,
+                                                 model_pose, notes)  # type: ignore[arg-type]
+            else:
+                replica = simulation_a(replayer or _default_replayer(), payload, p,
+                                       np.asarray(initial_pose, dtype=float), wf, b, model_pose)  # type: ignore[arg-type]
         except ImportError as exc:
             notes.append(f"Simulation A skipped: the controller model is not available ({exc})")
         except (ValueError, ArithmeticError) as exc:  # e.g. a non-finite logged wrench the model refuses
@@ -490,7 +546,7 @@ def validate(
                     break
             try:
                 coasts.append(_coast(i, seg, t, p, payload, factory, actual, v_robot, w_robot, unbiased, replica,
-                                     model_pose, notes))
+                                     model_pose, notes, periods))
             except (ValueError, ArithmeticError) as exc:
                 notes.append(f"coast at t = {seg.start_s:.2f} s could not be analysed: {exc}")
         if coasts and unbiased is None:
@@ -532,19 +588,20 @@ def validate(
 def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParams, payload: InertialParams,
            factory: ModelFactory, actual: NDArray[np.float64] | None, v_robot: NDArray[np.float64],
            w_robot: NDArray[np.float64], unbiased: NDArray[np.float64] | None, replica: ReplicaResult | None,
-           model_pose: NDArray[np.float64] | None, notes: list[str]) -> CoastResult:
+           model_pose: NDArray[np.float64] | None, notes: list[str],
+           periods: NDArray[np.float64] | None = None) -> CoastResult:
     s, e = seg.start, seg.stop
-    n = e - s
     v0 = v_robot[s].copy()
     w0 = w_robot[s].copy() if w_robot is not None and np.all(np.isfinite(w_robot[s])) else np.zeros(3)
     if not np.all(np.isfinite(v0)):
         notes.append(f"coast {i + 1}: the robot velocity at entry is not finite; Simulation B starts from rest")
         v0 = np.zeros(3)
     pose0 = actual[s] if actual is not None and np.all(np.isfinite(actual[s])) else np.zeros(6)
-    vb, _ = simulate_coast(factory, payload, p, pose0, v0, w0, n)
+    counts = coast_step_counts(periods, s, e)
+    vb, _ = simulate_coast(factory, payload, p, pose0, v0, w0, counts)
     s_b = np.linalg.norm(vb, axis=1)
     s0 = float(np.linalg.norm(v0))
-    s_17 = eq17_speed(s0, np.arange(n), p, payload.mass)
+    s_17 = eq17_speed(s0, counts, p, payload.mass)
     s_robot = np.linalg.norm(v_robot[s:e], axis=1)
     r0 = rotvec_to_matrix(pose0[3:])
     residual = unbiased[s:e] if unbiased is not None else None
@@ -560,7 +617,7 @@ def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParam
         residual_torque_nm=None if residual is None else float(np.nanmean(np.linalg.norm(residual[:, 3:], axis=1))),
         replica_rms_mm=rep,
         analytic_vs_sim_b_max_mm_s=float(np.max(np.abs(s_b - s_17))) * 1e3,
-        continuous_vs_sim_b_max_mm_s=float(np.max(np.abs(s_b - eq17_continuous_speed(s0, np.arange(n), p, payload.mass)))) * 1e3,
+        continuous_vs_sim_b_max_mm_s=float(np.max(np.abs(s_b - eq17_continuous_speed(s0, counts, p, payload.mass)))) * 1e3,
         t_s=t[s:e] - t[s], robot_velocity=v_robot[s:e].copy(), sim_b_velocity=vb, eq17_speed=s_17,
         residual_wrench=None if residual is None else residual.copy(),
     )

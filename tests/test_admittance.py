@@ -424,3 +424,64 @@ def test_set_velocity_keeps_the_pose_and_restarts_the_decay():
     assert b.velocity[0] == pytest.approx((0.05 - 3.0 * 0.05 / 7.148 * DT) * 0.9998, rel=1e-15)
     with pytest.raises(ValueError):
         b.set_velocity((math.nan, 0, 0), (0, 0, 0))
+
+
+# ------------------------------------------------------------------------------------------- late periods
+
+
+def _free_params() -> ControllerParams:
+    """No damping, no decay, no caps: the body is a free mass, Δv = F·t/m exactly (Euler is exact for constant F)."""
+    import dataclasses
+
+    return dataclasses.replace(P, translational_damping=0.0, translational_decay=1.0, max_speed=1e9,
+                               max_angular_speed=1e9)
+
+
+def test_a_late_sample_keeps_the_impulse_f_times_elapsed_time():
+    """A held push read at irregular instants: the body gains F·T/m over T of robot time however few samples were
+    read (caught up), and only F·(samples·dt)/m when every sample is taken for one period (the bug)."""
+    params, force = _free_params(), 20.0  # N: above the deadband, below the spike threshold
+    rng = np.random.default_rng(3)
+    gaps = rng.integers(1, 4, size=200).tolist()  # 1–3 periods between the samples read
+    caught, naive = (AdmittanceController(PAYLOAD, params, HOME_POSE) for _ in range(2))
+    push = (force, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for ctrl in (caught, naive):
+        for _ in range(3000):  # confirmed, and the EMA settled to F within (1 − 0.024)^3000
+            ctrl.step(push, HOME_Q, (0.0,) * 6)
+    v0 = caught.model.velocity[0]
+    assert naive.model.velocity[0] == v0
+    for n in gaps:
+        caught.step(push, HOME_Q, (0.0,) * 6, n)
+        naive.step(push, HOME_Q, (0.0,) * 6)
+    elapsed = sum(gaps) * DT
+    assert caught.model.velocity[0] - v0 == pytest.approx(force * elapsed / M, rel=1e-9)
+    assert naive.model.velocity[0] - v0 == pytest.approx(force * len(gaps) * DT / M, rel=1e-9)  # < F·T/m: lost
+    assert caught.model.steps == 3000 + sum(gaps)
+
+
+def test_the_confirmation_gate_opens_after_the_same_robot_time_when_samples_are_late():
+    """Eq. 8 counts periods: a push read every other period confirms after N_conf periods (4 samples of 2), as on
+    time after N_conf samples; and a release read late clears by 2 per period."""
+    ctrl = AdmittanceController(PAYLOAD, P, HOME_POSE)
+    push = (10.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    counters = [ctrl.step(push, HOME_Q, (0.0,) * 6, 2).force_counter for _ in range(4)]
+    assert counters == [2, 4, 6, 8] and P.confirmation_steps == 8
+    assert ctrl.step((0.0,) * 6, HOME_Q, (0.0,) * 6, 3).force_counter == 8 - 2 * 3
+
+
+def test_replay_of_a_log_with_late_periods_is_bit_exact():
+    """The pipeline replayed from the raw inputs and the periods reproduces the run (Simulation A of such a log)."""
+    rng = np.random.default_rng(11)
+    n = 400
+    wrench = rng.normal(size=(n, 6)) * [0.3, 0.3, 0.3, 0.02, 0.02, 0.02]
+    wrench[40:120, 1] += 12.0
+    periods = rng.choice([1, 1, 1, 2, 3], size=n)
+    ctrl = AdmittanceController(PAYLOAD, P, HOME_POSE)
+    run = [ctrl.step(wrench[k], HOME_Q, (0.0,) * 6, int(periods[k])) for k in range(n)]
+    again = replay_controller(PAYLOAD, P, HOME_POSE, (0.0,) * 6, wrench, np.tile(HOME_Q, (n, 1)),
+                              np.zeros((n, 6)), periods)
+    assert [r.pose for r in again] == [r.pose for r in run]
+    assert max(abs(r.velocity[1]) for r in run) > 0.01
+    with pytest.raises(ValueError, match="whole numbers"):
+        replay_controller(PAYLOAD, P, HOME_POSE, (0.0,) * 6, wrench, np.tile(HOME_Q, (n, 1)), np.zeros((n, 6)),
+                          np.full(n, 0.5))

@@ -29,7 +29,7 @@ README_CONTROLLER_COLUMNS = (
     + ["force_counter", "torque_counter"] + [f"wrench_confirmed_{i}" for i in range(6)]
     + [f"wrench_filtered_{i}" for i in range(6)] + [f"model_velocity_{i}" for i in range(3)]
     + [f"model_angular_velocity_{i}" for i in range(3)] + [f"model_pose_{i}" for i in range(6)]
-    + ["brake_factor", "loop_period_s", "loop_compute_s", "overrun"]
+    + ["brake_factor", "loop_period_s", "loop_compute_s", "overrun", "model_periods"]
 )
 UR_COLUMNS = [f"{n}_{i}" for n in ("actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force", "ft_raw_wrench",
                                    "target_TCP_pose", "actual_q", "actual_qd") for i in range(6)]
@@ -306,3 +306,35 @@ def test_emergency_stop_and_a_frozen_state_stop_the_loop(tmp_path):
     result = run_session(robot, options(tmp_path / "f"), on_step=freeze)
     log = assert_controlled_stop(robot, result, "stale_state")
     assert len(log) == 31 and len(robot.sent) == 31 + 5  # the last target held for the 5 tolerated periods
+
+
+def test_late_periods_during_a_push_are_caught_up_on_the_robot_clock(tmp_path):
+    """Every period of a push read late (16 ms instead of 8 ms): the body keeps the robot's time (the periods the
+    controller ran add up to the elapsed time on the state's clock) and the push's impulse, so it leaves at the
+    speed of an on-time run; Simulation A of that log, from the raw columns, is still exact."""
+    from control.validation import validate
+
+    sc = scenario()
+    push = sc.pushes[0]
+    late = Fault("late_cycles", start_s=push.start_s - 0.2, duration_s=push.duration_s + 0.6, magnitude=1.0 / RATE)
+    speeds = {}
+    for name, faults in (("on_time", ()), ("late", (late,))):
+        robot = SpyRobot(scenario(faults=faults), rate_hz=RATE)
+        opts = dataclasses.replace(options(tmp_path / name, 3.0), overrun_budget=10_000)
+        (tmp_path / name).mkdir()
+        result = run_session(robot, opts)
+        assert result.code == "duration", result.reason
+        log = read_log(result.log_path)
+        periods = log.scalar("model_periods")
+        elapsed = log.time[-1] - log.time[0] + 1.0 / RATE
+        assert periods.sum() == pytest.approx(elapsed * RATE, abs=1e-6)
+        speeds[name] = float(np.max(np.abs(log.vector("model_velocity")[:, 0])))
+        if name == "late":
+            assert (periods == 2).sum() > 0.8 * (push.duration_s + 0.6) * RATE / 2  # the push was read late
+            res = validate(log, config().payload, config().controller, log.meta["initial_pose"], RATE,
+                           bias=log.meta["bias"]["wrench"])
+            assert res.replica is not None and res.replica.rms_mm == 0.0
+            assert res.coasts and res.coasts[0].analytic_vs_sim_b_max_mm_s < 1e-6
+    # The impulse is F·duration over the push's true (simulated) time: read late or not, the same speed.
+    assert speeds["on_time"] > 0.05
+    assert speeds["late"] == pytest.approx(speeds["on_time"], rel=0.03)
