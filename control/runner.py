@@ -73,8 +73,10 @@ except ImportError:  # pragma: no cover - preflight is part of the project; this
 
 STOP_DECELERATION = 5.0
 """Joint deceleration of every stop (rad/s²)."""
-WATCHDOG_MIN_FREQUENCY = 20.0
-"""ur_rtde watchdog: the robot stops by itself when not kicked for 1/20 s (Hz)."""
+WATCHDOG_MIN_FREQUENCY = 10.0
+"""ur_rtde watchdog (Hz): the robot stops by itself when no servoL arrives for 1/10 s, the same 100 ms as the loop's
+own gap limit (``max(0.1 s, 10 periods)``), so a hung client is stopped by the controller and a stall the loop itself
+would ride out does not trip it (20 Hz tripped the controller on 59 ms stalls of a loaded machine)."""
 OVERRUN_FACTOR = 1.5
 """A period longer than this many nominal periods is an overrun."""
 OVERRUN_WINDOW_S = 1.0
@@ -394,7 +396,7 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         # mid-loop then scans only what the loop allocates.
         gc.collect()
         gc.freeze()
-        # Armed only now: the collection above takes tens of ms, longer than the watchdog's 1/20 s.
+        # Armed only now: the collection above can take longer than the watchdog's 1/10 s.
         robot.set_watchdog(WATCHDOG_MIN_FREQUENCY)
         k = 0
         while True:
