@@ -638,26 +638,50 @@ class _ControlRun:
         return self.proc.returncode, out + err + "\n".join(self.lines), meta
 
 
+def _run_over_loopback(tmp_path: Path) -> tuple[Path, dict[str, Any]]:
+    """One ``control run`` over loopback; run again (once) when this shared machine stalled the loop past the
+    100 ms gap limit: that stop is the safety net working, not the behaviour under test."""
+    for attempt in range(2):
+        (tmp_path / f"attempt{attempt}").mkdir()
+        with _ControlRun(tmp_path / f"attempt{attempt}", extra=("--max-overruns", "1000")) as run:
+            code, text, meta = run.wait()
+        if code != 0 and meta.get("stop_code") == "overruns" and attempt == 0:
+            continue
+        assert code == 0, text
+        assert meta["stop_reason"].startswith("duration")
+        return run.log_path, meta
+    raise AssertionError("unreachable")
+
+
 def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -> None:
-    """push_x through ur_rtde and fake-ur, and in-process: the push is detected and sends the model off along
-    −X, the robot following the model; speed compared loosely (over RTDE late periods lose part of the push)."""
-    with _ControlRun(tmp_path, extra=("--max-overruns", "1000")) as run:
-        code, text, meta = run.wait()
-    assert code == 0, text
-    assert meta["stop_reason"].startswith("duration")
+    """push_x through ur_rtde and fake-ur, and in-process: the push is confirmed at the same robot time, the body
+    gains the same speed over the shove (late periods caught up on the robot's clock), the robot follows it."""
+    from configs import SCENARIO_DIR
+    from control.config import load_scenario
+
+    rtde_log, _meta = _run_over_loopback(tmp_path)
     local = _cli("control", "run", "--duration", "8", "--quiet", "--log", str(tmp_path / "sim.csv"))
     assert local.returncode == 0, local.stderr
-    (v_rtde,), (v_sim,) = (_columns(p, "model_velocity_0") for p in (run.log_path, tmp_path / "sim.csv"))
-    assert v_rtde.min() < -0.03 and v_sim.min() < -0.03  # pushed along −X
+    push = load_scenario(SCENARIO_DIR / "push_x.yaml").pushes[0]
+    confirmed_at, speed_at_release = [], []
+    for path in (rtde_log, tmp_path / "sim.csv"):
+        t, vx, counter = _columns(path, "timestamp", "model_velocity_0", "force_counter")
+        assert vx.min() < -0.03  # pushed along −X
+        confirmed_at.append(float(t[np.argmax(counter == 8)]))
+        speed_at_release.append(float(np.interp(push.start_s + push.duration_s, t, vx)))
+    # Eq. 8 counts periods: 8 of them after the onset (64 ms), in both (within one 8 ms period of sampling).
+    assert confirmed_at[0] == pytest.approx(confirmed_at[1], abs=0.0081)
+    # Over the shove the body integrates the same impulse: a late period is caught up, not lost (before the
+    # catch-up a loaded machine lost up to half of it). After the release the paper's pipeline keeps integrating
+    # until the mock-up's reaction on the sensor falls under the deadband, which depends on the sample timing,
+    # so the coast speed itself is not compared.
+    assert speed_at_release[0] == pytest.approx(speed_at_release[1], rel=0.15)
     # The robot follows every servoL (a servoL lost to a watchdog kick in the same controller cycle left the robot
     # behind the model, then made it jump: rejected spikes, brake < 1).
-    model_x, target_x, brake, spikes = _columns(run.log_path, "model_pose_0", "target_TCP_pose_0", "brake_factor",
+    model_x, target_x, brake, spikes = _columns(rtde_log, "model_pose_0", "target_TCP_pose_0", "brake_factor",
                                                 "spike_rejected")
     assert abs((target_x[-1] - target_x[0]) - (model_x[-1] - model_x[0])) < 0.005
     assert brake.min() == 1.0 and spikes.sum() == 0
-    # Over RTDE the loop is paced by the wall clock and integrates the nominal period: a late period during the
-    # push loses its share of the impulse, so the speed is compared loosely (measured 0.57–1.03 of in-process).
-    assert v_rtde.min() == pytest.approx(v_sim.min(), rel=0.5)
 
 
 def test_control_run_notices_a_killed_connection_and_keeps_its_log(tmp_path: Path) -> None:
