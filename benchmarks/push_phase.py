@@ -1,6 +1,6 @@
 """Push-phase fidelity benchmark (issue 8): the paper's mode against the improved mode on the simulator.
 
-    python benchmarks/push_phase.py [--rate 125] [--quick] [--plot FILE.png]
+    python benchmarks/push_phase.py [--rate 125] [--quick] [--plot FILE.png] [--seeds N]
 
 1. The three push scenarios (``configs/scenarios/push_{x,y,z}.yaml``) as shipped, paper vs improved: momentum
    error, velocity and rotation RMS error during the push against the target dynamics (``control.push_phase``),
@@ -192,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer sweep points")
     ap.add_argument("--plot", metavar="PNG", help="write the sweep figure here")
     ap.add_argument("--sweeps-only", action="store_true", help="skip the scenario table")
+    ap.add_argument("--seeds", type=int, default=0, metavar="N",
+                    help="also split the improved mode's momentum error into its systematic part (noise-free sensor) "
+                         "and the sensor noise's share over N seeds, against the closed-form noise floor")
     args = ap.parse_args(argv)
     rate = args.rate
     cfg = load_mockup()
@@ -224,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{fmt(m['rotation_rms_deg'], '.3f')} | {fmt(m['robot_rotation_rms_deg'], '.3f')} | "
                   f"{fmt(m['coast_correlation'], '.5f')} | {fmt(m['coast_v0_mm_s'], '.1f')} | "
                   f"{fmt(m['coast_s'], '.1f')} |", flush=True)
+
+    if args.seeds > 0 and not args.sweeps_only:
+        noise_floor_table(params, virtual, improved, rate, args.seeds)
 
     print("\n# Sweeps (push_x; improved settings; region verdict from the closed-loop check with its 30 % margin)\n")
     base = with_push(load_scenario(ROOT / "configs" / "scenarios" / "push_x.yaml"), drag=0.0)
@@ -279,6 +285,41 @@ def main(argv: list[str] | None = None) -> int:
         plot(sweep_rows, r_edge, args.plot)
         print(f"figure: {args.plot}")
     return 0
+
+
+def noise_floor_table(params: ControllerParams, virtual: InertialParams, improved: CompensationSettings, rate: float,
+                      seeds: int) -> None:
+    """The improved mode's momentum error on the ½ pushes without drag: systematic (sensor without noise, drift or
+    spikes) and over ``seeds`` noise realisations, against what white noise alone puts into the body.
+
+    Noise floor: the body integrates the reading while the contact lasts, ``T_c`` (the section's ``contact_s``), so
+    white noise of σ per sample adds an impulse error of σ·√(T_c·dt) along the push (the deadband, 2.5 N, zeroes the
+    other two axes' noise); its magnitude has mean √(2/π)·σ·√(T_c·dt). No controller removes it: it is the
+    operator's wrench as the sensor measured it. At 500 Hz the same σ per sample gives half the floor."""
+    p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
+    print(f"\n# Momentum error of the improved mode: systematic part and sensor-noise floor ({seeds} seeds, "
+          f"{rate:g} Hz, ½ pushes, no drag)\n")
+    print("| scenario | noise-free (%) | mean over seeds (%) | max (%) | seeds > 2 % | predicted noise mean (%) "
+          "| contact T_c (s) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for name in SCENARIOS:
+        sc = with_push(with_push(load_scenario(ROOT / "configs" / "scenarios" / f"{name}.yaml"), scale=0.5), drag=0.0)
+        quiet = dataclasses.replace(sc, sensor=dataclasses.replace(
+            sc.sensor, force_noise_std=0.0, torque_noise_std=0.0, drift_std=(0.0, 0.0), spike_rate_hz=0.0))
+        log, _, _ = run(quiet, params, virtual, improved, rate, 4.0)
+        clean = push_phase_section(log, virtual, p)["pushes"][0]
+        errs, contact = [], []
+        for seed in range(1, seeds + 1):
+            log, _, _ = run(dataclasses.replace(sc, seed=seed), params, virtual, improved, rate, 4.0)
+            push = push_phase_section(log, virtual, p)["pushes"][0]
+            errs.append(push["momentum_error_pct"])
+            contact.append(push["contact_s"])
+        e = np.asarray(errs, dtype=float)
+        j = float(np.linalg.norm(clean["impulse_n_s"]))
+        t_c = float(np.median(contact))
+        predicted = 100.0 * math.sqrt(2.0 / math.pi) * sc.sensor.force_noise_std * math.sqrt(t_c / rate) / j
+        print(f"| {name} | {clean['momentum_error_pct']:.3f} | {e.mean():.2f} | {e.max():.2f} | "
+              f"{int((e > 2.0).sum())}/{seeds} | {predicted:.2f} | {t_c:.3f} |", flush=True)
 
 
 def plot(sweep_rows: list[Any], r_edge: float, path: str) -> None:

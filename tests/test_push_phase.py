@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from configs import SCENARIO_DIR
 from control.admittance import AdmittanceController, FloatingBodyModel, StepResult, WrenchConditioner, brake_factor
 from control.admittance import replay_controller, replay_model
 from control.backends.sim import SimRobot
@@ -122,7 +123,7 @@ def test_a_real_robot_log_says_it_cannot_be_computed():
 
 
 def _scenario(mass: float = M, noise: bool = True, force: float = -6.0):
-    sc = load_scenario("configs/scenarios/push_x.yaml")
+    sc = load_scenario(SCENARIO_DIR / "push_x.yaml")
     sensor = dataclasses.replace(sc.sensor, velocity_drag=0.0, spike_rate_hz=0.0)  # inertia only: no drag artefact
     if not noise:  # (a trace of noise: a live sensor never repeats itself, the loop stops on a frozen one)
         sensor = dataclasses.replace(sensor, force_noise_std=1e-4, torque_noise_std=1e-5, drift_std=(0.0, 0.0))
@@ -194,6 +195,21 @@ def test_improved_mode_takes_up_the_impulse_within_2_percent_and_replays_exactly
     full = replay_controller(cfg.payload, p, log.meta["initial_pose"], bias, log.vector("actual_TCP_force"),
                              log.vector("actual_q"), log.vector("actual_qd"))
     assert np.array_equal(np.array([s.pose for s in full]), log.vector("model_pose"))
+
+
+@pytest.mark.slow
+def test_improved_mode_systematic_momentum_error_is_below_a_tenth_of_a_percent(tmp_path):
+    """Table 1 parameters, a sensor without noise: what the improved mode itself loses of a known impulse (the
+    compensation lead, the gate, the filter) is well under the 2 % goal; with the paper's 0.3 N noise the rest of the
+    error is the noise integrated over the contact (benchmarks/push_phase.py --seeds: ≈ 1 % at 125 Hz)."""
+    params = dataclasses.replace(P, inertial_compensation=True)
+    cfg, log = _run(tmp_path, "improved_quiet", params, _scenario(noise=False, force=-4.0))
+    push = push_phase_section(log, cfg.payload, params.at_rate(RATE))["pushes"][0]
+    assert push["impulse_n_s"][0] == pytest.approx(-4.0 * 0.25, rel=0.03)
+    assert push["momentum_error_pct"] <= 0.1
+    # The paper's mode on the same push loses about half (the reaction of an equal physical mass) and more.
+    cfg, log = _run(tmp_path, "paper_quiet", P, _scenario(noise=False, force=-4.0))
+    assert push_phase_section(log, cfg.payload, P.at_rate(RATE))["pushes"][0]["momentum_error_pct"] > 40.0
 
 
 def _paper_step(cond: WrenchConditioner, model: FloatingBodyModel, bias, w, q, qd, params) -> StepResult:
