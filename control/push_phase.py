@@ -10,7 +10,9 @@ Per push (:func:`detect_pushes`: contact where ``‖F_true‖ > force_threshold_
 contacts closer than ``merge_gap_s`` are one push), over the window from the push's first row to ``settle_s`` after
 its last (or the next push, or the end of the log):
 
-* **Impulse** ``J = Σ F_true,k·dt`` (N·s, world).
+* **Impulse** ``J = Σ F_true,k·dt`` (N·s, world); a row that stood for ``n_k`` periods (``model_periods``, late
+  periods caught up) counts ``F_true,k·n_k·dt``, and the received impulse and the target dynamics below count its
+  ``n_k`` steps likewise.
 * **Momentum taken up by the emulated body**. Eqs. 10–11 give, per step, ``F_k·dt = m (v_{k+1}/λ_t − v_k) + b_t v_k dt``:
   the impulse the body received is ``P = Σ [m (v_{k+1}/λ_t − v_k) + b_t v_k dt]`` over the window, computed from the
   logged model velocity alone. This is its momentum change with its own designed dissipation (``b_t``, ``λ_t``) put
@@ -113,8 +115,11 @@ def detect_pushes(time_s: ArrayLike, true_wrench: ArrayLike, force_threshold_n: 
 
 def target_dynamics(true_wrench: ArrayLike, payload: InertialParams, params: ControllerParams, rotation0: ArrayLike,
                     velocity0: ArrayLike = (0.0, 0.0, 0.0), angular_velocity0: ArrayLike = (0.0, 0.0, 0.0),
-                    ) -> TargetTrajectory:
+                    periods: ArrayLike | None = None) -> TargetTrajectory:
     """Eqs. 10–15 driven by ``true_wrench`` (N, 6): no deadband, no filter, no caps, no brake.
+
+    ``periods`` (the log's ``model_periods``): row ``k`` stands for that many steps, its wrench held over them (as
+    the controller held its sample); the state after them is row ``k``'s. Default one step per row.
 
     Per step (``dt = 1/params.rate_hz``), from ``v, ω, R``::
 
@@ -132,26 +137,38 @@ def target_dynamics(true_wrench: ArrayLike, payload: InertialParams, params: Con
     v = np.asarray(velocity0, dtype=float).copy()
     om = np.asarray(angular_velocity0, dtype=float).copy()
     rm = np.asarray(rotation0, dtype=float).copy()
+    reps = np.ones(n, dtype=int) if periods is None else np.asarray(periods, dtype=int).reshape(n)
     vs, ws, rs = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
     for k in range(n):
         f, tau = w[k, :3], w[k, 3:]
-        v = (v + dt * (f - b * v) / m) * lt
-        tau_com = tau - np.cross(rm @ c, f)
-        i_w = rm @ ib @ rm.T
-        i_w_inv = rm @ ib_inv @ rm.T
-        om = (om + dt * (i_w_inv @ (tau_com - np.cross(om, i_w @ om)))) * lr
-        rm = rotvec_to_matrix(om * dt) @ rm
+        for _ in range(int(reps[k])):
+            v = (v + dt * (f - b * v) / m) * lt
+            tau_com = tau - np.cross(rm @ c, f)
+            i_w = rm @ ib @ rm.T
+            i_w_inv = rm @ ib_inv @ rm.T
+            om = (om + dt * (i_w_inv @ (tau_com - np.cross(om, i_w @ om)))) * lr
+            rm = rotvec_to_matrix(om * dt) @ rm
         vs[k], ws[k], rs[k] = v, om, rm
     return TargetTrajectory(vs, ws, rs)
 
 
-def received_impulse(velocity: ArrayLike, velocity_before: ArrayLike, mass: float, params: ControllerParams) -> NDArray[np.float64]:
+def received_impulse(velocity: ArrayLike, velocity_before: ArrayLike, mass: float, params: ControllerParams,
+                     periods: ArrayLike | None = None) -> NDArray[np.float64]:
     """``P = Σ_k [m (v_{k+1}/λ_t − v_k) + b_t v_k dt]`` (N·s): the impulse Eqs. 10–11 must have received to move from
-    ``velocity_before`` through the rows of ``velocity`` (module docstring)."""
+    ``velocity_before`` through the rows of ``velocity`` (module docstring).
+
+    A row that stood for ``n`` steps of one held force ``F`` (``periods``, the log's ``model_periods``) has
+    ``v' = aⁿ v + (λ_t dt/m) F Σ_{j<n} aʲ`` with ``a = λ_t (1 − b_t dt/m)``, so it received
+    ``n F dt = n m (v' − aⁿ v) / (λ_t Σ_{j<n} aʲ)``; for ``n = 1`` the expression above."""
     v = np.asarray(velocity, dtype=float)
     prev = np.vstack([np.asarray(velocity_before, dtype=float).reshape(1, 3), v[:-1]])
     lt, b, dt = params.translational_decay, params.translational_damping, params.dt
-    return np.sum(mass * (v / lt - prev) + b * prev * dt, axis=0)
+    if periods is None:
+        return np.sum(mass * (v / lt - prev) + b * prev * dt, axis=0)
+    n = np.asarray(periods, dtype=float).reshape(len(v), 1)
+    a = lt * (1.0 - b * dt / mass)
+    geometric = n if a == 1.0 else (1.0 - a**n) / (1.0 - a)
+    return np.sum(n * mass * (v - a**n * prev) / (lt * geometric), axis=0)
 
 
 def _rotation_errors(target: NDArray[np.float64], rotations: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -203,6 +220,14 @@ def push_phase_section(log: LogLike, payload: InertialParams, params: Controller
     pose_robot = _vec(log, "actual_TCP_pose", 6)
     speed_robot = _vec(log, "actual_TCP_speed", 6)
     windows = detect_pushes(t, truth, force_threshold_n, settle_s=settle_s)
+    periods = None
+    if log.has("model_periods"):
+        periods = np.asarray(log.scalar("model_periods"), dtype=float).reshape(len(t))
+        if not np.all(np.isfinite(periods)) or np.any(periods < 1):
+            return {"available": False, "reason": "the log's model_periods column holds values below 1 or not "
+                                                  "finite", "pushes": []}
+        if np.all(periods == 1.0):
+            periods = None
     if not windows:
         return {"available": True, "reason": "no push in the true external wrench", "pushes": []}
     dt = params.dt
@@ -220,9 +245,11 @@ def push_phase_section(log: LogLike, payload: InertialParams, params: Controller
             v0, w0 = np.zeros(3), np.zeros(3)
             r0 = rotvec_to_matrix(pose_model[0, 3:])
         wt = np.where(np.isfinite(truth[a:z]), truth[a:z], 0.0)
-        target = target_dynamics(wt, payload, params, r0, v0, w0)
-        impulse = wt[:, :3].sum(axis=0) * dt
-        received = received_impulse(v_model[a:z], v0, m, params)
+        reps = None if periods is None else periods[a:z]
+        target = target_dynamics(wt, payload, params, r0, v0, w0, reps)
+        # The true wrench at each sample, held over the periods it stood for (what the controller was given).
+        impulse = (wt[:, :3] * (1.0 if reps is None else reps[:, None])).sum(axis=0) * dt
+        received = received_impulse(v_model[a:z], v0, m, params, reps)
         j_norm = float(np.linalg.norm(impulse))
         err_pct = 100.0 * float(np.linalg.norm(received - impulse)) / j_norm if j_norm > 0 else math.nan
         v_err = np.linalg.norm(v_model[a:z] - target.velocity, axis=1)

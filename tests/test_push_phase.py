@@ -83,6 +83,31 @@ def test_received_impulse_is_the_sum_of_the_forces_through_eqs_10_11():
     np.testing.assert_allclose(received_impulse(np.array(v), np.zeros(3), M, P), forces.sum(axis=0) * DT, atol=1e-12)
 
 
+def test_received_impulse_and_target_count_the_periods_a_late_row_stood_for():
+    """Rows that each stood for n steps of one held force (late periods caught up): the received impulse is
+    Σ n·F·dt, and the target driven by the rows with their periods is the target of the rows expanded step by step."""
+    rng = np.random.default_rng(4)
+    forces = rng.normal(size=(120, 3)) * 2.0
+    periods = rng.integers(1, 4, size=120)
+    model = FloatingBodyModel(BODY, P, (0.5, -0.2, 0.6, 0.0, 0.0, 0.0))
+    v = []
+    for f, n in zip(forces, periods):
+        for _ in range(int(n)):
+            model.step((*f, 0.0, 0.0, 0.0), 1.0)
+        v.append(model.velocity)
+    assert np.max(np.linalg.norm(v, axis=1)) < 0.2  # no clipping
+    expected = (forces * periods[:, None]).sum(axis=0) * DT
+    np.testing.assert_allclose(received_impulse(np.array(v), np.zeros(3), M, P, periods), expected, atol=1e-10)
+    # Counting one step per row instead gets it wrong (what the periods column is for).
+    assert np.linalg.norm(received_impulse(np.array(v), np.zeros(3), M, P) - expected) > 0.01
+    wrench = np.hstack([forces, rng.normal(size=(120, 3)) * 0.3])
+    rows = target_dynamics(wrench, BODY, P, np.eye(3), periods=periods)
+    expanded = target_dynamics(np.repeat(wrench, periods, axis=0), BODY, P, np.eye(3))
+    last = np.cumsum(periods) - 1
+    np.testing.assert_allclose(rows.velocity, expanded.velocity[last], atol=1e-14)
+    np.testing.assert_allclose(rows.rotation, expanded.rotation[last], atol=1e-13)
+
+
 def test_pushes_are_found_in_the_true_wrench():
     t = np.arange(2000) * DT
     w = np.zeros((2000, 6))
