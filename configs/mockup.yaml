@@ -32,5 +32,15 @@ controller:
   bias_samples: 500                  # at rate_hz: 4 s
   bias_max_force_std: 0.6            # N: more variation while calibrating = someone is touching
   bias_max_torque_std: 0.05          # N·m
-  inertial_compensation: false       # off = the paper's behaviour
-  compensation_gain: 1.0
+  inertial_compensation: false       # off = the paper's behaviour; true = the improved push phase (docs/push-phase.md)
+  compensation_gain: 1.0             # fraction of the mock-up's inertial reaction added back, 0…1
+  push_phase:                        # the improved push phase, one option per improvement (read only when the above is true)
+    source: measured                 # motion for the reaction: measured (joints) | commanded (refused: unstable)
+    lead_steps: 0.5                  # steps the differenced joint acceleration is extrapolated to the sample
+    com_referenced_torque: true      # torque conditioned about the CoM (Eq. 13 with the compensated wrench)
+    impulse_gate: true               # give back what the deadband and confirmation cut from a confirmed contact
+    contact_ema_gain: 4.0            # one EMA α = gain·α0 at every speed (null: Eq. 9's speed switch)
+    torque_ema_gain: 8.0             # the same for the torque (null: contact_ema_gain)
+    impulse_preserving_ema: true     # keep what is still in the filter when α changes
+    residual_drag: 0.0               # N·s/m: a known velocity-proportional residual force added back
+    report_contact_until_settled: true  # logged contact lasts until the push has stopped arriving

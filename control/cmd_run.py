@@ -71,6 +71,13 @@ def run(args: argparse.Namespace) -> int:
         print("control run: error: --max-overruns must be ≥ 0", file=sys.stderr)
         return 2
     config = load_mockup(args.config)
+    if config.controller.inertial_compensation:
+        # The stability region of the improved push phase, checked before anything connects or moves.
+        from control.compensation import check_compensation_settings
+        from control.runner import params_for_rate
+
+        check_compensation_settings(params_for_rate(config.controller, float(args.rate)), config.payload,
+                                    where=f"{args.config}: controller")
     limits = load_robot_limits(args.limits)
     scenario = None
     scenario_path = None

@@ -79,12 +79,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
-from control.config import ConfigError, ControllerParams
+from control.config import PUSH_PHASE_SOURCES, ConfigError, ControllerParams, PushPhaseOptions
 from control.payload import InertialParams
 from trajectories.frames import GRAVITY
 
-SOURCES = ("commanded", "measured")
+SOURCES = PUSH_PHASE_SOURCES
 """Where the compensator takes the motion from (module docstring)."""
+_OPTIONS = PushPhaseOptions()
 
 DEFAULT_SAFETY_FACTOR = 1.3
 """Settings are accepted when the loop is still stable with the compensation this much stronger (a 30 % mass
@@ -145,18 +146,19 @@ class CompensationSettings:
             the emulated body receives more than the push gave.
     """
 
+    # The user-facing defaults are the config's (controller.push_phase, control.config.PushPhaseOptions).
     gain: float = 1.0
-    source: str = "measured"
-    measured_lead: float = 0.5
+    source: str = _OPTIONS.source
+    measured_lead: float = _OPTIONS.lead_steps
     extra_delay_steps: int = 0
     accel_filter_alpha: float = 1.0
-    com_referenced_torque: bool = True
-    impulse_gate: bool = True
-    report_contact_until_settled: bool = True
-    residual_drag: float = 0.0
-    contact_ema_gain: float | None = 4.0
-    torque_ema_gain: float | None = 8.0
-    impulse_preserving_ema: bool = True
+    com_referenced_torque: bool = _OPTIONS.com_referenced_torque
+    impulse_gate: bool = _OPTIONS.impulse_gate
+    report_contact_until_settled: bool = _OPTIONS.report_contact_until_settled
+    residual_drag: float = _OPTIONS.residual_drag
+    contact_ema_gain: float | None = _OPTIONS.contact_ema_gain
+    torque_ema_gain: float | None = _OPTIONS.torque_ema_gain
+    impulse_preserving_ema: bool = _OPTIONS.impulse_preserving_ema
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -170,8 +172,14 @@ class CompensationSettings:
 
     @classmethod
     def from_params(cls, params: ControllerParams, **overrides: object) -> "CompensationSettings":
-        """The improved mode's settings for a controller config: gain from ``compensation_gain``."""
-        kw: dict[str, object] = {"gain": float(params.compensation_gain)}
+        """The improved mode's settings for a controller config: ``compensation_gain`` and ``push_phase``."""
+        o = params.push_phase
+        kw: dict[str, object] = {
+            "gain": float(params.compensation_gain), "source": o.source, "measured_lead": float(o.lead_steps),
+            "com_referenced_torque": o.com_referenced_torque, "impulse_gate": o.impulse_gate,
+            "report_contact_until_settled": o.report_contact_until_settled, "residual_drag": float(o.residual_drag),
+            "contact_ema_gain": o.contact_ema_gain, "torque_ema_gain": o.torque_ema_gain,
+            "impulse_preserving_ema": o.impulse_preserving_ema}
         kw.update(overrides)
         return cls(**kw)  # type: ignore[arg-type]
 

@@ -159,6 +159,28 @@ def _payload(sec: _Section, require_consistent: bool = True) -> InertialParams:
 # ------------------------------------------------------------------------------------------------ controller
 
 
+PUSH_PHASE_SOURCES = ("measured", "commanded")
+
+
+@dataclass(frozen=True)
+class PushPhaseOptions:
+    """The improved push phase, one option per improvement (``controller.push_phase``; docs/push-phase.md).
+
+    Read only when ``inertial_compensation`` is true; the defaults are the improved mode as measured. The paper's
+    behaviour is ``inertial_compensation: false``, whatever these say.
+    """
+
+    source: str = "measured"  # motion for the inertial reaction: "measured" (joints) or "commanded" (model, 1 step behind)
+    lead_steps: float = 0.5  # steps the differenced joint acceleration is extrapolated towards the sample
+    com_referenced_torque: bool = True  # condition the torque about the CoM (Eq. 13 with the compensated wrench)
+    impulse_gate: bool = True  # give back what Eqs. 7–8 cut from a confirmed contact
+    contact_ema_gain: float | None = 4.0  # one EMA α = gain·α0 at every speed; None: Eq. 9's speed switch
+    torque_ema_gain: float | None = 8.0  # the same for the torque; None: contact_ema_gain
+    impulse_preserving_ema: bool = True  # keep what is still to come out of the EMA when α changes
+    residual_drag: float = 0.0  # N·s/m of a known velocity-proportional residual force added back (0: none)
+    report_contact_until_settled: bool = True  # the logged force counter stays saturated until the push stops
+
+
 @dataclass(frozen=True)
 class ControllerParams:
     """Admittance-controller parameters (Table 1); per-step values hold at ``rate_hz``."""
@@ -189,6 +211,7 @@ class ControllerParams:
     bias_max_torque_std: float = 0.05  # N·m
     inertial_compensation: bool = False  # issue 8: add back the mock-up's inertial reaction (off = the paper)
     compensation_gain: float = 1.0  # fraction of the inertial reaction added back
+    push_phase: PushPhaseOptions = PushPhaseOptions()  # the improved mode's options (with inertial_compensation)
 
     def at_rate(self, rate_hz: float) -> "ControllerParams":
         """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
@@ -239,6 +262,8 @@ def _controller(sec: _Section) -> ControllerParams:
         inertial_compensation=sec.boolean("inertial_compensation", d.inertial_compensation),
         compensation_gain=n("compensation_gain", d.compensation_gain, lo=0.0, hi=1.0),
     )
+    if sec.has("push_phase"):
+        kw["push_phase"] = _push_phase(sec.section("push_phase"))
     bjs = sec.array("brake_joint_speed", (2,), list(d.brake_joint_speed), unit="rad/s")
     if not 0.0 < bjs[0] < bjs[1]:
         raise ConfigError(sec.path, sec.key("brake_joint_speed"), f"must be [start, stop] with 0 < start < stop, got {bjs.tolist()}")
@@ -253,6 +278,31 @@ def _controller(sec: _Section) -> ControllerParams:
                               "an EMA coefficient above 1 is unstable")
     sec.done()
     return ControllerParams(**kw)
+
+
+def _push_phase(sec: _Section) -> PushPhaseOptions:
+    d = PushPhaseOptions()
+
+    def gain(name: str, default: float | None) -> float | None:
+        if not sec.has(name):
+            return default
+        if sec.raw(name) is None:
+            return None  # null: the fallback documented on the field
+        return sec.number(name, default, lo=0.0, lo_open=True, hi=50.0)  # α = min(1, gain·α0)
+
+    opts = PushPhaseOptions(
+        source=sec.string("source", d.source, choices=PUSH_PHASE_SOURCES),
+        lead_steps=sec.number("lead_steps", d.lead_steps, lo=0.0, hi=2.0),
+        com_referenced_torque=sec.boolean("com_referenced_torque", d.com_referenced_torque),
+        impulse_gate=sec.boolean("impulse_gate", d.impulse_gate),
+        contact_ema_gain=gain("contact_ema_gain", d.contact_ema_gain),
+        torque_ema_gain=gain("torque_ema_gain", d.torque_ema_gain),
+        impulse_preserving_ema=sec.boolean("impulse_preserving_ema", d.impulse_preserving_ema),
+        residual_drag=sec.number("residual_drag", d.residual_drag, lo=0.0, hi=200.0, unit="N·s/m"),
+        report_contact_until_settled=sec.boolean("report_contact_until_settled", d.report_contact_until_settled),
+    )
+    sec.done()
+    return opts
 
 
 # ---------------------------------------------------------------------------------------------------- mock-up
@@ -282,11 +332,18 @@ def load_mockup(path: str | Path = DEFAULT_MOCKUP) -> MockupConfig:
     return MockupConfig(payload, controller, p, extra)
 
 
-def mockup_to_dict(cfg: MockupConfig) -> dict[str, Any]:
-    """Plain-YAML form of a mock-up config, the inverse of :func:`load_mockup`."""
-    ctrl = {f.name: getattr(cfg.controller, f.name) for f in fields(ControllerParams)}
+def controller_to_dict(params: ControllerParams) -> dict[str, Any]:
+    """Plain-YAML form of the ``controller`` section (lists for pairs, a mapping for ``push_phase``)."""
+    ctrl = {f.name: getattr(params, f.name) for f in fields(ControllerParams)}
     ctrl["brake_joint_speed"] = list(ctrl["brake_joint_speed"])
     ctrl["brake_zone"] = list(ctrl["brake_zone"])
+    ctrl["push_phase"] = {f.name: getattr(params.push_phase, f.name) for f in fields(PushPhaseOptions)}
+    return ctrl
+
+
+def mockup_to_dict(cfg: MockupConfig) -> dict[str, Any]:
+    """Plain-YAML form of a mock-up config, the inverse of :func:`load_mockup`."""
+    ctrl = controller_to_dict(cfg.controller)
     out: dict[str, Any] = {
         "payload": {
             "mass": float(cfg.payload.mass),

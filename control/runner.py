@@ -47,7 +47,7 @@ import statistics
 import sys
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
@@ -55,7 +55,7 @@ import numpy as np
 
 from control.admittance import AdmittanceController, BiasCalibrationError, BiasEstimate, StepResult, calibrate_bias
 from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
-from control.config import ControllerParams, MockupConfig, RobotLimits, mockup_to_dict
+from control.config import ControllerParams, MockupConfig, RobotLimits, controller_to_dict, mockup_to_dict
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot import Robot, RobotError, RobotState
@@ -330,7 +330,7 @@ def _metadata(robot: Robot, opts: RunOptions, params: ControllerParams, bias: Bi
         "config_path": str(cfg.path) if cfg.path is not None else None,
         "config": mockup_to_dict(cfg),
         "rate_hz": float(opts.rate_hz),
-        "controller_at_rate": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()},
+        "controller_at_rate": controller_to_dict(params),
         "initial_pose": [float(x) for x in pose0],
         "controller_payload": {"mass": float(cfg.payload.mass), "cog": [float(x) for x in cfg.payload.com]},
         "bias": bias.as_dict(),

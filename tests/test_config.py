@@ -56,6 +56,10 @@ def _write(tmp_path: Path, data: dict) -> Path:
         (lambda d: d["controller"].update(servo_gain=50), "controller.servo_gain", "≥ 100"),
         (lambda d: d["controller"].update(dampnig=3.0), "controller.dampnig", "unknown key"),
         (lambda d: d["controller"].update(confirmation_steps=2.5), "controller.confirmation_steps", "whole number"),
+        (lambda d: d["controller"]["push_phase"].update(source="model"), "controller.push_phase.source", "one of"),
+        (lambda d: d["controller"]["push_phase"].update(residual_drag=-8.0), "controller.push_phase.residual_drag",
+         "≥ 0"),
+        (lambda d: d["controller"]["push_phase"].update(lead=1.0), "controller.push_phase.lead", "unknown key"),
     ],
 )
 def test_bad_mockup_values_name_the_key(tmp_path: Path, mutate, key: str, words: str) -> None:
@@ -133,3 +137,21 @@ def test_atomic_write_keeps_backup_and_never_half_writes(tmp_path: Path, monkeyp
         write_yaml_atomic(target, {"newer": 3})
     assert yaml.safe_load(target.read_text()) == {"new": 2}
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_push_phase_options_reach_the_improved_pipeline(tmp_path: Path) -> None:
+    """Each improvement of the push phase is its own config key; null EMA gains fall back as documented; a file
+    without the section gets the improved defaults; the shipped file holds those defaults."""
+    from control.compensation import CompensationSettings
+
+    assert load_mockup().controller.push_phase == ControllerParams().push_phase
+    data = mockup_to_dict(load_mockup())
+    data["controller"].update(inertial_compensation=True)
+    data["controller"]["push_phase"].update(lead_steps=1.0, impulse_gate=False, contact_ema_gain=None,
+                                            torque_ema_gain=None, residual_drag=8.0, com_referenced_torque=False)
+    settings = CompensationSettings.from_params(load_mockup(_write(tmp_path, data)).controller)
+    assert (settings.measured_lead, settings.impulse_gate, settings.residual_drag) == (1.0, False, 8.0)
+    assert settings.contact_ema_gain is None and settings.torque_ema_gain is None
+    assert settings.com_referenced_torque is False and settings.source == "measured"
+    del data["controller"]["push_phase"]
+    assert CompensationSettings.from_params(load_mockup(_write(tmp_path, data)).controller) == CompensationSettings()

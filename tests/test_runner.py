@@ -256,6 +256,29 @@ def test_cli_run(tmp_path):
     assert main(["run", "--rate", "200", "--log", str(log)]) == 2
 
 
+def test_cli_run_refuses_an_unstable_push_phase_before_anything_moves(tmp_path, capsys):
+    """The improved push phase with the model's own acceleration ("commanded", one step behind: it leads the servo
+    and the loop is unstable, docs/push-phase.md) is refused with one line naming the file, exit 2, no log."""
+    import yaml
+
+    from control.cli import main
+    from control.config import mockup_to_dict
+
+    data = mockup_to_dict(load_mockup())
+    data["controller"]["inertial_compensation"] = True
+    data["controller"]["push_phase"]["source"] = "commanded"
+    cfg = tmp_path / "unstable.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    log = tmp_path / "never.csv"
+    assert main(["run", "--config", str(cfg), "--duration", "0.5", "--log", str(log), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(cfg) in err[0] and "stability region" in err[0] and "source commanded" in err[0]
+    assert not log.exists() and not log.with_name("never.meta.yaml").exists()
+    data["controller"]["push_phase"]["source"] = "measured"  # the default: inside the region, it runs
+    cfg.write_text(yaml.safe_dump(data))
+    assert main(["run", "--config", str(cfg), "--duration", "0.5", "--log", str(log), "--quiet"]) == 0
+
+
 # -------------------------------------------------------------------------------------------- property
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from control.config import ControllerParams, load_mockup, mockup_to_dict
+from control.config import ControllerParams, controller_to_dict, load_mockup, mockup_to_dict
 from control.logs import LogWriter, read_log
 from control.validation import (
     brake_episodes,
@@ -78,8 +78,7 @@ def write_synthetic(path: Path, rate: float = 125.0, coast_ratio: float | None =
     n = n_rest + n_push + n_coast
     ratio = rho(meta_config.at_rate(rate)) if coast_ratio is None else coast_ratio
     cfg = {"payload": mockup_to_dict(CFG)["payload"], "controller": mockup_to_dict(CFG)["controller"]}
-    for k, v in vars(meta_config).items():
-        cfg["controller"][k] = list(v) if isinstance(v, tuple) else v
+    cfg["controller"] = controller_to_dict(meta_config)
     pose0 = np.concatenate([P0, rotvec(R0)])
     meta = {"command": "synthetic test", "robot": "none", "rate_hz": rate, "config": cfg,
             "initial_pose": pose0.tolist()} if with_meta else {}
