@@ -53,6 +53,9 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
         ctrl = replace(base_ctrl, translational_damping=float(d.translational_damping),
                        translational_decay=float(min(d.translational_decay, 1.0)),
                        rotational_decay=float(min(d.rotational_decay, 1.0)))
+        if d.residual_drag is not None:
+            k = d.residual_drag.coefficient if d.residual_drag.significant else 0.0
+            ctrl = replace(ctrl, push_phase=replace(ctrl.push_phase, residual_drag=float(k)))
     u = result.uncertainty
     extra: dict[str, Any] = {
         "uncertainty": {

@@ -10,7 +10,9 @@ In a coast (``F = 0``) the speed decays geometrically, ``s(t) = s₀ · exp(−k
 
 so a pure coast determines only ``k`` (this module uses the exact per-step form); b_t and λ_t separately need
 pushes, where the filtered force ``F_k`` (logged ``wrench_filtered``) enters with gain ``λ_t dt/m``. The angular
-rate ``k_r = −f_c ln λ_r`` comes from the angular-speed decay. All fits are least squares in CasADi/IPOPT with
+rate ``k_r = −f_c ln λ_r`` comes from the angular-speed decay. The residual force the sensor reads during coasts
+(the paper's residual drag) is fitted as ``−k_drag·v`` (:func:`fit_residual_drag`); the improved push phase can add
+it back (``controller.push_phase.residual_drag``). All fits are least squares in CasADi/IPOPT with
 bounds ``k ≥ 0`` (i.e. ``0 < λ ≤ 1`` and ``b_t ≥ 0``); 1σ from the Gauss–Newton covariance ``σ²(JᵀJ)⁻¹``.
 
 Pure math: no I/O.
@@ -58,6 +60,7 @@ class DampingResult:
     identifiable: str  # 'k only' | 'b_t and λ_t' | 'none'
     kept: str | None  # which parameter was kept as configured
     notes: list[str] = field(default_factory=list)
+    residual_drag: DragFit | None = None  # the coasts' residual force against the robot velocity
 
     def to_dict(self) -> dict[str, Any]:
         def fit_d(f: DecayFit | None) -> dict[str, Any] | None:
@@ -74,6 +77,10 @@ class DampingResult:
             "rotational_decay": self.rotational_decay, "rotational_decay_std": self.rotational_decay_std,
             "translational_fit": fit_d(self.translational), "rotational_fit": fit_d(self.rotational),
             "identifiable": self.identifiable, "kept_as_configured": self.kept, "notes": list(self.notes),
+            "residual_drag": None if self.residual_drag is None else {
+                "coefficient_n_s_per_m": self.residual_drag.coefficient, "std_n_s_per_m": self.residual_drag.std,
+                "significant": self.residual_drag.significant, "samples": self.residual_drag.samples,
+                "segments": self.residual_drag.segments, "residual_rms_n": self.residual_drag.residual_rms},
         }
 
 
@@ -159,6 +166,62 @@ def fit_push_recursion(v_prev: NDArray[np.float64], v_next: NDArray[np.float64],
     cov = np.linalg.pinv(jm.T @ jm) * sigma2
     return PushFit(float(xs[0]), float(xs[1]), float(np.sqrt(max(cov[0, 0], 0))), float(np.sqrt(max(cov[1, 1], 0))),
                    float(np.sqrt(np.mean(rv**2))), len(rv), 1.0 / dt)
+
+
+@dataclass
+class DragFit:
+    """A velocity-proportional residual force ``F_res = −k·v`` in the readings of coasts (the paper's residual
+    "friction drag": a force the sensor reads while nobody touches the mock-up)."""
+
+    coefficient: float  # k, N·s/m (as fitted: a value within noise of 0 can come out slightly negative)
+    std: float  # 1σ, N·s/m
+    samples: int  # rows (each with three axes)
+    segments: int
+    residual_rms: float  # N, per axis, after the fit
+
+    @property
+    def significant(self) -> bool:
+        """``k`` is more than 3σ from zero."""
+        return self.coefficient > 3.0 * self.std
+
+
+def fit_residual_drag(velocities: list[NDArray[np.float64]], readings: list[NDArray[np.float64]],
+                      accelerations: list[NDArray[np.float64]], mass: float) -> DragFit:
+    """Least squares of ``F_u + m·a = −k·v + c`` over coast rows (world axes, three axes stacked).
+
+    In a coast nobody touches the mock-up, so the bias-corrected reading is the residual force plus the mock-up's
+    own inertial reaction (conventions: ``F = F_ext + m(g − a)``, gravity compensated by the UR):
+    ``F_u = −k·v − m·a``. Adding ``m·a`` back (``a`` the robot's measured translational acceleration, ``m`` the
+    mock-up's mass) leaves ``−k·v``; ``c`` (one per segment and axis) takes the bias drift. Without the reaction
+    term the drag would read short by ``m·k_decay`` (the decelerating mock-up pushes forward on the sensor;
+    ≈ 3.2 N·s/m for Table 1's coasts).
+
+    Args:
+        velocities, readings, accelerations: per coast segment, ``(n, 3)`` robot velocity (m/s), bias-corrected
+            reading (N) and robot acceleration (m/s²).
+        mass: the mock-up's mass (kg).
+    """
+    if not velocities:
+        raise ValueError("no coast segments")
+    nseg = len(velocities)
+    ys, cols = [], []
+    for i, (v, f, a) in enumerate(zip(velocities, readings, accelerations)):
+        v, f, a = (np.asarray(x, dtype=float).reshape(-1, 3) for x in (v, f, a))
+        n = len(v)
+        ys.append((f + mass * a).reshape(-1))
+        x = np.zeros((3 * n, 1 + 3 * nseg))
+        x[:, 0] = -v.reshape(-1)
+        for axis in range(3):
+            x[axis::3, 1 + 3 * i + axis] = 1.0
+        cols.append(x)
+    y, xm = np.concatenate(ys), np.vstack(cols)
+    theta, *_ = np.linalg.lstsq(xm, y, rcond=None)
+    resid = y - xm @ theta
+    dof = max(len(y) - xm.shape[1], 1)
+    sigma2 = float(resid @ resid) / dof
+    cov = np.linalg.pinv(xm.T @ xm) * sigma2
+    return DragFit(float(theta[0]), float(np.sqrt(max(cov[0, 0], 0.0))), len(y) // 3, nseg,
+                   float(np.sqrt(sigma2)))
 
 
 def per_step_decay(k: float, b_t: float, mass: float, rate_hz: float) -> float:

@@ -20,7 +20,8 @@ from control.coasts import coast_segments
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
 from control.logs import LogData, LogError, read_header, read_log
 from control.payload import InertialParams
-from ident.damping import DampingResult, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion
+from ident.damping import (DampingResult, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion,
+                           fit_residual_drag)
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, edge_samples, estimate_motion,
@@ -333,6 +334,9 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
     push_rows: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = []
     push_dt: list[float] = []
     push_mass: list[float] = []
+    drag_v: list[NDArray[np.float64]] = []
+    drag_f: list[NDArray[np.float64]] = []
+    drag_a: list[NDArray[np.float64]] = []
     summaries = []
     notes: list[str] = []
     for path in paths:
@@ -340,7 +344,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         if "force_counter" not in header:
             raise LogError(path, "has no column force_counter", "coasts come from a `control run` log")
         cols = ["force_counter", "actual_TCP_speed", "actual_TCP_pose", "model_velocity", "wrench_filtered",
-                "brake_factor"]
+                "brake_factor", "wrench_unbiased", "model_periods"]
         log = read_log(path, columns=cols)
         rate = _check_rate(log)
         t = log.time
@@ -372,11 +376,18 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         tr_, sr_ = coast_profiles(t, w, clean, min_speed=0.01)
         t_rot += tr_
         s_rot += sr_
+        if log.has("wrench_unbiased") and clean:
+            v_d, f_d, a_d = drag_rows(t, v, log.vector("wrench_unbiased", 6)[:, :3], clean, rate)
+            drag_v += v_d
+            drag_f += f_d
+            drag_a += a_d
         if log.has("wrench_filtered") and log.has("model_velocity"):
             f = log.vector("wrench_filtered", 6)[:, :3]
             mv = log.vector("model_velocity", 3)
             ok = finite[1:] & finite[:-1] & (brake[1:] >= 0.999) & np.all(np.isfinite(f[1:]), axis=1)
             ok &= np.linalg.norm(mv[1:], axis=1) < 0.99 * ctrl.max_speed
+            if log.has("model_periods"):  # a row that stood for several steps is not one step of the recursion
+                ok &= log.scalar("model_periods")[1:] == 1.0
             if np.max(np.abs(f[1:][ok]), initial=0.0) > 1.0:
                 push_rows.append((mv[:-1][ok], mv[1:][ok], f[1:][ok]))
                 push_dt.append(1.0 / rate)
@@ -398,8 +409,40 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         notes.append("no coast with angular motion (≥ 0.01 rad/s): λ_r kept as configured")
     result = combine(trans, rot, push, mass_out, base.translational_damping, base.translational_decay,
                      base.rotational_decay, base.rate_hz)
+    if drag_v:
+        result.residual_drag = fit_residual_drag(drag_v, drag_f, drag_a, mass_out)
+        d = result.residual_drag
+        result.notes.append(f"residual drag in the coasts' readings: {d.coefficient:.3f} ± {d.std:.3f} N·s/m "
+                            + ("(written to controller.push_phase.residual_drag, used by the improved push phase)"
+                               if d.significant else "(within 3σ of zero: written as 0)"))
     result.notes = notes + result.notes
     return result, summaries
+
+
+DRAG_SKIP_S = 0.3
+"""Left out at the start of each coast for the drag fit (s): the robot is still catching up with the body."""
+
+
+def drag_rows(t: NDArray[np.float64], v: NDArray[np.float64], reading: NDArray[np.float64],
+              segments: list[Any], rate_hz: float, min_speed: float = 0.005
+              ) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """Per coast: robot velocity, bias-corrected reading and robot acceleration (zero-phase low-passed velocity,
+    differentiated) on the rows after :data:`DRAG_SKIP_S` where the robot moves faster than ``min_speed``."""
+    from ident.motion import central_derivative, lowpass
+
+    vs, fs, accs = [], [], []
+    for seg in segments:
+        sl = slice(seg.start, seg.stop)
+        tt, vv, ff = t[sl], v[sl], reading[sl]
+        if len(tt) < 20 or not np.all(np.isfinite(ff)):
+            continue
+        acc = central_derivative(lowpass(vv, rate_hz), tt)
+        keep = (tt >= tt[0] + DRAG_SKIP_S) & (np.linalg.norm(vv, axis=1) > min_speed)
+        if keep.sum() >= 10:
+            vs.append(vv[keep])
+            fs.append(ff[keep])
+            accs.append(acc[keep])
+    return vs, fs, accs
 
 
 # ----------------------------------------------------------------------------------------------------- fit

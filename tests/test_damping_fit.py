@@ -130,3 +130,57 @@ def test_decay_fit_on_closed_form_profiles() -> None:
     assert abs(fit.k - k_true) < 4 * fit.k_std
     assert fit.k_std < 0.01
     np.testing.assert_allclose(fit.s0, [0.12, 0.08, 0.06], atol=2e-3)
+
+
+def test_residual_drag_from_coast_readings_closed_form() -> None:
+    """Coasts that decay at k_decay with a residual −k·v in the reading (plus the mock-up's reaction −m·a, a drift
+    offset and 0.3 N noise): the fit returns k within its σ, and σ is the closed form σ_F/√(Σ (v − v̄)²), v̄ the
+    mean per segment and axis (each has its own offset)."""
+    from ident.damping import fit_residual_drag
+
+    rng = np.random.default_rng(5)
+    k_drag, k_decay, sigma = 8.0, 0.45, 0.3
+    vs, fs, accs = [], [], []
+    for v0, c in ((np.array([-0.11, 0.0, 0.0]), np.array([0.2, -0.1, 0.05])),
+                  (np.array([0.0, 0.06, -0.05]), np.array([-0.3, 0.0, 0.1]))):
+        t = np.arange(0.0, 8.0, 1.0 / RATE)
+        v = v0 * np.exp(-k_decay * t)[:, None]
+        a = -k_decay * v
+        vs.append(v)
+        accs.append(a)
+        fs.append(-k_drag * v - MASS * a + c + rng.normal(scale=sigma, size=v.shape))
+    fit = fit_residual_drag(vs, fs, accs, MASS)
+    sigma_closed = sigma / math.sqrt(sum(float(np.sum((v - v.mean(axis=0)) ** 2)) for v in vs))
+    assert fit.std == pytest.approx(sigma_closed, rel=0.05)
+    assert abs(fit.coefficient - k_drag) < 3.0 * fit.std and fit.significant
+    assert fit.residual_rms == pytest.approx(sigma, rel=0.05)
+    # Leaving out the reaction: the decelerating mock-up pushes forward on the sensor, m·k_decay·v, and the drag
+    # reads short by m·k_decay.
+    biased = fit_residual_drag(vs, fs, [np.zeros_like(v) for v in vs], MASS)
+    assert biased.coefficient == pytest.approx(k_drag - MASS * k_decay, abs=3.0 * biased.std)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("drag", [8.0, 0.0])
+def test_ident_fit_finds_the_simulators_residual_drag(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                      drag: float) -> None:
+    """push_x on the simulator with the sensor's velocity-proportional residual (8 N·s/m as shipped, or none):
+    `ident fit --coast` recovers it within 3σ and writes it for the improved push phase (0 when not significant)."""
+    from configs import SCENARIO_DIR
+    from control.cli import main as control_main
+
+    sc = yaml.safe_load((SCENARIO_DIR / "push_x.yaml").read_text())
+    sc["sensor"]["velocity_drag"] = drag
+    scenario = tmp_path / "push.yaml"
+    scenario.write_text(yaml.safe_dump(sc))
+    log = tmp_path / "run.csv"
+    assert control_main(["run", "--scenario", str(scenario), "--duration", "14", "--quiet", "--log", str(log)]) == 0
+    capsys.readouterr()
+    code = main(["fit", "--coast", str(log), "--config", str(load_mockup().path), "--out", str(tmp_path / "o.yaml"),
+                 "--json"])
+    assert code == 0
+    d = json.loads(capsys.readouterr().out)["damping"]["residual_drag"]
+    assert abs(d["coefficient_n_s_per_m"] - drag) < 3.0 * d["std_n_s_per_m"]
+    assert d["std_n_s_per_m"] < 1.0 and d["significant"] == (drag > 0)
+    written = load_mockup(tmp_path / "o.yaml").controller.push_phase.residual_drag
+    assert written == (pytest.approx(d["coefficient_n_s_per_m"]) if drag > 0 else 0.0)
