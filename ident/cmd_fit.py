@@ -53,6 +53,10 @@ def add_parser(subparsers: Any) -> None:
                         "parameter (default 1; only with --prior)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout (messages go to stderr)")
     p.add_argument("--report", type=Path, metavar="DIR", help="write plots and a markdown summary into DIR")
+    p.add_argument("--bias", choices=("shared", "per-log"), default="shared",
+                   help="sensor bias (N, N·m, sensor frame): one for all logs (shared, default: sweeps zeroed at the "
+                        "same pose) or one per log (per-log: recordings re-zeroed or drifted between logs; "
+                        "wls/consistent only; --json's bias is then a list, one 6-vector per log)")
     p.add_argument("--dry-run", action="store_true", help="fit and print, but write no config")
     p.set_defaults(func=run)
 
@@ -68,6 +72,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--config", str(args.config)]
     if args.prior:
         parts += ["--prior", str(args.prior), "--prior-weight", f"{args.prior_weight:g}"]
+    if args.bias != "shared":
+        parts += ["--bias", args.bias]
     return " ".join(shlex.quote(str(p)) for p in parts)
 
 
@@ -78,13 +84,16 @@ def run(args: argparse.Namespace) -> int:
         raise LogError("ident fit", "no logs given", "name sweep logs (and/or --coast LOG...)")
     if args.prior is not None and args.method != "consistent":
         raise LogError("--prior", "only the consistent method takes a prior", "add --method consistent")
+    if args.bias == "per-log" and args.method == "paper":
+        raise LogError("--bias per-log", "the paper method fits its own offsets per sweep",
+                       "use --method wls or consistent, or drop --bias")
     if not args.prior_weight >= 0:
         raise LogError("--prior-weight", f"must be ≥ 0, got {args.prior_weight:g}")
     options = FitOptions(
         logs=[Path(p) for p in args.logs], coast_logs=[Path(p) for p in args.coast], method=args.method,
         wrench=args.wrench, motion=args.motion, cutoff_hz=args.cutoff, config=args.config, out=args.out,
         prior=args.prior, prior_weight=args.prior_weight if args.prior is not None else 0.0,
-        keep_arrays=args.report is not None,
+        keep_arrays=args.report is not None, bias=args.bias,
     )
     result = run_fit(options)
     command = _command_line(args)

@@ -67,7 +67,9 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
             "bias": _floats(result.bias),
             "bias_std": _floats(result.bias_std),
             "noise_std": _floats(result.wls.noise_std) if result.wls is not None else None,
-            "note": "1σ; bias [N, N·m] in the sensor frame {T}; null = not determined by the data",
+            "note": "1σ; bias [N, N·m] in the sensor frame {T}; null = not determined by the data"
+                    + ("; one bias per log (--bias per-log): in provenance.inputs" if result.options.bias == "per-log"
+                       else ""),
         },
         "principal": {"moments": _floats(u.principal_moments), "axes": _floats(u.principal_axes),
                       "note": "moments ascending (kg·m²); axes are the columns, {T}"},
@@ -152,7 +154,8 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "mass_std": finite_or_none(float(u.mass_std)),
         "com_std": _floats(u.com_std),
         "inertia_std": _floats(u.inertia_std) if result.inertia_identified else None,
-        "bias": _floats(result.bias),
+        "bias": ([_floats(p.bias) for p in result.logs] if result.options.bias == "per-log"
+                 else _floats(result.bias)),
         "consistent": bool(result.consistent),
         "condition_number": finite_or_none(result.condition_number),
         "method": result.method,
@@ -187,8 +190,14 @@ def text_summary(result: FitResult) -> str:
                                                           zip(u.principal_moments, u.principal_moments_std)) + " kg·m²")
         else:
             lines.append("inertia: not determined by these logs (no rotation); kept from the existing config")
-        lines.append(f"bias ({{T}})  F [{', '.join(f'{b:.3f}' for b in result.bias[:3])}] N, "
-                     f"τ [{', '.join(f'{b:.4f}' for b in result.bias[3:])}] N·m")
+        if result.options.bias == "per-log":
+            for log in result.logs:
+                b = log.bias if log.bias is not None else np.full(6, np.nan)
+                lines.append(f"bias ({{T}}) {log.path.name}: F [{', '.join(f'{x:.3f}' for x in b[:3])}] N, "
+                             f"τ [{', '.join(f'{x:.4f}' for x in b[3:])}] N·m")
+        else:
+            lines.append(f"bias ({{T}})  F [{', '.join(f'{b:.3f}' for b in result.bias[:3])}] N, "
+                         f"τ [{', '.join(f'{b:.4f}' for b in result.bias[3:])}] N·m")
         lines.append(f"physically consistent: {'yes' if result.consistent else 'NO'}   condition number: "
                      + (f"{result.condition_number:.1f}" if result.condition_number else "n/a"))
         lines.append(f"UR controller: {ur_payload(result)['urscript']}")

@@ -53,6 +53,7 @@ class FitOptions:
     prior: Path | None = None
     prior_weight: float = 0.0
     keep_arrays: bool = False  # keep per-log motion/wrench for plots
+    bias: str = "shared"  # 'shared' (one sensor bias for all logs) | 'per-log'
 
 
 @dataclass
@@ -75,13 +76,19 @@ class PreparedLog:
     wrench_raw: NDArray[np.float64] | None = None
     wrench_filtered: NDArray[np.float64] | None = None
     valid: NDArray[np.bool_] | None = None
+    bias: NDArray[np.float64] | None = None  # this log's own sensor bias (--bias per-log), N and N·m, {T}
+    bias_std: NDArray[np.float64] | None = None
 
     def summary(self) -> dict[str, Any]:
-        return {"path": str(self.path), "sha256": self.sha256, "samples": self.samples,
-                "used_samples": self.used_samples, "rate_hz": round(self.rate_hz, 6),
-                "wrench_column": self.wrench_column, "sidecar": self.sidecar,
-                "controller_payload_added_back": self.controller_payload, "nan_rows_dropped": self.nan_rows,
-                "notes": list(self.notes)}
+        out = {"path": str(self.path), "sha256": self.sha256, "samples": self.samples,
+               "used_samples": self.used_samples, "rate_hz": round(self.rate_hz, 6),
+               "wrench_column": self.wrench_column, "sidecar": self.sidecar,
+               "controller_payload_added_back": self.controller_payload, "nan_rows_dropped": self.nan_rows,
+               "notes": list(self.notes)}
+        if self.bias is not None:
+            out["bias"] = finite_or_none(self.bias)
+            out["bias_std"] = finite_or_none(self.bias_std)
+        return out
 
 
 @dataclass
@@ -483,6 +490,8 @@ def run_fit(options: FitOptions) -> FitResult:
             inertial_paths.append(path)
     prepared: list[PreparedLog] = []
     ne = NormalEquations()
+    per_log = options.bias == "per-log"
+    per_log_ne: list[NormalEquations] = []
     for path in inertial_paths:
         pl = prepare_log(path, options)
         rate = pl.rate_hz
@@ -491,7 +500,12 @@ def run_fit(options: FitOptions) -> FitResult:
                          "each log is filtered at its own rate")
         sub = NormalEquations()
         accumulate(pl, sub)
-        ne.merge(sub)
+        if per_log:
+            # Each log's bias concentrated out of its own equations: the joint fit with one bias per log.
+            per_log_ne.append(sub)
+            ne.merge(sub.without_offsets())
+        else:
+            ne.merge(sub)
         if not (options.keep_arrays or options.method == "paper"):
             release_arrays(pl)
         prepared.append(pl)
@@ -548,6 +562,11 @@ def run_fit(options: FitOptions) -> FitResult:
         bias_std = np.sqrt(np.abs(np.diag(est.cov)[N_INERTIAL:]))
         consistent, cond = est.consistent, est.condition_number
         notes += est.notes
+        if per_log:
+            for pl, sub in zip(prepared, per_log_ne):
+                pl.bias, pl.bias_std = sub.offsets(est.theta, est.cov, est.noise_std)
+            bias, bias_std = np.full(6, np.nan), np.full(6, np.nan)
+            notes.append(f"one sensor bias per log (--bias per-log, {len(prepared)} logs): see each log's bias")
     else:
         params, inertia_ok = fallback, False
         derived = propagate_uncertainty(params, np.full((16, 16), np.nan), np.zeros(10, dtype=bool))

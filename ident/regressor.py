@@ -37,6 +37,8 @@ Pure math: no I/O.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -238,6 +240,53 @@ class NormalEquations:
         self.b_raw += other.b_raw
         self.c_raw += other.c_raw
         self.samples += other.samples
+
+    def without_offsets(self) -> "NormalEquations":
+        """The same data with each channel's offset (the bias parameter ``10 + j`` of channel ``j``, whose regressor
+        column is 1) concentrated out: per channel the Schur complement on that column,
+        ``A' = A − A_{:,o} A_{o,:}/A_{oo}``, ``b' = b − A_{:,o} b_o/A_{oo}``, ``c' = c − b_o²/A_{oo}`` (``A_{oo} = N``).
+        Merging these per log fits one bias per log: the minimiser and the covariance of the inertial parameters are
+        those of the joint fit with a separate bias for every log (the bias columns of the result are zero, so the
+        bias parameters come out as not determined; :meth:`offsets` gives each log's)."""
+        if self.n_params != N_PARAMS:
+            raise ValueError(f"offsets are the bias parameters 10…15: these equations have {self.n_params} parameters")
+        out = NormalEquations(self.n_params)
+        out.samples = self.samples
+        if self.samples == 0:
+            return out
+        for j in range(6):
+            o = N_INERTIAL + j
+            a, n = self.a[j], self.a[j][o, o]
+            col = a[:, o].copy()
+            out.a[j] = a - np.outer(col, col) / n
+            out.b[j] = self.b[j] - col * (self.b[j][o] / n)
+            out.c[j] = self.c[j] - self.b[j][o] ** 2 / n
+            out.b_raw[j] = self.b_raw[j] - col * (self.b_raw[j][o] / n)
+            out.c_raw[j] = self.c_raw[j] - self.b_raw[j][o] ** 2 / n
+        return out
+
+    def offsets(self, theta: ArrayLike, cov: ArrayLike | None = None,
+                noise_std: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Each channel's least-squares offset for this data at the inertial parameters of ``θ`` (its bias entries
+        ignored): ``β_j = (b_{j,o} − A_{j,o,:10} θ_{:10}) / N`` (N, N·m, sensor frame), and its 1σ from the noise
+        ``σ_j/√N`` and the inertial covariance ``cov`` (10×10 or larger) carried through ``A_{j,o,:10}/N``."""
+        t = np.asarray(theta, dtype=float)[:N_INERTIAL]
+        beta, std = np.full(6, np.nan), np.full(6, np.nan)
+        if self.samples == 0:
+            return beta, std
+        for j in range(6):
+            o = N_INERTIAL + j
+            n = self.a[j][o, o]
+            g = self.a[j][o, :N_INERTIAL] / n
+            beta[j] = self.b[j][o] / n - g @ t
+            var = 0.0
+            if noise_std is not None:
+                var += float(np.asarray(noise_std, dtype=float)[j]) ** 2 / n
+            if cov is not None:
+                c = np.asarray(cov, dtype=float)[:N_INERTIAL, :N_INERTIAL]
+                var += float(g @ np.nan_to_num(c) @ g)
+            std[j] = math.sqrt(var) if (noise_std is not None or cov is not None) else np.nan
+        return beta, std
 
     def information(self, weights: ArrayLike) -> NDArray[np.float64]:
         """``Σ_j q_j A_j``: the information matrix for per-channel weights ``q_j = 1/σ_j²``."""

@@ -13,8 +13,11 @@ from ident.regressor import CHANNELS, N_PARAMS, wrench_regressor
 MAX_POINTS = 4000
 
 
-def _theta(result: FitResult) -> np.ndarray:
-    return np.concatenate([result.params.to_vector(), np.nan_to_num(result.bias)])[:N_PARAMS]
+def _theta(result: FitResult, log: object = None) -> np.ndarray:
+    """The fitted parameters with the bias of ``log`` when each log has its own (``--bias per-log``)."""
+    bias = getattr(log, "bias", None)
+    bias = result.bias if bias is None else bias
+    return np.concatenate([result.params.to_vector(), np.nan_to_num(bias)])[:N_PARAMS]
 
 
 def write_report(directory: str | Path, result: FitResult) -> Path:
@@ -36,7 +39,8 @@ def write_report(directory: str | Path, result: FitResult) -> Path:
         idx = np.flatnonzero(log.valid)
         step = max(1, len(idx) // MAX_POINTS)
         k = idx[::step]
-        pred = np.einsum("nkp,p->nk", wrench_regressor(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k]), theta)
+        pred = np.einsum("nkp,p->nk", wrench_regressor(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k]),
+                         _theta(result, log))
         meas = log.wrench_filtered[k]
         t = m.time[k] - m.time[0]
         fig, axes = plt.subplots(6, 1, figsize=(10, 11), sharex=True)

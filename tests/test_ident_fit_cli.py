@@ -353,3 +353,26 @@ def test_rows_without_timestamp_are_dropped_and_counted(tmp_path: Path, capsys: 
     code, _, stderr = _fit([*logs, "--out", str(tmp_path / "o.yaml"), "--json"], capsys)
     assert code == 0, stderr
     assert "dropped 1 rows without a timestamp" in stderr
+
+
+def test_per_log_bias_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`--bias per-log`: --json's bias is one 6-vector per log (here all the same true bias, so each within 4σ of
+    it), the config records each log's bias in its provenance; with the paper method it is refused (exit 2)."""
+    logs = _sweeps(tmp_path / "logs")
+    out = tmp_path / "out.yaml"
+    code, stdout, _ = _fit([*logs, "--method", "wls", "--bias", "per-log", "--json", "--out", str(out)], capsys)
+    assert code == 0
+    res = json.loads(stdout)
+    assert set(res) == JSON_KEYS and len(res["bias"]) == len(logs)
+    cfg = yaml.safe_load(out.read_text())
+    inputs = cfg["provenance"]["inputs"]
+    true_bias = [1.0, -0.5, 1.5, 0.04, -0.03, 0.02]
+    for b, entry in zip(res["bias"], inputs):
+        assert entry["bias"] == b
+        assert all(abs(x - t) <= 4 * s for x, t, s in zip(b, true_bias, entry["bias_std"])), (b, entry["bias_std"])
+    assert "--bias per-log" in cfg["provenance"]["command"]
+    assert _within(res["mass"], TRUTH.mass, res["mass_std"])
+    code, _, stderr = _fit([*logs, "--method", "paper", "--bias", "per-log", "--out", str(tmp_path / "p.yaml")],
+                           capsys)
+    assert code == 2 and len(stderr.strip().splitlines()) == 1 and "per-log" in stderr
+    assert not (tmp_path / "p.yaml").exists()

@@ -172,3 +172,27 @@ def test_prior_weight_moves_the_consistent_fit_from_the_data_to_the_prior(logs_d
     np.testing.assert_allclose(weak.params.to_vector(), wls.params.to_vector(), rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(strong.params.to_vector(), prior.to_vector(), rtol=1e-3, atol=1e-4)
     assert strong.consistent
+
+
+def test_per_log_bias_recovers_each_logs_bias_and_the_payload(tmp_path: Path) -> None:
+    """The paper's six sweeps, each re-zeroed with its own sensor bias (up to 2 N and 0.1 N·m apart): with one bias
+    per log every parameter is within 4σ of the truth and every log's bias within 4σ of its own; one shared bias
+    cannot explain the data (χ² per sample far above the noise) and misses the payload by many of its σ."""
+    truth = _truth()
+    rng = np.random.default_rng(21)
+    specs = paper_protocol(cycles=2, rotation_s=6.0)
+    biases = rng.normal(size=(len(specs), 6)) * [1.0, 1.0, 1.0, 0.05, 0.05, 0.05]
+    paths = []
+    for i, (spec, b) in enumerate(zip(specs, biases)):
+        cols = sweep_columns(spec, truth, 500.0, bias_tcp=b, rng=rng)
+        paths.append(write_sweep_log(tmp_path / f"sweep{i}.csv", cols, names=LOG_COLUMNS))
+    per_log = run_fit(FitOptions(paths, method="wls", out=tmp_path / "a.yaml", bias="per-log"))
+    z = _errors_in_sigma(per_log, truth)
+    assert len(z) == 10 and max(abs(v) for v in z.values()) < SIGMA_BOUND, z
+    for log, b in zip(per_log.logs, biases):
+        assert log.bias is not None and np.all(np.abs(log.bias - b) < SIGMA_BOUND * log.bias_std), (log.bias, b)
+    assert np.all(log.bias_std < [0.05, 0.05, 0.05, 0.005, 0.005, 0.005])
+    np.testing.assert_allclose(per_log.wls.noise_std, [0.3] * 3 + [0.02] * 3, rtol=0.05)
+    shared = run_fit(FitOptions(paths, method="wls", out=tmp_path / "b.yaml"))
+    assert np.all(shared.wls.noise_std[:3] > 1.5 * 0.3)  # the offsets left in the residual
+    assert max(abs(v) for v in _errors_in_sigma(shared, truth).values()) > 2 * SIGMA_BOUND

@@ -135,3 +135,41 @@ def test_lowpass_is_zero_phase() -> None:
     x = np.sin(2 * np.pi * 0.5 * t)
     y = lowpass(x + 0.1 * np.sin(2 * np.pi * 60 * t), 500.0, 8.0)
     np.testing.assert_allclose(y[500:-500], x[500:-500], atol=2e-3)  # no delay, unit gain in the pass band
+
+
+def test_offsets_concentrated_out_per_log_equal_the_joint_fit_with_one_bias_per_log() -> None:
+    """Two data sets with different offsets: solving the merged without_offsets() equations gives the same inertial
+    parameters as ordinary least squares on the stacked regressor with six bias columns per data set, and
+    offsets() gives back each set's bias columns of that joint solution."""
+    rng = np.random.default_rng(8)
+    blocks, wrenches, sets = [], [], []
+    for _ in range(2):
+        n = 300
+        rot = np.array([rotvec_to_matrix(v) for v in rng.normal(scale=0.5, size=(n, 3))])
+        rows = tcp_regressor_rows(rot, rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), rng.normal(size=(n, 3)))
+        w = rng.normal(size=(n, 6))  # any data: the identity is algebraic
+        ne = NormalEquations()
+        ne.add_rows(rows, w)
+        sets.append(ne)
+        blocks.append(rows)
+        wrenches.append(w)
+    merged = NormalEquations()
+    for ne in sets:
+        merged.merge(ne.without_offsets())
+    info, rhs = merged.information(np.ones(6)), merged.rhs(np.ones(6))
+    theta_c = np.linalg.lstsq(info[:10, :10], rhs[:10], rcond=None)[0]
+    # Explicit: 10 shared columns + 6 per set, all channels stacked.
+    x_rows, y = [], []
+    for s, (rows, w) in enumerate(zip(blocks, wrenches)):
+        for j in range(6):
+            x = np.zeros((rows.shape[2], 10 + 12))
+            x[:, :10] = rows[j, :10].T
+            x[:, 10 + 6 * s + j] = 1.0
+            x_rows.append(x)
+            y.append(w[:, j])
+    joint = np.linalg.lstsq(np.vstack(x_rows), np.concatenate(y), rcond=None)[0]
+    np.testing.assert_allclose(theta_c, joint[:10], rtol=1e-9, atol=1e-12)
+    for s, ne in enumerate(sets):
+        beta, _ = ne.offsets(np.concatenate([theta_c, np.zeros(6)]))
+        np.testing.assert_allclose(beta, joint[10 + 6 * s:16 + 6 * s], rtol=1e-9, atol=1e-12)
+    assert np.allclose(info[10:, :], 0.0, atol=1e-9)  # no information left on the shared bias columns
