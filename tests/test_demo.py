@@ -1,8 +1,12 @@
-"""`control demo`: the derived push scenario and the stage checks (the full run takes ~45 s and is not run here)."""
+"""`control demo`: the derived push scenario, the stage checks, and the whole demo end to end (about 30 s)."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 from configs import SCENARIO_DIR
 from control import cmd_demo
@@ -25,3 +29,26 @@ def test_a_missing_stage_is_named(tmp_path, capsys, monkeypatch):
     assert main(["demo", "--out-dir", str(tmp_path / "demo")]) == 2
     err = capsys.readouterr().err
     assert "stage 2/4" in err and "ident.cmd_fit" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_the_demo_identifies_the_swept_mockup_and_validates_its_emulation(tmp_path, capsys):
+    """README's first command, whole: the fitted payload is the scenario's true one within 4 of its claimed σ
+    (mass, CoM, all six inertia entries), and the run with that config passes the paper's checks (Simulation A
+    exact, Sim. B = Eq. 17, coast correlation ≥ 0.999); the last line printed is the report's path."""
+    from control.config import load_mockup
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--out-dir", str(out), "--duration", "14"]) == 0
+    last = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()][-1]
+    assert Path(last).resolve() == (out / "report" / "report.md").resolve() and Path(last).exists()
+    truth = load_scenario(DEFAULT_SCENARIO).payload
+    fitted = load_mockup(out / "mockup.yaml")
+    u = fitted.extra["uncertainty"]
+    assert abs(fitted.payload.mass - truth.mass) < 4 * u["mass_std"]
+    assert np.all(np.abs(fitted.payload.com - truth.com) < 4 * np.asarray(u["com_std"]))
+    assert np.all(np.abs(fitted.payload.inertia - truth.inertia) < 4 * np.asarray(u["inertia_std"]))
+    metrics = json.loads((out / "report" / "metrics.json").read_text())
+    (coast,) = metrics["coasts"]
+    assert coast["replica_rms_mm"] == 0.0 and coast["analytic_vs_sim_b_max_mm_s"] < 1e-9
+    assert coast["correlation"] >= 0.999 and coast["v0_mm_s"] > 50.0
