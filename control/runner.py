@@ -4,7 +4,8 @@ safety stops and its log.
 Sequence (:func:`run_session`), against the :class:`control.robot.Robot` interface only:
 
 1. ``set_payload(mass, CoM)`` of the config: the UR compensates the mock-up's gravity, as in the paper.
-2. ``move_j`` to ``robot.yaml``'s ``home_q``.
+2. ``move_j`` to ``robot.yaml``'s ``home_q``, its joint-space path checked first (``check_joint_move``: refused with
+   exit 2, before anything moves, if the flange would leave the workspace box on the way).
 3. Static bias calibration at rest: ``bias_samples`` paced readings of ``actual_TCP_force`` averaged; refused when they
    vary (someone touching the mock-up, :class:`control.admittance.BiasCalibrationError`).
 4. ``set_watchdog``, then per period ``dt = 1/rate``::
@@ -54,22 +55,13 @@ from typing import Any, Callable, TextIO
 import numpy as np
 
 from control.admittance import AdmittanceController, BiasCalibrationError, BiasEstimate, StepResult, calibrate_bias
-from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
+from control.cli_common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, MockupConfig, RobotLimits, controller_to_dict, mockup_to_dict
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot import Robot, RobotError, RobotState
 
-try:  # the shared per-command check (trajectories/preflight.py)
-    from trajectories.preflight import check_pose
-except ImportError:  # pragma: no cover - preflight is part of the project; this keeps the loop usable without it
-    def check_pose(pose: Any, limits: RobotLimits) -> None:
-        p = np.asarray(pose, dtype=float).reshape(-1)
-        if p.shape != (6,) or not np.all(np.isfinite(p)):
-            raise PreflightError(f"commanded pose {p.tolist()} is not 6 finite numbers: not sent")
-        if not limits.in_workspace(p[:3]):
-            raise PreflightError(f"workspace box: commanded position {p[:3].round(4).tolist()} m is outside "
-                                 f"{limits.workspace_min.tolist()}…{limits.workspace_max.tolist()} m: not sent")
+from trajectories.preflight import check_joint_move, check_pose
 
 STOP_DECELERATION = 5.0
 """Joint deceleration of every stop (rad/s²)."""
@@ -217,6 +209,10 @@ def prepare(robot: Robot, opts: RunOptions, stop: StopRequest | None = None
     params = params_for_rate(opts.config.controller, opts.rate_hz)
     payload = opts.config.payload
     _robot_check(robot, None)
+    try:  # the moveJ's path from wherever the arm is, before anything moves
+        check_joint_move(robot.state().q, opts.limits.home_q, opts.limits)
+    except PreflightError as exc:
+        raise _Stop("preflight", str(exc), EXIT_BAD_INPUT) from None
     if not robot.set_payload(payload.mass, [float(x) for x in payload.com]):
         raise _Stop("setup", f"set_payload({payload.mass:g} kg, {payload.com.tolist()} m) refused by the robot")
     if not robot.move_j([float(x) for x in opts.limits.home_q]):

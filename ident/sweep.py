@@ -40,7 +40,7 @@ from control.config import ControllerParams, RobotLimits
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot import Robot, RobotError, RobotState
-from trajectories.preflight import PreflightReport, check_pose
+from trajectories.preflight import PreflightReport, check_joint_move, check_pose
 from trajectories.sweeps import Trajectory
 
 _TABLE1 = ControllerParams()
@@ -199,6 +199,8 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
     dt = 1.0 / rate
     commands = trajectory.sample(report.time)
     n_tail = int(round(tail_s * rate))
+    # The moveJ to the start joints from wherever the arm is: checked before the log exists or anything moves.
+    check_joint_move(robot.state().q, limits.home_q, limits)
     truth = robot.ground_truth()
     has_truth = robot.state().true_external_wrench is not None
     full_meta = dict(meta)

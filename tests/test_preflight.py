@@ -204,3 +204,56 @@ def test_check_pose() -> None:
         check_pose(bad, LIMITS)
     with pytest.raises(PreflightError, match="6 components"):
         check_pose(inside[:5], LIMITS)
+
+
+# ------------------------------------------------------------------------------------------------ joint moves
+
+
+def test_a_joint_move_that_swings_out_of_the_box_is_refused_where_the_arc_leaves_it() -> None:
+    """A base rotation only (q1) moves the flange on a horizontal circle about the base axis: from a start that is
+    home's flange turned by 2π − 0.2 rad, the moveJ back to home sweeps the long way round. The box (y ≤ 0.45 m,
+    x ≤ −0.10 m at this radius) is left where the circle crosses y = 0.45 m + the tolerance: the closed form
+    gives that point's s, and the message names y and the box's maximum."""
+    from trajectories.preflight import JOINT_MOVE_BOX_TOLERANCE_M, check_joint_move
+
+    limits = load_robot_limits()
+    home = np.asarray(limits.home_q, dtype=float)
+    x0, y0 = UR10eModel().fk_pose(home)[:2]
+    r, phi0 = math.hypot(x0, y0), math.atan2(y0, x0)
+    turn = 2.0 * math.pi - 0.2
+    start = home.copy()
+    start[0] += turn
+    y_edge = limits.workspace_max[1] + JOINT_MOVE_BOX_TOLERANCE_M
+    # φ(s) = φ0 + turn·(1 − s) falls from φ0 + turn (≈ 188°) to φ0 (≈ −160°); it first meets y = y_edge on the
+    # circle at φ = π − asin(y_edge/r) (≈ 116°).
+    phi_edge = math.pi - math.asin(y_edge / r)
+    s_edge = 1.0 - (phi_edge - phi0) / turn
+    with pytest.raises(PreflightError) as err:
+        check_joint_move(start, home, limits)
+    msg = str(err.value)
+    s_reported = float(re.search(r"at s = ([0-9.]+)", msg).group(1))
+    assert s_reported == pytest.approx(s_edge, abs=0.01)
+    assert "flange y" in msg and "above the maximum 0.4500 m" in msg and "not sent" in msg
+    # The short way (the same start, one turn less) stays on the arc inside the box: allowed.
+    start_short = home.copy()
+    start_short[0] += turn - 2.0 * math.pi
+    report = check_joint_move(start_short, home, limits)
+    assert report.max_joint_displacement_rad == pytest.approx(0.2) and not report.starts_outside_box
+
+
+def test_a_joint_move_from_a_parked_pose_outside_the_box_may_enter_it() -> None:
+    """UR's upright parking pose (flange far above the box): the path only enters the box, so it is allowed and
+    reported as starting outside; targets beyond the joint limits are refused before any path is looked at."""
+    from trajectories.preflight import check_joint_move
+
+    limits = load_robot_limits()
+    upright = np.array([0.0, -math.pi / 2, 0.0, -math.pi / 2, 0.0, 0.0])
+    assert UR10eModel().fk_pose(upright)[2] > limits.workspace_max[2]
+    report = check_joint_move(upright, limits.home_q, limits)
+    assert report.starts_outside_box and report.max_joint_displacement_rad == pytest.approx(1.9)
+    beyond = np.array(limits.home_q, dtype=float)
+    beyond[2] = limits.joint_position_max[2] + 0.1
+    with pytest.raises(PreflightError, match=r"q3 = .* beyond its limit"):
+        check_joint_move(upright, beyond, limits)
+    with pytest.raises(PreflightError, match="not 6 finite"):
+        check_joint_move([0.0, math.nan, 0, 0, 0, 0], limits.home_q, limits)

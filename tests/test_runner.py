@@ -361,3 +361,39 @@ def test_late_periods_during_a_push_are_caught_up_on_the_robot_clock(tmp_path):
     # The impulse is F·duration over the push's true (simulated) time: read late or not, the same speed.
     assert speeds["on_time"] > 0.05
     assert speeds["late"] == pytest.approx(speeds["on_time"], rel=0.03)
+
+
+def test_a_home_move_that_would_leave_the_workspace_is_refused_before_anything_moves(tmp_path):
+    """The arm starts with its base turned almost a full turn: the moveJ home would swing the mock-up out of the
+    workspace box. Refused with exit 2 and the point named, no payload set, no log written, the arm where it was."""
+    import math
+
+    start = np.array(load_robot_limits().home_q, dtype=float)
+    start[0] += 2.0 * math.pi - 0.2
+    sc = dataclasses.replace(scenario(pushes=[]), initial_q=start)
+    robot = SpyRobot(sc, rate_hz=RATE)
+    result = run_session(robot, options(tmp_path, 1.0))
+    assert (result.code, result.exit_code) == ("preflight", 2), result.reason
+    assert "workspace box" in result.reason and "flange y" in result.reason
+    assert not (tmp_path / "run.csv").exists() and not robot.sent
+    np.testing.assert_allclose(robot.state().q, start, atol=1e-9)
+
+
+def test_ident_sweep_refuses_the_same_home_move_with_one_line(tmp_path, capsys):
+    import math
+
+    import yaml
+
+    from ident.cli import main as ident_main
+
+    sc = yaml.safe_load((SCENARIO_DIR / "default.yaml").read_text())
+    q = list(load_robot_limits().home_q)
+    q[0] += 2.0 * math.pi - 0.2
+    sc["initial_q"] = [float(x) for x in q]
+    path = tmp_path / "parked.yaml"
+    path.write_text(yaml.safe_dump(sc))
+    out = tmp_path / "sweep.csv"
+    assert ident_main(["sweep", "--axis", "x", "--scenario", str(path), "--out", str(out), "--quiet"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "joint move" in err[0] and "workspace box" in err[0]
+    assert not out.exists() and not out.with_name("sweep.meta.yaml").exists()

@@ -19,7 +19,8 @@ A refusal raises :class:`~control.errors.PreflightError` naming the limit, the w
 the pose) and the excess; other failed checks are listed after it. A pass returns a :class:`PreflightReport` with
 the joint path and the margins.
 
-:func:`check_pose` is the cheap per-command check (finite, workspace box) for loops that compute poses online.
+:func:`check_pose` is the cheap per-command check (finite, workspace box) for loops that compute poses online;
+:func:`check_joint_move` checks the path of the ``moveJ`` to the start joints from wherever the arm is.
 """
 
 from __future__ import annotations
@@ -285,6 +286,73 @@ def preflight(trajectory: Trajectory | TrajectorySamples, limits: RobotLimits, r
         "max_tcp_angular_acceleration_rad_s2": float(np.max(np.linalg.norm(samples.accel[:, 3:], axis=1))),
     }
     return PreflightReport(float(rate_hz), samples.time, samples.pose, q, qd, elbow, wrist, peaks)
+
+
+JOINT_MOVE_STEP_RAD = 0.01
+"""Sampling of a joint move's path for :func:`check_joint_move` (largest joint step between samples, rad)."""
+JOINT_MOVE_BOX_TOLERANCE_M = 0.02
+"""How far a joint move's path may graze outside the workspace box once inside it (m): a run stopped at the box's
+edge leaves the arm there, and the way back to the start pose may touch the edge again."""
+
+
+@dataclass
+class JointMoveReport:
+    """A checked joint move: its largest joint displacement and where the flange goes."""
+
+    max_joint_displacement_rad: float
+    lowest_flange_z_m: float
+    starts_outside_box: bool  # the robot was parked outside the box: the path may only enter it, never leave it
+
+
+def check_joint_move(q_from: ArrayLike, q_to: ArrayLike, limits: RobotLimits,
+                     model: UR10eModel | None = None) -> JointMoveReport:
+    """Check the path of a ``moveJ`` from the current joints to ``q_to`` before it is sent.
+
+    moveJ interpolates linearly in joint space, so its path is ``q(s) = q_from + s (q_to − q_from)``, ``s ∈ [0, 1]``,
+    sampled every :data:`JOINT_MOVE_STEP_RAD` of the largest joint. Refused: non-finite or out-of-limit joints at
+    either end (the path between two in-limit configurations stays in limits), and a path whose flange leaves the
+    workspace box once inside it (a robot parked outside the box may move into it: that part of the path is the
+    operator's starting choice, reported, not refused), by more than :data:`JOINT_MOVE_BOX_TOLERANCE_M`.
+
+    Raises :class:`PreflightError` naming the point of the path (``s``, joints, flange position) and the excess.
+    """
+    q0 = np.asarray(q_from, dtype=float).reshape(-1)
+    q1 = np.asarray(q_to, dtype=float).reshape(-1)
+    for name, q in (("current joints", q0), ("target joints", q1)):
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            raise PreflightError(f"joint move: the {name} are not 6 finite angles: {q.tolist()}")
+        lo = q < limits.joint_position_min
+        hi = q > limits.joint_position_max
+        if np.any(lo | hi):
+            j = int(np.flatnonzero(lo | hi)[0])
+            bound = limits.joint_position_min[j] if lo[j] else limits.joint_position_max[j]
+            raise PreflightError(f"joint move: the {name} have q{j + 1} = {q[j]:.4f} rad, beyond its limit "
+                                 f"{bound:.4f} rad by {abs(q[j] - bound):.4f} rad: not sent")
+    kin = model or UR10eModel()
+    dq = q1 - q0
+    n = max(2, int(math.ceil(float(np.max(np.abs(dq))) / JOINT_MOVE_STEP_RAD)) + 1)
+    s = np.linspace(0.0, 1.0, n)
+    flange = np.array([kin.fk_pose(q0 + si * dq)[:3] for si in s])
+    inside = np.all((flange >= limits.workspace_min) & (flange <= limits.workspace_max), axis=1)
+    tol = JOINT_MOVE_BOX_TOLERANCE_M
+    near = np.all((flange >= limits.workspace_min - tol) & (flange <= limits.workspace_max + tol), axis=1)
+    if inside.any():
+        first_in = int(np.argmax(inside))
+        out_after = np.flatnonzero(~near[first_in:])
+        if out_after.size:
+            k = first_in + int(out_after[0])
+            p = flange[k]
+            below, above = limits.workspace_min - p, p - limits.workspace_max
+            excess = np.maximum(below, above)
+            j = int(np.argmax(excess))
+            side = "below the minimum" if below[j] > 0 else "above the maximum"
+            bound = limits.workspace_min[j] if below[j] > 0 else limits.workspace_max[j]
+            raise PreflightError(
+                f"joint move to {np.round(q1, 4).tolist()} rad: at s = {s[k]:.2f} of the path (joints "
+                f"{np.round(q0 + s[k] * dq, 3).tolist()} rad) the flange {_AXIS[j]} = {p[j]:.4f} m is "
+                f"{excess[j] * 1e3:.1f} mm {side} {bound:.4f} m of the workspace box (tolerance "
+                f"{tol * 1e3:.0f} mm): not sent; jog the arm closer to the start pose first")
+    return JointMoveReport(float(np.max(np.abs(dq))), float(flange[:, 2].min()), not bool(inside[0]))
 
 
 def check_pose(pose: ArrayLike, limits: RobotLimits) -> None:
