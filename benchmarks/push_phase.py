@@ -200,7 +200,6 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_mockup()
     params = cfg.controller
     virtual = cfg.payload
-    cap = params.max_speed
     improved = CompensationSettings.from_params(params)
     t_start = time.perf_counter()
 

@@ -17,7 +17,6 @@ import math
 import statistics
 import time
 
-import numpy as np
 
 from control.backends.sim import SimRobot
 from control.config import load_scenario

@@ -29,7 +29,6 @@ def write_report(directory: str | Path, result: FitResult) -> Path:
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    theta = _theta(result)
     rms_rows = []
     fig_r, axes_r = plt.subplots(6, 1, figsize=(10, 11), sharex=False)
     for log in result.logs:

@@ -10,7 +10,6 @@ import math
 from dataclasses import replace
 
 import numpy as np
-import pytest
 
 from control.backends.sim import SimRobot
 from control.config import Fault, Push, Scenario, SensorModel, load_scenario

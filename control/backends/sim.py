@@ -13,7 +13,6 @@ import math
 import time as _time
 from typing import Any
 
-import numpy as np
 from numpy.typing import ArrayLike
 
 from control.config import Scenario
@@ -41,7 +40,6 @@ class SimRobot(Robot):
         self.rate_hz = float(rate_hz)
         self.realtime = bool(realtime)
         self.sim = SimulatedUR10e(scenario)
-        tick = self.sim.tick_s
         # One period is 1/rate_hz of simulated time, in whole 2 ms engine ticks (500 Hz → 1, 125 Hz → 4). At a rate
         # that does not divide 500 Hz the periods alternate (200 Hz: 2 and 3 ticks) on an ideal schedule, so the
         # mean rate is right, as a loop paced by the controller's 2 ms clock sees it.
