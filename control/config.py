@@ -400,6 +400,7 @@ class RobotLimits:
     joint_position_min: NDArray[np.float64]  # rad
     joint_position_max: NDArray[np.float64]  # rad
     singularity_margin: float  # rad: elbow q3 and wrist q5 kept this far from 0 / ±π
+    payload_radius: float = 0.0  # m: the mock-up's extent about the flange origin; workspace_min/max already shrunk by it
 
     def in_workspace(self, position: NDArray[np.float64]) -> bool:
         return bool(np.all(position >= self.workspace_min) and np.all(position <= self.workspace_max))
@@ -411,9 +412,18 @@ def load_robot_limits(path: str | Path = DEFAULT_ROBOT) -> RobotLimits:
     top = _Section(p, "", data)
     ws = top.section("workspace")
     lo, hi = ws.array("min", (3,), unit="m"), ws.array("max", (3,), unit="m")
+    radius = ws.number("payload_radius", 0.0, lo=0.0, hi=1.0, unit="m")
     ws.done()
     if np.any(lo >= hi):
         raise ConfigError(p, "workspace", f"min {lo.tolist()} must be below max {hi.tolist()} on every axis")
+    if np.any(hi - lo <= 2.0 * radius):
+        axis = "xyz"[int(np.argmin(hi - lo))]
+        raise ConfigError(p, "workspace.payload_radius",
+                          f"{radius:g} m leaves no room: the box is {float(np.min(hi - lo)):.3f} m wide along {axis}",
+                          "give the mock-up's radius about the flange origin (m), smaller than half the box")
+    # Every check is on the flange origin: keeping a sphere of the mock-up's radius inside the box is keeping the
+    # flange inside the box shrunk by that radius.
+    lo, hi = lo + radius, hi - radius
     limits = RobotLimits(
         home_q=top.array("home_q", (6,), HOME_Q.tolist(), unit="rad"),
         workspace_min=lo,
@@ -426,6 +436,7 @@ def load_robot_limits(path: str | Path = DEFAULT_ROBOT) -> RobotLimits:
         joint_position_min=top.array("joint_position_min", (6,), [-2 * math.pi] * 6, unit="rad"),
         joint_position_max=top.array("joint_position_max", (6,), [2 * math.pi] * 6, unit="rad"),
         singularity_margin=top.number("singularity_margin", 0.12, lo=0.0, hi=1.0, unit="rad"),
+        payload_radius=radius,
     )
     top.done()
     return limits

@@ -155,3 +155,29 @@ def test_push_phase_options_reach_the_improved_pipeline(tmp_path: Path) -> None:
     assert settings.com_referenced_torque is False and settings.source == "measured"
     del data["controller"]["push_phase"]
     assert CompensationSettings.from_params(load_mockup(_write(tmp_path, data)).controller) == CompensationSettings()
+
+
+def test_payload_radius_shrinks_the_flange_box_and_is_checked(tmp_path: Path) -> None:
+    """A mock-up of radius r about the flange stays inside the box when the flange stays inside the box shrunk by
+    r on every side; a radius that leaves no room is refused with the key named."""
+    from trajectories.preflight import check_pose
+
+    from control.config import DEFAULT_ROBOT
+
+    data = yaml.safe_load(Path(DEFAULT_ROBOT).read_text())
+    base = load_robot_limits()
+    data["workspace"]["payload_radius"] = 0.15
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(data))
+    shrunk = load_robot_limits(path)
+    np.testing.assert_allclose(shrunk.workspace_min, base.workspace_min + 0.15)
+    np.testing.assert_allclose(shrunk.workspace_max, base.workspace_max - 0.15)
+    pose = np.array([base.workspace_max[0] - 0.10, -0.17, 0.64, 2.2, 2.2, 0.0])  # 10 cm inside the wall
+    check_pose(pose, base)
+    with pytest.raises(Exception, match="above the maximum"):
+        check_pose(pose, shrunk)  # the mock-up's 15 cm would cross it
+    data["workspace"]["payload_radius"] = 0.5  # the box is 0.85 m tall
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as err:
+        load_robot_limits(path)
+    assert err.value.key == "workspace.payload_radius" and "leaves no room" in str(err.value)
