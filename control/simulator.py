@@ -59,6 +59,8 @@ JOINT_ACCEL_MAX = 20.0
 """Joint acceleration bound of the servo set-point (rad/s²)."""
 PROTECTIVE_STOP_DECEL = 10.0
 """Joint deceleration after a protective stop or a lost connection (rad/s²)."""
+PROTECTIVE_UNLOCK_WAIT_S = 5.0
+"""A protective stop can be unlocked no sooner than this after it occurred (s), as on a UR e-Series."""
 SERVO_IK_TOLERANCE = 1e-8
 """IK residual accepted for a servo target (m and rad): 10 nm, far below the UR10e's ±50 µm repeatability."""
 SERVO_ACCEL_MAX = 40.0
@@ -210,6 +212,7 @@ class SimulatedUR10e:
         self._move_failed = False
         # Safety and connection.
         self._protective = False
+        self._protective_since = -math.inf
         self._emergency = False
         self.stop_reason = ""
         self._connected = True
@@ -603,12 +606,15 @@ class SimulatedUR10e:
             return True
 
     def unlock_protective_stop(self) -> bool:
-        """Clear a protective stop once the robot is at rest (the real UR also waits 5 s; not modelled).
-        Returns False while it is still moving or still beyond a joint limit."""
+        """Clear a protective stop once the robot is at rest and, as on a real UR, no sooner than
+        :data:`PROTECTIVE_UNLOCK_WAIT_S` after it occurred. Returns False while it is too early, still moving or
+        still beyond a joint limit."""
         with self._lock:
             self._flush()
             if not self._protective:
                 return True
+            if self.time - self._protective_since < PROTECTIVE_UNLOCK_WAIT_S - 1e-9:
+                return False
             if not self.at_rest or not self._joints_within_limits():
                 return False
             self._protective = False
@@ -853,6 +859,7 @@ class SimulatedUR10e:
     def _protective_stop_locked(self, reason: str) -> None:
         if not self._protective:
             self.stop_reason = reason
+            self._protective_since = self.time
         self._protective = True
         self._begin_stop(PROTECTIVE_STOP_DECEL)
 

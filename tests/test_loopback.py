@@ -471,8 +471,12 @@ class TestAgainstTheDefaultScenario:
         assert wait_until(lambda: rx.getRuntimeState() == 4)  # PAUSED
         assert not ctrl.servoL(pose, 0.0, 0.0, 0.002, 0.1, 300)
         assert not ctrl.moveL(pose, 0.25, 1.2)
-        # Recovery as on the robot: unlock (at rest), then play.
-        assert server.dashboard("unlock protective stop") == "Protective stop releasing"
+        # Recovery as on the robot: unlock (at rest, and not before 5 s after the stop), then play.
+        stopped = time.monotonic()
+        assert server.dashboard("unlock protective stop").startswith("Cannot unlock protective stop until 5s")
+        assert wait_until(lambda: server.dashboard("unlock protective stop") == "Protective stop releasing",
+                          timeout=10.0, poll=0.1)
+        assert time.monotonic() - stopped > 4.0  # the stand-in's clock is real time (less its own late ticks)
         assert server.dashboard("play") == "Starting program"
         assert wait_until(lambda: not rx.isProtectiveStopped() and rx.getRuntimeState() == 2)
         assert wait_until(lambda: ctrl.servoL(pose, 0.0, 0.0, 0.002, 0.1, 300), timeout=2.0)

@@ -386,6 +386,13 @@ def test_protective_stop_fault_and_unlock() -> None:
     assert sim.safety_status_bits & (1 << SAFETY_BIT_PROTECTIVE) and sim.safety_mode == 3
     assert sim.at_rest
     assert not sim.move_j(HOME_Q)
+    stopped_at = 0.5  # the fault's time
+    assert not sim.unlock_protective_stop()  # at rest, but as on a UR only 5 s after the stop
+    while sim.time < stopped_at + 4.9:
+        sim.tick()
+    assert not sim.unlock_protective_stop()
+    while sim.time < stopped_at + 5.0 + 1e-9:
+        sim.tick()
     assert sim.unlock_protective_stop()
     assert not sim.protective_stopped and sim.move_j(HOME_Q)
 
