@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -142,6 +142,25 @@ class Robot(abc.ABC):
 
     def __exit__(self, *exc: Any) -> None:
         self.disconnect()
+
+
+REFUSAL_CAUSE_WAIT_PERIODS = 5
+"""After a refused motion command, control periods to wait for the state to show why (protective or emergency
+stop, lost connection): over RTDE the safety bits arrive a cycle or two after the controller starts refusing."""
+
+
+def state_after_refusal(robot: Robot, shows_cause: Callable[[RobotState], bool],
+                        periods: int = REFUSAL_CAUSE_WAIT_PERIODS) -> RobotState:
+    """The robot's state once it shows the cause of a refused command (``shows_cause``), or after ``periods``
+    control periods without one; the caller then says why it stopped."""
+    st = robot.state()
+    for _ in range(periods):
+        if shows_cause(st):
+            break
+        t0 = robot.init_period()
+        robot.wait_period(t0)
+        st = robot.state()
+    return st
 
 
 def open_robot(host: str | None, scenario: Any = None, rate_hz: float = 500.0, realtime: bool = False) -> Robot:

@@ -59,7 +59,7 @@ from control.cli_common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, MockupConfig, RobotLimits, controller_to_dict, mockup_to_dict
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
-from control.robot import Robot, RobotError, RobotState
+from control.robot import Robot, RobotError, RobotState, state_after_refusal
 
 from trajectories.preflight import check_joint_move, check_pose
 
@@ -195,6 +195,14 @@ def _robot_check(robot: Robot, st: RobotState | None) -> None:
         raise _Stop("emergency_stop", "emergency stop on the robot")
     if st is not None and st.protective_stopped:
         raise _Stop("protective_stop", "protective stop on the robot")
+
+
+def _refusal_cause(robot: Robot) -> None:
+    """Raise the robot's own stop as the reason for a refused servoL when its state shows one within a few periods
+    (:func:`control.robot.state_after_refusal`); return when it does not (the target itself was refused)."""
+    st = state_after_refusal(robot, lambda s: not (s.connected and robot.is_connected())
+                             or s.protective_stopped or s.emergency_stopped)
+    _robot_check(robot, st)
 
 
 # ------------------------------------------------------------------------------------------------- preparation
@@ -452,7 +460,7 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
                     servo_started = True
                     last_pose = list(r.pose)
                 else:
-                    _robot_check(robot, robot.state())
+                    _refusal_cause(robot)
                     fault = _Stop("servo_refused", "servo_l refused the target pose "
                                                    f"{[round(x, 4) for x in r.pose]} (no IK solution near the "
                                                    "current joints: out of reach or at a singularity)")

@@ -39,7 +39,7 @@ from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, RobotLimits
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
-from control.robot import Robot, RobotError, RobotState
+from control.robot import Robot, RobotError, RobotState, state_after_refusal
 from trajectories.preflight import PreflightReport, check_joint_move, check_pose
 from trajectories.sweeps import Trajectory
 
@@ -280,6 +280,11 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
                         if fault:
                             raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
                         if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
+                            # Over RTDE the safety bits arrive a cycle or two after the refusals begin.
+                            cause = _state_fault(robot, state_after_refusal(
+                                robot, lambda s: _state_fault(robot, s) is not None))
+                            if cause:
+                                raise SweepStopped(f"{cause} at sweep time {t_sweep:.3f} s")
                             raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
                                                f"(pose {np.round(pose, 4).tolist()})")
                         robot.wait_period(t0)

@@ -194,6 +194,18 @@ def test_servo_l_refusal_is_a_fault(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     assert len(read_log(out)) == 300
 
 
+def test_a_refusal_from_a_protective_stop_seen_late_is_reported_as_the_stop(tmp_path: Path,
+                                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """The controller refuses servoL before its safety bits reach the client: the sweep names the protective stop."""
+    def stop_and_refuse(robot: _HookedSim) -> bool:
+        robot.sim.trigger_protective_stop("test: stop seen late")
+        return False
+
+    code, out, robot = _run_hooked(tmp_path, monkeypatch, stop_and_refuse)
+    assert code == EXIT_FAULT and robot.stops >= 1
+    assert "protective stop" in _sidecar(out)["stop_reason"]
+
+
 class _NaNStateSim(SimRobot):
     """The simulator whose joint readings turn to NaN after the 200th servo command."""
 

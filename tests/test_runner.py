@@ -397,3 +397,31 @@ def test_ident_sweep_refuses_the_same_home_move_with_one_line(tmp_path, capsys):
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(err) == 1 and "joint move" in err[0] and "workspace box" in err[0]
     assert not out.exists() and not out.with_name("sweep.meta.yaml").exists()
+
+
+def test_a_refused_servo_l_is_put_down_to_the_robots_stop_when_its_state_shows_it_late(tmp_path):
+    """Over RTDE the controller refuses servoL a cycle or two before the safety bits arrive: the run reports the
+    protective stop, not an IK failure, when the state shows it within a few periods."""
+
+    class LateBits(SpyRobot):
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            self.hide = 0
+
+        def servo_l(self, pose, speed, acceleration, time, lookahead, gain) -> bool:
+            if len(self.sent) == 60 and not self.sim.protective_stopped:
+                self.sim.trigger_protective_stop("test: stop seen late")
+                self.hide = 2  # the next two readings still show no stop
+            return super().servo_l(pose, speed, acceleration, time, lookahead, gain)
+
+        def state(self):
+            st = super().state()
+            if self.hide > 0:
+                self.hide -= 1
+                return dataclasses.replace(st, protective_stopped=False)
+            return st
+
+    robot = LateBits(scenario(pushes=[]), rate_hz=RATE)
+    result = run_session(robot, options(tmp_path, 3.0))
+    assert result.code == "protective_stop", result.reason
+    assert result.exit_code == EXIT_FAULT and robot.stops
