@@ -10,6 +10,7 @@ max_tcp_acceleration: 3.0            # m/s²
 max_tcp_angular_speed: 1.0           # rad/s
 max_tcp_angular_acceleration: 6.0    # rad/s²
 joint_speed_max: [2.0944, 2.0944, 3.1416, 3.1416, 3.1416, 3.1416]   # rad/s
+joint_acceleration_max: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]         # rad/s²: what the servo can deliver (the simulator's servoj clamp)
 joint_position_min: [-6.2832, -6.2832, -6.2832, -6.2832, -6.2832, -6.2832]
 joint_position_max: [6.2832, 6.2832, 6.2832, 6.2832, 6.2832, 6.2832]
 singularity_margin: 0.12             # rad: q3 from 0/±π and q5 from 0/±π (the paper's brake zone edge)

@@ -401,6 +401,7 @@ class RobotLimits:
     joint_position_max: NDArray[np.float64]  # rad
     singularity_margin: float  # rad: elbow q3 and wrist q5 kept this far from 0 / ±π
     payload_radius: float = 0.0  # m: the mock-up's extent about the flange origin; workspace_min/max already shrunk by it
+    joint_acceleration_max: NDArray[np.float64] = field(default_factory=lambda: np.full(6, 20.0))  # rad/s²
 
     def in_workspace(self, position: NDArray[np.float64]) -> bool:
         return bool(np.all(position >= self.workspace_min) and np.all(position <= self.workspace_max))
@@ -437,7 +438,11 @@ def load_robot_limits(path: str | Path = DEFAULT_ROBOT) -> RobotLimits:
         joint_position_max=top.array("joint_position_max", (6,), [2 * math.pi] * 6, unit="rad"),
         singularity_margin=top.number("singularity_margin", 0.12, lo=0.0, hi=1.0, unit="rad"),
         payload_radius=radius,
+        joint_acceleration_max=top.array("joint_acceleration_max", (6,), [20.0] * 6, unit="rad/s²"),
     )
+    if np.any(limits.joint_acceleration_max <= 0.0):
+        raise ConfigError(p, "joint_acceleration_max", f"must be > 0 rad/s² for every joint, got "
+                          f"{limits.joint_acceleration_max.tolist()}")
     top.done()
     return limits
 

@@ -257,3 +257,21 @@ def test_a_joint_move_from_a_parked_pose_outside_the_box_may_enter_it() -> None:
         check_joint_move(upright, beyond, limits)
     with pytest.raises(PreflightError, match="not 6 finite"):
         check_joint_move([0.0, math.nan, 0, 0, 0, 0], limits.home_q, limits)
+
+
+def test_joint_acceleration_refusal_matches_the_wrist_turning_with_the_sweep() -> None:
+    """At home the tool axis is vertical, so the rotation sweep about world Z is the last joint alone: q6 = q6₀ + θ(t)
+    and q̈6 = θ̈(t), the sweep's analytic angular acceleration (peak 2.38 rad/s² for the paper's 12°, 0.5 Hz). A limit
+    just below that peak is refused on joint 6 by the excess; just above, the path passes."""
+    sweep = RotationSweep(_home_pose(), "z", amplitude=math.radians(12.0), frequency=0.5, duration=12.0)
+    t = np.arange(0.0, 12.0 + 1e-9, 1.0 / 500.0)
+    peak = float(np.max(np.abs(sweep.sample(t).accel[:, 5])))
+    assert peak == pytest.approx(2.38, abs=0.01)
+    tight = _relaxed(joint_acceleration_max=np.array([20.0] * 5 + [0.98 * peak]))
+    with pytest.raises(PreflightError) as err:
+        preflight(sweep, tight, 500.0)
+    msg = str(err.value)
+    needs = float(re.search(r"joint 6 needs ([0-9.]+) rad/s²", msg).group(1))
+    assert needs == pytest.approx(peak, rel=2e-3) and "joint_acceleration_max" in msg
+    report = preflight(sweep, _relaxed(joint_acceleration_max=np.array([20.0] * 5 + [1.02 * peak])), 500.0)
+    assert report.peaks["max_joint_acceleration_rad_s2"] == pytest.approx(peak, rel=2e-3)

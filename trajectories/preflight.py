@@ -11,7 +11,7 @@ will be streamed), then checks, in order:
    start joints), as servoL's IK follows the branch nearest the current joints;
 6. joint position limits;
 7. joint speeds ``q̇_k = (q_k − q_{k−1}) / Δt_k``, the speeds the servo would need between commands (a branch flip
-   shows up here as an impossible speed);
+   shows up here as an impossible speed), and joint accelerations, their differences (``joint_acceleration_max``);
 8. singularity margins: elbow ``q3`` and wrist ``q5`` at least ``limits.singularity_margin`` from 0 and ±π (the
    paper's brake zone is 0.05–0.12 rad).
 
@@ -180,16 +180,16 @@ def _check_joint_positions(samples: TrajectorySamples, q: NDArray[np.float64],
         f"{excess[k, j]:.4f} rad {side} {bound:.4f} rad (joint_position_min/max)"))
 
 
-def _check_joint_speeds(samples: TrajectorySamples, qd: NDArray[np.float64],
-                        limits: RobotLimits) -> _Violation | None:
-    ratio = np.abs(qd) / limits.joint_speed_max
+def _check_joint_rates(samples: TrajectorySamples, values: NDArray[np.float64], limit: NDArray[np.float64],
+                       what: str, unit: str, key: str) -> _Violation | None:
+    """The joint whose speed (or acceleration) exceeds its limit most, relative to that limit."""
+    ratio = np.abs(values) / limit
     k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
     if ratio[k, j] <= 1.0:
         return None
-    return _Violation("joint speed", (
-        f"joint speed limit: joint {j + 1} needs {abs(qd[k, j]):.4f} rad/s {_where(samples, int(k))}, "
-        f"{abs(qd[k, j]) - limits.joint_speed_max[j]:.4f} rad/s over its limit "
-        f"{limits.joint_speed_max[j]:.4f} rad/s (joint_speed_max)"))
+    return _Violation(f"joint {what}", (
+        f"joint {what} limit: joint {j + 1} needs {abs(values[k, j]):.4f} {unit} {_where(samples, int(k))}, "
+        f"{abs(values[k, j]) - limit[j]:.4f} {unit} over its limit {limit[j]:.4f} {unit} ({key})"))
 
 
 def _pi_multiple(n: int) -> str:
@@ -265,12 +265,20 @@ def preflight(trajectory: Trajectory | TrajectorySamples, limits: RobotLimits, r
     dt = np.diff(samples.time[:n])
     qd = np.zeros_like(q)
     qd[1:] = np.diff(q, axis=0) / np.maximum(dt, 1e-12)[:, None]
+    # q̈ between consecutive speed intervals (central in time): what the servo has to deliver.
+    qdd = np.zeros_like(q)
+    if n > 2:
+        mid = 0.5 * (dt[1:] + dt[:-1])
+        qdd[1:-1] = np.diff(qd[1:], axis=0) / np.maximum(mid, 1e-12)[:, None]
     elbow = np.array([model.elbow_margin(qk) for qk in q])
     wrist = np.array([model.wrist_margin(qk) for qk in q])
     if n:
         violations += [v for v in (_check_joint_positions(samples, q, limits),
                                    *_check_margins(samples, q, elbow, wrist, limits.singularity_margin),
-                                   _check_joint_speeds(samples, qd, limits)) if v is not None]
+                                   _check_joint_rates(samples, qd, limits.joint_speed_max, "speed", "rad/s",
+                                                      "joint_speed_max"),
+                                   _check_joint_rates(samples, qdd, limits.joint_acceleration_max, "acceleration",
+                                                      "rad/s²", "joint_acceleration_max")) if v is not None]
     if failed is not None:
         seed = q[-1] if n else q0
         violations.append(_Violation("IK reachability", (
@@ -284,6 +292,7 @@ def preflight(trajectory: Trajectory | TrajectorySamples, limits: RobotLimits, r
         "max_tcp_acceleration_m_s2": float(np.max(np.linalg.norm(samples.accel[:, :3], axis=1))),
         "max_tcp_angular_speed_rad_s": float(np.max(np.linalg.norm(samples.twist[:, 3:], axis=1))),
         "max_tcp_angular_acceleration_rad_s2": float(np.max(np.linalg.norm(samples.accel[:, 3:], axis=1))),
+        "max_joint_acceleration_rad_s2": float(np.max(np.abs(qdd))) if n else 0.0,
     }
     return PreflightReport(float(rate_hz), samples.time, samples.pose, q, qd, elbow, wrist, peaks)
 
