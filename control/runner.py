@@ -28,7 +28,9 @@ reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the d
   repeats), for more than ``bad_cycles`` consecutive periods (:func:`default_bad_cycles`: 40 ms, at least 3);
   shorter runs go through the controller, whose spike rejection turns a NaN sample into "no contact";
 * ``workspace``: the commanded pose left the workspace box or is not finite (``trajectories.preflight.check_pose``);
-* ``servo_refused``: ``servo_l`` returned False (no IK solution near the current joints);
+* ``servo_refused``: ``servo_l`` returned False (no IK solution near the current joints) and, within
+  :data:`~control.robot.REFUSAL_CAUSE_WAIT_PERIODS` periods, the state showed no stop that would explain it (one
+  that does is reported as that stop);
 * ``overruns``: more than ``overrun_budget`` late periods within the last second, or one gap over
   ``max(0.1 s, 10 periods)``. A period is late when the state's timestamp advanced by more than 1.5 periods, or,
   when paced by the wall clock (a real robot, or ``--realtime``), the wall-clock period exceeded 1.5 periods.
