@@ -673,8 +673,10 @@ def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -
         assert vx.min() < -0.03  # pushed along −X
         confirmed_at.append(float(t[np.argmax(counter == 8)]))
         speed_at_release.append(float(np.interp(push.start_s + push.duration_s, t, vx)))
-    # Eq. 8 counts periods: 8 of them after the onset (64 ms), in both (within one 8 ms period of sampling).
-    assert confirmed_at[0] == pytest.approx(confirmed_at[1], abs=0.0081)
+    # Eq. 8 counts periods: 8 of them after the onset (64 ms), in both. The RTDE loop's samples have an arbitrary
+    # phase to the onset (up to one 8 ms period later) and a few ms of jitter: within two periods.
+    assert confirmed_at[0] == pytest.approx(confirmed_at[1], abs=0.0161)
+    assert confirmed_at[1] == pytest.approx(push.start_s + 7 / 125.0, abs=1e-6)  # in-process: the 8th sample
     # Over the shove the body integrates the same impulse: a late period is caught up, not lost (before the
     # catch-up a loaded machine lost up to half of it). After the release the paper's pipeline keeps integrating
     # until the mock-up's reaction on the sensor falls under the deadband, which depends on the sample timing,
