@@ -40,7 +40,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--wrench", choices=WRENCH_CHOICES, default="auto",
                    help="wrench column (auto: ft_raw_wrench if present, else actual_TCP_force)")
     p.add_argument("--motion", choices=("actual", "commanded"), default="actual",
-                   help="motion source: logged actual pose/speed (default) or target_TCP_pose (the paper's variant)")
+                   help="motion source: logged actual pose/speed (default), or the command (the paper's variant: "
+                        "a sweep log's analytic commanded_* columns, else target_TCP_pose differentiated; it leads "
+                        "the arm by the servo lag, which reads as a smaller mass)")
     p.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF_HZ, metavar="HZ",
                    help=f"zero-phase low-pass cutoff for motion and wrench, Hz (default {DEFAULT_CUTOFF_HZ:g})")
     p.add_argument("--config", type=Path, metavar="FILE",

@@ -24,8 +24,8 @@ from ident.damping import (DampingResult, PushFit, coast_profiles, combine, fit_
                            fit_residual_drag)
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
-from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, edge_samples, estimate_motion,
-                          lowpass)
+from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, commanded_motion, edge_samples,
+                          estimate_motion, lowpass)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_to_tcp
 from trajectories.frames import GRAVITY
@@ -33,6 +33,8 @@ from trajectories.frames import GRAVITY
 METHODS = ("paper", "wls", "consistent")
 WRENCH_CHOICES = ("auto", "ft_raw_wrench", "actual_TCP_force")
 CONTROLLER_COLUMNS = ("force_counter", "model_velocity_0")
+ANALYTIC_COMMAND_COLUMNS = ("commanded_pose", "commanded_twist", "commanded_accel")
+"""A sweep log's own command (ident.sweep): what --motion commanded uses when present."""
 MAX_NAN_FRACTION = 0.01
 MIN_DURATION_S = 1.0
 MIN_ACCEL = 0.05  # m/s²: below this everywhere a log has no translational excitation
@@ -46,7 +48,7 @@ class FitOptions:
     coast_logs: list[Path] = field(default_factory=list)
     method: str = "consistent"
     wrench: str = "auto"
-    motion: str = "actual"  # 'actual' (logged pose/speed) | 'commanded' (target_TCP_pose, the paper's variant)
+    motion: str = "actual"  # 'actual' (logged pose/speed) | 'commanded' (the sweep's command, the paper's variant)
     cutoff_hz: float = DEFAULT_CUTOFF_HZ
     config: Path | None = None  # base config (controller section kept); default: --out if it exists
     out: Path | None = None
@@ -206,12 +208,18 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
     """Read the needed columns of one log, check them and compute its filtered motion and wrench."""
     header = read_header(path)
     wrench_col = choose_wrench(header, options.wrench, path)
-    pose_col = "target_TCP_pose" if options.motion == "commanded" else "actual_TCP_pose"
+    # --motion commanded: the sweep's own analytic command when the log carries it (the paper's variant), else the
+    # controller's target pose, differentiated.
+    analytic = options.motion == "commanded" and all(f"{c}_0" in header for c in ANALYTIC_COMMAND_COLUMNS)
+    pose_col = "commanded_pose" if analytic else ("target_TCP_pose" if options.motion == "commanded" else "actual_TCP_pose")
     if f"{pose_col}_0" not in header:
         raise LogError(path, f"has no column {pose_col}_0",
                        "the fit needs the flange pose" + (" (or use --motion actual)" if options.motion == "commanded" else ""))
-    use_speed = options.motion == "actual" and "actual_TCP_speed_0" in header
-    wanted = [pose_col, wrench_col] + (["actual_TCP_speed"] if use_speed else [])
+    # The measured twist: the motion itself with --motion actual; with the analytic command, only the paper method's
+    # measured angular velocity (Section 2.2 differentiates the robot's own reading for the inertia).
+    use_speed = (options.motion == "actual" or analytic) and "actual_TCP_speed_0" in header
+    wanted = [pose_col, wrench_col] + (["actual_TCP_speed"] if use_speed else []) + \
+        (["commanded_twist", "commanded_accel"] if analytic else [])
     log = read_log(path, columns=wanted, check_time=False)
     notes = list(log.notes)
     _drop_bad_timestamps(log, notes)
@@ -222,6 +230,11 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
     speed = log.vector("actual_TCP_speed", 6) if use_speed else None
     if not use_speed and options.motion == "actual":
         notes.append("no actual_TCP_speed: velocities differentiated from the pose")
+    command = (log.vector("commanded_twist", 6), log.vector("commanded_accel", 6)) if analytic else None
+    if options.motion == "commanded":
+        notes.append("motion from the sweep's analytic command (commanded_pose, _twist, _accel): it leads the arm by "
+                     "the servo lag" if analytic else "motion from target_TCP_pose, differentiated (the log has no "
+                     "commanded_* columns)")
     bad = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []))
     nan_rows = int(bad.sum())
     if nan_rows > MAX_NAN_FRACTION * len(t):
@@ -256,14 +269,15 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
                 notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
             payload_cfg = {"mass": pm, "cog": pc.tolist()}
     return prepare_arrays(path, t, pose, wrench, speed, rate, options.cutoff_hz, bad, notes,
-                          sha256_file(path), wrench_col, meta is not None, payload_cfg)
+                          sha256_file(path), wrench_col, meta is not None, payload_cfg, command)
 
 
 def prepare_arrays(path: Path, t: NDArray[np.float64], pose: NDArray[np.float64], wrench: NDArray[np.float64],
                    speed: NDArray[np.float64] | None, rate: float, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                    bad: NDArray[np.bool_] | None = None, notes: list[str] | None = None, sha256: str = "",
                    wrench_col: str = "ft_raw_wrench", sidecar: bool = False,
-                   payload_cfg: dict[str, Any] | None = None) -> PreparedLog:
+                   payload_cfg: dict[str, Any] | None = None,
+                   command: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> PreparedLog:
     """Filtered motion and wrench of one log's arrays (already checked; ``bad`` rows were filled and are left out).
 
     ``path`` only names the data in messages. Used by :func:`prepare_log` and by benchmarks that skip files.
@@ -271,7 +285,10 @@ def prepare_arrays(path: Path, t: NDArray[np.float64], pose: NDArray[np.float64]
     notes = [] if notes is None else notes
     bad = np.zeros(len(t), dtype=bool) if bad is None else bad
     nan_rows = int(bad.sum())
-    motion = estimate_motion(t, pose, speed, rate, cutoff_hz)
+    if command is not None:
+        motion = commanded_motion(t, pose, command[0], command[1], rate, cutoff_hz)
+    else:
+        motion = estimate_motion(t, pose, speed, rate, cutoff_hz)
     valid = motion.valid.copy()
     if nan_rows:
         # Dropped rows and the filter's reach around them stay out of the fit.

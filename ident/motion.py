@@ -119,6 +119,28 @@ class Motion:
     valid: NDArray[np.bool_]  # False near the ends, where the zero-phase filter has edge transients
 
 
+def commanded_motion(t: ArrayLike, pose: ArrayLike, twist: ArrayLike, accel: ArrayLike, rate_hz: float,
+                     cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Motion:
+    """Flange motion from the trajectory generator's own commanded pose, twist and acceleration (the sweep logs'
+    ``commanded_*`` columns: analytic, world axes), through the same zero-phase filter as the wrench.
+
+    The paper's variant (Section 2.2: the acceleration "from the second derivative of the commanded trajectory"):
+    no differentiation at all, but the command leads the arm by the servo's lag (tens of ms), which the fit then
+    reads as a smaller mass: a lag τ scales a sinusoid's fitted mass by ``cos(2πfτ)`` (on the simulator's paper
+    sweeps the paper method's mass comes out 0.34 % below its value from the measured motion).
+    """
+    tt = np.asarray(t, dtype=float)
+    p = np.asarray(pose, dtype=float)
+    tw = lowpass(np.asarray(twist, dtype=float), rate_hz, cutoff_hz)
+    ac = lowpass(np.asarray(accel, dtype=float), rate_hz, cutoff_hz)
+    valid = np.ones(len(tt), dtype=bool)
+    e = edge_samples(rate_hz, cutoff_hz)
+    valid[:e] = False
+    valid[-e:] = False
+    return Motion(tt, rotvec_to_matrix_batch(p[:, 3:6]), np.ascontiguousarray(tw[:, :3]), np.ascontiguousarray(ac[:, :3]),
+                  np.ascontiguousarray(tw[:, 3:6]), np.ascontiguousarray(ac[:, 3:6]), valid)
+
+
 def edge_samples(rate_hz: float, cutoff_hz: float) -> int:
     """Samples dropped at each end: the filter's edge transient after two differentiations, ``2.5/f_c``
     (measured: below 0.1 % of the signal after that), and at least 5."""

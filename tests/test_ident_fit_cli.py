@@ -250,6 +250,25 @@ def test_simulator_sweeps_recover_the_scenario_truth(sim_sweeps: list[str], tmp_
         assert d["consistent"] is True
 
 
+def test_the_papers_commanded_acceleration_reads_the_servo_lag_as_a_smaller_mass(
+        sim_sweeps: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`--motion commanded` takes the sweep's analytic command (Section 2.2: the second derivative of the commanded
+    trajectory). The arm follows it tens of ms late, so the force the sensor reads lags the acceleration it is
+    regressed on, and a lag τ scales a sinusoid's fitted mass by cos(2πfτ) < 1. On the same data (same noise) the
+    paper method's mass from the command is smaller than from the measured motion by a factor the servo's lag
+    bounds (20–60 ms at 0.5 Hz: 0.2–1.8 %)."""
+    masses = {}
+    for motion in ("commanded", "actual"):
+        capsys.readouterr()
+        code, stdout, stderr = _fit([*sim_sweeps, "--method", "paper", "--motion", motion, "--json",
+                                     "--out", str(tmp_path / f"{motion}.yaml")], capsys)
+        assert code == 0, stderr
+        masses[motion] = json.loads(stdout)["mass"]
+        assert ("analytic command" in stderr) == (motion == "commanded")
+    ratio = masses["commanded"] / masses["actual"]
+    assert np.cos(2 * np.pi * 0.5 * 0.060) < ratio < np.cos(2 * np.pi * 0.5 * 0.020)
+
+
 def test_parallel_log_parsing_matches_serial(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """control.logs parses big files in worker processes; the result must be the same, errors still one LogError."""
     import control.logs as logs
