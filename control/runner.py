@@ -62,7 +62,6 @@ from control.config import ControllerParams, MockupConfig, RobotLimits, controll
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot import Robot, RobotError, RobotState, state_after_refusal
-
 from trajectories.preflight import check_joint_move, check_pose
 
 STOP_DECELERATION = 5.0
@@ -189,22 +188,28 @@ class _Stop(Exception):
         self.code, self.reason, self.exit_code = code, reason, exit_code
 
 
+def _robot_stop(robot: Robot, st: RobotState | None) -> _Stop | None:
+    """The stop the robot's connection or state calls for, or ``None``."""
+    if not robot.is_connected() or (st is not None and not st.connected):
+        return _Stop("disconnected", "connection to the robot lost (is_connected() false): readings would be stale")
+    if st is not None and st.emergency_stopped:
+        return _Stop("emergency_stop", "emergency stop on the robot")
+    if st is not None and st.protective_stopped:
+        return _Stop("protective_stop", "protective stop on the robot")
+    return None
+
+
 def _robot_check(robot: Robot, st: RobotState | None) -> None:
     """Raise :class:`_Stop` when the robot is disconnected or stopped."""
-    if not robot.is_connected() or (st is not None and not st.connected):
-        raise _Stop("disconnected", "connection to the robot lost (is_connected() false): readings would be stale")
-    if st is not None and st.emergency_stopped:
-        raise _Stop("emergency_stop", "emergency stop on the robot")
-    if st is not None and st.protective_stopped:
-        raise _Stop("protective_stop", "protective stop on the robot")
+    stop = _robot_stop(robot, st)
+    if stop is not None:
+        raise stop
 
 
 def _refusal_cause(robot: Robot) -> None:
     """Raise the robot's own stop as the reason for a refused servoL when its state shows one within a few periods
     (:func:`control.robot.state_after_refusal`); return when it does not (the target itself was refused)."""
-    st = state_after_refusal(robot, lambda s: not (s.connected and robot.is_connected())
-                             or s.protective_stopped or s.emergency_stopped)
-    _robot_check(robot, st)
+    _robot_check(robot, state_after_refusal(robot, lambda s: _robot_stop(robot, s) is not None))
 
 
 # ------------------------------------------------------------------------------------------------- preparation
