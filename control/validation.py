@@ -382,6 +382,11 @@ def simulation_a(replayer: Replayer, payload: InertialParams, params: Controller
                  model_pose: NDArray[np.float64]) -> ReplicaResult:
     """Simulation A: replay the logged filtered wrench and brake through the controller model; compare poses."""
     poses, velocities, _ = replayer(payload, params, np.asarray(pose0, dtype=float), wrench_filtered, brake)
+    return replica_against(poses, velocities, model_pose)
+
+
+def replica_against(poses: ArrayLike, velocities: ArrayLike, model_pose: NDArray[np.float64]) -> ReplicaResult:
+    """A replay's poses and velocities held against the logged ``model_pose`` (Simulation A's figures)."""
     poses = np.asarray(poses, dtype=float).reshape(len(model_pose), 6)
     dpos = np.linalg.norm(poses[:, :3] - model_pose[:, :3], axis=1)
     drot = np.array([np.linalg.norm(matrix_to_rotvec(rotvec_to_matrix(a) @ rotvec_to_matrix(b).T))
@@ -405,14 +410,8 @@ def _simulation_a_pipeline(log: LogLike, pipeline_replayer: Callable[..., list[A
         from control.admittance import replay_controller as pipeline_replayer  # late, as the default replayer
     results = pipeline_replayer(payload, params, np.asarray(pose0, dtype=float), np.asarray(bias, dtype=float),
                                 raw[0], raw[1], raw[2], periods)
-
-    def fake(*_: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], None]:
-        return (np.array([r.pose for r in results], dtype=float).reshape(-1, 6),
-                np.array([r.velocity for r in results], dtype=float).reshape(-1, 3), None)
-
     notes.append("Simulation A replayed the whole pipeline from the raw columns (late periods were caught up)")
-    return simulation_a(fake, payload, params, pose0, np.zeros((len(model_pose), 6)), np.ones(len(model_pose)),
-                        model_pose)
+    return replica_against([r.pose for r in results], [r.velocity for r in results], model_pose)
 
 
 def rotation_section(time_s: NDArray[np.float64], actual_pose: NDArray[np.float64], model_pose: NDArray[np.float64],
@@ -471,7 +470,7 @@ def validate(
             (:meth:`ControllerParams.at_rate`) when it holds at another rate.
         min_coast_s: shortest coast kept (s); shorter ones are listed in ``short_coasts``.
         model_factory, replayer: the controller model and its replay helper (default: :mod:`control.admittance`).
-        bias: the run's static bias (sidecar ``bias.bias``, N and N·m). Needed for Simulation A of a log whose
+        bias: the run's static bias (sidecar ``bias.wrench``, N and N·m). Needed for Simulation A of a log whose
             ``model_periods`` shows caught-up late periods: that log is replayed through the whole pipeline from its
             raw columns (``pipeline_replayer``, default :func:`control.admittance.replay_controller`).
     """
