@@ -630,9 +630,7 @@ def replay_controller(payload: InertialParams, params: ControllerParams, pose0: 
     w = np.asarray(wrench, dtype=float).tolist()
     qq = np.asarray(q, dtype=float).tolist()
     qqd = np.asarray(qd, dtype=float).tolist()
-    if periods is None:
-        return [ctrl.step(a, b, c) for a, b, c in zip(w, qq, qqd)]
-    n = _periods_array(periods, len(w))
+    n = [1] * len(w) if periods is None else _periods_array(periods, len(w))
     return [ctrl.step(a, b, c, k) for a, b, c, k in zip(w, qq, qqd, n)]
 
 
