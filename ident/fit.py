@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.coasts import coast_segments
+from control.coasts import CoastSegment, coast_segments
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
 from control.logs import LogData, LogError, read_header, read_log
 from control.payload import InertialParams
@@ -24,8 +24,8 @@ from ident.damping import (DampingResult, PushFit, coast_profiles, combine, fit_
                            fit_residual_drag)
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
-from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, commanded_motion, edge_samples,
-                          estimate_motion, lowpass)
+from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, central_derivative,
+                          commanded_motion, edge_samples, estimate_motion, lowpass)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_to_tcp
 from trajectories.frames import GRAVITY
@@ -377,7 +377,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
             v, w = sp[:, :3], sp[:, 3:]
         elif log.has("actual_TCP_pose"):
             pose = log.vector("actual_TCP_pose", 6)
-            from ident.motion import central_derivative, rotvec_to_matrix_batch
+            from ident.motion import rotvec_to_matrix_batch
 
             v = central_derivative(pose[:, :3], t)
             w = angular_velocity_from_rotations(rotvec_to_matrix_batch(pose[:, 3:]), t)
@@ -448,12 +448,10 @@ DRAG_SKIP_S = 0.3
 
 
 def drag_rows(t: NDArray[np.float64], v: NDArray[np.float64], reading: NDArray[np.float64],
-              segments: list[Any], rate_hz: float, min_speed: float = 0.005
+              segments: list[CoastSegment], rate_hz: float, min_speed: float = 0.005
               ) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]], list[NDArray[np.float64]]]:
     """Per coast: robot velocity, bias-corrected reading and robot acceleration (zero-phase low-passed velocity,
     differentiated) on the rows after :data:`DRAG_SKIP_S` where the robot moves faster than ``min_speed``."""
-    from ident.motion import central_derivative, lowpass
-
     vs, fs, accs = [], [], []
     for seg in segments:
         sl = slice(seg.start, seg.stop)
