@@ -35,7 +35,9 @@ from control.payload import gravity_wrench
 
 pytestmark = pytest.mark.loopback
 
-HOST = "127.0.0.1"
+# The stand-in binds UR's fixed ports (30004, 29999, 30003); an address of its own in 127.0.0.0/8 (all loopback on
+# Linux) per test process keeps two test runs on one machine (two CI jobs) from colliding on them.
+HOST = f"127.0.0.{2 + os.getpid() % 250}"
 rtde_receive = pytest.importorskip("rtde_receive")
 rtde_control = pytest.importorskip("rtde_control")
 
@@ -58,7 +60,7 @@ def server() -> Iterator[FakeURProcess]:
     """One stand-in (default scenario) for the tests of one class, in a subprocess (ur_rtde's constructors
     hold the GIL, so the server cannot share this process with them); stopped before the next class or test
     that starts its own."""
-    with FakeURProcess() as ur:
+    with FakeURProcess(host=HOST) as ur:
         yield ur
     assert ports_free(HOST)
 
@@ -504,7 +506,7 @@ def test_scenario_faults_reach_the_wire(tmp_path: Path) -> None:
         {"type": "protective_stop", "start_s": 1.5},
         {"type": "disconnect", "start_s": 3.0},
     ])
-    with FakeURProcess(path) as ur:
+    with FakeURProcess(path, host=HOST) as ur:
         rx = rtde_receive.RTDEReceiveInterface(HOST, 500.0)
         try:
             assert wait_until(lambda: rx.isProtectiveStopped(), timeout=10.0)
@@ -524,16 +526,16 @@ def test_scenario_faults_reach_the_wire(tmp_path: Path) -> None:
 def test_servers_always_release_the_ports(tmp_path: Path) -> None:
     assert wait_ports_free(HOST)
     with pytest.raises(ZeroDivisionError):
-        with FakeURProcess():
+        with FakeURProcess(host=HOST):
             1 / 0
     assert ports_free(HOST)
     # In-process (threads), with the client in another process (ur_rtde's constructor holds the GIL).
     from control.config import load_scenario
 
-    with FakeUR(load_scenario(), log=lambda msg: None) as ur:
+    with FakeUR(load_scenario(), host=HOST, log=lambda msg: None) as ur:
         with pytest.raises(FakeURError, match="already running"):
-            FakeUR(sim=ur.sim).start()  # the ports are taken
-        code = ("import rtde_receive; r = rtde_receive.RTDEReceiveInterface('127.0.0.1', 500.0); "
+            FakeUR(sim=ur.sim, host=HOST).start()  # the ports are taken
+        code = (f"import rtde_receive; r = rtde_receive.RTDEReceiveInterface('{HOST}', 500.0); "
                 "import time; time.sleep(0.2); print(r.getTimestamp(), r.getActualQ()[1]); r.disconnect()")
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
         stamp, q1 = (float(x) for x in out.stdout.split()[-2:])
@@ -576,7 +578,7 @@ def test_ident_sweep_over_loopback_matches_the_simulator(tmp_path: Path) -> None
     sweep = ("--axis", "x", "--cycles", "2", "--frequency", "1", "--amplitude", "50", "--settle", "0.5", "--quiet")
     logs: list[str] = []
     assert wait_ports_free(HOST), "the loopback ports are taken: another stand-in is running"
-    with FakeUR(load_scenario(), log=logs.append) as ur:
+    with FakeUR(load_scenario(), host=HOST, log=logs.append) as ur:
         over = _cli("ident", "sweep", "--robot", HOST, *sweep, "--out", str(tmp_path / "rtde.csv"))
         assert over.returncode == 0, over.stderr + "\n".join(logs)
         assert ur.script.commands_seen.get(24, 0) > 500  # it really streamed servoL through the stand-in
@@ -601,7 +603,8 @@ class _ControlRun:
 
         self.log_path = tmp_path / "run.csv"
         self.lines: list[str] = []
-        self.ur = FakeUR(load_scenario(SCENARIO_DIR / scenario), log=self.lines.append, wait_for_client=True)
+        self.ur = FakeUR(load_scenario(SCENARIO_DIR / scenario), host=HOST, log=self.lines.append,
+                         wait_for_client=True)
         self.argv = [sys.executable, "-m", "control.cli", "run", "--robot", HOST, "--duration", f"{duration:g}",
                      "--quiet", "--log", str(self.log_path), *extra]
         self.proc: subprocess.Popen[str] | None = None
