@@ -27,14 +27,13 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from control.admittance import AdmittanceController, calibrate_bias  # noqa: E402
 from control.backends.sim import SimRobot  # noqa: E402
 from control.config import load_mockup, load_robot_limits, load_scenario  # noqa: E402
+from control.logs import LogData  # noqa: E402
 from control.push_phase import push_phase_section  # noqa: E402
 from control.runner import params_for_rate  # noqa: E402
-from push_phase import MemoryLog  # noqa: E402  (benchmarks/push_phase.py: a log held in memory)
 
 
 def run(rate: float, late_fraction: float, catch_up: bool, improved: bool, duration_s: float = 4.0,
@@ -89,7 +88,7 @@ def run(rate: float, late_fraction: float, catch_up: bool, improved: bool, durat
                            ("model_pose", r.pose), ("model_periods", n)):
             rows[key].append(value)
         robot.wait_period(t0)
-    log = MemoryLog({k: np.asarray(v, dtype=float) for k, v in rows.items()})
+    log = LogData.from_arrays(rows)
     section = push_phase_section(log, cfg.payload, params)["pushes"][0]
     t = log.time
     # The true impulse over the analysed window, every sample held over the periods that really passed.

@@ -36,6 +36,7 @@ from control.admittance import AdmittanceController, calibrate_bias  # noqa: E40
 from control.backends.sim import SimRobot  # noqa: E402
 from control.compensation import CompensationSettings, PushPhasePipeline, min_stable_ratio, stability_report  # noqa: E402
 from control.config import ControllerParams, Scenario, load_mockup, load_robot_limits, load_scenario  # noqa: E402
+from control.logs import LogData  # noqa: E402
 from control.payload import InertialParams  # noqa: E402
 from control.push_phase import push_phase_section  # noqa: E402
 from control.validation import validate  # noqa: E402
@@ -43,29 +44,9 @@ from control.validation import validate  # noqa: E402
 SCENARIOS = ("push_x", "push_y", "push_z")
 
 
-class MemoryLog:
-    """The columns a run produced, with the :class:`control.logs.LogData` reading interface."""
-
-    def __init__(self, columns: dict[str, np.ndarray]) -> None:
-        self.columns = columns
-
-    @property
-    def time(self) -> np.ndarray:
-        return self.columns["timestamp"]
-
-    def has(self, name: str) -> bool:
-        return name in self.columns
-
-    def vector(self, name: str, size: int | None = None) -> np.ndarray:
-        return self.columns[name]
-
-    def scalar(self, name: str) -> np.ndarray:
-        return self.columns[name]
-
-
 def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, settings: CompensationSettings | None,
         rate: float, duration_s: float, check: bool = False,
-        estimate_scale: float = 1.0) -> tuple[MemoryLog, list[float], str]:
+        estimate_scale: float = 1.0) -> tuple[LogData, list[float], str]:
     """One run: UR payload = the scenario's (physical) mock-up, 0.5 s settle, bias, then the loop (as the runner).
 
     ``estimate_scale`` scales the mass and inertia the compensator believes the mock-up has (1.25: a 25 % over-estimate,
@@ -119,11 +100,11 @@ def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, s
                      ("model_pose", r.pose), ("brake_factor", r.brake_factor)):
             cols[k].append(v)
         robot.wait_period(t0)
-    log = MemoryLog({k: np.asarray(v, dtype=float) for k, v in cols.items()})
+    log = LogData.from_arrays(cols)
     return log, pose0, reason
 
 
-def evaluate(log: MemoryLog, virtual: InertialParams, params: ControllerParams, rate: float, pose0: list[float],
+def evaluate(log: LogData, virtual: InertialParams, params: ControllerParams, rate: float, pose0: list[float],
              coasts: bool = True) -> dict[str, Any]:
     p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
     out: dict[str, Any] = {}
@@ -143,7 +124,7 @@ def evaluate(log: MemoryLog, virtual: InertialParams, params: ControllerParams, 
     return out
 
 
-def diverged(log: MemoryLog, reason: str, cap: float) -> tuple[bool, str]:
+def diverged(log: LogData, reason: str, cap: float) -> tuple[bool, str]:
     """Growing or oscillating emulated body after the push, or a fault."""
     if reason != "completed":
         return True, reason

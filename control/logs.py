@@ -169,6 +169,21 @@ class LogData:
     def __len__(self) -> int:
         return len(self.columns["timestamp"])
 
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, Any], meta: dict[str, Any] | None = None,
+                    label: str = "<in memory>") -> "LogData":
+        """A log held in memory (benchmarks, tests): ``(N,)`` arrays keep their name, ``(N, k)`` arrays become the
+        columns ``name_0 … name_{k-1}``, as a log file read back would have them."""
+        columns: dict[str, NDArray[np.float64]] = {}
+        for name, value in arrays.items():
+            a = np.asarray(value, dtype=float)
+            if a.ndim == 1:
+                columns[name] = a
+            else:
+                for col, j in zip(column_names(name, a.shape[1]), range(a.shape[1])):
+                    columns[col] = np.ascontiguousarray(a[:, j])
+        return cls(Path(label), columns, meta)
+
     @property
     def time(self) -> NDArray[np.float64]:
         """``timestamp`` (s)."""

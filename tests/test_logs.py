@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from control.coasts import coast_segments
-from control.logs import LogError, LogWriter, meta_path, read_log
+from control.logs import LogData, LogError, LogWriter, meta_path, read_log
 
 
 def _write_log(path: Path, rows: int = 20) -> np.ndarray:
@@ -93,3 +93,22 @@ def test_coast_segments_closed_form() -> None:
     assert [(c.start, c.stop) for c in coasts] == [(200, 500), (610, 1000)]
     assert coasts[0].duration_s == pytest.approx(300 * 0.008)
     assert [(c.start, c.stop) for c in short] == [(520, 600)]
+
+
+def test_an_in_memory_log_reads_like_the_file_written_from_the_same_arrays(tmp_path):
+    """LogData.from_arrays (benchmarks, tests) gives the same columns, vectors and scalars as writing the arrays with
+    LogWriter and reading the file back."""
+    rng = np.random.default_rng(3)
+    n = 50
+    arrays = {"timestamp": np.arange(n) * 0.008, "model_velocity": rng.normal(size=(n, 3)),
+              "brake_factor": rng.uniform(size=n)}
+    path = tmp_path / "m.csv"
+    with LogWriter(path, [("timestamp", 1), ("model_velocity", 3), ("brake_factor", 1)], {}) as log:
+        for k in range(n):
+            log.write(arrays["timestamp"][k], arrays["model_velocity"][k], arrays["brake_factor"][k])
+    on_disk, in_memory = read_log(path), LogData.from_arrays(arrays)
+    assert sorted(on_disk.columns) == sorted(in_memory.columns)
+    np.testing.assert_array_equal(in_memory.vector("model_velocity"), on_disk.vector("model_velocity"))
+    np.testing.assert_array_equal(in_memory.scalar("brake_factor"), on_disk.scalar("brake_factor"))
+    np.testing.assert_array_equal(in_memory.time, on_disk.time)
+    assert in_memory.has("model_velocity") and not in_memory.has("model_pose")

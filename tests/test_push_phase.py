@@ -18,7 +18,7 @@ from control.admittance import AdmittanceController, FloatingBodyModel, StepResu
 from control.admittance import replay_controller, replay_model
 from control.backends.sim import SimRobot
 from control.config import ControllerParams, MockupConfig, load_mockup, load_robot_limits, load_scenario
-from control.logs import read_log
+from control.logs import LogData, read_log
 from control.payload import InertialParams
 from control.push_phase import NO_GROUND_TRUTH, detect_pushes, push_phase_section, received_impulse, target_dynamics
 from control.runner import RunOptions, run_session
@@ -121,24 +121,10 @@ def test_pushes_are_found_in_the_true_wrench():
     assert pushes[1].stop == 590 and pushes[1].window_s == pytest.approx(290 * DT)
 
 
-class _Log:
-    def __init__(self, cols: dict[str, np.ndarray]) -> None:
-        self.cols = cols
-
-    @property
-    def time(self) -> np.ndarray:
-        return self.cols["timestamp"]
-
-    def has(self, name: str) -> bool:
-        return name in self.cols
-
-    def vector(self, name: str, size: int | None = None) -> np.ndarray:
-        return self.cols[name]
-
-
 def test_a_real_robot_log_says_it_cannot_be_computed():
     n = 100
-    log = _Log({"timestamp": np.arange(n) * DT, "model_velocity": np.zeros((n, 3)), "model_pose": np.zeros((n, 6))})
+    log = LogData.from_arrays({"timestamp": np.arange(n) * DT, "model_velocity": np.zeros((n, 3)),
+                               "model_pose": np.zeros((n, 6))})
     out = push_phase_section(log, BODY, P)
     assert out == {"available": False, "reason": NO_GROUND_TRUTH, "pushes": []}
     assert "cannot be computed without ground truth" in out["reason"]
