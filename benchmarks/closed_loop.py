@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from configs import SCENARIO_DIR
-from control.backends.sim import SimRobot
+from control.robot.sim.backend import SimRobot
 from control.config import load_mockup, load_robot_limits, load_scenario
 from control.runner import RunOptions, run_session
 

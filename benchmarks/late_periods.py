@@ -10,7 +10,7 @@ arrives ``n`` periods after the last one:
   the robot's clock;
 * **nominal** (before): one nominal period per sample, whatever the clock says.
 
-Printed per share: the body's speed at the end of the shove and its received impulse (``control.push_phase``)
+Printed per share: the body's speed at the end of the shove and its received impulse (``control.analysis.push_fidelity``)
 against the on-time run, and the momentum error against the true impulse (each sample's true wrench held over
 the periods that really passed). Figures are deterministic (seeded).
 """
@@ -28,11 +28,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from control.admittance import AdmittanceController, calibrate_bias  # noqa: E402
-from control.backends.sim import SimRobot  # noqa: E402
+from control.law.admittance import AdmittanceController, calibrate_bias  # noqa: E402
+from control.robot.sim.backend import SimRobot  # noqa: E402
 from control.config import load_mockup, load_robot_limits, load_scenario  # noqa: E402
 from control.logs import LogData  # noqa: E402
-from control.push_phase import push_phase_section  # noqa: E402
+from control.analysis.push_fidelity import push_phase_section  # noqa: E402
 from control.runner import params_for_rate  # noqa: E402
 
 

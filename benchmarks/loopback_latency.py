@@ -34,7 +34,7 @@ def run(duration: float, rate: float, probe_interval: float, step_mm: float, sce
     import rtde_control
     import rtde_receive
 
-    from control.fake_ur.harness import FakeURProcess
+    from control.robot.fake_ur.harness import FakeURProcess
 
     period = 1.0 / rate
     lookahead, gain = 0.03, 2000.0  # the stiffest servo the client allows: the pose moves on the next tick

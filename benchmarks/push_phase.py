@@ -3,12 +3,12 @@
     python benchmarks/push_phase.py [--rate 125] [--quick] [--plot FILE.png] [--seeds N]
 
 1. The three push scenarios (``configs/scenarios/push_{x,y,z}.yaml``) as shipped, paper vs improved: momentum
-   error, velocity and rotation RMS error during the push against the target dynamics (``control.push_phase``),
-   and the coast-phase correlation of ``control.validation`` (Table 2). The scenarios carry the simulator's
+   error, velocity and rotation RMS error during the push against the target dynamics (``control.analysis.push_fidelity``),
+   and the coast-phase correlation of ``control.analysis.validation`` (Table 2). The scenarios carry the simulator's
    velocity-proportional residual force (``velocity_drag`` 8 N·s/m, the paper's residual sensor force), which no
    inertia compensation removes; the rows "improved + drag" add it back with the known coefficient, and the rows
    "(no drag)" run the same scenarios without it, to separate the two effects.
-2. Sweeps inside and across the stability region (``control.compensation``): push strength, push point (offset
+2. Sweeps inside and across the stability region (``control.law.push_phase.compensation``): push strength, push point (offset
    from the CoM: rotation) and the virtual/physical mass ratio. Each row gives the region's verdict (the
    closed-loop check, with its 30 % margin) and what the simulator did: ``diverged`` when the emulated body's
    speed grows after the push or oscillates (sign changes), or the run stops on a fault.
@@ -32,14 +32,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from control.admittance import AdmittanceController, calibrate_bias  # noqa: E402
-from control.backends.sim import SimRobot  # noqa: E402
-from control.compensation import CompensationSettings, PushPhasePipeline, min_stable_ratio, stability_report  # noqa: E402
+from control.law.admittance import AdmittanceController, calibrate_bias  # noqa: E402
+from control.robot.sim.backend import SimRobot  # noqa: E402
+from control.law.push_phase.compensation import CompensationSettings, PushPhasePipeline, min_stable_ratio, stability_report  # noqa: E402
 from control.config import ControllerParams, Scenario, load_mockup, load_robot_limits, load_scenario  # noqa: E402
 from control.logs import LogData  # noqa: E402
 from control.payload import InertialParams  # noqa: E402
-from control.push_phase import push_phase_section  # noqa: E402
-from control.validation import validate  # noqa: E402
+from control.analysis.push_fidelity import push_phase_section  # noqa: E402
+from control.analysis.validation import validate  # noqa: E402
 
 SCENARIOS = ("push_x", "push_y", "push_z")
 

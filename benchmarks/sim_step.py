@@ -1,6 +1,6 @@
 """Simulator step cost and real-time factor.
 
-Runs the default scenario through :class:`control.backends.sim.SimRobot` the way ``ident sweep`` and ``control run``
+Runs the default scenario through :class:`control.robot.sim.backend.SimRobot` the way ``ident sweep`` and ``control run``
 do: every control period one ``state()`` read, one ``servoL`` of a moving target (a 0.5 Hz, 100 mm sinusoid along X,
 as in the paper's sweeps), then ``wait_period`` (1 engine tick of 2 ms at 500 Hz, 4 at 125 Hz). Prints µs per 2 ms
 engine tick (including the servoL at 500 Hz), µs per control period, and the real-time factor
@@ -18,7 +18,7 @@ import statistics
 import time
 
 
-from control.backends.sim import SimRobot
+from control.robot.sim.backend import SimRobot
 from control.config import load_scenario
 
 

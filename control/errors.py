@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from control.config import ConfigError
 from control.logs import LogError
-from control.robot import RobotError
+from control.robot.interface import RobotError
 
 
 class PreflightError(ValueError):

@@ -1,13 +1,13 @@
-"""``control run``'s real-time loop: the admittance controller (:mod:`control.admittance`) around a robot, with its
+"""``control run``'s real-time loop: the admittance controller (:mod:`control.law.admittance`) around a robot, with its
 safety stops and its log.
 
-Sequence (:func:`run_session`), against the :class:`control.robot.Robot` interface only:
+Sequence (:func:`run_session`), against the :class:`control.robot.interface.Robot` interface only:
 
 1. ``set_payload(mass, CoM)`` of the config: the UR compensates the mock-up's gravity, as in the paper.
 2. ``move_j`` to ``robot.yaml``'s ``home_q``, its joint-space path checked first (``check_joint_move``: refused with
    exit 2, before anything moves, if the flange would leave the workspace box on the way).
 3. Static bias calibration at rest: ``bias_samples`` paced readings of ``actual_TCP_force`` averaged; refused when they
-   vary (someone touching the mock-up, :class:`control.admittance.BiasCalibrationError`).
+   vary (someone touching the mock-up, :class:`control.law.admittance.BiasCalibrationError`).
 4. ``set_watchdog``, then per period ``dt = 1/rate``::
 
        t0 = init_period(); state = state()
@@ -19,7 +19,7 @@ Sequence (:func:`run_session`), against the :class:`control.robot.Robot` interfa
 
 Every stop goes through ``servo_stop(STOP_DECELERATION)`` and closes the log (flushed row by row anyway) with the
 reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the duration is reached,
-:data:`~control.cli_common.EXIT_INTERRUPTED` on Ctrl-C / SIGTERM, :data:`~control.cli_common.EXIT_FAULT` on any fault:
+:data:`~control.cli.common.EXIT_INTERRUPTED` on Ctrl-C / SIGTERM, :data:`~control.cli.common.EXIT_FAULT` on any fault:
 
 * ``disconnected``: ``is_connected()`` false (ur_rtde getters would keep returning stale values);
 * ``protective_stop`` / ``emergency_stop``;
@@ -29,7 +29,7 @@ reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the d
   shorter runs go through the controller, whose spike rejection turns a NaN sample into "no contact";
 * ``workspace``: the commanded pose left the workspace box or is not finite (``trajectories.preflight.check_pose``);
 * ``servo_refused``: ``servo_l`` returned False (no IK solution near the current joints) and, within
-  :data:`~control.robot.REFUSAL_CAUSE_WAIT_PERIODS` periods, the state showed no stop that would explain it (one
+  :data:`~control.robot.interface.REFUSAL_CAUSE_WAIT_PERIODS` periods, the state showed no stop that would explain it (one
   that does is reported as that stop);
 * ``overruns``: more than ``overrun_budget`` late periods within the last second, or one gap over
   ``max(0.1 s, 10 periods)``. A period is late when the state's timestamp advanced by more than 1.5 periods, or,
@@ -56,12 +56,12 @@ from typing import Any, Callable, TextIO
 
 import numpy as np
 
-from control.admittance import AdmittanceController, BiasCalibrationError, BiasEstimate, StepResult, calibrate_bias
-from control.cli_common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
+from control.law.admittance import AdmittanceController, BiasCalibrationError, BiasEstimate, StepResult, calibrate_bias
+from control.cli.common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, MockupConfig, RobotLimits, controller_to_dict, mockup_to_dict
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
-from control.robot import Robot, RobotError, RobotState, state_after_refusal
+from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
 from trajectories.preflight import check_joint_move, check_pose
 
 STOP_DECELERATION = 5.0
@@ -208,7 +208,7 @@ def _robot_check(robot: Robot, st: RobotState | None) -> None:
 
 def _refusal_cause(robot: Robot) -> None:
     """Raise the robot's own stop as the reason for a refused servoL when its state shows one within a few periods
-    (:func:`control.robot.state_after_refusal`); return when it does not (the target itself was refused)."""
+    (:func:`control.robot.interface.state_after_refusal`); return when it does not (the target itself was refused)."""
     _robot_check(robot, state_after_refusal(robot, lambda s: _robot_stop(robot, s) is not None))
 
 
@@ -399,7 +399,7 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         overrun_steps: collections.deque[int] = collections.deque()
         max_gap = max(0.1, 10.0 * period)
         # The model keeps the robot's clock: after a late period the sample stands for every period that passed
-        # (control.admittance: the pipeline runs once per period), so a late cycle during a push loses no impulse.
+        # (control.law.admittance: the pipeline runs once per period), so a late cycle during a push loses no impulse.
         # Counted from the first sample, so jitter of ±1 period does not accumulate.
         model_periods = 0
         lookahead, gain = params.servo_lookahead, params.servo_gain
@@ -567,7 +567,7 @@ class _Signals:
 def run(opts: RunOptions, host: str | None = None, scenario: Any = None, realtime: bool = False,
         on_step: Callable[[int, RobotState, StepResult], None] | None = None) -> RunResult:
     """Open the backend (the simulator unless ``host``), run a session under signal handlers, disconnect."""
-    from control.robot import open_robot
+    from control.robot.registry import open_robot
 
     robot = open_robot(host, scenario=scenario, rate_hz=opts.rate_hz, realtime=realtime)
     stop = StopRequest()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from control.cli_common import run_cli
+from control.cli.common import run_cli
 
 SUBCOMMANDS = ("ident.cmd_sweep", "ident.cmd_fit", "ident.cmd_excite")
 

@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from control.cli_common import EXIT_BAD_INPUT, positive_number
+from control.cli.common import EXIT_BAD_INPUT, positive_number
 from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
-from control.robot import open_robot
+from control.robot.registry import open_robot
 from ident.sweep import SETTLE_S, execute_sweep
 from trajectories.excitation import (
     DEFAULT_MAX_ROTATION,

@@ -13,11 +13,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from control.cli_common import EXIT_BAD_INPUT, positive_number
+from control.cli.common import EXIT_BAD_INPUT, positive_number
 from control.config import DEFAULT_ROBOT, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
-from control.robot import open_robot
+from control.robot.registry import open_robot
 from ident.sweep import SETTLE_S, SweepOutcome, execute_sweep
 from trajectories.preflight import PreflightReport, preflight
 from trajectories.sweeps import (

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.coasts import CoastSegment
+from control.analysis.coasts import CoastSegment
 
 
 @dataclass

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.coasts import CoastSegment, coast_segments
+from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
 from control.logs import LogData, LogError, read_header, read_log
 from control.payload import InertialParams

@@ -1,6 +1,6 @@
 """Execute a checked identification sweep on a robot backend and log it (Section 2.2).
 
-Thin over :class:`control.robot.Robot`; the order of operations is the paper's:
+Thin over :class:`control.robot.interface.Robot`; the order of operations is the paper's:
 
 1. set the controller payload to zero (mass 0 kg, CoM 0), so ``actual_TCP_force`` keeps the mock-up's whole
    gravity and inertial reaction;
@@ -35,11 +35,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
+from control.cli.common import EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, RobotLimits
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
-from control.robot import Robot, RobotError, RobotState, state_after_refusal
+from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
 from trajectories.preflight import PreflightReport, check_joint_move, check_pose
 from trajectories.sweeps import Trajectory
 
@@ -92,7 +92,7 @@ class SweepOutcome:
 
     @property
     def exit_code(self) -> int:
-        """0, :data:`~control.cli_common.EXIT_FAULT` or :data:`~control.cli_common.EXIT_INTERRUPTED`."""
+        """0, :data:`~control.cli.common.EXIT_FAULT` or :data:`~control.cli.common.EXIT_INTERRUPTED`."""
         return {"completed": 0, "interrupted": EXIT_INTERRUPTED}.get(self.status, EXIT_FAULT)
 
 

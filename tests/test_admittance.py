@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from control.admittance import (
+from control.law.admittance import (
     AdmittanceController,
     BiasCalibrationError,
     FloatingBodyModel,

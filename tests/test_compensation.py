@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from control.compensation import (
+from control.law.push_phase.compensation import (
     CompensationSettings,
     CompensationSettingsError,
     ImpulseGate,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from configs import SCENARIO_DIR
-from control import cmd_demo
+from control.cli import demo as cmd_demo
 from control.cli import main
 from control.config import DEFAULT_SCENARIO, load_scenario
 

@@ -14,8 +14,8 @@ import yaml
 from scipy.signal import savgol_filter
 
 import ident.cmd_sweep as cmd_sweep
-from control.backends.sim import SimRobot
-from control.cli_common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
+from control.robot.sim.backend import SimRobot
+from control.cli.common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import load_robot_limits, load_scenario
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, column_names, meta_path, read_log
 from ident.cli import main

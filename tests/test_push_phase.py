@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 from configs import SCENARIO_DIR
-from control.admittance import AdmittanceController, FloatingBodyModel, StepResult, WrenchConditioner, brake_factor
-from control.admittance import replay_controller, replay_model
-from control.backends.sim import SimRobot
+from control.law.admittance import AdmittanceController, FloatingBodyModel, StepResult, WrenchConditioner, brake_factor
+from control.law.admittance import replay_controller, replay_model
+from control.robot.sim.backend import SimRobot
 from control.config import ControllerParams, MockupConfig, load_mockup, load_robot_limits, load_scenario
 from control.logs import LogData, read_log
 from control.payload import InertialParams
-from control.push_phase import NO_GROUND_TRUTH, detect_pushes, push_phase_section, received_impulse, target_dynamics
+from control.analysis.push_fidelity import NO_GROUND_TRUTH, detect_pushes, push_phase_section, received_impulse, target_dynamics
 from control.runner import RunOptions, run_session
 from trajectories.frames import rotvec_to_matrix
 
@@ -191,7 +191,7 @@ def test_improved_mode_takes_up_the_impulse_within_2_percent_and_replays_exactly
     assert push["momentum_error_pct"] <= 2.0
     assert push["rotation_rms_deg"] <= 0.5  # a push through the CoM: the target does not turn
     # The coast after it is the free rigid body of Simulation B (Table 2's correlation), as in the paper's mode.
-    from control.validation import validate
+    from control.analysis.validation import validate
 
     coasts = validate(log, cfg.payload, params.at_rate(RATE), log.meta["initial_pose"], RATE).coasts
     assert len(coasts) == 1 and coasts[0].duration_s > 1.5

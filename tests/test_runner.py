@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from configs import SCENARIO_DIR
-from control.admittance import replay_controller, replay_model
-from control.backends.sim import SimRobot
-from control.cli_common import EXIT_FAULT, EXIT_INTERRUPTED
+from control.law.admittance import replay_controller, replay_model
+from control.robot.sim.backend import SimRobot
+from control.cli.common import EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import Fault, MockupConfig, Push, load_mockup, load_robot_limits, load_scenario
 from control.logs import read_log
 from control.runner import RunOptions, StopRequest, run, run_session
@@ -335,7 +335,7 @@ def test_late_periods_during_a_push_are_caught_up_on_the_robot_clock(tmp_path):
     """Every period of a push read late (16 ms instead of 8 ms): the body keeps the robot's time (the periods the
     controller ran add up to the elapsed time on the state's clock) and the push's impulse, so it leaves at the
     speed of an on-time run; Simulation A of that log, from the raw columns, is still exact."""
-    from control.validation import validate
+    from control.analysis.validation import validate
 
     sc = scenario()
     push = sc.pushes[0]

@@ -11,11 +11,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from control.backends.sim import SimRobot
+from control.robot.sim.backend import SimRobot
 from control.config import Fault, Push, Scenario, SensorModel, load_scenario
 from control.payload import InertialParams
-from control.robot import SAFETY_BIT_PROTECTIVE
-from control.simulator import SimulatedUR10e
+from control.robot.interface import SAFETY_BIT_PROTECTIVE
+from control.robot.sim.engine import SimulatedUR10e
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
 from trajectories.ur10e import HOME_Q
 
@@ -600,7 +600,7 @@ def test_realtime_pacing_follows_the_wall_clock() -> None:
 
 
 def test_open_robot_defaults_to_the_simulator() -> None:
-    from control.robot import open_robot
+    from control.robot.registry import open_robot
 
     robot = open_robot(None)
     assert isinstance(robot, SimRobot) and robot.describe()["backend"] == "sim"

@@ -122,7 +122,7 @@ SCENARIOS = ("push_x", "push_y", "push_z")
 def scenario_runs(tmp_path_factory: pytest.TempPathFactory):
     """`control run` on each push scenario (simulator, 125 Hz, default 20 s), then the validation of its log."""
     from configs import SCENARIO_DIR
-    from control.report import run_validation
+    from control.analysis.report import run_validation
 
     out = {}
     folder = tmp_path_factory.mktemp("scenarios")

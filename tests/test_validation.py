@@ -1,4 +1,4 @@
-"""control.validation against closed forms on small synthetic logs written with control.logs.LogWriter.
+"""control.analysis.validation against closed forms on small synthetic logs written with control.logs.LogWriter.
 
 The synthetic run (125 Hz unless said): rest for 0.5 s (force counter 0), a push for 0.5 s (counter saturated),
 then a 4 s coast whose robot velocity is ``v0·ρ_r^k`` along world X. The robot turns about world Z at a
@@ -16,7 +16,7 @@ import pytest
 
 from control.config import ControllerParams, controller_to_dict, load_mockup, mockup_to_dict
 from control.logs import LogWriter, read_log
-from control.validation import (
+from control.analysis.validation import (
     brake_episodes,
     eq17_continuous_speed,
     moving_average,

@@ -51,7 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from control.config import ControllerParams
 from control.payload import InertialParams
-from control.robot import RobotError
+from control.robot.interface import RobotError
 from trajectories.ur10e import UR10eModel
 
 Vec3 = tuple[float, float, float]
@@ -560,7 +560,7 @@ class AdmittanceController:
         # Issue 8 (docs/push-phase.md): the improved push phase only when asked for; off = the paper, bit for bit.
         self.push_phase = None
         if params.inertial_compensation:
-            from control.compensation import PushPhasePipeline
+            from control.law.push_phase.compensation import PushPhasePipeline
 
             self.push_phase = PushPhasePipeline(payload, params)
             self.conditioner = self.push_phase.conditioner

@@ -1,7 +1,7 @@
 """The script port (30003): URScript arrives here; only ur_rtde's control script is "run" (emulated).
 
 The real controller compiles and runs any program sent here. This stand-in recognises ur_rtde's control
-script by its ``textmsg`` banner and starts :class:`control.fake_ur.registers.ControlScript`; any other
+script by its ``textmsg`` banner and starts :class:`control.robot.fake_ur.registers.ControlScript`; any other
 top-level program replaces (stops) the running one, as on the real controller, and is not interpreted.
 Secondary programs (``sec``) and bare statements do not stop the running program and are ignored.
 """

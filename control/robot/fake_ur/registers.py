@@ -98,7 +98,7 @@ class ControlScript:
     "done" (2) is signalled until the client writes 0 again.
 
     Args:
-        sim: the simulator (``control.simulator.SimulatedUR10e`` API).
+        sim: the simulator (``control.robot.sim.engine.SimulatedUR10e`` API).
         registers: the shared register file.
         log: where to report what the emulated program does (``textmsg``-like lines).
     """

@@ -8,7 +8,7 @@ import sys
 import threading
 from typing import Any
 
-from control.cli_common import EXIT_BAD_INPUT, positive_number
+from control.cli.common import EXIT_BAD_INPUT, positive_number
 
 READY_LINE = "fake-ur ready"
 """Printed (and flushed) on stdout once the three ports listen: what a supervising process waits for."""
@@ -51,7 +51,7 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from control.config import load_scenario
-    from control.fake_ur.server import FakeUR, FakeURError
+    from control.robot.fake_ur.server import FakeUR, FakeURError
 
     scenario = load_scenario(args.scenario) if args.scenario else load_scenario()
     sys.setswitchinterval(0.0005)  # this process is the controller: hand the GIL to the tick thread quickly

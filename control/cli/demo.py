@@ -118,8 +118,8 @@ def run(args: argparse.Namespace) -> int:
     stages: list[tuple[str, str, Callable[[], int]]] = [
         ("ident.cmd_sweep", "identification sweeps, the paper's protocol (ident sweep --protocol paper)", sweep),
         ("ident.cmd_fit", f"inertial fit (ident fit → {config})", fit),
-        ("control.cmd_run", f"admittance control on push_{args.push} with the fitted config (control run)", emulate),
-        ("control.cmd_validate", "coast-phase validation (control validate --report)", validate),
+        ("control.cli.run", f"admittance control on push_{args.push} with the fitted config (control run)", emulate),
+        ("control.cli.validate", "coast-phase validation (control validate --report)", validate),
     ]
     missing = [(i + 1, title, mod) for i, (mod, title, _) in enumerate(stages) if _missing(mod)]
     if missing:
@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m control.cmd_demo`` entry (same as ``control demo``)."""
+    """``python -m control.cli.demo`` entry (same as ``control demo``)."""
     from control.cli import main as control_main
 
     return control_main(["demo", *(argv or sys.argv[1:])])

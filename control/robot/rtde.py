@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from control.robot import Robot, RobotError, RobotState
+from control.robot.interface import Robot, RobotError, RobotState
 
 
 def _arr(x: Any) -> NDArray[np.float64]:

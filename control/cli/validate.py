@@ -30,15 +30,15 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from control.report import run_validation, text_summary, write_report
-    from control.validation import metrics
+    from control.analysis.report import run_validation, text_summary, write_report
+    from control.analysis.validation import metrics
 
     loaded, result = run_validation(args.log, min_coast_s=args.min_coast)
     for note in result.notes:
         print(f"control validate: note: {note}", file=sys.stderr)
     report_path = write_report(loaded, result, args.report) if args.report else None
     if args.json:
-        from control.report import jsonable
+        from control.analysis.report import jsonable
 
         print(json.dumps(jsonable(metrics(result))))
     else:

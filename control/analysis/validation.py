@@ -7,10 +7,10 @@ says why (:attr:`ValidationResult.notes`).
 
 What is computed (SI inside, mm, mm/s and degrees only in the result fields that say so):
 
-* **Coasts** (Section 3): :func:`control.coasts.coast_segments` on ``force_counter`` with ``N_conf`` at the log rate,
+* **Coasts** (Section 3): :func:`control.analysis.coasts.coast_segments` on ``force_counter`` with ``N_conf`` at the log rate,
   at least ``min_coast_s`` (1 s) long.
 * **Simulation A** (controller replica): the logged ``wrench_filtered`` and ``brake_factor`` replayed through the
-  controller's own :class:`control.admittance.FloatingBodyModel` from the sidecar's ``initial_pose``; position RMS
+  controller's own :class:`control.law.admittance.FloatingBodyModel` from the sidecar's ``initial_pose``; position RMS
   against the logged ``model_pose`` (mm). A faithful log and a deterministic controller give exactly 0.0.
 * **Simulation B** (coast-reset rigid body): at coast entry row ``s`` the same model class is reset to the robot's
   actual pose, velocity ``v0`` and angular velocity ``ω0`` and stepped with zero wrench and ``β = 1``, i.e. Eqs. 10,
@@ -42,7 +42,7 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from control.coasts import CoastSegment, coast_segments
+from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import ControllerParams
 from control.payload import InertialParams
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, world_to_tcp
@@ -66,7 +66,7 @@ class LogLike(Protocol):
 
 
 class BodyModel(Protocol):
-    """The controller's rigid-body model (:class:`control.admittance.FloatingBodyModel`)."""
+    """The controller's rigid-body model (:class:`control.law.admittance.FloatingBodyModel`)."""
 
     @property
     def velocity(self) -> Any: ...
@@ -176,7 +176,7 @@ class ValidationResult:
     tracking: TrackingResult | None
     brake_activations: int | None
     notes: list[str] = field(default_factory=list)
-    push_phase: dict[str, Any] | None = None  # issue 8: control.push_phase.push_phase_section (JSON key push_phase)
+    push_phase: dict[str, Any] | None = None  # issue 8: control.analysis.push_fidelity.push_phase_section (JSON key push_phase)
     # model_pose (what servoL was sent) against actual_TCP_pose, when target_TCP_pose is the Table 4 reference:
     # the whole servo lag, not only the UR's internal tracking.
     command_tracking: TrackingResult | None = None
@@ -186,13 +186,13 @@ class ValidationResult:
 
 
 def _default_model_factory() -> ModelFactory:
-    from control.admittance import FloatingBodyModel  # late: the controller module is only needed here
+    from control.law.admittance import FloatingBodyModel  # late: the controller module is only needed here
 
     return FloatingBodyModel  # type: ignore[return-value]
 
 
 def _default_replayer() -> Replayer:
-    from control.admittance import replay_model
+    from control.law.admittance import replay_model
 
     return replay_model
 
@@ -407,7 +407,7 @@ def _simulation_a_pipeline(log: LogLike, pipeline_replayer: Callable[..., list[A
                      "actual_q, actual_qd and the sidecar's bias, and one of them is missing")
         return None
     if pipeline_replayer is None:
-        from control.admittance import replay_controller as pipeline_replayer  # late, as the default replayer
+        from control.law.admittance import replay_controller as pipeline_replayer  # late, as the default replayer
     results = pipeline_replayer(payload, params, np.asarray(pose0, dtype=float), np.asarray(bias, dtype=float),
                                 raw[0], raw[1], raw[2], periods)
     notes.append("Simulation A replayed the whole pipeline from the raw columns (late periods were caught up)")
@@ -469,10 +469,10 @@ def validate(
         rate_hz: the log's control rate (Hz); default the median of the timestamps. ``params`` is rescaled to it
             (:meth:`ControllerParams.at_rate`) when it holds at another rate.
         min_coast_s: shortest coast kept (s); shorter ones are listed in ``short_coasts``.
-        model_factory, replayer: the controller model and its replay helper (default: :mod:`control.admittance`).
+        model_factory, replayer: the controller model and its replay helper (default: :mod:`control.law.admittance`).
         bias: the run's static bias (sidecar ``bias.wrench``, N and N·m). Needed for Simulation A of a log whose
             ``model_periods`` shows caught-up late periods: that log is replayed through the whole pipeline from its
-            raw columns (``pipeline_replayer``, default :func:`control.admittance.replay_controller`).
+            raw columns (``pipeline_replayer``, default :func:`control.law.admittance.replay_controller`).
     """
     t = np.asarray(log.time, dtype=float)
     notes: list[str] = []
@@ -574,7 +574,7 @@ def validate(
     if brake is None:
         notes.append("no brake_factor column: brake activations unknown")
     # --- push phase (issue 8, docs/push-phase.md): needs the simulator's ground truth, says so otherwise
-    from control.push_phase import push_phase_section
+    from control.analysis.push_fidelity import push_phase_section
 
     try:
         push_phase = push_phase_section(log, payload, p)

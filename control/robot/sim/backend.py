@@ -1,4 +1,4 @@
-"""The default backend: :class:`control.robot.Robot` on the in-process simulated UR10e (:mod:`control.simulator`).
+"""The default backend: :class:`control.robot.interface.Robot` on the in-process simulated UR10e (:mod:`control.robot.sim.engine`).
 
 Time is simulated time: :meth:`SimRobot.init_period` returns it and :meth:`SimRobot.wait_period` advances the engine
 by one control period (``1/rate_hz`` s, in 2 ms engine ticks), plus any ``late_cycles`` delay of the scenario.
@@ -16,8 +16,8 @@ from typing import Any
 from numpy.typing import ArrayLike
 
 from control.config import Scenario
-from control.robot import Robot, RobotError, RobotState
-from control.simulator import SimulatedUR10e
+from control.robot.interface import Robot, RobotError, RobotState
+from control.robot.sim.engine import SimulatedUR10e
 
 _MOVE_TIMEOUT_S = 600.0  # simulated seconds a blocking move may take before it is declared stuck
 

@@ -1,8 +1,8 @@
-"""The validation report: load a controller log with its sidecar, run :mod:`control.validation`, write the folder.
+"""The validation report: load a controller log with its sidecar, run :mod:`control.analysis.validation`, write the folder.
 
 The report folder holds ``report.md`` (Tables 2–4 style tables, notes, the figures), ``metrics.json`` (the
-``--json`` object plus the notes and context) and the PNG figures of :mod:`control.figures`.
-This module does the I/O; the analysis itself stays pure in :mod:`control.validation`.
+``--json`` object plus the notes and context) and the PNG figures of :mod:`control.analysis.figures`.
+This module does the I/O; the analysis itself stays pure in :mod:`control.analysis.validation`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_mockup, write_yaml_atomic
 from control.logs import LogData, LogError, read_log
 from control.payload import InertialParams
-from control.validation import ValidationResult, metrics, summary_stats, validate
+from control.analysis.validation import ValidationResult, metrics, summary_stats, validate
 
 
 @dataclass
@@ -227,7 +227,7 @@ def full_metrics(loaded: LoadedLog, result: ValidationResult) -> dict[str, Any]:
 
 def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Path) -> Path:
     """Write ``report.md``, ``metrics.json`` and the figures into ``out_dir``; returns the path of ``report.md``."""
-    from control.figures import render_all  # matplotlib only when a report is asked for
+    from control.analysis.figures import render_all  # matplotlib only when a report is asked for
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -267,7 +267,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
 
 def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path) -> str:
     """Issue 8's section: the push-phase table and, with ground truth, its figure (``fig11_push_phase.png``)."""
-    from control.push_phase import push_phase_figure, push_phase_markdown
+    from control.analysis.push_fidelity import push_phase_figure, push_phase_markdown
 
     text = push_phase_markdown(result.push_phase)
     if result.push_phase and result.push_phase.get("pushes"):

@@ -4,7 +4,7 @@ Why two ways: ur_rtde's Python constructors hold the GIL while they wait for the
 ``RTDEControlInterface`` built in the same process as an in-process :class:`FakeUR` would deadlock. Use
 
 * :class:`FakeURProcess` when this process talks ur_rtde (the tests of the receive and control interfaces);
-* :class:`control.fake_ur.server.FakeUR` directly when the clients are other processes (CLI end-to-end runs),
+* :class:`control.robot.fake_ur.server.FakeUR` directly when the clients are other processes (CLI end-to-end runs),
   which also gives direct access to the simulator.
 
 Both always clean up: the context managers stop the server even when the body raises, and return only once the
@@ -25,8 +25,8 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from control.cmd_fake_ur import READY_LINE
-from control.fake_ur.server import DEFAULT_PORTS, Ports
+from control.cli.fake_ur import READY_LINE
+from control.robot.fake_ur.server import DEFAULT_PORTS, Ports
 
 
 

@@ -4,7 +4,7 @@ Two threads:
 
 * the **tick thread** runs at the controller rate (500 Hz) in real time (SCHED_FIFO when allowed): it reads the
   RTDE inputs already received, runs the control script's register loop
-  (:class:`~control.fake_ur.registers.ControlScript`) and one simulator tick, then sends one data package to
+  (:class:`~control.robot.fake_ur.registers.ControlScript`) and one simulator tick, then sends one data package to
   every started RTDE client whose frequency is due;
 * the **I/O thread** accepts connections and reads requests on all three ports (one selector): RTDE setups,
   dashboard lines, uploaded scripts (and RTDE inputs arriving between ticks).
@@ -36,10 +36,10 @@ from typing import Any, Callable, Deque
 import numpy as np
 import pinocchio as pin
 
-from control.fake_ur import dashboard, protocol
-from control.fake_ur.protocol import Recipe
-from control.fake_ur.registers import RUNTIME_PAUSED, RUNTIME_PLAYING, ControlScript, Registers
-from control.fake_ur.script import QUIET_S, classify
+from control.robot.fake_ur import dashboard, protocol
+from control.robot.fake_ur.protocol import Recipe
+from control.robot.fake_ur.registers import RUNTIME_PAUSED, RUNTIME_PLAYING, ControlScript, Registers
+from control.robot.fake_ur.script import QUIET_S, classify
 
 RTDE_PORT, DASHBOARD_PORT, SCRIPT_PORT = 30004, 29999, 30003
 _GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -200,7 +200,7 @@ class Stats:
 
 
 class FakeUR:
-    """A loopback UR10e controller serving a :class:`control.simulator.SimulatedUR10e` over RTDE.
+    """A loopback UR10e controller serving a :class:`control.robot.sim.engine.SimulatedUR10e` over RTDE.
 
     Args:
         scenario: the simulator scenario (``control.config.Scenario``); the default scenario when ``None``.
@@ -230,7 +230,7 @@ class FakeUR:
         self._log_fn = log or (lambda msg: print(f"fake-ur: {msg}", file=sys.stderr, flush=True))
         if sim is None:
             from control.config import load_scenario
-            from control.simulator import SimulatedUR10e
+            from control.robot.sim.engine import SimulatedUR10e
 
             sim = SimulatedUR10e(scenario if scenario is not None else load_scenario(), tick_s=self.period)
         self.sim = sim

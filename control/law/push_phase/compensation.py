@@ -62,7 +62,7 @@ rotation about one principal axis) with the simulator's two-stage servo (:class:
 
 The improved step
 -----------------
-:class:`PushPhasePipeline` (used by :class:`control.admittance.AdmittanceController` when
+:class:`PushPhasePipeline` (used by :class:`control.law.admittance.AdmittanceController` when
 ``inertial_compensation`` is on) adds, besides the compensation and the CoM torque, the :class:`ImpulseGate` (what
 Eq. 8's confirmation and Eq. 7's deadband cut out of a confirmed contact) and one EMA coefficient with
 impulse-preserving switching (Eq. 9's speed switch multiplies what is left in the filter by up to 3.9).
@@ -466,7 +466,7 @@ class ImpulseGate:
 
 
 def _conditioner_base() -> type:
-    from control.admittance import WrenchConditioner
+    from control.law.admittance import WrenchConditioner
 
     return WrenchConditioner
 
@@ -474,14 +474,14 @@ def _conditioner_base() -> type:
 class PushPhasePipeline:
     """The improved mode's step: compensation → (CoM torque) → conditioning (+ catch-up, contact EMA) → model.
 
-    Used by :class:`control.admittance.AdmittanceController` when ``params.inertial_compensation`` is true; with it
+    Used by :class:`control.law.admittance.AdmittanceController` when ``params.inertial_compensation`` is true; with it
     off the controller never builds one, so the paper's pipeline is untouched bit for bit.
 
     One step, ``w_u`` the bias-corrected reading, ``R, v_k, ω_k`` the model's state at the start of the step:
 
     1. ``w_c = w_u + g·w_inertial(â)`` (:class:`InertialCompensator`);
     2. with ``com_referenced_torque``: ``w_c ← [F, τ − c_w × F]`` (:func:`wrench_to_com`, ``c_w = R c``);
-    3. spike, deadband, counters (:class:`control.admittance.WrenchConditioner`), the impulse gate
+    3. spike, deadband, counters (:class:`control.law.admittance.WrenchConditioner`), the impulse gate
        (:class:`ImpulseGate`), the EMA with the contact coefficient and impulse-preserving switching;
     4. back to the TCP, ``τ_f ← τ_f + c_w × F_f`` (:func:`wrench_to_tcp`), so ``wrench_filtered`` keeps its meaning
        (torque about the TCP) and the model's Eq. 13 recovers the conditioned CoM torque; brake; model step.
@@ -513,8 +513,8 @@ class PushPhasePipeline:
         self._in_contact = False
 
     def step(self, ctrl: object, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float]) -> object:
-        """One improved step of ``ctrl`` (an :class:`~control.admittance.AdmittanceController`): a ``StepResult``."""
-        from control.admittance import StepResult, brake_factor, quat_to_matrix
+        """One improved step of ``ctrl`` (an :class:`~control.law.admittance.AdmittanceController`): a ``StepResult``."""
+        from control.law.admittance import StepResult, brake_factor, quat_to_matrix
 
         model = ctrl.model  # type: ignore[attr-defined]
         rm = quat_to_matrix(model.quaternion)

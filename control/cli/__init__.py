@@ -5,9 +5,9 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from control.cli_common import run_cli
+from control.cli.common import run_cli
 
-SUBCOMMANDS = ("control.cmd_run", "control.cmd_validate", "control.cmd_fake_ur", "control.cmd_demo")
+SUBCOMMANDS = ("control.cli.run", "control.cli.validate", "control.cli.fake_ur", "control.cli.demo")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

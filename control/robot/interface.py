@@ -1,8 +1,9 @@
 """The one robot interface the project uses: the subset of ur_rtde it needs, behind interchangeable backends.
 
-Backends: :mod:`control.backends.sim` (the default, a simulated UR10e with an F/T sensor) and
-:mod:`control.backends.rtde` (a real UR10e, or the loopback stand-in, through ur_rtde). Nothing connects to a
-robot unless the user names its address (``--robot HOST``); :func:`open_robot` is the one place that decides.
+Backends: :mod:`control.robot.sim.backend` (the default, a simulated UR10e with an F/T sensor) and
+:mod:`control.robot.rtde` (a real UR10e, or the loopback stand-in, through ur_rtde). Nothing connects to a
+robot unless the user names its address (``--robot HOST``); :func:`control.robot.registry.open_robot` is the one
+place that decides.
 
 Units are SI; poses are ur_rtde poses ``[x, y, z, rx, ry, rz]``; wrenches are world axes, torque about the TCP.
 """
@@ -161,22 +162,3 @@ def state_after_refusal(robot: Robot, shows_cause: Callable[[RobotState], bool],
         robot.wait_period(t0)
         st = robot.state()
     return st
-
-
-def open_robot(host: str | None, scenario: Any = None, rate_hz: float = 500.0, realtime: bool = False) -> Robot:
-    """The backend for a command: the simulator unless the user named a robot address.
-
-    Args:
-        host: ``--robot HOST``; ``None`` means the simulator.
-        scenario: a :class:`control.config.Scenario` (simulator only; default scenario when ``None``).
-        rate_hz: the rate the caller will run its loop at (used for pacing).
-        realtime: pace the simulator at wall-clock speed.
-    """
-    if host:
-        from control.backends.rtde import RTDERobot
-
-        return RTDERobot(host, rate_hz=rate_hz)
-    from control.backends.sim import SimRobot
-    from control.config import load_scenario
-
-    return SimRobot(scenario if scenario is not None else load_scenario(), rate_hz=rate_hz, realtime=realtime)

@@ -1,7 +1,7 @@
 """The validation figures (paper Figs. 3–10) as PNG files, drawn with matplotlib's Agg backend.
 
 Each ``fig_*`` function takes the log (:class:`control.logs.LogData`) and the
-:class:`control.validation.ValidationResult`, writes one PNG and returns its path, or returns ``None`` when the log
+:class:`control.analysis.validation.ValidationResult`, writes one PNG and returns its path, or returns ``None`` when the log
 lacks what the figure needs (the report then says so). Plots are in mm, mm/s, N, N·m, degrees and seconds.
 """
 
@@ -19,7 +19,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from control.validation import AXES, LogLike, ValidationResult, _vec  # noqa: E402
+from control.analysis.validation import AXES, LogLike, ValidationResult, _vec  # noqa: E402
 from trajectories.frames import rotvec_to_matrix, world_to_tcp  # noqa: E402
 
 ROBOT = dict(color="black", lw=1.4, label="robot (measured)")

@@ -1,1 +1,0 @@
-"""Robot backends behind :class:`control.robot.Robot`: ``sim`` (default) and ``rtde`` (ur_rtde)."""
