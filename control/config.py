@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from configs import CONFIG_DIR, SCENARIO_DIR
 from control.payload import InertialParams
+from control.sensor_artefacts import SensorArtefactParams
 from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT
 
 DEFAULT_MOCKUP = CONFIG_DIR / "mockup.yaml"
@@ -462,6 +463,70 @@ class SensorModel:
     spike_force: float = 80.0  # N, magnitude of a spike
     spike_torque: float = 10.0  # N·m
     velocity_drag: float = 0.0  # N·s/m: a residual force −k·v in the reading (the paper's friction drag)
+    artefacts: SensorArtefactParams = field(default_factory=SensorArtefactParams)  # measured UR artefacts, all off
+
+
+WRENCH_AXES = ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz")
+TICK_S = 0.002  # the UR controller's and the simulated sensor's sample period (s)
+
+
+def _artefacts(s: _Section) -> SensorArtefactParams:
+    """The optional artefact keys of ``sensor:`` (control/sensor_artefacts.py); absent keys leave a term off."""
+    d = SensorArtefactParams()
+    nyquist = 0.5 / TICK_S
+    cutoff = s.number("noise_cutoff_hz", lo=0.0, lo_open=True, hi=nyquist, hi_open=True, unit="Hz") \
+        if s.has("noise_cutoff_hz") else None
+    ar1 = s.number("noise_ar1", lo=0.0, hi=1.0, hi_open=True) if s.has("noise_ar1") else None
+    if cutoff is not None and ar1 is not None:
+        raise ConfigError(s.path, s.key("noise_ar1"), "cannot be given with noise_cutoff_hz",
+                          "give the low pass's cut-off or the AR(1) coefficient, not both")
+    r = s.section("resonance")
+    w = s.section("warmup")
+    j = s.section("steps")
+    c = s.section("crosstalk")
+    viscous, coulomb = np.zeros((6, 6)), np.zeros((6, 6))
+    terms = c.raw("terms", []) or []
+    if not isinstance(terms, list):
+        raise ConfigError(s.path, c.key("terms"), "must be a list of {axis, joint, viscous, coulomb}")
+    for i, item in enumerate(terms):
+        ts = _Section(s.path, f"{c.key('terms')}[{i}]", item)
+        axis = WRENCH_AXES.index(ts.string("axis", None, WRENCH_AXES))
+        joint = ts.integer("joint", None, lo=1)
+        if joint > 6:
+            raise ConfigError(s.path, ts.key("joint"), f"must be 1–6 (base to wrist 3), got {joint}")
+        viscous[axis, joint - 1] += ts.number("viscous", 0.0, unit="N·s/rad or N·m·s/rad")
+        coulomb[axis, joint - 1] += ts.number("coulomb", 0.0, unit="N or N·m")
+        ts.done()
+    params = SensorArtefactParams(
+        noise_cutoff_hz=cutoff,
+        noise_ar1=ar1,
+        resonance_force=r.number("force", d.resonance_force, lo=0.0, unit="N"),
+        resonance_torque=r.number("torque", d.resonance_torque, lo=0.0, unit="N·m"),
+        resonance_rate_hz=r.number("rate_hz", d.resonance_rate_hz, lo=0.0, unit="1/s"),
+        resonance_frequency_hz=r.number("frequency_hz", d.resonance_frequency_hz, lo=0.0, lo_open=True,
+                                        hi=nyquist, hi_open=True, unit="Hz"),
+        resonance_decay_s=r.number("decay_s", d.resonance_decay_s, lo=0.0, lo_open=True, unit="s"),
+        warmup_offset=w.array("offset", (6,), d.warmup_offset.tolist(), unit="N, N·m in {T}"),
+        warmup_time_constant_s=w.number("time_constant_s", d.warmup_time_constant_s, lo=0.0, lo_open=True, unit="s"),
+        warmup_elapsed_s=w.number("elapsed_s", d.warmup_elapsed_s, lo=0.0, unit="s"),
+        step_rate_hz=j.number("rate_hz", d.step_rate_hz, lo=0.0, unit="1/s"),
+        step_force=j.number("force", d.step_force, lo=0.0, unit="N"),
+        step_torque=j.number("torque", d.step_torque, lo=0.0, unit="N·m"),
+        step_duration_s=j.number("duration_s", d.step_duration_s, lo=0.0, unit="s"),
+        crosstalk_viscous=viscous,
+        crosstalk_coulomb=coulomb,
+        crosstalk_velocity_tolerance=c.number("velocity_tolerance", d.crosstalk_velocity_tolerance, lo=0.0,
+                                              unit="rad/s"),
+        gravity_offset=s.array("gravity_offset", (6, 3), d.gravity_offset.tolist(), unit="N, N·m per unit ĝ"),
+        resolution=tuple(float(x) for x in s.array("resolution", (2,), list(d.resolution), unit="N, N·m")),  # type: ignore[arg-type]
+        raw_offset=s.array("raw_offset", (6,), unit="N, N·m in {T}") if s.has("raw_offset") else None,
+    )
+    if min(params.resolution) < 0.0:
+        raise ConfigError(s.path, s.key("resolution"), f"must be ≥ 0 N, N·m, got {list(params.resolution)}",
+                          "0 leaves the reading unquantised")
+    for sec in (r, w, j, c):
+        sec.done()
+    return params
 
 
 @dataclass(frozen=True)
@@ -520,6 +585,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         spike_force=s.number("spike_force", d.spike_force, lo=0.0, unit="N"),
         spike_torque=s.number("spike_torque", d.spike_torque, lo=0.0, unit="N·m"),
         velocity_drag=s.number("velocity_drag", d.velocity_drag, lo=0.0, unit="N·s/m"),
+        artefacts=_artefacts(s),
     )
     if np.any(np.asarray(sensor.drift_std) < 0):
         raise ConfigError(p, "sensor.drift_std", "must be ≥ 0")

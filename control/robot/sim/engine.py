@@ -50,10 +50,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from control.config import Fault, Push, Scenario
+from control.config import TICK_S, Fault, Push, Scenario
 from control.payload import InertialParams, external_wrench_at_tcp, gravity_wrench, sensor_wrench
+from control.sensor_artefacts import SensorArtefacts, quantise, unit_pair
 from trajectories.frames import GRAVITY
 from trajectories.ur10e import IKError, UR10eModel
+
+_GRAVITY_DIR = np.asarray(GRAVITY, dtype=float) / float(np.linalg.norm(GRAVITY))
 
 JOINT_ACCEL_MAX = 20.0
 """Joint acceleration bound of the servo set-point (rad/s²)."""
@@ -141,7 +144,7 @@ class SimulatedUR10e:
         tick_s: length of one controller step (s); the UR runs 500 Hz, 2 ms.
     """
 
-    def __init__(self, scenario: Scenario, tick_s: float = 0.002) -> None:
+    def __init__(self, scenario: Scenario, tick_s: float = TICK_S) -> None:
         self.scenario = scenario
         self.tick_s = float(tick_s)
         self.kin = UR10eModel()
@@ -165,6 +168,11 @@ class SimulatedUR10e:
         self._rng_noise = np.random.default_rng(s_noise)
         self._rng_spike = np.random.default_rng(s_spike)
         self._rng_fault = np.random.default_rng(s_fault)
+        # The measured artefacts (control/sensor_artefacts.py) draw from a fourth stream, so the three above, and
+        # every run without artefacts, stay as they were.
+        art = sensor.artefacts
+        self._artefacts = SensorArtefacts(art, self.tick_s, np.random.default_rng(seq.spawn(1)[0])) \
+            if art.active else None
         self._noise_block = np.empty((0, 12))
         self._noise_index = 0
         self._drift_t = np.zeros(6)
@@ -752,15 +760,15 @@ class SimulatedUR10e:
         drift step, noise, a scenario spike, a spike-burst spike."""
         rnd = self._next_random()
         self._drift_t += rnd[6:]
-        self._tick_noise = rnd[:6]
+        self._tick_noise = rnd[:6] if self._artefacts is None else self._artefacts.advance(t, rnd[:6])
         spike = None
         if self._spike_u < self._spike_p:
-            spike = self._spike_sizes * self._unit_pair(self._rng_spike)
+            spike = self._spike_sizes * unit_pair(self._rng_spike)
         if self._wrench_faults:
             burst = self._fault_active("spike_burst", t)
             if burst is not None:
                 scale = np.array([1.0] * 3 + [self._spike_sizes[3] / max(self._spike_sizes[0], 1e-9)] * 3)
-                b = float(burst.magnitude) * scale * self._unit_pair(self._rng_fault)
+                b = float(burst.magnitude) * scale * unit_pair(self._rng_fault)
                 spike = b if spike is None else spike + b
         self._tick_spike = spike
 
@@ -984,12 +992,18 @@ class SimulatedUR10e:
             sensor_t = self._sensor_const + self._drift_t + self._tick_noise
             if self._tick_spike is not None:
                 sensor_t += self._tick_spike
+        art = self._artefacts
+        if art is not None:
+            sensor_t = sensor_t + art.error(self._qd, rot.T @ _GRAVITY_DIR)
         # B·s with B = blockdiag(R, R): rotate the force and torque halves in one product.
         raw = phys + (rot @ sensor_t.reshape(2, 3).T).T.reshape(6)
+        zeroed = raw
+        if art is not None and art.params.reshapes_reading:
+            raw, zeroed = self._reshape_reading(raw, rot)
         if self._cfg_mass != 0.0:
-            force = raw - gravity_wrench(self._cfg_mass, self._cfg_cog, rot, GRAVITY)
+            force = zeroed - gravity_wrench(self._cfg_mass, self._cfg_cog, rot, GRAVITY)
         else:
-            force = raw.copy()
+            force = zeroed.copy()
         if self._wrench_faults:
             if self._fault_active("nan_wrench", t) is not None:
                 raw = np.full(6, np.nan)
@@ -1002,13 +1016,23 @@ class SimulatedUR10e:
         pose = np.concatenate([pos, pin.log3(rot)])
         return t, pose, twist, acc, raw, force, ext  # twist and acc are fresh copies
 
-    @staticmethod
-    def _unit_pair(rng: np.random.Generator) -> NDArray[np.float64]:
-        """A random direction for the force and, independently, for the torque: 6 numbers, two unit 3-vectors."""
-        v = rng.standard_normal(6)
-        v[:3] /= max(float(np.linalg.norm(v[:3])), 1e-12)
-        v[3:] /= max(float(np.linalg.norm(v[3:])), 1e-12)
-        return v
+    def _reshape_reading(self, zeroed: NDArray[np.float64], rot: NDArray[np.float64]
+                         ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(ft_raw_wrench, zeroed reading)`` (world axes) from the zeroed reading: in ``{T}`` the sensor's own
+        value is the zeroed one plus ``offset_T + raw_offset`` when ``raw_offset`` is set (``ft_raw_wrench`` is not
+        zeroed); that value is quantised, and the zeroed reading is the quantised one minus the same offsets."""
+        assert self._artefacts is not None
+        p = self._artefacts.params
+        own_t = np.concatenate([rot.T @ zeroed[:3], rot.T @ zeroed[3:]])
+        shift = None if p.raw_offset is None else self._offset_t + p.raw_offset
+        if shift is not None:
+            own_t += shift
+        own_t = quantise(own_t, p.resolution)
+        raw = np.concatenate([rot @ own_t[:3], rot @ own_t[3:]])
+        if shift is None:
+            return raw, raw
+        zero_t = own_t - shift
+        return raw, np.concatenate([rot @ zero_t[:3], rot @ zero_t[3:]])
 
     def _publish(self, t: float, pose: NDArray[np.float64], twist: NDArray[np.float64], acc: NDArray[np.float64],
                  raw: NDArray[np.float64], force: NDArray[np.float64], ext: NDArray[np.float64]) -> None:
@@ -1053,6 +1077,8 @@ class SimulatedUR10e:
         rot, _pos, _tw, _acc, phys, _ext = self._physics(self.time)
         world = phys - gravity_wrench(self._cfg_mass, self._cfg_cog, rot, GRAVITY)
         sensor_t = self._bias_t + self._drift_t
+        if self._artefacts is not None:  # the slow terms are part of what zeroing removes; bursts are not
+            sensor_t = sensor_t + self._artefacts.error(self._qd, rot.T @ _GRAVITY_DIR, dynamic=False)
         return np.concatenate([rot.T @ world[:3], rot.T @ world[3:]]) + sensor_t
 
     def _zero_locked(self) -> None:

@@ -1,0 +1,68 @@
+name: paper_hardware_push_y
+description: >
+  The paper's Test 3 on the paper's hardware: push_y.yaml's shove (constant force along world +Y through the
+  mock-up's CoM after the 4 s bias calibration, then a free coast of more than 10 s) with the sensor of
+  ur10e_paper_hardware.yaml (each value's source there and here).
+seed: 3
+payload:                             # the TRUE mock-up: the paper's Table 1 (= configs/mockup.yaml)
+  mass: 7.148
+  com: [0.1228, -0.0145, -0.0142]    # m, {T}
+  inertia:
+    - [0.384, 0.0, 0.0]
+    - [0.0, 0.505, 0.0]
+    - [0.0, 0.0, 0.290]
+sensor:
+  # --- white noise, bias, random walk: as the ideal scenarios
+  force_noise_std: 0.3               # N, 1σ per axis: the paper's UR10e, 0.9 N at 3σ
+  torque_noise_std: 0.02             # N·m, 1σ: the paper's 0.06 N·m at 3σ
+  bias: [1.2, -0.8, 2.0, 0.05, -0.04, 0.03]  # N, N·m in {T}: as default.yaml (within UR's ±5.5 N accuracy)
+  drift_std: [0.004, 0.0002]         # N/√s, N·m/√s random walk: 1σ 0.08 N over 6 min, UR5e "stable to < 0.1 N
+                                     # within 6 min once settled" (ur-hardware-facts: ROS driver issue 269)
+  spike_rate_hz: 0.0                 # 1/s: no electrical spikes (none reported for the built-in sensor)
+  # --- the measured artefacts (control/sensor_artefacts.py)
+  noise_cutoff_hz: 60.0              # Hz, first-order low pass of the noise: bandwidth not published anywhere
+                                     # found (ur-hardware-facts); 60 Hz is an assumption, not a measurement
+  resonance:                         # ringing bursts, UR5e "~200 Hz resonance bursts" (iparam_identifiacation LOGS)
+    frequency_hz: 200.0              # Hz, as measured
+    force: 2.0                       # N peak: chosen so the raw force swings ≈ ±5 N in motion with the noise,
+                                     # as the paper's Fig. 4 raw signal ("± 5 N"); amplitude not published
+    torque: 0.05                     # N·m peak: chosen, below the 0.2 N·m torque deadband
+    rate_hz: 1.0                     # bursts per second: chosen (rate not published)
+    decay_s: 0.02                    # s, envelope decay time: chosen (≈ 4 periods of ringing)
+  warmup:                            # temperature-like settling after power-on
+    offset: [0.0, 0.0, 7.0, 0.0, 0.0, 0.0]  # N, N·m in {T}: UR5e +7 N in the 10 min after a reboot (issue 269);
+                                     # put on Fz (the axis that moved most over hours there)
+    time_constant_s: 150.0           # s: 10 min ≈ 4 τ, so the +7 N is reached by then
+    elapsed_s: 600.0                 # s since power-on when the run starts: a user who waited the 10 min
+                                     # (0.13 N of settling left, 0.05 N over a 60 s test)
+  steps:                             # short jumps, UR5e "short-term jumps of ±5 N" (iparam_identifiacation LOGS)
+    rate_hz: 0.005                   # per second: "rare"; one per 200 s is chosen (rate not published)
+    force: 5.0                       # N, as measured
+    duration_s: 0.3                  # s: chosen ("short-term")
+  crosstalk:                         # errors that follow the joints' motion
+    velocity_tolerance: 0.01         # rad/s: ε of the smooth sign tanh(q̇/ε)
+    terms:
+      - {axis: Tz, joint: 6, coulomb: 0.075, viscous: 0.0}   # N·m: UR5e Tz steps of ~0.15 N·m (2 × 0.075)
+                                     # tracking wrist-3 friction, correlation 0.93–0.99 (iparam LOGS)
+      - {axis: Fx, joint: 1, coulomb: 0.6}  # N: Coulomb-like force errors in sign(q̇); the paper attributes its
+      - {axis: Fy, joint: 2, coulomb: 0.6}  # 1.7 ± 0.8 N coast residual (Section 4) to joint friction; 0.6 N
+      - {axis: Fz, joint: 3, coulomb: 0.6}  # per joint is chosen so the residual lands in that range with the
+                                     # velocity drag below
+  velocity_drag: 8.0                 # N·s/m: 0.8 N at 100 mm/s, as push_x.yaml (the paper's friction drag)
+  gravity_offset:                    # N, N·m per unit gravity direction ĝ in {T} (rows Fx..Tz, columns ĝx ĝy ĝz):
+    - [0.5, 0.0, 0.0]                # the paper's "imperfections in the integrated gravity compensation that
+    - [0.0, 0.5, 0.0]                # depend on the robot's joint configuration" (Section 4); 0.5 N and
+    - [0.0, 0.0, 0.3]                # 0.02 N·m are chosen, well inside UR's ±5.5 N / ±0.5 N·m accuracy
+    - [0.0, 0.02, 0.0]
+    - [-0.02, 0.0, 0.0]
+    - [0.0, 0.0, 0.0]
+  resolution: [0.1, 0.005]           # N, N·m: an unofficial UR10e sheet says 2.0 N / 0.02 N·m, which could not
+                                     # show the measured 0.1 N σ of a UR5e; finer than σ is chosen
+  raw_offset: [25.0, -15.0, 40.0, 1.2, -0.8, 0.3]  # N, N·m in {T}: ft_raw_wrench's "large constant offset" that
+                                     # zero_ftsensor() does not remove (ROS driver issue 512); size not published
+pushes:
+  - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s), as push_y.yaml
+    duration_s: 0.25                 # s
+    force: [0.0, 6.5, 0.0]       # N, world, held constant over duration_s, as push_y.yaml
+    profile: constant
+faults: []

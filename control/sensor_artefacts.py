@@ -1,0 +1,190 @@
+"""The built-in F/T sensor's measured imperfections beyond white noise, bias, random-walk drift and spikes.
+
+Pure (no I/O), engine-agnostic: any engine that knows the true flange wrench in the sensor frame ``{T}``, the joint
+speeds ``q̇``, the gravity direction in ``{T}`` and time can add these terms to its reading. Every term is optional
+and off by default (:class:`SensorArtefactParams`); random numbers come from one seeded ``numpy`` Generator, drawn
+every tick whether or not the reading is taken, so a run depends only on the seed. Units SI: N, N·m, s, rad/s.
+
+Per tick ``k`` (length ``h``), in ``{T}``, with ``w_k`` the engine's white noise sample (1σ per axis ``σ``)::
+
+    noise_k = a·noise_{k−1} + √(1 − a²)·w_k         a = exp(−2π f_c h) (first-order low pass, cut-off f_c in Hz)
+                                                     or a = the AR(1) coefficient; stationary 1σ stays σ
+    burst(t) = Σ A·u·exp(−(t − t_b)/τ_b)·sin(2π f_r (t − t_b))   Poisson arrivals t_b at rate λ_r, u a unit pair
+    warmup(t) = Δ·(1 − exp(−(t + t_e)/τ_w))          temperature-like settling after power-on (t_e: time since then)
+    steps(t) = Σ ±J·e_axis on [t_j, t_j + d_j)       Poisson arrivals at rate λ_j (d_j = 0: the jump stays)
+    crosstalk = V·q̇ + C·tanh(q̇/ε)                    joint-speed-correlated error (ε → 0: C·sign(q̇))
+    gravity offset = G·ĝ_T                            configuration-dependent offset, ĝ_T the unit gravity direction
+
+Quantisation (``resolution``, N and N·m) rounds the sensor's reading in ``{T}`` to its grid; ``raw_offset`` is the
+constant offset of ``ft_raw_wrench``, which zeroing does not remove (:func:`quantise` and the engine apply those).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+_BLOCK = 2048  # ticks of uniforms drawn at once (the per-call cost of a Generator dominates a tick otherwise)
+_BURST_SPAN = 10.0  # a burst is dropped after this many decay times (its envelope is below 5e-5 of its start)
+
+
+@dataclass(frozen=True)
+class SensorArtefactParams:
+    """The optional terms (module docstring). Zero / None = off; all off = a sensor with white noise only."""
+
+    noise_cutoff_hz: float | None = None  # Hz: first-order low pass of the white noise (f_c)
+    noise_ar1: float | None = None  # –: AR(1) coefficient a of the noise, 0 ≤ a < 1 (instead of a cut-off)
+    resonance_force: float = 0.0  # N: peak force of a resonance burst (A, force half)
+    resonance_torque: float = 0.0  # N·m: peak torque of a burst (A, torque half)
+    resonance_rate_hz: float = 0.0  # 1/s: mean rate of bursts (λ_r)
+    resonance_frequency_hz: float = 200.0  # Hz: ringing frequency f_r
+    resonance_decay_s: float = 0.02  # s: envelope decay time τ_b
+    warmup_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))  # N, N·m: Δ, the settled change
+    warmup_time_constant_s: float = 150.0  # s: τ_w
+    warmup_elapsed_s: float = 0.0  # s: t_e, time since power-on when the engine starts
+    step_rate_hz: float = 0.0  # 1/s: mean rate of step jumps (λ_j)
+    step_force: float = 0.0  # N: size J of a jump on one force axis
+    step_torque: float = 0.0  # N·m: size J of a jump on one torque axis
+    step_duration_s: float = 0.0  # s: how long a jump lasts (0: it stays until the sensor is zeroed)
+    crosstalk_viscous: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 6)))  # N·s/rad, N·m·s/rad: V
+    crosstalk_coulomb: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 6)))  # N, N·m: C
+    crosstalk_velocity_tolerance: float = 0.01  # rad/s: ε of the smooth sign
+    gravity_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 3)))  # N, N·m per unit ĝ: G
+    resolution: tuple[float, float] = (0.0, 0.0)  # N, N·m: quantisation step of the reading
+    raw_offset: NDArray[np.float64] | None = None  # N, N·m in {T}: ft_raw_wrench's constant offset (None: off)
+
+    @property
+    def reshapes_reading(self) -> bool:
+        """Whether the reading itself is changed (quantised, or ``ft_raw_wrench`` kept apart from the zeroed one)."""
+        return self.raw_offset is not None or any(r > 0.0 for r in self.resolution)
+
+    @property
+    def active(self) -> bool:
+        """Whether any term is on (an engine skips the model otherwise, so its run stays bit-identical)."""
+        return bool(self.noise_cutoff_hz is not None or self.noise_ar1 is not None
+                    or (self.resonance_rate_hz > 0.0 and (self.resonance_force > 0.0 or self.resonance_torque > 0.0))
+                    or np.any(self.warmup_offset != 0.0)
+                    or (self.step_rate_hz > 0.0 and (self.step_force > 0.0 or self.step_torque > 0.0))
+                    or np.any(self.crosstalk_viscous != 0.0) or np.any(self.crosstalk_coulomb != 0.0)
+                    or np.any(self.gravity_offset != 0.0) or any(r > 0.0 for r in self.resolution)
+                    or self.raw_offset is not None)
+
+
+def lowpass_coefficient(cutoff_hz: float, tick_s: float) -> float:
+    """``a = exp(−2π f_c h)``: the first-order low pass of cut-off ``f_c`` (Hz), sampled every ``h`` s."""
+    return math.exp(-2.0 * math.pi * cutoff_hz * tick_s)
+
+
+def quantise(wrench_t: NDArray[np.float64], resolution: tuple[float, float]) -> NDArray[np.float64]:
+    """Round forces to multiples of ``resolution[0]`` N and torques of ``resolution[1]`` N·m (0: untouched)."""
+    out = wrench_t.copy()
+    for half, step in ((slice(0, 3), resolution[0]), (slice(3, 6), resolution[1])):
+        if step > 0.0:
+            out[half] = np.round(out[half] / step) * step
+    return out
+
+
+def unit_pair(rng: np.random.Generator) -> NDArray[np.float64]:
+    """Two independent random unit 3-vectors (force half, torque half)."""
+    v = rng.standard_normal(6)
+    v[:3] /= max(float(np.linalg.norm(v[:3])), 1e-12)
+    v[3:] /= max(float(np.linalg.norm(v[3:])), 1e-12)
+    return v
+
+
+class SensorArtefacts:
+    """The terms' state over time: call :meth:`advance` once per tick, read :meth:`error` at any instant.
+
+    Args:
+        params: which terms and their sizes.
+        tick_s: the sensor's sample period ``h`` (s).
+        rng: this model's own seeded Generator (an engine spawns it from its seed, apart from its other streams).
+    """
+
+    def __init__(self, params: SensorArtefactParams, tick_s: float, rng: np.random.Generator) -> None:
+        self.params = params
+        self.tick_s = float(tick_s)
+        self._rng = rng
+        p = params
+        if p.noise_ar1 is not None:
+            self._a = float(p.noise_ar1)
+        elif p.noise_cutoff_hz is not None:
+            self._a = lowpass_coefficient(p.noise_cutoff_hz, self.tick_s)
+        else:
+            self._a = 0.0
+        self._b = math.sqrt(1.0 - self._a * self._a)
+        self._noise: NDArray[np.float64] | None = None  # the filter's state (None until the first sample)
+        h = self.tick_s
+        self._p_burst = 1.0 - math.exp(-p.resonance_rate_hz * h)
+        self._p_step = 1.0 - math.exp(-p.step_rate_hz * h)
+        self._burst_size = np.array([p.resonance_force] * 3 + [p.resonance_torque] * 3)
+        self._bursts: list[tuple[float, NDArray[np.float64]]] = []  # (start time, A·u)
+        step_axes = ([0, 1, 2] if p.step_force > 0.0 else []) + ([3, 4, 5] if p.step_torque > 0.0 else [])
+        self._step_axes = step_axes
+        self._steps: list[tuple[float, int, float]] = []  # (start time, axis, signed size)
+        self._step_sum = np.zeros(6)  # the jumps that stay
+        self._uniforms = np.empty((0, 2))
+        self._index = 0
+        self._crosstalk = bool(np.any(p.crosstalk_viscous != 0.0) or np.any(p.crosstalk_coulomb != 0.0))
+        self._gravity = bool(np.any(p.gravity_offset != 0.0))
+        self._warmup = bool(np.any(p.warmup_offset != 0.0))
+        self.time = 0.0
+
+    def advance(self, t: float, white_t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Move the random terms to tick time ``t`` (s); returns this tick's coloured noise from the engine's white
+        sample ``w_k`` (6, N and N·m in ``{T}``)."""
+        self.time = t
+        if self._index >= len(self._uniforms):
+            self._uniforms = self._rng.random((_BLOCK, 2))
+            self._index = 0
+        u_burst, u_step = self._uniforms[self._index]
+        self._index += 1
+        if u_burst < self._p_burst:
+            self._bursts.append((t, self._burst_size * unit_pair(self._rng)))
+        if self._bursts and t - self._bursts[0][0] > _BURST_SPAN * self.params.resonance_decay_s:
+            self._bursts = [b for b in self._bursts if t - b[0] <= _BURST_SPAN * self.params.resonance_decay_s]
+        if u_step < self._p_step and self._step_axes:
+            axis = int(self._step_axes[int(self._rng.integers(len(self._step_axes)))])
+            size = (self.params.step_force if axis < 3 else self.params.step_torque) * float(self._rng.choice((-1.0, 1.0)))
+            if self.params.step_duration_s > 0.0:
+                self._steps.append((t, axis, size))
+            else:
+                self._step_sum[axis] += size
+        if self._steps:
+            self._steps = [s for s in self._steps if t < s[0] + self.params.step_duration_s]
+        if self._a == 0.0:
+            return white_t
+        prev = self._noise
+        # The first sample is the stationary one: the filter has been running since before the engine started.
+        self._noise = white_t.copy() if prev is None else self._a * prev + self._b * white_t
+        return self._noise
+
+    def error(self, qd: NDArray[np.float64], gravity_dir_t: NDArray[np.float64],
+              dynamic: bool = True) -> NDArray[np.float64]:
+        """The terms' sum at the last :meth:`advance` time (6, N and N·m in ``{T}``), noise excluded.
+
+        Args:
+            qd: joint speeds (rad/s).
+            gravity_dir_t: unit gravity direction in ``{T}``.
+            dynamic: include the resonance bursts (False for the noise-free reading a zeroing aims at).
+        """
+        p = self.params
+        e = self._step_sum.copy()
+        for start, axis, size in self._steps:
+            e[axis] += size
+        if self._warmup:
+            e += p.warmup_offset * (1.0 - math.exp(-(self.time + p.warmup_elapsed_s) / p.warmup_time_constant_s))
+        if self._crosstalk:
+            eps = p.crosstalk_velocity_tolerance
+            smooth_sign = np.tanh(qd / eps) if eps > 0.0 else np.sign(qd)
+            e += p.crosstalk_viscous @ qd + p.crosstalk_coulomb @ smooth_sign
+        if self._gravity:
+            e += p.gravity_offset @ gravity_dir_t
+        if dynamic:
+            for start, amp in self._bursts:
+                dt = self.time - start
+                e += amp * (math.exp(-dt / p.resonance_decay_s) * math.sin(2.0 * math.pi * p.resonance_frequency_hz * dt))
+        return e
