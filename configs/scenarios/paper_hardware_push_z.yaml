@@ -36,7 +36,9 @@ sensor:
     elapsed_s: 600.0                 # s since power-on when the run starts: a user who waited the 10 min
                                      # (0.13 N of settling left, 0.05 N over a 60 s test)
   steps:                             # short jumps, UR5e "short-term jumps of ±5 N" (iparam_identifiacation LOGS)
-    rate_hz: 0.005                   # per second: "rare"; one per 200 s is chosen (rate not published)
+    rate_hz: 0.002                   # per second: "rare"; one per ~8 min is chosen (rate not published). A jump
+                                     # lasting 0.3 s passes the 2.5 N deadband and the 64 ms confirmation: the
+                                     # controller takes it for a push (seen at 0.005/s on paper_hardware_push_y/z)
     force: 5.0                       # N, as measured
     duration_s: 0.3                  # s: chosen ("short-term")
   crosstalk:                         # errors that follow the joints' motion
@@ -44,10 +46,10 @@ sensor:
     terms:
       - {axis: Tz, joint: 6, coulomb: 0.075, viscous: 0.0}   # N·m: UR5e Tz steps of ~0.15 N·m (2 × 0.075)
                                      # tracking wrist-3 friction, correlation 0.93–0.99 (iparam LOGS)
-      - {axis: Fx, joint: 1, coulomb: 0.6}  # N: Coulomb-like force errors in sign(q̇); the paper attributes its
-      - {axis: Fy, joint: 2, coulomb: 0.6}  # 1.7 ± 0.8 N coast residual (Section 4) to joint friction; 0.6 N
-      - {axis: Fz, joint: 3, coulomb: 0.6}  # per joint is chosen so the residual lands in that range with the
-                                     # velocity drag below
+      - {axis: Fx, joint: 1, coulomb: 1.2}  # N: Coulomb-like force errors in sign(q̇); the paper attributes its
+      - {axis: Fy, joint: 2, coulomb: 1.2}  # 1.7 ± 0.8 N coast residual (Section 4) to joint friction; 1.2 N
+      - {axis: Fz, joint: 3, coulomb: 1.2}  # per joint is chosen so the residual lands in that range with the
+                                     # velocity drag below (0.6 N gave 0.67–0.89 N on the three push presets)
   velocity_drag: 8.0                 # N·s/m: 0.8 N at 100 mm/s, as push_x.yaml (the paper's friction drag)
   gravity_offset:                    # N, N·m per unit gravity direction ĝ in {T} (rows Fx..Tz, columns ĝx ĝy ĝz):
     - [0.5, 0.0, 0.0]                # the paper's "imperfections in the integrated gravity compensation that
