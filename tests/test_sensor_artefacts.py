@@ -17,9 +17,9 @@ import pytest
 from scipy.optimize import curve_fit
 from scipy.signal import welch
 
-from control.config import ConfigError, SensorModel, load_scenario
-from control.sensor_artefacts import SensorArtefactParams, SensorArtefacts, quantise
-from control.simulator import SimulatedUR10e
+from control.config import ConfigError, SensorArtefactParams, SensorModel, load_scenario
+from control.robot.sim.sensor_artefacts import SensorArtefacts, quantise
+from control.robot.sim.engine import SimulatedUR10e
 from trajectories.frames import rotvec_to_matrix
 from trajectories.ur10e import HOME_Q
 

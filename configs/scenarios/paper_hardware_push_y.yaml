@@ -19,7 +19,7 @@ sensor:
   drift_std: [0.004, 0.0002]         # N/√s, N·m/√s random walk: 1σ 0.08 N over 6 min, UR5e "stable to < 0.1 N
                                      # within 6 min once settled" (ur-hardware-facts: ROS driver issue 269)
   spike_rate_hz: 0.0                 # 1/s: no electrical spikes (none reported for the built-in sensor)
-  # --- the measured artefacts (control/sensor_artefacts.py)
+  # --- the measured artefacts (control/robot/sim/sensor_artefacts.py)
   noise_cutoff_hz: 60.0              # Hz, first-order low pass of the noise: bandwidth not published anywhere
                                      # found (ur-hardware-facts); 60 Hz is an assumption, not a measurement
   resonance:                         # ringing bursts, UR5e "~200 Hz resonance bursts" (iparam_identifiacation LOGS)

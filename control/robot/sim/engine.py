@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from control.config import TICK_S, Fault, Push, Scenario
 from control.payload import InertialParams, external_wrench_at_tcp, gravity_wrench, sensor_wrench
-from control.sensor_artefacts import SensorArtefacts, quantise, unit_pair
+from control.robot.sim.sensor_artefacts import SensorArtefacts, quantise, unit_pair
 from trajectories.frames import GRAVITY
 from trajectories.ur10e import IKError, UR10eModel
 
@@ -168,7 +168,7 @@ class SimulatedUR10e:
         self._rng_noise = np.random.default_rng(s_noise)
         self._rng_spike = np.random.default_rng(s_spike)
         self._rng_fault = np.random.default_rng(s_fault)
-        # The measured artefacts (control/sensor_artefacts.py) draw from a fourth stream, so the three above, and
+        # The measured artefacts (control/robot/sim/sensor_artefacts.py) draw from a fourth stream, so the three above, and
         # every run without artefacts, stay as they were.
         art = sensor.artefacts
         self._artefacts = SensorArtefacts(art, self.tick_s, np.random.default_rng(seq.spawn(1)[0])) \

@@ -2,8 +2,9 @@
 
 Pure (no I/O), engine-agnostic: any engine that knows the true flange wrench in the sensor frame ``{T}``, the joint
 speeds ``q̇``, the gravity direction in ``{T}`` and time can add these terms to its reading. Every term is optional
-and off by default (:class:`SensorArtefactParams`); random numbers come from one seeded ``numpy`` Generator, drawn
-every tick whether or not the reading is taken, so a run depends only on the seed. Units SI: N, N·m, s, rad/s.
+and off by default (:class:`control.config.SensorArtefactParams`); random numbers come from one seeded ``numpy``
+Generator, drawn every tick whether or not the reading is taken, so a run depends only on the seed. Units SI: N,
+N·m, s, rad/s.
 
 Per tick ``k`` (length ``h``), in ``{T}``, with ``w_k`` the engine's white noise sample (1σ per axis ``σ``)::
 
@@ -22,55 +23,14 @@ constant offset of ``ft_raw_wrench``, which zeroing does not remove (:func:`quan
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
+from control.config import SensorArtefactParams
+
 _BLOCK = 2048  # ticks of uniforms drawn at once (the per-call cost of a Generator dominates a tick otherwise)
 _BURST_SPAN = 10.0  # a burst is dropped after this many decay times (its envelope is below 5e-5 of its start)
-
-
-@dataclass(frozen=True)
-class SensorArtefactParams:
-    """The optional terms (module docstring). Zero / None = off; all off = a sensor with white noise only."""
-
-    noise_cutoff_hz: float | None = None  # Hz: first-order low pass of the white noise (f_c)
-    noise_ar1: float | None = None  # –: AR(1) coefficient a of the noise, 0 ≤ a < 1 (instead of a cut-off)
-    resonance_force: float = 0.0  # N: peak force of a resonance burst (A, force half)
-    resonance_torque: float = 0.0  # N·m: peak torque of a burst (A, torque half)
-    resonance_rate_hz: float = 0.0  # 1/s: mean rate of bursts (λ_r)
-    resonance_frequency_hz: float = 200.0  # Hz: ringing frequency f_r
-    resonance_decay_s: float = 0.02  # s: envelope decay time τ_b
-    warmup_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))  # N, N·m: Δ, the settled change
-    warmup_time_constant_s: float = 150.0  # s: τ_w
-    warmup_elapsed_s: float = 0.0  # s: t_e, time since power-on when the engine starts
-    step_rate_hz: float = 0.0  # 1/s: mean rate of step jumps (λ_j)
-    step_force: float = 0.0  # N: size J of a jump on one force axis
-    step_torque: float = 0.0  # N·m: size J of a jump on one torque axis
-    step_duration_s: float = 0.0  # s: how long a jump lasts (0: it stays until the sensor is zeroed)
-    crosstalk_viscous: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 6)))  # N·s/rad, N·m·s/rad: V
-    crosstalk_coulomb: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 6)))  # N, N·m: C
-    crosstalk_velocity_tolerance: float = 0.01  # rad/s: ε of the smooth sign
-    gravity_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 3)))  # N, N·m per unit ĝ: G
-    resolution: tuple[float, float] = (0.0, 0.0)  # N, N·m: quantisation step of the reading
-    raw_offset: NDArray[np.float64] | None = None  # N, N·m in {T}: ft_raw_wrench's constant offset (None: off)
-
-    @property
-    def reshapes_reading(self) -> bool:
-        """Whether the reading itself is changed (quantised, or ``ft_raw_wrench`` kept apart from the zeroed one)."""
-        return self.raw_offset is not None or any(r > 0.0 for r in self.resolution)
-
-    @property
-    def active(self) -> bool:
-        """Whether any term is on (an engine skips the model otherwise, so its run stays bit-identical)."""
-        return bool(self.noise_cutoff_hz is not None or self.noise_ar1 is not None
-                    or (self.resonance_rate_hz > 0.0 and (self.resonance_force > 0.0 or self.resonance_torque > 0.0))
-                    or np.any(self.warmup_offset != 0.0)
-                    or (self.step_rate_hz > 0.0 and (self.step_force > 0.0 or self.step_torque > 0.0))
-                    or np.any(self.crosstalk_viscous != 0.0) or np.any(self.crosstalk_coulomb != 0.0)
-                    or np.any(self.gravity_offset != 0.0) or any(r > 0.0 for r in self.resolution)
-                    or self.raw_offset is not None)
 
 
 def lowpass_coefficient(cutoff_hz: float, tick_s: float) -> float:
