@@ -56,6 +56,7 @@ from typing import Any, Callable, TextIO
 
 import numpy as np
 
+from control import interrupts
 from control.law.admittance import AdmittanceController, BiasCalibrationError, BiasEstimate, StepResult, calibrate_bias
 from control.cli.common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, MockupConfig, RobotLimits, controller_to_dict, mockup_to_dict
@@ -215,6 +216,18 @@ def _refusal_cause(robot: Robot) -> None:
 # ------------------------------------------------------------------------------------------------- preparation
 
 
+def check_start_pose(limits: RobotLimits, where: str = "robot limits") -> None:
+    """Refuse (:class:`PreflightError`) a ``home_q`` whose flange pose is outside the workspace box: the loop's
+    first command is that pose, so the run would move home, calibrate, and then stop on its first period."""
+    from trajectories.ur10e import UR10eModel
+
+    try:
+        check_pose(UR10eModel().fk_pose(limits.home_q), limits)
+    except PreflightError as exc:
+        raise PreflightError(f"{where}: the start pose (home_q) is outside the workspace box, so control run "
+                             f"could not command it: {exc}") from None
+
+
 def prepare(robot: Robot, opts: RunOptions, stop: StopRequest | None = None
             ) -> tuple[BiasEstimate, RobotState, float]:
     """Steps 1–3 of the module docstring. Returns the bias, the last state at rest and its wall-clock time.
@@ -224,7 +237,8 @@ def prepare(robot: Robot, opts: RunOptions, stop: StopRequest | None = None
     params = params_for_rate(opts.config.controller, opts.rate_hz)
     payload = opts.config.payload
     _robot_check(robot, None)
-    try:  # the moveJ's path from wherever the arm is, before anything moves
+    try:  # the start pose and the moveJ's path from wherever the arm is, before anything moves
+        check_start_pose(opts.limits)
         check_joint_move(robot.state().q, opts.limits.home_q, opts.limits)
     except PreflightError as exc:
         raise _Stop("preflight", str(exc), EXIT_BAD_INPUT) from None
@@ -509,27 +523,42 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
             robot.wait_period(t0)
     except _Stop as s:
         code, reason, exit_code = s.code, s.reason, s.exit_code
-    except KeyboardInterrupt:
-        code, reason, exit_code = "interrupted", "interrupted (Ctrl-C)", EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        code, reason = (exc.code, exc.reason) if isinstance(exc, interrupts.Interrupted) else \
+            ("interrupted", "interrupted (Ctrl-C)")
+        if stop.is_set():
+            code, reason = stop.code, stop.reason + "; a second Ctrl-C left the loop at once"
+        exit_code = EXIT_INTERRUPTED
     except RobotError as exc:
         code, reason, exit_code = "robot_error", f"robot error: {exc}", EXIT_FAULT
     except BaseException as exc:  # a bug: stop the robot and keep the log, then let it surface
         code, reason, exit_code = "error", f"{type(exc).__name__}: {exc}", EXIT_FAULT
         pending = exc
     finally:
-        gc.unfreeze()
-        status.end()
-        try:
-            stopped = robot.servo_stop(opts.stop_deceleration)
-        except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
-            stopped = False
-            reason += f"; servo_stop failed: {exc}"
-        duration = (t_last - t_first + period) if steps else 0.0
-        summary = stats.as_dict(steps, duration)
-        summary["servo_started"] = servo_started
-        summary["servo_stop_acknowledged"] = bool(stopped)
-        if log is not None:
-            log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary)
+        # The controlled stop: signals are only counted from here on, so nothing can skip servo_stop or the
+        # sidecar's stop reason (a Ctrl-C while stopping used to do both).
+        with interrupts.shield():
+            gc.unfreeze()
+            status.end()
+            try:
+                stopped = robot.servo_stop(opts.stop_deceleration)
+            except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
+                stopped = False
+                reason += f"; servo_stop failed: {exc}"
+            duration = (t_last - t_first + period) if steps else 0.0
+            summary = stats.as_dict(steps, duration)
+            summary["servo_started"] = servo_started
+            summary["servo_stop_acknowledged"] = bool(stopped)
+            if interrupts.ignored_signals():
+                summary["signals_ignored_while_stopping"] = interrupts.ignored_signals()
+            if log is not None:
+                try:
+                    end_truth = robot.ground_truth()
+                except Exception as exc:  # noqa: BLE001 - informational only; the log must still be closed
+                    end_truth = {"error": str(exc)}
+                extra = {"ground_truth_end": end_truth} if end_truth is not None else {}
+                log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary,
+                          **extra)
     if pending is not None:
         raise pending
     return RunResult(code, reason, exit_code, steps, opts.log_path if log is not None else None, summary, bias)
@@ -539,29 +568,28 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
 
 
 class _Signals:
-    """SIGINT / SIGTERM set the stop flag (the loop ends its period and stops cleanly); restored on exit."""
+    """SIGINT / SIGTERM set the stop flag (the loop ends its period and stops cleanly); a second Ctrl-C leaves at
+    once (:func:`control.interrupts.interrupt`), but never from the stop itself; restored on exit."""
 
     def __init__(self, stop: StopRequest) -> None:
         self.stop = stop
         self.saved: dict[int, Any] = {}
 
     def __enter__(self) -> "_Signals":
-        if threading.current_thread() is threading.main_thread():
-            for sig, code, text in ((signal.SIGINT, "interrupted", "interrupted (Ctrl-C)"),
-                                    (signal.SIGTERM, "terminated", "terminated (SIGTERM)")):
-                self.saved[sig] = signal.signal(sig, self._handler(code, text))
+        self.saved = interrupts.install(self._handle)
         return self
 
-    def _handler(self, code: str, text: str) -> Callable[[int, Any], None]:
-        def handle(signum: int, frame: Any) -> None:
-            if self.stop.is_set() and signum == signal.SIGINT:
-                raise KeyboardInterrupt  # a second Ctrl-C: leave now (the finally still stops the robot)
-            self.stop.request(code, text)
-        return handle
+    def _handle(self, signum: int, frame: Any) -> None:
+        if interrupts.shielded():
+            interrupts.note_ignored()
+        elif self.stop.is_set() and signum == signal.SIGINT:
+            interrupts.interrupt(signum)  # a second Ctrl-C: leave now; the stop path still runs, shielded
+        else:
+            code, reason = interrupts.SIGNAL_REASONS[signum]
+            self.stop.request(code, reason)
 
     def __exit__(self, *exc: Any) -> None:
-        for sig, handler in self.saved.items():
-            signal.signal(sig, handler)
+        interrupts.restore(self.saved)
 
 
 def run(opts: RunOptions, host: str | None = None, scenario: Any = None, realtime: bool = False,

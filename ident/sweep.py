@@ -24,17 +24,15 @@ the backend has ground truth (simulator).
 from __future__ import annotations
 
 import math
-import signal
 import sys
-import threading
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
+from control import interrupts
 from control.cli.common import EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, RobotLimits
 from control.errors import PreflightError
@@ -64,10 +62,6 @@ _WRENCH_FIELDS = ("tcp_force", "ft_raw_wrench")
 
 class SweepStopped(Exception):
     """The sweep stopped on a fault; the message is the reason."""
-
-
-class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM; ``str()`` says which."""
 
 
 @dataclass
@@ -140,28 +134,6 @@ def _check_ready(robot: Robot, when: str) -> RobotState:
     return state
 
 
-class _SignalGuard:
-    """Turn SIGTERM into :class:`SweepInterrupted` while a sweep runs (main thread only; restored after)."""
-
-    def __init__(self) -> None:
-        self._previous: Any = None
-        self._installed = False
-
-    def __enter__(self) -> "_SignalGuard":
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, self._handler)
-            self._installed = True
-        return self
-
-    @staticmethod
-    def _handler(signum: int, frame: FrameType | None) -> None:
-        raise SweepInterrupted("terminated by SIGTERM")
-
-    def __exit__(self, *exc: Any) -> None:
-        if self._installed:
-            signal.signal(signal.SIGTERM, self._previous)
-
-
 def _hold(robot: Robot, seconds: float, rate_hz: float, when: str) -> None:
     """Let ``seconds`` pass in control periods, watching for faults (nothing commanded)."""
     for _ in range(int(round(seconds * rate_hz))):
@@ -217,7 +189,6 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
     )
     if truth is not None:
         full_meta["ground_truth"] = truth
-    writer = LogWriter(log_path, log_fields(has_truth), full_meta)
     counters = {"nan_wrench_samples": 0, "stale_samples": 0}
     last_time = -math.inf
     zeros6 = np.zeros(6)
@@ -243,9 +214,13 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
             extra = [np.full(6, np.nan)]
         writer.write(state.timestamp, *ur, *command, *extra)
 
-    status, reason = "completed", "completed"
-    try:
-        with _SignalGuard():
+    # Our handlers from before the log exists until it is closed: the stop path below relies on them (a first
+    # signal raises Interrupted and holds off the next ones; interrupts.shield() holds them off during the stop).
+    with interrupts.handlers():
+        # Created last before the try, so no signal can land between a log that exists and the code that closes it.
+        writer = LogWriter(log_path, log_fields(has_truth), full_meta)
+        status, reason = "completed", "completed"
+        try:
             try:
                 _check_ready(robot, "before moving")
                 if not robot.set_payload(CONTROLLER_PAYLOAD["mass"], CONTROLLER_PAYLOAD["cog"]):
@@ -291,21 +266,26 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
                         bar.update(1)
             except RobotError as exc:
                 raise SweepStopped(f"robot error: {exc}") from None
-    except SweepStopped as exc:
-        status, reason = "fault", str(exc)
-    except KeyboardInterrupt as exc:
-        status = "interrupted"
-        reason = str(exc) if isinstance(exc, SweepInterrupted) else "interrupted by Ctrl-C (SIGINT)"
-    except BaseException as exc:
-        _safe_stop(robot)
-        writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error", **counters)
-        raise
-    stop_ok = _safe_stop(robot)
-    end_truth = robot.ground_truth()
-    extra: dict[str, Any] = dict(counters, outcome=status, servo_stop_ok=stop_ok)
-    if end_truth is not None:
-        extra["ground_truth_end"] = end_truth
-    writer.close(reason=reason, ok=status == "completed", **extra)
+        except SweepStopped as exc:
+            status, reason = "fault", str(exc)
+        except KeyboardInterrupt as exc:
+            status = "interrupted"
+            reason = exc.reason if isinstance(exc, interrupts.Interrupted) else "interrupted by Ctrl-C (SIGINT)"
+        except BaseException as exc:
+            with interrupts.shield():
+                _safe_stop(robot)
+                writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error", **counters)
+            raise
+        # The controlled stop: no signal may cut it short (a second Ctrl-C 1 ms after the first is only counted).
+        with interrupts.shield():
+            stop_ok = _safe_stop(robot)
+            end_truth = robot.ground_truth()
+            extra: dict[str, Any] = dict(counters, outcome=status, servo_stop_ok=stop_ok)
+            if interrupts.ignored_signals():
+                extra["signals_ignored_while_stopping"] = interrupts.ignored_signals()
+            if end_truth is not None:
+                extra["ground_truth_end"] = end_truth
+            writer.close(reason=reason, ok=status == "completed", **extra)
     return SweepOutcome(Path(log_path), writer.rows, status, reason)
 
 

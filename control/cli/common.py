@@ -1,15 +1,24 @@
-"""What the two CLIs (``ident`` and ``control``) share: subcommand discovery and one-line error reporting."""
+"""What the two CLIs (``ident`` and ``control``) share: signal handling from the first moment, subcommand
+discovery, one-line error reporting, and the check of every output path before work starts.
+
+Imports only the standard library at module level (and :mod:`control.interrupts`), so that ``control`` and
+``ident`` install their signal handlers before numpy, pinocchio and casadi load. :func:`check_output_path` looks at
+the file system (it creates and removes one empty probe file; nothing else).
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import math
+import os
 import sys
-from typing import Callable
+import tempfile
+from pathlib import Path
+from typing import Callable, Iterable
 from typing import Sequence
 
-from control.errors import USER_ERRORS
+from control import interrupts
 
 EXIT_BAD_INPUT = 2
 EXIT_FAULT = 3
@@ -32,6 +41,63 @@ def positive_number(kind: str) -> Callable[[str], float]:
     return parse
 
 
+def _writable_folder(folder: Path) -> bool:
+    """Whether a file can be created in ``folder``: tried, as the permission bits lie for root and for /sys."""
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".ur-floating-write-check-", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    os.unlink(probe)
+    return True
+
+
+def check_output_path(path: str | Path, flag: str, *, folder: bool = False, suffixes: Iterable[str] = (),
+                      refuse_existing: str | None = None, not_one_of: Iterable[str | Path] = ()) -> Path:
+    """Check before any work starts that ``path`` (the value of ``flag``) can be written: raise
+    :class:`control.errors.OutputPathError` with one line (what, where, how to fix) otherwise. Returns the path.
+
+    ``folder``: the path names a directory to be created or filled (else a file). ``suffixes``: accepted file
+    endings (``.csv``, ``.yaml``, …). ``refuse_existing``: when given, an existing file is refused (data that
+    would be lost) and the string is the fix offered (e.g. "pass --overwrite").
+    ``not_one_of``: inputs of the same command the output must not replace.
+
+    Reads the file system; to prove a folder writable it creates and removes one empty hidden file in the
+    nearest existing ancestor (nothing else is written, no folder is created).
+    """
+    from control.errors import OutputPathError
+
+    target = Path(path)
+
+    def refuse(problem: str, fix: str) -> OutputPathError:
+        return OutputPathError(f"{flag} {target}: {problem}; {fix}")
+
+    for other in not_one_of:
+        if Path(other).exists() and target.exists() and os.path.samefile(other, target):
+            raise refuse("is one of this command's inputs and would be replaced", "write to another file")
+    if target.exists():
+        if folder and not target.is_dir():
+            raise refuse("is a file, not a folder", "name a folder (new or existing)")
+        if not folder and target.is_dir():
+            raise refuse("is a folder", "name a file inside it")
+        if refuse_existing is not None and not folder:
+            raise refuse("already exists and would be overwritten", refuse_existing)
+    wanted = tuple(suffixes)
+    if not folder and wanted and target.suffix.lower() not in wanted:
+        raise refuse(f"must end in {' or '.join(wanted)}", f"name a {wanted[0]} file")
+    ancestor = target if folder else target.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise refuse(f"{ancestor} is a file, so nothing can be created under it", "choose a path in a folder")
+    if not _writable_folder(ancestor):
+        raise refuse(f"cannot write in {ancestor.resolve()} (permission denied or a read-only file system)",
+                     "choose a folder you can write to")
+    if not folder and target.exists() and not os.access(target, os.W_OK):
+        raise refuse("exists and is read-only", "make it writable or choose another file")
+    return target
+
+
 def build_parser(prog: str, description: str, modules: Sequence[str]) -> argparse.ArgumentParser:
     """Parser whose subcommands come from ``modules``; each has ``add_parser(subparsers)`` setting ``func``."""
     parser = argparse.ArgumentParser(prog=prog, description=description,
@@ -49,16 +115,32 @@ def build_parser(prog: str, description: str, modules: Sequence[str]) -> argpars
 
 
 def run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[str] | None = None) -> int:
-    parser = build_parser(prog, description, modules)
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return EXIT_BAD_INPUT
+    """Run one command line of ``prog``. Ctrl-C or SIGTERM at any moment, imports and parser included, ends it
+    with one line and :data:`EXIT_INTERRUPTED`; a user error with one line and :data:`EXIT_BAD_INPUT`."""
+    previous = interrupts.install()
+    interrupts.reset()
+    command = ""
     try:
-        return int(args.func(args) or 0)
-    except USER_ERRORS as exc:
-        print(f"{prog} {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print(f"{prog} {args.command}: interrupted", file=sys.stderr)
+        from control.errors import USER_ERRORS
+
+        parser = build_parser(prog, description, modules)
+        args = parser.parse_args(argv)
+        command = f" {args.command}" if getattr(args, "command", None) else ""
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return EXIT_BAD_INPUT
+        try:
+            return int(args.func(args) or 0)
+        except USER_ERRORS as exc:
+            print(f"{prog}{command}: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    except KeyboardInterrupt as exc:
+        reason = exc.reason if isinstance(exc, interrupts.Interrupted) else "interrupted by Ctrl-C (SIGINT)"
+        print(f"{prog}{command}: {reason}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if argv is None:  # the process's own command line, about to exit: a late signal changes nothing now
+            interrupts.hold()
+        else:  # in-process (control demo's stages, tests): give the caller its handlers back
+            interrupts.restore(previous)
+            interrupts.reset()

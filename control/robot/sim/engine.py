@@ -183,6 +183,7 @@ class SimulatedUR10e:
         self._spike_sizes = np.array([sensor.spike_force] * 3 + [sensor.spike_torque] * 3)
         # Controller-side payload (setPayload / setTargetPayload): what actual_TCP_force compensates.
         self._cfg_mass = 0.0
+        self._servo_stops = 0  # servo_stop calls received while connected: ground truth that a stop was commanded
         self._cfg_cog = np.zeros(3)
         self._cfg_inertia = np.zeros(3)
         # Joint state.
@@ -373,6 +374,7 @@ class SimulatedUR10e:
                 "sensor_zero_offset_tcp": self._offset_t.tolist(),
                 "sensor_noise_std": self._noise_std.tolist(),
                 "configured_payload": {"mass": self._cfg_mass, "cog": self._cfg_cog.tolist()},
+                "servo_stops": self._servo_stops,
                 "time": self.time,
             }
 
@@ -493,6 +495,7 @@ class SimulatedUR10e:
             self._flush()
             if not self._connected:
                 return False
+            self._servo_stops += 1
             if self._mode in ("servo", "move"):
                 self._begin_stop(float(deceleration))
             return True

@@ -1,0 +1,149 @@
+"""Ctrl-C and SIGTERM for every command: one exception, and a shield that keeps a stop from being cut short.
+
+Standard library only, so the CLIs can install the handlers before their heavy imports (numpy, pinocchio,
+casadi take about a second): a signal at any moment of a command then ends it with one line and exit 130, never
+a traceback or the silent 143 of an unhandled SIGTERM. No I/O.
+
+The rule for motion: the first signal interrupts (:class:`Interrupted`, a ``KeyboardInterrupt``); from that
+moment, and inside :func:`shield` (the controlled stop: ``servo_stop``, closing the log), further signals are
+only counted. A second Ctrl-C therefore can never skip ``servo_stop`` or leave a sidecar at ``recording``.
+A loop that polls a stop flag instead (``control run``) uses :func:`shielded` to ignore signals while it stops.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+from types import FrameType
+from typing import Callable, Iterator
+
+SIGNAL_REASONS: dict[int, tuple[str, str]] = {
+    signal.SIGINT: ("interrupted", "interrupted by Ctrl-C (SIGINT)"),
+    signal.SIGTERM: ("terminated", "terminated by SIGTERM"),
+}
+"""Per handled signal: (stop code, reason for the user and the sidecar)."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM. ``code`` is ``interrupted`` or ``terminated``; ``str()`` is the reason."""
+
+    def __init__(self, code: str = "interrupted", reason: str = "interrupted by Ctrl-C (SIGINT)") -> None:
+        super().__init__(reason)
+        self.code = code
+        self.reason = reason
+
+
+_MARK = "_ur_floating_signal_handler"
+
+
+class _State:
+    """Process-wide: whether signals are held off, and how many arrived meanwhile."""
+
+    depth = 0  # >0: inside shield(), or after the first interrupt
+    ignored = 0
+
+
+def shielded() -> bool:
+    """True while signals must not interrupt (a stop in progress)."""
+    return _State.depth > 0
+
+
+def ignored_signals() -> int:
+    """How many signals arrived while shielded (reported, never acted upon)."""
+    return _State.ignored
+
+
+def note_ignored() -> None:
+    """Count a signal that arrived while shielded (for handlers of their own, like ``control run``'s)."""
+    _State.ignored += 1
+
+
+def interrupt(signum: int) -> None:
+    """Raise :class:`Interrupted` for ``signum`` and hold off every further signal (a handler's body).
+
+    The shield goes up before the raise, so a second signal 1 ms later finds it up, whatever code the first
+    one's exception is unwinding through, and it stays up until the command has ended (the user asked it to
+    stop; a third Ctrl-C has nothing left to add). :func:`restore` by the outermost installer lowers it."""
+    if _State.depth > 0:
+        _State.ignored += 1
+        return
+    _State.depth = 1
+    code, reason = SIGNAL_REASONS.get(signum, ("interrupted", f"interrupted by signal {signum}"))
+    raise Interrupted(code, reason)
+
+
+REDELIVER_S = 0.02
+"""Delay before a signal that arrived during an import is delivered again (s)."""
+
+
+def _importing(frame: FrameType | None) -> bool:
+    """Whether the interrupted code runs inside an ``import`` statement."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
+    if _State.depth == 0 and _importing(frame):
+        # An exception raised inside an import can come out as something else (numpy's C code turns it into an
+        # ImportError, a traceback): deliver the signal again in a moment, once the import is over.
+        timer = threading.Timer(REDELIVER_S, os.kill, (os.getpid(), signum))
+        timer.daemon = True
+        timer.start()
+        return
+    interrupt(signum)
+
+
+def reset() -> None:
+    """Lower the shield and forget the count (a new command starts)."""
+    _State.depth = 0
+    _State.ignored = 0
+
+
+def hold() -> None:
+    """Raise the shield for good (a command that has finished and is about to exit)."""
+    _State.depth = max(_State.depth, 1)
+
+
+@contextlib.contextmanager
+def shield() -> Iterator[None]:
+    """Signals only counted inside (the controlled stop); on leaving, the shield is as it was before."""
+    _State.depth += 1
+    try:
+        yield
+    finally:
+        _State.depth -= 1
+
+
+def install(handler: Callable[[int, FrameType | None], None] | None = None) -> dict[int, object]:
+    """Install ``handler`` (default: :func:`interrupt`) for SIGINT and SIGTERM; returns the previous handlers.
+    Main thread only (elsewhere signals cannot be handled): returns ``{}`` there."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    chosen = handler or _handler
+    setattr(getattr(chosen, "__func__", chosen), _MARK, True)  # so restore() can tell ours from the caller's
+    return {sig: signal.signal(sig, chosen) for sig in SIGNAL_REASONS}
+
+
+def restore(previous: dict[int, object]) -> None:
+    """Put back what :func:`install` returned. The outermost installer (whose predecessor is not one of ours)
+    also lowers the shield: what comes after (a test, ``control demo``'s next stage) starts afresh."""
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)  # type: ignore[arg-type]
+    if previous and not getattr(previous.get(signal.SIGINT), _MARK, False):
+        reset()
+
+
+@contextlib.contextmanager
+def handlers(handler: Callable[[int, FrameType | None], None] | None = None) -> Iterator[None]:
+    """:func:`install` for the duration of a block (in-process callers and tests get the same behaviour as the
+    CLIs)."""
+    previous = install(handler)
+    try:
+        yield
+    finally:
+        restore(previous)

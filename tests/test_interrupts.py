@@ -1,0 +1,125 @@
+"""Signals as a user sends them: real SIGINT / SIGTERM to the real command lines (subprocesses), at chosen moments.
+
+What must hold (README exit codes, issue 11): any signal at any moment gives exit 130 and one line on stderr,
+never a traceback or a silent 143; a second Ctrl-C 1 ms after the first still lets the controlled stop finish:
+``servo_stop`` reaches the simulator (its own count, ``ground_truth_end.servo_stops``) and the sidecar records
+why the recording ended.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from control.logs import meta_path
+
+ENTRY = {prog: f"import sys; from {prog}.cli import main; sys.exit(main())" for prog in ("ident", "control")}
+"""What the console scripts ``ident`` and ``control`` run."""
+
+
+def _start(prog: str, *args: str, cwd: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-c", ENTRY[prog], *args], cwd=cwd, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _rows(path: Path) -> int:
+    try:
+        return max(0, path.read_text(encoding="utf-8").count("\n") - 1)
+    except FileNotFoundError:
+        return 0
+
+
+def _wait_for_rows(proc: subprocess.Popen[str], log: Path, rows: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while _rows(log) < rows:
+        assert proc.poll() is None, f"ended before logging {rows} rows: {proc.communicate()}"
+        assert time.monotonic() < deadline, "the sweep never started moving"
+        time.sleep(0.01)
+
+
+def _finish(proc: subprocess.Popen[str]) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=60)
+    return proc.returncode, out, err
+
+
+@pytest.mark.parametrize("gap_s", [0.001, 0.001, 0.001, 0.0, 0.005])
+def test_two_quick_ctrl_c_during_a_realtime_sweep_still_stop_the_servo_and_close_the_log(tmp_path, gap_s):
+    log = tmp_path / "x.csv"
+    proc = _start("ident", "sweep", "--axis", "x", "--realtime", "--quiet", "--out", str(log), cwd=tmp_path)
+    _wait_for_rows(proc, log, 50)  # 0.1 s into the servoL stream at 500 Hz: the arm is moving
+    os.kill(proc.pid, signal.SIGINT)
+    time.sleep(gap_s)
+    os.kill(proc.pid, signal.SIGINT)
+    code, _, err = _finish(proc)
+    assert code == 130, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    meta = yaml.safe_load(meta_path(log).read_text(encoding="utf-8"))
+    assert meta["status"] != "recording" and meta["outcome"] == "interrupted"
+    assert "Ctrl-C" in meta["stop_reason"]
+    assert meta["ground_truth_end"]["servo_stops"] >= 1  # the simulator received the stop
+    assert meta["servo_stop_ok"] is True
+    assert meta["samples"] == _rows(log) >= 50  # every logged row kept and counted
+
+
+@pytest.mark.parametrize("gap_s", [0.001, 0.0])
+def test_two_quick_ctrl_c_during_control_run_still_stop_the_servo_and_close_the_log(tmp_path, gap_s):
+    log = tmp_path / "run.csv"
+    proc = _start("control", "run", "--quiet", "--duration", "300", "--log", str(log), cwd=tmp_path)
+    _wait_for_rows(proc, log, 20, timeout=90.0)  # written after the 4 s bias calibration: the loop is running
+    os.kill(proc.pid, signal.SIGINT)
+    time.sleep(gap_s)
+    os.kill(proc.pid, signal.SIGINT)
+    code, _, err = _finish(proc)
+    assert code == 130, err
+    assert "Traceback" not in err, err
+    meta = yaml.safe_load(meta_path(log).read_text(encoding="utf-8"))
+    assert meta["status"] != "recording" and meta["exit_code"] == 130 and meta["stop_code"] == "interrupted"
+    assert meta["ground_truth_end"]["servo_stops"] >= 1
+    assert meta["summary"]["servo_stop_acknowledged"] is True
+    assert meta["samples"] == _rows(log)
+
+
+EARLY_COMMANDS = [  # (program, arguments, delay after the handlers are in place, s)
+    ("control", ("run", "--quiet", "--duration", "5"), 0.0),  # imports, parser building
+    ("control", ("run", "--quiet", "--duration", "5"), 0.5),  # config and limit checks, connecting
+    ("ident", ("sweep", "--protocol", "paper", "--quiet"), 0.0),
+    ("ident", ("excite", "--dry-run", "--quiet"), 0.0),
+]
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Whether the process has a SIGTERM handler (``SigCgt`` in /proc): the command's own code has started.
+    Before that the interpreter itself is starting (site imports), a moment no Python program can guard."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    caught = next(int(line.split()[1], 16) for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(caught & (1 << (signal.SIGTERM - 1)))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("prog,args,delay", EARLY_COMMANDS)
+def test_a_signal_while_a_command_starts_is_one_line_and_exit_130(tmp_path, prog, args, delay, sig):
+    proc = _start(prog, *args, cwd=tmp_path)
+    deadline = time.monotonic() + 10.0
+    while not _catches_sigterm(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.002)
+    time.sleep(delay)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(sig)
+    code, out, err = _finish(proc)
+    assert code == 130, (code, err)
+    assert "Traceback" not in err and ("Ctrl-C" if sig == signal.SIGINT else "SIGTERM") in err, err
+    sidecars = list(tmp_path.rglob("*.meta.yaml"))
+    if not sidecars:  # stopped before anything started: one line, nothing else
+        assert len(err.strip().splitlines()) == 1, err
+    for sidecar in tmp_path.rglob("*.meta.yaml"):  # a recording the signal cut short still says why it ended
+        assert yaml.safe_load(sidecar.read_text(encoding="utf-8"))["status"] != "recording"
