@@ -11,4 +11,8 @@ class PreflightError(ValueError):
     """A trajectory or commanded pose breaks a limit. The message says which limit, where, and by how much."""
 
 
-USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, LogError, RobotError, PreflightError)
+class OutputPathError(ValueError):
+    """An output path that cannot be written, or must not be (it would replace data). Checked before work starts."""
+
+
+USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, LogError, RobotError, PreflightError, OutputPathError)

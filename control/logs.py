@@ -113,9 +113,17 @@ class LogWriter:
         self.rows = 0
         self.flush_every = max(1, flush_every)
         self._handle: io.TextIOWrapper | None = self.path.open("w", encoding="utf-8", newline="")
-        self._handle.write(",".join(self.header) + "\n")
-        self._handle.flush()
-        write_meta(self.meta_file, self.meta)
+        try:
+            self._handle.write(",".join(self.header) + "\n")
+            self._handle.flush()
+            write_meta(self.meta_file, self.meta)
+        except BaseException:
+            # Interrupted or failed before the first row: no recording exists, so leave no half of one behind.
+            self._handle.close()
+            self._handle = None
+            for leftover in (self.path, self.meta_file):
+                leftover.unlink(missing_ok=True)
+            raise
 
     def write(self, *values: Any) -> None:
         """Append one row: one value per field, in field order (floats for scalars, sequences for vectors)."""

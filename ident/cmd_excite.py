@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from control.cli.common import EXIT_BAD_INPUT, positive_number
+from control.cli.common import EXIT_BAD_INPUT, check_output_path, positive_number
 from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
@@ -165,11 +165,12 @@ def run(args: argparse.Namespace) -> int:
         return _error(f"--settle must be between 0 and 60 s, got {args.settle:g}")
     if not 1 <= args.harmonics <= 40:
         return _error(f"--harmonics must be between 1 and 40, got {args.harmonics}")
-    if args.out is not None and args.out.suffix != ".csv":
-        return _error(f"--out must name a .csv file, got {args.out}")
     out = args.out or Path("logs") / f"excite-{utc_stamp()}.csv"
-    if not args.dry_run and (out.exists() or meta_path(out).exists()):
-        return _error(f"{out} already exists; choose another --out or remove it")
+    if not args.dry_run:
+        check_output_path(out, "--out", suffixes=(".csv",), refuse_existing="choose another --out or remove it")
+        check_output_path(meta_path(out), "--out's sidecar", refuse_existing="choose another --out or remove it")
+    if args.save_trajectory is not None:  # before the optimisation, not after it
+        check_output_path(args.save_trajectory, "--save-trajectory")
     limits = load_robot_limits(args.limits)
     scenario = load_scenario(args.scenario) if args.scenario else (None if args.robot else load_scenario())
     sensor = scenario.sensor if scenario is not None else SensorModel()

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from control.cli.common import check_output_path
 from control.config import DEFAULT_MOCKUP
 from control.logs import LogError
 from ident.fit import METHODS, WRENCH_CHOICES, FitOptions, run_fit
@@ -91,6 +92,11 @@ def run(args: argparse.Namespace) -> int:
                        "use --method wls or consistent, or drop --bias")
     if not args.prior_weight >= 0:
         raise LogError("--prior-weight", f"must be ≥ 0, got {args.prior_weight:g}")
+    # Every output checked before the fit: a fit can take a minute, and nothing may be written when one is bad.
+    if not args.dry_run:
+        check_output_path(args.out, "--out", suffixes=(".yaml", ".yml"), not_one_of=[*args.logs, *args.coast])
+    if args.report is not None:
+        check_output_path(args.report, "--report", folder=True)
     options = FitOptions(
         logs=[Path(p) for p in args.logs], coast_logs=[Path(p) for p in args.coast], method=args.method,
         wrench=args.wrench, motion=args.motion, cutoff_hz=args.cutoff, config=args.config, out=args.out,

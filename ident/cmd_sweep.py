@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from control.cli.common import EXIT_BAD_INPUT, positive_number
+from control.cli.common import EXIT_BAD_INPUT, check_output_path, positive_number
 from control.config import DEFAULT_ROBOT, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
@@ -142,15 +142,15 @@ def _outputs(args: argparse.Namespace, sweeps: list[SinusoidalSweep]) -> list[Pa
             raise _BadInput("--out names one log; use --out-dir for several sweeps")
         if args.out_dir is not None:
             raise _BadInput("give --out or --out-dir, not both")
-        if args.out.suffix != ".csv":
-            raise _BadInput(f"--out must name a .csv file, got {args.out}")
         paths = [args.out]
     else:
         folder = args.out_dir or (Path("logs") / f"sweep-protocol-{stamp}" if args.protocol else Path("logs"))
         paths = [folder / f"sweep-{s.kind}-{s.axis_name}-{stamp}.csv" for s in sweeps]
+    flag = "--out" if args.out is not None else "--out-dir"
     for path in paths:
-        if path.exists() or meta_path(path).exists():
-            raise _BadInput(f"{path} already exists; choose another --out/--out-dir or remove it")
+        fix = "choose another --out/--out-dir or remove it"
+        check_output_path(path, flag, suffixes=(".csv",), refuse_existing=fix)
+        check_output_path(meta_path(path), f"{flag} (sidecar)", refuse_existing=fix)
     return paths
 
 

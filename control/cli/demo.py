@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import sys
 import time
 from pathlib import Path
@@ -22,8 +23,9 @@ from typing import Any, Callable, Sequence
 import yaml
 
 from configs import SCENARIO_DIR
+from control.cli.common import EXIT_BAD_INPUT, check_output_path
 from control.config import DEFAULT_SCENARIO, write_yaml_atomic
-from control.logs import utc_stamp
+from control.logs import meta_path, utc_stamp
 
 PROG = "control demo"
 STAGES = 4
@@ -39,6 +41,9 @@ def add_parser(subparsers: Any) -> None:
                    help="which push scenario to emulate: configs/scenarios/push_{x,y,z}.yaml (default x)")
     p.add_argument("--duration", type=float, default=20.0, metavar="S",
                    help="control run time after the bias calibration, s (default 20)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run log, fitted config and report of an earlier demo in --out-dir (its sweep "
+                        "logs are reused either way); default: refuse")
     p.set_defaults(func=run)
 
 
@@ -80,13 +85,25 @@ def run(args: argparse.Namespace) -> int:
     from control.cli import main as control_main
     from ident.cli import main as ident_main
 
+    if not (math.isfinite(args.duration) and args.duration > 0.0):
+        print(f"{PROG}: error: --duration must be a positive number of seconds, got {args.duration:g}",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     out = args.out_dir or Path("logs") / f"demo-{utc_stamp()}"
-    out.mkdir(parents=True, exist_ok=True)
     sweeps_dir = out / "sweeps"
     config = out / "mockup.yaml"
     run_log = out / "run.csv"
     report = out / "report"
     push_file = SCENARIO_DIR / f"push_{args.push}.yaml"
+    # Every flag and output checked before stage 1 writes anything.
+    check_output_path(out, "--out-dir", folder=True)
+    keep = None if args.overwrite else "choose another --out-dir, or pass --overwrite to replace it"
+    for path in (config, run_log, meta_path(run_log)):
+        check_output_path(path, "--out-dir", refuse_existing=keep)
+    check_output_path(report, "--out-dir", folder=True)
+    if report.is_dir() and any(report.iterdir()) and keep is not None:
+        check_output_path(report / "report.md", "--out-dir", refuse_existing=keep)
+    out.mkdir(parents=True, exist_ok=True)
     print(f"{PROG}: everything goes to {out}")
 
     def sweep() -> int:
@@ -107,10 +124,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"{PROG}: missing scenario {push_file}", file=sys.stderr)
             return 2
         scenario = push_scenario(push_file, DEFAULT_SCENARIO, out / f"push_{args.push}-demo.yaml")
-        if run_log.exists():
-            run_log.unlink()
         return control_main(["run", "--config", str(config), "--scenario", str(scenario), "--log", str(run_log),
-                             "--duration", f"{args.duration:g}", "--quiet"])
+                             "--duration", f"{args.duration:g}", "--quiet"] + (["--overwrite"] if args.overwrite else []))
 
     def validate() -> int:
         return control_main(["validate", str(run_log), "--report", str(report)])

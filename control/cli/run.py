@@ -9,8 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from configs import SCENARIO_DIR
+from control.cli.common import check_output_path
 from control.config import DEFAULT_MOCKUP, DEFAULT_ROBOT, load_mockup, load_robot_limits, load_scenario
-from control.logs import utc_stamp
+from control.logs import meta_path, utc_stamp
 
 DEFAULT_RUN_SCENARIO = SCENARIO_DIR / "push_x.yaml"
 """The simulator scenario of a plain ``control run``: one impulsive push along world X, then a coast."""
@@ -47,7 +48,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "rescaled to keep the physical behaviour [125]")
     p.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
     p.add_argument("--log", type=Path, default=None, metavar="FILE.csv",
-                   help="log file (ur_rtde column names + NAME.meta.yaml) [logs/run-UTCSTAMP.csv]")
+                   help="log file (ur_rtde column names + NAME.meta.yaml) [logs/run-UTCSTAMP.csv]; an existing "
+                        "one is refused unless --overwrite")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing --log and its sidecar (default: refuse, a recording is never lost)")
     p.add_argument("--limits", type=Path, default=DEFAULT_ROBOT, metavar="FILE",
                    help=f"robot limits: home_q, workspace box (m) [{DEFAULT_ROBOT}]")
     p.add_argument("--max-overruns", type=int, default=10, metavar="N",
@@ -58,7 +62,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from control.runner import RunOptions, format_summary
+    from control.runner import RunOptions, check_start_pose, format_summary
     from control.runner import run as run_loop
 
     if args.rate not in RATES:
@@ -79,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
         check_compensation_settings(params_for_rate(config.controller, float(args.rate)), config.payload,
                                     where=f"{args.config}: controller")
     limits = load_robot_limits(args.limits)
+    check_start_pose(limits, where=str(args.limits))  # before connecting, let alone moving home
+    log_path = args.log if args.log is not None else Path("logs") / f"run-{utc_stamp()}.csv"
+    keep = None if args.overwrite else "choose another --log, or pass --overwrite to replace it"
+    check_output_path(log_path, "--log", suffixes=(".csv",), refuse_existing=keep)
+    check_output_path(meta_path(log_path), "--log (sidecar)", refuse_existing=keep)
     scenario = None
     scenario_path = None
     if args.robot is None:
@@ -87,7 +96,6 @@ def run(args: argparse.Namespace) -> int:
     elif args.scenario is not None:
         print("control run: note: --scenario is for the simulator; ignored with --robot", file=sys.stderr)
     duration = args.duration if args.duration is not None else (DEFAULT_SIM_DURATION_S if args.robot is None else None)
-    log_path = args.log if args.log is not None else Path("logs") / f"run-{utc_stamp()}.csv"
     opts = RunOptions(
         config=config, limits=limits, rate_hz=float(args.rate), duration_s=duration, log_path=log_path,
         command=" ".join(shlex.quote(a) for a in sys.argv),

@@ -32,6 +32,10 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from control.analysis.report import run_validation, text_summary, write_report
     from control.analysis.validation import metrics
+    from control.cli.common import check_output_path
+
+    if args.report:
+        check_output_path(args.report, "--report", folder=True)
 
     loaded, result = run_validation(args.log, min_coast_s=args.min_coast)
     for note in result.notes:
