@@ -596,6 +596,32 @@ class Push:
     profile: str = "half_sine"  # half_sine | constant
 
 
+ENGINES = ("kinematic", "mujoco")
+"""Simulator engines: the kinematic servo model (default) or the dynamic MuJoCo arm (``docs/simulator.md``)."""
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """Per-joint dynamics of the MuJoCo arm (``engine: mujoco``; 6 values, joint 1 = base … 6 = wrist 3).
+
+    Sources of the defaults: stiffness (servo gain 5000 N·m/rad), armature (0.1 kg·m²) and viscous friction
+    (MuJoCo joint damping 10/10/5/2/2/2 N·m·s/rad for the size 4/4/3/2/2/2 joints) are MuJoCo Menagerie's UR10e
+    (``universal_robots_ur10e/ur10e.xml``). Its servo damping, 500 N·m·s/rad, needs its implicit integrator, which
+    would break the sensor's consistency with the motion (``control/mjcf.py``); the default here is about critical
+    (``2√(k M)``) for the default 7.2 kg mock-up at the home pose, with ``M`` the joint's inertia (4–9 kg·m² for
+    joints 1–3, 0.5–0.8 kg·m² for the wrists). Menagerie has no Coulomb friction: 0 by default.
+    """
+
+    stiffness: NDArray[np.float64] = field(default_factory=lambda: np.full(6, 5000.0))  # N·m/rad, servo gain
+    damping: NDArray[np.float64] = field(
+        default_factory=lambda: np.array([300.0, 400.0, 300.0, 100.0, 100.0, 100.0]))  # N·m·s/rad, servo damping
+    friction_coulomb: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))  # N·m
+    friction_viscous: NDArray[np.float64] = field(
+        default_factory=lambda: np.array([10.0, 10.0, 5.0, 2.0, 2.0, 2.0]))  # N·m·s/rad
+    armature: NDArray[np.float64] = field(default_factory=lambda: np.full(6, 0.1))  # kg·m², reflected rotor inertia
+    timestep_s: float = 0.001  # s, MuJoCo step (≤ 1 ms), sub-stepped under the control tick
+
+
 FAULT_TYPES = ("nan_wrench", "missing_wrench", "spike_burst", "disconnect", "late_cycles", "protective_stop")
 
 
@@ -622,6 +648,8 @@ class Scenario:
     pushes: tuple[Push, ...]
     faults: tuple[Fault, ...]
     path: Path | None = None
+    engine: str = "kinematic"  # ENGINES
+    arm: ArmModel = field(default_factory=ArmModel)  # used by engine: mujoco
 
 
 def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
@@ -674,6 +702,8 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
             magnitude=fs.number("magnitude", 0.0, lo=0.0),
         ))
         fs.done()
+    engine = top.string("engine", "kinematic", ENGINES)
+    arm = _arm_model(top.section("arm")) if top.has("arm") else ArmModel()
     scenario = Scenario(
         name=top.string("name", p.stem),
         description=top.string("description", ""),
@@ -684,6 +714,37 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         pushes=tuple(pushes),
         faults=tuple(faults),
         path=p,
+        engine=engine,
+        arm=arm,
     )
     top.done()
     return scenario
+
+
+def _arm_model(a: "_Section") -> ArmModel:
+    """The ``arm:`` block of a scenario (per-joint arrays of 6; every key optional, defaults :class:`ArmModel`)."""
+    d = ArmModel()
+    arm = ArmModel(
+        stiffness=a.array("stiffness", (6,), d.stiffness.tolist(), unit="N·m/rad"),
+        damping=a.array("damping", (6,), d.damping.tolist(), unit="N·m·s/rad"),
+        friction_coulomb=a.array("friction_coulomb", (6,), d.friction_coulomb.tolist(), unit="N·m"),
+        friction_viscous=a.array("friction_viscous", (6,), d.friction_viscous.tolist(), unit="N·m·s/rad"),
+        armature=a.array("armature", (6,), d.armature.tolist(), unit="kg·m²"),
+        timestep_s=a.number("timestep_s", d.timestep_s, lo=0.0, lo_open=True, hi=0.001, unit="s"),
+    )
+    for key in ("stiffness", "damping"):
+        if np.any(getattr(arm, key) <= 0.0):
+            raise ConfigError(a.path, a.key(key), f"must be > 0 for every joint, got {getattr(arm, key).tolist()}")
+    for key in ("friction_coulomb", "friction_viscous", "armature"):
+        if np.any(getattr(arm, key) < 0.0):
+            raise ConfigError(a.path, a.key(key), f"must be ≥ 0 for every joint, got {getattr(arm, key).tolist()}")
+    # The servo's velocity terms are integrated explicitly (control/mjcf.py): stable while (d + b)·h < 2·M, M ≥ armature.
+    unstable = (arm.damping + arm.friction_viscous) * arm.timestep_s >= 2.0 * arm.armature
+    if np.any(unstable):
+        j = int(np.argmax(unstable))
+        raise ConfigError(a.path, a.key("damping"), f"joint {j + 1}: (damping + friction_viscous)·timestep_s = "
+                          f"{(arm.damping[j] + arm.friction_viscous[j]) * arm.timestep_s:g} kg·m² must be < "
+                          f"2·armature = {2 * arm.armature[j]:g} kg·m² for a stable step",
+                          "lower the damping, raise the armature or shorten timestep_s")
+    a.done()
+    return arm

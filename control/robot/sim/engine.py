@@ -51,6 +51,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import TICK_S, Fault, Push, Scenario
+from control.engine import make_arm
 from control.payload import InertialParams, external_wrench_at_tcp, gravity_wrench, sensor_wrench
 from control.robot.sim.sensor_artefacts import SensorArtefacts, quantise, unit_pair
 from trajectories.frames import GRAVITY
@@ -194,6 +195,11 @@ class SimulatedUR10e:
         self._qdd = np.zeros(6)  # the last tick's constant acceleration (what moved the joints over it)
         self._qdd_exact: NDArray[np.float64] | None = None  # a move's exact q̈ at the tick's end instant
         self._qdd_now = np.zeros(6)  # q̈ at the instant of the published tick (what the readings use)
+        # The arm motion model. Kinematic engine: the joints are the servo model's motion (_q, _qd above). MuJoCo
+        # engine: _q, _qd, _qdd are the controller's joint reference and the physical arm follows it; the readings,
+        # the limits and the published joints are the arm's actual state (_q_act, _qd_act).
+        self._arm = make_arm(scenario, self.tick_s)
+        self._q_act, self._qd_act = (self._q, self._qd) if self._arm is None else (self._arm.q, self._arm.qd)
         # Motion mode: "idle" | "servo" | "move" | "stop".
         self._mode = "idle"
         self._q_cmd = self._q.copy()
@@ -570,6 +576,8 @@ class SimulatedUR10e:
                 return False
             self._cfg_mass = float(mass)
             self._cfg_cog = np.array(cog, dtype=float).reshape(3)
+            if self._arm is not None:
+                self._arm.set_configured_payload(self._cfg_mass, self._cfg_cog)
             self._zero_locked()
             return True
 
@@ -581,6 +589,8 @@ class SimulatedUR10e:
             ok = self.set_payload(mass, cog)
             if ok:
                 self._cfg_inertia = np.array(inertia, dtype=float)
+                if self._arm is not None:
+                    self._arm.set_configured_payload(self._cfg_mass, self._cfg_cog, self._cfg_inertia)
             return ok
 
     def zero_ft_sensor(self) -> bool:
@@ -677,6 +687,13 @@ class SimulatedUR10e:
             else:
                 q_new, qd_new, qdd = q, qd, np.zeros(6)
             self._q, self._qd, self._qdd = q_new, qd_new, qdd
+            if self._arm is not None:
+                # The physical arm follows the reference that starts at (q, q̇) with this tick's constant q̈.
+                self._arm.step(q, qd, qdd, self._external_wrench if self._pushes else None)
+                self._q_act, self._qd_act = self._arm.q, self._arm.qd
+                checked = False
+            else:
+                self._q_act, self._qd_act = q_new, qd_new
             self._plan = None  # the next servo tick starts from the new state
             if not checked and not self._protective and not self._emergency:
                 self._check_limits()
@@ -846,6 +863,8 @@ class SimulatedUR10e:
         A command changing the mode after the reading (a stop, a new stream) changes the tick after, as on the
         robot. A move's q̈ comes from its profile, exact at the instant.
         """
+        if self._arm is not None:
+            return self._arm.qdd  # MuJoCo's acceleration of the instant
         if self._qdd_exact is not None:
             return self._qdd_exact
         mode = self._mode
@@ -880,7 +899,7 @@ class SimulatedUR10e:
         self._begin_stop(PROTECTIVE_STOP_DECEL)
 
     def _joints_within_limits(self) -> bool:
-        q = self._q
+        q = self._q_act
         return not ((q < self._pos_min).any() or (q > self._pos_max).any())
 
     def _within_position_limits(self, q: NDArray[np.float64]) -> bool:
@@ -891,7 +910,7 @@ class SimulatedUR10e:
         """Protective stop on a joint beyond its position range or faster than its speed limit."""
         # Plain floats: one pass over 6 joints costs less than the numpy comparisons it replaces.
         lo, hi, vmax = self._pos_min_list, self._pos_max_list, self._speed_max_list
-        for i, (x, xd) in enumerate(zip(self._q.tolist(), self._qd.tolist())):
+        for i, (x, xd) in enumerate(zip(self._q_act.tolist(), self._qd_act.tolist())):
             if x < lo[i] or x > hi[i]:
                 self._protective_stop_locked(f"joint {i + 1} position limit: q = {x:.4f} rad")
                 return
@@ -947,7 +966,7 @@ class SimulatedUR10e:
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """``(R, p, [v, ω], [a_o, α])`` of the flange for the current ``(q, q̇)`` and ``q̈``, one pinocchio pass."""
         kin = self.kin
-        acc = kin.tcp_acceleration(self._q, self._qd, qdd)
+        acc = kin.tcp_acceleration(self._q_act, self._qd_act, qdd)
         placement = kin.data.oMf[kin.tool_frame]
         velocity = pin.getFrameVelocity(kin.model, kin.data, kin.tool_frame, pin.LOCAL_WORLD_ALIGNED)
         # Motion.vector is a view with no reference to its Motion: copy while `velocity` is alive. R and p are
@@ -966,7 +985,11 @@ class SimulatedUR10e:
         self._qdd_now = qdd = self._instant_qdd()
         rot, pos, twist, acc = self._kinematics(qdd)
         ext = self._external_wrench(t, rot) if self._pushes else np.zeros(6)
-        phys = sensor_wrench(self._payload, rot, acc[:3], twist[3:], acc[3:], ext if self._pushes else None, GRAVITY)
+        if self._arm is not None:
+            phys = self._arm.flange_wrench()  # MuJoCo's F/T sensor pair, from its own dynamics
+        else:
+            phys = sensor_wrench(self._payload, rot, acc[:3], twist[3:], acc[3:], ext if self._pushes else None,
+                                 GRAVITY)
         if self._drag > 0.0:
             phys[:3] -= self._drag * twist[:3]
         return rot, pos, twist, acc, phys, ext
@@ -1043,7 +1066,7 @@ class SimulatedUR10e:
             return  # ur_rtde getters keep returning the last values received
         # The engine replaces q, q̇, q̈ with new arrays every tick and never writes into them: the snapshot can
         # hold them without copies (readouts hand out copies).
-        q, qd = self._q, self._qd
+        q, qd = self._q_act, self._qd_act
         if self._mode == "servo":
             target_q, target_qd = np.array(self._q_s), np.array(self._qd_s)
             target = self._pose_of(target_q)  # target_TCP_pose: the controller's set-point

@@ -1,0 +1,206 @@
+"""The dynamic UR10e: MuJoCo integrates the arm and the mock-up under the UR's joint servo (no I/O).
+
+:class:`MujocoArm` is an *arm motion model*: given the controller's joint reference of each control tick (what the
+kinematic servo model of :mod:`control.simulator` produces from servoL/servoJ/moveL/moveJ/stop), it advances the
+physical arm and reports its actual ``q, q̇, q̈`` and the true flange wrench of the instant at the tick's end.
+
+The joint controller, per joint, at every MuJoCo step (``timestep_s`` ≤ 1 ms, sub-stepped under the tick)::
+
+    τ = k (q_r − q) + d (q̇_r − q̇) − b q̇ + τ_ff,      τ_ff = g_cfg(q_r) + C_cfg(q_r, q̇_r) q̇_r
+
+``(q_r, q̇_r)`` is the reference at that instant (constant ``q̈_r`` over the tick, as the servo model integrates
+it); ``g_cfg + C_cfg q̇`` the gravity and velocity terms of the arm's rigid-body dynamics *with the configured
+payload* (setPayload), not the true one, so a wrong setPayload leaves a tracking error ``≈ k⁻¹ Δτ``. There is no
+acceleration feed-forward (as in the kinematic servo model): the reference's ``q̈_r`` steps at every tick, and a
+torque that steps would make the instant's acceleration, and so the F/T reading, ambiguous at the tick's end;
+everything here is continuous in time. The arm trails an accelerating reference by ``≈ k⁻¹ M q̈_r``. ``k`` is the joint
+stiffness (N·m/rad): an external load bends the arm by ``δq = k⁻¹ Jᵀ F`` before anything else answers. Coulomb and
+viscous joint friction (``b``) are not compensated. In MuJoCo the servo is a
+position actuator with ``u = q_r + (d/k) q̇_r`` and ``qfrc_applied = τ_ff`` (:mod:`control.mjcf`).
+
+Pushes enter as ``xfrc_applied`` on the mock-up (MuJoCo applies it at the body's CoM; :meth:`MujocoArm.step` takes
+the wrench about the TCP and moves it there). The F/T reading is MuJoCo's own ``force`` + ``torque`` sensor pair at
+the flange site, computed from MuJoCo's dynamics of the instant.
+
+Sign and frame (the one conversion, :func:`flange_wrench_from_sensor`): MuJoCo's sensors report the interaction
+force *on the site's body (the mock-up) from its parent* (the flange), in the site frame, torque about the site.
+The project's wrench is the one the mock-up exerts *on* the flange, world axes, about the TCP (the site): Newton's
+third law flips the sign and ``R`` rotates it, ``w = −[R f, R τ]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from control.config import ArmModel
+from control.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model
+from control.payload import InertialParams
+from trajectories.ur10e import build_model
+
+ExternalWrench = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
+"""``(t, R) → [F, τ]`` of the operator on the mock-up at time ``t`` (s), world axes, torque about the TCP."""
+
+
+def flange_wrench_from_sensor(rotation: NDArray[np.float64], force_site: NDArray[np.float64],
+                              torque_site: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The project's flange wrench (world axes, about the TCP) from MuJoCo's site-frame sensor pair: ``−[R f, R τ]``."""
+    return -np.concatenate([rotation @ force_site, rotation @ torque_site])
+
+
+def controller_model(mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> tuple[pin.Model, pin.Data]:
+    """The controller's own arm model: the UR10e with the configured payload (kg; CoG m in ``{T}``; inertia about
+    the CoG, ``{T}`` axes, kg·m², zero when not configured) added to the last link at the flange."""
+    model = build_model()
+    if mass > 0.0:
+        payload = InertialParams(mass, np.asarray(cog, dtype=float), np.zeros(3) if inertia is None else inertia)
+        tool = model.frames[model.getFrameId("tool0")]
+        model.inertias[tool.parentJoint] += tool.placement.act(pin.Inertia(payload.mass, payload.com, payload.inertia))
+    return model, model.createData()
+
+
+class MujocoArm:
+    """MuJoCo UR10e carrying the true mock-up, driven by a joint reference through the UR-like servo.
+
+    Args:
+        payload: the true mock-up (welded to the flange).
+        joints: per-joint stiffness, servo damping, friction and armature.
+        q0: initial joints (rad), at rest.
+        tick_s: control tick (s); each :meth:`step` advances it in ``ceil(tick_s / timestep_s)`` MuJoCo steps.
+    The MuJoCo step is ``tick_s / ceil(tick_s / joints.timestep_s)`` (≤ ``joints.timestep_s`` ≤ 1 ms).
+    """
+
+    def __init__(self, payload: InertialParams, joints: ArmModel, q0: ArrayLike, tick_s: float = 0.002) -> None:
+        timestep_s = joints.timestep_s
+        if not 0.0 < timestep_s <= 0.001:
+            raise ValueError(f"MuJoCo timestep must be in (0, 1 ms], got {timestep_s} s")
+        self.substeps = max(1, int(np.ceil(tick_s / timestep_s - 1e-9)))
+        self.tick_s = float(tick_s)
+        self.payload = payload
+        self.joints = joints
+        self.model = compile_model(payload, joints, self.tick_s / self.substeps)
+        self.data = mujoco.MjData(self.model)
+        self._site = self.model.site(FT_SITE).id
+        self._body = self.model.body(MOCKUP_BODY).id
+        self._force_adr = int(self.model.sensor(FORCE_SENSOR).adr[0])
+        self._torque_adr = int(self.model.sensor(TORQUE_SENSOR).adr[0])
+        self._ratio = np.asarray(joints.damping, dtype=float) / np.asarray(joints.stiffness, dtype=float)
+        self._sub_times = np.arange(self.substeps + 1) * (self.tick_s / self.substeps)
+        self._u_coef = np.stack([np.ones_like(self._sub_times), self._sub_times, 0.5 * self._sub_times**2], axis=1)
+        frac = np.arange(self.substeps + 1) / self.substeps
+        self._ff_coef = np.stack([1.0 - frac, frac], axis=1)
+        self.set_configured_payload(0.0, np.zeros(3))
+        self.time = 0.0
+        self.hold(q0)
+
+    # -------------------------------------------------------------------------------------------- controller
+    def set_configured_payload(self, mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> None:
+        """setPayload / setTargetPayload: the payload the servo's feed-forward assumes (kg, m in ``{T}``)."""
+        self._cfg_model, self._cfg_data = controller_model(float(mass), cog, inertia)
+        self._ff_at: NDArray[np.float64] | None = None  # [q_r, q̇_r] at which the cached start value _ff holds
+        self._ff = np.zeros(6)
+
+    def _feed_forward(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``τ_ff = g_cfg(q) + C_cfg(q, q̇) q̇`` (N·m): gravity and velocity terms of the configured model."""
+        return pin.nonLinearEffects(self._cfg_model, self._cfg_data, q, qd)
+
+    # -------------------------------------------------------------------------------------------- stepping
+    def step(self, q_ref: NDArray[np.float64], qd_ref: NDArray[np.float64], qdd_ref: NDArray[np.float64],
+             external: ExternalWrench | None = None) -> None:
+        """Advance one tick following the reference that starts at ``(q_ref, q̇_ref)`` (rad, rad/s) with constant
+        ``q̈_ref`` (rad/s²) over the tick; ``external(t, R)`` is sampled at every MuJoCo step and at the tick's end.
+
+        The set-point ``u`` follows the reference at every MuJoCo step; the feed-forward torque is evaluated at the
+        tick's ends (the start's is the previous end's) and interpolated linearly between them.
+        """
+        model, data = self.model, self.data
+        q_ref = np.asarray(q_ref, dtype=float)
+        qd_ref = np.asarray(qd_ref, dtype=float)
+        qdd_ref = np.asarray(qdd_ref, dtype=float)
+        big_h = self.tick_s
+        q_end = q_ref + big_h * qd_ref + (0.5 * big_h * big_h) * qdd_ref
+        qd_end = qd_ref + big_h * qdd_ref
+        prev = self._ff_at
+        if prev is None or float(np.abs(prev - np.concatenate([q_ref, qd_ref])).max()) > 1e-9:
+            self._ff = self._feed_forward(q_ref, qd_ref)  # the reference jumped: no cached start value
+        ff_end = self._feed_forward(q_end, qd_end)
+        # Every MuJoCo step's set-point u(s) = q_r(s) + (d/k) q̇_r(s) (a quadratic in s) and feed-forward (linear
+        # between the tick's ends), all rows in two products: rows k = 0 … n at s = k·h.
+        ctrl = self._u_coef @ np.array([q_ref + self._ratio * qd_ref, qd_ref + self._ratio * qdd_ref, qdd_ref])
+        qfrc = self._ff_coef @ np.array([self._ff, ff_end])
+        t0 = self.time
+        n = self.substeps
+        for k in range(n + 1):
+            data.ctrl[:] = ctrl[k]
+            data.qfrc_applied[:] = qfrc[k]
+            if external is not None:
+                self._push(external, t0 + self._sub_times[k])
+            if k < n:
+                mujoco.mj_step(model, data)
+        self.time = t0 + big_h
+        self._ff, self._ff_at = ff_end, np.concatenate([q_end, qd_end])
+        # The instant at the tick's end: MuJoCo's accelerations and sensors for the state there and the controls
+        # of that instant (mj_step's own sensors belong to the state before its integration).
+        mujoco.mj_forward(model, data)
+
+    def _push(self, external: ExternalWrench, t: float) -> None:
+        """The operator's wrench as ``xfrc_applied`` on the mock-up. MuJoCo applies it at the body's CoM: the torque
+        moves from the TCP there, ``τ_c = τ − (R c) × F``."""
+        data = self.data
+        rot = data.xmat[self._body].reshape(3, 3)
+        wrench = external(t, rot)
+        data.xfrc_applied[self._body, :3] = wrench[:3]
+        data.xfrc_applied[self._body, 3:] = wrench[3:] - np.cross(rot @ self.payload.com, wrench[:3])
+
+    def hold(self, q_ref: ArrayLike) -> None:
+        """Put the arm at rest in its static equilibrium under the servo holding ``q_ref`` (rad), as a robot that
+        has been holding the pose for a while: ``k (q_r − q) + g_cfg(q_r) = g_true(q)`` solved by fixed-point
+        iteration ``q ← q_r + k⁻¹ (g_cfg(q_r) − g_true(q))`` (the servo is far stiffer than gravity's change
+        with ``q``). Coulomb friction's dead band is not used (the centre of it is taken)."""
+        model, data = self.model, self.data
+        q_r = np.asarray(q_ref, dtype=float).copy()
+        ff = self._feed_forward(q_r, np.zeros(6))
+        stiffness = np.asarray(self.joints.stiffness, dtype=float)
+        data.qvel[:] = 0.0
+        q = q_r.copy()
+        for _ in range(50):
+            data.qpos[:] = q
+            mujoco.mj_forward(model, data)
+            q_next = q_r + (ff - data.qfrc_bias) / stiffness
+            if float(np.abs(q_next - q).max()) < 1e-13:
+                break
+            q = q_next
+        data.qpos[:] = q
+        data.ctrl[:] = q_r
+        data.qfrc_applied[:] = ff
+        self._ff, self._ff_at = ff, np.concatenate([q_r, np.zeros(6)])
+        mujoco.mj_forward(model, data)
+
+    # -------------------------------------------------------------------------------------------- readings
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """Actual joints (rad)."""
+        return self.data.qpos.copy()
+
+    @property
+    def qd(self) -> NDArray[np.float64]:
+        """Actual joint speeds (rad/s)."""
+        return self.data.qvel.copy()
+
+    @property
+    def qdd(self) -> NDArray[np.float64]:
+        """Actual joint accelerations of the instant (rad/s²)."""
+        return self.data.qacc.copy()
+
+    def flange_wrench(self) -> NDArray[np.float64]:
+        """True wrench of the mock-up (and the push on it) on the flange: MuJoCo's sensor pair converted by
+        :func:`flange_wrench_from_sensor` (N, N·m; world axes, about the TCP)."""
+        data = self.data
+        rot = data.site_xmat[self._site].reshape(3, 3)
+        f = data.sensordata[self._force_adr:self._force_adr + 3]
+        tau = data.sensordata[self._torque_adr:self._torque_adr + 3]
+        return flange_wrench_from_sensor(rot, f, tau)
