@@ -24,7 +24,7 @@ import yaml
 
 from configs import SCENARIO_DIR
 from control.cli.common import EXIT_BAD_INPUT, check_output_path
-from control.config import DEFAULT_SCENARIO, write_yaml_atomic
+from control.config import DEFAULT_SCENARIO, ENGINES, write_yaml_atomic
 from control.logs import meta_path, utc_stamp
 
 PROG = "control demo"
@@ -39,6 +39,9 @@ def add_parser(subparsers: Any) -> None:
                    help="folder for every log, the fitted config and the report (default logs/demo-<UTC time>)")
     p.add_argument("--push", choices=("x", "y", "z"), default="x",
                    help="which push scenario to emulate: configs/scenarios/push_{x,y,z}.yaml (default x)")
+    p.add_argument("--engine", choices=ENGINES, default="kinematic",
+                   help="simulator engine: kinematic (the servo model, default) or mujoco (the dynamic arm: "
+                        "finite joint stiffness, friction, MuJoCo's F/T sensor); docs/simulator.md")
     p.add_argument("--duration", type=float, default=20.0, metavar="S",
                    help="control run time after the bias calibration, s (default 20)")
     p.add_argument("--overwrite", action="store_true",
@@ -68,12 +71,23 @@ def _stage_failed(i: int, title: str, code: int) -> int:
     return code or 1
 
 
-def push_scenario(push_path: Path, truth_path: Path, out_path: Path) -> Path:
+def engine_scenario(path: Path, engine: str, out_path: Path) -> Path:
+    """A copy of a scenario run on ``engine`` (plain YAML; validated when loaded)."""
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    data["engine"] = engine
+    write_yaml_atomic(out_path, data, backup=False)
+    return out_path
+
+
+def push_scenario(push_path: Path, truth_path: Path, out_path: Path, engine: str | None = None) -> Path:
     """A copy of the push scenario whose true payload is the sweep scenario's, so identification and emulation
-    face the same mock-up. Plain YAML merge; :func:`control.config.load_scenario` validates it when the run loads it."""
+    face the same mock-up (on ``engine`` when given). Plain YAML merge; :func:`control.config.load_scenario`
+    validates it when the run loads it."""
     push = yaml.safe_load(push_path.read_text(encoding="utf-8"))
     truth = yaml.safe_load(truth_path.read_text(encoding="utf-8"))
     push["payload"] = truth["payload"]
+    if engine is not None:
+        push["engine"] = engine
     push["name"] = f"{push.get('name', push_path.stem)}-demo"
     push["description"] = (f"{push_path.name} with the true mock-up of {truth_path.name} "
                            "(written by control demo so the run emulates the identified body)")
@@ -110,7 +124,9 @@ def run(args: argparse.Namespace) -> int:
         if sweeps_dir.exists() and any(sweeps_dir.glob("*.csv")):
             print(f"    {sweeps_dir} already holds sweep logs: using them")
             return 0
-        return ident_main(["sweep", "--protocol", "paper", "--out-dir", str(sweeps_dir), "--quiet"])
+        where = [] if args.engine == "kinematic" else [
+            "--scenario", str(engine_scenario(DEFAULT_SCENARIO, args.engine, out / f"sweep-{args.engine}.yaml"))]
+        return ident_main(["sweep", "--protocol", "paper", "--out-dir", str(sweeps_dir), "--quiet", *where])
 
     def fit() -> int:
         logs = sorted(str(p) for p in sweeps_dir.glob("*.csv"))
@@ -123,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
         if not push_file.is_file():
             print(f"{PROG}: missing scenario {push_file}", file=sys.stderr)
             return 2
-        scenario = push_scenario(push_file, DEFAULT_SCENARIO, out / f"push_{args.push}-demo.yaml")
+        scenario = push_scenario(push_file, DEFAULT_SCENARIO, out / f"push_{args.push}-demo.yaml",
+                                 None if args.engine == "kinematic" else args.engine)
         return control_main(["run", "--config", str(config), "--scenario", str(scenario), "--log", str(run_log),
                              "--duration", f"{args.duration:g}", "--quiet"] + (["--overwrite"] if args.overwrite else []))
 
