@@ -143,9 +143,16 @@ class MujocoArm:
                 mujoco.mj_step(model, data)
         self.time = t0 + big_h
         self._ff, self._ff_at = ff_end, np.concatenate([q_end, qd_end])
-        # The instant at the tick's end: MuJoCo's accelerations and sensors for the state there and the controls
-        # of that instant (mj_step's own sensors belong to the state before its integration).
-        mujoco.mj_forward(model, data)
+        # The instant at the tick's end is evaluated when first read (_evaluate): a tick nobody reads costs no pass.
+        self._stale = True
+
+    def _evaluate(self) -> None:
+        """MuJoCo's accelerations and sensors of the instant at the tick's end, for the state there and the controls
+        of that instant (set by :meth:`step`'s last row; mj_step's own sensors belong to the state before its
+        integration). The next step starts from the same controls, so evaluating late changes nothing."""
+        if self._stale:
+            mujoco.mj_forward(self.model, self.data)
+            self._stale = False
 
     def _push(self, external: ExternalWrench, t: float) -> None:
         """The operator's wrench as ``xfrc_applied`` on the mock-up. MuJoCo applies it at the body's CoM: the torque
@@ -179,6 +186,7 @@ class MujocoArm:
         data.qfrc_applied[:] = ff
         self._ff, self._ff_at = ff, np.concatenate([q_r, np.zeros(6)])
         mujoco.mj_forward(model, data)
+        self._stale = False
 
     # -------------------------------------------------------------------------------------------- readings
     @property
@@ -194,11 +202,13 @@ class MujocoArm:
     @property
     def qdd(self) -> NDArray[np.float64]:
         """Actual joint accelerations of the instant (rad/s²)."""
+        self._evaluate()
         return self.data.qacc.copy()
 
     def flange_wrench(self) -> NDArray[np.float64]:
         """True wrench of the mock-up (and the push on it) on the flange: MuJoCo's sensor pair converted by
         :func:`flange_wrench_from_sensor` (N, N·m; world axes, about the TCP)."""
+        self._evaluate()
         data = self.data
         rot = data.site_xmat[self._site].reshape(3, 3)
         f = data.sensordata[self._force_adr:self._force_adr + 3]

@@ -35,8 +35,9 @@ def _hold(arm: MujocoArm, q: np.ndarray, ticks: int, external=None) -> None:
 def test_static_payload_reads_its_weight_and_its_lever_arm(q: np.ndarray) -> None:
     arm = MujocoArm(TRUTH, ArmModel(), q)
     arm.set_configured_payload(TRUTH.mass, TRUTH.com, TRUTH.inertia)
-    _hold(arm, q, 500)
-    assert np.abs(arm.qd).max() < 1e-6  # at rest
+    arm.hold(q)  # at rest in the servo's equilibrium
+    _hold(arm, q, 100)
+    assert np.abs(arm.qd).max() < 1e-9  # still at rest after 0.2 s of MuJoCo
     rot, _ = KIN.fk(arm.q)
     expected = gravity_wrench(TRUTH.mass, TRUTH.com, rot, GRAVITY)
     w = arm.flange_wrench()
