@@ -158,3 +158,29 @@ def _sweep_until_refused(sim: SimulatedUR10e, seconds: float) -> list:
         sim.servo_l(target, sim.tick_s, 0.05, 500.0)
         snaps.append(sim.tick())
     return snaps
+
+
+def test_fake_ur_serves_the_mujoco_engine(tmp_path) -> None:
+    """``control fake-ur --scenario`` with ``engine: mujoco``: the real ur_rtde client reads the dynamic arm, which
+    starts sagged under the unconfigured 7.2 kg mock-up (setPayload 0), not at the scenario's initial joints."""
+    import os
+
+    import yaml
+
+    from control.fake_ur.harness import FakeURProcess
+
+    rtde_receive = pytest.importorskip("rtde_receive")  # ur-rtde is a hard dependency; this only names the module
+    host = f"127.0.0.{2 + os.getpid() % 250}"
+    path = tmp_path / "mujoco.yaml"
+    truth = BASE.payload
+    path.write_text(yaml.safe_dump({"name": "mujoco", "engine": "mujoco", "seed": 0, "payload": {
+        "mass": truth.mass, "com": truth.com.tolist(), "inertia": truth.inertia.tolist()}}), encoding="utf-8")
+    expected_q = SimulatedUR10e(load_scenario(path)).q
+    with FakeURProcess(path, host=host):
+        rx = rtde_receive.RTDEReceiveInterface(host, 500.0)
+        try:
+            q = np.array(rx.getActualQ())
+        finally:
+            rx.disconnect()
+    assert np.abs(expected_q - BASE.initial_q).max() > 1e-3  # rad: the sag
+    np.testing.assert_allclose(q, expected_q, atol=1e-6)
