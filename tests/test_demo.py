@@ -52,3 +52,26 @@ def test_the_demo_identifies_the_swept_mockup_and_validates_its_emulation(tmp_pa
     (coast,) = metrics["coasts"]
     assert coast["replica_rms_mm"] == 0.0 and coast["analytic_vs_sim_b_max_mm_s"] < 1e-9
     assert coast["correlation"] >= 0.999 and coast["v0_mm_s"] > 50.0
+
+
+@pytest.mark.slow
+def test_the_demo_runs_on_the_mujoco_engine(tmp_path, capsys):
+    """``control demo --engine mujoco``: the dynamic arm under every stage. Identification from the arm's actual
+    motion recovers the true mock-up within 4 of its claimed σ (mass, CoM, inertia); the emulation coasts as the paper's
+    (correlation ≥ 0.998, the paper's 0.9992 band); the replica of Simulation A is exact on this log too."""
+    from control.config import load_mockup
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--engine", "mujoco", "--out-dir", str(out), "--duration", "14"]) == 0
+    assert load_scenario(out / "push_x-demo.yaml").engine == "mujoco"
+    assert load_scenario(out / "sweep-mujoco.yaml").engine == "mujoco"
+    truth = load_scenario(DEFAULT_SCENARIO).payload
+    fitted = load_mockup(out / "mockup.yaml")
+    u = fitted.extra["uncertainty"]
+    assert abs(fitted.payload.mass - truth.mass) < 4 * u["mass_std"]
+    assert np.all(np.abs(fitted.payload.com - truth.com) < 4 * np.asarray(u["com_std"]))
+    assert np.all(np.abs(fitted.payload.inertia - truth.inertia) < 4 * np.asarray(u["inertia_std"]))
+    metrics = json.loads((out / "report" / "metrics.json").read_text())
+    (coast,) = metrics["coasts"]
+    assert coast["replica_rms_mm"] == 0.0
+    assert coast["correlation"] >= 0.998 and coast["v0_mm_s"] > 50.0
