@@ -31,17 +31,11 @@ def test_a_missing_stage_is_named(tmp_path, capsys, monkeypatch):
     assert "stage 2/4" in err and "ident.cmd_fit" in err and "Traceback" not in err
 
 
-@pytest.mark.slow
-def test_the_demo_identifies_the_swept_mockup_and_validates_its_emulation(tmp_path, capsys):
-    """README's first command, whole: the fitted payload is the scenario's true one within 4 of its claimed σ
-    (mass, CoM, all six inertia entries), and the run with that config passes the paper's checks (Simulation A
-    exact, Sim. B = Eq. 17, coast correlation ≥ 0.999); the last line printed is the report's path."""
+def _fitted_within_4_sigma_and_the_coast(out: Path) -> dict:
+    """The demo's fitted payload is the scenario's true one within 4 of its claimed σ (mass, CoM, all six inertia
+    entries); returns the report's one coast."""
     from control.config import load_mockup
 
-    out = tmp_path / "demo"
-    assert main(["demo", "--out-dir", str(out), "--duration", "14"]) == 0
-    last = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()][-1]
-    assert Path(last).resolve() == (out / "report" / "report.md").resolve() and Path(last).exists()
     truth = load_scenario(DEFAULT_SCENARIO).payload
     fitted = load_mockup(out / "mockup.yaml")
     u = fitted.extra["uncertainty"]
@@ -50,6 +44,19 @@ def test_the_demo_identifies_the_swept_mockup_and_validates_its_emulation(tmp_pa
     assert np.all(np.abs(fitted.payload.inertia - truth.inertia) < 4 * np.asarray(u["inertia_std"]))
     metrics = json.loads((out / "report" / "metrics.json").read_text())
     (coast,) = metrics["coasts"]
+    return coast
+
+
+@pytest.mark.slow
+def test_the_demo_identifies_the_swept_mockup_and_validates_its_emulation(tmp_path, capsys):
+    """README's first command, whole: the fitted payload is the scenario's true one within 4 of its claimed σ
+    (mass, CoM, all six inertia entries), and the run with that config passes the paper's checks (Simulation A
+    exact, Sim. B = Eq. 17, coast correlation ≥ 0.999); the last line printed is the report's path."""
+    out = tmp_path / "demo"
+    assert main(["demo", "--out-dir", str(out), "--duration", "14"]) == 0
+    last = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()][-1]
+    assert Path(last).resolve() == (out / "report" / "report.md").resolve() and Path(last).exists()
+    coast = _fitted_within_4_sigma_and_the_coast(out)
     assert coast["replica_rms_mm"] == 0.0 and coast["analytic_vs_sim_b_max_mm_s"] < 1e-9
     assert coast["correlation"] >= 0.999 and coast["v0_mm_s"] > 50.0
 
@@ -59,19 +66,10 @@ def test_the_demo_runs_on_the_mujoco_engine(tmp_path, capsys):
     """``control demo --engine mujoco``: the dynamic arm under every stage. Identification from the arm's actual
     motion recovers the true mock-up within 4 of its claimed σ (mass, CoM, inertia); the emulation coasts as the paper's
     (correlation ≥ 0.998, the paper's 0.9992 band); the replica of Simulation A is exact on this log too."""
-    from control.config import load_mockup
-
     out = tmp_path / "demo"
     assert main(["demo", "--engine", "mujoco", "--out-dir", str(out), "--duration", "14"]) == 0
     assert load_scenario(out / "push_x-demo.yaml").engine == "mujoco"
     assert load_scenario(out / "sweep-mujoco.yaml").engine == "mujoco"
-    truth = load_scenario(DEFAULT_SCENARIO).payload
-    fitted = load_mockup(out / "mockup.yaml")
-    u = fitted.extra["uncertainty"]
-    assert abs(fitted.payload.mass - truth.mass) < 4 * u["mass_std"]
-    assert np.all(np.abs(fitted.payload.com - truth.com) < 4 * np.asarray(u["com_std"]))
-    assert np.all(np.abs(fitted.payload.inertia - truth.inertia) < 4 * np.asarray(u["inertia_std"]))
-    metrics = json.loads((out / "report" / "metrics.json").read_text())
-    (coast,) = metrics["coasts"]
+    coast = _fitted_within_4_sigma_and_the_coast(out)
     assert coast["replica_rms_mm"] == 0.0
     assert coast["correlation"] >= 0.998 and coast["v0_mm_s"] > 50.0
