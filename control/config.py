@@ -607,8 +607,8 @@ class ArmModel:
     Sources of the defaults: stiffness (servo gain 5000 N·m/rad), armature (0.1 kg·m²) and viscous friction
     (MuJoCo joint damping 10/10/5/2/2/2 N·m·s/rad for the size 4/4/3/2/2/2 joints) are MuJoCo Menagerie's UR10e
     (``universal_robots_ur10e/ur10e.xml``). Its servo damping, 500 N·m·s/rad, needs its implicit integrator, which
-    would break the sensor's consistency with the motion (``control/mjcf.py``); the default here is about critical
-    (``2√(k M)``) for the default 7.2 kg mock-up at the home pose, with ``M`` the joint's inertia (4–9 kg·m² for
+    would break the sensor's consistency with the motion (``control/robot/sim/mjcf.py``); the default here is about
+    critical (``2√(k M)``) for the default 7.2 kg mock-up at the home pose, with ``M`` the joint's inertia (4–9 kg·m² for
     joints 1–3, 0.5–0.8 kg·m² for the wrists). Menagerie has no Coulomb friction: 0 by default.
     """
 
@@ -738,7 +738,8 @@ def _arm_model(a: "_Section") -> ArmModel:
     for key in ("friction_coulomb", "friction_viscous", "armature"):
         if np.any(getattr(arm, key) < 0.0):
             raise ConfigError(a.path, a.key(key), f"must be ≥ 0 for every joint, got {getattr(arm, key).tolist()}")
-    # The servo's velocity terms are integrated explicitly (control/mjcf.py): stable while (d + b)·h < 2·M, M ≥ armature.
+    # The servo's velocity terms are integrated explicitly (control/robot/sim/mjcf.py): stable while
+    # (d + b)·h < 2·M, and M ≥ armature.
     unstable = (arm.damping + arm.friction_viscous) * arm.timestep_s >= 2.0 * arm.armature
     if np.any(unstable):
         j = int(np.argmax(unstable))

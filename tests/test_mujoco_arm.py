@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 from control.config import ArmModel
-from control.mujoco_arm import MujocoArm
+from control.robot.sim.mujoco_arm import MujocoArm
 from control.payload import InertialParams, gravity_wrench
 from trajectories.frames import GRAVITY
 from trajectories.ur10e import HOME_Q, UR10eModel

@@ -17,7 +17,7 @@ import pinocchio as pin
 import pytest
 
 from control.config import Fault, Push, Scenario, SensorModel, load_scenario
-from control.simulator import SimulatedUR10e
+from control.robot.sim.engine import SimulatedUR10e
 from trajectories.frames import GRAVITY
 
 BASE = load_scenario()  # the default mock-up: 7.2 kg, CoM off every axis, full inertia
@@ -167,7 +167,7 @@ def test_fake_ur_serves_the_mujoco_engine(tmp_path) -> None:
 
     import yaml
 
-    from control.fake_ur.harness import FakeURProcess
+    from control.robot.fake_ur.harness import FakeURProcess
 
     rtde_receive = pytest.importorskip("rtde_receive")  # ur-rtde is a hard dependency; this only names the module
     host = f"127.0.0.{2 + os.getpid() % 250}"

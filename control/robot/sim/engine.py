@@ -51,7 +51,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import TICK_S, Fault, Push, Scenario
-from control.engine import make_arm
+from control.robot.sim.arm import make_arm
 from control.payload import InertialParams, external_wrench_at_tcp, gravity_wrench, sensor_wrench
 from control.robot.sim.sensor_artefacts import SensorArtefacts, quantise, unit_pair
 from trajectories.frames import GRAVITY

@@ -8,7 +8,7 @@ masses and CoMs and the link inertias defined there), so the MuJoCo arm and the 
 * body ``mockup`` is welded to ``link6`` (a child body with no joint) at the flange ``tool0``: its frame is
   ``{T}``, its inertial the scenario's true mass, CoM and full inertia (``{T}`` axes, about the CoM);
 * site ``ft`` at the mock-up's origin (the flange, ``{T}`` axes) carries a ``force`` + ``torque`` sensor pair:
-  what the mock-up subtree and its parent exchange across the flange (sign and frame: :mod:`control.mujoco_arm`);
+  what the mock-up subtree and its parent exchange across the flange (sign and frame: :mod:`control.robot.sim.mujoco_arm`);
 * per joint: Coulomb ``frictionloss`` (N·m), rotor ``armature`` (kg·m²) and a position servo actuator
   ``τ = k (u − q) − (d + b) q̇`` (``gainprm = k``, ``biasprm = [0, −k, −(d + b)]``): ``k`` the joint stiffness
   (N·m/rad), ``d`` the servo damping and ``b`` the viscous joint friction (N·m·s/rad), both on the joint's own

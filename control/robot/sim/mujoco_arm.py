@@ -1,7 +1,7 @@
 """The dynamic UR10e: MuJoCo integrates the arm and the mock-up under the UR's joint servo (no I/O).
 
 :class:`MujocoArm` is an *arm motion model*: given the controller's joint reference of each control tick (what the
-kinematic servo model of :mod:`control.simulator` produces from servoL/servoJ/moveL/moveJ/stop), it advances the
+kinematic servo model of :mod:`control.robot.sim.engine` produces from servoL/servoJ/moveL/moveJ/stop), it advances the
 physical arm and reports its actual ``q, q̇, q̈`` and the true flange wrench of the instant at the tick's end.
 
 The joint controller, per joint, at every MuJoCo step (``timestep_s`` ≤ 1 ms, sub-stepped under the tick)::
@@ -16,7 +16,7 @@ torque that steps would make the instant's acceleration, and so the F/T reading,
 everything here is continuous in time. The arm trails an accelerating reference by ``≈ k⁻¹ M q̈_r``. ``k`` is the joint
 stiffness (N·m/rad): an external load bends the arm by ``δq = k⁻¹ Jᵀ F`` before anything else answers. Coulomb and
 viscous joint friction (``b``) are not compensated. In MuJoCo the servo is a
-position actuator with ``u = q_r + (d/k) q̇_r`` and ``qfrc_applied = τ_ff`` (:mod:`control.mjcf`).
+position actuator with ``u = q_r + (d/k) q̇_r`` and ``qfrc_applied = τ_ff`` (:mod:`control.robot.sim.mjcf`).
 
 Pushes enter as ``xfrc_applied`` on the mock-up (MuJoCo applies it at the body's CoM; :meth:`MujocoArm.step` takes
 the wrench about the TCP and moves it there). The F/T reading is MuJoCo's own ``force`` + ``torque`` sensor pair at
@@ -38,7 +38,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import ArmModel
-from control.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model
+from control.robot.sim.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model
 from control.payload import InertialParams
 from trajectories.ur10e import build_model
 
