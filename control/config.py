@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from configs import CONFIG_DIR, SCENARIO_DIR
 from control.payload import InertialParams
-from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT
+from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT, joint_inertia_diagonal
 
 DEFAULT_MOCKUP = CONFIG_DIR / "mockup.yaml"
 DEFAULT_ROBOT = CONFIG_DIR / "robot.yaml"
@@ -718,6 +718,8 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         arm=arm,
     )
     top.done()
+    if engine == "mujoco":
+        check_arm_stability(p, arm, payload, scenario.initial_q)
     return scenario
 
 
@@ -738,14 +740,18 @@ def _arm_model(a: "_Section") -> ArmModel:
     for key in ("friction_coulomb", "friction_viscous", "armature"):
         if np.any(getattr(arm, key) < 0.0):
             raise ConfigError(a.path, a.key(key), f"must be ≥ 0 for every joint, got {getattr(arm, key).tolist()}")
-    # The servo's velocity terms are integrated explicitly (control/robot/sim/mjcf.py): stable while
-    # (d + b)·h < 2·M, and M ≥ armature.
-    unstable = (arm.damping + arm.friction_viscous) * arm.timestep_s >= 2.0 * arm.armature
-    if np.any(unstable):
-        j = int(np.argmax(unstable))
-        raise ConfigError(a.path, a.key("damping"), f"joint {j + 1}: (damping + friction_viscous)·timestep_s = "
-                          f"{(arm.damping[j] + arm.friction_viscous[j]) * arm.timestep_s:g} kg·m² must be < "
-                          f"2·armature = {2 * arm.armature[j]:g} kg·m² for a stable step",
-                          "lower the damping, raise the armature or shorten timestep_s")
     a.done()
     return arm
+
+
+def check_arm_stability(path: Path | None, arm: ArmModel, payload: InertialParams, q: NDArray[np.float64]) -> None:
+    """The MuJoCo arm integrates its servo's velocity terms explicitly (``control/robot/sim/mjcf.py``): stable while
+    ``(d + b)·h < 2·M_ii``, ``M_ii`` the joint's inertia (armature + arm + payload) at the start pose ``q``."""
+    m_diag = arm.armature + joint_inertia_diagonal(q, payload.mass, payload.com, payload.inertia)
+    load = (arm.damping + arm.friction_viscous) * arm.timestep_s
+    unstable = load >= 2.0 * m_diag
+    if np.any(unstable):
+        j = int(np.argmax(unstable))
+        raise ConfigError(path or "(scenario)", "arm.damping", f"joint {j + 1}: (damping + friction_viscous)·timestep_s"
+                          f" = {load[j]:g} kg·m² must be < 2·M = {2 * m_diag[j]:g} kg·m² (M: the joint's inertia at "
+                          "initial_q) for a stable step", "lower the damping, raise the armature or shorten timestep_s")

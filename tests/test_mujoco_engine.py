@@ -184,3 +184,25 @@ def test_fake_ur_serves_the_mujoco_engine(tmp_path) -> None:
             rx.disconnect()
     assert np.abs(expected_q - BASE.initial_q).max() > 1e-3  # rad: the sag
     np.testing.assert_allclose(q, expected_q, atol=1e-6)
+
+
+@pytest.mark.parametrize("block, where", [
+    ({"engine": "mujocco"}, "engine"),
+    ({"engine": "mujoco", "arm": {"stiffness": [5000.0] * 5}}, "arm.stiffness"),
+    ({"engine": "mujoco", "arm": {"damping": [300.0, 400.0, 300.0, 100.0, 100.0, 1500.0]}}, "arm.damping"),
+    ({"engine": "mujoco", "arm": {"timestep_s": 0.002}}, "arm.timestep_s"),
+    ({"engine": "mujoco", "arm": {"stifness": [1.0] * 6}}, "arm.stifness"),
+])
+def test_a_bad_engine_or_arm_block_is_named(tmp_path, block: dict, where: str) -> None:
+    """One clear line naming the key (an unstable explicit step, (d + b)·h ≥ 2·armature, included)."""
+    import yaml
+
+    from control.config import ConfigError
+
+    truth = BASE.payload
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump({"payload": {"mass": truth.mass, "com": truth.com.tolist(),
+                                                "inertia": truth.inertia.tolist()}, **block}), encoding="utf-8")
+    with pytest.raises(ConfigError) as err:
+        load_scenario(path)
+    assert f": {where}:" in str(err.value) and "\n" not in str(err.value)

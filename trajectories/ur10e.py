@@ -97,8 +97,11 @@ def _link_inertia(i: int, placement: pin.SE3) -> pin.Inertia:
     return pin.Inertia(mass, com, np.diag([izz, ixx, ixx]) if abs(DH_A[i]) > 0 else np.diag([ixx, ixx, izz]))
 
 
-def build_model() -> pin.Model:
-    """Pinocchio model of the UR10e arm (no payload) with a ``tool0`` frame at the flange."""
+def build_model(payload_mass: float = 0.0, payload_com: ArrayLike = (0.0, 0.0, 0.0),
+                payload_inertia: ArrayLike | None = None) -> pin.Model:
+    """Pinocchio model of the UR10e arm with a ``tool0`` frame at the flange, carrying a rigid payload on its last
+    link when ``payload_mass > 0``: mass (kg), CoM (m, ``{T}``), 3×3 inertia about the CoM (kg·m², ``{T}`` axes;
+    zero when ``None``)."""
     model = pin.Model()
     model.name = "ur10e"
     parent = 0
@@ -112,7 +115,18 @@ def build_model() -> pin.Model:
     model.lowerPositionLimit = np.full(6, -JOINT_POSITION_LIMIT)
     model.upperPositionLimit = np.full(6, JOINT_POSITION_LIMIT)
     model.velocityLimit = np.array(JOINT_SPEED_LIMIT)
+    if payload_mass > 0.0:
+        inertia = np.zeros((3, 3)) if payload_inertia is None else np.asarray(payload_inertia, dtype=float)
+        body = pin.Inertia(float(payload_mass), np.asarray(payload_com, dtype=float), inertia)
+        model.inertias[parent] += placement.act(body)
     return model
+
+
+def joint_inertia_diagonal(q: ArrayLike, payload_mass: float = 0.0, payload_com: ArrayLike = (0.0, 0.0, 0.0),
+                           payload_inertia: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Diagonal of the joint-space inertia matrix ``M(q)`` of the arm with the payload (kg·m², rigid links only)."""
+    model = build_model(payload_mass, payload_com, payload_inertia)
+    return np.diag(pin.crba(model, model.createData(), np.asarray(q, dtype=float))).copy()
 
 
 HOME_Q: NDArray[np.float64] = np.array([0.0, -1.9, 1.9, -math.pi / 2, -math.pi / 2, 0.0])

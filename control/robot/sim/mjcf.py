@@ -20,7 +20,7 @@ acceleration the step applies, ``q̇⁺ = q̇ + h q̈`` and ``q⁺ = q + h q̇�
 that is logged (the second difference of the positions). ``implicitfast`` would not: its integrated acceleration
 is ``(M + h D)⁻¹ f`` while the sensors use ``M⁻¹ f``, a gap of ``h D / M`` (5× for Menagerie's servo damping of
 500 N·m·s/rad on a wrist of 0.1 kg·m²). Stability of the explicit velocity terms needs ``(d + b) h < 2 M``; the
-config checks ``(d + b) h < 2 · armature`` (``M ≥ armature``).
+config checks it with ``M`` at the scenario's ``initial_q`` (``control.config.check_arm_stability``).
 
 Gravity is :data:`trajectories.frames.GRAVITY`. Pure: builds a string and compiles it, no I/O.
 """

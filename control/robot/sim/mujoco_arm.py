@@ -54,12 +54,8 @@ def flange_wrench_from_sensor(rotation: NDArray[np.float64], force_site: NDArray
 
 def controller_model(mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> tuple[pin.Model, pin.Data]:
     """The controller's own arm model: the UR10e with the configured payload (kg; CoG m in ``{T}``; inertia about
-    the CoG, ``{T}`` axes, kg·m², zero when not configured) added to the last link at the flange."""
-    model = build_model()
-    if mass > 0.0:
-        payload = InertialParams(mass, np.asarray(cog, dtype=float), np.zeros(3) if inertia is None else inertia)
-        tool = model.frames[model.getFrameId("tool0")]
-        model.inertias[tool.parentJoint] += tool.placement.act(pin.Inertia(payload.mass, payload.com, payload.inertia))
+    the CoG, ``{T}`` axes, kg·m², zero when not configured)."""
+    model = build_model(float(mass), cog, None if inertia is None else InertialParams(mass, cog, inertia).inertia)
     return model, model.createData()
 
 
