@@ -4,6 +4,18 @@ description: >
   mock-up's CoM after the 4 s bias calibration, then a free coast of more than 10 s) with the sensor of
   ur10e_paper_hardware.yaml (each value's source there and here).
 seed: 2
+engine: mujoco                       # the dynamic arm (docs/simulator.md, "Engine mujoco")
+arm:                                 # per joint, 1 = base … 6 = wrist 3
+  stiffness: [5000.0, 5000.0, 5000.0, 5000.0, 5000.0, 5000.0]  # N·m/rad: MuJoCo Menagerie UR10e servo gain
+                                     # (ur-hardware-facts); UR publishes no joint stiffness
+  damping: [300.0, 400.0, 300.0, 100.0, 100.0, 100.0]  # N·m·s/rad: ≈ critical 2√(k·M) for this mock-up at home
+                                     # (chosen; Menagerie's 500 needs its implicit integrator, docs/simulator.md)
+  friction_coulomb: [5.0, 5.0, 3.0, 1.0, 1.0, 1.0]  # N·m: not published for the UR10e; chosen so the stick band
+                                     # τ_c/k ≈ 1 mrad (≈ 1 mm at the flange) is of the paper's 1.61 mm servo
+                                     # tracking (Table 4); uncompensated, as the joints' own friction
+  friction_viscous: [10.0, 10.0, 5.0, 2.0, 2.0, 2.0]  # N·m·s/rad: Menagerie joint damping (size 4/4/3/2/2/2)
+  armature: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]  # kg·m²: Menagerie's reflected rotor inertia
+  timestep_s: 0.001                  # s: MuJoCo step, 2 per 2 ms tick (issue 13: ≤ 1 ms)
 payload:                             # the TRUE mock-up: the paper's Table 1 (= configs/mockup.yaml)
   mass: 7.148
   com: [0.1228, -0.0145, -0.0142]    # m, {T}
