@@ -15,4 +15,10 @@ class OutputPathError(ValueError):
     """An output path that cannot be written, or must not be (it would replace data). Checked before work starts."""
 
 
-USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, LogError, RobotError, PreflightError, OutputPathError)
+class ViewUnavailable(RuntimeError):
+    """``--view`` was asked for but the optional extra ``view`` (viser) is not installed, or the view's address is
+    refused. The message says how to fix it."""
+
+
+USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, LogError, RobotError, PreflightError, OutputPathError,
+                                                ViewUnavailable)

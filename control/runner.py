@@ -145,6 +145,9 @@ class RunOptions:
     limits_path: str | None = None
     scenario_path: str | None = None
     extra_meta: dict[str, Any] = field(default_factory=dict)
+    # Called once per logged period with ``(timestamp, state, step result, loop_period_s, compute_s, overrun,
+    # periods)``; must not block (``control run --view``: :meth:`control.view.feed.LiveFeed.put`).
+    monitor: Callable[[tuple[Any, ...]], None] | None = None
 
 
 @dataclass
@@ -417,6 +420,7 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         # Counted from the first sample, so jitter of ±1 period does not accumulate.
         model_periods = 0
         lookahead, gain = params.servo_lookahead, params.servo_gain
+        monitor = opts.monitor
         # Everything allocated so far (numpy, pinocchio, configs) out of the collector's sight: a full collection
         # mid-loop then scans only what the loop allocates.
         gc.collect()
@@ -504,6 +508,8 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
             steps += 1
             t_last = ts
             stats.add(r, compute, overrun, periods)
+            if monitor is not None:
+                monitor((ts, st, r, loop_period, compute, overrun, periods))
             if on_step is not None:
                 on_step(k, st, r)
             if fault is not None:

@@ -101,6 +101,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     how.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
     how.add_argument("--quiet", action="store_true", help="no progress bar or optimiser progress")
     how.add_argument("--dry-run", action="store_true", help="design, check and print; do not move")
+    from control.view.cli_args import add_view_arguments
+
+    add_view_arguments(p, "the excitation's path, preflight verdict and closest approach to each limit before it "
+                          "moves (with --dry-run: instead of moving)")
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, metavar="FILE.csv", help="log file (default logs/excite-<UTC>.csv)")
     p.set_defaults(func=run)
@@ -163,6 +167,10 @@ def run(args: argparse.Namespace) -> int:
         return _error("--scenario configures the simulator; it cannot be used with --robot")
     if not (math.isfinite(args.settle) and 0.0 <= args.settle <= 60.0):
         return _error(f"--settle must be between 0 and 60 s, got {args.settle:g}")
+    if args.view:
+        from control.view.cli_args import check_view_arguments
+
+        check_view_arguments(args)
     if not 1 <= args.harmonics <= 40:
         return _error(f"--harmonics must be between 1 and 40, got {args.harmonics}")
     out = args.out or Path("logs") / f"excite-{utc_stamp()}.csv"
@@ -217,6 +225,16 @@ def run(args: argparse.Namespace) -> int:
         traj.metadata.setdefault("predicted_std", {n: float(s) for n, s in zip(PARAMETER_LABELS,
                                                                                 predicted_std(information))})
         print(f"trajectory saved to {traj.save(args.save_trajectory)}")
+    if args.view:
+        from control.view.preflight_view import confirm_start, show_preflight
+
+        view, player = show_preflight([("excitation", report)], limits, args.view_host, args.view_port,
+                                      args.view_allow_remote)
+        try:
+            confirm_start(view.url, args.view_linger, "close the view" if args.dry_run else "start the excitation")
+        finally:
+            player.close()
+            view.stop()
     if args.dry_run:
         print("dry run: preflight passed; nothing moved")
         return 0

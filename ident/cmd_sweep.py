@@ -98,6 +98,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     out.add_argument("--out", type=Path, metavar="FILE.csv", help="log file for a single sweep")
     out.add_argument("--out-dir", type=Path, metavar="DIR",
                      help="folder for the logs (default logs/, or logs/sweep-protocol-<UTC>/ with --protocol)")
+    from control.view.cli_args import add_view_arguments
+
+    add_view_arguments(p, "the sweeps' paths, preflight verdict and closest approach to each limit before they move")
     p.set_defaults(func=run)
     return p
 
@@ -193,6 +196,10 @@ def run(args: argparse.Namespace) -> int:
         return _error("--scenario configures the simulator; it cannot be used with --robot")
     if not (math.isfinite(args.settle) and 0.0 <= args.settle <= 60.0):
         return _error(f"--settle must be between 0 and 60 s, got {args.settle:g}")
+    if args.view:
+        from control.view.cli_args import check_view_arguments
+
+        check_view_arguments(args)
     limits = load_robot_limits(args.limits)
     scenario = load_scenario(args.scenario) if args.scenario else None
     model = UR10eModel()
@@ -209,6 +216,16 @@ def run(args: argparse.Namespace) -> int:
         except PreflightError as exc:
             where = "along" if sweep.kind == "translation" else "about"
             raise PreflightError(f"{sweep.kind} sweep {where} {sweep.axis_name}: {exc}") from None
+    if args.view:
+        from control.view.preflight_view import confirm_start, show_preflight
+
+        view, player = show_preflight([(f"{s.kind} {s.axis_name}", r) for s, r in zip(sweeps, reports)], limits,
+                                      args.view_host, args.view_port, args.view_allow_remote)
+        try:
+            confirm_start(view.url, args.view_linger, "start the sweep" + ("s" if len(sweeps) > 1 else ""))
+        finally:
+            player.close()
+            view.stop()
 
     outcomes: list[SweepOutcome] = []
     robot = open_robot(args.robot, scenario, rate_hz=float(args.rate), realtime=args.realtime)

@@ -7,7 +7,8 @@ from typing import Sequence
 
 from control.cli.common import run_cli
 
-SUBCOMMANDS = ("control.cli.run", "control.cli.validate", "control.cli.fake_ur", "control.cli.demo")
+SUBCOMMANDS = ("control.cli.run", "control.cli.validate", "control.cli.fake_ur", "control.cli.demo",
+               "control.cli.view")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -57,6 +57,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--max-overruns", type=int, default=10, metavar="N",
                    help="late periods tolerated within 1 s before a fault stop [10]")
     p.add_argument("--quiet", action="store_true", help="no live status line")
+    from control.view.cli_args import add_view_arguments
+
+    add_view_arguments(p, "the arm, the mock-up, the workspace box, the body's path and live panels")
     p.set_defaults(func=run)
     return p
 
@@ -74,6 +77,10 @@ def run(args: argparse.Namespace) -> int:
     if args.max_overruns < 0:
         print("control run: error: --max-overruns must be ≥ 0", file=sys.stderr)
         return 2
+    if args.view:
+        from control.view.cli_args import check_view_arguments
+
+        check_view_arguments(args)
     config = load_mockup(args.config)
     if config.controller.inertial_compensation:
         # The stability region of the improved push phase, checked before anything connects or moves.
@@ -106,7 +113,28 @@ def run(args: argparse.Namespace) -> int:
                                   if k != "func"}},
     )
     target = f"robot {args.robot}" if args.robot else f"simulator ({scenario.name if scenario else ''})"
+    live = None
+    if args.view:
+        from control.view.live import open_live_view
+
+        live = open_live_view(config.payload, limits.workspace_min, limits.workspace_max, args.view_host,
+                              args.view_port, args.view_allow_remote)
+        opts.monitor = live.feed.put
+        print(f"control run: view on {live.view.url}", file=sys.stderr, flush=True)
+        if args.view_wait > 0.0:
+            if not live.view.wait_for_browser(args.view_wait):
+                print(f"control run: no browser after {args.view_wait:g} s; starting anyway", file=sys.stderr)
     print(f"control run: {target} at {args.rate:g} Hz, config {args.config}, log {log_path}", file=sys.stderr)
-    result = run_loop(opts, host=args.robot, scenario=scenario, realtime=bool(args.realtime))
-    print(format_summary(result), file=sys.stderr)
+    try:
+        result = run_loop(opts, host=args.robot, scenario=scenario, realtime=bool(args.realtime))
+        print(format_summary(result), file=sys.stderr)
+        if live is not None:
+            live.feed.finish(f"{result.reason} [{result.code}, exit {result.exit_code}]")
+            live.close()
+            from control.view.cli_args import hold_page
+
+            hold_page(args.view_linger, live.view.url)
+    finally:
+        if live is not None:
+            live.view.stop()
     return result.exit_code

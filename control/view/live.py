@@ -1,0 +1,148 @@
+"""``control run --view``: the reader thread that takes the loop's samples from a :class:`control.view.feed.LiveFeed`
+at ~30 Hz and draws them (network I/O through :class:`control.view.server.ViewServer`; never touches the loop).
+
+Panels: speed ‖v‖ (mm/s) and angular speed ‖ω‖ (deg/s) of the emulated body over the last 20 s (plot and value),
+raw (bias-removed) and filtered force ‖F‖ (N), the confirmation counters and contact state, the brake factor β,
+loop period and compute time, late periods and samples the view skipped, and the stop reason when the loop stops.
+The path drawn is the model's (commanded) flange position over the last 20 s, coloured by body speed.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from control.view.feed import LiveFeed, LiveSample
+from control.view.server import ViewServer
+
+REFRESH_HZ = 30.0
+HISTORY_S = 20.0
+
+
+def to_sample(item: tuple[Any, ...]) -> LiveSample:
+    """A :class:`LiveSample` from the loop's ``(timestamp, state, step result, loop_period_s, compute_s, overrun,
+    periods)`` (see :attr:`control.runner.RunOptions.monitor`): the conversion runs on the reader's thread."""
+    ts, st, r, loop_period, compute, overrun, periods = item
+    return LiveSample(
+        t=float(ts), q=tuple(float(x) for x in st.q), tcp_pose=tuple(float(x) for x in st.tcp_pose),
+        model_pose=tuple(float(x) for x in r.pose), velocity=tuple(float(x) for x in r.velocity),
+        angular_velocity=tuple(float(x) for x in r.angular_velocity),
+        raw_wrench=tuple(float(x) for x in r.unbiased), filtered=tuple(float(x) for x in r.filtered),
+        force_counter=int(r.force_counter), torque_counter=int(r.torque_counter),
+        force_confirmed=bool(r.force_confirmed), brake_factor=float(r.brake_factor),
+        loop_period_s=float(loop_period), compute_s=float(compute), overrun=bool(overrun), periods=int(periods))
+
+
+class LivePanels:
+    """The GUI of the live view: read-only text fields and one plot; :meth:`update` takes the newest sample."""
+
+    def __init__(self, view: ViewServer) -> None:
+        import viser.uplot as uplot
+
+        gui = view.gui
+        with gui.add_folder("Emulated body"):
+            self.speed = gui.add_text("speed (mm/s)", "0.0", disabled=True)
+            self.omega = gui.add_text("angular speed (deg/s)", "0.00", disabled=True)
+            self.plot = gui.add_uplot(
+                (np.zeros(1), np.zeros(1), np.zeros(1)),
+                (uplot.Series(label="t (s)"), uplot.Series(label="‖v‖ mm/s", stroke="#e8590c", width=2),
+                 uplot.Series(label="‖ω‖ deg/s", stroke="#1971c2", width=2)),
+                scales={"x": uplot.Scale(time=False)}, title="last 20 s (s before now)", aspect=1.6)
+        with gui.add_folder("Wrench and contact"):
+            self.raw = gui.add_text("raw |F| (N)", "0.0", disabled=True)
+            self.filtered = gui.add_text("filtered |F| (N)", "0.0", disabled=True)
+            self.counters = gui.add_text("counters force / torque", "0 / 0", disabled=True)
+            self.contact = gui.add_text("contact", "no", disabled=True)
+            self.brake = gui.add_text("brake factor", "1.00", disabled=True)
+        with gui.add_folder("Loop"):
+            self.period = gui.add_text("loop period (ms)", "–", disabled=True)
+            self.compute = gui.add_text("compute (µs)", "–", disabled=True)
+            self.late = gui.add_text("late periods", "0", disabled=True)
+            self.skipped = gui.add_text("samples not drawn", "0", disabled=True)
+            self.stop = gui.add_text("stop", "running", disabled=True)
+
+    def update(self, s: LiveSample, late: int, skipped: int) -> None:
+        self.speed.value = f"{math.hypot(*s.velocity) * 1e3:.1f}"
+        self.omega.value = f"{math.degrees(math.hypot(*s.angular_velocity)):.2f}"
+        self.raw.value = f"{math.hypot(*s.raw_wrench[:3]):.1f}"
+        self.filtered.value = f"{math.hypot(*s.filtered[:3]):.1f}"
+        self.counters.value = f"{s.force_counter} / {s.torque_counter}"
+        self.contact.value = "confirmed" if s.force_confirmed else ("counting" if s.force_counter else "no")
+        self.brake.value = f"{s.brake_factor:.2f}"
+        self.period.value = f"{s.loop_period_s * 1e3:.2f}"
+        self.compute.value = f"{s.compute_s * 1e6:.0f}"
+        self.late.value = str(late)
+        self.skipped.value = str(skipped)
+
+
+class LiveView:
+    """Draws a :class:`LiveFeed` into a :class:`ViewServer` from its own daemon thread at :data:`REFRESH_HZ`."""
+
+    def __init__(self, view: ViewServer, feed: LiveFeed) -> None:
+        self.view = view
+        self.feed = feed
+        self.panels = LivePanels(view)
+        self.history: collections.deque[LiveSample] = collections.deque()
+        self.late = 0
+        self.drawn = 0
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="control-view", daemon=True)
+
+    def start(self) -> "LiveView":
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        period = 1.0 / REFRESH_HZ
+        while not self._done.is_set():
+            t0 = time.monotonic()
+            try:
+                self.refresh()
+            except Exception as exc:  # noqa: BLE001 - the view must never take the loop down
+                self.panels.stop.value = f"view error: {type(exc).__name__}: {exc}"
+            self._done.wait(max(0.0, period - (time.monotonic() - t0)))
+
+    def refresh(self) -> None:
+        """Take what the loop queued and draw the newest sample (and the stop reason once there is one)."""
+        items = self.feed.drain()
+        for item in items:
+            s = to_sample(item)
+            self.late += int(s.overrun)
+            self.history.append(s)
+        while self.history and self.history[-1].t - self.history[0].t > HISTORY_S:
+            self.history.popleft()
+        if items:
+            s = self.history[-1]
+            view = self.view
+            with view.server.atomic():
+                view.show_robot(s.q, s.tcp_pose)
+                view.show_model_pose(s.model_pose)
+                view.show_wrench(s.tcp_pose, s.filtered if s.force_confirmed else None)
+                h = list(self.history)[::2]
+                view.show_path([x.model_pose[:3] for x in h], [math.hypot(*x.velocity) for x in h])
+                self.panels.update(s, self.late, self.feed.dropped)
+                t = np.array([x.t for x in h])
+                self.panels.plot.data = (t - t[-1], np.array([math.hypot(*x.velocity) * 1e3 for x in h]),
+                                         np.array([math.degrees(math.hypot(*x.angular_velocity)) for x in h]))
+            self.drawn += 1
+        if self.feed.stop_message is not None and self.panels.stop.value != self.feed.stop_message:
+            self.panels.stop.value = self.feed.stop_message
+
+    def close(self) -> None:
+        """Stop the thread after a last refresh (the stop reason drawn)."""
+        self._done.set()
+        self._thread.join(timeout=2.0)
+        self.refresh()
+
+
+def open_live_view(payload: Any, workspace_min: Any, workspace_max: Any, host: str, port: int,
+                   allow_remote: bool) -> LiveView:
+    """Serve the live view and start its reader thread; the loop writes into ``.feed``."""
+    view = ViewServer(payload, workspace_min, workspace_max, host=host, port=port, allow_remote=allow_remote,
+                      title="control run")
+    return LiveView(view, LiveFeed()).start()
