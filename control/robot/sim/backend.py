@@ -105,8 +105,13 @@ class SimRobot(Robot):
     # ---- pacing
     def init_period(self) -> float:
         """Start of a control cycle: the simulated time (s)."""
-        if self.realtime and self._wall_t0 is None:
-            self._wall_t0, self._sim_t0 = _time.perf_counter(), self.sim.time
+        if self.realtime:
+            if self._wall_t0 is None:
+                self._wall_t0, self._sim_t0 = _time.perf_counter(), self.sim.time
+            else:
+                # A stall between periods (a collection, a busy machine) shows in the next read, as on a robot
+                # whose clock kept going, instead of as a jump one period later.
+                self._catch_up()
         return self.sim.time
 
     def wait_period(self, t_start: Any) -> None:
@@ -127,6 +132,8 @@ class SimRobot(Robot):
         script shuts down: the robot decelerates to rest and motion commands return False."""
         if not min_frequency > 0.0:
             return False
+        if self.realtime and self._wall_t0 is not None:
+            self._catch_up()  # the clock ran on before the watchdog was armed; that time is not the client's gap
         self._watchdog_period = 1.0 / float(min_frequency)
         self._watchdog_kicked = self.sim.time
         return True
@@ -144,16 +151,20 @@ class SimRobot(Robot):
             self.watchdog_expired = True
             self.sim.servo_stop(10.0)
 
+    def _catch_up(self) -> None:
+        """The robot's clock does not wait for a slow loop: advance to the wall clock, so timestamps jump as on a
+        robot."""
+        tick = self.sim.tick_s
+        behind = (_time.perf_counter() - self._wall_t0) - (self.sim.time - self._sim_t0)
+        if behind > tick:
+            self._advance(int(behind / tick))
+
     def _pace(self, t_start: float) -> None:
         if not self.realtime:
             return
         if self._wall_t0 is None:
             self._wall_t0, self._sim_t0 = _time.perf_counter(), float(t_start)
-        tick = self.sim.tick_s
-        behind = (_time.perf_counter() - self._wall_t0) - (self.sim.time - self._sim_t0)
-        if behind > tick:
-            # The robot's clock does not wait for a slow loop: catch up, so its timestamps jump as on a robot.
-            self._advance(int(behind / tick))
+        self._catch_up()
         delay = self._wall_t0 + (self.sim.time - self._sim_t0) - _time.perf_counter()
         if delay > 0.0:
             _time.sleep(delay)
