@@ -22,6 +22,8 @@ from control.view.server import ViewServer
 
 REFRESH_HZ = 30.0
 HISTORY_S = 20.0
+HISTORY_STEP_S = 0.1
+"""Spacing of the samples kept for the path and the plot (s of controller time): 200 points over 20 s."""
 
 
 def to_sample(item: tuple[Any, ...]) -> LiveSample:
@@ -108,30 +110,38 @@ class LiveView:
             self._done.wait(max(0.0, period - (time.monotonic() - t0)))
 
     def refresh(self) -> None:
-        """Take what the loop queued and draw the newest sample (and the stop reason once there is one)."""
+        """Take what the loop queued and draw the newest sample (and the stop reason once there is one).
+
+        Only the newest sample is converted, plus one every :data:`HISTORY_STEP_S` for the path and the plot: the
+        thread's work per refresh stays a few hundred µs however fast the loop runs, so its hold on the GIL (which
+        the loop waits for) stays short."""
         items = self.feed.drain()
-        for item in items:
-            s = to_sample(item)
-            self.late += int(s.overrun)
-            self.history.append(s)
-        while self.history and self.history[-1].t - self.history[0].t > HISTORY_S:
-            self.history.popleft()
         if items:
-            s = self.history[-1]
-            view = self.view
-            with view.server.atomic():
-                view.show_robot(s.q, s.tcp_pose)
-                view.show_model_pose(s.model_pose)
-                view.show_wrench(s.tcp_pose, s.filtered if s.force_confirmed else None)
-                h = list(self.history)[::2]
-                view.show_path([x.model_pose[:3] for x in h], [math.hypot(*x.velocity) for x in h])
-                self.panels.update(s, self.late, self.feed.dropped)
-                t = np.array([x.t for x in h])
-                self.panels.plot.data = (t - t[-1], np.array([math.hypot(*x.velocity) * 1e3 for x in h]),
-                                         np.array([math.degrees(math.hypot(*x.angular_velocity)) for x in h]))
+            self.late += sum(1 for item in items if item[5])
+            for item in items:
+                if not self.history or float(item[0]) - self.history[-1].t >= HISTORY_STEP_S:
+                    self.history.append(to_sample(item))
+            newest = to_sample(items[-1])
+            while self.history and newest.t - self.history[0].t > HISTORY_S:
+                self.history.popleft()
+            self._draw(newest)
             self.drawn += 1
         if self.feed.stop_message is not None and self.panels.stop.value != self.feed.stop_message:
             self.panels.stop.value = self.feed.stop_message
+
+    def _draw(self, s: LiveSample) -> None:
+        view = self.view
+        h = list(self.history) + [s]
+        with view.server.atomic():
+            view.show_robot(s.q, s.tcp_pose)
+            view.show_model_pose(s.model_pose)
+            view.show_wrench(s.tcp_pose, s.filtered if s.force_confirmed else None)
+            speeds = np.array([math.hypot(*x.velocity) for x in h])
+            view.show_path([x.model_pose[:3] for x in h], speeds)
+            self.panels.update(s, self.late, self.feed.dropped)
+            t = np.array([x.t for x in h])
+            self.panels.plot.data = (t - t[-1], speeds * 1e3,
+                                     np.array([math.degrees(math.hypot(*x.angular_velocity)) for x in h]))
 
     def close(self) -> None:
         """Stop the thread after a last refresh (the stop reason drawn)."""
