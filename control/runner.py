@@ -31,13 +31,23 @@ reason in its sidecar (``stop_reason``, ``stop_code``). Exit codes: 0 when the d
 * ``servo_refused``: ``servo_l`` returned False (no IK solution near the current joints) and, within
   :data:`~control.robot.interface.REFUSAL_CAUSE_WAIT_PERIODS` periods, the state showed no stop that would explain it (one
   that does is reported as that stop);
-* ``overruns``: more than ``overrun_budget`` late periods within the last second, or one gap over
-  ``max(0.1 s, 10 periods)``. A period is late when the state's timestamp advanced by more than 1.5 periods, or,
-  when paced by the wall clock (a real robot, or ``--realtime``), the wall-clock period exceeded 1.5 periods.
+* ``overruns``: more than ``overrun_budget`` late periods within the last second
+  (:func:`default_overrun_budget`: a quarter of the second's periods), or one gap over ``max(0.1 s, 10 periods)``.
 
-A late period below those limits is caught up: the controller steps once per period elapsed on the robot's clock
+What is late. Paced by the wall clock (a real robot, ``control fake-ur``, ``--realtime``) a period is late when the
+loop itself was: its own wall-clock period exceeded 1.5 periods, or its compute (state read to servoL sent) exceeded
+one period. The robot's timestamp is not a lateness signal there: the robot streams on its own clock, so a loop at
+the stream's rate reads it at a phase that drifts; near a packet boundary the reads alternate between no new sample
+and two (0 and 2 periods) while the loop is perfectly on time. Unpaced (the simulator's own time), the robot's clock
+is the only clock, and a period is late when the timestamp advanced by more than 1.5 periods.
+
+Any late period below those limits is caught up: the controller steps once per period elapsed on the robot's clock
 (the state's timestamp), the sample held over the periods nobody read (log column ``model_periods``), so the
-emulated body neither loses impulse nor time.
+emulated body neither loses impulse nor time. What the budget protects against is then a loop that cannot keep its
+rate for long: each late period reaches the robot's servo after the previous target's interpolation (``time = dt``)
+has ended, so the arm halts and jumps; a few such periods in a second are harmless, a quarter of them is not an
+emulation of a free-floating body any more. A stall is caught sooner by the gap limit, a dead connection by
+``is_connected()``, the stale-state check and the robot's watchdog.
 """
 
 from __future__ import annotations
@@ -63,6 +73,7 @@ from control.config import ControllerParams, MockupConfig, RobotLimits, controll
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
+from control.robot.priority import realtime_priority
 from trajectories.preflight import check_joint_move, check_pose
 
 STOP_DECELERATION = 5.0
@@ -77,6 +88,15 @@ OVERRUN_WINDOW_S = 1.0
 """The overrun budget counts overruns within this trailing window (s)."""
 SETTLE_S = 0.5
 """Rest after the move home before the bias calibration starts (s)."""
+
+
+OVERRUN_BUDGET_FRACTION = 0.25
+"""Default overrun budget as a fraction of the periods in :data:`OVERRUN_WINDOW_S` (see the module docstring)."""
+
+
+def default_overrun_budget(rate_hz: float) -> int:
+    """Late periods tolerated within :data:`OVERRUN_WINDOW_S`: a quarter of them (31 at 125 Hz, 125 at 500 Hz)."""
+    return int(math.floor(OVERRUN_BUDGET_FRACTION * rate_hz * OVERRUN_WINDOW_S))
 
 
 def default_bad_cycles(rate_hz: float) -> int:
@@ -139,7 +159,7 @@ class RunOptions:
     command: str = "control run"
     status: bool = True  # live status line on stderr
     status_stream: TextIO | None = None  # default sys.stderr
-    overrun_budget: int = 10  # overruns tolerated within OVERRUN_WINDOW_S
+    overrun_budget: int | None = None  # overruns tolerated within OVERRUN_WINDOW_S; default_overrun_budget(rate)
     bad_cycles: int | None = None  # default_bad_cycles(rate)
     stop_deceleration: float = STOP_DECELERATION
     limits_path: str | None = None
@@ -370,7 +390,7 @@ def _metadata(robot: Robot, opts: RunOptions, params: ControllerParams, bias: Bi
         "backend": robot.describe(),
         "ground_truth": truth,
         "servo": {"lookahead_s": params.servo_lookahead, "gain": params.servo_gain, "time_s": 1.0 / opts.rate_hz},
-        "safety": {"overrun_budget_per_s": opts.overrun_budget,
+        "safety": {"overrun_budget_per_s": _overrun_budget(opts),
                    "bad_cycles": opts.bad_cycles or default_bad_cycles(opts.rate_hz),
                    "stop_deceleration_rad_s2": opts.stop_deceleration,
                    "watchdog_min_frequency_hz": WATCHDOG_MIN_FREQUENCY},
@@ -379,17 +399,30 @@ def _metadata(robot: Robot, opts: RunOptions, params: ControllerParams, bias: Bi
     return meta
 
 
+def _overrun_budget(opts: RunOptions) -> int:
+    return opts.overrun_budget if opts.overrun_budget is not None else default_overrun_budget(opts.rate_hz)
+
+
 def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
                 on_step: Callable[[int, RobotState, StepResult], None] | None = None) -> RunResult:
     """Prepare (payload, home, bias) and run the loop on an open ``robot``; always ends in a controlled stop.
 
-    ``on_step`` (tests) is called after each logged step. The robot is not disconnected here.
+    Paced by the wall clock, the session runs at real-time priority when the OS grants it
+    (:func:`control.robot.priority.realtime_priority`; recorded in the sidecar). ``on_step`` (tests) is called after each
+    logged step. The robot is not disconnected here.
     """
+    with realtime_priority(bool(getattr(robot, "realtime", True))) as priority:
+        return _session(robot, opts, stop, on_step, priority)
+
+
+def _session(robot: Robot, opts: RunOptions, stop: StopRequest | None,
+             on_step: Callable[[int, RobotState, StepResult], None] | None, priority: int | None) -> RunResult:
     stop = stop or StopRequest()
     rate = float(opts.rate_hz)
     period = 1.0 / rate
     params = params_for_rate(opts.config.controller, rate)
     bad_limit = opts.bad_cycles or default_bad_cycles(rate)
+    budget = _overrun_budget(opts)
     status = _Status(opts.status, opts.status_stream)
     stats = _Stats()
     log: LogWriter | None = None
@@ -405,15 +438,16 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
         pose0 = [float(x) for x in st_rest.tcp_pose]
         ctrl = AdmittanceController(opts.config.payload, params, pose0, bias)
         if opts.log_path is not None:
-            log = LogWriter(opts.log_path, log_fields(st_rest.true_external_wrench is not None),
-                            _metadata(robot, opts, params, bias, pose0))
+            meta = _metadata(robot, opts, params, bias, pose0)
+            meta["safety"]["loop_realtime_priority"] = priority
+            log = LogWriter(opts.log_path, log_fields(st_rest.true_external_wrench is not None), meta)
         with_truth = log is not None and st_rest.true_external_wrench is not None
         paced = bool(getattr(robot, "realtime", True))
         ts_prev = float(st_rest.timestamp)
         prev_wrench: list[float] | None = st_rest.tcp_force.tolist()
         last_pose = pose0
         nan_run = stale_run = missing_run = 0
-        overrun_steps: collections.deque[int] = collections.deque()
+        overrun_times: collections.deque[float] = collections.deque()  # the loop's clock (wall paced, else robot)
         max_gap = max(0.1, 10.0 * period)
         # The model keeps the robot's clock: after a late period the sample stands for every period that passed
         # (control.law.admittance: the pipeline runs once per period), so a late cycle during a push loses no impulse.
@@ -435,20 +469,26 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
             _robot_check(robot, st)
             ts = float(st.timestamp)
             dts = ts - ts_prev
+            wall_dt = wall - wall_prev
+            if paced and k > 0 and wall_dt > max_gap:
+                raise _Stop("overruns", f"a control period took {wall_dt * 1e3:.1f} ms "
+                                        f"(limit {max_gap * 1e3:.0f} ms): the loop lost real time")
             if not dts > 0.0:  # the state did not advance: hold the last target, do not log a duplicate time
                 stale_run += 1
                 if stale_run > bad_limit:
                     raise _Stop("stale_state", f"the robot state did not update for {stale_run} periods "
                                                "(timestamp frozen): connection lost?")
                 robot.servo_l(last_pose, 0.0, 0.0, period, lookahead, gain)  # also feeds the watchdog
+                wall_prev = wall  # this period was the loop's own, on time: the next one is measured from here
                 robot.wait_period(t0)
                 continue
             stale_run = 0
-            wall_dt = wall - wall_prev
             loop_period = wall_dt if paced else dts
-            overrun = k > 0 and (dts > OVERRUN_FACTOR * period or (paced and wall_dt > OVERRUN_FACTOR * period))
-            if k > 0 and max(dts, wall_dt if paced else 0.0) > max_gap:
-                raise _Stop("overruns", f"a control period took {max(dts, wall_dt) * 1e3:.1f} ms "
+            # Paced, lateness is the loop's own wall-clock period (the robot's timestamps alias against the
+            # stream's phase; see the module docstring); unpaced, the robot's clock is the only one.
+            overrun = k > 0 and (wall_dt if paced else dts) > OVERRUN_FACTOR * period
+            if k > 0 and dts > max_gap:
+                raise _Stop("overruns", f"the robot's clock advanced {dts * 1e3:.1f} ms in one control period "
                                         f"(limit {max_gap * 1e3:.0f} ms): the loop lost real time")
             ts_prev, wall_prev = ts, wall
             wrench = st.tcp_force.tolist()
@@ -492,10 +532,11 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
             compute = time.perf_counter() - wall
             if paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
                 overrun = True
+            now = wall if paced else ts
             if overrun:
-                overrun_steps.append(k)
-            while overrun_steps and overrun_steps[0] <= k - rate * OVERRUN_WINDOW_S:
-                overrun_steps.popleft()
+                overrun_times.append(now)
+            while overrun_times and overrun_times[0] <= now - OVERRUN_WINDOW_S + 1e-9:
+                overrun_times.popleft()
             if log is not None:
                 row: list[Any] = [ts, st.tcp_pose, st.tcp_speed, st.tcp_force, st.ft_raw_wrench, st.target_tcp_pose,
                                   st.q, st.qd]
@@ -514,9 +555,9 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
                 on_step(k, st, r)
             if fault is not None:
                 raise fault
-            if len(overrun_steps) > opts.overrun_budget:
-                raise _Stop("overruns", f"{len(overrun_steps)} loop overruns within {OVERRUN_WINDOW_S:g} s "
-                                        f"(budget {opts.overrun_budget}): the loop cannot keep {rate:g} Hz")
+            if len(overrun_times) > budget:
+                raise _Stop("overruns", f"{len(overrun_times)} loop overruns within {OVERRUN_WINDOW_S:g} s "
+                                        f"(budget {budget}): the loop cannot keep {rate:g} Hz")
             # No kick_watchdog() here: servoL's write of input_int_register_0 is what the watchdog watches, and a
             # kick right behind it overwrites the command register within the same 2 ms controller cycle, so the
             # controller never sees the servoL (the robot stops following, then jumps).

@@ -38,6 +38,7 @@ from control.config import ControllerParams, RobotLimits
 from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
+from control.robot.priority import realtime_priority
 from trajectories.preflight import PreflightReport, check_joint_move, check_pose
 from trajectories.sweeps import Trajectory
 
@@ -216,7 +217,9 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
 
     # Our handlers from before the log exists until it is closed: the stop path below relies on them (a first
     # signal raises Interrupted and holds off the next ones; interrupts.shield() holds them off during the stop).
-    with interrupts.handlers():
+    # Paced by the wall clock (a robot, --realtime), the stream runs at real-time priority when granted: at normal
+    # priority a loaded machine wakes the loop late and the robot's servo holds, then jumps.
+    with interrupts.handlers(), realtime_priority(bool(getattr(robot, "realtime", True))):
         # Created last before the try, so no signal can land between a log that exists and the code that closes it.
         writer = LogWriter(log_path, log_fields(has_truth), full_meta)
         status, reason = "completed", "completed"

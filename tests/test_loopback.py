@@ -38,8 +38,9 @@ pytestmark = pytest.mark.loopback
 # The stand-in binds UR's fixed ports (30004, 29999, 30003); an address of its own in 127.0.0.0/8 (all loopback on
 # Linux) per test process keeps two test runs on one machine (two CI jobs) from colliding on them.
 HOST = f"127.0.0.{2 + os.getpid() % 250}"
-rtde_receive = pytest.importorskip("rtde_receive")
-rtde_control = pytest.importorskip("rtde_control")
+# ur-rtde is a hard dependency: a broken install fails here, loudly, instead of skipping the suite.
+import rtde_control  # noqa: E402
+import rtde_receive  # noqa: E402
 
 
 def wait_until(predicate: Callable[[], Any], timeout: float = 5.0, poll: float = 0.005) -> Any:
@@ -363,6 +364,26 @@ class TestAgainstTheDefaultScenario:
         assert ctrl.servoStop()
 
 
+    def test_target_q_is_the_servo_set_point_not_the_actual_joints(self, server: FakeURProcess, rx: Any,
+                                                                  ctrl: Any) -> None:
+        """During a servoL stream the controller's joint set-point (target_q, target_qd) leads the joints; the
+        stream carries the simulator's set-point, not a copy of actual_q."""
+        start = rx.getActualTCPPose()
+        for i in range(150):
+            t_start = ctrl.initPeriod()
+            target = list(start)
+            target[1] += 0.1 * i * 0.002  # 0.1 m/s
+            assert ctrl.servoL(target, 0.0, 0.0, 0.002, 0.1, 300)
+            ctrl.waitPeriod(t_start)
+        try:
+            state = frozen_state(server, rx)
+            assert rx.getTargetQ() == state["target_q"] and rx.getTargetQd() == state["target_qd"]
+            assert rx.getActualQ() == state["q"]
+            assert max(abs(a - b) for a, b in zip(state["target_q"], state["q"])) > 1e-4  # the set-point leads
+        finally:
+            server.dashboard("fakeur thaw")
+        assert ctrl.servoStop()
+
     def test_receive_interface_refuses_names_the_controller_does_not_know(self, server: FakeURProcess) -> None:
         ok = rtde_receive.RTDEReceiveInterface(HOST, 500.0, ["timestamp", "actual_q", "elbow_position"])
         try:
@@ -520,6 +541,38 @@ def test_scenario_faults_reach_the_wire(tmp_path: Path) -> None:
     assert "late packets" in log and "connection lost" in log
 
 
+class _CounterFakeUR(FakeURProcess):
+    """The stand-in of ``tests/counter_fake_ur.py``: every field of tick n is n."""
+
+    def command(self) -> list[str]:
+        return [sys.executable, str(Path(__file__).with_name("counter_fake_ur.py")), self.host]
+
+
+def test_rtde_robot_state_is_one_controller_cycle_at_500_hz() -> None:
+    """3 s of ``RTDERobot.state()`` at 500 Hz against a stand-in whose every published field is its tick count:
+    each state's pose, speed, wrenches, target and joints come from the package of its own timestamp (about ten
+    separate getter calls used to straddle a package boundary one read in twenty)."""
+    from control.robot.rtde import RTDERobot
+
+    with _CounterFakeUR(host=HOST):
+        robot = RTDERobot(HOST, rate_hz=500.0)
+        try:
+            torn, stamps = 0, set()
+            for _ in range(1500):
+                t0 = robot.init_period()
+                st = robot.state()
+                n = round(st.timestamp / 0.002)
+                fields = np.concatenate([st.tcp_pose, st.tcp_speed, st.tcp_force, st.ft_raw_wrench,
+                                         st.target_tcp_pose, st.q, st.qd])
+                torn += int(not np.all(fields == n))
+                stamps.add(n)
+                robot.wait_period(t0)
+        finally:
+            robot.disconnect()
+    assert len(stamps) > 500  # it really read a moving stream
+    assert torn == 0, f"{torn} of 1500 states mixed two controller cycles"
+
+
 # -------------------------------------------------------------------------------------- harness hygiene
 
 
@@ -571,17 +624,18 @@ def _sweep_mass(path: Path) -> float:
 
 
 def test_ident_sweep_over_loopback_matches_the_simulator(tmp_path: Path) -> None:
-    """The same short x sweep through ur_rtde and fake-ur, and on the in-process simulator: the same motion
-    and the same mass from F = −m·a (the default scenario's mock-up is 7.2 kg)."""
+    """The default x sweep (no tuning flags: what a user gets) through ur_rtde and fake-ur, and on the
+    in-process simulator: the same motion and the same mass from F = −m·a (the default scenario's mock-up is
+    7.2 kg)."""
     from control.config import load_scenario
 
-    sweep = ("--axis", "x", "--cycles", "2", "--frequency", "1", "--amplitude", "50", "--settle", "0.5", "--quiet")
+    sweep = ("--axis", "x", "--quiet")
     logs: list[str] = []
     assert wait_ports_free(HOST), "the loopback ports are taken: another stand-in is running"
     with FakeUR(load_scenario(), host=HOST, log=logs.append) as ur:
         over = _cli("ident", "sweep", "--robot", HOST, *sweep, "--out", str(tmp_path / "rtde.csv"))
         assert over.returncode == 0, over.stderr + "\n".join(logs)
-        assert ur.script.commands_seen.get(24, 0) > 500  # it really streamed servoL through the stand-in
+        assert ur.script.commands_seen.get(24, 0) > 3000  # it really streamed servoL through the stand-in
     local = _cli("ident", "sweep", *sweep, "--out", str(tmp_path / "sim.csv"))
     assert local.returncode == 0, local.stderr
     meta = yaml.safe_load((tmp_path / "rtde.meta.yaml").read_text())
@@ -597,7 +651,7 @@ class _ControlRun:
     """``control run --robot 127.0.0.1`` in a subprocess against an in-process stand-in."""
 
     def __init__(self, tmp_path: Path, scenario: str = "push_x.yaml", duration: float = 8.0,
-                 extra: tuple[str, ...] = ()) -> None:
+                 rate: float = 125.0) -> None:
         from configs import SCENARIO_DIR
         from control.config import load_scenario
 
@@ -605,8 +659,9 @@ class _ControlRun:
         self.lines: list[str] = []
         self.ur = FakeUR(load_scenario(SCENARIO_DIR / scenario), host=HOST, log=self.lines.append,
                          wait_for_client=True)
+        # What a user types: no tuning flags (the overrun budget, the limits and the timing are the defaults).
         self.argv = [sys.executable, "-m", "control.cli", "run", "--robot", HOST, "--duration", f"{duration:g}",
-                     "--quiet", "--log", str(self.log_path), *extra]
+                     "--rate", f"{rate:g}", "--quiet", "--log", str(self.log_path)]
         self.proc: subprocess.Popen[str] | None = None
 
     def __enter__(self) -> "_ControlRun":
@@ -645,30 +700,36 @@ class _ControlRun:
         return self.proc.returncode, out + err + "\n".join(self.lines), meta
 
 
-def _run_over_loopback(tmp_path: Path) -> tuple[Path, dict[str, Any]]:
-    """One ``control run`` over loopback; run again (once) when this shared machine stalled the loop past the
-    100 ms gap limit: that stop is the safety net working, not the behaviour under test."""
-    for attempt in range(2):
-        (tmp_path / f"attempt{attempt}").mkdir()
-        with _ControlRun(tmp_path / f"attempt{attempt}", extra=("--max-overruns", "1000")) as run:
-            code, text, meta = run.wait()
-        if code != 0 and meta.get("stop_code") == "overruns" and attempt == 0:
-            continue
-        assert code == 0, text
-        assert meta["stop_reason"].startswith("duration")
-        return run.log_path, meta
-    raise AssertionError("unreachable")
+def _run_over_loopback(tmp_path: Path, rate: float = 125.0) -> tuple[Path, dict[str, Any]]:
+    """One ``control run --robot`` on its defaults over loopback, which must reach its duration (no retry)."""
+    with _ControlRun(tmp_path, rate=rate) as run:
+        code, text, meta = run.wait()
+    assert code == 0, text
+    assert meta["stop_reason"].startswith("duration")
+    return run.log_path, meta
 
 
-def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -> None:
-    """push_x through ur_rtde and fake-ur, and in-process: the push is confirmed at the same robot time, the body
-    gains the same speed over the shove (late periods caught up on the robot's clock), the robot follows it."""
+@pytest.fixture(scope="module")
+def sim_push_x_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The in-process reference run of push_x (8 s, 125 Hz), once for the repeated loopback runs."""
+    path = tmp_path_factory.mktemp("sim") / "sim.csv"
+    local = _cli("control", "run", "--duration", "8", "--quiet", "--log", str(path))
+    assert local.returncode == 0, local.stderr
+    return path
+
+
+@pytest.mark.parametrize("repeat", range(3))
+def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path, sim_push_x_log: Path,
+                                                               repeat: int) -> None:
+    """push_x through ur_rtde and fake-ur on the user's defaults, three runs in a row, and in-process: the push is
+    confirmed at the same robot time, the body gains the same speed over the shove (late periods caught up on
+    the robot's clock), the robot follows it."""
     from configs import SCENARIO_DIR
     from control.config import load_scenario
 
-    rtde_log, _meta = _run_over_loopback(tmp_path)
-    local = _cli("control", "run", "--duration", "8", "--quiet", "--log", str(tmp_path / "sim.csv"))
-    assert local.returncode == 0, local.stderr
+    rtde_log, meta = _run_over_loopback(tmp_path)
+    assert meta["summary"]["overruns"] <= meta["safety"]["overrun_budget_per_s"]
+    (tmp_path / "sim.csv").symlink_to(sim_push_x_log)
     push = load_scenario(SCENARIO_DIR / "push_x.yaml").pushes[0]
     confirmed_at, speed_at_release = [], []
     for path in (rtde_log, tmp_path / "sim.csv"):
@@ -693,8 +754,30 @@ def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path) -
     assert brake.min() == 1.0 and spikes.sum() == 0
 
 
+def test_control_run_at_500_hz_over_loopback_on_its_defaults(tmp_path: Path) -> None:
+    """``control run --robot --rate 500`` reaches its duration on its defaults; the push moves the body."""
+    rtde_log, meta = _run_over_loopback(tmp_path, rate=500.0)
+    assert meta["rate_hz"] == 500.0 and meta["summary"]["steps"] > 0.3 * 500 * 8
+    (vx,) = _columns(rtde_log, "model_velocity_0")
+    assert vx.min() < -0.03
+
+
+def test_push_x_on_a_stand_in_started_before_the_run_calibrates(tmp_path: Path) -> None:
+    """``control fake-ur --scenario push_x.yaml``, then ``control run --robot`` a few seconds later, as a user does:
+    the scenario's push (6 s) counts from the client's start, so it lands after the bias calibration as in-process
+    (started at once, the stand-in's push fell into the calibration: "force std 1.965 N, limit 0.6 N")."""
+    from configs import SCENARIO_DIR
+
+    with FakeURProcess(SCENARIO_DIR / "push_x.yaml", host=HOST):
+        time.sleep(3.0)
+        run = _cli("control", "run", "--robot", HOST, "--duration", "4", "--quiet", "--log", str(tmp_path / "r.csv"))
+    meta = yaml.safe_load((tmp_path / "r.meta.yaml").read_text())
+    assert run.returncode == 0, run.stderr
+    assert meta["stop_reason"].startswith("duration") and meta["summary"]["contacts"] >= 1  # the push, after it
+
+
 def test_control_run_notices_a_killed_connection_and_keeps_its_log(tmp_path: Path) -> None:
-    with _ControlRun(tmp_path, duration=30.0, extra=("--max-overruns", "1000")) as run:
+    with _ControlRun(tmp_path, duration=30.0) as run:
         run.running_after(150)
         with run.ur.lock:
             t_drop = float(run.ur.sim.time)
@@ -711,7 +794,7 @@ def test_control_run_notices_a_killed_connection_and_keeps_its_log(tmp_path: Pat
 
 
 def test_control_run_protective_stop_mid_run_is_a_controlled_exit(tmp_path: Path) -> None:
-    with _ControlRun(tmp_path, duration=30.0, extra=("--max-overruns", "1000")) as run:
+    with _ControlRun(tmp_path, duration=30.0) as run:
         run.running_after(150)
         with run.ur.lock:
             run.ur.sim.trigger_protective_stop("test: protective stop mid-run")

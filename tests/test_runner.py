@@ -18,7 +18,7 @@ from control.robot.sim.backend import SimRobot
 from control.cli.common import EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import Fault, MockupConfig, Push, load_mockup, load_robot_limits, load_scenario
 from control.logs import read_log
-from control.runner import RunOptions, StopRequest, run, run_session
+from control.runner import RunOptions, StopRequest, default_overrun_budget, run, run_session
 
 RATE = 125.0
 BIAS_SAMPLES = 50  # 0.4 s instead of 4 s: the tests are about the loop, not the calibration length
@@ -190,8 +190,50 @@ def test_late_cycles_exhaust_the_overrun_budget(tmp_path):
     robot, result = session(tmp_path, scenario(pushes=[], faults=[fault]))
     log = assert_controlled_stop(robot, result, "overruns")
     overrun = log.scalar("overrun")
-    assert overrun.sum() == 11 and np.all(overrun[-11:] == 1.0)  # budget 10 per second, the 11th stops
-    assert np.all(log.scalar("loop_period_s")[-11:] > 1.5 / RATE)
+    budget = int(RATE / 4)  # a quarter of a second's periods: 31 at 125 Hz
+    assert default_overrun_budget(RATE) == budget and default_overrun_budget(500.0) == 125
+    assert overrun.sum() == budget + 1 and np.all(overrun[-budget - 1:] == 1.0)  # the first one over stops
+    assert np.all(log.scalar("loop_period_s")[-budget - 1:] > 1.5 / RATE)
+
+
+class _StallingRobot(SpyRobot):
+    """The simulator paced by the wall clock (as a robot), whose servo_l takes ``stall_s`` of wall time on the
+    calls listed in ``stall_at`` (``None``: every call): a loop starved of the CPU."""
+
+    def __init__(self, *args, stall_s: float, stall_at: set[int] | None = None, **kwargs) -> None:
+        super().__init__(*args, realtime=True, **kwargs)
+        self.stall_s, self.stall_at = stall_s, stall_at
+
+    def servo_l(self, pose, speed, acceleration, time, lookahead, gain) -> bool:
+        if self.stall_at is None or len(self.sent) in self.stall_at:
+            import time as _time
+
+            _time.sleep(self.stall_s)
+        return super().servo_l(pose, speed, acceleration, time, lookahead, gain)
+
+
+def test_a_stalled_paced_loop_stops_and_a_few_late_periods_do_not(tmp_path):
+    """Paced by the wall clock: one 150 ms stall (over the 100 ms gap limit) stops the run with exit 3 at once; a
+    loop whose every period takes three times its length exhausts the budget at its 32nd period; three 30 ms stalls
+    (late periods, caught up on the robot's clock) are ridden out."""
+    quiet = scenario(pushes=[])
+    first = 10  # the loop's 10th servo_l (the move home and the calibration send none)
+    stalled = _StallingRobot(quiet, rate_hz=RATE, stall_s=0.15, stall_at={first})
+    result = run_session(stalled, options(tmp_path / "stall", 3.0))
+    log = assert_controlled_stop(stalled, result, "overruns")
+    assert "took" in result.reason and len(log) < 30
+    slow = _StallingRobot(quiet, rate_hz=RATE, stall_s=2.0 / RATE)
+    result = run_session(slow, options(tmp_path / "slow", 3.0))
+    log = assert_controlled_stop(slow, result, "overruns")
+    overrun = log.scalar("overrun")
+    assert "within 1 s" in result.reason and overrun.sum() == default_overrun_budget(RATE) + 1
+    assert np.all(overrun[1:] == 1.0) and np.all(log.scalar("loop_period_s")[1:] > 2.0 / RATE)
+    jitter = _StallingRobot(quiet, rate_hz=RATE, stall_s=0.03, stall_at={first, first + 100, first + 200})
+    result = run_session(jitter, options(tmp_path / "jitter", 2.0))
+    log = assert_controlled_stop(jitter, result, "duration", 0)
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the loop's real-time priority ended with it
+    assert log.scalar("overrun").sum() >= 3 and log.scalar("model_periods").max() >= 4  # late, and caught up
+    assert log.time[-1] - log.time[0] == pytest.approx(2.0 - 1.0 / RATE, abs=1e-6)
 
 
 def test_servo_refusal_stops(tmp_path):

@@ -510,6 +510,21 @@ def test_late_cycles_stretch_the_period() -> None:
     assert np.allclose(periods[late], 0.012) and np.allclose(periods[~late], 0.008)
 
 
+def test_long_unpaced_runs_keep_whole_periods() -> None:
+    """Issue 11: 60 s of 125 Hz periods, unpaced, advance the engine by exactly 4 ticks each (from t ≈ 41 s on a
+    float deadline summed period by period turned 35 of them into 5 ticks: late periods nobody had), and 200 Hz
+    keeps the ideal schedule of 2.5 ticks (3, 2, 3, 2, … : period k ends at tick ceil(2.5 k))."""
+    for rate, n, expected in ((125.0, 7500, lambda k: 4 * k), (200.0, 2000, lambda k: math.ceil(2.5 * k))):
+        robot = SimRobot(make_scenario(), rate_hz=rate)
+        ticks = []
+        for _ in range(n):
+            robot.wait_period(robot.init_period())
+            ticks.append(robot.sim.time / robot.sim.tick_s)
+        ticks_arr = np.array(ticks)
+        assert np.allclose(ticks_arr, np.round(ticks_arr), atol=1e-6)
+        assert np.round(ticks_arr).astype(int).tolist() == [expected(k) for k in range(1, n + 1)], rate
+
+
 # ------------------------------------------------------------------------------------------------ backend
 
 

@@ -18,7 +18,7 @@ ports (fixed by ur_rtde): 30004 RTDE, 29999 dashboard, 30003 script. One stand-i
 
 examples:
   control fake-ur                                  # default scenario on 127.0.0.1, 500 Hz
-  control fake-ur --scenario configs/scenarios/default.yaml
+  control fake-ur --scenario configs/scenarios/push_x.yaml   # the push 6 s after the client connects
   ident sweep --robot 127.0.0.1 --axis x           # in another terminal: the real ur_rtde path
 
 The dashboard also answers stand-in extensions, e.g. `echo "fakeur state" | nc 127.0.0.1 29999`
@@ -40,9 +40,13 @@ def add_parser(subparsers: Any) -> None:
                    help="allow binding a non-loopback address (anyone on that network could drive the robot)")
     p.add_argument("--duration", type=positive_number("--duration"), default=None, metavar="S",
                    help="stop after S seconds of wall-clock time (default: until Ctrl-C or SIGTERM)")
-    p.add_argument("--wait-for-client", action="store_true",
-                   help="hold the simulator at t = 0 until the first RTDE client connects, so scenario times "
-                        "(pushes, faults) count from the client's start as with the in-process simulator")
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--wait-for-client", dest="start_now", action="store_false", default=False,
+                       help="hold the simulator at t = 0 until the first RTDE client starts its stream, so scenario "
+                            "times (pushes, faults) count from the client's start as with the in-process simulator "
+                            "(the default)")
+    clock.add_argument("--start-now", dest="start_now", action="store_true",
+                       help="start the simulator's clock at once: scenario times count from this command's start")
     p.add_argument("--no-realtime", action="store_true",
                    help="do not ask for SCHED_FIFO priority for the 500 Hz tick thread")
     p.add_argument("--verbose", action="store_true", help="log every connection and dashboard request")
@@ -57,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     sys.setswitchinterval(0.0005)  # this process is the controller: hand the GIL to the tick thread quickly
     try:
         server = FakeUR(scenario, host=args.host, rate_hz=args.rate, allow_remote=args.allow_remote,
-                        verbose=args.verbose, wait_for_client=args.wait_for_client,
+                        verbose=args.verbose, wait_for_client=not args.start_now,
                         realtime_priority=0 if args.no_realtime else 20)
         server.start()
     except FakeURError as exc:

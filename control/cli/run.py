@@ -54,8 +54,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="replace an existing --log and its sidecar (default: refuse, a recording is never lost)")
     p.add_argument("--limits", type=Path, default=DEFAULT_ROBOT, metavar="FILE",
                    help=f"robot limits: home_q, workspace box (m) [{DEFAULT_ROBOT}]")
-    p.add_argument("--max-overruns", type=int, default=10, metavar="N",
-                   help="late periods tolerated within 1 s before a fault stop [10]")
+    p.add_argument("--max-overruns", type=int, default=None, metavar="N",
+                   help="late periods of the loop tolerated within 1 s before a fault stop (a late period is "
+                        "caught up on the robot's clock; this stops a loop that cannot keep its rate) "
+                        "[a quarter of the periods: 31 at 125 Hz, 125 at 500 Hz]")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     from control.view.cli_args import add_view_arguments
 
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0.0:
         print(f"control run: error: --duration must be > 0 s, got {args.duration:g}", file=sys.stderr)
         return 2
-    if args.max_overruns < 0:
+    if args.max_overruns is not None and args.max_overruns < 0:
         print("control run: error: --max-overruns must be ≥ 0", file=sys.stderr)
         return 2
     if args.view:

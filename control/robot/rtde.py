@@ -1,13 +1,54 @@
-"""A real UR10e (or the loopback stand-in ``control fake-ur``) through ur_rtde: a thin adapter, no logic."""
+"""A real UR10e (or the loopback stand-in ``control fake-ur``) through ur_rtde: a thin adapter (network I/O).
+
+One :meth:`RTDERobot.state` is one controller cycle. ur_rtde's receive thread applies a data package as a whole,
+but each getter is a separate call, so a package landing between two getters would mix cycles (pose of one, wrench
+of the next). The state is read twice between two reads of ``timestamp`` and read again unless all agree
+(measured at load 12: 4 of 1500 states torn with the timestamps alone, as ur_rtde writes a package field by field).
+"""
 
 from __future__ import annotations
 
+import os
+import time
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from control.robot.interface import Robot, RobotError, RobotState
+from control.robot.interface import SAFETY_BIT_EMERGENCY, SAFETY_BIT_PROTECTIVE, Robot, RobotError, RobotState
+from control.robot.priority import LOOP_PRIORITY
+
+SNAPSHOT_TRIES = 5
+"""Reads of the whole state before one is accepted although a package landed during it: at 500 Hz a read
+(≈ 0.2 ms) overlaps a package boundary one time in ten, five in a row only when this process is starved."""
+RECEIVE_FREQUENCY = -1.0
+"""The receive interface's stream rate: ur_rtde's -1 is the controller's own (500 Hz on an e-Series), whatever the
+loop's rate, so a 125 Hz loop reads a sample at most 2 ms old and never the same sample twice."""
+RECEIVE_THREAD_PRIORITY = LOOP_PRIORITY + 5
+"""SCHED_FIFO priority of ur_rtde's receive threads (applied when the OS grants it), above the loop's
+(:func:`control.robot.priority.realtime_priority`): a getter waits on the mutex the receive thread holds while
+it applies a package, so a receive thread preempted there would hold a real-time loop up (priority inversion;
+measured: 75 ms computes at load 12 with the loop real-time and the receive thread not)."""
+
+
+def _thread_ids() -> set[int]:
+    """This process's thread ids (Linux ``/proc``; empty elsewhere)."""
+    try:
+        return {int(t) for t in os.listdir("/proc/self/task")}
+    except OSError:  # pragma: no cover - not Linux
+        return set()
+
+
+def _raise_priority(thread_ids: set[int], priority: int) -> int | None:
+    """Put ``thread_ids`` at SCHED_FIFO ``priority``; the priority when granted for all, else ``None``."""
+    if not thread_ids or not hasattr(os, "sched_setscheduler"):
+        return None
+    try:
+        for tid in thread_ids:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError:  # not permitted (no CAP_SYS_NICE), or the thread ended
+        return None
+    return priority
 
 
 def _arr(x: Any) -> NDArray[np.float64]:
@@ -27,12 +68,16 @@ class RTDERobot(Robot):
             raise RobotError(f"ur_rtde is not installed ({exc}); pip install ur-rtde") from None
         self.host = host
         self.rate_hz = rate_hz
+        self._period = 1.0 / float(rate_hz)
         try:
-            self._rx = rtde_receive.RTDEReceiveInterface(host, rate_hz)
+            threads_before = _thread_ids()
+            self._rx = rtde_receive.RTDEReceiveInterface(host, RECEIVE_FREQUENCY)
             self._ctrl = rtde_control.RTDEControlInterface(host, rate_hz)
         except RuntimeError as exc:
             raise RobotError(f"cannot connect to a UR controller at {host}: {exc} "
                              "(check the address, that the robot is on and in remote control)") from None
+        # ur_rtde's rt_priority argument leaves its threads at normal priority (1.6.5, measured): set them here.
+        self.receive_thread_priority = _raise_priority(_thread_ids() - threads_before, RECEIVE_THREAD_PRIORITY)
 
     # ---- motion
     def servo_l(self, pose: ArrayLike, speed: float, acceleration: float, time: float, lookahead: float,
@@ -61,11 +106,19 @@ class RTDERobot(Robot):
     def zero_ft_sensor(self) -> bool:
         return bool(self._ctrl.zeroFtSensor())
 
-    def init_period(self) -> Any:
-        return self._ctrl.initPeriod()
+    def init_period(self) -> float:
+        """Start of a control cycle: ``time.monotonic()`` (s)."""
+        return time.monotonic()
 
     def wait_period(self, t_start: Any) -> None:
-        self._ctrl.waitPeriod(t_start)
+        """Sleep until ``1/rate_hz`` after ``t_start``. Not ur_rtde's ``waitPeriod``, which spins through the end
+        of each period: at real-time priority that spin is real-time CPU time (a quarter of a core at 125 Hz),
+        and with the stand-in's threads on the same two cores it ran the kernel's real-time budget
+        (``sched_rt_runtime_us``, 95 %) out, stalling every real-time thread for the rest of the second (48 ms
+        without a new state). A real-time thread wakes from a sleep within tens of µs."""
+        delay = float(t_start) + self._period - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
 
     def set_watchdog(self, min_frequency: float) -> bool:
         return bool(self._ctrl.setWatchdog(min_frequency))
@@ -80,19 +133,29 @@ class RTDERobot(Robot):
 
     # ---- state
     def state(self) -> RobotState:
+        """One controller cycle's fields (see the module docstring): re-read while ``timestamp`` changed during
+        the read, at most :data:`SNAPSHOT_TRIES` times."""
         rx = self._rx
+        connected = self.is_connected()
+        def read() -> tuple[Any, ...]:
+            return (rx.getActualTCPPose(), rx.getActualTCPSpeed(), rx.getActualTCPForce(), rx.getFtRawWrench(),
+                    rx.getTargetTCPPose(), rx.getActualQ(), rx.getActualQd(), rx.getSafetyStatusBits())
+
+        for _ in range(SNAPSHOT_TRIES):
+            stamp = rx.getTimestamp()
+            fields = read()
+            # Twice: ur_rtde writes a package field by field (timestamp first), so a package still being applied
+            # when the first timestamp is read changes some field between the two reads.
+            if read() == fields and rx.getTimestamp() == stamp:
+                break
+        pose, speed, force, raw, target, q, qd, safety = fields
         return RobotState(
-            timestamp=float(rx.getTimestamp()),
-            tcp_pose=_arr(rx.getActualTCPPose()),
-            tcp_speed=_arr(rx.getActualTCPSpeed()),
-            tcp_force=_arr(rx.getActualTCPForce()),
-            ft_raw_wrench=_arr(rx.getFtRawWrench()),
-            target_tcp_pose=_arr(rx.getTargetTCPPose()),
-            q=_arr(rx.getActualQ()),
-            qd=_arr(rx.getActualQd()),
-            protective_stopped=bool(rx.isProtectiveStopped()),
-            emergency_stopped=bool(rx.isEmergencyStopped()),
-            connected=self.is_connected(),
+            timestamp=float(stamp), tcp_pose=_arr(pose), tcp_speed=_arr(speed), tcp_force=_arr(force),
+            ft_raw_wrench=_arr(raw), target_tcp_pose=_arr(target), q=_arr(q), qd=_arr(qd),
+            # the bits ur_rtde's isProtectiveStopped() / isEmergencyStopped() test, from the same package
+            protective_stopped=bool(int(safety) >> SAFETY_BIT_PROTECTIVE & 1),
+            emergency_stopped=bool(int(safety) >> SAFETY_BIT_EMERGENCY & 1),
+            connected=connected,
         )
 
     def is_connected(self) -> bool:
@@ -108,7 +171,8 @@ class RTDERobot(Robot):
             version = importlib.metadata.version("ur-rtde")
         except importlib.metadata.PackageNotFoundError:  # pragma: no cover
             version = "unknown"
-        return {"backend": "rtde", "host": self.host, "ur_rtde_version": version}
+        return {"backend": "rtde", "host": self.host, "ur_rtde_version": version,
+                "receive_thread_priority": self.receive_thread_priority}
 
     def disconnect(self) -> None:
         for iface in (getattr(self, "_ctrl", None), getattr(self, "_rx", None)):

@@ -389,6 +389,10 @@ class FakeUR:
     # ------------------------------------------------------------------------------------------- I/O thread
     def _io_loop(self) -> None:
         assert self._sel is not None
+        # Real time too, one below the tick thread: it takes the GIL and the connection locks the tick thread
+        # needs, and a normal-priority holder preempted on a loaded machine stalled the ticks (priority inversion:
+        # 107 ms without a servoL seen, the watchdog stopped the program while the client was on time).
+        self._set_realtime_priority(offset=-1, record=False)
         while not self._stop.is_set():
             timeout = 0.05
             now = time.monotonic()
@@ -633,14 +637,16 @@ class FakeUR:
                 self.log(f"URScript {kind} ignored: {program.strip()[:60]!r}")
 
     # ------------------------------------------------------------------------------------------ tick thread
-    def _set_realtime_priority(self) -> None:
+    def _set_realtime_priority(self, offset: int = 0, record: bool = True) -> None:
         if self.realtime_priority <= 0 or not hasattr(os, "sched_setscheduler"):
             return
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))  # this thread only
-            self.realtime = True
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(max(1, self.realtime_priority + offset)))
+            granted = True  # this thread only
         except (PermissionError, OSError):
-            self.realtime = False
+            granted = False
+        if record:
+            self.realtime = granted
 
     def _tick_loop(self) -> None:
         self._set_realtime_priority()
@@ -754,6 +760,7 @@ class FakeUR:
             mass, cog = self.sim.configured_payload
             return json.dumps({
                 "time": snap.time, "q": snap.q.tolist(), "qd": snap.qd.tolist(),
+                "target_q": snap.target_q.tolist(), "target_qd": snap.target_qd.tolist(),
                 "tcp_pose": snap.tcp_pose.tolist(), "tcp_speed": snap.tcp_speed.tolist(),
                 "tcp_force": snap.tcp_force.tolist(), "ft_raw_wrench": snap.ft_raw_wrench.tolist(),
                 "target_tcp_pose": snap.target_tcp_pose.tolist(),
@@ -856,8 +863,8 @@ class FakeUR:
         zeros6 = (0.0,) * 6
         g: dict[str, Callable[[], Any]] = {
             "timestamp": lambda: float(snap().time),
-            "target_q": vec("q"),  # the servo target is internal to the engine; at rest they agree
-            "target_qd": vec("qd"),
+            "target_q": vec("target_q"),  # the controller's joint set-point (servo mode), else the actual joints
+            "target_qd": vec("target_qd"),
             "target_qdd": vec("qdd"),
             "target_current": lambda: zeros6,
             "target_moment": lambda: zeros6,

@@ -43,8 +43,13 @@ class SimRobot(Robot):
         # One period is 1/rate_hz of simulated time, in whole 2 ms engine ticks (500 Hz → 1, 125 Hz → 4). At a rate
         # that does not divide 500 Hz the periods alternate (200 Hz: 2 and 3 ticks) on an ideal schedule, so the
         # mean rate is right, as a loop paced by the controller's 2 ms clock sees it.
-        self._period = 1.0 / self.rate_hz
-        self._deadline: float | None = None
+        # The schedule is counted in whole engine ticks, never in summed float seconds: period k of a schedule ends
+        # at tick origin + ceil(k·P) with P = ticks per period (4.0 at 125 Hz, 2.5 at 200 Hz). A float deadline
+        # summed period by period drifted by ~1e-12 s over 40 s, enough to turn a 4-tick period into 5.
+        self._ticks_per_period = 1.0 / (self.rate_hz * self.sim.tick_s)
+        self._origin = 0  # tick at which the current schedule started (shifted by late-cycle delays)
+        self._periods = 0  # periods of the current schedule so far
+        self._deadline: int | None = None  # tick at which the last period ended
         self._wall_t0: float | None = None
         self._sim_t0 = 0.0
         self._watchdog_period: float | None = None  # s; None = no watchdog
@@ -114,17 +119,24 @@ class SimRobot(Robot):
                 self._catch_up()
         return self.sim.time
 
+    def _tick_of(self, t: float) -> int:
+        """The engine tick at simulated time ``t`` (the engine's time is exactly ticks · tick_s)."""
+        return int(round(t / self.sim.tick_s))
+
     def wait_period(self, t_start: Any) -> None:
         """Tick until one control period (plus any late-cycle delay) has passed since ``t_start`` (sim s)."""
-        tick = self.sim.tick_s
         t0 = float(t_start)
-        previous = self._deadline
+        start = self._tick_of(t0)
         # Continue the schedule while the loop keeps up; restart it after a gap (a blocking move, a pause).
-        base = previous if previous is not None and abs(t0 - previous) < tick - 1e-9 else t0
-        end = base + self._period + self.sim.late_cycle_delay()
+        if self._deadline is None or start != self._deadline:
+            self._origin, self._periods = start, 0
+        delay = self.sim.late_cycle_delay()
+        if delay > 0.0:  # a late cycle shifts the rest of the schedule, as a late controller cycle would
+            self._origin += int(math.ceil(delay / self.sim.tick_s - 1e-9))
+        self._periods += 1
+        end = self._origin + int(math.ceil(self._periods * self._ticks_per_period - 1e-6))
         self._deadline = end
-        n = max(0, int(math.ceil((end - self.sim.time) / tick - 1e-9)))
-        self._advance(n)
+        self._advance(max(0, end - self._tick_of(self.sim.time)))
         self._pace(t0)
 
     def set_watchdog(self, min_frequency: float) -> bool:
@@ -168,6 +180,14 @@ class SimRobot(Robot):
         delay = self._wall_t0 + (self.sim.time - self._sim_t0) - _time.perf_counter()
         if delay > 0.0:
             _time.sleep(delay)
+
+    def _catch_up(self) -> None:
+        """The robot's clock does not wait for a slow loop: tick up to the wall clock, so its timestamps jump as on
+        a robot."""
+        assert self._wall_t0 is not None
+        behind = (_time.perf_counter() - self._wall_t0) - (self.sim.time - self._sim_t0)
+        if behind > self.sim.tick_s:
+            self._advance(int(behind / self.sim.tick_s))
 
     def advance(self, seconds: float) -> None:
         """Let ``seconds`` of simulated time pass (ticks; paced when realtime). For tests and settling."""
