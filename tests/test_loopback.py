@@ -404,8 +404,10 @@ class TestAgainstTheDefaultScenario:
         goal[1] -= 0.03
         goal[2] += 0.04
         assert ctrl.moveL(goal, 0.25, 1.2)  # blocking: returns when the motion is over
+        # The "done" register and the receive stream travel on two connections: the receive interface's thread
+        # may still be one package behind the control interface's when moveL returns.
+        assert wait_until(lambda: max(abs(v) for v in rx.getActualQd()) == 0.0, timeout=1.0)
         assert _same_pose(rx.getActualTCPPose(), goal)
-        assert max(abs(v) for v in rx.getActualQd()) == 0.0
         assert ctrl.moveL(start, 0.25, 1.2, True)  # asynchronous: returns at once
         assert ctrl.getAsyncOperationProgress() >= 0
         assert wait_until(lambda: ctrl.getAsyncOperationProgress() < 0, timeout=10.0)
