@@ -18,9 +18,10 @@ from numpy.typing import ArrayLike, NDArray
 from control.robot.interface import SAFETY_BIT_EMERGENCY, SAFETY_BIT_PROTECTIVE, Robot, RobotError, RobotState
 from control.robot.priority import LOOP_PRIORITY
 
-SNAPSHOT_TRIES = 5
+SNAPSHOT_TRIES = 50
 """Reads of the whole state before one is accepted although a package landed during it: at 500 Hz a read
-(≈ 0.2 ms) overlaps a package boundary one time in ten, five in a row only when this process is starved."""
+(≈ 0.2 ms) overlaps a package boundary one time in ten; on a loaded machine (load 12, other real-time threads
+preempting this one) five tries in a row did, 8 times in 1500 reads."""
 RECEIVE_FREQUENCY = -1.0
 """The receive interface's stream rate: ur_rtde's -1 is the controller's own (500 Hz on an e-Series), whatever the
 loop's rate, so a 125 Hz loop reads a sample at most 2 ms old and never the same sample twice."""
