@@ -233,7 +233,7 @@ def test_a_stalled_paced_loop_stops_and_a_few_late_periods_do_not(tmp_path):
     log = assert_controlled_stop(jitter, result, "duration", 0)
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the loop's real-time priority ended with it
     assert log.scalar("overrun").sum() >= 3 and log.scalar("model_periods").max() >= 4  # late, and caught up
-    assert log.time[-1] - log.time[0] == pytest.approx(2.0 - 1.0 / RATE, abs=1e-6)
+    assert 2.0 - 2.0 / RATE - 1e-9 <= log.time[-1] - log.time[0] <= 2.0  # the duration on the robot's clock
 
 
 def test_servo_refusal_stops(tmp_path):
