@@ -181,14 +181,6 @@ class SimRobot(Robot):
         if delay > 0.0:
             _time.sleep(delay)
 
-    def _catch_up(self) -> None:
-        """The robot's clock does not wait for a slow loop: tick up to the wall clock, so its timestamps jump as on
-        a robot."""
-        assert self._wall_t0 is not None
-        behind = (_time.perf_counter() - self._wall_t0) - (self.sim.time - self._sim_t0)
-        if behind > self.sim.tick_s:
-            self._advance(int(behind / self.sim.tick_s))
-
     def advance(self, seconds: float) -> None:
         """Let ``seconds`` of simulated time pass (ticks; paced when realtime). For tests and settling."""
         n = int(round(seconds / self.sim.tick_s))
