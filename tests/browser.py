@@ -22,7 +22,7 @@ import numpy as np
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-VIEWPORT = {"width": 960, "height": 640}
+VIEWPORT = {"width": 800, "height": 560}
 SCREENSHOT_DIR = Path(tempfile.gettempdir()) / "ur-floating-view-screenshots"
 
 
