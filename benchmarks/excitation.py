@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from control.config import DEFAULT_SCENARIO, load_robot_limits, load_scenario
+from control.yaml_io import load_yaml, load_yaml_or_json
 from ident.cli import main as ident_main
 from trajectories import excitation as ex
 from trajectories.sweeps import RotationSweep, TranslationSweep
@@ -88,7 +89,7 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="bench-excitation-"))
 
     if args.trajectory:
-        traj = ex.ExcitationTrajectory.load(args.trajectory)
+        traj = ex.ExcitationTrajectory.from_dict(load_yaml_or_json(args.trajectory, "trajectory"), args.trajectory)
         opt_wall = opt_cpu = math.nan
     else:
         w0, c0 = time.perf_counter(), time.process_time()
@@ -110,7 +111,7 @@ def main() -> None:
     pred_exc, pred_pap = predicted(info_exc, truth), predicted(info_pap, truth)
 
     truth_vec = user_vector(truth.mass, truth.com, truth.inertia)
-    base = yaml.safe_load(Path(scenario.path or DEFAULT_SCENARIO).read_text(encoding="utf-8"))
+    base = load_yaml(scenario.path or DEFAULT_SCENARIO, "scenario")
     err_exc, err_pap, rep_exc, rep_pap = [], [], [], []
     t_sim = time.perf_counter()
     for seed in range(args.seeds):

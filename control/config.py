@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from configs import CONFIG_DIR, SCENARIO_DIR
 from control.payload import InertialParams
+from control.yaml_io import YamlFileError, load_yaml
 from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT, joint_inertia_diagonal
 
 DEFAULT_MOCKUP = CONFIG_DIR / "mockup.yaml"
@@ -129,13 +130,12 @@ def _unit(unit: str) -> str:
 
 def _read_yaml(path: str | Path) -> tuple[Path, Any]:
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise ConfigError(p, "", "file not found", "check the path, or omit the option to use the shipped default")
     try:
-        with p.open("r", encoding="utf-8") as handle:
-            return p, yaml.safe_load(handle)
-    except yaml.YAMLError as exc:
-        raise ConfigError(p, "", f"is not valid YAML: {exc}") from None
+        return p, load_yaml(p, "config file")
+    except YamlFileError as exc:
+        raise ConfigError(p, "", exc.located_problem, exc.fix) from None
 
 
 def _payload(sec: _Section, require_consistent: bool = True) -> InertialParams:

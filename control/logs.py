@@ -19,10 +19,10 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from control import __version__
+from control.yaml_io import YamlFileError, load_yaml
 
 UR_VECTOR_COLUMNS: dict[str, int] = {
     "actual_TCP_pose": 6,
@@ -239,12 +239,24 @@ def _parse_header(path: Path, line: str) -> list[str]:
     return header
 
 
+def _open_log(path: Path) -> Any:
+    """``path`` opened for binary reading; a missing, unreadable or non-regular file is a :class:`LogError`."""
+    if not path.exists():
+        raise LogError(path, "file not found", "check the path")
+    if not path.is_file():
+        raise LogError(path, "is not a file", "give a CSV log")
+    try:
+        return path.open("rb")
+    except PermissionError:
+        raise LogError(path, "cannot be read: permission denied", "check the file's permissions") from None
+    except OSError as exc:
+        raise LogError(path, f"cannot be read: {exc.strerror or exc}") from None
+
+
 def read_header(path: str | Path) -> list[str]:
     """Column names of a log (its first line), without reading the samples."""
     p = Path(path)
-    if not p.is_file():
-        raise LogError(p, "file not found", "check the path")
-    with p.open("rb") as handle:
+    with _open_log(p) as handle:
         first = handle.readline()
     if not first.strip():
         raise LogError(p, "is empty")
@@ -442,10 +454,8 @@ def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time:
     2 MiB (only the requested fields are cut out and parsed), so memory stays near the size of the returned arrays.
     """
     p = Path(path)
-    if not p.is_file():
-        raise LogError(p, "file not found", "check the path")
-    size = p.stat().st_size
-    with p.open("rb") as handle:
+    with _open_log(p) as handle:
+        size = os.fstat(handle.fileno()).st_size
         first = handle.readline()
         if not first.strip():
             raise LogError(p, "is empty")
@@ -493,12 +503,23 @@ def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time:
                            "record one stream per file with a monotonic clock")
     meta = None
     mp = meta_path(p)
-    if mp.is_file():
-        try:
-            meta = yaml.safe_load(mp.read_text(encoding="utf-8")) or {}
-        except yaml.YAMLError as exc:
-            raise LogError(mp, f"sidecar is not valid YAML: {exc}") from None
+    if mp.exists():
+        meta = read_meta(mp)
     return LogData(p, cols, meta, dropped, notes)
+
+
+def read_meta(path: str | Path) -> dict[str, Any]:
+    """A sidecar read back: a mapping (empty when the file is empty), or a :class:`LogError` naming the file."""
+    try:
+        meta = load_yaml(path, "sidecar (.meta.yaml)")
+    except YamlFileError as exc:
+        raise LogError(path, f"sidecar {exc.located_problem}", exc.fix or "delete or repair the sidecar") from None
+    if meta is None:
+        return {}
+    if not isinstance(meta, dict):
+        raise LogError(path, f"sidecar is a {type(meta).__name__}, not a mapping of keys",
+                       "the sidecar `control run`/`ident sweep` wrote was replaced; delete or repair it")
+    return meta
 
 
 def iter_rows(values: Iterable[float], sizes: Sequence[int]) -> Iterator[Any]:

@@ -17,11 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from control.cli.common import EXIT_BAD_INPUT, check_output_path, positive_number
+from control.cli.common import EXIT_BAD_INPUT, check_output_path, number, positive_number, whole_number
 from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
 from control.robot.registry import open_robot
+from control.yaml_io import load_yaml_or_json
 from ident.sweep import SETTLE_S, execute_sweep
 from trajectories.excitation import (
     DEFAULT_MAX_ROTATION,
@@ -77,18 +78,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     d = p.add_argument_group("design")
     d.add_argument("--duration", type=positive_number("duration"), metavar="S",
                    help="length of the excitation in s (default 20; with --trajectory, the file's)")
-    d.add_argument("--harmonics", type=int, default=10, metavar="H",
+    d.add_argument("--harmonics", type=whole_number("--harmonics", lo=1), default=10, metavar="H",
                    help="harmonics per axis (default 10: up to 1 Hz with a 10 s period)")
     d.add_argument("--max-rotation", type=positive_number("max-rotation"), default=math.degrees(DEFAULT_MAX_ROTATION),
                    metavar="DEG", help="largest rotation away from the start orientation, degrees (default 34)")
-    d.add_argument("--seed", type=int, default=0, metavar="N",
+    d.add_argument("--seed", type=whole_number("--seed", lo=0), default=0, metavar="N",
                    help="seed of the optimiser's random initial guess (default 0); same seed, same design")
     d.add_argument("--trajectory", type=Path, metavar="FILE",
                    help="run a saved trajectory (YAML/JSON from --save-trajectory) instead of optimising")
     d.add_argument("--save-trajectory", type=Path, metavar="FILE",
                    help="write the trajectory (coefficients, duration, start pose, predicted σ) as YAML or JSON")
     how = p.add_argument_group("how to run it")
-    how.add_argument("--rate", type=int, choices=(125, 500), default=500,
+    how.add_argument("--rate", type=whole_number("--rate", unit="Hz"), choices=(125, 500), default=500,
                      help="servoL control and logging rate in Hz (default 500)")
     how.add_argument("--robot", metavar="HOST", help="a real UR controller's address; without it, the simulator")
     how.add_argument("--scenario", type=Path, metavar="FILE",
@@ -96,7 +97,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                           "weights the design")
     how.add_argument("--limits", type=Path, metavar="FILE", default=DEFAULT_ROBOT,
                      help="robot limits YAML (default configs/robot.yaml)")
-    how.add_argument("--settle", type=float, default=SETTLE_S, metavar="S",
+    how.add_argument("--settle", type=number("--settle", lo=0.0, unit="s"), default=SETTLE_S, metavar="S",
                      help=f"rest at the start pose before zeroing the sensor, s (default {SETTLE_S:g})")
     how.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
     how.add_argument("--quiet", action="store_true", help="no progress bar or optimiser progress")
@@ -191,7 +192,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trajectory is not None:
         try:
-            traj = ExcitationTrajectory.load(args.trajectory)
+            traj = ExcitationTrajectory.from_dict(
+                load_yaml_or_json(args.trajectory, "trajectory file (.yaml or .json)"), str(args.trajectory))
         except ValueError as exc:
             return _error(str(exc))
         if args.duration is not None and abs(args.duration - traj.duration) > 1e-9:

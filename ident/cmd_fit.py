@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from control.cli.common import check_output_path
+from control.cli.common import check_output_path, number, positive_number
 from control.config import DEFAULT_MOCKUP
 from control.logs import LogError
 from ident.fit import METHODS, WRENCH_CHOICES, FitOptions, run_fit
@@ -44,14 +44,14 @@ def add_parser(subparsers: Any) -> None:
                    help="motion source: logged actual pose/speed (default), or the command (the paper's variant: "
                         "a sweep log's analytic commanded_* columns, else target_TCP_pose differentiated; it leads "
                         "the arm by the servo lag, which reads as a smaller mass)")
-    p.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF_HZ, metavar="HZ",
+    p.add_argument("--cutoff", type=positive_number("--cutoff", "Hz"), default=DEFAULT_CUTOFF_HZ, metavar="HZ",
                    help=f"zero-phase low-pass cutoff for motion and wrench, Hz (default {DEFAULT_CUTOFF_HZ:g})")
     p.add_argument("--config", type=Path, metavar="FILE",
                    help="config whose controller section is kept (default: the --out file if it exists)")
     p.add_argument("--out", type=Path, default=DEFAULT_MOCKUP, metavar="FILE",
                    help=f"config to write (default {DEFAULT_MOCKUP}); the previous one is kept as FILE.bak")
     p.add_argument("--prior", type=Path, metavar="FILE", help="consistent method: a mock-up config to pull toward")
-    p.add_argument("--prior-weight", type=float, default=1.0, metavar="W",
+    p.add_argument("--prior-weight", type=number("--prior-weight", lo=0.0), default=1.0, metavar="W",
                    help="prior weight: W = 1 is one extra measurement with 1σ of 10 g, 1 kg·mm, 1e-3 kg·m² per "
                         "parameter (default 1; only with --prior)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout (messages go to stderr)")

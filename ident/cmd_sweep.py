@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from control.cli.common import EXIT_BAD_INPUT, check_output_path, positive_number
+from control.cli.common import EXIT_BAD_INPUT, check_output_path, number, positive_number, whole_number
 from control.config import DEFAULT_ROBOT, load_robot_limits, load_scenario
 from control.errors import PreflightError
 from control.logs import meta_path, utc_stamp
@@ -82,7 +82,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     length.add_argument("--duration", type=positive_number("duration"), metavar="S",
                         help=f"length in s (default {DEFAULT_ROTATION_DURATION_S:g} for rotations)")
     how = p.add_argument_group("how to run it")
-    how.add_argument("--rate", type=int, choices=(125, 500), default=500,
+    how.add_argument("--rate", type=whole_number("--rate", unit="Hz"), choices=(125, 500), default=500,
                      help="servoL control and logging rate in Hz (default 500, the e-series' native rate; "
                           "125 is the paper's admittance-loop rate)")
     how.add_argument("--robot", metavar="HOST", help="a real UR controller's address; without it, the simulator")
@@ -90,7 +90,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help="simulator scenario YAML (default configs/scenarios/default.yaml)")
     how.add_argument("--limits", type=Path, metavar="FILE", default=DEFAULT_ROBOT,
                      help="robot limits YAML: start joints home_q, workspace, speeds (default configs/robot.yaml)")
-    how.add_argument("--settle", type=float, default=SETTLE_S, metavar="S",
+    how.add_argument("--settle", type=number("--settle", lo=0.0, unit="s"), default=SETTLE_S, metavar="S",
                      help=f"rest at the start pose before zeroing the sensor, s (default {SETTLE_S:g})")
     how.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
     how.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -336,9 +336,13 @@ def _controller_from_meta(meta: dict[str, Any] | None, fallback: ControllerParam
     if not isinstance(cfg, dict):
         return fallback, None
     ctrl = cfg.get("controller") or {}
+    payload = cfg.get("payload") or {}
+    if not isinstance(ctrl, dict) or not isinstance(payload, dict):
+        raise LogError(path, "sidecar config.controller and config.payload must be mappings",
+                       "the log was not written by `control run`; delete or repair its sidecar")
     mass = None
     try:
-        mass = float((cfg.get("payload") or {}).get("mass")) if (cfg.get("payload") or {}).get("mass") is not None else None
+        mass = float(payload["mass"]) if payload.get("mass") is not None else None
         params = ControllerParams(
             rate_hz=float(ctrl.get("rate_hz", fallback.rate_hz)),
             confirmation_steps=int(ctrl.get("confirmation_steps", fallback.confirmation_steps)),
@@ -474,11 +478,14 @@ def load_base(options: FitOptions) -> MockupConfig | None:
     """The config whose controller section is kept: --config, else the existing --out file, else None."""
     if options.config is not None:
         return load_mockup(options.config)
-    if options.out is not None and Path(options.out).is_file():
+    if options.out is not None and Path(options.out).exists():
         try:
             return load_mockup(options.out)
-        except ConfigError:
-            return None
+        except ConfigError as exc:
+            # Falling back to the defaults here would silently replace the user's controller section.
+            raise ConfigError(exc.path, exc.key, f"the existing --out config cannot be kept: {exc.problem}",
+                              "repair it, pass --config FILE to take the controller section from another file, "
+                              "or --out a new path") from None
     return None
 
 

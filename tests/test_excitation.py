@@ -18,6 +18,7 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from control.config import load_robot_limits, load_scenario
+from control.yaml_io import load_yaml_or_json
 from control.payload import InertialParams, sensor_wrench
 from ident.cli import main
 from ident.regressor import information_matrix as ident_information
@@ -217,7 +218,7 @@ def test_save_and_load_round_trip(design: ex.DesignResult, tmp_path: Path, suffi
     text = path.read_text(encoding="utf-8")
     data = yaml.safe_load(text) if suffix == ".yaml" else json.loads(text)
     assert data["format"] == ex.FORMAT_NAME and data["duration_s"] == pytest.approx(DURATION)
-    loaded = ex.ExcitationTrajectory.load(path)
+    loaded = ex.ExcitationTrajectory.from_dict(load_yaml_or_json(path, "trajectory"), str(path))
     t = np.linspace(0, DURATION, 301)
     a, b = design.trajectory.sample(t), loaded.sample(t)
     np.testing.assert_array_equal(a.pose, b.pose)
@@ -227,7 +228,7 @@ def test_save_and_load_round_trip(design: ex.DesignResult, tmp_path: Path, suffi
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(data), encoding="utf-8")
     with pytest.raises(ValueError, match="at rest"):
-        ex.ExcitationTrajectory.load(bad)
+        ex.ExcitationTrajectory.from_dict(load_yaml_or_json(bad, "trajectory"), str(bad))
 
 
 # ------------------------------------------------------------------------------------------------ end to end

@@ -283,6 +283,8 @@ class ExcitationTrajectory(Trajectory):
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<data>") -> "ExcitationTrajectory":
         """Inverse of :meth:`to_dict`; raises ``ValueError`` naming ``source`` on a malformed file."""
+        if not isinstance(data, dict):
+            raise ValueError(f"{source}: not an excitation trajectory (a {type(data).__name__}, not a mapping)")
         try:
             if data.get("format") != FORMAT_NAME:
                 raise ValueError(f"not an excitation trajectory (format {data.get('format')!r}, expected {FORMAT_NAME!r})")
@@ -317,21 +319,6 @@ class ExcitationTrajectory(Trajectory):
         else:
             p.write_text(json.dumps(data, indent=1), encoding="utf-8")
         return p
-
-    @classmethod
-    def load(cls, path: str | Path) -> "ExcitationTrajectory":
-        """Read a file written by :meth:`save`."""
-        p = Path(path)
-        if not p.is_file():
-            raise ValueError(f"{p}: file not found")
-        text = p.read_text(encoding="utf-8")
-        try:
-            data = json.loads(text) if p.suffix.lower() == ".json" else yaml.safe_load(text)
-        except (json.JSONDecodeError, yaml.YAMLError) as exc:
-            raise ValueError(f"{p}: unreadable: {exc}") from None
-        if not isinstance(data, dict):
-            raise ValueError(f"{p}: not an excitation trajectory")
-        return cls.from_dict(data, str(p))
 
 
 def _plain(value: Any) -> Any:

@@ -62,6 +62,17 @@ def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) ->
     return mock.payload, mock.controller
 
 
+def _finite_vector(value: Any, size: int) -> NDArray[np.float64] | None:
+    """``value`` as a finite ``(size,)`` array, or ``None`` when it is anything else (a string, ragged, NaN)."""
+    if value is None or isinstance(value, (str, bytes, dict)):
+        return None
+    try:
+        arr = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return None
+    return arr if arr.shape == (size,) and bool(np.all(np.isfinite(arr))) else None
+
+
 def load(log_path: str | Path) -> LoadedLog:
     """Read a log and its sidecar. Raises :class:`control.logs.LogError` when the log cannot be used at all."""
     log = read_log(log_path)
@@ -74,13 +85,9 @@ def load(log_path: str | Path) -> LoadedLog:
         meta = {}
     payload, params = _config_from_meta(meta, log.path, notes)
     pose = meta.get("initial_pose")
-    initial_pose = None
-    if pose is not None:
-        arr = np.asarray(pose, dtype=float).ravel()
-        if arr.shape == (6,) and np.all(np.isfinite(arr)):
-            initial_pose = arr
-        else:
-            notes.append(f"the sidecar's initial_pose is not a 6-vector ({pose!r}): no Simulation A")
+    initial_pose = _finite_vector(pose, 6)
+    if pose is not None and initial_pose is None:
+        notes.append(f"the sidecar's initial_pose is not a 6-vector ({str(pose)[:60]!r}): no Simulation A")
     rate = meta.get("rate_hz")
     if not isinstance(rate, (int, float)) or not math.isfinite(float(rate)) or rate <= 0:
         rate = log.rate_hz()
@@ -88,8 +95,7 @@ def load(log_path: str | Path) -> LoadedLog:
     bias = None
     recorded = (meta.get("bias") or {}).get("wrench") if isinstance(meta.get("bias"), dict) else None
     if recorded is not None:
-        arr = np.asarray(recorded, dtype=float).ravel()
-        bias = arr if arr.shape == (6,) and np.all(np.isfinite(arr)) else None
+        bias = _finite_vector(recorded, 6)
     return LoadedLog(log, payload, params, initial_pose, float(rate), notes, bias)
 
 

@@ -25,16 +25,51 @@ EXIT_FAULT = 3
 EXIT_INTERRUPTED = 130
 
 
-def positive_number(kind: str) -> Callable[[str], float]:
-    """argparse ``type=`` for a finite number > 0; the error names the flag (``kind``)."""
+def number(kind: str, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+           unit: str = "") -> Callable[[str], float]:
+    """argparse ``type=`` for a finite number (``2``, ``0.5``, ``5e1``) in ``[lo, hi]`` (``(lo, hi]`` with
+    ``lo_open``). NaN and ±inf are refused: a non-finite limit makes every comparison false. The error names the
+    flag (``kind``) and the unit."""
+    in_unit = f" ({unit})" if unit else ""
 
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0.0):
-            raise argparse.ArgumentTypeError(f"{kind} must be a positive number, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{kind} must be a number{in_unit}, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be a finite number{in_unit}, got {text!r}")
+        if lo is not None and (value < lo or (lo_open and value == lo)):
+            bound = "positive" if lo == 0 and lo_open else f"{'>' if lo_open else '≥'} {lo:g}"
+            raise argparse.ArgumentTypeError(f"{kind} must be {bound}{in_unit}, got {text!r}")
+        if hi is not None and value > hi:
+            raise argparse.ArgumentTypeError(f"{kind} must be ≤ {hi:g}{in_unit}, got {text!r}")
+        return value
+
+    parse.__name__ = kind
+    return parse
+
+
+def positive_number(kind: str, unit: str = "") -> Callable[[str], float]:
+    """argparse ``type=`` for a finite number > 0 (see :func:`number`)."""
+    return number(kind, lo=0.0, lo_open=True, unit=unit)
+
+
+def whole_number(kind: str, *, lo: int | None = None, unit: str = "") -> Callable[[str], int]:
+    """argparse ``type=`` for a whole number ≥ ``lo``; ``5e1`` and ``50.0`` are 50, ``2.5`` is refused."""
+    any_number = number(kind, unit=unit)
+    in_unit = f" ({unit})" if unit else ""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            as_float = any_number(text)
+            if not as_float.is_integer():
+                raise argparse.ArgumentTypeError(f"{kind} must be a whole number{in_unit}, got {text!r}") from None
+            value = int(as_float)
+        if lo is not None and value < lo:
+            raise argparse.ArgumentTypeError(f"{kind} must be ≥ {lo}{in_unit}, got {text!r}")
         return value
 
     parse.__name__ = kind

@@ -20,12 +20,12 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import yaml
 
 from configs import SCENARIO_DIR
-from control.cli.common import EXIT_BAD_INPUT, check_output_path
+from control.cli.common import EXIT_BAD_INPUT, check_output_path, positive_number
 from control.config import DEFAULT_SCENARIO, ENGINES, write_yaml_atomic
 from control.logs import meta_path, utc_stamp
+from control.yaml_io import load_yaml
 
 PROG = "control demo"
 STAGES = 4
@@ -42,7 +42,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--engine", choices=ENGINES, default="kinematic",
                    help="simulator engine: kinematic (the servo model, default) or mujoco (the dynamic arm: "
                         "finite joint stiffness, friction, MuJoCo's F/T sensor); docs/simulator.md")
-    p.add_argument("--duration", type=float, default=20.0, metavar="S",
+    p.add_argument("--duration", type=positive_number("--duration", "s"), default=20.0, metavar="S",
                    help="control run time after the bias calibration, s (default 20)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the run log, fitted config and report of an earlier demo in --out-dir (its sweep "
@@ -73,7 +73,7 @@ def _stage_failed(i: int, title: str, code: int) -> int:
 
 def engine_scenario(path: Path, engine: str, out_path: Path) -> Path:
     """A copy of a scenario run on ``engine`` (plain YAML; validated when loaded)."""
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    data = load_yaml(path, "scenario")
     data["engine"] = engine
     write_yaml_atomic(out_path, data, backup=False)
     return out_path
@@ -83,8 +83,8 @@ def push_scenario(push_path: Path, truth_path: Path, out_path: Path, engine: str
     """A copy of the push scenario whose true payload is the sweep scenario's, so identification and emulation
     face the same mock-up (on ``engine`` when given). Plain YAML merge; :func:`control.config.load_scenario`
     validates it when the run loads it."""
-    push = yaml.safe_load(push_path.read_text(encoding="utf-8"))
-    truth = yaml.safe_load(truth_path.read_text(encoding="utf-8"))
+    push = load_yaml(push_path, "scenario")
+    truth = load_yaml(truth_path, "scenario")
     push["payload"] = truth["payload"]
     if engine is not None:
         push["engine"] = engine

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from configs import SCENARIO_DIR
-from control.cli.common import check_output_path
+from control.cli.common import check_output_path, positive_number, whole_number
 from control.config import DEFAULT_MOCKUP, DEFAULT_ROBOT, load_mockup, load_robot_limits, load_scenario
 from control.logs import meta_path, utc_stamp
 
@@ -40,10 +40,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help=f"simulator scenario (true mock-up, sensor, pushes, faults) [{DEFAULT_RUN_SCENARIO}]")
     p.add_argument("--robot", default=None, metavar="HOST",
                    help="IP address of a real UR10e (or `control fake-ur`); without it, the simulator")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
+    p.add_argument("--duration", type=positive_number("--duration", "s"), default=None, metavar="S",
                    help=f"run time after the bias calibration, s [{DEFAULT_SIM_DURATION_S:g} on the simulator, "
                         "until Ctrl-C on a robot]")
-    p.add_argument("--rate", type=float, default=125.0, metavar="HZ",
+    p.add_argument("--rate", type=positive_number("--rate", "Hz"), default=125.0, metavar="HZ",
                    help="control rate, Hz: 125 (the paper's) or 500 (RTDE native); per-step parameters are "
                         "rescaled to keep the physical behaviour [125]")
     p.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
@@ -54,7 +54,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="replace an existing --log and its sidecar (default: refuse, a recording is never lost)")
     p.add_argument("--limits", type=Path, default=DEFAULT_ROBOT, metavar="FILE",
                    help=f"robot limits: home_q, workspace box (m) [{DEFAULT_ROBOT}]")
-    p.add_argument("--max-overruns", type=int, default=None, metavar="N",
+    p.add_argument("--max-overruns", type=whole_number("--max-overruns", lo=0), default=None, metavar="N",
                    help="late periods of the loop tolerated within 1 s before a fault stop (a late period is "
                         "caught up on the robot's clock; this stops a loop that cannot keep its rate) "
                         "[a quarter of the periods: 31 at 125 Hz, 125 at 500 Hz]")

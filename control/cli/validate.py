@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from control.cli.common import number
+
 HELP = """\
 Validate a `control run` log (simulator or real robot) as in the paper's Section 3:
 coasts from the force confirmation counter (>= 1 s), Simulation A (controller replica, RMS must be 0 mm),
@@ -24,7 +26,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--report", metavar="DIR", help="write report.md, metrics.json and the PNG figures into DIR")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object on stdout: coasts, rotation, tracking, brake_activations")
-    p.add_argument("--min-coast", type=float, default=1.0, metavar="S",
+    p.add_argument("--min-coast", type=number("--min-coast", lo=0.0, unit="s"), default=1.0, metavar="S",
                    help="shortest coast kept, in seconds (default 1.0, the paper's)")
     p.set_defaults(func=run)
 
