@@ -441,6 +441,27 @@ def _parse_parallel(path: Path, ranges: list[tuple[int, int]], ncol: int, wanted
     return [blk for part, _ in parts for blk in part]  # type: ignore[union-attr]
 
 
+MAX_TIMESTAMP_S = 1e10
+"""Largest plausible timestamp (s, about 300 years): ur_rtde logs the controller's time since start, and even a
+Unix time is below it. Beyond it the numbers are not seconds, and differences of them overflow or lose the step."""
+
+
+def check_timestamps(path: Path, t: NDArray[np.float64]) -> None:
+    """Finite timestamps ``t`` (s) must be plausible seconds and strictly increasing; else a :class:`LogError`."""
+    big = np.flatnonzero(np.abs(t) > MAX_TIMESTAMP_S)
+    if big.size:
+        i = int(big[0])
+        raise LogError(path, f"timestamp {t[i]:.4g} s at row {i + 2} is not a time in seconds (|t| > "
+                       f"{MAX_TIMESTAMP_S:g} s)", "the timestamp column must be the recording's clock in seconds")
+    steps = np.diff(t)
+    bad = np.flatnonzero(steps <= 0.0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        kind = "duplicated" if steps[bad[0]] == 0.0 else "going backwards"
+        raise LogError(path, f"timestamps {kind} at row {i + 1} (t = {t[i]:.6f} s after {t[i - 1]:.6f} s)",
+                       "record one stream per file with a monotonic clock")
+
+
 def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time: bool = True) -> LogData:
     """Read a log (and its sidecar when present).
 
@@ -494,13 +515,7 @@ def read_log(path: str | Path, columns: Iterable[str] | None = None, check_time:
     if check_time:
         if not np.all(np.isfinite(t)):
             raise LogError(p, f"has {int(np.sum(~np.isfinite(t)))} non-finite timestamps")
-        steps = np.diff(t)
-        bad = np.flatnonzero(steps <= 0.0)
-        if bad.size:
-            i = int(bad[0]) + 1
-            kind = "duplicated" if steps[bad[0]] == 0.0 else "going backwards"
-            raise LogError(p, f"timestamps {kind} at row {i + 1} (t = {t[i]:.6f} s after {t[i - 1]:.6f} s)",
-                           "record one stream per file with a monotonic clock")
+        check_timestamps(p, t)
     meta = None
     mp = meta_path(p)
     if mp.exists():

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
-from control.logs import LogData, LogError, read_header, read_log
+from control.logs import LogData, LogError, check_timestamps, read_header, read_log
 from control.payload import InertialParams
 from ident.damping import (DampingResult, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion,
                            fit_residual_drag)
@@ -37,6 +37,10 @@ ANALYTIC_COMMAND_COLUMNS = ("commanded_pose", "commanded_twist", "commanded_acce
 """A sweep log's own command (ident.sweep): what --motion commanded uses when present."""
 MAX_NAN_FRACTION = 0.01
 MIN_DURATION_S = 1.0
+# A wrench row beyond these is not a reading: the UR10e's payload is at most 12.5 kg (123 N) and its sensor's range
+# about 100 N / 10 N·m (shared/docs/ur-hardware-facts.md); ten times that is a unit or recording error.
+MAX_FORCE_N = 1000.0
+MAX_TORQUE_NM = 100.0
 MIN_ACCEL = 0.05  # m/s²: below this everywhere a log has no translational excitation
 MIN_ALPHA = 0.05  # rad/s²
 CHUNK = 8_192  # samples per regressor block: small enough to stay in cache and malloc arenas
@@ -157,13 +161,7 @@ def _drop_bad_timestamps(log: LogData, notes: list[str]) -> None:
         notes.append(f"dropped {int(bad.sum())} rows without a timestamp")
         log.dropped_rows += int(bad.sum())
         t = log.time
-    steps = np.diff(t)
-    wrong = np.flatnonzero(steps <= 0.0)
-    if wrong.size:
-        i = int(wrong[0]) + 1
-        kind = "duplicated" if steps[wrong[0]] == 0.0 else "going backwards"
-        raise LogError(log.path, f"timestamps {kind} at row {i + 1} (t = {t[i]:.6f} s after {t[i - 1]:.6f} s)",
-                       "record one stream per file with a monotonic clock")
+    check_timestamps(log.path, t)
 
 
 def _nan_mask(log: LogData, arrays: list[NDArray[np.float64]]) -> NDArray[np.bool_]:
@@ -171,6 +169,19 @@ def _nan_mask(log: LogData, arrays: list[NDArray[np.float64]]) -> NDArray[np.boo
     for a in arrays:
         bad |= ~np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
     return bad
+
+
+def _implausible_wrench(wrench: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Rows whose force or torque exceeds :data:`MAX_FORCE_N` / :data:`MAX_TORQUE_NM` on some axis."""
+    with np.errstate(invalid="ignore"):
+        return (np.max(np.abs(wrench[:, :3]), axis=1) > MAX_FORCE_N) | (np.max(np.abs(wrench[:, 3:]), axis=1) > MAX_TORQUE_NM)
+
+
+def _rows_at(mask: NDArray[np.bool_], shown: int = 3) -> str:
+    """Where the ``mask`` rows are, as file rows (the header is row 1): ``rows 12, 40, 977, …``."""
+    rows = np.flatnonzero(mask) + 2
+    more = ", …" if len(rows) > shown else ""
+    return ("row " if len(rows) == 1 else "rows ") + ", ".join(str(int(r)) for r in rows[:shown]) + more
 
 
 def _fill_rows(t: NDArray[np.float64], a: NDArray[np.float64], bad: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -235,13 +246,24 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
         notes.append("motion from the sweep's analytic command (commanded_pose, _twist, _accel): it leads the arm by "
                      "the servo lag" if analytic else "motion from target_TCP_pose, differentiated (the log has no "
                      "commanded_* columns)")
-    bad = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []))
+    nonfinite = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []))
+    absurd = _implausible_wrench(wrench) & ~nonfinite
+    bad = nonfinite | absurd
     nan_rows = int(bad.sum())
     if nan_rows > MAX_NAN_FRACTION * len(t):
-        raise LogError(path, f"has {nan_rows} rows with NaN or missing values ({100 * nan_rows / len(t):.1f} % of "
-                       f"{len(t)}); at most {100 * MAX_NAN_FRACTION:g} % are dropped", "check the recording")
-    if nan_rows:
-        notes.append(f"dropped {nan_rows} rows with NaN values")
+        limit = f"at most {100 * MAX_NAN_FRACTION:g} % are dropped"
+        if absurd.sum() >= nonfinite.sum():
+            peak = float(np.max(np.abs(wrench[absurd][:, :3])))
+            raise LogError(path, f"has {int(absurd.sum())} rows with a wrench beyond {MAX_FORCE_N:g} N or "
+                           f"{MAX_TORQUE_NM:g} N·m (peak force {peak:.3g} N; {_rows_at(absurd)}), which no UR10e "
+                           f"reading reaches; {limit}", f"is {wrench_col} in N and N·m?")
+        raise LogError(path, f"has {int(nonfinite.sum())} rows with NaN, inf or missing values "
+                       f"({100 * nonfinite.sum() / len(t):.1f} % of {len(t)}; {_rows_at(nonfinite)}); {limit}",
+                       "check the recording")
+    if nonfinite.any():
+        notes.append(f"dropped {int(nonfinite.sum())} rows with NaN values")
+    if absurd.any():
+        notes.append(f"dropped {int(absurd.sum())} rows with a wrench beyond {MAX_FORCE_N:g} N or {MAX_TORQUE_NM:g} N·m")
         pose = _fill_rows(t, pose, bad)
         wrench = _fill_rows(t, wrench, bad)
         speed = _fill_rows(t, speed, bad) if speed is not None else None
@@ -296,6 +318,11 @@ def prepare_arrays(path: Path, t: NDArray[np.float64], pose: NDArray[np.float64]
         grow = np.convolve(bad.astype(float), np.ones(2 * e + 1), mode="same") > 0
         valid &= ~grow
     if valid.sum() < max(50, MIN_DURATION_S * rate):
+        if nan_rows and motion.valid.sum() >= max(50, MIN_DURATION_S * rate):
+            raise LogError(path, f"has {nan_rows} unusable rows (NaN, inf or an implausible wrench) spread through "
+                           f"the log ({_rows_at(bad)}): without them and the filter's reach of "
+                           f"{edge_samples(rate, cutoff_hz)} samples around each, {int(valid.sum())} of {len(t)} "
+                           f"samples are left", "record again, or cut the log to a stretch without them")
         raise LogError(path, f"is too short: {len(t)} samples ({t[-1] - t[0]:.2f} s at {rate:.4g} Hz), "
                        f"{int(valid.sum())} usable after the filter's edges", "record at least a few seconds of sweep")
     wrench_f = lowpass(wrench, rate, cutoff_hz)

@@ -128,9 +128,8 @@ def scenario_runs(tmp_path_factory: pytest.TempPathFactory):
     folder = tmp_path_factory.mktemp("scenarios")
     for name in SCENARIOS:
         scenario = SCENARIO_DIR / f"{name}.yaml"
-        if not scenario.is_file():
-            out[name] = None
-            continue
+        # The scenarios ship with the package: a missing one is a broken install, not a reason to skip.
+        assert scenario.is_file(), f"{scenario} is missing from the install"
         log = folder / f"{name}.csv"
         code = main(["run", "--scenario", str(scenario), "--log", str(log), "--quiet"])
         assert code == 0, f"control run on {name} exited {code}"
@@ -142,8 +141,6 @@ def scenario_runs(tmp_path_factory: pytest.TempPathFactory):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_push_scenario_validates(scenario_runs, name):
     res = scenario_runs[name]
-    if res is None:
-        pytest.skip(f"configs/scenarios/{name}.yaml not present")
     assert len(res.coasts) >= 1, res.notes
     assert res.replica is not None and res.replica.rms_mm == 0.0
     for c in res.coasts:
@@ -159,8 +156,6 @@ def test_push_scenario_validates(scenario_runs, name):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_push_scenario_correlation(scenario_runs, name):
     res = scenario_runs[name]
-    if res is None:
-        pytest.skip(f"configs/scenarios/{name}.yaml not present")
     main_coast = max(res.coasts, key=lambda c: c.duration_s)
     # The paper's criterion (its Table 2: 0.9988–0.9995). The robot lags the model by ~0.1 s through the servo, so
     # at coast entry it is still catching up; a scenario with a harder shove shows that as a lower r.
