@@ -22,7 +22,9 @@ controller:
   ema_speed_threshold: 0.005         # m/s
   ema_low_speed_gain: 1.5
   ema_high_speed_gain: 0.4
-  ema_reset_unconfirmed: true        # no EMA tail into the coast: zero input once a counter drops (Sections 3, 4.2)
+  ema_reset_unconfirmed: true        # paper mode: no EMA tail into the coast, zero input once a counter drops
+                                     # (Sections 3, 4.2); must be false with inertial_compensation: true (its EMA
+                                     # gives out the push's remaining impulse, docs/push-phase.md)
   max_speed: 0.2                     # m/s
   max_angular_speed: 0.5             # rad/s
   servo_lookahead: 0.05              # s

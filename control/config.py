@@ -201,7 +201,7 @@ class ControllerParams:
     ema_speed_threshold: float = 0.005  # m/s
     ema_low_speed_gain: float = 1.5
     ema_high_speed_gain: float = 0.4
-    ema_reset_unconfirmed: bool = True  # the EMA's output and state are zero while its channel is unconfirmed
+    ema_reset_unconfirmed: bool = True  # paper mode: the EMA's output and state are zero while its channel is unconfirmed
     max_speed: float = 0.2  # m/s
     max_angular_speed: float = 0.5  # rad/s
     servo_lookahead: float = 0.05  # s
@@ -266,6 +266,15 @@ def _controller(sec: _Section) -> ControllerParams:
     )
     if sec.has("push_phase"):
         kw["push_phase"] = _push_phase(sec.section("push_phase"))
+    if kw["inertial_compensation"]:
+        # The improved push phase's EMA gives out, after the counter drops, the impulse still in it: that tail is
+        # part of the push's momentum (docs/push-phase.md), so the paper mode's reset does not apply there.
+        if sec.has("ema_reset_unconfirmed") and kw["ema_reset_unconfirmed"]:
+            raise ConfigError(sec.path, sec.key("ema_reset_unconfirmed"),
+                              "true contradicts inertial_compensation: true (the improved push phase's EMA keeps "
+                              "the push's impulse after the counter drops; docs/push-phase.md)",
+                              "set ema_reset_unconfirmed: false, or inertial_compensation: false for the paper's reset")
+        kw["ema_reset_unconfirmed"] = False
     bjs = sec.array("brake_joint_speed", (2,), list(d.brake_joint_speed), unit="rad/s")
     if not 0.0 < bjs[0] < bjs[1]:
         raise ConfigError(sec.path, sec.key("brake_joint_speed"), f"must be [start, stop] with 0 < start < stop, got {bjs.tolist()}")

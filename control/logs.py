@@ -16,7 +16,7 @@ import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -141,6 +141,19 @@ class LogWriter:
         self.rows += 1
         if self.rows % self.flush_every == 0:
             self._handle.flush()
+
+    def write_named(self, values: Mapping[str, Any]) -> None:
+        """Append one row given by field name: the column order comes from ``fields``, so two fields of one size can
+        never trade places between the header and the row. Every field must be given, and nothing else."""
+        if len(values) != len(self.fields):
+            names = [name for name, _ in self.fields]
+            missing, extra = sorted(set(names) - set(values)), sorted(set(values) - set(names))
+            raise ValueError(f"{self.path}: row fields do not match the header (missing {missing}, unknown {extra})")
+        try:
+            row = [values[name] for name, _ in self.fields]
+        except KeyError as exc:
+            raise ValueError(f"{self.path}: row has no field {exc.args[0]!r} (and one the header does not know)") from None
+        self.write(*row)
 
     def close(self, reason: str = "completed", ok: bool = True, **extra_meta: Any) -> None:
         """Flush and close the CSV; record why the recording ended in the sidecar. Safe to call twice."""

@@ -538,14 +538,19 @@ def _session(robot: Robot, opts: RunOptions, stop: StopRequest | None,
             while overrun_times and overrun_times[0] <= now - OVERRUN_WINDOW_S + 1e-9:
                 overrun_times.popleft()
             if log is not None:
-                row: list[Any] = [ts, st.tcp_pose, st.tcp_speed, st.tcp_force, st.ft_raw_wrench, st.target_tcp_pose,
-                                  st.q, st.qd]
+                row: dict[str, Any] = {
+                    "timestamp": ts, "actual_TCP_pose": st.tcp_pose, "actual_TCP_speed": st.tcp_speed,
+                    "actual_TCP_force": st.tcp_force, "ft_raw_wrench": st.ft_raw_wrench,
+                    "target_TCP_pose": st.target_tcp_pose, "actual_q": st.q, "actual_qd": st.qd,
+                    "wrench_unbiased": r.unbiased, "spike_rejected": float(r.spike_rejected),
+                    "wrench_deadband": r.deadband, "force_counter": r.force_counter,
+                    "torque_counter": r.torque_counter, "wrench_confirmed": r.confirmed, "wrench_filtered": r.filtered,
+                    "model_velocity": r.velocity, "model_angular_velocity": r.angular_velocity, "model_pose": r.pose,
+                    "brake_factor": r.brake_factor, "loop_period_s": loop_period, "loop_compute_s": compute,
+                    "overrun": float(overrun), "model_periods": float(periods)}
                 if with_truth:
-                    row.append(st.true_external_wrench)
-                row += [r.unbiased, float(r.spike_rejected), r.deadband, r.force_counter, r.torque_counter,
-                        r.confirmed, r.filtered, r.velocity, r.angular_velocity, r.pose, r.brake_factor,
-                        loop_period, compute, float(overrun), float(periods)]
-                log.write(*row)
+                    row["true_external_wrench"] = st.true_external_wrench
+                log.write_named(row)
             steps += 1
             t_last = ts
             stats.add(r, compute, overrun, periods)

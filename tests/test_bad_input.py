@@ -364,3 +364,29 @@ def test_number_types_accept_exponents_and_refuse_non_finite() -> None:
         whole_number("--n", lo=0)("-1")
     with pytest.raises(argparse.ArgumentTypeError, match="positive"):
         positive_number("--x")("0")
+
+
+# ---------------------------------------------------------------------------------- contradictory settings
+
+
+def test_ema_reset_with_the_improved_mode_is_refused_and_absent_reads_false(tmp_path: Path) -> None:
+    import yaml
+
+    from control.config import mockup_to_dict
+
+    data = mockup_to_dict(load_mockup())
+    data["controller"]["inertial_compensation"] = True
+    assert data["controller"]["ema_reset_unconfirmed"] is True
+    p = tmp_path / "improved.yaml"
+    p.write_text(yaml.safe_dump(data), encoding="utf-8")
+    with pytest.raises(ConfigError, match="controller.ema_reset_unconfirmed: true contradicts inertial_compensation"):
+        load_mockup(p)
+    del data["controller"]["ema_reset_unconfirmed"]
+    p.write_text(yaml.safe_dump(data), encoding="utf-8")
+    cfg = load_mockup(p)
+    assert cfg.controller.inertial_compensation and cfg.controller.ema_reset_unconfirmed is False
+    # What the loaded config says round-trips: written back, it loads again.
+    p.write_text(yaml.safe_dump(mockup_to_dict(cfg)), encoding="utf-8")
+    assert load_mockup(p).controller == cfg.controller
+    # The paper mode keeps the reset it documents.
+    assert load_mockup().controller.ema_reset_unconfirmed is True

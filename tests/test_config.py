@@ -146,7 +146,7 @@ def test_push_phase_options_reach_the_improved_pipeline(tmp_path: Path) -> None:
 
     assert load_mockup().controller.push_phase == ControllerParams().push_phase
     data = mockup_to_dict(load_mockup())
-    data["controller"].update(inertial_compensation=True)
+    data["controller"].update(inertial_compensation=True, ema_reset_unconfirmed=False)
     data["controller"]["push_phase"].update(lead_steps=1.0, impulse_gate=False, contact_ema_gain=None,
                                             torque_ema_gain=None, residual_drag=8.0, com_referenced_torque=False)
     settings = CompensationSettings.from_params(load_mockup(_write(tmp_path, data)).controller)

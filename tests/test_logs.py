@@ -112,3 +112,23 @@ def test_an_in_memory_log_reads_like_the_file_written_from_the_same_arrays(tmp_p
     np.testing.assert_array_equal(in_memory.scalar("brake_factor"), on_disk.scalar("brake_factor"))
     np.testing.assert_array_equal(in_memory.time, on_disk.time)
     assert in_memory.has("model_velocity") and not in_memory.has("model_pose")
+
+
+def test_rows_written_by_name_keep_the_header_order(tmp_path: Path) -> None:
+    """Two fields of one size given in the other order still land in their own columns; a missing or unknown field
+    is refused (positional rows only checked the total count, so a swap passed silently)."""
+    fields = [("timestamp", 1), ("model_velocity", 3), ("model_angular_velocity", 3), ("brake_factor", 1)]
+    path = tmp_path / "named.csv"
+    with LogWriter(path, fields, {}) as log:
+        for k in range(3):
+            log.write_named({"brake_factor": 0.5, "model_angular_velocity": [-1.0, -2.0, -3.0 - k],
+                             "model_velocity": [1.0, 2.0, 3.0 + k], "timestamp": 0.008 * k})
+        with pytest.raises(ValueError, match="missing \\['brake_factor'\\]"):
+            log.write_named({"timestamp": 1.0, "model_velocity": [0, 0, 0], "model_angular_velocity": [0, 0, 0]})
+        with pytest.raises(ValueError, match="no field 'brake_factor'"):
+            log.write_named({"timestamp": 1.0, "model_velocity": [0, 0, 0], "model_angular_velocity": [0, 0, 0],
+                             "brake": 1.0})
+    data = read_log(path)
+    np.testing.assert_array_equal(data.vector("model_velocity", 3)[:, 2], [3.0, 4.0, 5.0])
+    np.testing.assert_array_equal(data.vector("model_angular_velocity", 3)[:, 2], [-3.0, -4.0, -5.0])
+    assert len(data) == 3 and np.all(data.scalar("brake_factor") == 0.5)

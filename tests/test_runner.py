@@ -308,6 +308,7 @@ def test_cli_run_refuses_an_unstable_push_phase_before_anything_moves(tmp_path, 
 
     data = mockup_to_dict(load_mockup())
     data["controller"]["inertial_compensation"] = True
+    data["controller"]["ema_reset_unconfirmed"] = False
     data["controller"]["push_phase"]["source"] = "commanded"
     cfg = tmp_path / "unstable.yaml"
     cfg.write_text(yaml.safe_dump(data))
