@@ -15,10 +15,10 @@ import pytest
 
 from configs import CONFIG_DIR
 from control.cli import main as control_main
-from control.cli_common import number, positive_number, whole_number
+from control.cli.common import number, positive_number, whole_number
 from control.config import ConfigError, load_mockup, load_scenario
 from control.logs import LogError, meta_path, read_log
-from control.report import load as load_run
+from control.analysis.report import load as load_run
 from control.yaml_io import MAX_DEPTH, YamlFileError, load_yaml, load_yaml_or_json
 from ident.cli import main as ident_main
 from ident.inertial import _identifiability
