@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from control.law.admittance import AdmittanceController
+from control.law.controller import AdmittanceController
 from control.config import load_mockup
 from control.runner import params_for_rate
 from trajectories.ur10e import HOME_Q, UR10eModel

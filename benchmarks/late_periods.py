@@ -28,7 +28,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from control.law.admittance import AdmittanceController, calibrate_bias  # noqa: E402
+from control.law.conditioner import calibrate_bias  # noqa: E402
+from control.law.controller import AdmittanceController
 from control.robot.sim.backend import SimRobot  # noqa: E402
 from control.config import load_mockup, load_robot_limits, load_scenario  # noqa: E402
 from control.logs import LogData  # noqa: E402

@@ -8,7 +8,7 @@
    velocity-proportional residual force (``velocity_drag`` 8 N·s/m, the paper's residual sensor force), which no
    inertia compensation removes; the rows "improved + drag" add it back with the known coefficient, and the rows
    "(no drag)" run the same scenarios without it, to separate the two effects.
-2. Sweeps inside and across the stability region (``control.law.push_phase.compensation``): push strength, push point (offset
+2. Sweeps inside and across the stability region (``control.law.push_phase``): push strength, push point (offset
    from the CoM: rotation) and the virtual/physical mass ratio. Each row gives the region's verdict (the
    closed-loop check, with its 30 % margin) and what the simulator did: ``diverged`` when the emulated body's
    speed grows after the push or oscillates (sign changes), or the run stops on a fault.
@@ -32,9 +32,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from control.law.admittance import AdmittanceController, calibrate_bias  # noqa: E402
+from control.law.conditioner import calibrate_bias  # noqa: E402
+from control.law.controller import AdmittanceController
 from control.robot.sim.backend import SimRobot  # noqa: E402
-from control.law.push_phase.compensation import CompensationSettings, PushPhasePipeline, min_stable_ratio, stability_report  # noqa: E402
+from control.law.push_phase.pipeline import PushPhasePipeline  # noqa: E402
+from control.law.push_phase.settings import CompensationSettings
+from control.law.push_phase.stability import min_stable_ratio, stability_report
 from control.config import ControllerParams, Scenario, load_mockup, load_robot_limits, load_scenario  # noqa: E402
 from control.logs import LogData  # noqa: E402
 from control.payload import InertialParams  # noqa: E402
@@ -68,11 +71,11 @@ def run(scenario: Scenario, params: ControllerParams, virtual: InertialParams, s
     bias = calibrate_bias(samples, p)
     st = robot.state()
     pose0 = st.tcp_pose.tolist()
-    ctrl = AdmittanceController(virtual, p, pose0, bias)
+    pipeline = None
     if settings is not None:
         believed = InertialParams(physical.mass * estimate_scale, physical.com, physical.inertia * estimate_scale)
-        ctrl.push_phase = PushPhasePipeline(virtual, p, physical=believed, settings=settings, check=check)
-        ctrl.conditioner = ctrl.push_phase.conditioner
+        pipeline = PushPhasePipeline(virtual, p, physical=believed, settings=settings, check=check)
+    ctrl = AdmittanceController(virtual, p, pose0, bias, push_phase=pipeline)
     cols: dict[str, list[Any]] = {k: [] for k in (
         "timestamp", "actual_TCP_pose", "actual_TCP_speed", "true_external_wrench", "wrench_unbiased",
         "force_counter", "wrench_filtered", "model_velocity", "model_angular_velocity", "model_pose", "brake_factor")}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from control.config import ConfigError
+from control.law.errors import LawError
 from control.logs import LogError
 from control.robot.interface import RobotError
 
@@ -20,5 +21,5 @@ class ViewUnavailable(RuntimeError):
     refused. The message says how to fix it."""
 
 
-USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, LogError, RobotError, PreflightError, OutputPathError,
-                                                ViewUnavailable)
+USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, LogError, RobotError, LawError, PreflightError,
+                                                OutputPathError, ViewUnavailable)

@@ -1,4 +1,4 @@
-"""``control run``'s real-time loop: the admittance controller (:mod:`control.law.admittance`) around a robot, with its
+"""``control run``'s real-time loop: the admittance controller (:mod:`control.law.controller`) around a robot, with its
 safety stops and its log.
 
 Sequence (:func:`run_session`), against the :class:`control.robot.interface.Robot` interface only:
@@ -7,7 +7,7 @@ Sequence (:func:`run_session`), against the :class:`control.robot.interface.Robo
 2. ``move_j`` to ``robot.yaml``'s ``home_q``, its joint-space path checked first (``check_joint_move``: refused with
    exit 2, before anything moves, if the flange would leave the workspace box on the way).
 3. Static bias calibration at rest: ``bias_samples`` paced readings of ``actual_TCP_force`` averaged; refused when they
-   vary (someone touching the mock-up, :class:`control.law.admittance.BiasCalibrationError`).
+   vary (someone touching the mock-up, :class:`control.law.errors.BiasCalibrationError`).
 4. ``set_watchdog``, then per period ``dt = 1/rate``::
 
        t0 = init_period(); state = state()
@@ -67,7 +67,10 @@ from typing import Any, Callable, TextIO
 import numpy as np
 
 from control import interrupts
-from control.law.admittance import AdmittanceController, BiasCalibrationError, BiasEstimate, StepResult, calibrate_bias
+from control.law.conditioner import BiasEstimate, calibrate_bias
+from control.law.controller import AdmittanceController
+from control.law.errors import BiasCalibrationError
+from control.law.step import StepResult
 from control.cli.common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import ControllerParams, MockupConfig, RobotLimits, controller_to_dict, mockup_to_dict
 from control.errors import PreflightError
@@ -450,7 +453,7 @@ def _session(robot: Robot, opts: RunOptions, stop: StopRequest | None,
         overrun_times: collections.deque[float] = collections.deque()  # the loop's clock (wall paced, else robot)
         max_gap = max(0.1, 10.0 * period)
         # The model keeps the robot's clock: after a late period the sample stands for every period that passed
-        # (control.law.admittance: the pipeline runs once per period), so a late cycle during a push loses no impulse.
+        # (control.law.controller: the pipeline runs once per period), so a late cycle during a push loses no impulse.
         # Counted from the first sample, so jitter of ±1 period does not accumulate.
         model_periods = 0
         lookahead, gain = params.servo_lookahead, params.servo_gain

@@ -12,20 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from control.law.admittance import (
-    AdmittanceController,
-    BiasCalibrationError,
-    FloatingBodyModel,
-    StepResult,
-    WrenchConditioner,
-    brake_factor,
-    calibrate_bias,
-    quat_to_matrix,
-    quat_to_rotvec,
-    replay_controller,
-    replay_model,
-    rotvec_to_quat,
-)
+from control.law.body import FloatingBodyModel, quat_to_matrix, quat_to_rotvec, rotvec_to_quat
+from control.law.brake import brake_factor
+from control.law.conditioner import WrenchConditioner, calibrate_bias
+from control.law.controller import AdmittanceController, replay_controller, replay_model
+from control.law.errors import BiasCalibrationError
+from control.law.step import StepResult
 from control.config import ControllerParams
 from control.logs import LogWriter, read_log
 from control.payload import InertialParams

@@ -12,22 +12,23 @@ import math
 import numpy as np
 import pytest
 
-from control.law.push_phase.compensation import (
-    CompensationSettings,
-    CompensationSettingsError,
-    ImpulseGate,
+from control.law.push_phase.compensator import (
     InertialCompensator,
+    gravity_residual,
+    inertial_reaction,
+    wrench_to_com,
+    wrench_to_tcp,
+)
+from control.law.push_phase.gate import ImpulseGate
+from control.law.push_phase.pipeline import PushPhasePipeline
+from control.law.push_phase.settings import CompensationSettings, CompensationSettingsError
+from control.law.push_phase.stability import (
     LoopChannel,
-    PushPhasePipeline,
     ServoModel,
     check_compensation_settings,
     closed_loop_matrix,
-    gravity_residual,
-    inertial_reaction,
     simulate_loop,
     spectral_radius,
-    wrench_to_com,
-    wrench_to_tcp,
 )
 from control.config import ConfigError, ControllerParams
 from control.payload import InertialParams, gravity_wrench, sensor_wrench

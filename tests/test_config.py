@@ -142,7 +142,7 @@ def test_atomic_write_keeps_backup_and_never_half_writes(tmp_path: Path, monkeyp
 def test_push_phase_options_reach_the_improved_pipeline(tmp_path: Path) -> None:
     """Each improvement of the push phase is its own config key; null EMA gains fall back as documented; a file
     without the section gets the improved defaults; the shipped file holds those defaults."""
-    from control.law.push_phase.compensation import CompensationSettings
+    from control.law.push_phase.settings import CompensationSettings
 
     assert load_mockup().controller.push_phase == ControllerParams().push_phase
     data = mockup_to_dict(load_mockup())

@@ -14,8 +14,12 @@ import numpy as np
 import pytest
 
 from configs import SCENARIO_DIR
-from control.law.admittance import AdmittanceController, FloatingBodyModel, StepResult, WrenchConditioner, brake_factor
-from control.law.admittance import replay_controller, replay_model
+from control.law.body import FloatingBodyModel
+from control.law.brake import brake_factor
+from control.law.conditioner import WrenchConditioner
+from control.law.controller import AdmittanceController
+from control.law.step import StepResult
+from control.law.controller import replay_controller, replay_model
 from control.robot.sim.backend import SimRobot
 from control.config import ControllerParams, MockupConfig, load_mockup, load_robot_limits, load_scenario
 from control.logs import LogData, read_log

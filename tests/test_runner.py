@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from configs import SCENARIO_DIR
-from control.law.admittance import replay_controller, replay_model
+from control.law.controller import replay_controller, replay_model
 from control.robot.sim.backend import SimRobot
 from control.cli.common import EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import Fault, MockupConfig, Push, load_mockup, load_robot_limits, load_scenario

@@ -10,7 +10,7 @@ What is computed (SI inside, mm, mm/s and degrees only in the result fields that
 * **Coasts** (Section 3): :func:`control.analysis.coasts.coast_segments` on ``force_counter`` with ``N_conf`` at the log rate,
   at least ``min_coast_s`` (1 s) long.
 * **Simulation A** (controller replica): the logged ``wrench_filtered`` and ``brake_factor`` replayed through the
-  controller's own :class:`control.law.admittance.FloatingBodyModel` from the sidecar's ``initial_pose``; position RMS
+  controller's own :class:`control.law.body.FloatingBodyModel` from the sidecar's ``initial_pose``; position RMS
   against the logged ``model_pose`` (mm). A faithful log and a deterministic controller give exactly 0.0.
 * **Simulation B** (coast-reset rigid body): at coast entry row ``s`` the same model class is reset to the robot's
   actual pose, velocity ``v0`` and angular velocity ``ω0`` and stepped with zero wrench and ``β = 1``, i.e. Eqs. 10,
@@ -66,7 +66,7 @@ class LogLike(Protocol):
 
 
 class BodyModel(Protocol):
-    """The controller's rigid-body model (:class:`control.law.admittance.FloatingBodyModel`)."""
+    """The controller's rigid-body model (:class:`control.law.body.FloatingBodyModel`)."""
 
     @property
     def velocity(self) -> Any: ...
@@ -186,13 +186,13 @@ class ValidationResult:
 
 
 def _default_model_factory() -> ModelFactory:
-    from control.law.admittance import FloatingBodyModel  # late: the controller module is only needed here
+    from control.law.body import FloatingBodyModel  # late: the controller module is only needed here
 
     return FloatingBodyModel  # type: ignore[return-value]
 
 
 def _default_replayer() -> Replayer:
-    from control.law.admittance import replay_model
+    from control.law.controller import replay_model
 
     return replay_model
 
@@ -407,7 +407,7 @@ def _simulation_a_pipeline(log: LogLike, pipeline_replayer: Callable[..., list[A
                      "actual_q, actual_qd and the sidecar's bias, and one of them is missing")
         return None
     if pipeline_replayer is None:
-        from control.law.admittance import replay_controller as pipeline_replayer  # late, as the default replayer
+        from control.law.controller import replay_controller as pipeline_replayer  # late, as the default replayer
     results = pipeline_replayer(payload, params, np.asarray(pose0, dtype=float), np.asarray(bias, dtype=float),
                                 raw[0], raw[1], raw[2], periods)
     notes.append("Simulation A replayed the whole pipeline from the raw columns (late periods were caught up)")
@@ -469,10 +469,10 @@ def validate(
         rate_hz: the log's control rate (Hz); default the median of the timestamps. ``params`` is rescaled to it
             (:meth:`ControllerParams.at_rate`) when it holds at another rate.
         min_coast_s: shortest coast kept (s); shorter ones are listed in ``short_coasts``.
-        model_factory, replayer: the controller model and its replay helper (default: :mod:`control.law.admittance`).
+        model_factory, replayer: the controller model and its replay helper (default: :mod:`control.law.controller`).
         bias: the run's static bias (sidecar ``bias.wrench``, N and N·m). Needed for Simulation A of a log whose
             ``model_periods`` shows caught-up late periods: that log is replayed through the whole pipeline from its
-            raw columns (``pipeline_replayer``, default :func:`control.law.admittance.replay_controller`).
+            raw columns (``pipeline_replayer``, default :func:`control.law.controller.replay_controller`).
     """
     t = np.asarray(log.time, dtype=float)
     notes: list[str] = []

@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     config = load_mockup(args.config)
     if config.controller.inertial_compensation:
         # The stability region of the improved push phase, checked before anything connects or moves.
-        from control.law.push_phase.compensation import check_compensation_settings
+        from control.law.push_phase.stability import check_compensation_settings
         from control.runner import params_for_rate
 
         check_compensation_settings(params_for_rate(config.controller, float(args.rate)), config.payload,

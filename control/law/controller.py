@@ -1,0 +1,172 @@
+"""The paper's admittance controller (Section 2.3) as pure, deterministic code: state in, command out, no I/O.
+
+The law apart from the plumbing (in the style of ros2_controllers' admittance controller): the real-time loop
+(:mod:`control.runner`) reads the robot, calls :meth:`AdmittanceController.step` and sends the pose it returns.
+
+Pipeline of one step at rate ``f`` (``dt = 1/f`` s), all vectors in ``{W}``, torques about the TCP unless said:
+
+1. **Bias** (N, N·m): ``w_u = w − w_bias``; ``w_bias`` is the mean of ``bias_samples`` readings at rest
+   (:func:`calibrate_bias`, which refuses when the readings vary: someone is touching the mock-up).
+2. **Spike rejection**: a sample with ``‖F_u‖ > 50 N`` or ``‖τ_u‖ > 8 N·m`` (or any non-finite component) is
+   rejected whole and replaced by zeros, so it counts as "no contact" in the counters.
+3. **Deadband, per axis** (Eq. 7): ``x_dead = x if |x| ≥ x_db else 0`` with ``F_db = 2.5 N``, ``τ_db = 0.20 N·m``.
+4. **Confirmation counters** (Eq. 8), one for force, one for torque:
+   ``c ← min(c + 1, N_conf)`` when any deadbanded component of the channel is non-zero, else ``c ← max(c − 2, 0)``.
+   The counter is updated first, then the channel passes when ``c = N_conf``: sustained contact passes on its
+   ``N_conf``-th consecutive above-threshold sample (8 steps = 64 ms at 125 Hz); the torque passes only while the
+   force counter is saturated too.
+5. **EMA** (Eq. 9): ``w_filt ← α·w_conf + (1 − α)·w_filt`` with ``α = 1.5·α0`` while the model speed ``‖v‖``
+   (before this step) is below 5 mm/s, ``0.4·α0`` above; ``α0 = 0.06`` force, ``0.03`` torque (per step at 125 Hz;
+   :meth:`ControllerParams.at_rate` rescales ``α0``). With ``ema_reset_unconfirmed`` (the default) a channel's
+   filtered output and state are zero while the channel is not confirmed, so nothing reaches the integrator during a
+   coast, as the paper's Sections 3–4 state ("no torque is forwarded to the rigid-body integrator", "no spurious
+   translational inputs reach the rigid-body integrator", the filtered force "drops to zero once the confirmation
+   counter clears", Simulation B with ``F_filt = 0`` from coast entry). Without it, Eq. 9 read literally lets the
+   filtered wrench decay with ``(1 − α)^k`` after the counter drops (0.33 s for the force at speed), which keeps
+   accelerating the body into the coast.
+6. **Singularity brake** (Eq. 16, :func:`brake_factor`): ``β = min(β_vel, β_elbow, β_wrist) ∈ [0, 1]``.
+7. **Floating body** (:class:`FloatingBodyModel`), translation (Eqs. 10–11) and rotation (Eqs. 12–15), then
+   ``β`` and the integration of the pose (position explicitly, orientation exactly on SO(3)).
+
+Determinism: every stage is plain Python float arithmetic in a fixed order (no numpy in the step, no threads, no
+time), so the same inputs give the same bits. Logs write floats with ``repr``, which reads back exactly, hence
+:func:`replay_model` fed a log's ``wrench_filtered_*`` and ``brake_factor`` from the sidecar's ``initial_pose``
+reproduces its ``model_pose_*`` bit for bit (the paper's Simulation A, RMS 0.0 mm).
+
+Late periods: a sample that stands for ``n`` elapsed periods (``periods`` of :meth:`AdmittanceController.step`, the
+log's ``model_periods``) runs the pipeline ``n`` times on that sample, so the body's time is the robot's time; such a
+log is reproduced bit for bit by :func:`replay_controller` from its raw columns (the filtered wrench of the runs in
+between is not logged).
+Plain floats are also for speed: numpy on 3-vectors costs ~100 µs a step; this costs a few µs.
+
+Modules: :mod:`control.law.conditioner` (1–5), :mod:`control.law.brake` (6), :mod:`control.law.body` (7),
+:mod:`control.law.step` (what a step reports), this one (the pipeline and the replays); the improved push phase in
+:mod:`control.law.push_phase`, passed in or built here from ``params.inertial_compensation``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from control.config import ControllerParams
+from control.law.body import FloatingBodyModel
+from control.law.brake import brake_factor
+from control.law.conditioner import BiasEstimate, WrenchConditioner
+from control.law.push_phase.pipeline import PushPhasePipeline
+from control.law.step import StepResult
+from control.law.vectors import ZERO6, Vec6
+from control.payload import InertialParams
+
+
+class AdmittanceController:
+    """The full pipeline: bias → :class:`WrenchConditioner` → :class:`FloatingBodyModel`, with :func:`brake_factor`.
+
+    Args:
+        payload: the mock-up's inertial parameters (mass, CoM in ``{T}``, full inertia about the CoM).
+        params: controller parameters at the loop's rate (:meth:`ControllerParams.at_rate`).
+        pose0: initial model pose (the flange pose at the start), ur_rtde pose.
+        bias: static wrench bias ``[F, τ]`` (N, N·m) from :func:`control.law.conditioner.calibrate_bias`.
+        push_phase: the improved push phase's pipeline (:class:`control.law.push_phase.pipeline.PushPhasePipeline`)
+            to run instead of the paper's step; default: one built from ``params`` when
+            ``params.inertial_compensation``, else none.
+    """
+
+    __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase")
+
+    def __init__(self, payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
+                 bias: Sequence[float] | BiasEstimate = ZERO6, push_phase: PushPhasePipeline | None = None) -> None:
+        if isinstance(bias, BiasEstimate):
+            bias = bias.bias
+        b = tuple(float(x) for x in bias)
+        if len(b) != 6 or not all(math.isfinite(x) for x in b):
+            raise ValueError(f"bias must be 6 finite numbers, got {bias!r}")
+        self.payload = payload
+        self.params = params
+        self.bias: Vec6 = b  # type: ignore[assignment]
+        self.conditioner = WrenchConditioner(params)
+        self.model = FloatingBodyModel(payload, params, pose0)
+        # Issue 8 (docs/push-phase.md): the improved push phase only when asked for (``push_phase``, or built from
+        # ``params.inertial_compensation``); without it the paper's pipeline, bit for bit.
+        if push_phase is None and params.inertial_compensation:
+            push_phase = PushPhasePipeline(payload, params)
+        self.push_phase = push_phase
+        if push_phase is not None:
+            self.conditioner = push_phase.conditioner
+
+    def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float], periods: int = 1) -> StepResult:
+        """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s).
+
+        ``periods`` is how many control periods this sample stands for: 1 on time; ``n > 1`` after a late period, when
+        the robot's clock says ``n·dt`` passed since the last sample. The whole pipeline then runs ``n`` times on this
+        sample (the samples that were never read are taken equal to it, a zero-order hold), so the emulated body
+        keeps the impulse ``F·n·dt`` and the counters, filters and decays keep the robot's time. Returns the last run.
+        """
+        w0, w1, w2, w3, w4, w5 = wrench
+        b0, b1, b2, b3, b4, b5 = self.bias
+        unbiased: Vec6 = (w0 - b0, w1 - b1, w2 - b2, w3 - b3, w4 - b4, w5 - b5)
+        while periods > 1:
+            self._step_unbiased(unbiased, q, qd)
+            periods -= 1
+        return self._step_unbiased(unbiased, q, qd)
+
+    def _step_unbiased(self, unbiased: Vec6, q: Sequence[float], qd: Sequence[float]) -> StepResult:
+        if self.push_phase is not None:
+            return self.push_phase.step(self.model, unbiased, q, qd)
+        model = self.model
+        rejected, dead, cf, ct, conf, filt, f_ok, t_ok = self.conditioner.step(unbiased, model.speed)
+        beta = brake_factor(q, qd, self.params)
+        model.step(filt, beta)
+        return StepResult(unbiased, rejected, dead, cf, ct, conf, filt, model._v, model._w,  # noqa: SLF001
+                          model._p + model._rotvec, beta, f_ok, t_ok)  # noqa: SLF001
+
+
+def replay_model(payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
+                 wrench_filtered: ArrayLike, brake: ArrayLike
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Simulation A: the logged filtered wrench ``(N, 6)`` and brake factors ``(N,)`` through a fresh
+    :class:`FloatingBodyModel` from ``pose0``.
+
+    Returns ``(poses (N, 6), velocities (N, 3), angular_velocities (N, 3))``, row ``k`` being the state after step
+    ``k`` — what the log's ``model_pose_*``, ``model_velocity_*``, ``model_angular_velocity_*`` hold; equal to them
+    bit for bit when ``params`` are the run's (the sidecar's config at the sidecar's rate) and ``pose0`` its
+    ``initial_pose``.
+    """
+    wf = np.asarray(wrench_filtered, dtype=float)
+    br = np.asarray(brake, dtype=float).reshape(-1)
+    if wf.ndim != 2 or wf.shape[1] != 6 or len(br) != len(wf):
+        raise ValueError(f"wrench_filtered must be (N, 6) and brake (N,), got {wf.shape} and {br.shape}")
+    model = FloatingBodyModel(payload, params, pose0)
+    poses, vels, omegas = [], [], []
+    for w, beta in zip(wf.tolist(), br.tolist()):
+        model.step(w, beta)
+        poses.append(model.pose())
+        vels.append(model.velocity)
+        omegas.append(model.angular_velocity)
+    return (np.array(poses, dtype=float).reshape(-1, 6), np.array(vels, dtype=float).reshape(-1, 3),
+            np.array(omegas, dtype=float).reshape(-1, 3))
+
+
+def replay_controller(payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
+                      bias: Sequence[float], wrench: ArrayLike, q: ArrayLike, qd: ArrayLike,
+                      periods: ArrayLike | None = None) -> list[StepResult]:
+    """The whole pipeline replayed from a log's raw inputs (``actual_TCP_force``, ``actual_q``, ``actual_qd``) and,
+    when given, its ``model_periods`` column (periods each sample stood for; default 1 each)."""
+    ctrl = AdmittanceController(payload, params, pose0, bias)
+    w = np.asarray(wrench, dtype=float).tolist()
+    qq = np.asarray(q, dtype=float).tolist()
+    qqd = np.asarray(qd, dtype=float).tolist()
+    n = [1] * len(w) if periods is None else _periods_array(periods, len(w))
+    return [ctrl.step(a, b, c, k) for a, b, c, k in zip(w, qq, qqd, n)]
+
+
+def _periods_array(periods: ArrayLike, rows: int) -> list[int]:
+    arr = np.asarray(periods, dtype=float).reshape(-1)
+    if len(arr) != rows:
+        raise ValueError(f"periods must have one entry per row ({rows}), got {len(arr)}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 1) or np.any(arr != np.round(arr)):
+        raise ValueError("periods must be whole numbers ≥ 1 (the log's model_periods column)")
+    return [int(x) for x in arr]
