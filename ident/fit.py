@@ -264,6 +264,7 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
         notes.append(f"dropped {int(nonfinite.sum())} rows with NaN values")
     if absurd.any():
         notes.append(f"dropped {int(absurd.sum())} rows with a wrench beyond {MAX_FORCE_N:g} N or {MAX_TORQUE_NM:g} N·m")
+    if nan_rows:
         pose = _fill_rows(t, pose, bad)
         wrench = _fill_rows(t, wrench, bad)
         speed = _fill_rows(t, speed, bad) if speed is not None else None

@@ -99,9 +99,6 @@ def _identifiability(info: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDAr
     (eigenvalue < 1e-10 of the largest) of the scaled information. Returns the mask and the scaling ``d``.
     """
     d = np.sqrt(np.maximum(np.diag(info), 0.0))
-    if not np.all(np.isfinite(info)):
-        raise IdentificationError("the information matrix is not finite: the wrench or motion holds values too large "
-                                  "to square (check the log's units)")
     ok = d > 1e-12 * max(float(d.max()), 1e-300)
     idx = np.flatnonzero(ok)
     if idx.size == 0:  # no information on any parameter

@@ -244,15 +244,14 @@ def test_a_garbage_controller_payload_for_actual_tcp_force(tmp_path: Path, capsy
 # ------------------------------------------------------------------------------------------ absurd numbers
 
 
-def test_identifiability_of_a_non_finite_or_empty_information_matrix() -> None:
-    from ident.inertial import IdentificationError
-
+def test_identifiability_of_an_empty_information_matrix() -> None:
+    """No information on any parameter (every weight 0): nothing is identified, instead of an IndexError."""
     ok, _ = _identifiability(np.zeros((16, 16)))
     assert not ok.any()
     info = np.eye(16)
-    info[0, 0] = np.inf
-    with pytest.raises(IdentificationError, match="not finite"):
-        _identifiability(info)
+    info[:, :] = np.inf  # an overflowed matrix: no finite scale, nothing identified
+    ok, _ = _identifiability(info)
+    assert not ok.any()
 
 
 @pytest.mark.parametrize("scale", [1e305, 1e9])
