@@ -31,9 +31,10 @@ import numpy as np
 import yaml
 
 from control.config import DEFAULT_SCENARIO, load_robot_limits, load_scenario
-from control.yaml_io import load_yaml, load_yaml_or_json
+from control.yaml_io import load_yaml
 from ident.cli import main as ident_main
-from trajectories import excitation as ex
+from ident import design as ex
+from ident.excitation_file import load_excitation, save_excitation
 from trajectories.sweeps import RotationSweep, TranslationSweep
 from trajectories.ur10e import UR10eModel
 
@@ -89,7 +90,7 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="bench-excitation-"))
 
     if args.trajectory:
-        traj = ex.ExcitationTrajectory.from_dict(load_yaml_or_json(args.trajectory, "trajectory"), args.trajectory)
+        traj = load_excitation(args.trajectory)
         opt_wall = opt_cpu = math.nan
     else:
         w0, c0 = time.perf_counter(), time.process_time()
@@ -100,13 +101,13 @@ def main() -> None:
         print(f"optimisation of a {args.duration:g} s excitation: {opt_wall:.1f} s wall, {opt_cpu:.1f} s CPU "
               f"(goal ≤ 60 s); log det {design.log_det_initial:.2f} (initial guess) -> {design.log_det:.2f}; "
               + ", ".join(f"pass {it['pass']}: {it['iterations']} it" for it in design.iterations))
-    traj_file = traj.save(work / "excitation.yaml")
+    traj_file = save_excitation(traj, work / "excitation.yaml")
 
     info_exc = ex.design_information(traj, sf, st, args.rate)
     info_pap = np.zeros((16, 16))
     sweeps = paper_protocol(model.fk_pose(limits.home_q))
     for sw in sweeps:
-        info_pap += ex.information_matrix(sw.sample_at_rate(args.rate), sf, st)
+        info_pap += ex.trajectory_information(sw.sample_at_rate(args.rate), sf, st)
     paper_time = sum(sw.duration for sw in sweeps)
     pred_exc, pred_pap = predicted(info_exc, truth), predicted(info_pap, truth)
 

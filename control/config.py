@@ -23,12 +23,15 @@ from numpy.typing import NDArray
 from configs import CONFIG_DIR, SCENARIO_DIR
 from control.payload import InertialParams
 from control.yaml_io import YamlFileError, load_yaml
+from trajectories.limits import RobotLimits
 from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT, joint_inertia_diagonal
 
 DEFAULT_MOCKUP = CONFIG_DIR / "mockup.yaml"
 DEFAULT_ROBOT = CONFIG_DIR / "robot.yaml"
 DEFAULT_SCENARIO = SCENARIO_DIR / "default.yaml"
 PAPER_RATE_HZ = 125.0
+RATE_TOLERANCE = 1e-3
+"""Relative difference below which two control rates are the same rate (:meth:`ControllerParams.for_rate`)."""
 
 
 class ConfigError(ValueError):
@@ -229,6 +232,14 @@ class ControllerParams:
             bias_samples=max(1, int(round(self.bias_samples / ratio))),
         )
 
+    def for_rate(self, rate_hz: float) -> "ControllerParams":
+        """These parameters for a loop at ``rate_hz``: unchanged when they already hold at that rate (within
+        :data:`RATE_TOLERANCE`), else :meth:`at_rate`. The one rule the loop, the validation's replay and the damping
+        fit all use, so a config written at the loop rate is used exactly as written."""
+        if abs(self.rate_hz - rate_hz) <= RATE_TOLERANCE * rate_hz:
+            return self
+        return self.at_rate(rate_hz)
+
     @property
     def dt(self) -> float:
         """Control period (s)."""
@@ -406,28 +417,6 @@ def write_yaml_atomic(path: str | Path, data: dict[str, Any], header: str = "", 
 
 
 # ------------------------------------------------------------------------------------------------ robot limits
-
-
-@dataclass(frozen=True)
-class RobotLimits:
-    """Limits every trajectory and every commanded pose is checked against before it is sent."""
-
-    home_q: NDArray[np.float64]
-    workspace_min: NDArray[np.float64]  # m, {W}, flange origin
-    workspace_max: NDArray[np.float64]
-    max_tcp_speed: float  # m/s
-    max_tcp_acceleration: float  # m/s²
-    max_tcp_angular_speed: float  # rad/s
-    max_tcp_angular_acceleration: float  # rad/s²
-    joint_speed_max: NDArray[np.float64]  # rad/s
-    joint_position_min: NDArray[np.float64]  # rad
-    joint_position_max: NDArray[np.float64]  # rad
-    singularity_margin: float  # rad: elbow q3 and wrist q5 kept this far from 0 / ±π
-    payload_radius: float = 0.0  # m: the mock-up's extent about the flange origin; workspace_min/max already shrunk by it
-    joint_acceleration_max: NDArray[np.float64] = field(default_factory=lambda: np.full(6, 20.0))  # rad/s²
-
-    def in_workspace(self, position: NDArray[np.float64]) -> bool:
-        return bool(np.all(position >= self.workspace_min) and np.all(position <= self.workspace_max))
 
 
 def load_robot_limits(path: str | Path = DEFAULT_ROBOT) -> RobotLimits:

@@ -1,4 +1,5 @@
-"""Domain errors that a CLI reports as one line and exit code 2 (bad input) instead of a traceback."""
+"""Domain errors that a CLI reports as one line and exit code 2 (bad input) instead of a traceback (the codes are
+:mod:`control.exit_codes`)."""
 
 from __future__ import annotations
 
@@ -6,10 +7,7 @@ from control.config import ConfigError
 from control.law.errors import LawError
 from control.logs import LogError
 from control.robot.interface import RobotError
-
-
-class PreflightError(ValueError):
-    """A trajectory or commanded pose breaks a limit. The message says which limit, where, and by how much."""
+from trajectories.limits import PreflightError
 
 
 class OutputPathError(ValueError):

@@ -67,14 +67,14 @@ def utc_stamp() -> str:
     return _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
 
-def _to_plain(value: Any) -> Any:
-    """numpy → plain Python for YAML."""
+def to_plain(value: Any) -> Any:
+    """numpy → plain Python (dict, list, float, int, bool, str) for YAML and JSON; paths become strings."""
     if isinstance(value, dict):
-        return {str(k): _to_plain(v) for k, v in value.items()}
+        return {str(k): to_plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_to_plain(v) for v in value]
+        return [to_plain(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _to_plain(value.tolist())
+        return to_plain(value.tolist())
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, Path):
@@ -86,7 +86,7 @@ def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
     """Write a sidecar (replacing it atomically)."""
     from control.config import write_yaml_atomic  # local: config imports nothing from here
 
-    write_yaml_atomic(path, _to_plain(meta), backup=False)
+    write_yaml_atomic(path, to_plain(meta), backup=False)
 
 
 class LogWriter:

@@ -19,8 +19,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from trajectories.frames import GRAVITY, skew
 
-PARAMETER_NAMES: tuple[str, ...] = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-"""Names of the 10 inertial parameters in pinocchio's order (about the flange origin)."""
+INERTIAL_PARAMETER_NAMES: tuple[str, ...] = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+"""Names of the 10 inertial parameters π of :meth:`InertialParams.to_vector`, pinocchio's order (about the flange
+origin); the regressor's columns (:data:`ident.regressor.PARAMETER_NAMES`) start with them."""
 
 
 @dataclass(frozen=True)

@@ -67,16 +67,16 @@ from typing import Any, Callable, TextIO
 import numpy as np
 
 from control import interrupts
+from control.config import ControllerParams, MockupConfig, controller_to_dict, mockup_to_dict
+from control.exit_codes import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.law.conditioner import BiasEstimate, calibrate_bias
 from control.law.controller import AdmittanceController
 from control.law.errors import BiasCalibrationError
 from control.law.step import StepResult
-from control.cli.common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
-from control.config import ControllerParams, MockupConfig, RobotLimits, controller_to_dict, mockup_to_dict
-from control.errors import PreflightError
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
 from control.robot.priority import realtime_priority
+from trajectories.limits import PreflightError, RobotLimits
 from trajectories.preflight import check_joint_move, check_pose
 
 STOP_DECELERATION = 5.0

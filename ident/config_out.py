@@ -15,8 +15,8 @@ import numpy as np
 
 from control import __version__
 from control.config import ConfigError, ControllerParams, MockupConfig, load_mockup, mockup_to_dict, write_yaml_atomic
+from control.payload import INERTIAL_PARAMETER_NAMES
 from ident.fit import FitResult, finite_or_none
-from ident.regressor import PARAMETER_NAMES
 
 HEADER = ("# Written by `ident fit`. payload: SI units (kg, m in {T}, kg·m² about the CoM in {T} axes).\n"
           "# controller: per-step values at controller.rate_hz. Informational sections follow.\n")
@@ -107,7 +107,7 @@ def identification_section(result: FitResult) -> dict[str, Any]:
                            "notes": list(result.notes)}
     w = result.wls
     if w is not None:
-        out["parameters_identified"] = {n: bool(v) for n, v in zip(PARAMETER_NAMES[:10], w.identified)}
+        out["parameters_identified"] = {n: bool(v) for n, v in zip(INERTIAL_PARAMETER_NAMES, w.identified)}
         out["chi2"] = float(w.chi2)
         out["dof"] = int(w.dof)
         out["wls_consistent"] = bool(w.consistent)

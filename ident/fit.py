@@ -25,7 +25,7 @@ from ident.damping import (DampingResult, PushFit, coast_profiles, combine, fit_
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, central_derivative,
-                          commanded_motion, edge_samples, estimate_motion, lowpass)
+                          commanded_motion, edge_samples, estimate_motion, lowpass, rotvec_to_matrix_batch)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_to_tcp
 from trajectories.frames import GRAVITY
@@ -283,8 +283,6 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
             except (TypeError, ValueError, AttributeError):
                 raise LogError(path, f"sidecar controller_payload is not {{mass: kg, cog: [x, y, z] m}}: {payload_cfg!r}") from None
             if pm != 0.0:
-                from ident.motion import rotvec_to_matrix_batch
-
                 rot = rotvec_to_matrix_batch(pose[:, 3:])
                 force = pm * GRAVITY
                 c_w = rot @ pc
@@ -409,8 +407,6 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
             v, w = sp[:, :3], sp[:, 3:]
         elif log.has("actual_TCP_pose"):
             pose = log.vector("actual_TCP_pose", 6)
-            from ident.motion import rotvec_to_matrix_batch
-
             v = central_derivative(pose[:, :3], t)
             w = angular_velocity_from_rotations(rotvec_to_matrix_batch(pose[:, 3:]), t)
         else:
@@ -420,7 +416,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         if (~finite).sum() > MAX_NAN_FRACTION * len(t):
             raise LogError(path, f"has {(~finite).sum()} rows with NaN values")
         ctrl, rec_mass = _controller_from_meta(log.meta, base, path)
-        n_conf = ctrl.at_rate(rate).confirmation_steps if abs(ctrl.rate_hz - rate) > 1e-3 * rate else ctrl.confirmation_steps
+        n_conf = ctrl.for_rate(rate).confirmation_steps
         segs, short = coast_segments(t, np.where(finite, counter, 0.0), n_conf)
         brake = log.scalar("brake_factor") if log.has("brake_factor") else np.ones(len(t))
         clean = [s for s in segs if np.all(brake[s.start:s.stop] >= 0.999) and np.all(finite[s.start:s.stop])]

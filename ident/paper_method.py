@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from control.payload import InertialParams
 from ident.motion import five_point_derivative, small_rotation_log
+from trajectories.frames import GRAVITY
 
 MIN_TRANSLATION_M = 0.005
 BLOCK_S = 0.5  # s: batch length for the sandwich covariance, several times the filter's correlation time
@@ -136,7 +137,7 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
     r0 = u @ vt
     com = r0.T @ sol[:3]
     com_std = np.sqrt(np.maximum(np.diag(r0.T @ cov_c[:3, :3] @ r0), 0.0))
-    force_bias = np.mean([np.mean(s.wrench[s.valid, :3] - mass * (np.array([0, 0, -9.81]) - s.accel[s.valid]), axis=0)
+    force_bias = np.mean([np.mean(s.wrench[s.valid, :3] - mass * (GRAVITY - s.accel[s.valid]), axis=0)
                           for s, _ in trans], axis=0)
     torque_bias = np.mean([sol[3 + 3 * j:6 + 3 * j] for j in range(len(trans))], axis=0)
     bias = np.concatenate([r0.T @ force_bias, r0.T @ torque_bias])

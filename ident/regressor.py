@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from control.payload import INERTIAL_PARAMETER_NAMES
 from trajectories.frames import GRAVITY
 
 N_INERTIAL = 10
@@ -52,11 +53,11 @@ N_BIAS = 6
 """Sensor-bias parameters in θ: ``[b_F (N), b_τ (N·m)]`` in ``{T}``."""
 N_PARAMS = N_INERTIAL + N_BIAS
 
-PARAMETER_NAMES: tuple[str, ...] = (
-    "m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz",
-    "bFx", "bFy", "bFz", "btx", "bty", "btz",
-)
-"""Names of the 16 columns of :func:`wrench_regressor`."""
+BIAS_PARAMETER_NAMES: tuple[str, ...] = ("bFx", "bFy", "bFz", "btx", "bty", "btz")
+PARAMETER_NAMES: tuple[str, ...] = INERTIAL_PARAMETER_NAMES + BIAS_PARAMETER_NAMES
+"""Names of the 16 columns of :func:`wrench_regressor`: π (:data:`control.payload.INERTIAL_PARAMETER_NAMES`), b_T."""
+PARAMETER_UNITS: tuple[str, ...] = ("kg",) + ("kg·m",) * 3 + ("kg·m²",) * 6 + ("N",) * 3 + ("N·m",) * 3
+"""Units of :data:`PARAMETER_NAMES`."""
 
 CHANNELS: tuple[str, ...] = ("Fx", "Fy", "Fz", "tx", "ty", "tz")
 

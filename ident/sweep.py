@@ -33,12 +33,12 @@ import numpy as np
 from tqdm import tqdm
 
 from control import interrupts
-from control.cli.common import EXIT_FAULT, EXIT_INTERRUPTED
-from control.config import ControllerParams, RobotLimits
-from control.errors import PreflightError
+from control.config import ControllerParams
+from control.exit_codes import EXIT_FAULT, EXIT_INTERRUPTED
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
 from control.robot.priority import realtime_priority
+from trajectories.limits import PreflightError, RobotLimits
 from trajectories.preflight import PreflightReport, check_joint_move, check_pose
 from trajectories.sweeps import Trajectory
 

@@ -25,10 +25,10 @@ def test_push_scenario_carries_the_swept_mockup(tmp_path):
 
 
 def test_a_missing_stage_is_named(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(cmd_demo, "_missing", lambda module: module == "ident.cmd_fit")
+    monkeypatch.setattr(cmd_demo, "_missing", lambda module: module == "ident.cli.fit")
     assert main(["demo", "--out-dir", str(tmp_path / "demo")]) == 2
     err = capsys.readouterr().err
-    assert "stage 2/4" in err and "ident.cmd_fit" in err and "Traceback" not in err
+    assert "stage 2/4" in err and "ident.cli.fit" in err and "Traceback" not in err
 
 
 def _fitted_within_4_sigma_and_the_coast(out: Path) -> dict:

@@ -18,12 +18,13 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from control.config import load_robot_limits, load_scenario
-from control.yaml_io import load_yaml_or_json
 from control.payload import InertialParams, sensor_wrench
 from ident.cli import main
+from ident import design as ex
+from ident.excitation_file import load_excitation, save_excitation
 from ident.regressor import information_matrix as ident_information
 from ident.regressor import wrench_regressor
-from trajectories import excitation as ex
+from trajectories.fourier import FORMAT_NAME, ExcitationTrajectory, rest_constraint_matrix
 from trajectories.preflight import preflight
 from trajectories.sweeps import Trajectory
 from trajectories.ur10e import UR10eModel
@@ -39,16 +40,16 @@ def _rotation_log(r: np.ndarray) -> np.ndarray:
 
 
 def _random_trajectory(seed: int = 1, harmonics: int = 4, period: float = 5.0, periods: int = 2,
-                       symmetric: bool = False) -> ex.ExcitationTrajectory:
+                       symmetric: bool = False) -> ExcitationTrajectory:
     rng = np.random.default_rng(seed)
     c = rng.normal(0.0, 0.05, (6, 2 * harmonics))
     c[3:] *= 3.0
     if symmetric:
         c[:, :harmonics] = 0.0
-    e = ex.rest_constraint_matrix(period, harmonics)
+    e = rest_constraint_matrix(period, harmonics)
     c = c - (c @ e.T) @ np.linalg.solve(e @ e.T, e)
     start = UR10eModel().fk_pose(load_robot_limits().home_q)
-    return ex.ExcitationTrajectory(start, period, periods, c)
+    return ExcitationTrajectory(start, period, periods, c)
 
 
 def test_is_a_trajectory_and_rests_at_both_ends() -> None:
@@ -115,7 +116,7 @@ def test_symbolic_regressor_matches_newton_euler_wrench() -> None:
     bias = rng.normal(0, 1, 6)
     theta = np.concatenate([params.to_vector(), bias])
     cases = [_random_case(rng) for _ in range(8)]
-    y = ex.regressor([c[0] for c in cases], [c[1] for c in cases], [c[2] for c in cases], [c[3] for c in cases])
+    y = ex.casadi_regressor([c[0] for c in cases], [c[1] for c in cases], [c[2] for c in cases], [c[3] for c in cases])
     assert y.shape == (8, 6, 16)
     for k, (r, a, w, al) in enumerate(cases):
         expected = sensor_wrench(params, r, a, w, al)
@@ -128,10 +129,12 @@ def test_symbolic_regressor_matches_ident_regressor() -> None:
     rng = np.random.default_rng(5)
     cases = [_random_case(rng) for _ in range(6)]
     args = [np.array([c[i] for c in cases]) for i in range(4)]
-    np.testing.assert_allclose(ex.regressor(*args), wrench_regressor(*args), atol=1e-12)
+    np.testing.assert_allclose(ex.casadi_regressor(*args), wrench_regressor(*args), atol=1e-12)
     samples = _random_trajectory().sample(np.linspace(0, 10, 200))
-    mine = ex.information_matrix(samples, 0.3, 0.02)
+    # The optimiser's objective (the symbolic regressor, world axes, W = diag(σ_F⁻², σ_τ⁻²)) is the fit's information.
     rs = Rotation.from_rotvec(samples.pose[:, 3:]).as_matrix()
+    y = ex.casadi_regressor(rs, samples.accel[:, :3], samples.twist[:, 3:], samples.accel[:, 3:])
+    mine = np.einsum("nip,i,niq->pq", y, ex.noise_weights(0.3, 0.02), y)
     theirs = ident_information(rs, samples.accel[:, :3], samples.twist[:, 3:], samples.accel[:, 3:])
     np.testing.assert_allclose(mine, theirs, rtol=1e-9, atol=1e-9 * np.abs(theirs).max())
 
@@ -194,7 +197,7 @@ def test_design_information_is_full_rank_and_improved(design: ex.DesignResult) -
     traj = design.trajectory
     t = np.arange(int(traj.duration * 500)) / 500.0
 
-    def info(tr: ex.ExcitationTrajectory) -> np.ndarray:
+    def info(tr: ExcitationTrajectory) -> np.ndarray:
         s = tr.sample(t)
         rs = Rotation.from_rotvec(s.pose[:, 3:]).as_matrix()
         return ident_information(rs, s.accel[:, :3], s.twist[:, 3:], s.accel[:, 3:])
@@ -206,7 +209,7 @@ def test_design_information_is_full_rank_and_improved(design: ex.DesignResult) -
     # The initial guess the optimiser started from (same seed), evaluated independently.
     limits = ex.ExcitationLimits.from_robot(load_robot_limits())
     c0 = ex._initial_guess(traj.period, traj.harmonics, limits, 0, ex.DesignOptions().initial_fill)
-    m0 = info(ex.ExcitationTrajectory(traj.start_pose, traj.period, traj.periods, c0))
+    m0 = info(ExcitationTrajectory(traj.start_pose, traj.period, traj.periods, c0))
     improvement = np.linalg.slogdet(m)[1] - np.linalg.slogdet(m0)[1]
     assert improvement > 5.0  # log det: the design's confidence ellipsoid is e^2.5 ≈ 12× smaller in volume
     assert design.log_det == pytest.approx(np.linalg.slogdet(m)[1], abs=1e-6)
@@ -214,11 +217,11 @@ def test_design_information_is_full_rank_and_improved(design: ex.DesignResult) -
 
 @pytest.mark.parametrize("suffix", [".yaml", ".json"])
 def test_save_and_load_round_trip(design: ex.DesignResult, tmp_path: Path, suffix: str) -> None:
-    path = design.trajectory.save(tmp_path / f"traj{suffix}")
+    path = save_excitation(design.trajectory, tmp_path / f"traj{suffix}")
     text = path.read_text(encoding="utf-8")
     data = yaml.safe_load(text) if suffix == ".yaml" else json.loads(text)
-    assert data["format"] == ex.FORMAT_NAME and data["duration_s"] == pytest.approx(DURATION)
-    loaded = ex.ExcitationTrajectory.from_dict(load_yaml_or_json(path, "trajectory"), str(path))
+    assert data["format"] == FORMAT_NAME and data["duration_s"] == pytest.approx(DURATION)
+    loaded = load_excitation(path)
     t = np.linspace(0, DURATION, 301)
     a, b = design.trajectory.sample(t), loaded.sample(t)
     np.testing.assert_array_equal(a.pose, b.pose)
@@ -228,14 +231,14 @@ def test_save_and_load_round_trip(design: ex.DesignResult, tmp_path: Path, suffi
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(data), encoding="utf-8")
     with pytest.raises(ValueError, match="at rest"):
-        ex.ExcitationTrajectory.from_dict(load_yaml_or_json(bad, "trajectory"), str(bad))
+        load_excitation(bad)
 
 
 # ------------------------------------------------------------------------------------------------ end to end
 
 
 def test_excite_then_fit_recovers_products_of_inertia(design: ex.DesignResult, tmp_path: Path) -> None:
-    traj_file = design.trajectory.save(tmp_path / "exc.yaml")
+    traj_file = save_excitation(design.trajectory, tmp_path / "exc.yaml")
     log = tmp_path / "exc.csv"
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
@@ -277,7 +280,7 @@ def test_noise_weights_need_positive_noise() -> None:
 
 
 def test_excite_refuses_a_trajectory_of_another_duration(design: ex.DesignResult, tmp_path: Path) -> None:
-    traj_file = design.trajectory.save(tmp_path / "exc.json")
+    traj_file = save_excitation(design.trajectory, tmp_path / "exc.json")
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
         assert main(["excite", "--trajectory", str(traj_file), "--duration", "7", "--out",
@@ -290,7 +293,7 @@ def test_time_symmetric_design_cancels_first_order_latency_bias() -> None:
     theta = np.concatenate([load_scenario().payload.to_vector(), np.zeros(6)])
     w = np.array([1 / 0.09] * 3 + [1 / 0.0004] * 3)
 
-    def latency_bias(traj: ex.ExcitationTrajectory) -> np.ndarray:
+    def latency_bias(traj: ExcitationTrajectory) -> np.ndarray:
         t = np.linspace(0.0, traj.duration, 2001)[:-1]  # whole periods, uniform: the sum over a period
         h = 1e-5
 

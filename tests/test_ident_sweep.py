@@ -13,10 +13,10 @@ import pytest
 import yaml
 from scipy.signal import savgol_filter
 
-import ident.cmd_sweep as cmd_sweep
+import ident.cli.sweep as cmd_sweep
 from control.robot.sim.backend import SimRobot
-from control.cli.common import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import load_robot_limits, load_scenario
+from control.exit_codes import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, column_names, meta_path, read_log
 from ident.cli import main
 from trajectories.ur10e import UR10eModel

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from control.config import load_robot_limits
-from control.errors import PreflightError
+from trajectories.limits import PreflightError
 from trajectories.preflight import check_pose, preflight
 from trajectories.sweeps import RotationSweep, TranslationSweep
 from trajectories.ur10e import DH_A, DH_D, UR10eModel

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 from configs import SCENARIO_DIR
 from control.law.controller import replay_controller, replay_model
 from control.robot.sim.backend import SimRobot
-from control.cli.common import EXIT_FAULT, EXIT_INTERRUPTED
 from control.config import Fault, MockupConfig, Push, load_mockup, load_robot_limits, load_scenario
+from control.exit_codes import EXIT_FAULT, EXIT_INTERRUPTED
 from control.logs import read_log
 from control.runner import RunOptions, StopRequest, default_overrun_budget, run, run_session
 

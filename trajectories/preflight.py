@@ -15,7 +15,7 @@ will be streamed), then checks, in order:
 8. singularity margins: elbow ``q3`` and wrist ``q5`` at least ``limits.singularity_margin`` from 0 and ±π (the
    paper's brake zone is 0.05–0.12 rad).
 
-A refusal raises :class:`~control.errors.PreflightError` naming the limit, the worst point on the path (t in s and
+A refusal raises :class:`~trajectories.limits.PreflightError` naming the limit, the worst point on the path (t in s and
 the pose) and the excess; other failed checks are listed after it. A pass returns a :class:`PreflightReport` with
 the joint path and the margins.
 
@@ -32,8 +32,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from control.config import RobotLimits
-from control.errors import PreflightError
+from trajectories.limits import PreflightError, RobotLimits
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
 from trajectories.sweeps import Trajectory, TrajectorySamples
 from trajectories.ur10e import IKError, UR10eModel

@@ -19,10 +19,7 @@ from typing import Callable, Iterable
 from typing import Sequence
 
 from control import interrupts
-
-EXIT_BAD_INPUT = 2
-EXIT_FAULT = 3
-EXIT_INTERRUPTED = 130
+from control.exit_codes import EXIT_BAD_INPUT, EXIT_INTERRUPTED
 
 
 def number(kind: str, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,

@@ -148,8 +148,8 @@ def run(args: argparse.Namespace) -> int:
         return control_main(["validate", str(run_log), "--report", str(report)])
 
     stages: list[tuple[str, str, Callable[[], int]]] = [
-        ("ident.cmd_sweep", "identification sweeps, the paper's protocol (ident sweep --protocol paper)", sweep),
-        ("ident.cmd_fit", f"inertial fit (ident fit → {config})", fit),
+        ("ident.cli.sweep", "identification sweeps, the paper's protocol (ident sweep --protocol paper)", sweep),
+        ("ident.cli.fit", f"inertial fit (ident fit → {config})", fit),
         ("control.cli.run", f"admittance control on push_{args.push} with the fitted config (control run)", emulate),
         ("control.cli.validate", "coast-phase validation (control validate --report)", validate),
     ]

@@ -11,10 +11,11 @@ import sys
 import time
 from typing import Sequence
 
-from control.config import DEFAULT_MOCKUP, RobotLimits, load_mockup
+from control.config import DEFAULT_MOCKUP, load_mockup
 from control.view.player import ReplayPlayer
 from control.view.preview import approach_table, closest_approaches, preview_track
 from control.view.server import ViewServer
+from trajectories.limits import RobotLimits
 from trajectories.preflight import PreflightReport
 
 

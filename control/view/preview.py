@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from control.config import RobotLimits
 from control.view.replay import ReplayTrack
+from trajectories.limits import RobotLimits
 from trajectories.preflight import PreflightReport
 
 

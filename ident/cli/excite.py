@@ -2,8 +2,8 @@
 
 The trajectory is a Fourier series per TCP axis whose coefficients maximise the log-determinant of the
 noise-weighted information matrix of the 10 inertial + 6 bias parameters, under the robot's limits
-(:mod:`trajectories.excitation`). It is preflighted exactly like a sweep and executed by the same function as
-``ident sweep`` (:func:`ident.sweep.execute_sweep`); its log is an identification log for ``ident fit``.
+(:mod:`ident.design`, on the Fourier basis of :mod:`trajectories.fourier`). It is preflighted exactly like a sweep
+and executed by the same function as ``ident sweep`` (:func:`ident.sweep.execute_sweep`); its log is an identification log for ``ident fit``.
 """
 
 from __future__ import annotations
@@ -17,26 +17,26 @@ from typing import Any
 
 import numpy as np
 
-from control.cli.common import EXIT_BAD_INPUT, check_output_path, number, positive_number, whole_number
+from control.cli.common import check_output_path, number, positive_number, whole_number
 from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
-from control.errors import PreflightError
+from control.exit_codes import EXIT_BAD_INPUT
 from control.logs import meta_path, utc_stamp
 from control.robot.registry import open_robot
-from control.yaml_io import load_yaml_or_json
-from ident.sweep import SETTLE_S, execute_sweep
-from trajectories.excitation import (
+from ident.design import (
     DEFAULT_MAX_ROTATION,
-    PARAMETER_LABELS,
-    PARAMETER_UNITS,
     DesignOptions,
     ExcitationLimits,
-    ExcitationTrajectory,
     design_information,
     log_det,
     optimise_excitation,
     predicted_std,
     user_std,
 )
+from ident.excitation_file import load_excitation, save_excitation
+from ident.regressor import PARAMETER_NAMES, PARAMETER_UNITS
+from ident.sweep import SETTLE_S, execute_sweep
+from trajectories.fourier import ExcitationTrajectory
+from trajectories.limits import PreflightError
 from trajectories.preflight import preflight
 from trajectories.ur10e import UR10eModel
 
@@ -135,7 +135,7 @@ def format_design(traj: ExcitationTrajectory, information: np.ndarray, params: A
         "  predicted 1σ (regressor parameters, about the flange):",
     ]
     std = predicted_std(information)
-    for name, unit, s in zip(PARAMETER_LABELS, PARAMETER_UNITS, std):
+    for name, unit, s in zip(PARAMETER_NAMES, PARAMETER_UNITS, std):
         lines.append(f"    {name:<4} {s:.3e} {unit}")
     if params is not None:
         u = user_std(information, params)
@@ -192,8 +192,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trajectory is not None:
         try:
-            traj = ExcitationTrajectory.from_dict(
-                load_yaml_or_json(args.trajectory, "trajectory file (.yaml or .json)"), str(args.trajectory))
+            traj = load_excitation(args.trajectory)
         except ValueError as exc:
             return _error(str(exc))
         if args.duration is not None and abs(args.duration - traj.duration) > 1e-9:
@@ -224,9 +223,9 @@ def run(args: argparse.Namespace) -> int:
     except PreflightError as exc:
         raise PreflightError(f"excitation: {exc}") from None
     if args.save_trajectory is not None:
-        traj.metadata.setdefault("predicted_std", {n: float(s) for n, s in zip(PARAMETER_LABELS,
+        traj.metadata.setdefault("predicted_std", {n: float(s) for n, s in zip(PARAMETER_NAMES,
                                                                                 predicted_std(information))})
-        print(f"trajectory saved to {traj.save(args.save_trajectory)}")
+        print(f"trajectory saved to {save_excitation(traj, args.save_trajectory)}")
     if args.view:
         from control.view.preflight_view import confirm_start, show_preflight
 
@@ -253,7 +252,7 @@ def run(args: argparse.Namespace) -> int:
             "criterion": "max log det of the noise-weighted information matrix (10 inertial + 6 bias)",
             "noise_std": {"force_N": sensor.force_noise_std, "torque_Nm": sensor.torque_noise_std},
             "log_det": log_det(information),
-            "predicted_std": {n: float(s) for n, s in zip(PARAMETER_LABELS, std)},
+            "predicted_std": {n: float(s) for n, s in zip(PARAMETER_NAMES, std)},
         },
         "limits_file": str(args.limits),
         "scenario_file": str(args.scenario) if args.scenario else None,

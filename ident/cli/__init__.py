@@ -7,7 +7,7 @@ from typing import Sequence
 
 from control.cli.common import run_cli
 
-SUBCOMMANDS = ("ident.cmd_sweep", "ident.cmd_fit", "ident.cmd_excite")
+SUBCOMMANDS = ("ident.cli.sweep", "ident.cli.fit", "ident.cli.excite")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

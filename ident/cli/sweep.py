@@ -13,12 +13,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from control.cli.common import EXIT_BAD_INPUT, check_output_path, number, positive_number, whole_number
+from control.cli.common import check_output_path, number, positive_number, whole_number
 from control.config import DEFAULT_ROBOT, load_robot_limits, load_scenario
-from control.errors import PreflightError
+from control.exit_codes import EXIT_BAD_INPUT
 from control.logs import meta_path, utc_stamp
 from control.robot.registry import open_robot
 from ident.sweep import SETTLE_S, SweepOutcome, execute_sweep
+from trajectories.limits import PreflightError
 from trajectories.preflight import PreflightReport, preflight
 from trajectories.sweeps import (
     DEFAULT_FREQUENCY_HZ,
