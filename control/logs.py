@@ -10,13 +10,12 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import io
-import math
 import multiprocessing as mp
 import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping, Sequence
+from typing import Any, Iterable, Mapping, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -175,6 +174,20 @@ class LogWriter:
             self.close(reason=f"{exc_type.__name__}: {exc}", ok=False)
         else:
             self.close()
+
+
+class LogLike(Protocol):
+    """What the analysis reads from a log: :class:`LogData` satisfies it, so do in-memory logs of tests and
+    benchmarks. Columns by name (``docs/conventions.md``, log format); ``size`` checks a vector's width."""
+
+    @property
+    def time(self) -> NDArray[np.float64]: ...
+
+    def has(self, name: str) -> bool: ...
+
+    def vector(self, name: str, size: int | None = None) -> NDArray[np.float64]: ...
+
+    def scalar(self, name: str) -> NDArray[np.float64]: ...
 
 
 @dataclass
@@ -548,24 +561,3 @@ def read_meta(path: str | Path) -> dict[str, Any]:
         raise LogError(path, f"sidecar is a {type(meta).__name__}, not a mapping of keys",
                        "the sidecar `control run`/`ident sweep` wrote was replaced; delete or repair it")
     return meta
-
-
-def iter_rows(values: Iterable[float], sizes: Sequence[int]) -> Iterator[Any]:
-    """Split a flat row back into fields (scalars as float, vectors as arrays)."""
-    flat = list(values)
-    i = 0
-    for size in sizes:
-        yield flat[i] if size == 1 else np.asarray(flat[i:i + size])
-        i += size
-
-
-def finite_rows(*arrays: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Mask of rows where every given array is finite."""
-    mask = np.ones(len(arrays[0]), dtype=bool)
-    for a in arrays:
-        mask &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
-    return mask
-
-
-def is_finite(x: Any) -> bool:
-    return all(math.isfinite(float(v)) for v in np.ravel(x))

@@ -61,7 +61,7 @@ class InertialParams:
         if mass == 0.0:
             raise ValueError("cannot recover a CoM from a zero mass")
         com = v[1:4] / mass
-        io = np.array([[v[4], v[5], v[7]], [v[5], v[6], v[8]], [v[7], v[8], v[9]]])
+        io = inertia_from_six(v[4:10])
         s = skew(com)
         return cls(mass, com, io - mass * (s.T @ s))
 
@@ -73,22 +73,33 @@ class InertialParams:
         return moments, axes
 
     def pseudo_inertia(self) -> NDArray[np.float64]:
-        """4×4 pseudo-inertia ``J = [[Σ, h], [hᵀ, m]]``, ``Σ = ½·tr(I_o)·1 − I_o``, ``h = m·c``."""
-        io = self.inertia_origin()
-        sigma = 0.5 * np.trace(io) * np.eye(3) - io
-        h = self.mass * self.com
-        j = np.zeros((4, 4))
-        j[:3, :3] = sigma
-        j[:3, 3] = h
-        j[3, :3] = h
-        j[3, 3] = self.mass
-        return j
+        """4×4 pseudo-inertia of these parameters (:func:`pseudo_inertia`)."""
+        return pseudo_inertia(self.to_vector())
 
     def is_physically_consistent(self, tolerance: float = 0.0) -> bool:
         """True when the pseudo-inertia is positive definite (smallest eigenvalue > ``tolerance``)."""
         if not (np.all(np.isfinite(self.inertia)) and np.all(np.isfinite(self.com)) and np.isfinite(self.mass)):
             return False
         return bool(np.linalg.eigvalsh(self.pseudo_inertia())[0] > tolerance)
+
+
+def inertia_from_six(six: ArrayLike) -> NDArray[np.float64]:
+    """The symmetric 3×3 inertia of its six entries in π's order, ``[Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`` (kg·m²)."""
+    v = np.asarray(six, dtype=float).reshape(6)
+    return np.array([[v[0], v[1], v[3]], [v[1], v[2], v[4]], [v[3], v[4], v[5]]])
+
+
+def pseudo_inertia(pi: ArrayLike) -> NDArray[np.float64]:
+    """4×4 pseudo-inertia ``J = [[Σ, h], [hᵀ, m]]`` of a 10-vector π (:data:`INERTIAL_PARAMETER_NAMES`), with
+    ``Σ = ½·tr(I_o)·1 − I_o`` and ``h = m·c`` (kg, kg·m, kg·m²; no division by the mass, so π need not be a body).
+    π is physically consistent exactly when ``J`` is positive definite."""
+    v = np.asarray(pi, dtype=float).reshape(10)
+    io = inertia_from_six(v[4:10])
+    j = np.zeros((4, 4))
+    j[:3, :3] = 0.5 * np.trace(io) * np.eye(3) - io
+    j[:3, 3] = j[3, :3] = v[1:4]
+    j[3, 3] = v[0]
+    return j
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:

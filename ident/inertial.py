@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from control.payload import InertialParams
+from control.payload import InertialParams, pseudo_inertia
 from ident.regressor import N_INERTIAL, N_PARAMS, NormalEquations
 
 PARAM_SCALE = np.array([1.0, 0.01, 0.01, 0.01, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3])
@@ -74,11 +74,6 @@ class InertialEstimate:
 
 
 # ------------------------------------------------------------------------------------------------- helpers
-
-
-def _sym_from_six(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``[Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`` → 3×3."""
-    return np.array([[v[0], v[1], v[3]], [v[1], v[2], v[4]], [v[3], v[4], v[5]]])
 
 
 def _theta_from_params(params: InertialParams, bias: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
@@ -198,26 +193,9 @@ def fit_wls(ne: NormalEquations, fallback: InertialParams, iterations: int = 3,
 # --------------------------------------------------------------------------------------------- consistent
 
 
-def pseudo_inertia_from_pi(pi: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``J = [[Σ, h], [hᵀ, m]]`` with ``Σ = ½ tr(I_o)·1 − I_o`` from a pinocchio 10-vector (no mass division)."""
-    io = _sym_from_six(pi[4:10])
-    j = np.zeros((4, 4))
-    j[:3, :3] = 0.5 * np.trace(io) * np.eye(3) - io
-    j[:3, 3] = j[3, :3] = pi[1:4]
-    j[3, 3] = pi[0]
-    return j
-
-
-def pi_from_pseudo_inertia(j: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Inverse of :func:`pseudo_inertia_from_pi`: ``I_o = tr(Σ)·1 − Σ``."""
-    sigma = j[:3, :3]
-    io = np.trace(sigma) * np.eye(3) - sigma
-    return np.array([j[3, 3], j[0, 3], j[1, 3], j[2, 3], io[0, 0], io[0, 1], io[1, 1], io[0, 2], io[1, 2], io[2, 2]])
-
-
 def log_cholesky_from_pi(pi: NDArray[np.float64], floor: float = 1e-9) -> NDArray[np.float64]:
     """10 log-Cholesky coordinates ``u`` of π, the pseudo-inertia projected onto eigenvalues ≥ ``floor·tr J``."""
-    j = pseudo_inertia_from_pi(pi)
+    j = pseudo_inertia(pi)
     lam, vec = np.linalg.eigh(j)
     lam = np.maximum(lam, floor * max(float(np.sum(np.abs(lam))), 1e-12))
     j = (vec * lam) @ vec.T

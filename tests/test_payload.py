@@ -11,6 +11,7 @@ from control.payload import (
     InertialParams,
     external_wrench_at_tcp,
     gravity_wrench,
+    pseudo_inertia,
     sensor_wrench,
 )
 from trajectories.frames import GRAVITY, rotvec_to_matrix
@@ -124,3 +125,19 @@ def test_external_wrench_point() -> None:
     w = external_wrench_at_tcp([0.0, 0.0, 5.0], [0.2, 0.0, 0.0], r)
     # The point is at (0, 0.2, 0) in the world: τ = (0, 0.2, 0) × (0, 0, 5) = (1, 0, 0).
     assert np.allclose(w, [0, 0, 5, 1.0, 0, 0])
+
+
+def test_pseudo_inertia_is_the_second_moment_of_the_mass() -> None:
+    """``Σ = ∫ r rᵀ dm``: for a point mass ``m c cᵀ``; a body's own inertia adds ``½ tr(I_c)·1 − I_c`` (its
+    second moment about the CoM), the same whether built from the body or from its π vector."""
+    c = np.array([0.1, -0.2, 0.05])
+    point = InertialParams(2.0, c, np.zeros((3, 3)))
+    expected = np.zeros((4, 4))
+    expected[:3, :3] = 2.0 * np.outer(c, c)
+    expected[:3, 3] = expected[3, :3] = 2.0 * c
+    expected[3, 3] = 2.0
+    np.testing.assert_allclose(point.pseudo_inertia(), expected, atol=1e-15)
+    i_c = np.array([[0.3, 0.01, 0.0], [0.01, 0.2, -0.02], [0.0, -0.02, 0.25]])
+    body = InertialParams(2.0, c, i_c)
+    expected[:3, :3] += 0.5 * np.trace(i_c) * np.eye(3) - i_c
+    np.testing.assert_allclose(pseudo_inertia(body.to_vector()), expected, atol=1e-14)
