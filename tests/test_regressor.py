@@ -7,7 +7,7 @@ import numpy as np
 from control.payload import InertialParams, sensor_wrench
 from ident.regressor import (N_PARAMS, NormalEquations, information_matrix, regressor_channels, tcp_regressor_rows,
                              wrench_regressor, wrench_to_tcp)
-from trajectories.frames import rotvec_to_matrix
+from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
 
 
 def _random_params(rng: np.random.Generator) -> InertialParams:
@@ -102,6 +102,18 @@ def test_batch_rotations_match_frames() -> None:
     batch = rotvec_to_matrix_batch(r)
     for k in range(len(r)):
         np.testing.assert_allclose(batch[k], rotvec_to_matrix(r[k]), atol=1e-14)
+
+
+def test_batch_rotation_log_matches_frames() -> None:
+    """The fit's vectorised logarithm of sample-to-sample rotations against the one readable definition."""
+    from ident.motion import small_rotation_log
+
+    rng = np.random.default_rng(5)
+    r = np.vstack([rng.normal(size=(50, 3)) * 0.5, rng.normal(size=(3, 3)) * 1e-11, np.zeros((1, 3))])
+    rotations = np.stack([rotvec_to_matrix(v) for v in r])
+    logs = small_rotation_log(rotations)
+    for k in range(len(r)):
+        np.testing.assert_allclose(logs[k], matrix_to_rotvec(rotations[k]), atol=1e-14)
 
 
 def test_motion_from_pose_only_matches_analytic_derivatives() -> None:

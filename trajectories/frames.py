@@ -7,6 +7,10 @@ Conventions (``shared/docs/conventions.md``):
 * A pose is a ur_rtde pose ``[x, y, z, rx, ry, rz]``: position in ``{W}`` (m), orientation as a rotation
   vector (axis·angle, rad) of ``{T}`` in ``{W}``.
 * Rotations compose as rotation matrices; rotation-vector components are never added.
+
+Every rotation-vector ↔ matrix conversion goes through :func:`rotvec_to_matrix` / :func:`matrix_to_rotvec`
+(pinocchio's ``exp3``; the logarithm written out for accuracy near π). Two vectorised or unrolled forms exist where speed matters, each tested against
+these: ``ident.motion``'s batch forms (10⁵-sample fits) and the controller step's quaternions (µs budget).
 """
 
 from __future__ import annotations
@@ -14,12 +18,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 GRAVITY: NDArray[np.float64] = np.array([0.0, 0.0, -9.81])
 """Gravity in ``{W}`` (m/s²)."""
 
-_SMALL_ANGLE = 1e-9
 
 
 def skew(v: ArrayLike) -> NDArray[np.float64]:
@@ -29,19 +33,16 @@ def skew(v: ArrayLike) -> NDArray[np.float64]:
 
 
 def rotvec_to_matrix(rotvec: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrix of a rotation vector ``θ·u`` (rad), by Rodrigues' formula."""
-    r = np.asarray(rotvec, dtype=float)
-    theta = math.sqrt(float(r @ r))
-    if theta < _SMALL_ANGLE:
-        return np.eye(3) + skew(r)
-    k = skew(r / theta)
-    return np.eye(3) + math.sin(theta) * k + (1.0 - math.cos(theta)) * (k @ k)
+    """Rotation matrix ``exp(S(θu))`` of a rotation vector ``θ·u`` (rad): pinocchio's ``exp3``."""
+    return pin.exp3(np.asarray(rotvec, dtype=float).reshape(3))
 
 
 def matrix_to_rotvec(rotation: ArrayLike) -> NDArray[np.float64]:
     """Rotation vector (rad, angle in [0, π]) of a rotation matrix.
 
-    Numerically careful near 0 and π, where the plain ``acos`` formula loses the axis.
+    Numerically careful near 0 and π, where the plain ``acos`` formula loses the axis. Not pinocchio's ``log3``:
+    within about 0.01 rad of π (the UR10e's home orientation is a half-turn) it returns the angle with errors near
+    1e-11 rad, which finite differences of commanded poses turn into 1e-7 rad/s; this stays at 1e-15.
     """
     rm = np.asarray(rotation, dtype=float)
     cos_theta = 0.5 * (np.trace(rm) - 1.0)
