@@ -8,10 +8,9 @@ import sys
 import threading
 from typing import Any
 
-from control.cli.common import EXIT_BAD_INPUT, positive_number
-
-READY_LINE = "fake-ur ready"
-"""Printed (and flushed) on stdout once the three ports listen: what a supervising process waits for."""
+from control.cli.common import positive_number
+from control.errors import EXIT_BAD_INPUT
+from control.robot.fake_ur.harness import READY_LINE
 
 _EPILOG = """\
 ports (fixed by ur_rtde): 30004 RTDE, 29999 dashboard, 30003 script. One stand-in per address.

@@ -25,8 +25,11 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from control.cli.fake_ur import READY_LINE
 from control.robot.fake_ur.server import DEFAULT_PORTS, Ports
+
+READY_LINE = "fake-ur ready"
+"""Printed (and flushed) by ``control fake-ur`` on stdout once the three ports listen: what
+:class:`FakeURProcess` (any supervising process) waits for."""
 
 
 
