@@ -20,7 +20,6 @@ import numpy as np
 
 from control.law.controller import AdmittanceController
 from control.config import load_mockup
-from control.runner import params_for_rate
 from trajectories.ur10e import HOME_Q, UR10eModel
 
 
@@ -30,7 +29,7 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=125.0)
     args = ap.parse_args()
     cfg = load_mockup()
-    params = params_for_rate(cfg.controller, args.rate)
+    params = cfg.controller.for_rate(args.rate)
     pose0 = UR10eModel().fk_pose(HOME_Q)
     ctrl = AdmittanceController(cfg.payload, params, pose0, (0.1, -0.1, 0.2, 0.01, 0.0, 0.0))
     rng = np.random.default_rng(0)

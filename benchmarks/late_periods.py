@@ -34,14 +34,13 @@ from control.robot.sim.backend import SimRobot  # noqa: E402
 from control.config import load_mockup, load_robot_limits, load_scenario  # noqa: E402
 from control.logs import LogData  # noqa: E402
 from control.analysis.push_fidelity import push_phase_section  # noqa: E402
-from control.runner import params_for_rate  # noqa: E402
 
 
 def run(rate: float, late_fraction: float, catch_up: bool, improved: bool, duration_s: float = 4.0,
         seed: int = 0) -> dict[str, Any]:
     """One run with a share ``late_fraction`` of the control periods one period late (a missed sample each)."""
     cfg = load_mockup()
-    params = dataclasses.replace(params_for_rate(cfg.controller, rate), bias_samples=int(0.4 * rate),
+    params = dataclasses.replace(cfg.controller.for_rate(rate), bias_samples=int(0.4 * rate),
                                  inertial_compensation=improved)
     base = load_scenario(ROOT / "configs" / "scenarios" / "push_x.yaml")
     # The paper's mode with the shipped 8 N shove; the improved mode with half of it and no residual drag, so that

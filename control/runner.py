@@ -107,14 +107,6 @@ def default_bad_cycles(rate_hz: float) -> int:
     return max(3, int(math.ceil(0.04 * rate_hz - 1e-9)))
 
 
-def params_for_rate(params: ControllerParams, rate_hz: float) -> ControllerParams:
-    """The config's per-step parameters at the loop rate: unchanged when the config holds at that rate, else
-    :meth:`ControllerParams.at_rate` (the same rule as the validation's replay)."""
-    if abs(params.rate_hz - rate_hz) <= 1e-3 * rate_hz:
-        return params
-    return params.at_rate(rate_hz)
-
-
 # ------------------------------------------------------------------------------------------------ log layout
 
 CONTROLLER_FIELDS: tuple[tuple[str, int], ...] = (
@@ -260,7 +252,7 @@ def prepare(robot: Robot, opts: RunOptions, stop: StopRequest | None = None
 
     Raises :class:`_Stop` (connection, stop, interruption, bias refused) or :class:`RobotError`.
     """
-    params = params_for_rate(opts.config.controller, opts.rate_hz)
+    params = opts.config.controller.for_rate(opts.rate_hz)
     payload = opts.config.payload
     _robot_check(robot, None)
     try:  # the start pose and the moveJ's path from wherever the arm is, before anything moves
@@ -423,7 +415,7 @@ def _session(robot: Robot, opts: RunOptions, stop: StopRequest | None,
     stop = stop or StopRequest()
     rate = float(opts.rate_hz)
     period = 1.0 / rate
-    params = params_for_rate(opts.config.controller, rate)
+    params = opts.config.controller.for_rate(rate)
     bad_limit = opts.bad_cycles or default_bad_cycles(rate)
     budget = _overrun_budget(opts)
     status = _Status(opts.status, opts.status_stream)

@@ -112,6 +112,17 @@ def test_rate_rescaling_keeps_physical_behaviour() -> None:
     assert math.isclose(back.rotational_decay, 0.970, rel_tol=1e-12)
 
 
+def test_params_for_a_rate_are_used_as_written_at_their_own_rate() -> None:
+    """The one rule of the loop, the replay and the fit: a config written at the loop rate is not re-derived (a
+    round trip through another rate would change its last digits), any other rate is rescaled."""
+    p500 = ControllerParams().at_rate(500.0)
+    assert p500.for_rate(500.0) is p500
+    assert p500.for_rate(500.2) is p500  # within 1e-3: the same rate
+    p125 = p500.for_rate(125.0)
+    assert p125.rate_hz == 125.0
+    assert math.isclose(p125.translational_decay**125, p500.translational_decay**500, rel_tol=1e-12)
+
+
 def test_robot_limits_home_inside_workspace() -> None:
     from trajectories.ur10e import UR10eModel
 

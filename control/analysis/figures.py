@@ -19,7 +19,8 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from control.analysis.validation import AXES, LogLike, ValidationResult, _vec  # noqa: E402
+from control.analysis.validation import AXES, ValidationResult, _vec  # noqa: E402
+from control.logs import LogLike  # noqa: E402
 from trajectories.frames import rotvec_to_matrix, world_to_tcp  # noqa: E402
 
 ROBOT = dict(color="black", lw=1.4, label="robot (measured)")

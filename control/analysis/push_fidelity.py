@@ -34,12 +34,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import ControllerParams
+from control.logs import LogLike
 from control.payload import InertialParams
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
 
@@ -49,17 +50,6 @@ NO_GROUND_TRUTH = ("cannot be computed without ground truth: the log has no true
                    "inertial reaction)")
 DEFAULT_SETTLE_S = 2.0
 """Window after the last contact row (s): the EMA drains in ~5 time constants (0.33 s at high speed)."""
-
-
-class LogLike(Protocol):
-    """What is read from a log (:class:`control.logs.LogData` satisfies it)."""
-
-    @property
-    def time(self) -> NDArray[np.float64]: ...
-
-    def has(self, name: str) -> bool: ...
-
-    def vector(self, name: str, size: int | None = None) -> NDArray[np.float64]: ...
 
 
 @dataclass(frozen=True)

@@ -44,25 +44,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import ControllerParams
+from control.logs import LogLike
 from control.payload import InertialParams
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, world_to_tcp
 
 AXES = ("X", "Y", "Z")
 MOVING_AVERAGE_S = 0.2
 """Window of the moving average on the differentiated orientation (s), as in the paper's Fig. 8."""
-
-
-class LogLike(Protocol):
-    """What the analysis reads from a log: :class:`control.logs.LogData` satisfies it."""
-
-    @property
-    def time(self) -> NDArray[np.float64]: ...
-
-    def has(self, name: str) -> bool: ...
-
-    def vector(self, name: str, size: int | None = None) -> NDArray[np.float64]: ...
-
-    def scalar(self, name: str) -> NDArray[np.float64]: ...
 
 
 class BodyModel(Protocol):
@@ -315,13 +303,6 @@ def brake_episodes(brake: ArrayLike) -> int:
     return int(on[0]) + int(np.count_nonzero(on[1:] & ~on[:-1]))
 
 
-def params_at_rate(params: ControllerParams, rate_hz: float, rel_tol: float = 1e-3) -> ControllerParams:
-    """``params`` rescaled to ``rate_hz`` (conventions) unless it already holds at that rate."""
-    if abs(params.rate_hz - rate_hz) <= rel_tol * rate_hz:
-        return params
-    return params.at_rate(rate_hz)
-
-
 # ------------------------------------------------------------------------------------------------ sections
 
 
@@ -478,7 +459,7 @@ def validate(
     notes: list[str] = []
     if rate_hz is None:
         rate_hz = float(1.0 / np.median(np.diff(t))) if len(t) > 1 else params.rate_hz
-    p = params_at_rate(params, rate_hz)
+    p = params.for_rate(rate_hz)
     if p is not params:
         notes.append(f"controller parameters given at {params.rate_hz:g} Hz rescaled to the log's {rate_hz:g} Hz")
 

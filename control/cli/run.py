@@ -87,9 +87,8 @@ def run(args: argparse.Namespace) -> int:
     if config.controller.inertial_compensation:
         # The stability region of the improved push phase, checked before anything connects or moves.
         from control.law.push_phase.stability import check_compensation_settings
-        from control.runner import params_for_rate
 
-        check_compensation_settings(params_for_rate(config.controller, float(args.rate)), config.payload,
+        check_compensation_settings(config.controller.for_rate(float(args.rate)), config.payload,
                                     where=f"{args.config}: controller")
     limits = load_robot_limits(args.limits)
     check_start_pose(limits, where=str(args.limits))  # before connecting, let alone moving home

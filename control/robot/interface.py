@@ -96,27 +96,6 @@ class Robot(abc.ABC):
     def state(self) -> RobotState:
         """Read everything at once."""
 
-    def get_actual_tcp_pose(self) -> NDArray[np.float64]:
-        return self.state().tcp_pose
-
-    def get_actual_tcp_speed(self) -> NDArray[np.float64]:
-        return self.state().tcp_speed
-
-    def get_actual_tcp_force(self) -> NDArray[np.float64]:
-        return self.state().tcp_force
-
-    def get_ft_raw_wrench(self) -> NDArray[np.float64]:
-        return self.state().ft_raw_wrench
-
-    def get_actual_q(self) -> NDArray[np.float64]:
-        return self.state().q
-
-    def get_actual_qd(self) -> NDArray[np.float64]:
-        return self.state().qd
-
-    def get_target_tcp_pose(self) -> NDArray[np.float64]:
-        return self.state().target_tcp_pose
-
     def is_protective_stopped(self) -> bool:
         return self.state().protective_stopped
 
