@@ -103,7 +103,7 @@ def pseudo_inertia(pi: ArrayLike) -> NDArray[np.float64]:
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a × b``; for two 3-vectors ~1 µs where ``np.cross`` costs ~15 µs (the simulator's hot path).
+    """``a × b``; for two 3-vectors written out, as ``np.cross``'s per-call overhead dominates the simulator's tick.
 
     Stacked vectors (shape (N, 3)) fall back to ``np.cross``.
     """
@@ -154,8 +154,8 @@ def sensor_wrench(
         external_wrench: ``[F_ext, τ_ext]`` applied to the payload by the world (world axes, about the TCP).
         gravity: gravity vector (m/s², world).
     """
-    # Plain-float arithmetic: the same formulas as the docstring, ~10× cheaper than numpy on 3-vectors (this runs
-    # every 2 ms tick of the simulator).
+    # Plain-float arithmetic: the same formulas as the docstring, written out because numpy's per-call overhead on
+    # 3-vectors dominates every 2 ms tick of the simulator (benchmarks/sim_step.py).
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(rotation, dtype=float).tolist()
     cx, cy, cz = params.com.tolist()
     (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = params.inertia.tolist()

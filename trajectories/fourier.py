@@ -22,9 +22,8 @@ reports), least squares is biased by ``δ·M⁻¹ Σ Yᵀ W Ẏ θ`` to first or
 ``x(−t) = x(t)`` (only the cosine terms: ``a_ik = 0``), ``R``, ``a``, ``α`` and every product ``ω ω`` are even and
 ``Ẏ`` is odd about ``t = 0`` and ``t = T/2``, so ``Σ Yᵀ W Ẏ = 0`` over the whole periods and the first-order
 latency bias vanishes. Then ``x_i(t) = Σ_k (b_ik/ω_k)(1 − cos ω_k t)``, ``ẋ_i = Σ_k b_ik sin ω_k t``, ``ẍ_i =
-Σ_k b_ik ω_k cos ω_k t``, and zero velocity at the ends holds by construction. On the simulator a general design
-(sines too) gave inertia errors of 2·10⁻³ kg·m² (≈ 25σ) from its 1 ms half-tick; the symmetric one stays within
-its σ. :attr:`ident.design.DesignOptions.symmetric` = False frees the sine terms.
+Σ_k b_ik ω_k cos ω_k t``, and zero velocity at the ends holds by construction (what a general design's latency bias costs on the simulator
+is in ``docs/excitation.md``). :attr:`ident.design.DesignOptions.symmetric` = False frees the sine terms.
 
 Pose: ``p(t) = p_start + x_{0:3}(t)``, ``R(t) = exp(S(θ(t)))·R_start`` (rotation about world axes through the TCP,
 composed on SO(3), never by adding rotation-vector components). With the left Jacobian of SO(3)

@@ -42,7 +42,7 @@ JOINT_SPEED_LIMIT: tuple[float, ...] = (2.0944, 2.0944, 3.1416, 3.1416, 3.1416, 
 """Maximum joint speeds (rad/s): 120°/s for base and shoulder, 180°/s for the others."""
 
 
-try:  # numpy's own gufunc behind np.linalg.solve, without its ~6 µs of checks (the IK runs every servoL command)
+try:  # numpy's own gufunc behind np.linalg.solve, without its per-call checks (the IK runs every servoL command)
     from numpy.linalg import _umath_linalg as _ul
 
     _solve1 = _ul.solve1
