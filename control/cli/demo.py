@@ -22,8 +22,9 @@ from typing import Any, Callable, Sequence
 
 
 from configs import SCENARIO_DIR
-from control.cli.common import EXIT_BAD_INPUT, check_output_path, positive_number
+from control.cli.common import check_output_path, positive_number
 from control.config import DEFAULT_SCENARIO, ENGINES, write_yaml_atomic
+from control.exit_codes import EXIT_BAD_INPUT
 from control.logs import meta_path, utc_stamp
 from control.yaml_io import load_yaml
 

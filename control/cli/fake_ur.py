@@ -9,7 +9,7 @@ import threading
 from typing import Any
 
 from control.cli.common import positive_number
-from control.errors import EXIT_BAD_INPUT
+from control.exit_codes import EXIT_BAD_INPUT
 from control.robot.fake_ur.harness import READY_LINE
 
 _EPILOG = """\
