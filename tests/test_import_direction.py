@@ -6,18 +6,22 @@ The layer graph (a module may import from its own layer and from the layers abov
     0  trajectories                 leaf: numpy/pinocchio only (frames, UR10e model, limits, sweeps, fourier, preflight)
     1  configs, control (package),  shared foundations: the YAML files, the mock-up's wrench model, config loading,
        control.payload, .config,    logs, error types and exit codes, the robot interface (Robot, RobotState, codes)
-       .logs, .errors, .robot.interface, .analysis.coasts (log segmentation, read by ident's damping fit)
+       .logs, .errors, .exit_codes, .yaml_io, .interrupts, .robot.interface, .robot.priority, .law.errors,
+       .analysis.coasts (log segmentation, read by ident's damping fit)
     2  control.law                  the admittance law and the push-phase pipeline: no I/O, no robot layer at all
     3  ident (not ident.cli)        identification: regressor, design, motion, fits, sweep execution, config writing
     4  control.robot                backends: the registry, ur_rtde, the simulator, the fake UR controller
     5  control.runner               the real-time loop
-    6  control.analysis             validation, push-phase fidelity, figures, report
+    6  control.analysis,            validation, push-phase fidelity, figures, report; the browser view (live and
+       control.view                 replay), which draws what the analysis finds
     7  ident.cli, control.cli       the two command lines
 
 Reasons for the non-obvious placements: ``ident`` sits below ``control.robot`` because ``ident.sweep`` drives any
 :class:`~control.robot.interface.Robot` it is given (the CLI picks the backend); ``control.analysis.coasts`` is the
 segmentation of a log into coasts that ``ident``'s damping fit and the validation both read, so it sits with the
-foundations although it lives in ``analysis/``.
+foundations although it lives in ``analysis/``; ``control.robot.priority`` (the real-time priority of a paced loop,
+stdlib only) is used by both ``ident.sweep`` and the runner, so it is a foundation beside the robot interface;
+``control.law.errors`` (stdlib only) is the law's error type, listed among the user errors by ``control.errors``.
 """
 
 from __future__ import annotations
@@ -35,12 +39,12 @@ PACKAGES = ("trajectories", "ident", "control", "configs")
 LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (0, ("trajectories",)),
     (1, ("configs", "control", "control.payload", "control.config", "control.logs", "control.errors",
-         "control.robot.interface", "control.analysis.coasts")),
+         "control.robot.interface", "control.robot.priority", "control.law.errors", "control.analysis.coasts")),
     (2, ("control.law",)),
     (3, ("ident",)),
     (4, ("control.robot",)),
     (5, ("control.runner",)),
-    (6, ("control.analysis",)),
+    (6, ("control.analysis", "control.view")),
     (7, ("ident.cli", "control.cli")),
 )
 
