@@ -342,10 +342,9 @@ def test_non_finite_or_out_of_range_flags_exit_2(tmp_path: Path, capsys: pytest.
                                                  monkeypatch: pytest.MonkeyPatch, argv: list[str]) -> None:
     main = control_main if argv[0] == "control" else ident_main
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SystemExit) as exc:
-        main(argv[1:])
-    assert exc.value.code == 2
+    assert main(argv[1:]) == 2
     err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--help" in err, err
     flag, _, value = argv[-1].partition("=") if "=" in argv[-1] else (argv[-2], "", argv[-1])
     assert f"argument {flag}" in err and repr(value) in err
     assert not list(tmp_path.iterdir())

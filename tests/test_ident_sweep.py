@@ -253,11 +253,11 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path: Path, monkeyp
     assert "--out-dir" in capsys.readouterr().err
     assert main(["sweep", "--protocol", "paper", "--amplitude", "5", "--quiet"]) == EXIT_BAD_INPUT
     assert main(["sweep", "--rotation", "--quiet"]) == EXIT_BAD_INPUT
+    capsys.readouterr()
     for bad in (["--cycles", "2", "--duration", "3"], ["--amplitude", "-5"], ["--rate", "250"],
                 ["--frequency", "nan"]):
-        with pytest.raises(SystemExit) as info:
-            main(["sweep", "--axis", "x", *bad])
-        assert info.value.code == 2
+        assert main(["sweep", "--axis", "x", *bad]) == EXIT_BAD_INPUT
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
 
 

@@ -15,7 +15,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Callable, Iterable, NoReturn
 from typing import Sequence
 
 from control import interrupts
@@ -130,10 +130,22 @@ def check_output_path(path: str | Path, flag: str, *, folder: bool = False, suff
     return target
 
 
+class UsageError(Exception):
+    """A command line argparse refused; :func:`run_cli` prints it as one line and returns exit 2."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a refused command line is one line naming the command and where its help is, and it is
+    returned as exit 2 by :func:`run_cli` rather than ``sys.exit`` (so in-process callers get the code back)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: error: {message} (see '{self.prog} --help')")
+
+
 def build_parser(prog: str, description: str, modules: Sequence[str]) -> argparse.ArgumentParser:
     """Parser whose subcommands come from ``modules``; each has ``add_parser(subparsers)`` setting ``func``."""
-    parser = argparse.ArgumentParser(prog=prog, description=description,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(prog=prog, description=description,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in modules:
         try:
@@ -156,7 +168,11 @@ def run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[
         from control.errors import USER_ERRORS
 
         parser = build_parser(prog, description, modules)
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except UsageError as exc:
+            print(exc, file=sys.stderr)
+            return EXIT_BAD_INPUT
         command = f" {args.command}" if getattr(args, "command", None) else ""
         if not getattr(args, "func", None):
             parser.print_help()
