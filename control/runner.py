@@ -1,3 +1,4 @@
+# Over 500 lines on purpose: the real-time loop and every stop it takes are one sequence (named steps: _Session).
 """``control run``'s real-time loop: the admittance controller (:mod:`control.law.controller`) around a robot, with its
 safety stops and its log.
 
@@ -56,8 +57,6 @@ import collections
 import gc
 import math
 import signal
-import statistics
-import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -76,6 +75,7 @@ from control.law.step import StepResult
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
 from control.robot.priority import realtime_priority
+from control.run_stats import RunStats, StatusLine
 from trajectories.limits import PreflightError, RobotLimits
 from trajectories.preflight import check_joint_move, check_pose
 
@@ -290,77 +290,6 @@ def prepare(robot: Robot, opts: RunOptions, stop: StopRequest | None = None
 # ---------------------------------------------------------------------------------------------------- loop
 
 
-class _Status:
-    """One live line on stderr: time, speed, contact state, brake, overruns."""
-
-    def __init__(self, enabled: bool, stream: TextIO | None) -> None:
-        self.stream = stream or sys.stderr
-        self.enabled = enabled
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.interval = 0.25 if self.tty else 2.0
-        self.next_t = 0.0
-
-    def update(self, t: float, r: StepResult, overruns: int) -> None:
-        if not self.enabled or t < self.next_t:
-            return
-        self.next_t = t + self.interval
-        v = math.sqrt(sum(x * x for x in r.velocity))
-        w = math.sqrt(sum(x * x for x in r.angular_velocity))
-        state = "CONTACT" if r.force_confirmed else ("coast" if v > 1e-3 else "idle")
-        line = (f"t {t:7.2f} s | speed {v * 1e3:6.1f} mm/s | ω {w:5.3f} rad/s | {state:7s} | "
-                f"brake {r.brake_factor:4.2f} | overruns {overruns}")
-        self.stream.write(("\r" + line) if self.tty else (line + "\n"))
-        self.stream.flush()
-
-    def end(self) -> None:
-        if self.enabled and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-class _Stats:
-    """Running figures for the end-of-run summary."""
-
-    def __init__(self) -> None:
-        self.max_speed = 0.0
-        self.max_angular_speed = 0.0
-        self.contacts = 0
-        self.spikes = 0
-        self.min_brake = 1.0
-        self.overruns = 0
-        self.caught_up = 0  # periods run on a held sample after late periods
-        self.compute: list[float] = []
-        self._contact = False
-
-    def add(self, r: StepResult, compute_s: float, overrun: bool, periods: int = 1) -> None:
-        self.max_speed = max(self.max_speed, math.sqrt(sum(x * x for x in r.velocity)))
-        self.max_angular_speed = max(self.max_angular_speed, math.sqrt(sum(x * x for x in r.angular_velocity)))
-        if r.force_confirmed and not self._contact:
-            self.contacts += 1
-        self._contact = r.force_confirmed
-        self.spikes += int(r.spike_rejected)
-        self.min_brake = min(self.min_brake, r.brake_factor)
-        self.overruns += int(overrun)
-        self.caught_up += periods - 1
-        self.compute.append(compute_s)
-
-    def as_dict(self, steps: int, duration_s: float) -> dict[str, Any]:
-        c = sorted(self.compute) or [0.0]
-        return {
-            "steps": steps,
-            "duration_s": round(duration_s, 6),
-            "max_model_speed_mm_s": round(self.max_speed * 1e3, 3),
-            "max_model_angular_speed_rad_s": round(self.max_angular_speed, 5),
-            "contacts": self.contacts,
-            "spikes_rejected": self.spikes,
-            "min_brake_factor": round(self.min_brake, 4),
-            "overruns": self.overruns,
-            "periods_caught_up": self.caught_up,
-            "compute_median_us": round(statistics.median(c) * 1e6, 1),
-            "compute_max_us": round(c[-1] * 1e6, 1),
-        }
-
-
 def _metadata(robot: Robot, opts: RunOptions, params: ControllerParams, bias: BiasEstimate,
               pose0: list[float]) -> dict[str, Any]:
     cfg = opts.config
@@ -407,208 +336,277 @@ def run_session(robot: Robot, opts: RunOptions, stop: StopRequest | None = None,
     logged step. The robot is not disconnected here.
     """
     with realtime_priority(bool(getattr(robot, "realtime", True))) as priority:
-        return _session(robot, opts, stop, on_step, priority)
+        return _Session(robot, opts, stop or StopRequest(), on_step, priority).run()
 
 
-def _session(robot: Robot, opts: RunOptions, stop: StopRequest | None,
-             on_step: Callable[[int, RobotState, StepResult], None] | None, priority: int | None) -> RunResult:
-    stop = stop or StopRequest()
-    rate = float(opts.rate_hz)
-    period = 1.0 / rate
-    params = opts.config.controller.for_rate(rate)
-    bad_limit = opts.bad_cycles or default_bad_cycles(rate)
-    budget = _overrun_budget(opts)
-    status = _Status(opts.status, opts.status_stream)
-    stats = _Stats()
-    log: LogWriter | None = None
-    steps = 0
-    t_first = math.nan
-    t_last = math.nan
-    servo_started = False
-    bias: BiasEstimate | None = None
-    code, reason, exit_code = "error", "", EXIT_FAULT
-    pending: BaseException | None = None
-    try:
-        bias, st_rest, wall_prev = prepare(robot, opts, stop)
-        pose0 = [float(x) for x in st_rest.tcp_pose]
-        ctrl = AdmittanceController(opts.config.payload, params, pose0, bias)
-        if opts.log_path is not None:
-            meta = _metadata(robot, opts, params, bias, pose0)
-            meta["safety"]["loop_realtime_priority"] = priority
-            log = LogWriter(opts.log_path, log_fields(st_rest.true_external_wrench is not None), meta)
-        with_truth = log is not None and st_rest.true_external_wrench is not None
-        paced = bool(getattr(robot, "realtime", True))
-        ts_prev = float(st_rest.timestamp)
-        prev_wrench: list[float] | None = st_rest.tcp_force.tolist()
-        last_pose = pose0
-        nan_run = stale_run = missing_run = 0
-        overrun_times: collections.deque[float] = collections.deque()  # the loop's clock (wall paced, else robot)
-        max_gap = max(0.1, 10.0 * period)
+class _Session:
+    """One ``control run`` on an open robot, in named steps: :meth:`run` = :func:`prepare`, :meth:`_start` (the
+    controller and the log), :meth:`_period` until a :class:`_Stop`, :meth:`_controlled_stop`. Each period is
+    :meth:`_clock` (stale state, gaps, lateness), :meth:`_wrench` (NaN / missing runs), :meth:`_catch_up`,
+    the controller's step, :meth:`_command` (workspace check and servoL), :meth:`_late`, :meth:`_log_row` and
+    :meth:`_end_checks` (overrun budget, stop request, duration)."""
+
+    def __init__(self, robot: Robot, opts: RunOptions, stop: StopRequest,
+                 on_step: Callable[[int, RobotState, StepResult], None] | None, priority: int | None) -> None:
+        self.robot, self.opts, self.stop, self.on_step, self.priority = robot, opts, stop, on_step, priority
+        self.rate = float(opts.rate_hz)
+        self.period = 1.0 / self.rate
+        self.params = opts.config.controller.for_rate(self.rate)
+        self.bad_limit = opts.bad_cycles or default_bad_cycles(self.rate)
+        self.budget = _overrun_budget(opts)
+        self.status = StatusLine(opts.status, opts.status_stream)
+        self.stats = RunStats()
+        self.log: LogWriter | None = None
+        self.steps = 0
+        self.t_first = math.nan
+        self.t_last = math.nan
+        self.servo_started = False
+        self.bias: BiasEstimate | None = None
+        self.paced = bool(getattr(robot, "realtime", True))
+        self.max_gap = max(0.1, 10.0 * self.period)
+        self.lookahead, self.gain = self.params.servo_lookahead, self.params.servo_gain
+        self.nan_run = self.stale_run = self.missing_run = 0
+        self.overrun_times: collections.deque[float] = collections.deque()  # the loop's clock (wall paced, else robot)
         # The model keeps the robot's clock: after a late period the sample stands for every period that passed
         # (control.law.controller: the pipeline runs once per period), so a late cycle during a push loses no impulse.
         # Counted from the first sample, so jitter of ±1 period does not accumulate.
-        model_periods = 0
-        lookahead, gain = params.servo_lookahead, params.servo_gain
-        monitor = opts.monitor
+        self.model_periods = 0
+        self.k = 0
+
+    def run(self) -> RunResult:
+        code, reason, exit_code = "error", "", EXIT_FAULT
+        pending: BaseException | None = None
+        summary: dict[str, Any] = {}
+        stop = self.stop
+        try:
+            self.bias, st_rest, self.wall_prev = prepare(self.robot, self.opts, stop)
+            self._start(st_rest)
+            while True:
+                self._period()
+        except _Stop as s:
+            code, reason, exit_code = s.code, s.reason, s.exit_code
+        except KeyboardInterrupt as exc:
+            code, reason = (exc.code, exc.reason) if isinstance(exc, interrupts.Interrupted) else \
+                ("interrupted", "interrupted (Ctrl-C)")
+            if stop.is_set():
+                code, reason = stop.code, stop.reason + "; a second Ctrl-C left the loop at once"
+            exit_code = EXIT_INTERRUPTED
+        except RobotError as exc:
+            code, reason, exit_code = "robot_error", f"robot error: {exc}", EXIT_FAULT
+        except BaseException as exc:  # a bug: stop the robot and keep the log, then let it surface
+            code, reason, exit_code = "error", f"{type(exc).__name__}: {exc}", EXIT_FAULT
+            pending = exc
+        finally:
+            # The controlled stop: signals are only counted from here on, so nothing can skip servo_stop or the
+            # sidecar's stop reason (a Ctrl-C while stopping used to do both).
+            with interrupts.shield():
+                reason, summary = self._controlled_stop(code, reason, exit_code)
+        if pending is not None:
+            raise pending
+        log_path = self.opts.log_path if self.log is not None else None
+        return RunResult(code, reason, exit_code, self.steps, log_path, summary, self.bias)
+
+    # ---- before the loop
+    def _start(self, st_rest: RobotState) -> None:
+        """The controller at the pose of rest, the log (if asked for), the collector frozen, the watchdog armed."""
+        opts, robot = self.opts, self.robot
+        assert self.bias is not None
+        pose0 = [float(x) for x in st_rest.tcp_pose]
+        self.ctrl = AdmittanceController(opts.config.payload, self.params, pose0, self.bias)
+        if opts.log_path is not None:
+            meta = _metadata(robot, opts, self.params, self.bias, pose0)
+            meta["safety"]["loop_realtime_priority"] = self.priority
+            self.log = LogWriter(opts.log_path, log_fields(st_rest.true_external_wrench is not None), meta)
+        self.with_truth = self.log is not None and st_rest.true_external_wrench is not None
+        self.ts_prev = float(st_rest.timestamp)
+        self.prev_wrench: list[float] | None = st_rest.tcp_force.tolist()
+        self.last_pose = pose0
         # Everything allocated so far (numpy, pinocchio, configs) out of the collector's sight: a full collection
         # mid-loop then scans only what the loop allocates.
         gc.collect()
         gc.freeze()
         # Armed only now: the collection above can take longer than the watchdog's 1/10 s.
         robot.set_watchdog(WATCHDOG_MIN_FREQUENCY)
-        k = 0
-        while True:
-            t0 = robot.init_period()
-            wall = time.perf_counter()
-            st = robot.state()
-            _robot_check(robot, st)
-            ts = float(st.timestamp)
-            dts = ts - ts_prev
-            wall_dt = wall - wall_prev
-            if paced and k > 0 and wall_dt > max_gap:
-                raise _Stop("overruns", f"a control period took {wall_dt * 1e3:.1f} ms "
-                                        f"(limit {max_gap * 1e3:.0f} ms): the loop lost real time")
-            if not dts > 0.0:  # the state did not advance: hold the last target, do not log a duplicate time
-                stale_run += 1
-                if stale_run > bad_limit:
-                    raise _Stop("stale_state", f"the robot state did not update for {stale_run} periods "
-                                               "(timestamp frozen): connection lost?")
-                robot.servo_l(last_pose, 0.0, 0.0, period, lookahead, gain)  # also feeds the watchdog
-                wall_prev = wall  # this period was the loop's own, on time: the next one is measured from here
-                robot.wait_period(t0)
-                continue
-            stale_run = 0
-            loop_period = wall_dt if paced else dts
-            # Paced, lateness is the loop's own wall-clock period (the robot's timestamps alias against the
-            # stream's phase; see the module docstring); unpaced, the robot's clock is the only one.
-            overrun = k > 0 and (wall_dt if paced else dts) > OVERRUN_FACTOR * period
-            if k > 0 and dts > max_gap:
-                raise _Stop("overruns", f"the robot's clock advanced {dts * 1e3:.1f} ms in one control period "
-                                        f"(limit {max_gap * 1e3:.0f} ms): the loop lost real time")
-            ts_prev, wall_prev = ts, wall
-            wrench = st.tcp_force.tolist()
-            if not all(math.isfinite(x) for x in wrench) or len(wrench) != 6:
-                nan_run += 1
-                if nan_run > bad_limit:
-                    raise _Stop("nan_wrench", f"the wrench was NaN or missing for {nan_run} consecutive periods "
-                                              f"(limit {bad_limit})")
-            else:
-                nan_run = 0
-            if wrench == prev_wrench:
-                missing_run += 1
-                if missing_run > bad_limit:
-                    raise _Stop("missing_wrench", f"the wrench did not change for {missing_run} consecutive periods "
-                                                  f"(limit {bad_limit}): the F/T sensor stopped delivering")
-            else:
-                missing_run = 0
-            prev_wrench = wrench
-            if len(wrench) != 6:
-                wrench = [math.nan] * 6
-            if k == 0:
-                t_first = ts
-            periods = round((ts - t_first) / period) + 1 - model_periods
-            periods = periods if periods > 1 else 1
-            model_periods += periods
-            r = ctrl.step(wrench, st.q.tolist(), st.qd.tolist(), periods)
-            fault: _Stop | None = None
-            try:
-                check_pose(r.pose, opts.limits)
-            except PreflightError as exc:
-                fault = _Stop("workspace", str(exc))
-            if fault is None:
-                if robot.servo_l(r.pose, 0.0, 0.0, period, lookahead, gain):
-                    servo_started = True
-                    last_pose = list(r.pose)
-                else:
-                    _refusal_cause(robot)
-                    fault = _Stop("servo_refused", "servo_l refused the target pose "
-                                                   f"{[round(x, 4) for x in r.pose]} (no IK solution near the "
-                                                   "current joints: out of reach or at a singularity)")
-            compute = time.perf_counter() - wall
-            if paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
-                overrun = True
-            now = wall if paced else ts
-            if overrun:
-                overrun_times.append(now)
-            while overrun_times and overrun_times[0] <= now - OVERRUN_WINDOW_S + 1e-9:
-                overrun_times.popleft()
-            if log is not None:
-                row: dict[str, Any] = {
-                    "timestamp": ts, "actual_TCP_pose": st.tcp_pose, "actual_TCP_speed": st.tcp_speed,
-                    "actual_TCP_force": st.tcp_force, "ft_raw_wrench": st.ft_raw_wrench,
-                    "target_TCP_pose": st.target_tcp_pose, "actual_q": st.q, "actual_qd": st.qd,
-                    "wrench_unbiased": r.unbiased, "spike_rejected": float(r.spike_rejected),
-                    "wrench_deadband": r.deadband, "force_counter": r.force_counter,
-                    "torque_counter": r.torque_counter, "wrench_confirmed": r.confirmed, "wrench_filtered": r.filtered,
-                    "model_velocity": r.velocity, "model_angular_velocity": r.angular_velocity, "model_pose": r.pose,
-                    "brake_factor": r.brake_factor, "loop_period_s": loop_period, "loop_compute_s": compute,
-                    "overrun": float(overrun), "model_periods": float(periods)}
-                if with_truth:
-                    row["true_external_wrench"] = st.true_external_wrench
-                log.write_named(row)
-            steps += 1
-            t_last = ts
-            stats.add(r, compute, overrun, periods)
-            if monitor is not None:
-                monitor((ts, st, r, loop_period, compute, overrun, periods))
-            if on_step is not None:
-                on_step(k, st, r)
-            if fault is not None:
-                raise fault
-            if len(overrun_times) > budget:
-                raise _Stop("overruns", f"{len(overrun_times)} loop overruns within {OVERRUN_WINDOW_S:g} s "
-                                        f"(budget {budget}): the loop cannot keep {rate:g} Hz")
-            # No kick_watchdog() here: servoL's write of input_int_register_0 is what the watchdog watches, and a
-            # kick right behind it overwrites the command register within the same 2 ms controller cycle, so the
-            # controller never sees the servoL (the robot stops following, then jumps).
-            status.update(ts - t_first, r, stats.overruns)
-            if stop.is_set():
-                raise _Stop(stop.code, stop.reason, EXIT_INTERRUPTED)
-            if opts.duration_s is not None and ts - t_first + period >= opts.duration_s - 1e-9:
-                raise _Stop("duration", f"duration reached ({opts.duration_s:g} s)", 0)
-            k += 1
+
+    # ---- one period
+    def _period(self) -> None:
+        robot, period = self.robot, self.period
+        t0 = robot.init_period()
+        wall = time.perf_counter()
+        st = robot.state()
+        _robot_check(robot, st)
+        clock = self._clock(st, wall)
+        if clock is None:  # the state did not advance: the last target was held
             robot.wait_period(t0)
-    except _Stop as s:
-        code, reason, exit_code = s.code, s.reason, s.exit_code
-    except KeyboardInterrupt as exc:
-        code, reason = (exc.code, exc.reason) if isinstance(exc, interrupts.Interrupted) else \
-            ("interrupted", "interrupted (Ctrl-C)")
+            return
+        ts, loop_period, overrun = clock
+        wrench = self._wrench(st)
+        periods = self._catch_up(ts)
+        r = self.ctrl.step(wrench, st.q.tolist(), st.qd.tolist(), periods)
+        fault = self._command(r.pose)
+        compute = time.perf_counter() - wall
+        if self.paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
+            overrun = True
+        self._late(overrun, wall if self.paced else ts)
+        if self.log is not None:
+            self.log.write_named(self._log_row(ts, st, r, loop_period, compute, overrun, periods))
+        self.steps += 1
+        self.t_last = ts
+        self.stats.add(r, compute, overrun, periods)
+        monitor = self.opts.monitor
+        if monitor is not None:
+            monitor((ts, st, r, loop_period, compute, overrun, periods))
+        if self.on_step is not None:
+            self.on_step(self.k, st, r)
+        if fault is not None:
+            raise fault
+        self._end_checks(ts, r)
+        self.k += 1
+        robot.wait_period(t0)
+
+    def _clock(self, st: RobotState, wall: float) -> tuple[float, float, bool] | None:
+        """``(timestamp, loop period, late)`` of this period, or ``None`` (last target held) when the state did not
+        advance; :class:`_Stop` on a stall or a frozen state."""
+        k, period, max_gap = self.k, self.period, self.max_gap
+        ts = float(st.timestamp)
+        dts = ts - self.ts_prev
+        wall_dt = wall - self.wall_prev
+        if self.paced and k > 0 and wall_dt > max_gap:
+            raise _Stop("overruns", f"a control period took {wall_dt * 1e3:.1f} ms "
+                                    f"(limit {max_gap * 1e3:.0f} ms): the loop lost real time")
+        if not dts > 0.0:  # the state did not advance: hold the last target, do not log a duplicate time
+            self.stale_run += 1
+            if self.stale_run > self.bad_limit:
+                raise _Stop("stale_state", f"the robot state did not update for {self.stale_run} periods "
+                                           "(timestamp frozen): connection lost?")
+            self.robot.servo_l(self.last_pose, 0.0, 0.0, period, self.lookahead, self.gain)  # also feeds the watchdog
+            self.wall_prev = wall  # this period was the loop's own, on time: the next one is measured from here
+            return None
+        self.stale_run = 0
+        loop_period = wall_dt if self.paced else dts
+        # Paced, lateness is the loop's own wall-clock period (the robot's timestamps alias against the
+        # stream's phase; see the module docstring); unpaced, the robot's clock is the only one.
+        overrun = k > 0 and loop_period > OVERRUN_FACTOR * period
+        if k > 0 and dts > max_gap:
+            raise _Stop("overruns", f"the robot's clock advanced {dts * 1e3:.1f} ms in one control period "
+                                    f"(limit {max_gap * 1e3:.0f} ms): the loop lost real time")
+        self.ts_prev, self.wall_prev = ts, wall
+        return ts, loop_period, overrun
+
+    def _wrench(self, st: RobotState) -> list[float]:
+        """This period's wrench (NaN × 6 when it has the wrong length); :class:`_Stop` after too long a run of NaN
+        or of bit-for-bit repeated wrenches."""
+        bad_limit = self.bad_limit
+        wrench = st.tcp_force.tolist()
+        if not all(math.isfinite(x) for x in wrench) or len(wrench) != 6:
+            self.nan_run += 1
+            if self.nan_run > bad_limit:
+                raise _Stop("nan_wrench", f"the wrench was NaN or missing for {self.nan_run} consecutive periods "
+                                          f"(limit {bad_limit})")
+        else:
+            self.nan_run = 0
+        if wrench == self.prev_wrench:
+            self.missing_run += 1
+            if self.missing_run > bad_limit:
+                raise _Stop("missing_wrench", f"the wrench did not change for {self.missing_run} consecutive "
+                                              f"periods (limit {bad_limit}): the F/T sensor stopped delivering")
+        else:
+            self.missing_run = 0
+        self.prev_wrench = wrench
+        return wrench if len(wrench) == 6 else [math.nan] * 6
+
+    def _catch_up(self, ts: float) -> int:
+        """Periods this sample stands for on the robot's clock (≥ 1; more after late periods)."""
+        if self.k == 0:
+            self.t_first = ts
+        periods = round((ts - self.t_first) / self.period) + 1 - self.model_periods
+        periods = periods if periods > 1 else 1
+        self.model_periods += periods
+        return periods
+
+    def _command(self, pose: list[float]) -> _Stop | None:
+        """Check the controller's pose against the workspace and stream it; the fault (logged first) if either
+        fails."""
+        try:
+            check_pose(pose, self.opts.limits)
+        except PreflightError as exc:
+            return _Stop("workspace", str(exc))
+        if self.robot.servo_l(pose, 0.0, 0.0, self.period, self.lookahead, self.gain):
+            self.servo_started = True
+            self.last_pose = list(pose)
+            return None
+        _refusal_cause(self.robot)
+        return _Stop("servo_refused", "servo_l refused the target pose "
+                                      f"{[round(x, 4) for x in pose]} (no IK solution near the "
+                                      "current joints: out of reach or at a singularity)")
+
+    def _late(self, overrun: bool, now: float) -> None:
+        """Count a late period in the trailing :data:`OVERRUN_WINDOW_S` on the loop's clock ``now`` (s)."""
+        times = self.overrun_times
+        if overrun:
+            times.append(now)
+        while times and times[0] <= now - OVERRUN_WINDOW_S + 1e-9:
+            times.popleft()
+
+    def _log_row(self, ts: float, st: RobotState, r: StepResult, loop_period: float, compute: float,
+                 overrun: bool, periods: int) -> dict[str, Any]:
+        row: dict[str, Any] = {
+            "timestamp": ts, "actual_TCP_pose": st.tcp_pose, "actual_TCP_speed": st.tcp_speed,
+            "actual_TCP_force": st.tcp_force, "ft_raw_wrench": st.ft_raw_wrench,
+            "target_TCP_pose": st.target_tcp_pose, "actual_q": st.q, "actual_qd": st.qd,
+            "wrench_unbiased": r.unbiased, "spike_rejected": float(r.spike_rejected),
+            "wrench_deadband": r.deadband, "force_counter": r.force_counter,
+            "torque_counter": r.torque_counter, "wrench_confirmed": r.confirmed, "wrench_filtered": r.filtered,
+            "model_velocity": r.velocity, "model_angular_velocity": r.angular_velocity, "model_pose": r.pose,
+            "brake_factor": r.brake_factor, "loop_period_s": loop_period, "loop_compute_s": compute,
+            "overrun": float(overrun), "model_periods": float(periods)}
+        if self.with_truth:
+            row["true_external_wrench"] = st.true_external_wrench
+        return row
+
+    def _end_checks(self, ts: float, r: StepResult) -> None:
+        """The overrun budget, the live status line, a stop request, the duration."""
+        if len(self.overrun_times) > self.budget:
+            raise _Stop("overruns", f"{len(self.overrun_times)} loop overruns within {OVERRUN_WINDOW_S:g} s "
+                                    f"(budget {self.budget}): the loop cannot keep {self.rate:g} Hz")
+        # No kick_watchdog() here: servoL's write of input_int_register_0 is what the watchdog watches, and a
+        # kick right behind it overwrites the command register within the same 2 ms controller cycle, so the
+        # controller never sees the servoL (the robot stops following, then jumps).
+        self.status.update(ts - self.t_first, r, self.stats.overruns)
+        stop = self.stop
         if stop.is_set():
-            code, reason = stop.code, stop.reason + "; a second Ctrl-C left the loop at once"
-        exit_code = EXIT_INTERRUPTED
-    except RobotError as exc:
-        code, reason, exit_code = "robot_error", f"robot error: {exc}", EXIT_FAULT
-    except BaseException as exc:  # a bug: stop the robot and keep the log, then let it surface
-        code, reason, exit_code = "error", f"{type(exc).__name__}: {exc}", EXIT_FAULT
-        pending = exc
-    finally:
-        # The controlled stop: signals are only counted from here on, so nothing can skip servo_stop or the
-        # sidecar's stop reason (a Ctrl-C while stopping used to do both).
-        with interrupts.shield():
-            gc.unfreeze()
-            status.end()
+            raise _Stop(stop.code, stop.reason, EXIT_INTERRUPTED)
+        duration = self.opts.duration_s
+        if duration is not None and ts - self.t_first + self.period >= duration - 1e-9:
+            raise _Stop("duration", f"duration reached ({duration:g} s)", 0)
+
+    # ---- after the loop
+    def _controlled_stop(self, code: str, reason: str, exit_code: int) -> tuple[str, dict[str, Any]]:
+        """servo_stop, the summary, the log's sidecar closed with the reason; returns ``(reason, summary)`` (the
+        reason gains a note when servo_stop itself failed)."""
+        robot = self.robot
+        gc.unfreeze()
+        self.status.end()
+        try:
+            stopped = robot.servo_stop(self.opts.stop_deceleration)
+        except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
+            stopped = False
+            reason += f"; servo_stop failed: {exc}"
+        duration = (self.t_last - self.t_first + self.period) if self.steps else 0.0
+        summary = self.stats.as_dict(self.steps, duration)
+        summary["servo_started"] = self.servo_started
+        summary["servo_stop_acknowledged"] = bool(stopped)
+        if interrupts.ignored_signals():
+            summary["signals_ignored_while_stopping"] = interrupts.ignored_signals()
+        if self.log is not None:
             try:
-                stopped = robot.servo_stop(opts.stop_deceleration)
-            except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
-                stopped = False
-                reason += f"; servo_stop failed: {exc}"
-            duration = (t_last - t_first + period) if steps else 0.0
-            summary = stats.as_dict(steps, duration)
-            summary["servo_started"] = servo_started
-            summary["servo_stop_acknowledged"] = bool(stopped)
-            if interrupts.ignored_signals():
-                summary["signals_ignored_while_stopping"] = interrupts.ignored_signals()
-            if log is not None:
-                try:
-                    end_truth = robot.ground_truth()
-                except Exception as exc:  # noqa: BLE001 - informational only; the log must still be closed
-                    end_truth = {"error": str(exc)}
-                extra = {"ground_truth_end": end_truth} if end_truth is not None else {}
-                log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary,
-                          **extra)
-    if pending is not None:
-        raise pending
-    return RunResult(code, reason, exit_code, steps, opts.log_path if log is not None else None, summary, bias)
+                end_truth = robot.ground_truth()
+            except Exception as exc:  # noqa: BLE001 - informational only; the log must still be closed
+                end_truth = {"error": str(exc)}
+            extra = {"ground_truth_end": end_truth} if end_truth is not None else {}
+            self.log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary,
+                           **extra)
+        return reason, summary
 
 
 # ------------------------------------------------------------------------------------------------- signals
