@@ -1,3 +1,5 @@
+# Over 500 lines on purpose: the tick and I/O threads and the requests of all three ports share one lock and one
+# connection table; sockets (connections.py), RTDE outputs (outputs.py) and the fakeur extension live beside it.
 """The loopback UR controller: RTDE (30004), dashboard (29999) and script (30003) servers around the simulator.
 
 Two threads:
@@ -9,8 +11,10 @@ Two threads:
 * the **I/O thread** accepts connections and reads requests on all three ports (one selector): RTDE setups,
   dashboard lines, uploaded scripts (and RTDE inputs arriving between ticks).
 
-Sockets are non-blocking and writes are buffered per connection, so a slow client never stalls the
-simulator; a client that stops reading altogether is dropped, as the real controller does.
+Sockets are non-blocking and writes are buffered per connection (:mod:`control.robot.fake_ur.connections`), so a
+slow client never stalls the simulator; a client that stops reading altogether is dropped, as the real controller
+does. The RTDE outputs are :mod:`control.robot.fake_ur.outputs`; the ``fakeur …`` dashboard extension is
+:mod:`control.robot.fake_ur.extension`.
 
 Use it as a context manager::
 
@@ -21,7 +25,6 @@ Use it as a context manager::
 from __future__ import annotations
 
 import collections
-import ipaddress
 import math
 import os
 import selectors
@@ -33,152 +36,16 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Deque
 
-import numpy as np
-import pinocchio as pin
-
 from control.robot.fake_ur import dashboard, protocol
-from control.robot.fake_ur.protocol import Recipe
+from control.robot.fake_ur.connections import (DEFAULT_PORTS, Conn, DashboardConn, FakeURError, Ports, RTDEConn,
+                                               ScriptConn, check_bind_address, listen)
+from control.robot.fake_ur.extension import fakeur_request
+from control.robot.fake_ur.outputs import RTDEOutputs
 from control.robot.fake_ur.registers import RUNTIME_PAUSED, RUNTIME_PLAYING, ControlScript, Registers
 from control.robot.fake_ur.script import QUIET_S, classify
 
-RTDE_PORT, DASHBOARD_PORT, SCRIPT_PORT = 30004, 29999, 30003
-_GRAVITY = np.array([0.0, 0.0, -9.81])
-MAX_BACKLOG_BYTES = 1 << 20
-"""A client that lets this much output pile up (≈ 2 s of the receive interface's stream) is dropped."""
 RESYNC_S = 0.05
 """When the tick thread falls this far behind wall-clock time it gives up catching up (counted as missed)."""
-
-
-@dataclass(frozen=True)
-class Ports:
-    rtde: int = RTDE_PORT
-    dashboard: int = DASHBOARD_PORT
-    script: int = SCRIPT_PORT
-
-
-DEFAULT_PORTS = Ports()
-
-
-class FakeURError(RuntimeError):
-    """The stand-in cannot start (address refused, port taken). The message says how to fix it."""
-
-
-def check_bind_address(host: str, allow_remote: bool = False) -> str:
-    """``host`` as an IP address to bind; anything but loopback needs ``allow_remote``."""
-    addr = "127.0.0.1" if host == "localhost" else host
-    try:
-        ip = ipaddress.ip_address(addr)
-    except ValueError:
-        raise FakeURError(f"--host {host!r} is not an IP address (give 127.0.0.1 or another numeric address)") from None
-    if not ip.is_loopback and not allow_remote:
-        raise FakeURError(f"refusing to serve a robot controller on {host}, which is not a loopback address: anyone "
-                          "on that network could drive it (pass --allow-remote if that is really what you want)")
-    if ip.version != 4:
-        raise FakeURError(f"--host {host!r}: ur_rtde connects over IPv4; give an IPv4 address")
-    return addr
-
-
-def _listen(host: str, port: int) -> socket.socket:
-    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    try:
-        sock.bind((host, port))
-    except OSError as exc:
-        sock.close()
-        raise FakeURError(f"cannot listen on {host}:{port} ({exc.strerror}); is another controller (or fake-ur) "
-                          "already running on this address?") from None
-    sock.listen(8)
-    sock.setblocking(False)
-    return sock
-
-
-# ------------------------------------------------------------------------------------------------ connections
-
-
-class _Conn:
-    """One accepted connection with a buffered, non-blocking writer (thread-safe)."""
-
-    kind = "conn"
-
-    def __init__(self, sock: socket.socket, peer: Any) -> None:
-        self.sock = sock
-        self.peer = peer
-        self.inbuf = bytearray()
-        self._out = bytearray()
-        self._send_lock = threading.Lock()
-        self.closed = False
-        sock.setblocking(False)
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-
-    def send(self, data: bytes) -> bool:
-        """Queue and try to write; False when the connection is (now) unusable."""
-        with self._send_lock:
-            if self.closed:
-                return False
-            self._out += data
-            return self._flush_locked()
-
-    def flush(self) -> bool:
-        with self._send_lock:
-            return False if self.closed else self._flush_locked()
-
-    def _flush_locked(self) -> bool:
-        while self._out:
-            try:
-                n = self.sock.send(self._out)
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError:
-                self.closed = True
-                return False
-            del self._out[:n]
-        if len(self._out) > MAX_BACKLOG_BYTES:
-            self.closed = True
-            return False
-        return True
-
-    @property
-    def pending(self) -> int:
-        return len(self._out)
-
-    def close(self, reset: bool = False) -> None:
-        with self._send_lock:
-            self.closed = True
-            try:
-                if reset:  # RST, as when a cable is pulled and the stack gives up: the peer sees an error at once
-                    self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
-                self.sock.close()
-            except OSError:
-                pass
-
-
-class _RTDEConn(_Conn):
-    kind = "rtde"
-
-    def __init__(self, sock: socket.socket, peer: Any) -> None:
-        super().__init__(sock, peer)
-        self.protocol_version = 1
-        self.output: Recipe | None = None
-        self.getters: list[Callable[[], Any]] = []
-        self.decimation = 1
-        self.inputs: dict[int, Recipe] = {}
-        self.started = False
-        self.owned_inputs: set[str] = set()
-        self.delayed: Deque[tuple[float, bytes]] = collections.deque()
-        self.packets_sent = 0
-        self.read_lock = threading.Lock()
-
-
-class _DashboardConn(_Conn):
-    kind = "dashboard"
-
-
-class _ScriptConn(_Conn):
-    kind = "script"
-
-    def __init__(self, sock: socket.socket, peer: Any) -> None:
-        super().__init__(sock, peer)
-        self.deadline: float | None = None
 
 
 # ------------------------------------------------------------------------------------------------- the server
@@ -239,9 +106,9 @@ class FakeUR:
         self.registers = Registers()
         self.script = ControlScript(sim, self.registers, log=self.log)
         self.stats = Stats()
-        self._conns: set[_Conn] = set()
+        self._conns: set[Conn] = set()
         self._conns_lock = threading.Lock()
-        self._input_owners: dict[str, _RTDEConn] = {}
+        self._input_owners: dict[str, RTDEConn] = {}
         self._listeners: dict[socket.socket, str] = {}
         self._sel: selectors.BaseSelector | None = None
         self._wake_r: socket.socket | None = None
@@ -258,9 +125,7 @@ class FakeUR:
         self.frozen = False
         """When True the simulator and the script loop are held (the stream goes on, repeating one tick)."""
         self._extra_delay_s = 0.0  # a "late_cycles" fault is active: packets leave this late
-        self._memo: dict[str, Any] = {}
-        self._getters = self._build_getters()
-        self._constant: dict[str, Any] = {}
+        self.outputs = RTDEOutputs(self)
         self.started = False
         self.tick_hooks: list[Callable[["FakeUR"], None]] = []
         """Called in the tick thread (lock held) after each simulator tick: test instrumentation."""
@@ -277,7 +142,7 @@ class FakeUR:
         try:
             for kind, port in (("rtde", self.ports.rtde), ("dashboard", self.ports.dashboard),
                                ("script", self.ports.script)):
-                listeners.append((_listen(self.host, port), kind))
+                listeners.append((listen(self.host, port), kind))
         except FakeURError:
             for sock, _ in listeners:
                 sock.close()
@@ -372,7 +237,7 @@ class FakeUR:
     def client_info(self) -> list[dict[str, Any]]:
         """Per RTDE client: its output frequency, decimation, field count and packets sent so far."""
         with self._conns_lock:
-            conns = [c for c in self._conns if isinstance(c, _RTDEConn)]
+            conns = [c for c in self._conns if isinstance(c, RTDEConn)]
         return [{"peer": f"{c.peer[0]}:{c.peer[1]}", "frequency": c.output.frequency if c.output else 0.0,
                  "decimation": c.decimation, "outputs": len(c.output.names) if c.output else 0,
                  "input_recipes": len(c.inputs), "started": c.started, "packets": c.packets_sent}
@@ -397,7 +262,7 @@ class FakeUR:
             timeout = 0.05
             now = time.monotonic()
             with self._conns_lock:
-                scripts = [c for c in self._conns if isinstance(c, _ScriptConn) and c.deadline is not None]
+                scripts = [c for c in self._conns if isinstance(c, ScriptConn) and c.deadline is not None]
             for c in scripts:
                 if c.deadline is not None and now >= c.deadline:
                     self._program_received(c)
@@ -433,14 +298,14 @@ class FakeUR:
             except OSError:
                 pass
             return
-        conn: _Conn
+        conn: Conn
         if kind == "rtde":
-            conn = _RTDEConn(sock, peer)
+            conn = RTDEConn(sock, peer)
         elif kind == "dashboard":
-            conn = _DashboardConn(sock, peer)
+            conn = DashboardConn(sock, peer)
             conn.send((dashboard.WELCOME + "\n").encode())
         else:
-            conn = _ScriptConn(sock, peer)
+            conn = ScriptConn(sock, peer)
         with self._conns_lock:
             self._conns.add(conn)
         self.stats.connections += 1
@@ -449,15 +314,15 @@ class FakeUR:
         if self.verbose:
             self.log(f"{kind} connection from {peer[0]}:{peer[1]}")
 
-    def _readable(self, conn: _Conn) -> None:
-        if isinstance(conn, _RTDEConn):
+    def _readable(self, conn: Conn) -> None:
+        if isinstance(conn, RTDEConn):
             # The tick thread also drains RTDE inputs (see _tick); one reader at a time keeps the framing.
             with conn.read_lock:
                 self._read_once(conn)
         else:
             self._read_once(conn)
 
-    def _drain_rtde(self, conn: "_RTDEConn") -> None:
+    def _drain_rtde(self, conn: "RTDEConn") -> None:
         """Read every input already received on ``conn`` (tick thread, before the script's cycle)."""
         if not conn.read_lock.acquire(blocking=False):
             return  # the I/O thread is reading it right now
@@ -468,7 +333,7 @@ class FakeUR:
         finally:
             conn.read_lock.release()
 
-    def _read_once(self, conn: _Conn) -> bool:
+    def _read_once(self, conn: Conn) -> bool:
         """One recv and the requests it completes; False when nothing was there (or the connection ended)."""
         try:
             chunk = conn.sock.recv(65536)
@@ -477,17 +342,17 @@ class FakeUR:
         except OSError:
             chunk = b""
         if not chunk:
-            if isinstance(conn, _ScriptConn) and conn.inbuf:
+            if isinstance(conn, ScriptConn) and conn.inbuf:
                 self._program_received(conn)
             self._close(conn, why="closed by the client")
             return False
         conn.inbuf += chunk
         try:
-            if isinstance(conn, _RTDEConn):
+            if isinstance(conn, RTDEConn):
                 self._rtde_messages(conn)
-            elif isinstance(conn, _DashboardConn):
+            elif isinstance(conn, DashboardConn):
                 self._dashboard_lines(conn)
-            elif isinstance(conn, _ScriptConn):
+            elif isinstance(conn, ScriptConn):
                 conn.deadline = time.monotonic() + QUIET_S
         except (protocol.ProtocolError, struct.error, ValueError, IndexError) as exc:
             self.log(f"{conn.kind} client {conn.peer[0]}:{conn.peer[1]}: bad request ({exc}); closing")
@@ -495,7 +360,7 @@ class FakeUR:
             return False
         return True
 
-    def _close(self, conn: _Conn, reset: bool = False, why: str = "") -> None:
+    def _close(self, conn: Conn, reset: bool = False, why: str = "") -> None:
         with self._conns_lock:
             known = conn in self._conns
             self._conns.discard(conn)
@@ -504,7 +369,7 @@ class FakeUR:
                 self._sel.unregister(conn.sock)
             except (KeyError, ValueError, OSError):
                 pass
-        if isinstance(conn, _RTDEConn):
+        if isinstance(conn, RTDEConn):
             with self.lock:
                 for name in conn.owned_inputs:
                     if self._input_owners.get(name) is conn:
@@ -517,7 +382,7 @@ class FakeUR:
                 self.log(f"{conn.kind} connection {conn.peer[0]}:{conn.peer[1]} {why}")
 
     # ---------------------------------------------------------------------------------------------- RTDE
-    def _rtde_messages(self, conn: _RTDEConn) -> None:
+    def _rtde_messages(self, conn: RTDEConn) -> None:
         buf = conn.inbuf
         while len(buf) >= protocol.HEADER_SIZE:
             size, msg_type = protocol.HEADER.unpack_from(buf)
@@ -529,7 +394,7 @@ class FakeUR:
             del buf[:size]
             self._rtde_message(conn, msg_type, body)
 
-    def _rtde_message(self, conn: _RTDEConn, msg_type: int, body: bytes) -> None:
+    def _rtde_message(self, conn: RTDEConn, msg_type: int, body: bytes) -> None:
         P = protocol
         if msg_type == P.DATA_PACKAGE:
             recipe = conn.inputs.get(body[0]) if body else None
@@ -597,7 +462,7 @@ class FakeUR:
             self.log(f"RTDE message type {msg_type} not understood; ignored")
 
     # ------------------------------------------------------------------------------------ dashboard, script
-    def _dashboard_lines(self, conn: _DashboardConn) -> None:
+    def _dashboard_lines(self, conn: DashboardConn) -> None:
         while b"\n" in conn.inbuf:
             line, _, rest = bytes(conn.inbuf).partition(b"\n")
             conn.inbuf[:] = rest
@@ -620,7 +485,7 @@ class FakeUR:
         fn = getattr(self.sim, "unlock_protective_stop", None)
         return bool(fn()) if fn is not None else False
 
-    def _program_received(self, conn: _ScriptConn) -> None:
+    def _program_received(self, conn: ScriptConn) -> None:
         program = conn.inbuf.decode("utf-8", errors="replace")
         conn.inbuf.clear()
         conn.deadline = None
@@ -680,7 +545,7 @@ class FakeUR:
 
     def _tick(self, now: float) -> None:
         with self._conns_lock:
-            rtde = [c for c in self._conns if isinstance(c, _RTDEConn)]
+            rtde = [c for c in self._conns if isinstance(c, RTDEConn)]
         # Inputs first, as the controller reads its RTDE inputs at the start of a cycle: the newest servo
         # target is used this tick, and the watchdog never blames a client for this process's own delays.
         for c in rtde:
@@ -703,7 +568,7 @@ class FakeUR:
                    and self.stats.ticks % c.decimation == 0]
             packets = []
             if due:
-                self._memo.clear()
+                self.outputs.new_tick()
                 for c in due:
                     recipe = c.output
                     assert recipe is not None
@@ -747,164 +612,18 @@ class FakeUR:
         self._extra_delay_s = delay
 
     # ------------------------------------------------------------------------------- dashboard extensions
+    def request_drop(self, refuse_s: float) -> None:
+        """Drop every connection and refuse new ones for ``refuse_s`` s, done by the tick thread 20 ms from now,
+        once the dashboard's answer has left on the connection it resets."""
+        self._pending_drop = (time.monotonic() + 0.02, float(refuse_s))
+
     def dashboard_extension(self, request: str) -> str:
-        """``fakeur …`` dashboard requests (a stand-in extension; a real controller answers "could not
-        understand"): ``state``, ``truth``, ``stats``, ``freeze``, ``thaw``, ``drop [SECONDS]``, ``restore``,
-        ``protective_stop``, ``unlock``. Called with the lock held."""
-        import json
-
-        words = request.split()
-        verb = words[1].lower() if len(words) > 1 else "help"
-        if verb == "state":
-            snap = self.sim.snapshot
-            mass, cog = self.sim.configured_payload
-            return json.dumps({
-                "time": snap.time, "q": snap.q.tolist(), "qd": snap.qd.tolist(),
-                "target_q": snap.target_q.tolist(), "target_qd": snap.target_qd.tolist(),
-                "tcp_pose": snap.tcp_pose.tolist(), "tcp_speed": snap.tcp_speed.tolist(),
-                "tcp_force": snap.tcp_force.tolist(), "ft_raw_wrench": snap.ft_raw_wrench.tolist(),
-                "target_tcp_pose": snap.target_tcp_pose.tolist(),
-                "true_external_wrench": snap.true_external_wrench.tolist(),
-                "protective_stopped": bool(self.sim.protective_stopped),
-                "emergency_stopped": bool(self.sim.emergency_stopped), "connected": bool(self.sim.connected),
-                "safety_mode": int(self.sim.safety_mode), "safety_status_bits": int(self.sim.safety_status_bits),
-                "robot_mode": int(self.sim.robot_mode), "runtime_state": int(self.script.runtime_state),
-                "program_stop_reason": self.script.stop_reason, "payload_mass": float(mass),
-                "payload_cog": [float(x) for x in cog], "frozen": self.frozen,
-            })
-        if verb == "truth":
-            return json.dumps(self.sim.ground_truth())
-        if verb == "stats":
-            st = self.stats
-            comp = sorted(st.tick_compute_s)
-            return json.dumps({
-                "ticks": st.ticks, "missed_cycles": st.missed_cycles, "skipped_cycles": st.skipped_cycles,
-                "max_lateness_s": st.max_lateness_s, "packets_sent": st.packets_sent,
-                "connections": st.connections, "dropped": st.dropped, "rtde_clients": self.rtde_clients(),
-                "delayed_packets": st.delayed_packets, "clients": self.client_info(),
-                "tick_compute_p50_s": comp[len(comp) // 2] if comp else 0.0,
-                "tick_compute_p99_s": comp[int(len(comp) * 0.99)] if comp else 0.0,
-                "commands": {str(k): v for k, v in sorted(self.script.commands_seen.items())},
-            })
-        if verb == "freeze":
-            self.frozen = True
-            return "frozen"
-        if verb == "thaw":
-            self.frozen = False
-            return "running"
-        if verb == "drop":
-            # Done by the tick thread 20 ms from now, once this answer has left on the connection it resets.
-            seconds = float(words[2]) if len(words) > 2 else 5.0
-            self._pending_drop = (time.monotonic() + 0.02, seconds)
-            return f"dropping every connection and refusing new ones for {seconds:g} s"
-        if verb == "restore":
-            self.restore_connections()
-            return "accepting connections"
-        if verb == "protective_stop":
-            self.sim.trigger_protective_stop("dashboard fakeur protective_stop")
-            return "protective stop"
-        if verb == "unlock":
-            return "unlocked" if self.sim.unlock_protective_stop() else "still moving"
-        return "fakeur commands: state, truth, stats, freeze, thaw, drop [SECONDS], restore, protective_stop, unlock"
-
-    # ----------------------------------------------------------------------------------------------- outputs
-    def _m(self, key: str, fn: Callable[[], Any]) -> Any:
-        v = self._memo.get(key)
-        if v is None:
-            v = self._memo[key] = fn()
-        return v
+        """``fakeur …`` dashboard requests (:func:`control.robot.fake_ur.extension.fakeur_request`); lock held."""
+        return fakeur_request(self, request)
 
     def getter(self, name: str) -> Callable[[], Any]:
-        """A function returning the current value of output ``name`` (resolved once per recipe)."""
-        getter = self._getters.get(name)
-        if getter is not None:
-            return getter
-        reg = self.registers
-        for prefix, table in (("output_int_register_", reg.output_int), ("output_double_register_", reg.output_double),
-                              ("input_int_register_", reg.input_int), ("input_double_register_", reg.input_double)):
-            if name.startswith(prefix):
-                i = int(name[len(prefix):])
-                return lambda table=table, i=i: table[i]  # type: ignore[misc]
-        if name.startswith("output_bit_register_"):
-            i = int(name[20:])
-            return lambda: reg.output_bit_high.get(i, False)
-        if name.startswith("input_bit_register_"):
-            i = int(name[19:])
-            return lambda: reg.input_bit_high.get(i, False)
-        zero = self._zero(name)
-        return lambda: zero
-
-    def _zero(self, name: str) -> Any:
-        v = self._constant.get(name)
-        if v is None:
-            t = protocol.OUTPUT_TYPES[name]
-            fmt = protocol.TYPE_FORMATS[t]
-            n = protocol.TYPE_SIZES.get(fmt, 1)
-            zero: Any = False if t == "BOOL" else (0.0 if "d" in fmt else 0)
-            v = self._constant[name] = (zero,) * n if n > 1 else zero
-        return v
-
-    def _build_getters(self) -> dict[str, Callable[[], Any]]:
-        sim = self.sim
-        m = self._m
-
-        def snap() -> Any:
-            return m("snap", lambda: sim.snapshot)
-
-        def vec(attr: str) -> Callable[[], tuple[float, ...]]:
-            return lambda: m(attr, lambda: tuple(getattr(snap(), attr).tolist()))
-
-        def accelerometer() -> tuple[float, ...]:
-            # Specific force in the tool frame: (a − g) in {T}; at rest [0, 0, 9.81] rotated into the tool.
-            s_ = snap()
-            r = pin.exp3(s_.tcp_pose[3:])
-            return tuple((r.T @ (s_.tcp_acceleration[:3] - _GRAVITY)).tolist())
-
-        zeros6 = (0.0,) * 6
-        g: dict[str, Callable[[], Any]] = {
-            "timestamp": lambda: float(snap().time),
-            "target_q": vec("target_q"),  # the controller's joint set-point (servo mode), else the actual joints
-            "target_qd": vec("target_qd"),
-            "target_qdd": vec("qdd"),
-            "target_current": lambda: zeros6,
-            "target_moment": lambda: zeros6,
-            "actual_q": vec("q"),
-            "actual_qd": vec("qd"),
-            "actual_current": lambda: zeros6,
-            "joint_control_output": lambda: zeros6,
-            "actual_TCP_pose": vec("tcp_pose"),
-            "actual_TCP_speed": vec("tcp_speed"),
-            "actual_TCP_force": vec("tcp_force"),
-            "target_TCP_pose": vec("target_tcp_pose"),
-            "target_TCP_speed": vec("tcp_speed"),
-            "ft_raw_wrench": vec("ft_raw_wrench"),
-            "joint_temperatures": lambda: (32.0,) * 6,
-            "actual_execution_time": lambda: 1e3 * (self.stats.tick_compute_s[-1] if self.stats.tick_compute_s else 0.0),
-            "robot_mode": lambda: int(sim.robot_mode),
-            "joint_mode": lambda: (253,) * 6,  # JOINT_RUNNING_MODE
-            "safety_mode": lambda: int(sim.safety_mode),
-            "safety_status": lambda: int(sim.safety_mode),
-            "safety_status_bits": lambda: int(sim.safety_status_bits),
-            "robot_status_bits": lambda: self.script.robot_status_bits(),
-            "runtime_state": lambda: int(self.script.runtime_state),
-            "actual_tool_accelerometer": accelerometer,
-            "speed_scaling": lambda: 1.0,
-            "target_speed_fraction": lambda: 1.0,
-            "actual_main_voltage": lambda: 48.0,
-            "actual_robot_voltage": lambda: 48.0,
-            "actual_robot_current": lambda: 1.2,
-            "actual_joint_voltage": lambda: (47.5,) * 6,
-            "payload": lambda: float(sim.configured_payload[0]),
-            "payload_cog": lambda: tuple(float(x) for x in sim.configured_payload[1]),
-            "payload_inertia": lambda: self.script.payload_inertia,
-            "output_bit_registers0_to_31": lambda: self.registers.output_bits & 0xFFFFFFFF,
-            "output_bit_registers32_to_63": lambda: self.registers.output_bits >> 32,
-            "input_bit_registers0_to_31": lambda: self.registers.input_bits & 0xFFFFFFFF,
-            "input_bit_registers32_to_63": lambda: self.registers.input_bits >> 32,
-            "tool_output_voltage": lambda: 24,
-            "tool_temperature": lambda: 35.0,
-        }
-        return g
+        """A function returning the current value of RTDE output ``name`` (resolved once per recipe)."""
+        return self.outputs.getter(name)
 
     # --------------------------------------------------------------------------------------- introspection
     @property
