@@ -1,3 +1,5 @@
+# Over 500 lines on purpose: the one loader of every YAML file, so all of them are checked by the same _Section
+# rules and fail with the same one-line ConfigError (splitting it would split that contract).
 """The one loader for the project's YAML files: mock-up/controller config, robot limits, simulator scenarios.
 
 Every file is validated on load: unknown keys, wrong shapes and out-of-range values raise :class:`ConfigError`

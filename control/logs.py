@@ -1,3 +1,5 @@
+# Over 500 lines on purpose: the writer and the reader of one file format; most of it is the reader's block parsers
+# (fast, parallel, and the exact slow path that names a bad row), which only make sense together.
 """The project's logs: CSV in ur_rtde ``startFileRecording`` column names plus a ``NAME.meta.yaml`` sidecar.
 
 One writer (:class:`LogWriter`, incremental and flushed, so a crash keeps every sample taken) and one reader

@@ -1,3 +1,5 @@
+# Over 500 lines on purpose: one analysis (the paper's coast validation, Sections 3-4) whose sections share the log
+# accessors, result types and Eq. 17 helpers; figures and the report already live beside it.
 """Coast-phase validation of the free-floating emulation (paper Sections 3 and 4). Pure analysis: no I/O.
 
 Input is a log read by :func:`control.logs.read_log` (or anything with the same ``time`` / ``has`` / ``vector`` /
