@@ -35,10 +35,11 @@ gives, so pose, speed and wrench of one snapshot describe one instant of one mot
 ``zero_ft_sensor`` (and ``set_payload``) choose ``offset_T`` so that the noise-free ``actual_TCP_force`` is zero
 at that instant.
 
-The parts, one module each: the UR mode/safety state machine (:mod:`.ur_state`), the arm motion model
-(:mod:`.arm`, the seam where another engine plugs in; its servo in :mod:`.servo`), the operator's pushes
-(:mod:`.pushes`), the sensor (:mod:`.sensor`), the faults (:mod:`.faults`); this module wires them and publishes
-the snapshots.
+The parts, one module each: the UR mode/safety state machine (:mod:`.ur_state`), the arm motion model (the seam
+:mod:`.arm`; the joints above are :mod:`.kinematic_arm` with its servo in :mod:`.servo`, and ``engine: mujoco`` is
+:mod:`.following_arm`, a MuJoCo arm following them, whose actual joints and F/T reading replace theirs), the
+operator's pushes (:mod:`.pushes`), the sensor (:mod:`.sensor`, with :mod:`.sensor_artefacts`), the faults
+(:mod:`.faults`); this module wires them and publishes the snapshots.
 
 Threading: one lock serialises ``tick`` and the commands; every tick publishes an immutable :class:`SimSnapshot`
 with one reference assignment, so readers always see one consistent tick without the lock (only the first read
