@@ -105,8 +105,15 @@ def reset() -> None:
 
 
 def hold() -> None:
-    """Raise the shield for good (a command that has finished and is about to exit)."""
+    """Raise the shield for good (a command that has finished and is about to exit).
+
+    In the main thread the two signals are also ignored at the OS level from here on: the interpreter's own
+    shutdown puts the default handlers back before it exits, and a late second Ctrl-C would then kill the process
+    (exit −2 instead of the 130 already decided), after every file was closed but against the promise."""
     _State.depth = max(_State.depth, 1)
+    if threading.current_thread() is threading.main_thread():
+        for sig in SIGNAL_REASONS:
+            signal.signal(sig, signal.SIG_IGN)
 
 
 @contextlib.contextmanager

@@ -123,3 +123,26 @@ def test_a_signal_while_a_command_starts_is_one_line_and_exit_130(tmp_path, prog
         assert len(err.strip().splitlines()) == 1, err
     for sidecar in tmp_path.rglob("*.meta.yaml"):  # a recording the signal cut short still says why it ended
         assert yaml.safe_load(sidecar.read_text(encoding="utf-8"))["status"] != "recording"
+
+
+def test_a_finished_command_ignores_late_signals_through_interpreter_shutdown():
+    # The interpreter's shutdown puts the default handlers back before it exits, so a second Ctrl-C landing then
+    # killed the process (exit -2 instead of 130). After hold() the OS itself ignores both signals; the child
+    # sends itself SIGINT from an atexit hook and again from a thread while the interpreter finalises.
+    code = (
+        "import atexit, os, signal, sys, threading, time\n"
+        "from control import interrupts\n"
+        "interrupts.install()\n"
+        "interrupts.hold()\n"
+        "assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN\n"
+        "assert signal.getsignal(signal.SIGTERM) is signal.SIG_IGN\n"
+        "def late():\n"
+        "    for _ in range(50):\n"
+        "        os.kill(os.getpid(), signal.SIGINT); time.sleep(0.001)\n"
+        "threading.Thread(target=late, daemon=True).start()\n"
+        "atexit.register(lambda: os.kill(os.getpid(), signal.SIGINT))\n"
+        "sys.exit(130)\n"
+    )
+    for _ in range(5):
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 130, proc.stderr
