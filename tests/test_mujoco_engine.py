@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from control.config import Fault, Push, Scenario, SensorModel, load_scenario
+from control.config import Fault, Push, Scenario, SensorArtefactParams, SensorModel, load_scenario
 from control.robot.sim.engine import SimulatedUR10e
 from trajectories.frames import GRAVITY
 
@@ -127,6 +127,31 @@ def test_a_push_moves_the_held_mujoco_arm_and_not_the_kinematic_one() -> None:
         moved[engine] = max(s.tcp_pose[0] - p0[0] for s in snaps)
     assert moved["kinematic"] == 0.0
     assert moved["mujoco"] > 1e-5  # m: it gives way along +X, the push's direction
+
+
+def test_tz_crosstalk_tracks_the_actual_wrist3_speed_on_the_mujoco_arm() -> None:
+    """Tz crosstalk ``V·q̇₆`` with ``q̇₆`` the MuJoCo arm's actual wrist-3 speed, not the servo reference's.
+
+    The same moveJ twice, the term on and off (the sensor never moves the arm): in ``{T}`` the readings differ by
+    exactly ``V`` times the published (actual) ``q̇₆``. The reference ``target_qd`` differs from it while the arm
+    lags (the engine's ``arm.reference_qd``: RTDE publishes no such value), so a crosstalk fed with it misses by ``V·|q̇_ref − q̇|``."""
+    viscous = np.zeros((6, 6))
+    viscous[5, 5] = 0.5  # N·m per rad/s
+    sims = [SimulatedUR10e(_scenario("mujoco", sensor=dataclasses.replace(
+        QUIET, artefacts=SensorArtefactParams(crosstalk_viscous=v)))) for v in (viscous, np.zeros((6, 6)))]
+    target = BASE.initial_q + np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.8])
+    for sim in sims:
+        assert sim.move_j(target, speed=1.5, acceleration=8.0)
+    worst_actual = worst_reference = 0.0
+    for _ in range(400):
+        on, off = (sim.tick() for sim in sims)
+        np.testing.assert_array_equal(on.q, off.q)
+        rot = pin.exp3(on.tcp_pose[3:])
+        tz = (rot.T @ (on.ft_raw_wrench[3:] - off.ft_raw_wrench[3:]))[2]
+        worst_actual = max(worst_actual, abs(tz - 0.5 * on.qd[5]))
+        worst_reference = max(worst_reference, abs(tz - 0.5 * sims[0].arm.reference_qd[5]))
+    assert worst_actual < 1e-9
+    assert worst_reference > 1e-4  # N·m: the arm's speed is not the reference's (the check can tell them apart)
 
 
 @pytest.mark.parametrize("engine", ["kinematic", "mujoco"])

@@ -482,8 +482,8 @@ class SimulatedUR10e:
         """The arm's instant, the sensor's errors and the wrench faults of this tick → the published readings."""
         t = self.time
         inst = self.arm.sense(t)
-        # The crosstalk artefact sees the controller's joint speed (the reference's, under engine: mujoco).
-        raw, force = self.sensor.read(inst.wrench, inst.rot, inst.twist[:3], self.arm.reference_qd, first)
+        # The crosstalk follows the joints' actual motion (the MuJoCo arm's, not the servo reference).
+        raw, force = self.sensor.read(inst.wrench, inst.rot, inst.twist[:3], self.arm.qd, first)
         if self.faults.wrench_faults:
             raw, force = self.faults.corrupt(t, raw, force)
         pose = np.concatenate([inst.pos, pin.log3(inst.rot)])
@@ -508,4 +508,4 @@ class SimulatedUR10e:
     def _zero_locked(self) -> None:
         """``offset_T`` such that the noise-free compensated reading is zero now (held in the sensor frame)."""
         inst = self.arm.sense(self.time)
-        self.sensor.zero(inst.wrench, inst.rot, inst.twist[:3], self.arm.reference_qd)
+        self.sensor.zero(inst.wrench, inst.rot, inst.twist[:3], self.arm.qd)
