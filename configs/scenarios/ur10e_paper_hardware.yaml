@@ -8,12 +8,17 @@ description: >
 seed: 0
 engine: mujoco                       # the dynamic arm (docs/simulator.md, "Engine mujoco")
 arm:                                 # per joint, 1 = base … 6 = wrist 3
-  stiffness: [5000.0, 5000.0, 5000.0, 5000.0, 5000.0, 5000.0]  # N·m/rad: MuJoCo Menagerie UR10e servo gain
-                                     # (ur-hardware-facts); UR publishes no joint stiffness
-  damping: [300.0, 400.0, 300.0, 100.0, 100.0, 100.0]  # N·m·s/rad: ≈ critical 2√(k·M) for this mock-up at home
-                                     # (chosen; Menagerie's 500 needs its implicit integrator, docs/simulator.md)
+  stiffness: [2500.0, 2500.0, 2500.0, 2500.0, 2500.0, 2500.0]  # N·m/rad: the joint servo's stiffness. UR publishes
+                                     # none (ur-hardware-facts); MuJoCo Menagerie's 5000 is a model-maker's gain,
+                                     # not a measurement, and left the servo tracking at 0.52–0.66 mm / 0.03–0.07°
+                                     # RMS on the three pushes, under the paper's Table 4 (1.61 mm / 0.089°). Half
+                                     # of it is chosen (calibrated on Table 4: tracking scales ≈ 1/k): 1.07 mm /
+                                     # 0.052° on paper_hardware_push_x (benchmarks/paper_hardware.py)
+  damping: [210.0, 280.0, 210.0, 70.0, 70.0, 70.0]  # N·m·s/rad: ≈ critical 2√(k·M) for this mock-up at home
+                                     # (chosen: the 5000 N·m/rad set scaled by √(2500/5000); Menagerie's 500
+                                     # needs its implicit integrator, docs/simulator.md)
   friction_coulomb: [5.0, 5.0, 3.0, 1.0, 1.0, 1.0]  # N·m: not published for the UR10e; chosen so the stick band
-                                     # τ_c/k ≈ 1 mrad (≈ 1 mm at the flange) is of the paper's 1.61 mm servo
+                                     # τ_c/k ≈ 2 mrad (≈ 2 mm at the flange) is of the paper's 1.61 mm RMS servo
                                      # tracking (Table 4); uncompensated, as the joints' own friction
   friction_viscous: [10.0, 10.0, 5.0, 2.0, 2.0, 2.0]  # N·m·s/rad: Menagerie joint damping (size 4/4/3/2/2/2)
   armature: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]  # kg·m²: Menagerie's reflected rotor inertia
@@ -60,10 +65,11 @@ sensor:
     terms:
       - {axis: Tz, joint: 6, coulomb: 0.075, viscous: 0.0}   # N·m: UR5e Tz steps of ~0.15 N·m (2 × 0.075)
                                      # tracking wrist-3 friction, correlation 0.93–0.99 (iparam LOGS)
-      - {axis: Fx, joint: 1, coulomb: 1.2}  # N: Coulomb-like force errors in sign(q̇); the paper attributes its
-      - {axis: Fy, joint: 2, coulomb: 1.2}  # 1.7 ± 0.8 N coast residual (Section 4) to joint friction; 1.2 N
-      - {axis: Fz, joint: 3, coulomb: 1.2}  # per joint is chosen so the residual lands in that range with the
-                                     # velocity drag below (0.6 N gave 0.67–0.89 N on the three push presets)
+      - {axis: Fx, joint: 1, coulomb: 1.6}  # N: Coulomb-like force errors in sign(q̇); the paper attributes its
+      - {axis: Fy, joint: 2, coulomb: 1.6}  # 1.7 ± 0.8 N coast residual (Section 4) to joint friction; 1.6 N
+      - {axis: Fz, joint: 3, coulomb: 1.6}  # per joint is chosen so the residual lands in that range with the
+                                     # velocity drag below (0.6 N gave 0.67–0.89 N on the three push presets,
+                                     # 1.2 N 1.0–1.3 N; at 1.6 N see docs/simulator.md's calibration table)
   velocity_drag: 8.0                 # N·s/m: 0.8 N at 100 mm/s, as push_x.yaml (the paper's friction drag)
   gravity_offset:                    # N, N·m per unit gravity direction ĝ in {T} (rows Fx..Tz, columns ĝx ĝy ĝz):
     - [0.5, 0.0, 0.0]                # the paper's "imperfections in the integrated gravity compensation that
