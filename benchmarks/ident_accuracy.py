@@ -7,7 +7,8 @@ default simulator scenario (products of inertia, CoM off every axis).
 
 Prints, per method (consistent, wls, paper on the same data): the errors against the goals (mass ≤ 0.3 %,
 CoM ≤ 0.5 mm, every inertia entry ≤ 0.003 kg·m²), then a Monte Carlo over noise seeds: how often the truth is
-inside ±3σ, per parameter and for all ten at once. With --sim, one run of the protocol on the simulator too.
+inside ±2σ and ±3σ, per parameter, for white noise, AR(1) 0.95 per sample and the hardware preset's noise
+(ident.synthetic.sensor_noise); the 1σ are the HAC ones `ident fit` reports (ident.covariance). With --sim, one run of the protocol on the simulator too.
 
     python benchmarks/ident_accuracy.py --trials 200
 """
@@ -28,11 +29,12 @@ sys.path.insert(0, str(ROOT))
 
 from control.config import load_mockup, load_scenario  # noqa: E402
 from control.payload import InertialParams  # noqa: E402
-from ident.fit import accumulate, prepare_arrays  # noqa: E402
+from ident.fit import accumulate, prepare_arrays, robust_covariance  # noqa: E402
+from ident.motion import rotvec_to_matrix_batch  # noqa: E402
 from ident.inertial import fit_consistent, fit_wls, propagate_uncertainty  # noqa: E402
 from ident.paper_method import PaperSweep, fit_paper  # noqa: E402
 from ident.regressor import NormalEquations  # noqa: E402
-from ident.synthetic import PAPER_NOISE_STD, paper_protocol, sweep_columns  # noqa: E402
+from ident.synthetic import NOISE_KINDS, PAPER_NOISE_STD, paper_protocol, sensor_noise, sweep_columns  # noqa: E402
 
 RATE = 500.0
 BIAS = np.array([1.2, -0.8, 2.0, 0.05, -0.04, 0.03])
@@ -49,18 +51,23 @@ def vec(p: InertialParams) -> np.ndarray:
 
 
 def run_trial(clean: list[dict[str, np.ndarray]], rng: np.random.Generator, fallback: InertialParams,
-              paper: bool) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+              paper: bool, kind: str = "white") -> dict[str, tuple[np.ndarray, np.ndarray]]:
     prepared = []
     ne = NormalEquations()
     for i, c in enumerate(clean):
-        wrench = c["ft_raw_wrench"] + rng.normal(size=c["ft_raw_wrench"].shape) * PAPER_NOISE_STD
+        noise_t = sensor_noise(len(c["timestamp"]), RATE, kind, rng, PAPER_NOISE_STD)
+        rot = rotvec_to_matrix_batch(c["actual_TCP_pose"][:, 3:])  # sensor-frame noise into world axes
+        wrench = c["ft_raw_wrench"] + np.hstack([np.einsum("nij,nj->ni", rot, noise_t[:, :3]),
+                                                 np.einsum("nij,nj->ni", rot, noise_t[:, 3:])])
         pl = prepare_arrays(Path(f"sweep{i}"), c["timestamp"], c["actual_TCP_pose"], wrench, c["actual_TCP_speed"], RATE)
         accumulate(pl, ne)
         prepared.append(pl)
     out = {}
     wls = fit_wls(ne, fallback)
-    for est in (wls, fit_consistent(ne, wls, fallback)):
-        u = propagate_uncertainty(est.params, est.cov, est.identified)
+    cons = fit_consistent(ne, wls, fallback)
+    for est in (wls, cons):
+        cov, _, _ = robust_covariance(prepared, est, ne.information(1.0 / est.noise_std**2), None)
+        u = propagate_uncertainty(est.params, cov, est.identified)
         std = np.concatenate([[u.mass_std], u.com_std, [u.inertia_std[i, j] for i, j in IJ]])
         out[est.method] = (vec(est.params), std)
     if paper:
@@ -86,6 +93,8 @@ def goals_line(name: str, est: np.ndarray, truth: np.ndarray) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--trials", type=int, default=200, help="Monte Carlo noise seeds (default 200)")
+    ap.add_argument("--noise", nargs="+", choices=NOISE_KINDS, default=list(NOISE_KINDS),
+                    help="sensor noise kinds of the Monte Carlo (ident.synthetic.NOISE_KINDS; default all)")
     ap.add_argument("--sim", action="store_true", help="also run the protocol once on the simulator (ident sweep)")
     args = ap.parse_args()
     truth = load_scenario().payload
@@ -105,30 +114,32 @@ def main() -> None:
     print(f"{'':>11}  1σ (consistent): mass {one['consistent'][1][0]:.4f} kg, CoM ≤ "
           f"{1000 * np.max(one['consistent'][1][1:4]):.3f} mm, inertia ≤ {np.max(one['consistent'][1][4:]):.5f} kg·m²")
 
-    print(f"\n-- Monte Carlo: {args.trials} noise seeds, truth inside ±3σ")
-    t0 = time.perf_counter()
-    inside = {m: [] for m in ("consistent", "wls", "paper")}
-    zs = {m: [] for m in inside}
-    for seed in range(args.trials):
-        res = run_trial(clean, np.random.default_rng(1000 + seed), fallback, paper=False)
-        # The paper's method on the same noise with a zeroed sensor (its assumption, Section 2.3).
-        res["paper"] = run_trial(clean0, np.random.default_rng(1000 + seed), fallback, paper=True)["paper"]
-        for m, (est, std) in res.items():
-            z = (est - tv) / std
-            zs[m].append(z)
-            inside[m].append(np.abs(z) <= 3.0)
-    dt = time.perf_counter() - t0
-    for m in ("consistent", "wls", "paper"):
-        z = np.array(zs[m])
-        ins = np.array(inside[m])
-        valid = np.isfinite(z[0])
-        per = ins[:, valid].mean(axis=0)
-        print(f"{m:>11}  per parameter: " + " ".join(f"{n} {100 * f:5.1f}%" for n, f, v in
-                                                    zip(np.array(NAMES)[valid], per, valid)))
-        print(f"{'':>11}  all {int(valid.sum())} at once: {100 * ins[:, valid].all(axis=1).mean():5.1f} % of trials; "
-              f"std of the normalised errors {np.nanstd(z[:, valid]):.3f} (1 = honest)")
-    print(f"({dt:.1f} s, {dt / args.trials:.2f} s per trial; the paper method runs on the same noise with a zeroed "
-          "sensor, its own assumption)")
+    for kind in args.noise:
+        print(f"\n-- Monte Carlo: {args.trials} noise seeds, noise {kind}: truth inside ±2σ / ±3σ (goal ≥ 95 % / ≥ 99 %)")
+        t0 = time.perf_counter()
+        zs = {m: [] for m in ("consistent", "wls", "paper")}
+        for seed in range(args.trials):
+            res = run_trial(clean, np.random.default_rng(1000 + seed), fallback, paper=False, kind=kind)
+            if kind == "white":
+                # The paper's method on the same noise with a zeroed sensor (its assumption, Section 2.3).
+                res["paper"] = run_trial(clean0, np.random.default_rng(1000 + seed), fallback, paper=True)["paper"]
+            for m, (est, std) in res.items():
+                zs[m].append((est - tv) / std)
+        dt = time.perf_counter() - t0
+        for m in ("consistent", "wls", "paper"):
+            if not zs[m]:
+                continue
+            z = np.array(zs[m])
+            valid = np.isfinite(z[0])
+            for k in (2.0, 3.0):
+                per = (np.abs(z[:, valid]) <= k).mean(axis=0)
+                print(f"{m:>11}  ±{k:g}σ: " + " ".join(f"{n} {100 * f:5.1f}%" for n, f in
+                                                    zip(np.array(NAMES)[valid], per))
+                      + f"   worst {100 * per.min():5.1f} %")
+            print(f"{'':>11}  all {int(valid.sum())} within ±3σ at once: "
+                  f"{100 * (np.abs(z[:, valid]) <= 3).all(axis=1).mean():5.1f} % of trials; "
+                  f"rms of the normalised errors {np.sqrt(np.nanmean(z[:, valid] ** 2)):.3f} (1 = honest)")
+        print(f"({dt:.1f} s, {dt / args.trials:.2f} s per trial)")
 
     if args.sim:
         with tempfile.TemporaryDirectory() as d:

@@ -159,7 +159,17 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "consistent": bool(result.consistent),
         "condition_number": finite_or_none(result.condition_number),
         "method": result.method,
+        "covariance": result.covariance.get("method", "none"),
+        "covariance_info": finite_or_none_dict(result.covariance),
+        "verdicts": dict(result.verdicts),
     }
+    v = result.verdicts
+    if v.get("m") == "not determined":
+        out["mass"] = out["mass_std"] = None
+    if out["com"] is not None:
+        for i, name in enumerate(("cx", "cy", "cz")):
+            if v.get(name) == "not determined":
+                out["com"][i] = out["com_std"][i] = None
     if result.damping is not None:
         out["damping"] = finite_or_none_dict(result.damping.to_dict())
     return out
@@ -178,18 +188,29 @@ def text_summary(result: FitResult) -> str:
     for log in result.logs:
         for n in log.notes:
             lines.append(f"  {log.path.name}: {n}")
+    v = result.verdicts
     if result.logs:
-        lines.append(f"mass  {p.mass:.4f} ± {u.mass_std:.4f} kg")
-        lines.append("CoM   [" + ", ".join(f"{1000 * c:.2f} ± {1000 * s:.2f}" for c, s in zip(p.com, u.com_std))
-                     + "] mm  ({T})")
+        if result.covariance.get("method") == "hac":
+            cv = result.covariance
+            lines.append(f"1σ: HAC (coloured noise and misfit), batches of {cv['block_samples']} samples, "
+                         f"ν {cv['dof']:.0f}, residual correlation time up to "
+                         f"{max(cv['correlation_time_samples']):.1f} samples")
+        tag = (lambda name: f"  [{v[name]}]" if name in v else "")
+        nd = (lambda name: v.get(name) == "not determined")
+        lines.append("mass  not determined by these logs" if nd("m") else
+                     f"mass  {p.mass:.4f} ± {u.mass_std:.4f} kg{tag('m')}")
+        lines.append("CoM   [" + ", ".join("not determined" if nd(n) else f"{1000 * c:.2f} ± {1000 * s:.2f}"
+                                           for c, s, n in zip(p.com, u.com_std, ("cx", "cy", "cz")))
+                     + f"] mm  ({{T}}){tag('com')}")
         if result.inertia_identified:
-            lines.append("inertia about the CoM ({T} axes), kg·m²:")
+            lines.append(f"inertia about the CoM ({{T}} axes), kg·m²:{tag('inertia')}")
             for i in range(3):
                 lines.append("  [" + ", ".join(f"{p.inertia[i, j]: .5f} ± {_pm(u.inertia_std[i, j])}" for j in range(3)) + "]")
             lines.append("principal moments  " + ", ".join(f"{m:.5f} ± {_pm(s)}" for m, s in
                                                           zip(u.principal_moments, u.principal_moments_std)) + " kg·m²")
         else:
-            lines.append("inertia: not determined by these logs (no rotation); kept from the existing config")
+            lines.append("inertia: not determined by these logs (too little rotation for the noise); kept from the "
+                         "prior or the existing config")
         if result.options.bias == "per-log":
             for log in result.logs:
                 b = log.bias if log.bias is not None else np.full(6, np.nan)

@@ -22,11 +22,13 @@ from control.logs import LogData, LogError, check_timestamps, read_header, read_
 from control.payload import InertialParams
 from ident.damping import (DampingResult, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion,
                            fit_residual_drag)
+from ident.covariance import RobustCovariance, hac_covariance
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, central_derivative,
                           commanded_motion, edge_samples, estimate_motion, lowpass, rotvec_to_matrix_batch)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
+from ident.verdicts import NOT_DETERMINED, parameter_verdicts
 from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_to_tcp
 from trajectories.frames import GRAVITY
 
@@ -117,6 +119,9 @@ class FitResult:
     fallback: InertialParams
     notes: list[str]
     options: FitOptions
+    covariance: dict[str, Any] = field(default_factory=dict)  # which covariance the 1σ come from, and its settings
+    verdicts: dict[str, str] = field(default_factory=dict)  # ident.verdicts, per user-facing parameter
+    residuals: list[NDArray[np.float64]] = field(default_factory=list)  # per log (N_used, 6), {T}, N and N·m
 
 
 def sha256_file(path: Path, block: int = 1 << 22) -> str:
@@ -348,6 +353,65 @@ def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK) -
         ne.add_rows(rows, wrench_to_tcp(rot, prepared.wrench_filtered[k]), wrench_to_tcp(rot, prepared.wrench_raw[k]))
 
 
+def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weights: NDArray[np.float64],
+                         free: NDArray[np.bool_], per_log: NormalEquations | None = None,
+                         chunk: int = CHUNK) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One log's per-sample score ``s_k = Σ_j q_j Y_kj[free]ᵀ e_kj`` ``(N, n_free)`` and residual ``e`` ``(N, 6)``
+    of the fitted (filtered) wrench in ``{T}`` (N, N·m), on the samples the fit used.
+
+    With ``per_log`` (this log's own normal equations, ``--bias per-log``) the log's own offsets are taken out of the
+    residual and its mean regressor out of the score, as the concentrated fit does."""
+    m = prepared.motion
+    assert m is not None and prepared.valid is not None
+    idx = np.flatnonzero(prepared.valid)
+    th = theta.copy()
+    mean_rows = offsets = None
+    if per_log is not None:
+        th[N_INERTIAL:] = 0.0
+        n = per_log.samples
+        mean_rows = np.array([per_log.a[j][N_INERTIAL + j] / n for j in range(6)])
+        offsets = np.array([per_log.b[j][N_INERTIAL + j] / n - mean_rows[j] @ th for j in range(6)])
+    fidx = np.flatnonzero(free)
+    scores = np.zeros((len(idx), len(fidx)))
+    resid = np.zeros((len(idx), 6))
+    for s in range(0, len(idx), chunk):
+        k = idx[s:s + chunk]
+        rot = m.rotation[k]
+        rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
+        w_t = wrench_to_tcp(rot, prepared.wrench_filtered[k])
+        for j in range(6):
+            e = w_t[:, j] - th @ rows[j]
+            y = rows[j][fidx]
+            if offsets is not None:
+                e = e - offsets[j]
+                y = y - mean_rows[j][fidx, None]
+            resid[s:s + len(k), j] = e
+            scores[s:s + len(k)] += weights[j] * (y * e).T
+    return scores, resid
+
+
+def robust_covariance(prepared: list[PreparedLog], est: InertialEstimate, info: NDArray[np.float64],
+                      per_log_ne: list[NormalEquations] | None) -> tuple[NDArray[np.float64], RobustCovariance,
+                                                                        list[NDArray[np.float64]]]:
+    """The HAC covariance of ``est`` (:mod:`ident.covariance`) from the logs' scores; NaN where not free.
+    Also returns each log's residual series (for the diagnostics)."""
+    q = 1.0 / est.noise_std**2
+    free = np.isfinite(np.diag(est.cov))
+    scores, resids = [], []
+    for i, pl in enumerate(prepared):
+        sc, e = scores_and_residuals(pl, est.theta, q, free, per_log_ne[i] if per_log_ne else None)
+        scores.append(sc)
+        resids.append(e)
+    fidx = np.flatnonzero(free)
+    sub = info[np.ix_(fidx, fidx)]
+    d = np.sqrt(np.diag(sub))
+    h_inv = np.linalg.inv(sub / np.outer(d, d)) / np.outer(d, d)
+    rc = hac_covariance(h_inv, scores, resids)
+    cov = np.full(est.cov.shape, np.nan)
+    cov[np.ix_(fidx, fidx)] = rc.cov
+    return cov, rc, resids
+
+
 def release_arrays(prepared: PreparedLog) -> None:
     prepared.motion = prepared.position = prepared.omega_raw = None
     prepared.wrench_raw = prepared.wrench_filtered = prepared.valid = None
@@ -552,11 +616,11 @@ def run_fit(options: FitOptions) -> FitResult:
             ne.merge(sub.without_offsets())
         else:
             ne.merge(sub)
-        if not (options.keep_arrays or options.method == "paper"):
-            release_arrays(pl)
         prepared.append(pl)
     wls = est = None
     paper = None
+    robust: RobustCovariance | None = None
+    residuals: list[NDArray[np.float64]] = []
     if prepared:
         excited = [p for p in prepared if "no excitation" not in p.notes]
         if not excited:
@@ -574,6 +638,11 @@ def run_fit(options: FitOptions) -> FitResult:
                 est = fit_consistent(ne, wls, fallback, prior, options.prior_weight)
         except IdentificationError as exc:
             raise LogError(names, str(exc)) from None
+        # Coloured noise and misfit: the sandwich covariance replaces the white-noise one for every estimator.
+        robust_cov, robust, residuals = robust_covariance(prepared, est, ne.information(1.0 / est.noise_std**2),
+                                                          per_log_ne if per_log else None)
+        wls.cov = robust_cov
+        est.cov = robust_cov.copy()
         if options.method == "paper":
             sweeps = [PaperSweep(p.path.name, p.motion.time, p.motion.rotation, p.position, p.motion.accel,
                                  p.omega_raw, p.wrench_raw, p.valid, p.wrench_filtered) for p in prepared]  # type: ignore[union-attr]
@@ -581,9 +650,9 @@ def run_fit(options: FitOptions) -> FitResult:
                 paper = fit_paper(sweeps)
             except ValueError as exc:
                 raise LogError(names, str(exc)) from None
-            if not options.keep_arrays:
-                for p in prepared:
-                    release_arrays(p)
+        if not options.keep_arrays:
+            for p in prepared:
+                release_arrays(p)
     damping = None
     coast_summ: list[dict[str, Any]] = []
     if options.method == "paper" and paper is not None:
@@ -619,11 +688,31 @@ def run_fit(options: FitOptions) -> FitResult:
         derived.mass_std, derived.com_std = float("nan"), np.full(3, np.nan)
         bias, bias_std, consistent, cond = np.full(6, np.nan), np.full(6, np.nan), params.is_physically_consistent(), None
         notes.append("no sweep logs: the payload is kept from the existing config")
+    covariance: dict[str, Any] = {"method": "none"}
+    verdicts: dict[str, str] = {}
+    if robust is not None and options.method != "paper":
+        covariance = {"method": "hac", "estimator": "overlapping batch means of the score (Bartlett kernel)",
+                      "block_samples": robust.block, "dof": round(robust.dof, 1), "inflation": round(robust.inflation, 4),
+                      "correlation_time_samples": [round(float(x), 2) for x in robust.correlation_time]}
+        verdicts = parameter_verdicts(params, derived, not inertia_ok)
+        if inertia_ok and verdicts["inertia"] == NOT_DETERMINED:
+            # Not determined: keep the prior's (else the existing config's) inertia, never an arbitrary body.
+            keep = prior if prior is not None else fallback
+            params = InertialParams(params.mass, params.com, keep.inertia)
+            inertia_ok = False
+            ident_mask = est.identified.copy()
+            ident_mask[4:N_INERTIAL] = False
+            derived = propagate_uncertainty(params, est.cov, ident_mask)
+            consistent = params.is_physically_consistent()
+            notes.append("inertia not determined (1σ ≥ a third of the largest principal moment): kept from the "
+                         + ("prior" if prior is not None else "existing config"))
+    elif options.method == "paper":
+        covariance = {"method": "paper-sandwich", "estimator": "batch means over 0.5 s (ident.paper_method)"}
     if coast_paths:
         ctrl = base.controller if base is not None else ControllerParams()
         damping, coast_summ = fit_damping_logs(coast_paths, ctrl, params.mass)
     return FitResult(options.method, params, inertia_ok, derived, bias, bias_std, consistent, cond, wls, est, paper,
-                     prepared, coast_summ, damping, base, fallback, notes, options)
+                     prepared, coast_summ, damping, base, fallback, notes, options, covariance, verdicts, residuals)
 
 
 def finite_or_none(x: Any) -> Any:

@@ -119,3 +119,33 @@ def write_sweep_log(path: str | Path, columns: dict[str, NDArray[np.float64]], m
     if meta is not None:
         write_meta(meta_path(p), meta)
     return p
+
+
+NOISE_KINDS = ("white", "ar1", "hardware")
+"""Sensor noise of :func:`sensor_noise`: white; AR(1) 0.95 per sample (a ≈ 4 Hz low-pass at 500 Hz, issue 14);
+``hardware``: the ur10e_paper_hardware preset's noise as far as it is noise — a first-order 60 Hz low-pass of the
+white noise plus a random-walk drift of 0.004 N/√s and 0.0002 N·m/√s (configs/scenarios/ur10e_paper_hardware.yaml)."""
+
+
+def _ar1(n: int, rho: float, rng: np.random.Generator) -> NDArray[np.float64]:
+    """Unit-variance stationary AR(1) series ``x_k = ρ x_{k−1} + √(1 − ρ²) ε_k``, ``(n, 6)``."""
+    from scipy.signal import lfilter
+
+    eps = rng.normal(size=(n, 6))
+    eps[0] /= math.sqrt(1.0 - rho * rho)  # start in the stationary distribution
+    return lfilter([math.sqrt(1.0 - rho * rho)], [1.0, -rho], eps, axis=0)
+
+
+def sensor_noise(n: int, rate_hz: float, kind: str, rng: np.random.Generator,
+                 std: NDArray[np.float64] = PAPER_NOISE_STD) -> NDArray[np.float64]:
+    """``(n, 6)`` sensor noise (N, N·m, {T}) of one of :data:`NOISE_KINDS` with per-channel 1σ ``std``."""
+    s = np.asarray(std, dtype=float)[None, :]
+    if kind == "white":
+        return rng.normal(size=(n, 6)) * s
+    if kind == "ar1":
+        return _ar1(n, 0.95, rng) * s
+    if kind == "hardware":
+        coloured = _ar1(n, math.exp(-2.0 * math.pi * 60.0 / rate_hz), rng) * s
+        drift = np.cumsum(rng.normal(size=(n, 6)), axis=0) * math.sqrt(1.0 / rate_hz)
+        return coloured + drift * np.array([0.004] * 3 + [0.0002] * 3)[None, :]
+    raise ValueError(f"unknown noise kind {kind!r} (one of {', '.join(NOISE_KINDS)})")

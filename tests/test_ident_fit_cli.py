@@ -16,7 +16,7 @@ from ident.cli import main
 from ident.synthetic import paper_protocol, sweep_columns, write_columns_csv, write_sweep_log
 
 JSON_KEYS = {"mass", "com", "inertia", "mass_std", "com_std", "inertia_std", "bias", "consistent",
-             "condition_number", "method"}
+             "condition_number", "method", "covariance", "covariance_info", "verdicts"}
 TRUTH = load_scenario().payload
 SHORT = paper_protocol(cycles=2, rotation_s=5.0)
 RAW = ["timestamp", "actual_TCP_pose", "actual_TCP_speed", "ft_raw_wrench"]

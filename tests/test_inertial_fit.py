@@ -177,7 +177,7 @@ def test_prior_weight_moves_the_consistent_fit_from_the_data_to_the_prior(logs_d
 def test_per_log_bias_recovers_each_logs_bias_and_the_payload(tmp_path: Path) -> None:
     """The paper's six sweeps, each re-zeroed with its own sensor bias (up to 2 N and 0.1 N·m apart): with one bias
     per log every parameter is within 4σ of the truth and every log's bias within 4σ of its own; one shared bias
-    cannot explain the data (χ² per sample far above the noise) and misses the payload by many of its σ."""
+    cannot explain the data (χ² per sample far above the noise): its HAC 1σ grow to cover the errors this causes."""
     truth = _truth()
     rng = np.random.default_rng(21)
     specs = paper_protocol(cycles=2, rotation_s=6.0)
@@ -195,4 +195,9 @@ def test_per_log_bias_recovers_each_logs_bias_and_the_payload(tmp_path: Path) ->
     np.testing.assert_allclose(per_log.wls.noise_std, [0.3] * 3 + [0.02] * 3, rtol=0.05)
     shared = run_fit(FitOptions(paths, method="wls", out=tmp_path / "b.yaml"))
     assert np.all(shared.wls.noise_std[:3] > 1.5 * 0.3)  # the offsets left in the residual
-    assert max(abs(v) for v in _errors_in_sigma(shared, truth).values()) > 2 * SIGMA_BOUND
+    # The misfit is a correlated residual: the HAC 1σ widen to cover the error it causes (white-noise 1σ missed by
+    # up to 9.6σ here), so the shared fit is honest but much less precise than the per-log one.
+    assert max(abs(v) for v in _errors_in_sigma(shared, truth).values()) < SIGMA_BOUND
+    print("mass std shared / per-log", shared.uncertainty.mass_std / per_log.uncertainty.mass_std,
+          "com", shared.uncertainty.com_std / per_log.uncertainty.com_std)
+    assert shared.uncertainty.mass_std > 3 * per_log.uncertainty.mass_std
