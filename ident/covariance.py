@@ -12,7 +12,8 @@ sums, O(N·p²))::
 The block length ``B`` comes from the data: ``B = BLOCK_FACTOR · τ``, with ``τ`` the largest integrated
 autocorrelation time of the residual channels (Sokal's automatic window), so the kernel's bias, about
 ``τ / (2B)`` of the variance, stays near 2.5 %. ``S`` is itself estimated from about ``ν = 1.5·N/B`` blocks: the
-reported 1σ are scaled by ``t_ν(0.977)/2`` so that ±2σ is a 95.4 % interval (Student-t with ν degrees of freedom).
+reported 1σ are scaled by ``√(ν/(ν − p))·t_{ν−p}(0.977)/2``: the p fitted parameters use up about p of the batches
+(the scores are taken at θ̂), and ±2σ is then a 95.4 % interval (Student-t with ν − p degrees of freedom).
 
 Pure math: no I/O.
 """
@@ -120,6 +121,10 @@ def hac_covariance(h_inv: NDArray[np.float64], scores: list[NDArray[np.float64]]
     shortest = min(len(s) for s in scores)
     block = int(np.clip(np.ceil(BLOCK_FACTOR * float(tau.max())), MIN_BLOCK, max(MIN_BLOCK, shortest // 2)))
     s_hat, dof = batch_means(scores, block)
-    inflation = float(stats.t.ppf(stats.norm.cdf(2.0), max(dof, 1.0)) / 2.0)
+    # The scores are taken at θ̂, which makes their total zero: the p fitted parameters use up about p of the ν
+    # batches, as a regression's residual variance loses p degrees of freedom (hence ν/(ν − p), and t_{ν−p}).
+    p = h_inv.shape[0]
+    left = max(dof - p, 1.0)
+    inflation = float(stats.t.ppf(stats.norm.cdf(2.0), left) / 2.0 * np.sqrt(max(dof, 1.0) / left))
     cov = h_inv @ s_hat @ h_inv * inflation**2
     return RobustCovariance(0.5 * (cov + cov.T), block, dof, inflation, tau)
