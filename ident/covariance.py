@@ -2,7 +2,8 @@
 
 The white-noise covariance ``H⁻¹`` (``H = Σ_j q_j A_j``) assumes independent residuals. The estimate is
 ``θ̂ − θ = H⁻¹ Σ_k s_k`` with the per-sample score ``s_k = Σ_j q_j Y_kjᵀ e_kj`` (``e`` the residual of the fitted,
-filtered wrench in ``{T}``, N and N·m; ``q_j = 1/σ_j²``). Whatever the residuals' correlation — sensor low-pass,
+unfiltered wrench in ``{T}`` against the fitted model, N and N·m — the filtered fit's score has the same
+zero-frequency content, without the filter's own correlation; ``q_j = 1/σ_j²``). Whatever the residuals' correlation — sensor low-pass,
 resonance, drift, or structure the model lacks — ``Cov θ̂ = H⁻¹ S H⁻¹`` with ``S`` the long-run covariance of the
 score. ``S`` is estimated by overlapping batch means (a Bartlett-kernel HAC estimator computed with cumulative
 sums, O(N·p²))::

@@ -357,7 +357,7 @@ def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weig
                          free: NDArray[np.bool_], per_log: NormalEquations | None = None,
                          chunk: int = CHUNK) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """One log's per-sample score ``s_k = Σ_j q_j Y_kj[free]ᵀ e_kj`` ``(N, n_free)`` and residual ``e`` ``(N, 6)``
-    of the fitted (filtered) wrench in ``{T}`` (N, N·m), on the samples the fit used.
+    of the unfiltered wrench in ``{T}`` (N, N·m) against the fitted model, on the samples the fit used.
 
     With ``per_log`` (this log's own normal equations, ``--bias per-log``) the log's own offsets are taken out of the
     residual and its mean regressor out of the score, as the concentrated fit does."""
@@ -378,7 +378,9 @@ def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weig
         k = idx[s:s + chunk]
         rot = m.rotation[k]
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
-        w_t = wrench_to_tcp(rot, prepared.wrench_filtered[k])
+        # The unfiltered wrench: the same zero-frequency content of the score as the filtered one (unit DC gain,
+        # slowly varying regressor) without the filter's own correlation, so the batches can be short.
+        w_t = wrench_to_tcp(rot, prepared.wrench_raw[k])
         for j in range(6):
             e = w_t[:, j] - th @ rows[j]
             y = rows[j][fidx]
