@@ -25,7 +25,11 @@ def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, dict,
 
 
 def check_keys(obj: dict) -> None:
-    assert set(obj) == {"coasts", "rotation", "tracking", "brake_activations"}
+    # push_phase (issues 8, 16) is there whenever the log supports it: with the estimated external wrench that is
+    # every log with actual_TCP_pose, the reading and the model's columns.
+    assert set(obj) - {"push_phase"} == {"coasts", "rotation", "tracking", "brake_activations"}
+    if "push_phase" in obj:
+        assert obj["push_phase"]["available"] and obj["push_phase"]["reference"] in ("estimated", "ground_truth")
     for c in obj["coasts"]:
         assert set(c) == COAST_KEYS and len(c["v0_tcp_mm_s"]) == 3
     if obj["rotation"] is not None:

@@ -187,93 +187,120 @@ def _vec(log: LogLike, name: str, size: int) -> NDArray[np.float64] | None:
         return None
 
 
+@dataclass(frozen=True)
+class PushColumns:
+    """The log's columns a push measurement reads (``None``: not logged; ``periods`` ``None``: one step per row)."""
+
+    time: NDArray[np.float64]
+    v_model: NDArray[np.float64]
+    pose_model: NDArray[np.float64]
+    w_model: NDArray[np.float64] | None
+    pose_robot: NDArray[np.float64] | None
+    speed_robot: NDArray[np.float64] | None
+    periods: NDArray[np.float64] | None
+
+
+def push_columns(log: LogLike) -> PushColumns | str:
+    """The columns for :func:`measure_push`, or the reason they cannot be had."""
+    t = np.asarray(log.time, dtype=float)
+    v_model = _vec(log, "model_velocity", 3)
+    pose_model = _vec(log, "model_pose", 6)
+    if v_model is None or pose_model is None:
+        return "the log has no model_velocity / model_pose columns (a `control run` log carries them)"
+    periods = None
+    if log.has("model_periods"):
+        periods = np.asarray(log.scalar("model_periods"), dtype=float).reshape(len(t))
+        if not np.all(np.isfinite(periods)) or np.any(periods < 1):
+            return "the log's model_periods column holds values below 1 or not finite"
+        if np.all(periods == 1.0):
+            periods = None
+    return PushColumns(t, v_model, pose_model, _vec(log, "model_angular_velocity", 3), _vec(log, "actual_TCP_pose", 6),
+                       _vec(log, "actual_TCP_speed", 6), periods)
+
+
+def measure_push(cols: PushColumns, win: PushWindow, wrench: NDArray[np.float64], payload: InertialParams,
+                 params: ControllerParams) -> dict[str, Any]:
+    """One push's entry (keys as :func:`push_phase_section`) against the target driven by ``wrench`` (N, 6): the
+    true external wrench, or an estimate of it (zero outside the push's contact)."""
+    dt = params.dt
+    m = payload.mass
+    a, z = win.start, win.stop
+    before = a - 1
+    if before >= 0:
+        v0 = cols.v_model[before]
+        w0 = cols.w_model[before] if cols.w_model is not None else np.zeros(3)
+        r0 = rotvec_to_matrix(cols.pose_model[before, 3:])
+    else:
+        v0, w0 = np.zeros(3), np.zeros(3)
+        r0 = rotvec_to_matrix(cols.pose_model[0, 3:])
+    wt = np.where(np.isfinite(wrench[a:z]), wrench[a:z], 0.0)
+    reps = None if cols.periods is None else cols.periods[a:z]
+    target = target_dynamics(wt, payload, params, r0, v0, w0, reps)
+    # The true wrench at each sample, held over the periods it stood for (what the controller was given).
+    impulse = (wt[:, :3] * (1.0 if reps is None else reps[:, None])).sum(axis=0) * dt
+    received = received_impulse(cols.v_model[a:z], v0, m, params, reps)
+    j_norm = float(np.linalg.norm(impulse))
+    err_pct = 100.0 * float(np.linalg.norm(received - impulse)) / j_norm if j_norm > 0 else math.nan
+    v_err = np.linalg.norm(cols.v_model[a:z] - target.velocity, axis=1)
+    r_model = np.array([rotvec_to_matrix(p[3:]) for p in cols.pose_model[a:z]])
+    rot_err = _rotation_errors(target.rotation, r_model)
+    axes_rms, total_rms = _rms_axes(np.degrees(rot_err))
+    target_rot = np.degrees(np.linalg.norm(matrix_to_rotvec(target.rotation[-1] @ r0.T)))
+    peak = np.linalg.norm(wt[:, :3], axis=1)
+    k_peak = int(np.argmax(peak))
+    entry: dict[str, Any] = {
+        "start_s": _num(win.start_s), "contact_s": _num(win.contact_s), "window_s": _num(win.window_s),
+        "axis": "XYZ"[int(np.argmax(np.abs(impulse)))] if j_norm > 0 else None,
+        "peak_force_n": _num(peak[k_peak]),
+        "impulse_n_s": [_num(x) for x in impulse],
+        "received_impulse_n_s": [_num(x) for x in received],
+        "momentum_error_pct": _num(err_pct, 4),
+        "momentum_change_n_s": [_num(x) for x in m * (cols.v_model[z - 1] - v0)],
+        "target_momentum_change_n_s": [_num(x) for x in m * (target.velocity[-1] - v0)],
+        "velocity_rms_mm_s": _num(1e3 * math.sqrt(float(np.mean(v_err**2))), 4),
+        "rotation_rms_deg": _num(total_rms, 5),
+        "rotation_rms_axes_deg": [_num(x, 5) for x in axes_rms],
+        "rotation_final_error_deg": _num(np.degrees(np.linalg.norm(rot_err[-1])), 5),
+        "target_rotation_deg": _num(target_rot, 5),
+        "robot_velocity_rms_mm_s": None,
+        "robot_rotation_rms_deg": None,
+    }
+    if cols.speed_robot is not None:
+        rv = np.linalg.norm(cols.speed_robot[a:z, :3] - target.velocity, axis=1)
+        entry["robot_velocity_rms_mm_s"] = _num(1e3 * math.sqrt(float(np.mean(rv**2))), 4)
+    if cols.pose_robot is not None:
+        # The robot's orientation, re-based on the model's at the start so servo offsets do not count twice.
+        rb0 = rotvec_to_matrix(cols.pose_robot[before if before >= 0 else 0, 3:])
+        r_robot = np.array([rotvec_to_matrix(p[3:]) @ rb0.T @ r0 for p in cols.pose_robot[a:z]])
+        entry["robot_rotation_rms_deg"] = _num(_rms_axes(np.degrees(_rotation_errors(target.rotation, r_robot)))[1], 5)
+    return entry
+
+
 def push_phase_section(log: LogLike, payload: InertialParams, params: ControllerParams,
                        settle_s: float = DEFAULT_SETTLE_S, force_threshold_n: float = 0.05) -> dict[str, Any]:
-    """The ``push_phase`` entry of ``control validate``'s JSON.
+    """The ground-truth ``push_phase`` (``reference: ground_truth``); :mod:`control.analysis.push_estimate` adds the
+    estimate and is what ``control validate`` calls.
 
     Returns ``{"available": bool, "reason": str | None, "pushes": [...]}``; each push holds ``start_s``,
     ``contact_s``, ``window_s``, ``axis``, ``peak_force_n``, ``impulse_n_s`` [3], ``received_impulse_n_s`` [3],
     ``momentum_error_pct``, ``momentum_change_n_s`` [3], ``target_momentum_change_n_s`` [3],
     ``velocity_rms_mm_s``, ``rotation_rms_deg``, ``rotation_rms_axes_deg`` [3], ``rotation_final_error_deg``,
-    ``target_rotation_deg``, ``robot_velocity_rms_mm_s``, ``robot_rotation_rms_deg``. ``params`` must hold at the
-    log's rate.
+    ``target_rotation_deg``, ``robot_velocity_rms_mm_s``, ``robot_rotation_rms_deg``, ``reference``. ``params``
+    must hold at the log's rate.
     """
     truth = _vec(log, GROUND_TRUTH_COLUMN, 6)
     if truth is None:
         return {"available": False, "reason": NO_GROUND_TRUTH, "pushes": []}
-    t = np.asarray(log.time, dtype=float)
-    v_model = _vec(log, "model_velocity", 3)
-    pose_model = _vec(log, "model_pose", 6)
-    if v_model is None or pose_model is None:
-        return {"available": False, "reason": "the log has no model_velocity / model_pose columns (a `control run` "
-                                              "log carries them)", "pushes": []}
-    pose_robot = _vec(log, "actual_TCP_pose", 6)
-    speed_robot = _vec(log, "actual_TCP_speed", 6)
-    windows = detect_pushes(t, truth, force_threshold_n, settle_s=settle_s)
-    periods = None
-    if log.has("model_periods"):
-        periods = np.asarray(log.scalar("model_periods"), dtype=float).reshape(len(t))
-        if not np.all(np.isfinite(periods)) or np.any(periods < 1):
-            return {"available": False, "reason": "the log's model_periods column holds values below 1 or not "
-                                                  "finite", "pushes": []}
-        if np.all(periods == 1.0):
-            periods = None
+    cols = push_columns(log)
+    if isinstance(cols, str):
+        return {"available": False, "reason": cols, "pushes": []}
+    windows = detect_pushes(cols.time, truth, force_threshold_n, settle_s=settle_s)
     if not windows:
         return {"available": True, "reason": "no push in the true external wrench", "pushes": []}
-    dt = params.dt
-    m = payload.mass
     pushes = []
     for win in windows:
-        a, z = win.start, win.stop
-        before = a - 1
-        if before >= 0:
-            v0 = v_model[before]
-            w0_log = _vec(log, "model_angular_velocity", 3)
-            w0 = w0_log[before] if w0_log is not None else np.zeros(3)
-            r0 = rotvec_to_matrix(pose_model[before, 3:])
-        else:
-            v0, w0 = np.zeros(3), np.zeros(3)
-            r0 = rotvec_to_matrix(pose_model[0, 3:])
-        wt = np.where(np.isfinite(truth[a:z]), truth[a:z], 0.0)
-        reps = None if periods is None else periods[a:z]
-        target = target_dynamics(wt, payload, params, r0, v0, w0, reps)
-        # The true wrench at each sample, held over the periods it stood for (what the controller was given).
-        impulse = (wt[:, :3] * (1.0 if reps is None else reps[:, None])).sum(axis=0) * dt
-        received = received_impulse(v_model[a:z], v0, m, params, reps)
-        j_norm = float(np.linalg.norm(impulse))
-        err_pct = 100.0 * float(np.linalg.norm(received - impulse)) / j_norm if j_norm > 0 else math.nan
-        v_err = np.linalg.norm(v_model[a:z] - target.velocity, axis=1)
-        r_model = np.array([rotvec_to_matrix(p[3:]) for p in pose_model[a:z]])
-        rot_err = _rotation_errors(target.rotation, r_model)
-        axes_rms, total_rms = _rms_axes(np.degrees(rot_err))
-        target_rot = np.degrees(np.linalg.norm(matrix_to_rotvec(target.rotation[-1] @ r0.T)))
-        peak = np.linalg.norm(wt[:, :3], axis=1)
-        k_peak = int(np.argmax(peak))
-        entry: dict[str, Any] = {
-            "start_s": _num(win.start_s), "contact_s": _num(win.contact_s), "window_s": _num(win.window_s),
-            "axis": "XYZ"[int(np.argmax(np.abs(impulse)))] if j_norm > 0 else None,
-            "peak_force_n": _num(peak[k_peak]),
-            "impulse_n_s": [_num(x) for x in impulse],
-            "received_impulse_n_s": [_num(x) for x in received],
-            "momentum_error_pct": _num(err_pct, 4),
-            "momentum_change_n_s": [_num(x) for x in m * (v_model[z - 1] - v0)],
-            "target_momentum_change_n_s": [_num(x) for x in m * (target.velocity[-1] - v0)],
-            "velocity_rms_mm_s": _num(1e3 * math.sqrt(float(np.mean(v_err**2))), 4),
-            "rotation_rms_deg": _num(total_rms, 5),
-            "rotation_rms_axes_deg": [_num(x, 5) for x in axes_rms],
-            "rotation_final_error_deg": _num(np.degrees(np.linalg.norm(rot_err[-1])), 5),
-            "target_rotation_deg": _num(target_rot, 5),
-            "robot_velocity_rms_mm_s": None,
-            "robot_rotation_rms_deg": None,
-        }
-        if speed_robot is not None:
-            rv = np.linalg.norm(speed_robot[a:z, :3] - target.velocity, axis=1)
-            entry["robot_velocity_rms_mm_s"] = _num(1e3 * math.sqrt(float(np.mean(rv**2))), 4)
-        if pose_robot is not None:
-            # The robot's orientation, re-based on the model's at the start so servo offsets do not count twice.
-            rb0 = rotvec_to_matrix(pose_robot[before if before >= 0 else 0, 3:])
-            r_robot = np.array([rotvec_to_matrix(p[3:]) @ rb0.T @ r0 for p in pose_robot[a:z]])
-            entry["robot_rotation_rms_deg"] = _num(_rms_axes(np.degrees(_rotation_errors(target.rotation, r_robot)))[1], 5)
+        entry = measure_push(cols, win, truth, payload, params)
+        entry["reference"] = "ground_truth"
         pushes.append(entry)
     return {"available": True, "reason": None, "pushes": pushes}
 

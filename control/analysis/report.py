@@ -21,6 +21,7 @@ from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_m
 from control.logs import LogData, LogError, read_log
 from control.payload import InertialParams
 from control.analysis.validation import ValidationResult, metrics, summary_stats, validate
+from control.analysis.wrench_estimate import EstimateInputs, PayloadStd
 
 
 @dataclass
@@ -34,6 +35,7 @@ class LoadedLog:
     rate_hz: float
     notes: list[str] = field(default_factory=list)
     bias: NDArray[np.float64] | None = None  # the run's static bias (N, N·m), sidecar bias.wrench
+    estimate: EstimateInputs | None = None  # what push_phase's external-wrench estimate needs (issue 16)
 
 
 def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) -> tuple[InertialParams, ControllerParams]:
@@ -73,8 +75,45 @@ def _finite_vector(value: Any, size: int) -> NDArray[np.float64] | None:
     return arr if arr.shape == (size,) and bool(np.all(np.isfinite(arr))) else None
 
 
-def load(log_path: str | Path) -> LoadedLog:
-    """Read a log and its sidecar. Raises :class:`control.logs.LogError` when the log cannot be used at all."""
+def payload_std(extra: Any) -> PayloadStd | None:
+    """The 1σ of mass and CoM from a config's ``uncertainty`` section (``ident fit``), ``None`` without one."""
+    unc = extra.get("uncertainty") if isinstance(extra, dict) else None
+    if not isinstance(unc, dict):
+        return None
+    try:
+        mass = float(unc.get("mass_std") or 0.0)
+        com = tuple(float(x or 0.0) for x in (unc.get("com_std") or (0.0, 0.0, 0.0)))
+    except (TypeError, ValueError):
+        return None
+    if len(com) != 3 or not all(math.isfinite(x) for x in (mass, *com)):
+        return None
+    return PayloadStd(mass, com)  # type: ignore[arg-type]
+
+
+def _estimate_inputs(meta: dict[str, Any], payload: InertialParams, bias: NDArray[np.float64] | None,
+                     payload_file: str | Path | None, notes: list[str]) -> EstimateInputs:
+    """The identified payload (``--payload`` or the sidecar's config), its σ, the UR's configured payload
+    (sidecar ``controller_payload``) and the calibrated bias."""
+    std = payload_std(meta.get("config"))
+    if payload_file is not None:
+        mock = load_mockup(payload_file)
+        payload, std = mock.payload, payload_std(mock.extra)
+        notes.append(f"external wrench estimated with the payload of {payload_file} (--payload)")
+    ur = meta.get("controller_payload")
+    m_cfg, c_cfg = None, None
+    if isinstance(ur, dict):
+        try:
+            m_cfg = float(ur["mass"])
+            c_cfg = np.asarray(ur["cog"], dtype=float).reshape(3)
+        except (KeyError, TypeError, ValueError):
+            m_cfg, c_cfg = None, None
+    return EstimateInputs(payload, std, m_cfg, c_cfg, bias)
+
+
+def load(log_path: str | Path, payload_file: str | Path | None = None) -> LoadedLog:
+    """Read a log and its sidecar. Raises :class:`control.logs.LogError` when the log cannot be used at all, and
+    :class:`control.config.ConfigError` for a bad ``payload_file`` (``--payload``: the identified mock-up for the
+    external-wrench estimate; default the sidecar's config)."""
     log = read_log(log_path)
     notes = list(log.notes)
     if len(log) < 2:
@@ -96,14 +135,16 @@ def load(log_path: str | Path) -> LoadedLog:
     recorded = (meta.get("bias") or {}).get("wrench") if isinstance(meta.get("bias"), dict) else None
     if recorded is not None:
         bias = _finite_vector(recorded, 6)
-    return LoadedLog(log, payload, params, initial_pose, float(rate), notes, bias)
+    estimate = _estimate_inputs(meta, payload, bias, payload_file, notes)
+    return LoadedLog(log, payload, params, initial_pose, float(rate), notes, bias, estimate)
 
 
-def run_validation(log_path: str | Path, min_coast_s: float = 1.0) -> tuple[LoadedLog, ValidationResult]:
+def run_validation(log_path: str | Path, min_coast_s: float = 1.0,
+                   payload_file: str | Path | None = None) -> tuple[LoadedLog, ValidationResult]:
     """Load and validate one log; the loader's notes come first in ``result.notes``."""
-    loaded = load(log_path)
+    loaded = load(log_path, payload_file)
     result = validate(loaded.log, loaded.payload, loaded.params, loaded.initial_pose, loaded.rate_hz, min_coast_s,
-                      bias=loaded.bias)
+                      bias=loaded.bias, estimate=loaded.estimate)
     result.notes[:0] = loaded.notes
     return loaded, result
 
@@ -272,18 +313,31 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
 
 
 def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path) -> str:
-    """Issue 8's section: the push-phase table and, with ground truth, its figure (``fig11_push_phase.png``)."""
-    from control.analysis.push_fidelity import push_phase_figure, push_phase_markdown
+    """Issues 8 and 16: the push-phase table, with ground truth its figure (``fig11_push_phase.png``), and the
+    estimated external force against what the model received (``fig12_push_estimate.png``)."""
+    from control.analysis.push_estimate import push_estimate_figure, push_phase_markdown
+    from control.analysis.push_fidelity import push_phase_figure
 
-    text = push_phase_markdown(result.push_phase)
-    if result.push_phase and result.push_phase.get("pushes"):
-        try:
-            fig = push_phase_figure(loaded.log, loaded.payload, result.params)
-        except (ValueError, ArithmeticError):
-            fig = None
-        if fig is not None:
-            fig.savefig(out / "fig11_push_phase.png", dpi=110)
-            text += "\n### Push phase: emulated body vs target dynamics\n\n![Push phase](fig11_push_phase.png)\n"
+    section = result.push_phase
+    text = push_phase_markdown(section)
+    if not (section and section.get("pushes")):
+        return text
+    try:
+        fig = push_phase_figure(loaded.log, loaded.payload, result.params)
+    except (ValueError, ArithmeticError):
+        fig = None
+    if fig is not None:
+        fig.savefig(out / "fig11_push_phase.png", dpi=110)
+        text += "\n### Push phase: emulated body vs target dynamics\n\n![Push phase](fig11_push_phase.png)\n"
+    try:
+        fig = None if loaded.estimate is None else push_estimate_figure(loaded.log, section, loaded.estimate,
+                                                                         result.params)
+    except (ValueError, ArithmeticError):
+        fig = None
+    if fig is not None:
+        fig.savefig(out / "fig12_push_estimate.png", dpi=110)
+        text += ("\n### Push phase: estimated external force vs what the model received\n\n"
+                 "![Push estimate](fig12_push_estimate.png)\n")
     return text
 
 

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,6 +49,9 @@ from control.config import ControllerParams
 from control.logs import LogLike
 from control.payload import InertialParams
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, world_to_tcp
+
+if TYPE_CHECKING:
+    from control.analysis.wrench_estimate import EstimateInputs
 
 AXES = ("X", "Y", "Z")
 MOVING_AVERAGE_S = 0.2
@@ -441,6 +444,7 @@ def validate(
     replayer: Replayer | None = None,
     bias: ArrayLike | None = None,
     pipeline_replayer: Callable[..., list[Any]] | None = None,
+    estimate: EstimateInputs | None = None,
 ) -> ValidationResult:
     """Validate one controller log (see the module docstring for every quantity).
 
@@ -456,6 +460,8 @@ def validate(
         bias: the run's static bias (sidecar ``bias.wrench``, N and N·m). Needed for Simulation A of a log whose
             ``model_periods`` shows caught-up late periods: that log is replayed through the whole pipeline from its
             raw columns (``pipeline_replayer``, default :func:`control.law.controller.replay_controller`).
+        estimate: what the external-wrench estimate of ``push_phase`` needs (identified payload and its σ, the UR's
+            configured payload, the bias); default ``payload`` with ``bias``.
     """
     t = np.asarray(log.time, dtype=float)
     notes: list[str] = []
@@ -556,11 +562,15 @@ def validate(
     brakes = None if brake is None else brake_episodes(brake)
     if brake is None:
         notes.append("no brake_factor column: brake activations unknown")
-    # --- push phase (issue 8, docs/push-phase.md): needs the simulator's ground truth, says so otherwise
-    from control.analysis.push_fidelity import push_phase_section
+    # --- push phase (issues 8 and 16, docs/push-phase.md): against the estimated external wrench, and the
+    # simulator's ground truth when the log has it
+    from control.analysis.push_estimate import push_phase as push_phase_of
+    from control.analysis.wrench_estimate import EstimateInputs
 
+    if estimate is None:
+        estimate = EstimateInputs(payload, bias=None if bias is None else np.asarray(bias, dtype=float))
     try:
-        push_phase = push_phase_section(log, payload, p)
+        push_phase = push_phase_of(log, payload, p, estimate)
     except (ValueError, ArithmeticError) as exc:
         push_phase = {"available": False, "reason": f"could not be computed: {exc}", "pushes": []}
     return ValidationResult(rate_hz, p, coasts, short, replica, rotation, tracking, brakes, notes, push_phase,

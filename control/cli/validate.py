@@ -14,7 +14,9 @@ Validate a `control run` log (simulator or real robot) as in the paper's Section
 coasts from the force confirmation counter (>= 1 s), Simulation A (controller replica, RMS must be 0 mm),
 Simulation B (rigid body restarted from the robot's velocity at coast entry) and Eq. 17, per-coast speed RMS
 (mm/s) and correlation, residual force (N) and torque (N·m), coast-entry velocity in the TCP frame (mm/s),
-rotation robot vs model (°), servo tracking (mm, °), brake activations.
+rotation robot vs model (°), servo tracking (mm, °), brake activations; push phase (impulse N·s ± 1σ, momentum
+error %, rotation error °) against the external wrench estimated from the reading, the payload and the motion,
+and against the simulator's ground truth when the log has it.
 Prints a summary; --report DIR writes report.md, metrics.json and figures; --json prints one JSON object.
 Notes about what could not be computed go to stderr."""
 
@@ -26,6 +28,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--report", metavar="DIR", help="write report.md, metrics.json and the PNG figures into DIR")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object on stdout: coasts, rotation, tracking, brake_activations")
+    p.add_argument("--payload", metavar="FILE",
+                   help="mock-up config (ident fit's output: payload and its uncertainty) for the push phase's estimate "
+                        "of the external wrench (default: the config in the log's sidecar)")
     p.add_argument("--min-coast", type=number("--min-coast", lo=0.0, unit="s"), default=1.0, metavar="S",
                    help="shortest coast kept, in seconds (default 1.0, the paper's)")
     p.set_defaults(func=run)
@@ -36,10 +41,14 @@ def run(args: argparse.Namespace) -> int:
     from control.analysis.validation import metrics
     from control.cli.common import check_output_path
 
+    from control.config import load_mockup
+
     if args.report:
         check_output_path(args.report, "--report", folder=True)
+    if args.payload:
+        load_mockup(args.payload)  # a bad --payload is one line and exit 2 before anything is read or written
 
-    loaded, result = run_validation(args.log, min_coast_s=args.min_coast)
+    loaded, result = run_validation(args.log, min_coast_s=args.min_coast, payload_file=args.payload)
     for note in result.notes:
         print(f"control validate: note: {note}", file=sys.stderr)
     report_path = write_report(loaded, result, args.report) if args.report else None

@@ -1,0 +1,136 @@
+"""Issue 16: push-phase fidelity against the external wrench estimated from the log (no ground truth needed)."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+
+import numpy as np
+import pytest
+
+from configs import SCENARIO_DIR
+from control.analysis.push_estimate import push_phase
+from control.analysis.report import run_validation
+from control.analysis.wrench_estimate import EstimateInputs
+from control.config import ControllerParams, load_mockup, load_robot_limits, load_scenario
+from control.logs import LogData, meta_path, read_header
+from control.payload import InertialParams
+from control.robot.sim.backend import SimRobot
+from control.runner import RunOptions, run_session
+
+P = ControllerParams()
+DT = P.dt
+BODY = InertialParams(7.148, np.array([0.1228, -0.0145, -0.0142]), np.diag([0.384, 0.505, 0.290]))
+
+
+def _closed_form_log(force: float = 5.0, push_s: float = 0.32, share: float = 0.5) -> tuple[LogData, float]:
+    """2 s at rest, a constant push ``force`` (N, +X) for ``push_s`` during which the flange accelerates uniformly at
+    ``share·F/m``, then 2 s at the reached speed. The reading is ``F − m a`` (UR payload = the mock-up's: gravity
+    removed), the torque about the TCP ``−c_w × m a``; no noise, no bias. Returns the log and ``a``."""
+    n0, n1, n2 = int(2.0 / DT), int(round(push_s / DT)), int(2.0 / DT)
+    n = n0 + n1 + n2
+    t = np.arange(n) * DT
+    a = share * force / BODY.mass
+    tp = np.clip(t - t[n0], 0.0, push_s)  # time pushed so far
+    x = 0.5 * a * tp**2 + a * push_s * np.clip(t - t[n0] - push_s, 0.0, None)
+    v = a * tp
+    pose = np.zeros((n, 6))
+    pose[:, 0] = 0.5 + x
+    pose[:, 3] = np.pi  # tool down: R = diag(1, −1, −1)
+    speed = np.zeros((n, 6))
+    speed[:, 0] = v
+    pushing = (t >= t[n0]) & (t < t[n0] + push_s - 1e-9)
+    acc = np.where(pushing, a, 0.0)
+    c_w = np.diag([1.0, -1.0, -1.0]) @ BODY.com
+    reading = np.zeros((n, 6))
+    reading[:, 0] = np.where(pushing, force, 0.0) - BODY.mass * acc
+    reading[:, 3:] = -np.cross(c_w, BODY.mass * np.column_stack([acc, np.zeros(n), np.zeros(n)]))
+    log = LogData.from_arrays({"timestamp": t, "actual_TCP_pose": pose, "actual_TCP_speed": speed,
+                               "wrench_unbiased": reading, "model_velocity": speed[:, :3], "model_pose": pose})
+    return log, a
+
+
+def test_a_closed_form_push_gives_back_its_impulse_exactly_without_noise():
+    log, _ = _closed_form_log(force=5.0, push_s=0.32)
+    free = dataclasses.replace(P, translational_damping=0.0, translational_decay=1.0)  # the model keeps m·Δv
+    out = push_phase(log, BODY, free, EstimateInputs(BODY))
+    assert out["available"] and out["reference"] == "estimated"
+    assert len(out["pushes"]) == 1
+    push = out["pushes"][0]
+    assert push["reference"] == "estimated"
+    # J = F·T = 1.6 N·s (40 rows of 5 N) along +X, nothing elsewhere; 5e-5 N·s is what the zero-phase filter leaves
+    # of its transient 2.5/f_c after a step in acceleration (the window margin).
+    np.testing.assert_allclose(push["impulse_n_s"], [1.6, 0.0, 0.0], atol=5e-5)
+    assert push["impulse_std_n_s"] == [0.0, 0.0, 0.0]  # no noise: the log's rest phase says σ = 0
+    # The body moved with half the push's acceleration: a free body that received m·Δv = J/2.
+    assert push["momentum_error_pct"] == pytest.approx(50.0, abs=1e-2)
+
+
+def test_a_wrong_payload_mass_moves_the_estimate_by_the_mass_error_times_the_velocity_change():
+    log, a = _closed_form_log(force=5.0, push_s=0.32)
+    right = push_phase(log, BODY, P, EstimateInputs(BODY))["pushes"][0]
+    dm = 0.8
+    heavier = dataclasses.replace(BODY, mass=BODY.mass + dm)
+    # The UR still compensates the gravity of the configured 7.148 kg: only the inertial term changes, the
+    # static difference (Δm·g) is in the reading at rest and the local baseline takes it out.
+    wrong = push_phase(log, BODY, P, EstimateInputs(heavier, configured_mass=BODY.mass,
+                                                    configured_com=BODY.com))["pushes"][0]
+    dv = a * 0.32
+    shift = np.array(wrong["impulse_n_s"]) - np.array(right["impulse_n_s"])
+    np.testing.assert_allclose(shift, [dm * dv, 0.0, 0.0], atol=2e-5)
+
+
+def test_the_payload_sigma_enters_the_impulse_sigma_as_sigma_m_times_delta_v():
+    from control.analysis.wrench_estimate import PayloadStd
+
+    log, a = _closed_form_log(force=5.0, push_s=0.32)
+    push = push_phase(log, BODY, P, EstimateInputs(BODY, PayloadStd(mass=0.05)))["pushes"][0]
+    assert push["impulse_std_n_s"][0] == pytest.approx(0.05 * a * 0.32, rel=1e-3)
+
+
+def _sim_run(tmp_path, name: str) -> tuple[object, object]:
+    """push_x as shipped but without the velocity drag (the ideal world), the default config, 125 Hz."""
+    sc = load_scenario(SCENARIO_DIR / "push_x.yaml")
+    sc = dataclasses.replace(sc, sensor=dataclasses.replace(sc.sensor, velocity_drag=0.0))
+    cfg = load_mockup()
+    cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, bias_samples=250))
+    path = tmp_path / f"{name}.csv"
+    result = run_session(SimRobot(sc, rate_hz=125.0),
+                         RunOptions(config=cfg, limits=load_robot_limits(), rate_hz=125.0, duration_s=5.0,
+                                    log_path=path, status=False))
+    assert result.ok, result
+    return path
+
+
+def _strip_truth(path, out):
+    header = read_header(path)
+    keep = [i for i, h in enumerate(header) if not h.startswith("true_external_wrench")]
+    assert len(keep) == len(header) - 6
+    with open(path, encoding="utf-8") as src, open(out, "w", encoding="utf-8") as dst:
+        for line in src:
+            if line.startswith("#"):
+                dst.write(line)
+                continue
+            parts = line.rstrip("\n").split(",")
+            dst.write(",".join(parts[i] for i in keep) + "\n")
+    shutil.copy(meta_path(path), meta_path(out))
+
+
+@pytest.mark.slow
+def test_a_log_without_ground_truth_gives_the_push_phase_of_the_full_log(tmp_path):
+    path = _sim_run(tmp_path, "full")
+    stripped = tmp_path / "stripped.csv"
+    _strip_truth(path, stripped)
+    _, full = run_validation(path)
+    _, blind = run_validation(stripped)
+    true_push = full.push_phase["pushes"][0]
+    assert full.push_phase["reference"] == "ground_truth" and true_push["reference"] == "ground_truth"
+    assert blind.push_phase["available"] and blind.push_phase["reference"] == "estimated"
+    assert len(blind.push_phase["pushes"]) == 1
+    est = blind.push_phase["pushes"][0]
+    assert est == true_push["estimated"]  # the side-by-side column of the full log is what a lab gets
+    jt, je = np.array(true_push["impulse_n_s"]), np.array(est["impulse_n_s"])
+    assert np.linalg.norm(je - jt) / np.linalg.norm(jt) < 0.02
+    assert np.all(np.abs(je - jt) < 3.0 * np.array(est["impulse_std_n_s"]) + 1e-9)
+    assert abs(est["momentum_error_pct"] - true_push["momentum_error_pct"]) < 2.0
+    assert abs(est["rotation_rms_deg"] - true_push["rotation_rms_deg"]) < 0.3
