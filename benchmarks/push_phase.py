@@ -1,6 +1,7 @@
 """Push-phase fidelity benchmark (issue 8): the paper's mode against the improved mode on the simulator.
 
     python benchmarks/push_phase.py [--rate 125] [--quick] [--plot FILE.png] [--seeds N]
+    python benchmarks/push_phase.py --estimate N [--hardware]     # issue 16 only: the estimated external wrench
 
 1. The three push scenarios (``configs/scenarios/push_{x,y,z}.yaml``) as shipped, paper vs improved: momentum
    error, velocity and rotation RMS error during the push against the target dynamics (``control.analysis.push_fidelity``),
@@ -12,6 +13,13 @@
    from the CoM: rotation) and the virtual/physical mass ratio. Each row gives the region's verdict (the
    closed-loop check, with its 30 % margin) and what the simulator did: ``diverged`` when the emulated body's
    speed grows after the push or oscillates (sign changes), or the run stops on a fault.
+
+3. ``--estimate N`` (issue 16): the push phase measured against the external wrench estimated from the log
+   (``control.analysis.push_estimate``) against the ground truth, over N seeds, paper mode: impulse difference
+   (goal ≤ 2 %, ≤ 5 % on the paper_hardware presets with ``--hardware``), momentum-error difference (goal ≤ 2
+   percentage points), the σ's coverage of the impulse difference along the push (goal ≥ 95 % within 1.96σ) and the
+   rotation-RMS difference (goal ≤ 0.3°). "Ideal" is the push scenario without the velocity drag (or, identical,
+   with it and ``residual_drag`` configured to it); the noise-free row is the method's systematic error.
 
 The loop is the runner's (``control.runner``) sequence, driven here directly so that the virtual body, the
 physical mock-up and the improved settings can differ (the sweep); the UR's payload is set to the physical one.
@@ -179,8 +187,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=0, metavar="N",
                     help="also split the improved mode's momentum error into its systematic part (noise-free sensor) "
                          "and the sensor noise's share over N seeds, against the closed-form noise floor")
+    ap.add_argument("--estimate", type=int, default=0, metavar="N",
+                    help="only the issue-16 table: the estimated external wrench against the truth over N seeds")
+    ap.add_argument("--hardware", action="store_true",
+                    help="with --estimate: also the paper_hardware_push_* presets (MuJoCo arm: slow)")
     args = ap.parse_args(argv)
     rate = args.rate
+    if args.estimate > 0:
+        estimate_table(rate, args.estimate, args.hardware)
+        return 0
     cfg = load_mockup()
     params = cfg.controller
     virtual = cfg.payload
@@ -303,6 +318,59 @@ def noise_floor_table(params: ControllerParams, virtual: InertialParams, improve
         predicted = 100.0 * math.sqrt(2.0 / math.pi) * sc.sensor.force_noise_std * math.sqrt(t_c / rate) / j
         print(f"| {name} | {clean['momentum_error_pct']:.3f} | {e.mean():.2f} | {e.max():.2f} | "
               f"{int((e > 2.0).sum())}/{seeds} | {predicted:.2f} | {t_c:.3f} |", flush=True)
+
+
+def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
+    """Issue 16's goals (module docstring, 3.): per scenario the noise-free run and ``seeds`` noisy ones."""
+    from control.analysis.push_estimate import push_phase
+    from control.analysis.wrench_estimate import EstimateInputs
+
+    cfg = load_mockup()
+    print(f"\n# Push phase against the estimated external wrench vs the ground truth ({seeds} seeds, {rate:g} Hz, "
+          "paper mode)\n")
+    print("| scenario | sensor | impulse diff. mean / max (%) | σ_J (% of J) | within 1.96σ | "
+          "momentum-error diff. mean / max (pp) | rotation-RMS diff. mean / max (°) | missed pushes |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    names = [(n, f"configs/scenarios/{n}.yaml") for n in SCENARIOS]
+    if hardware:
+        names += [(f"paper_hardware_{n}", f"configs/scenarios/paper_hardware_{n}.yaml") for n in SCENARIOS]
+    for name, rel in names:
+        if not (ROOT / rel).is_file():
+            continue
+        base = load_scenario(ROOT / rel)
+        # The known residual drag added back (ident fit --coast identifies it: docs/push-phase.md §7).
+        params = dataclasses.replace(cfg.controller, push_phase=dataclasses.replace(
+            cfg.controller.push_phase, residual_drag=base.sensor.velocity_drag))
+        p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params
+        quiet = dataclasses.replace(base, sensor=dataclasses.replace(
+            base.sensor, force_noise_std=0.0, torque_noise_std=0.0, drift_std=(0.0, 0.0), spike_rate_hz=0.0))
+        runs = [("noise-free", quiet, [None])] if not name.startswith("paper_hardware") else []
+        runs.append(("as shipped", base, list(range(1, seeds + 1))))
+        for label, sc, seed_list in runs:
+            imp, sig, cover, mom, rot, missed = [], [], 0, [], [], 0
+            for seed in seed_list:
+                run_sc = sc if seed is None else dataclasses.replace(sc, seed=seed)
+                log, _, _ = run(run_sc, params, cfg.payload, None, rate, 9.0)
+                sec = push_phase(log, cfg.payload, p, EstimateInputs(cfg.payload))
+                push = sec["pushes"][0] if sec.get("pushes") else None
+                if push is None or push.get("estimated") is None:
+                    missed += 1
+                    continue
+                est, d = push["estimated"], push["difference"]
+                jt = np.asarray(push["impulse_n_s"], dtype=float)
+                k = int(np.argmax(np.abs(jt)))
+                imp.append(d["impulse_pct"])
+                sig.append(100.0 * est["impulse_std_n_s"][k] / float(np.linalg.norm(jt)))
+                cover += abs(est["impulse_n_s"][k] - jt[k]) <= 1.96 * est["impulse_std_n_s"][k]
+                mom.append(abs(d["momentum_error_pp"]))
+                rot.append(abs(d["rotation_rms_deg"]))
+            n = len(imp)
+
+            def mm(v: list[float], spec: str) -> str:
+                return "–" if not v else f"{np.mean(v):{spec}} / {np.max(v):{spec}}"
+
+            print(f"| {name} | {label} | {mm(imp, '.2f')} | {fmt(float(np.mean(sig)) if sig else None, '.2f')} | "
+                  f"{cover}/{n} | {mm(mom, '.2f')} | {mm(rot, '.3f')} | {missed} |", flush=True)
 
 
 def plot(sweep_rows: list[Any], r_edge: float, path: str) -> None:

@@ -134,3 +134,25 @@ def test_a_log_without_ground_truth_gives_the_push_phase_of_the_full_log(tmp_pat
     assert np.all(np.abs(je - jt) < 3.0 * np.array(est["impulse_std_n_s"]) + 1e-9)
     assert abs(est["momentum_error_pct"] - true_push["momentum_error_pct"]) < 2.0
     assert abs(est["rotation_rms_deg"] - true_push["rotation_rms_deg"]) < 0.3
+
+
+def test_cli_payload_flag_changes_the_estimate_and_a_bad_file_is_one_line(tmp_path, capsys):
+    from test_validation import write_synthetic
+
+    from control.cli import main
+    from control.config import write_yaml_atomic
+
+    log = write_synthetic(tmp_path / "run.csv")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("payload: {mass: -1}\n", encoding="utf-8")
+    report = tmp_path / "rep"
+    assert main(["validate", str(log), "--payload", str(bad), "--report", str(report)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.yaml" in err[0] and "Traceback" not in err[0]
+    assert not report.exists()  # nothing written
+    good = tmp_path / "heavier.yaml"
+    write_yaml_atomic(good, {"payload": {"mass": 8.0, "com": BODY.com.tolist(), "inertia": BODY.inertia.tolist()}},
+                      backup=False)
+    assert main(["validate", str(log), "--payload", str(good), "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "--payload" in err  # the note says which payload the estimate used
