@@ -40,7 +40,6 @@ def run(args: argparse.Namespace) -> int:
     from control.analysis.report import run_validation, text_summary, write_report
     from control.analysis.validation import metrics
     from control.cli.common import check_output_path
-
     from control.config import load_mockup
 
     if args.report:
