@@ -89,9 +89,13 @@ def test_the_payload_sigma_enters_the_impulse_sigma_as_sigma_m_times_delta_v():
 
 
 def _sim_run(tmp_path, name: str) -> tuple[object, object]:
-    """push_x as shipped but without the velocity drag (the ideal world), the default config, 125 Hz."""
+    """push_x without the velocity drag, spikes and drift, and a trace of white noise (the ideal world: the paper's
+    0.3 N noise alone puts σ_J ≈ 2 % into the estimate, which benchmarks/push_phase.py --estimate measures over
+    seeds; a live sensor never repeats itself, the loop stops on a frozen one), the default config, 125 Hz."""
     sc = load_scenario(SCENARIO_DIR / "push_x.yaml")
-    sc = dataclasses.replace(sc, sensor=dataclasses.replace(sc.sensor, velocity_drag=0.0))
+    sc = dataclasses.replace(sc, sensor=dataclasses.replace(sc.sensor, velocity_drag=0.0, spike_rate_hz=0.0,
+                                                            force_noise_std=0.01, torque_noise_std=0.001,
+                                                            drift_std=(0.0, 0.0)))
     cfg = load_mockup()
     cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, bias_samples=250))
     path = tmp_path / f"{name}.csv"
