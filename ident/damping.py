@@ -13,7 +13,10 @@ pushes, where the filtered force ``F_k`` (logged ``wrench_filtered``) enters wit
 rate ``k_r = −f_c ln λ_r`` comes from the angular-speed decay. The residual force the sensor reads during coasts
 (the paper's residual drag) is fitted as ``−k_drag·v`` (:func:`fit_residual_drag`); the improved push phase can add
 it back (``controller.push_phase.residual_drag``). All fits are least squares in CasADi/IPOPT with
-bounds ``k ≥ 0`` (i.e. ``0 < λ ≤ 1`` and ``b_t ≥ 0``); 1σ from the Gauss–Newton covariance ``σ²(JᵀJ)⁻¹``.
+bounds ``k ≥ 0`` (i.e. ``0 < λ ≤ 1`` and ``b_t ≥ 0``). Decay fits use the robot's motion after the servo's
+transient (:data:`SETTLE_LOOKAHEADS`), with a batch-means 1σ widened by the rate's sensitivity to that window;
+the rotational one fits the angular momentum ``L = R I_B Rᵀ ω`` (:func:`angular_momentum`). Each value's data
+source is recorded (:data:`SOURCES`).
 
 Pure math: no I/O.
 """
@@ -30,17 +33,34 @@ from numpy.typing import NDArray
 from control.analysis.coasts import CoastSegment
 
 
+SETTLE_LOOKAHEADS = 5.0
+"""Left out at the start of each coast, in servo lookahead times (0.25 s at the default 0.05 s).
+
+The robot follows the model through the servo, a critically damped follower with ``ω_s = 2/lookahead``. A coast's
+model speed ``s₀ e^(−kt)`` comes out of it as ``H(−k) s₀ e^(−kt)`` plus transients ``(c₁ + c₂ t) e^(−ω_s t)``
+started by the push's end: the mode keeps the model's rate ``k`` exactly (only its amplitude changes), the
+transients do not. With ``k_r ≈ 3.8/s`` (λ_r = 0.97 at 125 Hz) the rotational coast decays by e within 0.26 s,
+so fitting from the coast's first row lets the transient bend the rate (10 % on ``control demo``). After
+``5·lookahead`` (``ω_s t = 10``) the transient is below 6·10⁻⁴ of its start."""
+
+
 @dataclass
 class DecayFit:
-    """A rate ``k`` (1/s) fitted to speed profiles ``s₀,i·exp(−k (t − t₀,i))`` over coast segments."""
+    """A rate ``k`` (1/s) fitted to profiles ``s₀,i·exp(−k (t − t₀,i))`` over coast segments (``s₀,i`` one per
+    segment and component for vector profiles)."""
 
     k: float
-    k_std: float
+    k_std: float  # 1σ: the larger of batch-means and segment-scatter, with the settle-window sensitivity added
     s0: list[float]
-    rms: float  # speed RMS error (m/s or rad/s)
+    rms: float  # profile RMS error (m/s, rad/s or kg·m²/s)
     correlation: float  # Pearson, measured vs fitted, all segments
     samples: int
     segments: int
+    source: str = "robot"  # which data: the robot's measured motion
+    quantity: str = "speed"  # what decays: 'speed', 'velocity' (components) or 'angular momentum'
+    settle_s: float = 0.0  # left out at each coast's start (s)
+    k_std_statistical: float = float("nan")  # 1σ from the residuals alone
+    k_settle_shift: float = 0.0  # k with twice the settle window minus k (1/s), added in quadrature to k_std
 
 
 @dataclass
@@ -61,12 +81,15 @@ class DampingResult:
     kept: str | None  # which parameter was kept as configured
     notes: list[str] = field(default_factory=list)
     residual_drag: DragFit | None = None  # the coasts' residual force against the robot velocity
+    sources: dict[str, str] = field(default_factory=dict)  # per value: which data it comes from (SOURCES' keys)
 
     def to_dict(self) -> dict[str, Any]:
         def fit_d(f: DecayFit | None) -> dict[str, Any] | None:
             if f is None:
                 return None
-            return {"k_per_s": f.k, "k_std_per_s": f.k_std, "rms": f.rms, "correlation": f.correlation,
+            return {"k_per_s": f.k, "k_std_per_s": f.k_std, "k_std_statistical_per_s": f.k_std_statistical,
+                    "k_settle_shift_per_s": f.k_settle_shift, "settle_s": f.settle_s, "quantity": f.quantity,
+                    "source": f.source, "rms": f.rms, "correlation": f.correlation,
                     "segments": f.segments, "samples": f.samples}
         return {
             "rate_hz": self.rate_hz, "mass": self.mass,
@@ -77,6 +100,7 @@ class DampingResult:
             "rotational_decay": self.rotational_decay, "rotational_decay_std": self.rotational_decay_std,
             "translational_fit": fit_d(self.translational), "rotational_fit": fit_d(self.rotational),
             "identifiable": self.identifiable, "kept_as_configured": self.kept, "notes": list(self.notes),
+            "sources": dict(self.sources),
             "residual_drag": None if self.residual_drag is None else {
                 "coefficient_n_s_per_m": self.residual_drag.coefficient, "std_n_s_per_m": self.residual_drag.std,
                 "significant": self.residual_drag.significant, "samples": self.residual_drag.samples,
@@ -84,49 +108,114 @@ class DampingResult:
         }
 
 
-def fit_decay(times: list[NDArray[np.float64]], speeds: list[NDArray[np.float64]]) -> DecayFit:
-    """Joint fit of one rate ``k ≥ 0`` and one ``s₀`` per segment to speed profiles (CasADi + IPOPT)."""
+SOURCES = {
+    "robot": "the robot's measured motion (actual_TCP_speed/pose) in coasts",
+    "controller": "the controller's logged state (model_velocity, wrench_filtered): its own recursion, "
+                  "recovered exactly, so its σ says nothing about the robot",
+    "robot+controller": "the robot's coast rate k combined with λ_t from the controller's logged state",
+    "configured": "kept as configured: the data do not determine it",
+}
+"""What each damping value can come from (``DampingResult.sources`` values)."""
+
+
+def fit_decay(times: list[NDArray[np.float64]], profiles: list[NDArray[np.float64]],
+              block_s: float = 0.1) -> DecayFit:
+    """Joint fit of one rate ``k ≥ 0`` and one amplitude per segment (and component) to decay profiles.
+
+    ``profiles[i]`` is ``(n,)`` (a speed, amplitude ≥ 0) or ``(n, d)`` (vector components, each its own amplitude
+    of either sign: no noise floor from taking a norm). Least squares in CasADi + IPOPT. The 1σ of ``k`` is the
+    larger of a batch-means sandwich (residual blocks of ``block_s``, so serially correlated residuals count at
+    their real weight) and, with ≥ 3 segments, the scatter of per-segment rates about ``k`` (a misfit that differs
+    between coasts). Time in s.
+    """
     import casadi as ca
 
     if not times:
         raise ValueError("no coast segments")
-    nseg = len(times)
-    x = ca.SX.sym("x", 1 + nseg)
+    comps = [np.asarray(s, dtype=float).reshape(len(t), -1) for t, s in zip(times, profiles)]
+    vector = any(np.ndim(s) > 1 for s in profiles)
+    amps = sum(c.shape[1] for c in comps)
+    x = ca.SX.sym("x", 1 + amps)
     k = x[0]
-    resid = []
-    s0_guess = []
-    k_guess = []
-    for i, (t, s) in enumerate(zip(times, speeds)):
-        tt = t - t[0]
-        resid.append(ca.DM(s) - x[1 + i] * ca.exp(-k * ca.DM(tt)))
-        s0_guess.append(float(max(s[0], 1e-9)))
-        pos = s > 0.2 * s[0]
-        if pos.sum() >= 3 and s[0] > 0:
-            slope = np.polyfit(tt[pos], np.log(np.maximum(s[pos], 1e-12)), 1)[0]
-            k_guess.append(max(-slope, 1e-6))
+    resid, s0_guess, k_guess, lbx, blocks = [], [], [], [0.0], []
+    col, row = 1, 0
+    for t, c in zip(times, comps):
+        tt = np.asarray(t, dtype=float) - float(t[0])
+        dt = float(np.median(np.diff(tt))) if len(tt) > 1 else 1.0
+        nblk = max(int(round(block_s / dt)), 1)
+        for j in range(c.shape[1]):
+            s = c[:, j]
+            resid.append(ca.DM(s) - x[col] * ca.exp(-k * ca.DM(tt)))
+            s0_guess.append(float(s[0]) if vector else float(max(s[0], 1e-9)))
+            lbx.append(-np.inf if vector else 0.0)
+            mag = np.abs(s)
+            pos = mag > 0.2 * mag[0]
+            if pos.sum() >= 3 and mag[0] > 0:
+                slope = np.polyfit(tt[pos], np.log(np.maximum(mag[pos], 1e-12)), 1)[0]
+                k_guess.append(max(-slope, 1e-6))
+            blocks += [np.arange(row + i, row + min(i + nblk, len(s))) for i in range(0, len(s), nblk)]
+            col += 1
+            row += len(s)
     r = ca.vertcat(*resid)
-    scale = 1.0 / max(float(np.mean([np.mean(s**2) for s in speeds])), 1e-30)
+    scale = 1.0 / max(float(np.mean([np.mean(c**2) for c in comps])), 1e-30)
     solver = ca.nlpsol("decay", "ipopt", {"x": x, "f": scale * ca.sumsqr(r)},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-12})
     x0 = [float(np.median(k_guess)) if k_guess else 0.5] + s0_guess
-    lbx = [0.0] + [0.0] * nseg
-    sol = solver(x0=x0, lbx=lbx, ubx=[np.inf] * (1 + nseg))
+    sol = solver(x0=x0, lbx=lbx, ubx=[np.inf] * (1 + amps))
     xs = np.asarray(sol["x"], dtype=float).reshape(-1)
-    # Gauss–Newton covariance from the residual Jacobian.
-    jac_fn = ca.Function("j", [x], [ca.jacobian(r, x), r])
-    jm, rv = jac_fn(xs)
+    jm, rv = ca.Function("j", [x], [ca.jacobian(r, x), r])(xs)
     jm, rv = np.asarray(jm, dtype=float), np.asarray(rv, dtype=float).reshape(-1)
     n, p = len(rv), len(xs)
-    sigma2 = float(rv @ rv) / max(n - p, 1)
     try:
-        cov = np.linalg.inv(jm.T @ jm) * sigma2
-        k_std = float(np.sqrt(max(cov[0, 0], 0.0)))
+        bread = np.linalg.inv(jm.T @ jm)
     except np.linalg.LinAlgError:
-        k_std = float("nan")
-    meas = np.concatenate(speeds)
+        bread = np.full((p, p), np.nan)
+    scores = np.array([jm[b].T @ rv[b] for b in blocks])
+    meat = scores.T @ scores * n / max(n - p, 1)
+    k_std = float(np.sqrt(max((bread @ meat @ bread)[0, 0], 0.0)))
+    if len(times) >= 3:
+        per_seg = [fit_decay([t], [s], block_s).k for t, s in zip(times, profiles)]
+        k_std = max(k_std, float(np.std(per_seg, ddof=1)) / math.sqrt(len(per_seg)))
+    meas = np.concatenate([c.reshape(-1, order="F") for c in comps])
     fitted = meas - rv
     corr = float(np.corrcoef(meas, fitted)[0, 1]) if np.std(meas) > 0 and np.std(fitted) > 0 else float("nan")
-    return DecayFit(float(xs[0]), k_std, [float(v) for v in xs[1:]], float(np.sqrt(np.mean(rv**2))), corr, n, nseg)
+    return DecayFit(float(xs[0]), k_std, [float(v) for v in xs[1:]], float(np.sqrt(np.mean(rv**2))), corr,
+                    sum(len(t) for t in times), len(times), quantity="velocity" if vector else "speed",
+                    k_std_statistical=k_std)
+
+
+def fit_decay_settled(times: list[NDArray[np.float64]], profiles: list[NDArray[np.float64]], settle_s: float,
+                      quantity: str, min_rows: int = 5) -> DecayFit | None:
+    """:func:`fit_decay` on each coast after its first ``settle_s`` (:data:`SETTLE_LOOKAHEADS`), its σ widened by
+    the rate's sensitivity to the window: ``k_std² = σ² + (k(2·settle) − k(settle))²`` (a transient not yet gone
+    shows as a shift). None when no coast keeps ``min_rows`` rows."""
+
+    def cut(skip: float) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+        tt, ss = [], []
+        for t, s in zip(times, profiles):
+            keep = t >= t[0] + skip
+            if keep.sum() >= min_rows:
+                tt.append(t[keep])
+                ss.append(np.asarray(s)[keep])
+        return tt, ss
+
+    tt, ss = cut(settle_s)
+    if not tt:
+        return None
+    fit = fit_decay(tt, ss)
+    t2, s2 = cut(2.0 * settle_s)
+    shift = fit_decay(t2, s2).k - fit.k if t2 and settle_s > 0 else 0.0
+    fit.settle_s, fit.quantity, fit.k_settle_shift = settle_s, quantity, float(shift)
+    fit.k_std = math.hypot(fit.k_std_statistical, shift)
+    return fit
+
+
+def angular_momentum(rotations: NDArray[np.float64], inertia_body: NDArray[np.float64],
+                     omega: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``L = R I_B Rᵀ ω`` (kg·m²/s, world axes) per row: the quantity a torque-free body with decay λ_r loses at
+    exactly ``k_r`` (Eq. 14's gyroscopic term turns ``ω`` but conserves ``|L|``; ``|ω|`` alone is not exponential
+    for an asymmetric body). ``rotations (n, 3, 3)``, ``inertia_body (3, 3)`` about the CoM in ``{T}`` axes."""
+    return np.einsum("nij,jk,nlk,nl->ni", rotations, inertia_body, rotations, omega)
 
 
 @dataclass
@@ -243,6 +332,8 @@ def combine(trans: DecayFit | None, rot: DecayFit | None, push: PushFit | None, 
     b_std = lam_std = lam_r_std = None
     kept: str | None = None
     identifiable = "none"
+    src = {"translational_damping": "configured", "translational_decay": "configured",
+           "rotational_decay": "configured"}
     if push is not None:
         identifiable = "b_t and λ_t"
         b_t, b_std = push.damping, push.damping_std
@@ -250,6 +341,7 @@ def combine(trans: DecayFit | None, rot: DecayFit | None, push: PushFit | None, 
         ratio = push.rate_hz / rate_hz
         lam_t = push.decay**ratio
         lam_std = ratio * push.decay ** (ratio - 1.0) * push.decay_std
+        src.update(translational_damping="controller", translational_decay="controller")
         if trans is not None:
             # The split comes from the pushes (the force's gain fixes λ_t), the rate from the robot's coasts:
             # b_t = m f (1 − e^(−k/f)/λ_t), so the written pair reproduces the decay the robot showed.
@@ -257,6 +349,7 @@ def combine(trans: DecayFit | None, rot: DecayFit | None, push: PushFit | None, 
             b_coast = mass * rate_hz * (1.0 - e / lam_t)
             if b_coast >= 0.0:
                 b_t = b_coast
+                src["translational_damping"] = "robot+controller"
                 b_std = math.hypot(mass * e / lam_t * trans.k_std, mass * rate_hz * e / lam_t**2 * (lam_std or 0.0))
                 notes.append("λ_t from the pushes (filtered force → model velocity), b_t from the robot's coast rate "
                              f"k = {trans.k:.5f} ± {trans.k_std:.5f} 1/s")
@@ -268,11 +361,13 @@ def combine(trans: DecayFit | None, rot: DecayFit | None, push: PushFit | None, 
         identifiable = "k only"
         lam_t = per_step_decay(trans.k, b_t, mass, rate_hz)
         kept = "translational_damping"
+        src["translational_decay"] = "robot"
         if lam_t > 1.0:
             lam_t = 1.0
             b_t = mass * rate_hz * (1.0 - math.exp(-trans.k / rate_hz))
             b_std = mass * math.exp(-trans.k / rate_hz) * trans.k_std
             kept = None
+            src.update(translational_damping="robot", translational_decay="configured")
             notes.append("the coasts decay slower than the configured b_t allows with λ_t ≤ 1: λ_t = 1, b_t fitted")
         else:
             lam_std = lam_t * trans.k_std / rate_hz
@@ -281,19 +376,25 @@ def combine(trans: DecayFit | None, rot: DecayFit | None, push: PushFit | None, 
     if rot is not None:
         lam_r = math.exp(-rot.k / rate_hz)
         lam_r_std = lam_r * rot.k_std / rate_hz
+        src["rotational_decay"] = "robot"
+    if push is not None:
+        notes.append(f"λ_t = {lam_t:.6f} is {SOURCES['controller']}")
     return DampingResult(rate_hz, mass, trans, rot, b_t, lam_t, lam_r, b_std, lam_std, lam_r_std, identifiable,
-                         kept, notes)
+                         kept, notes, sources=src)
 
 
 def coast_profiles(t: NDArray[np.float64], vel: NDArray[np.float64], segments: list[CoastSegment],
-                   skip_s: float = 0.0, min_speed: float = 0.0) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
-    """Time and speed ``‖v‖`` of each coast segment (optionally skipping its first ``skip_s`` s)."""
-    times, speeds = [], []
+                   skip_s: float = 0.0, min_speed: float = 0.0, values: NDArray[np.float64] | None = None
+                   ) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """Time and profile of each coast segment whose speed ``‖vel‖`` exceeds ``min_speed`` somewhere (optionally
+    skipping its first ``skip_s`` s). The profile is ``‖vel‖``, or the rows of ``values`` (e.g. the velocity
+    components or the angular momentum) when given."""
+    times, profiles = [], []
     for seg in segments:
         tt = t[seg.start:seg.stop]
         ss = np.linalg.norm(vel[seg.start:seg.stop], axis=1)
         keep = tt >= tt[0] + skip_s
         if keep.sum() >= 5 and float(np.max(ss[keep])) > min_speed:
             times.append(tt[keep])
-            speeds.append(ss[keep])
-    return times, speeds
+            profiles.append(ss[keep] if values is None else np.asarray(values[seg.start:seg.stop])[keep])
+    return times, profiles

@@ -20,7 +20,8 @@ from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
 from control.logs import LogData, LogError, check_timestamps, read_header, read_log
 from control.payload import InertialParams
-from ident.damping import (DampingResult, PushFit, coast_profiles, combine, fit_decay, fit_push_recursion,
+from ident.damping import (SETTLE_LOOKAHEADS, DampingResult, PushFit, angular_momentum, coast_profiles, combine,
+                           fit_decay_settled, fit_push_recursion,
                            fit_residual_drag)
 from ident.covariance import RobustCovariance, hac_covariance
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
@@ -442,10 +443,23 @@ def _controller_from_meta(meta: dict[str, Any] | None, fallback: ControllerParam
             translational_decay=float(ctrl.get("translational_decay", fallback.translational_decay)),
             rotational_decay=float(ctrl.get("rotational_decay", fallback.rotational_decay)),
             max_speed=float(ctrl.get("max_speed", fallback.max_speed)),
+            servo_lookahead=float(ctrl.get("servo_lookahead", fallback.servo_lookahead)),
         )
     except (TypeError, ValueError):
         raise LogError(path, "sidecar config.controller has non-numeric values") from None
     return params, mass
+
+
+def _payload_inertia(meta: dict[str, Any] | None) -> NDArray[np.float64] | None:
+    """The controller's payload inertia about the CoM ({T} axes, kg·m²) from the sidecar, or None."""
+    raw = (((meta or {}).get("config") or {}).get("payload") or {}).get("inertia")
+    try:
+        arr = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if arr.shape == (3,):
+        arr = np.diag(arr)
+    return arr if arr.shape == (3, 3) and np.all(np.isfinite(arr)) else None
 
 
 def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float) -> tuple[DampingResult, list[dict[str, Any]]]:
@@ -459,6 +473,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
     drag_a: list[NDArray[np.float64]] = []
     summaries = []
     notes: list[str] = []
+    settle, rot_quantity = 0.0, "angular momentum"
     for path in paths:
         header = read_header(path)
         if "force_counter" not in header:
@@ -488,10 +503,20 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         clean = [s for s in segs if np.all(brake[s.start:s.stop] >= 0.999) and np.all(finite[s.start:s.stop])]
         if len(clean) < len(segs):
             notes.append(f"{path.name}: {len(segs) - len(clean)} coast(s) with brake activity or NaN left out")
-        tt, ss = coast_profiles(t, v, clean, min_speed=0.005)
+        settle = max(settle, SETTLE_LOOKAHEADS * ctrl.servo_lookahead)
+        tt, ss = coast_profiles(t, v, clean, min_speed=0.005, values=v)
         t_tr += tt
         s_tr += ss
-        tr_, sr_ = coast_profiles(t, w, clean, min_speed=0.01)
+        inertia = _payload_inertia(log.meta)
+        if inertia is not None and log.has("actual_TCP_pose"):
+            from ident.motion import rotvec_to_matrix_batch
+
+            rows = angular_momentum(rotvec_to_matrix_batch(log.vector("actual_TCP_pose", 6)[:, 3:]), inertia, w)
+        else:
+            rows, rot_quantity = w, "angular velocity"
+            notes.append(f"{path.name}: no payload inertia in the sidecar: λ_r from ω, whose norm an asymmetric "
+                         "body's gyroscopic term bends")
+        tr_, sr_ = coast_profiles(t, w, clean, min_speed=0.01, values=rows)
         t_rot += tr_
         s_rot += sr_
         if log.has("wrench_unbiased") and clean:
@@ -513,8 +538,11 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         summaries.append({"path": str(path), "sha256": sha256_file(path), "rate_hz": round(rate, 6),
                           "coasts": len(clean), "short_coasts_left_out": len(short),
                           "confirmation_steps": int(n_conf)})
-    trans = fit_decay(t_tr, s_tr) if t_tr else None
-    rot = fit_decay(t_rot, s_rot) if t_rot else None
+    trans = fit_decay_settled(t_tr, s_tr, settle, "velocity") if t_tr else None
+    rot = fit_decay_settled(t_rot, s_rot, settle, rot_quantity) if t_rot else None
+    if trans is not None or rot is not None:
+        notes.append(f"decay rates from the robot's coasts after their first {settle:.2f} s (the servo's transient; "
+                     "σ includes the shift with twice that window)")
     push: PushFit | None = None
     if push_rows:
         if len(set(round(d, 9) for d in push_dt)) > 1 or len(set(push_mass)) > 1:

@@ -132,6 +132,33 @@ def test_decay_fit_on_closed_form_profiles() -> None:
     np.testing.assert_allclose(fit.s0, [0.12, 0.08, 0.06], atol=2e-3)
 
 
+def test_settled_decay_fit_is_unbiased_by_the_servo_transient() -> None:
+    """A critically damped servo (ω_s = 2/lookahead) answers a coast's ``e^(−kt)`` with the same mode plus
+    ``(c₁ + c₂t)e^(−ω_s t)`` (closed form of the step-started response): fitting from the coast's first row bends k,
+    fitting after :data:`SETTLE_LOOKAHEADS` lookahead times recovers it within its σ."""
+    from ident.damping import SETTLE_LOOKAHEADS, fit_decay_settled
+
+    rng = np.random.default_rng(3)
+    k, lookahead = -RATE * math.log(0.97), 0.05
+    w_s = 2.0 / lookahead
+    gain = w_s**2 / (w_s - k) ** 2  # H(−k) of ω_s²/(s + ω_s)²
+    times, profiles = [], []
+    for i, w0 in enumerate((np.array([0.2, -0.05, 0.03]), np.array([-0.1, 0.15, 0.0]), np.array([0.0, 0.05, 0.2]))):
+        t = 10.0 * i + np.arange(0, 2.0, 1 / RATE)
+        tt = (t - t[0])[:, None]
+        # At the push's end the robot moves at the model's speed, its acceleration 0: y(0) = w0, y'(0) = 0.
+        c1 = (1.0 - gain) * w0
+        c2 = w_s * c1 + k * gain * w0
+        profiles.append(gain * w0 * np.exp(-k * tt) + (c1 + c2 * tt) * np.exp(-w_s * tt)
+                        + rng.normal(scale=2e-4, size=tt.shape[:1] + (3,)))
+        times.append(t)
+    raw = fit_decay_settled(times, profiles, 0.0, "angular velocity")
+    settled = fit_decay_settled(times, profiles, SETTLE_LOOKAHEADS * lookahead, "angular velocity")
+    assert raw is not None and settled is not None
+    assert abs(raw.k - k) > 5.0 * raw.k_std_statistical  # the transient bends an unsettled fit
+    assert abs(settled.k - k) < 3.0 * settled.k_std and settled.k_std < 0.01 * k
+
+
 def test_residual_drag_from_coast_readings_closed_form() -> None:
     """Coasts that decay at k_decay with a residual −k·v in the reading (plus the mock-up's reaction −m·a, a drift
     offset and 0.3 N noise): the fit returns k within its σ, and σ is the closed form σ_F/√(Σ (v − v̄)²), v̄ the
@@ -179,8 +206,25 @@ def test_ident_fit_finds_the_simulators_residual_drag(tmp_path: Path, capsys: py
     code = main(["fit", "--coast", str(log), "--config", str(load_mockup().path), "--out", str(tmp_path / "o.yaml"),
                  "--json"])
     assert code == 0
-    d = json.loads(capsys.readouterr().out)["damping"]["residual_drag"]
+    out = capsys.readouterr().out
+    d = json.loads(out)["damping"]["residual_drag"]
     assert abs(d["coefficient_n_s_per_m"] - drag) < 3.0 * d["std_n_s_per_m"]
     assert d["std_n_s_per_m"] < 1.0 and d["significant"] == (drag > 0)
     written = load_mockup(tmp_path / "o.yaml").controller.push_phase.residual_drag
     assert written == (pytest.approx(d["coefficient_n_s_per_m"]) if drag > 0 else 0.0)
+    _assert_decays_match_the_configured_controller(json.loads(out)["damping"])
+
+
+def _assert_decays_match_the_configured_controller(d: dict) -> None:
+    """The simulator's robot follows the configured controller through its servo: the robot's coast rates give the
+    configured λ_r and b_t within their σ (issue 14 item 6: they were 90σ and 9σ off), and each value names its data."""
+    ctrl = load_mockup().controller
+    k_r = -ctrl.rate_hz * math.log(ctrl.rotational_decay)
+    rot = d["rotational_fit"]
+    assert rot["quantity"] == "angular momentum" and rot["source"] == "robot"
+    assert abs(rot["k_per_s"] - k_r) < 3.0 * rot["k_std_per_s"] and rot["k_std_per_s"] < 0.02 * k_r
+    assert d["rotational_decay"] == pytest.approx(ctrl.rotational_decay, rel=5e-3)
+    assert abs(d["translational_damping"] - ctrl.translational_damping) < 3.0 * d["translational_damping_std"]
+    assert d["translational_damping_std"] < 0.01 * ctrl.translational_damping
+    assert d["sources"] == {"translational_damping": "robot+controller", "translational_decay": "controller",
+                            "rotational_decay": "robot"}
