@@ -230,9 +230,9 @@ def text_summary(result: FitResult) -> str:
         d = result.damping
         def pm(std: float | None, fmt: str) -> str:
             return "" if std is None else f" ± {std:{fmt}}"
-        lines.append(f"damping: b_t {d.translational_damping:.4f}{pm(d.translational_damping_std, '.4f')} N·s/m, "
-                     f"λ_t {d.translational_decay:.6f}{pm(d.translational_decay_std, '.1e')}, "
-                     f"λ_r {d.rotational_decay:.5f}{pm(d.rotational_decay_std, '.5f')} per step at {d.rate_hz:g} Hz"
+        lines.append(f"damping: b_t {d.translational_damping:.4f}{pm(d.translational_damping_std, '.2g')} N·s/m, "
+                     f"λ_t {d.translational_decay:.6f}{pm(d.translational_decay_std, '.2g')}, "
+                     f"λ_r {d.rotational_decay:.5f}{pm(d.rotational_decay_std, '.2g')} per step at {d.rate_hz:g} Hz"
                      f"  ({d.identifiable})")
         names = {"translational_damping": "b_t", "translational_decay": "λ_t", "rotational_decay": "λ_r"}
         lines.append("  from: " + "; ".join(f"{names[k]} {v}" for k, v in d.sources.items() if k in names))

@@ -14,7 +14,7 @@ rate ``k_r = −f_c ln λ_r`` comes from the angular-speed decay. The residual f
 (the paper's residual drag) is fitted as ``−k_drag·v`` (:func:`fit_residual_drag`); the improved push phase can add
 it back (``controller.push_phase.residual_drag``). All fits are least squares in CasADi/IPOPT with
 bounds ``k ≥ 0`` (i.e. ``0 < λ ≤ 1`` and ``b_t ≥ 0``). Decay fits use the robot's motion after the servo's
-transient (:data:`SETTLE_LOOKAHEADS`), with a batch-means 1σ widened by the rate's sensitivity to that window;
+transient (:func:`servo_settle_s`), with a batch-means 1σ widened by the rate's sensitivity to that window;
 the rotational one fits the angular momentum ``L = R I_B Rᵀ ω`` (:func:`angular_momentum`). Each value's data
 source is recorded (:data:`SOURCES`).
 
@@ -33,15 +33,22 @@ from numpy.typing import NDArray
 from control.analysis.coasts import CoastSegment
 
 
-SETTLE_LOOKAHEADS = 5.0
-"""Left out at the start of each coast, in servo lookahead times (0.25 s at the default 0.05 s).
+SETTLE_TIME_CONSTANTS = 12.0
+"""Left out at the start of each coast, in time constants of the servo's slower stage (:func:`servo_settle_s`).
 
-The robot follows the model through the servo, a critically damped follower with ``ω_s = 2/lookahead``. A coast's
-model speed ``s₀ e^(−kt)`` comes out of it as ``H(−k) s₀ e^(−kt)`` plus transients ``(c₁ + c₂ t) e^(−ω_s t)``
-started by the push's end: the mode keeps the model's rate ``k`` exactly (only its amplitude changes), the
-transients do not. With ``k_r ≈ 3.8/s`` (λ_r = 0.97 at 125 Hz) the rotational coast decays by e within 0.26 s,
-so fitting from the coast's first row lets the transient bend the rate (10 % on ``control demo``). After
-``5·lookahead`` (``ω_s t = 10``) the transient is below 6·10⁻⁴ of its start."""
+The robot follows the model through the servo: a critically damped set-point follower (``ω_s = 2/lookahead``),
+then critically damped joints (``ω_j = √gain``; ``docs/simulator.md``). A coast's model speed ``s₀ e^(−kt)``
+comes out of each stage as ``H(−k) s₀ e^(−kt)`` plus transients ``(c₁ + c₂ t) e^(−ω t)`` started by the push's
+end: the mode keeps the model's rate ``k`` exactly (only its amplitude changes), the transients do not. With
+``k_r ≈ 3.8/s`` (λ_r = 0.97 at 125 Hz) the rotational coast decays by e within 0.26 s, so fitting from the coast's
+first row lets the transient bend the rate (10 % on ``control demo``). After 12 time constants the transient is
+below 1e-4 of its start."""
+
+
+def servo_settle_s(lookahead_s: float, gain: float) -> float:
+    """Time (s) for the servo's transient to die out: ``SETTLE_TIME_CONSTANTS / min(2/lookahead, √gain)``
+    (0.54 s at the defaults 0.05 s, 500/s²)."""
+    return SETTLE_TIME_CONSTANTS / min(2.0 / lookahead_s, math.sqrt(gain))
 
 
 @dataclass
@@ -50,7 +57,7 @@ class DecayFit:
     segment and component for vector profiles)."""
 
     k: float
-    k_std: float  # 1σ: the larger of batch-means and segment-scatter, with the settle-window sensitivity added
+    k_std: float  # 1σ: the larger of batch-means and segment-scatter, window sensitivities added (fit_decay_settled)
     s0: list[float]
     rms: float  # profile RMS error (m/s, rad/s or kg·m²/s)
     correlation: float  # Pearson, measured vs fitted, all segments
@@ -61,6 +68,7 @@ class DecayFit:
     settle_s: float = 0.0  # left out at each coast's start (s)
     k_std_statistical: float = float("nan")  # 1σ from the residuals alone
     k_settle_shift: float = 0.0  # k with twice the settle window minus k (1/s), added in quadrature to k_std
+    k_split_shift: float = 0.0  # k of the windows' late halves minus their early halves (1/s); half of it added
 
 
 @dataclass
@@ -88,7 +96,8 @@ class DampingResult:
             if f is None:
                 return None
             return {"k_per_s": f.k, "k_std_per_s": f.k_std, "k_std_statistical_per_s": f.k_std_statistical,
-                    "k_settle_shift_per_s": f.k_settle_shift, "settle_s": f.settle_s, "quantity": f.quantity,
+                    "k_settle_shift_per_s": f.k_settle_shift,
+                    "k_split_shift_per_s": f.k_split_shift, "settle_s": f.settle_s, "quantity": f.quantity,
                     "source": f.source, "rms": f.rms, "correlation": f.correlation,
                     "segments": f.segments, "samples": f.samples}
         return {
@@ -186,9 +195,10 @@ def fit_decay(times: list[NDArray[np.float64]], profiles: list[NDArray[np.float6
 
 def fit_decay_settled(times: list[NDArray[np.float64]], profiles: list[NDArray[np.float64]], settle_s: float,
                       quantity: str, min_rows: int = 5) -> DecayFit | None:
-    """:func:`fit_decay` on each coast after its first ``settle_s`` (:data:`SETTLE_LOOKAHEADS`), its σ widened by
-    the rate's sensitivity to the window: ``k_std² = σ² + (k(2·settle) − k(settle))²`` (a transient not yet gone
-    shows as a shift). None when no coast keeps ``min_rows`` rows."""
+    """:func:`fit_decay` on each coast after its first ``settle_s`` (:func:`servo_settle_s`), its σ widened by
+    the rate's sensitivity to the window: ``k_std² = σ² + (k(2·settle) − k(settle))² + ((k_late − k_early)/2)²``,
+    each shift counted only beyond its own noise variance (a transient not yet gone shows as a shift; a decay that
+    is not one exponential as a difference between the windows' halves). None when no coast keeps ``min_rows`` rows."""
 
     def cut(skip: float) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
         tt, ss = [], []
@@ -204,9 +214,34 @@ def fit_decay_settled(times: list[NDArray[np.float64]], profiles: list[NDArray[n
         return None
     fit = fit_decay(tt, ss)
     t2, s2 = cut(2.0 * settle_s)
-    shift = fit_decay(t2, s2).k - fit.k if t2 and settle_s > 0 else 0.0
-    fit.settle_s, fit.quantity, fit.k_settle_shift = settle_s, quantity, float(shift)
-    fit.k_std = math.hypot(fit.k_std_statistical, shift)
+    shift, shift2 = 0.0, 0.0
+    if t2 and settle_s > 0:
+        later = fit_decay(t2, s2)
+        shift = later.k - fit.k
+        # Nested windows: the difference's noise variance is σ_later² − σ²; only the excess is a transient.
+        shift2 = max(shift**2 - max(later.k_std_statistical**2 - fit.k_std_statistical**2, 0.0), 0.0)
+    # Early against late half of each window: a decay that is not one exponential (a slower transient, the
+    # IK's coupling of rotation into the TCP speed) shows as a difference, ~2σ of the whole window's rate.
+    # Halves of the part that carries the signal (down to 1e-3 of the window's start: ~7 e-folds).
+    halves = []
+    for t, s in zip(tt, ss):
+        mag = np.linalg.norm(np.asarray(s, dtype=float).reshape(len(t), -1), axis=1)
+        floor = max(1e-3 * mag[0], 5.0 * fit.rms * math.sqrt(np.asarray(s).reshape(len(t), -1).shape[1]))
+        n = int(np.flatnonzero(mag >= floor)[-1]) + 1 if mag[0] > floor else 0
+        if n >= 2 * min_rows:
+            h = n // 2
+            halves.append((t[:h], np.asarray(s)[:h], t[h:n], np.asarray(s)[h:n]))
+    split = 0.0
+    if halves:
+        early = fit_decay([h[0] for h in halves], [h[1] for h in halves])
+        late = fit_decay([h[2] for h in halves], [h[3] for h in halves])
+        split = late.k - early.k
+        # Only the part of the difference beyond what the halves' own noise explains counts as misfit.
+        misfit2 = max((split / 2.0) ** 2 - (early.k_std_statistical**2 + late.k_std_statistical**2) / 4.0, 0.0)
+    else:
+        misfit2 = 0.0
+    fit.settle_s, fit.quantity, fit.k_settle_shift, fit.k_split_shift = settle_s, quantity, float(shift), float(split)
+    fit.k_std = math.sqrt(fit.k_std_statistical**2 + shift2 + misfit2)
     return fit
 
 

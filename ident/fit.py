@@ -20,8 +20,8 @@ from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
 from control.logs import LogData, LogError, check_timestamps, read_header, read_log
 from control.payload import InertialParams
-from ident.damping import (SETTLE_LOOKAHEADS, DampingResult, PushFit, angular_momentum, coast_profiles, combine,
-                           fit_decay_settled, fit_push_recursion,
+from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profiles, combine, fit_decay_settled,
+                           fit_push_recursion, servo_settle_s,
                            fit_residual_drag)
 from ident.covariance import RobustCovariance, hac_covariance
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
@@ -444,6 +444,7 @@ def _controller_from_meta(meta: dict[str, Any] | None, fallback: ControllerParam
             rotational_decay=float(ctrl.get("rotational_decay", fallback.rotational_decay)),
             max_speed=float(ctrl.get("max_speed", fallback.max_speed)),
             servo_lookahead=float(ctrl.get("servo_lookahead", fallback.servo_lookahead)),
+            servo_gain=float(ctrl.get("servo_gain", fallback.servo_gain)),
         )
     except (TypeError, ValueError):
         raise LogError(path, "sidecar config.controller has non-numeric values") from None
@@ -503,7 +504,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         clean = [s for s in segs if np.all(brake[s.start:s.stop] >= 0.999) and np.all(finite[s.start:s.stop])]
         if len(clean) < len(segs):
             notes.append(f"{path.name}: {len(segs) - len(clean)} coast(s) with brake activity or NaN left out")
-        settle = max(settle, SETTLE_LOOKAHEADS * ctrl.servo_lookahead)
+        settle = max(settle, servo_settle_s(ctrl.servo_lookahead, ctrl.servo_gain))
         tt, ss = coast_profiles(t, v, clean, min_speed=0.005, values=v)
         t_tr += tt
         s_tr += ss
@@ -542,7 +543,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
     rot = fit_decay_settled(t_rot, s_rot, settle, rot_quantity) if t_rot else None
     if trans is not None or rot is not None:
         notes.append(f"decay rates from the robot's coasts after their first {settle:.2f} s (the servo's transient; "
-                     "σ includes the shift with twice that window)")
+                     "σ includes the shifts with twice that window and between its halves)")
     push: PushFit | None = None
     if push_rows:
         if len(set(round(d, 9) for d in push_dt)) > 1 or len(set(push_mass)) > 1:

@@ -135,8 +135,8 @@ def test_decay_fit_on_closed_form_profiles() -> None:
 def test_settled_decay_fit_is_unbiased_by_the_servo_transient() -> None:
     """A critically damped servo (ω_s = 2/lookahead) answers a coast's ``e^(−kt)`` with the same mode plus
     ``(c₁ + c₂t)e^(−ω_s t)`` (closed form of the step-started response): fitting from the coast's first row bends k,
-    fitting after :data:`SETTLE_LOOKAHEADS` lookahead times recovers it within its σ."""
-    from ident.damping import SETTLE_LOOKAHEADS, fit_decay_settled
+    fitting after :func:`servo_settle_s` recovers it within its σ."""
+    from ident.damping import fit_decay_settled, servo_settle_s
 
     rng = np.random.default_rng(3)
     k, lookahead = -RATE * math.log(0.97), 0.05
@@ -150,10 +150,10 @@ def test_settled_decay_fit_is_unbiased_by_the_servo_transient() -> None:
         c1 = (1.0 - gain) * w0
         c2 = w_s * c1 + k * gain * w0
         profiles.append(gain * w0 * np.exp(-k * tt) + (c1 + c2 * tt) * np.exp(-w_s * tt)
-                        + rng.normal(scale=2e-4, size=tt.shape[:1] + (3,)))
+                        + rng.normal(scale=2e-5, size=tt.shape[:1] + (3,)))
         times.append(t)
     raw = fit_decay_settled(times, profiles, 0.0, "angular velocity")
-    settled = fit_decay_settled(times, profiles, SETTLE_LOOKAHEADS * lookahead, "angular velocity")
+    settled = fit_decay_settled(times, profiles, servo_settle_s(lookahead, 500.0), "angular velocity")
     assert raw is not None and settled is not None
     assert abs(raw.k - k) > 5.0 * raw.k_std_statistical  # the transient bends an unsettled fit
     assert abs(settled.k - k) < 3.0 * settled.k_std and settled.k_std < 0.01 * k
