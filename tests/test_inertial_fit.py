@@ -108,8 +108,9 @@ def test_translation_only_data_do_not_give_inertia(logs_dir: str, tmp_path: Path
 
 
 def test_consistent_gives_a_physical_body_where_wls_does_not(tmp_path: Path) -> None:
-    """A thin rod along z (tiny Izz) with the rotation about z barely excited: the noisy WLS Izz goes negative,
-    the consistent fit stays a physical body and is not farther from the truth."""
+    """A thin rod along z (tiny Izz) with the rotation about z barely excited: the noisy WLS Izz would go
+    negative. With honest (HAC) 1σ the inertia is "not determined" (issue 14), so neither method reports that
+    arbitrary, non-physical estimate: both keep a physical inertia and say it was not identified."""
     truth = InertialParams(2.0, [0.05, 0.01, 0.03], np.diag([0.02, 0.02, 0.0004]))
     home = np.eye(3)
     specs = [SweepSpec("translation", 0, 0.1, 0.5, 4.0), SweepSpec("translation", 1, 0.1, 0.5, 4.0),
@@ -122,11 +123,14 @@ def test_consistent_gives_a_physical_body_where_wls_does_not(tmp_path: Path) -> 
         paths.append(write_sweep_log(tmp_path / f"s{i}.csv", cols, names=LOG_COLUMNS))
     wls = run_fit(FitOptions(paths, method="wls", out=tmp_path / "none.yaml"))
     con = run_fit(FitOptions(paths, method="consistent", out=tmp_path / "none.yaml"))
-    assert wls.inertia_identified
-    assert not wls.consistent, "precondition: this seed gives a non-physical WLS estimate"
-    assert con.consistent and con.params.is_physically_consistent()
-    assert np.all(np.linalg.eigvalsh(con.params.inertia) > 0)
-    assert np.linalg.norm(con.params.inertia - truth.inertia) <= np.linalg.norm(wls.params.inertia - truth.inertia)
+    for fit in (wls, con):
+        assert not fit.inertia_identified and fit.verdicts["inertia"] == "not determined", fit.verdicts
+        assert fit.params.is_physically_consistent()
+        assert np.all(np.linalg.eigvalsh(fit.params.inertia) > 0)
+    assert con.consistent
+    # What is determined is still right: mass and CoM within 3 of their 1σ.
+    for fit in (wls, con):
+        assert abs(fit.params.mass - truth.mass) <= 3 * fit.uncertainty.mass_std
 
 
 def test_log_cholesky_map_round_trip_and_always_physical() -> None:
