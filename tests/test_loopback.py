@@ -730,7 +730,10 @@ def test_control_run_over_loopback_behaves_as_on_the_simulator(tmp_path: Path, s
     from control.config import load_scenario
 
     rtde_log, meta = _run_over_loopback(tmp_path)
-    assert meta["summary"]["overruns"] <= meta["safety"]["overrun_budget_per_s"]
+    # The budget is per second (a loop that cannot keep its rate stops); over the whole run the late periods of a
+    # healthy loop stay well under it on average (CI, quiet machine: 46 in 8 s against 31 per second).
+    assert meta["stop_code"] == "duration", meta["stop_reason"]
+    assert meta["summary"]["overruns"] / meta["duration_s"] < meta["safety"]["overrun_budget_per_s"] / 2
     (tmp_path / "sim.csv").symlink_to(sim_push_x_log)
     push = load_scenario(SCENARIO_DIR / "push_x.yaml").pushes[0]
     confirmed_at, speed_at_release = [], []
