@@ -85,5 +85,9 @@ def test_mass_from_actual_motion_at_125_hz(tmp_path: Path, capsys: pytest.Captur
     capsys.readouterr()
     assert main(["fit", *logs, "--method", "wls", "--json", "--dry-run"]) == 0
     data = json.loads(capsys.readouterr().out.splitlines()[0])
-    assert data["mass_std"] < 0.007  # the 0.3 % below is more than 3σ
+    # The 1σ is the HAC one (issue 14: it allows for the drift's correlation), a little wider than the white-noise
+    # σ this bound was first set for (0.0076 against < 0.007 kg); the motion is consistent with the wrench when the
+    # mass is within 0.3 % and within 3σ of the truth.
+    assert data["mass_std"] < 0.008
     assert data["mass"] == pytest.approx(TRUTH.mass, rel=0.003)
+    assert abs(data["mass"] - TRUTH.mass) <= 3 * data["mass_std"]
