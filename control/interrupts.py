@@ -2,7 +2,8 @@
 
 Standard library only, so the CLIs can install the handlers before their heavy imports (numpy, pinocchio,
 casadi take about a second): a signal at any moment of a command then ends it with one line and exit 130, never
-a traceback or the silent 143 of an unhandled SIGTERM. No I/O.
+a traceback or the silent 143 of an unhandled SIGTERM. No I/O (:func:`resurface` only holds back CasADi's
+warning about the interrupt from stderr).
 
 The rule for motion: the first signal interrupts (:class:`Interrupted`, a ``KeyboardInterrupt``); from that
 moment, and inside :func:`shield` (the controlled stop: ``servo_stop``, closing the log), further signals are
@@ -15,9 +16,12 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 from types import FrameType
-from typing import Callable, Iterator
+from typing import Callable, Iterator, TextIO, TypeVar
+
+T = TypeVar("T")
 
 SIGNAL_REASONS: dict[int, tuple[str, str]] = {
     signal.SIGINT: ("interrupted", "interrupted by Ctrl-C (SIGINT)"),
@@ -43,6 +47,7 @@ class _State:
 
     depth = 0  # >0: inside shield(), or after the first interrupt
     ignored = 0
+    raised: Interrupted | None = None  # the first interrupt of this command, for resurface()
 
 
 def shielded() -> bool:
@@ -71,7 +76,44 @@ def interrupt(signum: int) -> None:
         return
     _State.depth = 1
     code, reason = SIGNAL_REASONS.get(signum, ("interrupted", f"interrupted by signal {signum}"))
-    raise Interrupted(code, reason)
+    _State.raised = Interrupted(code, reason)
+    raise _State.raised
+
+
+class _WithoutInterruptWarning:
+    """A stderr that, once a signal has interrupted the call, drops what the call still writes: CasADi's warning
+    about the exception it caught (``WARNING("KeyboardInterruptException")``, written a few characters at a time)."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        if _State.raised is not None:
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._stream, name)
+
+
+def resurface(call: Callable[..., T], /, *args: object, **kwargs: object) -> T:
+    """``call(*args, **kwargs)``, raising again an interrupt that the call swallowed.
+
+    For C libraries that run Python's signal handlers and catch what they raise: CasADi's ``nlpsol`` logs
+    ``KeyboardInterruptException`` and returns with status ``NonIpopt_Exception_Thrown``, so a Ctrl-C or SIGTERM
+    during a 40 s excitation design would otherwise be lost and the command would finish with exit 0."""
+    before = _State.raised
+    _State.raised = None
+    stderr = sys.stderr
+    sys.stderr = _WithoutInterruptWarning(stderr)  # the one line the command prints is the interrupt's own
+    try:
+        result = call(*args, **kwargs)
+    finally:
+        sys.stderr = stderr
+        swallowed, _State.raised = _State.raised, _State.raised or before
+    if swallowed is not None:
+        raise swallowed
+    return result
 
 
 REDELIVER_S = 0.02
@@ -102,6 +144,7 @@ def reset() -> None:
     """Lower the shield and forget the count (a new command starts)."""
     _State.depth = 0
     _State.ignored = 0
+    _State.raised = None
 
 
 def hold() -> None:

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.analysis.coasts import CoastSegment
+from control.interrupts import resurface
 
 
 SETTLE_TIME_CONSTANTS = 12.0
@@ -170,7 +171,7 @@ def fit_decay(times: list[NDArray[np.float64]], profiles: list[NDArray[np.float6
     solver = ca.nlpsol("decay", "ipopt", {"x": x, "f": scale * ca.sumsqr(r)},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-12})
     x0 = [float(np.median(k_guess)) if k_guess else 0.5] + s0_guess
-    sol = solver(x0=x0, lbx=lbx, ubx=[np.inf] * (1 + amps))
+    sol = resurface(solver, x0=x0, lbx=lbx, ubx=[np.inf] * (1 + amps))
     xs = np.asarray(sol["x"], dtype=float).reshape(-1)
     jm, rv = ca.Function("j", [x], [ca.jacobian(r, x), r])(xs)
     jm, rv = np.asarray(jm, dtype=float), np.asarray(rv, dtype=float).reshape(-1)
@@ -282,7 +283,7 @@ def fit_push_recursion(v_prev: NDArray[np.float64], v_next: NDArray[np.float64],
     scale = 1.0 / max(float(np.mean(np.asarray(v_next) ** 2)), 1e-30)
     solver = ca.nlpsol("push", "ipopt", {"x": x, "f": scale * ca.sumsqr(r)},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-14})
-    sol = solver(x0=[1.0, 0.999], lbx=[0.0, 1e-6], ubx=[np.inf, 1.0])
+    sol = resurface(solver, x0=[1.0, 0.999], lbx=[0.0, 1e-6], ubx=[np.inf, 1.0])
     xs = np.asarray(sol["x"], dtype=float).reshape(-1)
     jm, rv = ca.Function("j", [x], [ca.jacobian(r, x), r])(xs)
     jm, rv = np.asarray(jm, dtype=float), np.asarray(rv, dtype=float).reshape(-1)

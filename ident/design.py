@@ -46,6 +46,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from control.interrupts import resurface
 from control.payload import InertialParams
 from ident.inertial import DerivedUncertainty, propagate_uncertainty
 from ident.regressor import N_INERTIAL, N_PARAMS, PARAMETER_NAMES
@@ -576,12 +577,12 @@ def optimise_excitation(
         ubg = np.concatenate([np.zeros(problem.n_equal), ubg_s])
         p = np.concatenate([lin.reshape(-1, order="F"), scale])
         if k == 0:
-            sol = solver(x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
+            sol = resurface(solver, x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
             stats = solver.stats()
         else:
             # Re-solve from the previous solution and its multipliers: only the linearisation moved.
             warm_solver = warm_solver or problem.build_solver(options.max_iter, options.tol, warm=True)
-            sol = warm_solver(x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx,
+            sol = resurface(warm_solver, x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx,
                               lam_x0=sol["lam_x"], lam_g0=sol["lam_g"])
             stats = warm_solver.stats()
         coeffs = np.asarray(sol["x"]).ravel()[:problem.n_coeffs].reshape(6, 2 * h, order="F")

@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from control.interrupts import resurface
 from control.payload import InertialParams, pseudo_inertia
 from ident.regressor import N_INERTIAL, N_PARAMS, NormalEquations
 
@@ -262,7 +263,7 @@ def fit_consistent(ne: NormalEquations, wls: InertialEstimate, fallback: Inertia
     solver = ca.nlpsol("consistent", "ipopt", {"x": x, "f": cost},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-14,
                         "ipopt.max_iter": 1000})
-    sol = solver(x0=x0)
+    sol = resurface(solver, x0=x0)
     xs = np.asarray(sol["x"], dtype=float).reshape(-1)
     theta = np.concatenate([pi_from_log_cholesky(xs[:10]), xs[10:]])
     notes = list(wls.notes)

@@ -91,6 +91,7 @@ EARLY_COMMANDS = [  # (program, arguments, delay after the handlers are in place
     ("control", ("run", "--quiet", "--duration", "5"), 0.5),  # config and limit checks, connecting
     ("ident", ("sweep", "--protocol", "paper", "--quiet"), 0.0),
     ("ident", ("excite", "--dry-run", "--quiet"), 0.0),
+    ("ident", ("excite", "--dry-run", "--quiet"), 8.0),  # inside the design's IPOPT solve (about 40 s)
 ]
 
 
@@ -146,3 +147,33 @@ def test_a_finished_command_ignores_late_signals_through_interpreter_shutdown():
     for _ in range(5):
         proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
         assert proc.returncode == 130, proc.stderr
+
+
+def _slow_nlp():  # IPOPT on 2000 variables, 200 iterations: about 4 s on a quiet machine
+    import casadi as ca
+
+    x = ca.SX.sym("x", 2000)
+    cost = ca.sumsqr(ca.sin(x) * x - 1) + ca.sum1(ca.exp(0.01 * x))
+    return ca.nlpsol("slow", "ipopt", {"x": x, "f": cost}, {"ipopt.print_level": 0, "print_time": False,
+                                                           "ipopt.max_iter": 200, "ipopt.tol": 1e-30})
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_a_casadi_solve_is_not_swallowed(sig):
+    # CasADi runs the Python handler, catches its exception and returns "NonIpopt_Exception_Thrown": the CI run
+    # of `ident excite --dry-run` that got SIGTERM during its 40 s design finished with exit 0.
+    import threading
+
+    from control import interrupts
+
+    solver = _slow_nlp()
+    with interrupts.handlers():
+        interrupts.reset()
+        threading.Timer(0.2, os.kill, (os.getpid(), sig)).start()
+        started = time.monotonic()
+        with pytest.raises(interrupts.Interrupted) as caught:
+            interrupts.resurface(solver, x0=1.0)
+        assert time.monotonic() - started < 2.0  # the solve ended at the signal, not after its 200 iterations
+        assert solver.stats()["return_status"] == "NonIpopt_Exception_Thrown"  # what CasADi made of it
+        assert caught.value.code == interrupts.SIGNAL_REASONS[sig][0]
+    assert not interrupts.shielded()  # the handlers are restored and the shield is down for the next command
