@@ -367,21 +367,49 @@ class TestAgainstTheDefaultScenario:
     def test_target_q_is_the_servo_set_point_not_the_actual_joints(self, server: FakeURProcess, rx: Any,
                                                                   ctrl: Any) -> None:
         """During a servoL stream the controller's joint set-point (target_q, target_qd) leads the joints; the
-        stream carries the simulator's set-point, not a copy of actual_q."""
+        stream carries the simulator's set-point, not a copy of actual_q.
+
+        The joint servo has velocity feed-forward, so on a straight ramp the joints catch up with the set-point
+        (lag → 0 in about 5/√gain = 0.3 s: a CI run saw 5e-5 rad); they lag it only while it accelerates, by
+        q̈_s/gain. The target therefore goes round a 20 mm circle at 1 Hz (0.79 m/s² centripetal, about
+        3e-3 rad of lag), and the simulator is held while the stream still runs."""
+        import threading
+
         start = rx.getActualTCPPose()
-        for i in range(150):
-            t_start = ctrl.initPeriod()
-            target = list(start)
-            target[1] += 0.1 * i * 0.002  # 0.1 m/s
-            assert ctrl.servoL(target, 0.0, 0.0, 0.002, 0.1, 300)
-            ctrl.waitPeriod(t_start)
+        streamed = threading.Event()
+        done = threading.Event()
+        refused: list[int] = []
+
+        def stream() -> None:
+            i = 0
+            while not done.is_set() and i < 5000:
+                t_start = ctrl.initPeriod()
+                phase = 2.0 * math.pi * 1.0 * i * 0.002
+                target = list(start)
+                target[1] += 0.02 * math.sin(phase)
+                target[2] += 0.02 * (1.0 - math.cos(phase))
+                if not ctrl.servoL(target, 0.0, 0.0, 0.002, 0.1, 300):
+                    refused.append(i)
+                ctrl.waitPeriod(t_start)
+                i += 1
+                if i == 150:
+                    streamed.set()
+
+        streamer = threading.Thread(target=stream, daemon=True)
+        streamer.start()
         try:
+            assert streamed.wait(timeout=30.0), "the servoL stream never reached 150 periods"
             state = frozen_state(server, rx)
+            done.set()
+            streamer.join(timeout=10.0)
             assert rx.getTargetQ() == state["target_q"] and rx.getTargetQd() == state["target_qd"]
             assert rx.getActualQ() == state["q"]
             assert max(abs(a - b) for a, b in zip(state["target_q"], state["q"])) > 1e-4  # the set-point leads
+            assert not refused, f"servoL refused at periods {refused[:5]}"
         finally:
+            done.set()
             server.dashboard("fakeur thaw")
+        streamer.join(timeout=10.0)
         assert ctrl.servoStop()
 
     def test_receive_interface_refuses_names_the_controller_does_not_know(self, server: FakeURProcess) -> None:
