@@ -518,6 +518,7 @@ class SensorModel:
     spike_force: float = 80.0  # N, magnitude of a spike
     spike_torque: float = 10.0  # N·m
     velocity_drag: float = 0.0  # N·s/m: a residual force −k·v in the reading (the paper's friction drag)
+    wrench_skew_s: float = 0.0  # s: each wrench sample is this much older than the motion sample read with it
     artefacts: SensorArtefactParams = field(default_factory=SensorArtefactParams)  # measured UR artefacts, all off
 
 
@@ -622,6 +623,30 @@ class ArmModel:
     timestep_s: float = 0.001  # s, MuJoCo step (≤ 1 ms), sub-stepped under the control tick
 
 
+MAX_WRENCH_SKEW_S = 0.1
+"""Largest simulated wrench–motion skew (s): beyond the 50 ms servo lookahead, no real sensor path is that late."""
+MAX_SERVO_EXTRA_DELAY_S = 0.2
+"""Largest simulated extra servo delay (s): ur_rtde's longest lookahead."""
+
+
+@dataclass(frozen=True)
+class ServoTruth:
+    """How the simulated servo differs from the controller's model of it (``servo:`` in a scenario; issue 15).
+
+    Between the interpolated joint target and the set-point filter (control/robot/sim/servo.py): a pure delay
+    ``extra_delay_s`` and a first-order lag of bandwidth ``bandwidth_hz`` (−3 dB; ``None``: no lag), so the
+    command-to-actual response is the modelled servo's times ``e^{−s d} / (1 + s/(2π f_b))``. Both engines.
+    """
+
+    extra_delay_s: float = 0.0  # s
+    bandwidth_hz: float | None = None  # Hz, first-order lag; None = none
+
+    @property
+    def active(self) -> bool:
+        """Whether the servo differs from its model (otherwise the run is bit for bit the unmodified servo's)."""
+        return self.extra_delay_s > 0.0 or self.bandwidth_hz is not None
+
+
 FAULT_TYPES = ("nan_wrench", "missing_wrench", "spike_burst", "disconnect", "late_cycles", "protective_stop")
 
 
@@ -650,6 +675,7 @@ class Scenario:
     path: Path | None = None
     engine: str = "kinematic"  # ENGINES
     arm: ArmModel = field(default_factory=ArmModel)  # used by engine: mujoco
+    servo: ServoTruth = field(default_factory=ServoTruth)  # the servo's truth against the controller's model
 
 
 def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
@@ -668,6 +694,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         spike_force=s.number("spike_force", d.spike_force, lo=0.0, unit="N"),
         spike_torque=s.number("spike_torque", d.spike_torque, lo=0.0, unit="N·m"),
         velocity_drag=s.number("velocity_drag", d.velocity_drag, lo=0.0, unit="N·s/m"),
+        wrench_skew_s=s.number("wrench_skew_s", d.wrench_skew_s, lo=0.0, hi=MAX_WRENCH_SKEW_S, unit="s"),
         artefacts=_artefacts(s),
     )
     if np.any(np.asarray(sensor.drift_std) < 0):
@@ -704,6 +731,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         fs.done()
     engine = top.string("engine", "kinematic", ENGINES)
     arm = _arm_model(top.section("arm")) if top.has("arm") else ArmModel()
+    servo = _servo_truth(top.section("servo")) if top.has("servo") else ServoTruth()
     scenario = Scenario(
         name=top.string("name", p.stem),
         description=top.string("description", ""),
@@ -716,11 +744,24 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         path=p,
         engine=engine,
         arm=arm,
+        servo=servo,
     )
     top.done()
     if engine == "mujoco":
         check_arm_stability(p, arm, payload, scenario.initial_q)
     return scenario
+
+
+def _servo_truth(sec: "_Section") -> ServoTruth:
+    """The ``servo:`` block of a scenario: ``extra_delay_s`` (s) and ``bandwidth_hz`` (Hz), both optional."""
+    nyquist = 0.5 / TICK_S
+    truth = ServoTruth(
+        extra_delay_s=sec.number("extra_delay_s", 0.0, lo=0.0, hi=MAX_SERVO_EXTRA_DELAY_S, unit="s"),
+        bandwidth_hz=sec.number("bandwidth_hz", lo=0.0, lo_open=True, hi=nyquist, hi_open=True, unit="Hz")
+        if sec.has("bandwidth_hz") and sec.raw("bandwidth_hz") is not None else None,
+    )
+    sec.done()
+    return truth
 
 
 def _arm_model(a: "_Section") -> ArmModel:

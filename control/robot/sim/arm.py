@@ -74,11 +74,14 @@ class ArmModel(Protocol):
 
 def make_arm(scenario: Scenario, tick_s: float, stop_deceleration: float) -> ArmModel:
     """The scenario's arm at rest at its ``initial_q``: kinematic, or the MuJoCo arm following the kinematic one.
+    The scenario's servo truth (``servo:``) is in the kinematic servo, so the MuJoCo arm's reference carries it too.
 
     ``stop_deceleration`` (rad/s²): the stop the arm starts itself (a moveL without IK on its path).
     """
     pushes = OperatorPushes(scenario.pushes, scenario.payload.com)
-    reference = KinematicArm(scenario.payload, pushes, scenario.initial_q, tick_s, stop_deceleration)
+    truth = scenario.servo
+    reference = KinematicArm(scenario.payload, pushes, scenario.initial_q, tick_s, stop_deceleration,
+                             (truth.extra_delay_s, truth.bandwidth_hz) if truth.active else None)
     if scenario.engine == "kinematic":
         return reference
     if scenario.engine != "mujoco":

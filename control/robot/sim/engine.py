@@ -64,6 +64,7 @@ from control.robot.sim.motion import MOVE, SERVO, JointLimitError
 from control.robot.sim.sensor import FTSensor
 from control.robot.sim.sensor_artefacts import SensorArtefacts
 from control.robot.sim.ur_state import ROBOT_MODE_RUNNING, URSafetyState
+from control.robot.sim.wrench_skew import WrenchSkew
 
 PROTECTIVE_STOP_DECEL = 10.0
 """Joint deceleration after a protective stop or a lost connection (rad/s²)."""
@@ -116,6 +117,9 @@ class SimulatedUR10e:
         self.sensor = FTSensor(scenario.sensor, self.tick_s, np.random.default_rng(s_noise),
                                np.random.default_rng(s_spike), artefacts)
         self.faults = FaultSchedule(scenario.faults, np.random.default_rng(s_fault))
+        # A wrench–motion skew needs the true wrench of every tick, so with one every tick is evaluated.
+        skew = scenario.sensor.wrench_skew_s
+        self._skew = WrenchSkew(skew, self.tick_s) if skew > 0.0 else None
         self.ur = URSafetyState()
         self.arm: ArmModel = arm if arm is not None else make_arm(scenario, self.tick_s, PROTECTIVE_STOP_DECEL)
         self._servo_stops = 0  # servo_stop calls received while connected: ground truth that a stop was commanded
@@ -450,6 +454,8 @@ class SimulatedUR10e:
             burst = faults.spike_burst(t, self.sensor.spike_sizes) if faults.wrench_faults else None
             self.sensor.draw(t, burst)
             self._pending = True
+            if self._skew is not None:
+                self._flush()
             if publish:
                 self._flush()
                 return self._snap
@@ -482,8 +488,12 @@ class SimulatedUR10e:
         """The arm's instant, the sensor's errors and the wrench faults of this tick → the published readings."""
         t = self.time
         inst = self.arm.sense(t)
+        wrench = inst.wrench
+        if self._skew is not None:
+            self._skew.record(t, inst.rot, wrench)
+            wrench = self._skew.read(t, inst.rot)
         # The crosstalk follows the joints' actual motion (the MuJoCo arm's, not the servo reference).
-        raw, force = self.sensor.read(inst.wrench, inst.rot, inst.twist[:3], self.arm.qd, first)
+        raw, force = self.sensor.read(wrench, inst.rot, inst.twist[:3], self.arm.qd, first)
         if self.faults.wrench_faults:
             raw, force = self.faults.corrupt(t, raw, force)
         pose = np.concatenate([inst.pos, pin.log3(inst.rot)])
@@ -508,4 +518,5 @@ class SimulatedUR10e:
     def _zero_locked(self) -> None:
         """``offset_T`` such that the noise-free compensated reading is zero now (held in the sensor frame)."""
         inst = self.arm.sense(self.time)
-        self.sensor.zero(inst.wrench, inst.rot, inst.twist[:3], self.arm.qd)
+        wrench = inst.wrench if self._skew is None else self._skew.read(self.time, inst.rot)
+        self.sensor.zero(wrench, inst.rot, inst.twist[:3], self.arm.qd)

@@ -74,10 +74,12 @@ class KinematicArm:
         q0: initial joints (rad).
         tick_s: the controller tick (s).
         stop_deceleration: joint deceleration of a stop the arm starts itself (moveL without IK on its path) (rad/s²).
+        servo_truth: ``(extra delay s, bandwidth Hz or None)`` of the servo against its model (the scenario's
+            ``servo:``), or None.
     """
 
     def __init__(self, payload: InertialParams, pushes: OperatorPushes, q0: ArrayLike, tick_s: float,
-                 stop_deceleration: float) -> None:
+                 stop_deceleration: float, servo_truth: tuple[float, float | None] | None = None) -> None:
         self.kin = UR10eModel()
         self.tick_s = float(tick_s)
         self.payload = payload
@@ -91,7 +93,7 @@ class KinematicArm:
         self.qdd_now = np.zeros(6)  # q̈ at the instant of the published tick (what the readings use)
         self.mode = IDLE
         self.servo = JointServo(self.tick_s, self.q, limits.pos_min_list, limits.pos_max_list,
-                                limits.speed_max_list)
+                                limits.speed_max_list, servo_truth)
         self._target_pose: NDArray[np.float64] | None = None
         self._stop_decel = float(stop_deceleration)
         self._abort_decel = float(stop_deceleration)

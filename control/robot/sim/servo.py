@@ -10,6 +10,10 @@ Per joint, every tick of length ``h`` (plain floats: 2× cheaper than numpy on 6
 * the joints ``q̈ = K_p(q_s⁺ − q) + K_d(q̇_s⁺ − q̇)``, ``K_p = gain`` (1/s²), ``K_d = 2√K_p``, clamped to
   ±:data:`SERVO_ACCEL_MAX`: velocity feed-forward, no acceleration feed-forward.
 
+A scenario's servo truth (``servo:``, :class:`TargetTruth`) can sit between ``c`` and the set-point: ``c`` delayed
+by ``d`` and passed through a first-order lag ``τ``, so the command-to-actual response differs from the model the
+controller assumes by ``e^{−s d}/(1 + s τ)``.
+
 Both accelerations of a tick depend only on the state at its start, so the plan computed for a reading (the
 instant's q̈) is the one the next tick applies; it is cached until the state changes (:meth:`JointServo.invalidate`).
 The joint-tracking stage is the kinematic arm's model of the joints; an arm model with its own joint dynamics uses
@@ -30,6 +34,52 @@ SERVO_ACCEL_MAX = 40.0
 """Joint acceleration bound of the joint servo tracking the set-point (rad/s²)."""
 
 
+class TargetTruth:
+    """The servo truth applied to the interpolated target ``c(t)``: ``u(t) = c(t − d)`` (linear between ticks),
+    then ``τ ẏ = u − y``, integrated exactly for an input linear over each tick (first-order hold)::
+
+        y⁺ = u⁺ + e (y − u) − (u⁺ − u)(τ/h)(1 − e),      e = exp(−h/τ)
+
+    (on a ramp ``u = r t`` this is the steady ``y = u − r τ`` exactly). ``τ = 1/(2π f_b)``; ``f_b = None``: ``y = u``.
+
+    Args:
+        tick_s: the tick ``h`` (s).  delay_s: ``d`` (s, ≥ 0).  bandwidth_hz: ``f_b`` (Hz) or None.
+        c0: the target it starts holding (rad).
+    """
+
+    def __init__(self, tick_s: float, delay_s: float, bandwidth_hz: float | None, c0: list[float]) -> None:
+        steps = float(delay_s) / tick_s
+        self._whole = int(math.floor(steps + 1e-9))
+        self._frac = max(0.0, steps - self._whole)
+        if self._frac < 1e-9:
+            self._frac = 0.0
+        self._tau_h = 0.0 if bandwidth_hz is None else 1.0 / (2.0 * math.pi * float(bandwidth_hz)) / tick_s
+        self._e = math.exp(-1.0 / self._tau_h) if self._tau_h > 0.0 else 0.0
+        self.reset(c0)
+
+    def reset(self, c: list[float]) -> None:
+        """At rest on ``c``: the delay line full of it, the lag settled on it."""
+        self._history = [list(c) for _ in range(self._whole + 2)]  # newest last
+        self._u = list(c)
+        self.y = list(c)
+
+    def advance(self, c: list[float]) -> list[float]:
+        """The target ``c`` of the new instant in, the set-point's input ``y`` of that instant out."""
+        hist = self._history
+        hist.append(list(c))
+        del hist[0]
+        a, b = hist[-1 - self._whole], hist[-2 - self._whole]  # c(t − nh), c(t − (n+1)h)
+        f = self._frac
+        u_new = [x + f * (z - x) for x, z in zip(a, b)] if f else list(a)
+        if self._tau_h > 0.0:
+            e, k = self._e, self._tau_h * (1.0 - self._e)
+            self.y = [u1 + e * (y0 - u0) - (u1 - u0) * k for u1, u0, y0 in zip(u_new, self._u, self.y)]
+        else:
+            self.y = u_new
+        self._u = u_new
+        return self.y
+
+
 class JointServo:
     """Interpolated target, set-point filter and joint tracking of a servoL/servoJ stream.
 
@@ -37,10 +87,12 @@ class JointServo:
         tick_s: the controller tick (s).
         q0: the joints the servo starts from (rad).
         pos_min, pos_max, speed_max: joint limits (rad, rad/s): the plan checks the new joints against them.
+        truth: the scenario's servo truth (extra delay s, bandwidth Hz) between the target and the set-point, or
+            None (the servo as modelled).
     """
 
     def __init__(self, tick_s: float, q0: NDArray[np.float64], pos_min: Sequence[float], pos_max: Sequence[float],
-                 speed_max: Sequence[float]) -> None:
+                 speed_max: Sequence[float], truth: tuple[float, float | None] | None = None) -> None:
         self.tick_s = tick_s
         self._lo, self._hi, self._vmax = list(pos_min), list(pos_max), list(speed_max)
         self.q_cmd = q0.copy()  # the last streamed joint target
@@ -48,6 +100,8 @@ class JointServo:
         # c(t), interpolated over each command's `time` from where it was when the command arrived (c0) to the new
         # target (c0 + cd): j ticks since then, fraction j·h/T.
         self.c = q0.tolist()
+        self._truth = TargetTruth(tick_s, truth[0], truth[1], self.c) if truth is not None else None
+        self.c_in = self._truth.y if self._truth is not None else self.c  # what the set-point follows
         self._c0 = self.c
         self._cd = [0.0] * 6
         self._c_j = 0
@@ -78,12 +132,21 @@ class JointServo:
         self.q_s = q.tolist()
         self.qd_s = qd.tolist()
         self.c = q.tolist()
+        self._reset_truth()
         self._plan = None
+
+    def _reset_truth(self) -> None:
+        if self._truth is not None:
+            self._truth.reset(self.c)
+            self.c_in = self._truth.y
+        else:
+            self.c_in = self.c
 
     def hold(self, q: NDArray[np.float64]) -> None:
         """Target the joints ``q`` (after a protective stop is cleared)."""
         self.q_cmd = q.copy()
         self.c = q.tolist()
+        self._reset_truth()
 
     def start_segment(self, q_c: NDArray[np.float64], duration: float) -> None:
         """Interpolate the target from where it is now to ``q_c`` over ``duration`` s (at least one tick), then hold.
@@ -116,7 +179,7 @@ class JointServo:
         amax, smax = JOINT_ACCEL_MAX, SERVO_ACCEL_MAX
         qs_out, qds_out, q_out, qd_out, b_out = [], [], [], [], []
         within = True
-        for c, s, sd, x, xd, lo, hi, vmax in zip(self.c, self.q_s, self.qd_s, q.tolist(), qd.tolist(),
+        for c, s, sd, x, xd, lo, hi, vmax in zip(self.c_in, self.q_s, self.qd_s, q.tolist(), qd.tolist(),
                                                  self._lo, self._hi, self._vmax):
             a = w2 * (c - s) - w2x * sd
             a = amax if a > amax else (-amax if a < -amax else a)
@@ -151,4 +214,8 @@ class JointServo:
                 self._c_moving = False
             else:
                 self.c = [c + f * d for c, d in zip(self._c0, self._cd)]
+        if self._truth is not None:
+            self.c_in = self._truth.advance(self.c)
+        else:
+            self.c_in = self.c
         return np.array(q_out), np.array(qd_out), np.array(bs)
