@@ -13,6 +13,7 @@ Pure math: no I/O.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -102,16 +103,12 @@ def pseudo_inertia(pi: ArrayLike) -> NDArray[np.float64]:
     return j
 
 
-def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a × b``; for two 3-vectors written out, as ``np.cross``'s per-call overhead dominates the simulator's tick.
-
-    Stacked vectors (shape (N, 3)) fall back to ``np.cross``.
-    """
-    if a.shape != (3,) or b.shape != (3,):
-        return np.cross(a, b)
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+def cross3(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    """``a × b`` of two 3-vectors in plain floats: numpy's per-call overhead on 3-vectors dominates the
+    simulator's tick and the improved push phase's step."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
 
 
 def gravity_wrench(mass: float, com_tcp: ArrayLike, rotation: ArrayLike, gravity: ArrayLike = GRAVITY) -> NDArray[np.float64]:
@@ -198,8 +195,24 @@ def sensor_wrench(
     return wrench
 
 
+_NO_GRAVITY = np.zeros(3)
+
+
+def inertial_reaction(params: InertialParams, rotation: ArrayLike, accel_origin: ArrayLike, omega: ArrayLike,
+                      alpha: ArrayLike) -> NDArray[np.float64]:
+    """The wrench the payload's own inertia takes out of a push (world axes, torque about the TCP).
+
+    ``w = [m a_c, c_w × m a_c + I_w α + ω × I_w ω]``: :func:`sensor_wrench` without gravity, negated. With the UR
+    payload configured to ``params`` the sensor reads ``w_ext − w``; adding ``w`` back gives the external wrench.
+    Arguments as :func:`sensor_wrench`.
+    """
+    return -sensor_wrench(params, rotation, accel_origin, omega, alpha, gravity=_NO_GRAVITY)
+
+
 def external_wrench_at_tcp(force_world: ArrayLike, point_tcp: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
     """A force applied at a point of the mock-up, as a wrench about the TCP: ``[F, (R·p) × F]`` (world axes)."""
     f = np.asarray(force_world, dtype=float)
     r_w = np.asarray(rotation, dtype=float) @ np.asarray(point_tcp, dtype=float)
-    return np.concatenate([f, _cross(r_w, f)])
+    if f.shape != (3,) or r_w.shape != (3,):  # stacked samples (N, 3)
+        return np.concatenate([f, np.cross(r_w, f)], axis=-1)
+    return np.concatenate([f, cross3(r_w.tolist(), f.tolist())])

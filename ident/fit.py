@@ -30,7 +30,7 @@ from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotat
                           commanded_motion, edge_samples, estimate_motion, lowpass, rotvec_to_matrix_batch)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.verdicts import NOT_DETERMINED, parameter_verdicts
-from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_to_tcp
+from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_in_tcp_axes
 from trajectories.frames import GRAVITY
 
 METHODS = ("paper", "wls", "consistent")
@@ -351,7 +351,7 @@ def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK) -
         rot = m.rotation[k]
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
         # Sensor frame: where the noise lives per channel; the rotation goes onto the 6-vector, not the regressor.
-        ne.add_rows(rows, wrench_to_tcp(rot, prepared.wrench_filtered[k]), wrench_to_tcp(rot, prepared.wrench_raw[k]))
+        ne.add_rows(rows, wrench_in_tcp_axes(rot, prepared.wrench_filtered[k]), wrench_in_tcp_axes(rot, prepared.wrench_raw[k]))
 
 
 def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weights: NDArray[np.float64],
@@ -381,7 +381,7 @@ def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weig
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
         # The unfiltered wrench: the same zero-frequency content of the score as the filtered one (unit DC gain,
         # slowly varying regressor) without the filter's own correlation, so the batches can be short.
-        w_t = wrench_to_tcp(rot, prepared.wrench_raw[k])
+        w_t = wrench_in_tcp_axes(rot, prepared.wrench_raw[k])
         for j in range(6):
             e = w_t[:, j] - th @ rows[j]
             y = rows[j][fidx]

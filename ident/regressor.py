@@ -111,7 +111,7 @@ def tcp_regressor_rows(
     return y
 
 
-def wrench_to_tcp(rotation: ArrayLike, wrench: ArrayLike) -> NDArray[np.float64]:
+def wrench_in_tcp_axes(rotation: ArrayLike, wrench: ArrayLike) -> NDArray[np.float64]:
     """World-axis wrenches ``(N, 6)`` expressed in ``{T}``: ``[RᵀF, Rᵀτ]`` (the torque point is unchanged)."""
     r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
     w = np.asarray(wrench, dtype=float).reshape(-1, 6)
@@ -221,7 +221,7 @@ class NormalEquations:
 
     def add_rows(self, rows: NDArray[np.float64], wrench: ArrayLike, wrench_raw: ArrayLike | None = None) -> None:
         """Like :meth:`add` with the row-major ``(6, p, N)`` regressor of :func:`tcp_regressor_rows` and the
-        wrench in the same frame (:func:`wrench_to_tcp`)."""
+        wrench in the same frame (:func:`wrench_in_tcp_axes`)."""
         w = np.asarray(wrench, dtype=float).reshape(-1, 6)
         wr = w if wrench_raw is None else np.asarray(wrench_raw, dtype=float).reshape(-1, 6)
         for j in range(6):

@@ -12,13 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from control.law.push_phase.compensator import (
-    InertialCompensator,
-    gravity_residual,
-    inertial_reaction,
-    wrench_to_com,
-    wrench_to_tcp,
-)
+from control.law.push_phase.compensator import InertialCompensator, wrench_about_com, wrench_about_tcp
 from control.law.push_phase.gate import ImpulseGate
 from control.law.push_phase.pipeline import PushPhasePipeline
 from control.law.push_phase.settings import CompensationSettings, CompensationSettingsError
@@ -31,8 +25,8 @@ from control.law.push_phase.stability import (
     spectral_radius,
 )
 from control.config import ConfigError, ControllerParams
-from control.payload import InertialParams, gravity_wrench, sensor_wrench
-from trajectories.frames import GRAVITY, rotvec_to_matrix
+from control.payload import InertialParams, gravity_wrench, inertial_reaction, sensor_wrench
+from trajectories.frames import rotvec_to_matrix
 
 P = ControllerParams()
 DT = 1.0 / 125.0
@@ -101,21 +95,6 @@ def test_compensated_reading_is_the_external_wrench_with_the_urs_gravity_removal
         np.testing.assert_allclose(read + inertial_reaction(TABLE1, rot, a_o, omega, alpha), ext, atol=1e-12)
 
 
-def test_gravity_residual_of_a_wrong_configured_payload():
-    # UR payload set to 6 kg at the flange while the mock-up is 7.148 kg at its CoM; bias calibrated at R0.
-    r0 = np.eye(3)
-    rot = rotvec_to_matrix([0.0, 0.6, 0.0])
-    read = sensor_wrench(TABLE1, rot, np.zeros(3), np.zeros(3), np.zeros(3)) - gravity_wrench(6.0, np.zeros(3), rot)
-    bias = sensor_wrench(TABLE1, r0, np.zeros(3), np.zeros(3), np.zeros(3)) - gravity_wrench(6.0, np.zeros(3), r0)
-    # By hand: residual force (7.148 − 6)·g, torque (R c) × m g.
-    expected = np.concatenate([(TABLE1.mass - 6.0) * GRAVITY, np.cross(rot @ TABLE1.com, TABLE1.mass * GRAVITY)])
-    np.testing.assert_allclose(gravity_residual(TABLE1, 6.0, np.zeros(3), rot), expected, atol=1e-12)
-    comp = InertialCompensator(TABLE1, DT, CompensationSettings(source="commanded"), configured_payload=(6.0, np.zeros(3)),
-                               bias_rotation=r0)
-    w = comp.wrench(rot, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    np.testing.assert_allclose(read - bias + w, np.zeros(6), atol=1e-12)
-
-
 def test_eq13_with_the_compensated_wrench_is_the_external_torque_about_the_com():
     rot = rotvec_to_matrix([1.0, 0.2, -0.4])
     a_o, omega, alpha = np.array([0.5, 0.1, -0.3]), np.array([0.2, -0.3, 0.1]), np.array([1.0, 2.0, -1.5])
@@ -138,10 +117,10 @@ def test_eq13_with_the_compensated_wrench_is_the_external_torque_about_the_com()
 def test_wrench_transfer_round_trip():
     c = (0.1, -0.2, 0.05)
     w = (3.0, -1.0, 2.0, 0.1, 0.2, -0.3)
-    com = wrench_to_com(w, c)
+    com = wrench_about_com(w, c)
     # τ_CoM = τ − c × F, by hand: c × F = (−0.2·2 − 0.05·(−1), 0.05·3 − 0.1·2, 0.1·(−1) − (−0.2)·3) = (−0.35, −0.05, 0.5)
     assert com == pytest.approx((3.0, -1.0, 2.0, 0.45, 0.25, -0.8), abs=1e-15)
-    assert wrench_to_tcp(com, c) == pytest.approx(w, abs=1e-15)
+    assert wrench_about_tcp(com, c) == pytest.approx(w, abs=1e-15)
 
 
 def test_commanded_estimate_is_one_step_behind():

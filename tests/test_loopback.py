@@ -28,9 +28,10 @@ import yaml
 from control.robot.fake_ur import protocol as P
 from control.robot.fake_ur.dashboard import answer as dashboard_answer
 from control.robot.fake_ur.harness import FakeURProcess, ports_free, wait_ports_free
-from control.robot.fake_ur.registers import (REALTIME_COMMANDS, RUNTIME_PAUSED, RUNTIME_PLAYING, RUNTIME_STOPPED,
-                                       SCRIPT_DONE, SCRIPT_READY, ControlScript, Registers, async_progress_value)
+from control.robot.fake_ur.registers import (REALTIME_COMMANDS, SCRIPT_DONE, SCRIPT_READY, ControlScript, Registers,
+                                             async_progress_value)
 from control.robot.fake_ur.server import FakeUR, FakeURError, check_bind_address
+from control.robot.interface import RUNTIME_PAUSED, RUNTIME_PLAYING, RUNTIME_STOPPED
 from control.payload import gravity_wrench
 
 pytestmark = pytest.mark.loopback

@@ -7,7 +7,6 @@ import math
 from typing import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
 from control.config import ControllerParams
 from control.law.vectors import ZERO3, Vec3, Vec6
@@ -154,10 +153,6 @@ class FloatingBodyModel:
     def quaternion(self) -> tuple[float, float, float, float]:
         """Orientation ``(w, x, y, z)`` of ``{T}`` in ``{W}``."""
         return self._q
-
-    def rotation_matrix(self) -> NDArray[np.float64]:
-        """Orientation ``R`` as a 3×3 array (for callers; the step does not use numpy)."""
-        return np.array(quat_to_matrix(self._q)).reshape(3, 3)
 
     # ---- the law
     def step(self, wrench_filtered: Sequence[float], brake_factor: float = 1.0) -> None:

@@ -17,10 +17,14 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-# ur_rtde safety_status_bits (RTDE guide): bit 2 protective stop, bit 7 emergency stop (robot side), bit 6 e-stop (system).
+# RTDE safety_status_bits (RTDE guide): bit 0 normal, bit 2 protective stop, bit 6 emergency stop (system),
+# bit 7 emergency stop (robot side).
+SAFETY_BIT_NORMAL = 0
 SAFETY_BIT_PROTECTIVE = 2
 SAFETY_BIT_EMERGENCY = 7
 SAFETY_BIT_SYSTEM_EMERGENCY = 6
+# RTDE runtime_state (the program's state).
+RUNTIME_STOPPING, RUNTIME_STOPPED, RUNTIME_PLAYING, RUNTIME_PAUSING, RUNTIME_PAUSED, RUNTIME_RESUMING = range(6)
 
 
 class RobotError(RuntimeError):

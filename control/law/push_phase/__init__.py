@@ -39,15 +39,15 @@ Eq. 13 moves the filtered torque to the CoM, ``τ_CoM = τ_filt − c_w × F_fil
 
 1. The compensation must add the torque ``c_w × m a_c`` together with the force ``m a_c``. Compensating the force
    alone makes Eq. 13 subtract ``c_w × m a_c`` once more: ``τ_CoM = τ_ext,CoM − I_w α − ω × I_w ω − c_w × m a_c``,
-   a spurious torque that grows with the push. :func:`inertial_reaction` is consistent by construction, and with
+   a spurious torque that grows with the push. :func:`control.payload.inertial_reaction` is consistent by construction, and with
    it ``τ_CoM = τ_ext,CoM`` exactly (plus estimate errors).
 2. Eq. 13 is linear but the conditioning before it is not: per-axis deadbands, separate confirmation counters and
    different EMA coefficients for force and torque process ``τ_TCP = τ_CoM + c_w × F`` and ``F`` differently, so
    ``EMA_τ(db(τ_TCP)) − c_w × EMA_F(db(F)) ≠ EMA_τ(db(τ_CoM))``. A push through the CoM (``τ_CoM = 0``) then drives a
    rotation of up to the deadband (0.2 N·m per axis) during every rise and fall of the force, and through the
    filter mismatch, ``c_w × F`` times the difference of the two EMA step responses. The fix
-   (``com_referenced_torque``) conditions the torque *about the CoM*: :func:`wrench_to_com` before the deadband,
-   :func:`wrench_to_tcp` with the filtered force after the EMA, so the logged filtered torque is still about the TCP
+   (``com_referenced_torque``) conditions the torque *about the CoM*: :func:`wrench_about_com` before the deadband,
+   :func:`wrench_about_tcp` with the filtered force after the EMA, so the logged filtered torque is still about the TCP
    and the model's own Eq. 13 recovers the conditioned CoM torque. The force gating of the torque (Section 2.3)
    stays right: contact always has a force, and with the compensation the force reading is ``≈ F_ext`` so the gate
    opens and closes with the real contact.

@@ -7,13 +7,12 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from control.config import ControllerParams
 from control.law.body import FloatingBodyModel, quat_to_matrix
 from control.law.brake import brake_factor
 from control.law.conditioner import WrenchConditioner
-from control.law.push_phase.compensator import InertialCompensator, wrench_to_com, wrench_to_tcp
+from control.law.push_phase.compensator import InertialCompensator, wrench_about_com, wrench_about_tcp
 from control.law.push_phase.gate import ImpulseGate
 from control.law.push_phase.settings import CompensationSettings
 from control.law.push_phase.stability import check_compensation_settings
@@ -84,10 +83,10 @@ class PushPhasePipeline:
     One step, ``w_u`` the bias-corrected reading, ``R, v_k, ω_k`` the model's state at the start of the step:
 
     1. ``w_c = w_u + g·w_inertial(â)`` (:class:`InertialCompensator`);
-    2. with ``com_referenced_torque``: ``w_c ← [F, τ − c_w × F]`` (:func:`wrench_to_com`, ``c_w = R c``);
+    2. with ``com_referenced_torque``: ``w_c ← [F, τ − c_w × F]`` (:func:`wrench_about_com`, ``c_w = R c``);
     3. spike, deadband, counters (:class:`control.law.conditioner.WrenchConditioner`), the impulse gate
        (:class:`ImpulseGate`), the EMA with the contact coefficient and impulse-preserving switching;
-    4. back to the TCP, ``τ_f ← τ_f + c_w × F_f`` (:func:`wrench_to_tcp`), so ``wrench_filtered`` keeps its meaning
+    4. back to the TCP, ``τ_f ← τ_f + c_w × F_f`` (:func:`wrench_about_tcp`), so ``wrench_filtered`` keeps its meaning
        (torque about the TCP) and the model's Eq. 13 recovers the conditioned CoM torque; brake; model step.
 
     The log's ``wrench_deadband`` / ``wrench_confirmed`` then hold the compensated wrench with the torque about the
@@ -103,14 +102,12 @@ class PushPhasePipeline:
 
     def __init__(self, virtual: InertialParams, params: ControllerParams, physical: InertialParams | None = None,
                  settings: CompensationSettings | None = None, check: bool = True,
-                 configured_payload: tuple[float, ArrayLike] | None = None,
                  kinematics: object | None = None) -> None:
         self.params = params
         self.settings = settings or CompensationSettings.from_params(params)
         self.physical = physical or virtual
         self.report = check_compensation_settings(params, virtual, self.physical, self.settings) if check else None
-        self.compensator = InertialCompensator(self.physical, params.dt, self.settings, configured_payload,
-                                               kinematics=kinematics)
+        self.compensator = InertialCompensator(self.physical, params.dt, self.settings, kinematics=kinematics)
         self.conditioner = PushPhaseConditioner(params, self.settings)
         self._c = tuple(float(x) for x in virtual.com)
         self.last_compensation: tuple[float, ...] = (0.0,) * 6
@@ -122,17 +119,17 @@ class PushPhasePipeline:
         joints ``q`` (rad), ``q̇`` (rad/s)."""
         rm = quat_to_matrix(model.quaternion)
         rot = np.array(rm).reshape(3, 3)
-        comp = self.compensator.wrench(rot, model.velocity, model.angular_velocity, q, qd, model.pose())
+        comp = self.compensator.wrench(rot, model.velocity, model.angular_velocity, q, qd)
         self.last_compensation = tuple(comp.tolist())
         w = tuple(u + c for u, c in zip(unbiased, self.last_compensation))
         cx, cy, cz = self._c
         c_w = (rm[0] * cx + rm[1] * cy + rm[2] * cz, rm[3] * cx + rm[4] * cy + rm[5] * cz,
                rm[6] * cx + rm[7] * cy + rm[8] * cz)
         if self.settings.com_referenced_torque:
-            w = wrench_to_com(w, c_w)
+            w = wrench_about_com(w, c_w)
         rejected, dead, cf, ct, conf, filt, f_ok, t_ok = self.conditioner.step(w, model.speed)
         if self.settings.com_referenced_torque:
-            filt = wrench_to_tcp(filt, c_w)
+            filt = wrench_about_tcp(filt, c_w)
         beta = brake_factor(q, qd, self.params)
         model.step(filt, beta)
         # The reported contact (the logged counter, which the validation's coast detection reads) lasts while the push

@@ -8,7 +8,8 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 from control.robot.fake_ur.protocol import POLYSCOPE_VERSION_LINE
-from control.robot.fake_ur.registers import RUNTIME_NAMES, RUNTIME_PAUSED, RUNTIME_PLAYING
+from control.robot.fake_ur.registers import RUNTIME_NAMES
+from control.robot.interface import RUNTIME_PAUSED, RUNTIME_PLAYING
 
 WELCOME = "Connected: Universal Robots Dashboard Server"
 SERIAL_NUMBER = "20255000000"

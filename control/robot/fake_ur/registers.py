@@ -16,9 +16,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-# runtime_state (RTDE guide / observed): the program's state.
-RUNTIME_STOPPING, RUNTIME_STOPPED, RUNTIME_PLAYING, RUNTIME_PAUSING, RUNTIME_PAUSED, RUNTIME_RESUMING = range(6)
+from control.robot.interface import RUNTIME_PAUSED, RUNTIME_PLAYING, RUNTIME_STOPPED
+
 RUNTIME_NAMES = {0: "STOPPING", 1: "STOPPED", 2: "PLAYING", 3: "PAUSING", 4: "PAUSED", 5: "RESUMING"}
+"""runtime_state's names (RTDE guide / observed) as the dashboard reports them."""
 
 # robot_status_bits
 STATUS_POWER_ON = 1 << 0

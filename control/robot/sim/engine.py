@@ -311,10 +311,6 @@ class SimulatedUR10e:
                 self.arm.stop(float(deceleration))
             return True
 
-    def stop_l(self, deceleration: float = 10.0) -> bool:
-        """ur_rtde ``stopL``/``stopJ``: same as :meth:`servo_stop` here."""
-        return self.servo_stop(deceleration)
-
     def move_j(self, q: ArrayLike, speed: float = 1.05, acceleration: float = 1.4) -> bool:
         """Start a joint move to ``q`` (rad): trapezoidal profile, the largest joint move limited to
         ``speed`` (rad/s) and ``acceleration`` (rad/s²), the others scaled to finish together. Non-blocking:

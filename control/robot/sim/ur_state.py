@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import math
 
+from control.robot.interface import (RUNTIME_PLAYING, RUNTIME_STOPPED, SAFETY_BIT_EMERGENCY, SAFETY_BIT_NORMAL,
+                                     SAFETY_BIT_PROTECTIVE)
+
 PROTECTIVE_UNLOCK_WAIT_S = 5.0
 """A protective stop can be unlocked no sooner than this after it occurred (s), as on a UR e-Series."""
 
@@ -18,11 +21,6 @@ ROBOT_MODE_RUNNING = 7
 SAFETY_MODE_NORMAL = 1
 SAFETY_MODE_PROTECTIVE_STOP = 3
 SAFETY_MODE_ROBOT_EMERGENCY_STOP = 7
-RUNTIME_STATE_STOPPED = 1
-RUNTIME_STATE_PLAYING = 2
-_SAFETY_BIT_NORMAL = 0
-_SAFETY_BIT_PROTECTIVE = 2
-_SAFETY_BIT_EMERGENCY = 7
 
 
 class URSafetyState:
@@ -66,10 +64,10 @@ class URSafetyState:
     def safety_status_bits(self) -> int:
         """RTDE ``safety_status_bits``: bit 0 normal, bit 2 protective stop, bit 7 emergency stop."""
         if self.emergency:
-            return 1 << _SAFETY_BIT_EMERGENCY
+            return 1 << SAFETY_BIT_EMERGENCY
         if self.protective:
-            return 1 << _SAFETY_BIT_PROTECTIVE
-        return 1 << _SAFETY_BIT_NORMAL
+            return 1 << SAFETY_BIT_PROTECTIVE
+        return 1 << SAFETY_BIT_NORMAL
 
     @property
     def safety_mode(self) -> int:
@@ -81,5 +79,5 @@ class URSafetyState:
     @property
     def runtime_state(self) -> int:
         """RTDE ``runtime_state``: 2 (playing) while the control script runs, 1 (stopped) after a stop or disconnect."""
-        return RUNTIME_STATE_PLAYING if self.connected and not (self.protective or self.emergency) \
-            else RUNTIME_STATE_STOPPED
+        return RUNTIME_PLAYING if self.connected and not (self.protective or self.emergency) \
+            else RUNTIME_STOPPED
