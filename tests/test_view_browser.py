@@ -8,6 +8,7 @@ CoM, composed here with scipy's rotation (not pinocchio), and its image position
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import time
@@ -15,7 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy.spatial.transform import Rotation
+
+from control.logs import meta_path
 
 from browser import browser_page, field, free_port, hue_mask, hue_of, recorded, screenshot
 
@@ -41,6 +45,40 @@ def _project(camera, point: np.ndarray, width: int, height: int) -> np.ndarray:
     pc = r_wc.T @ (np.asarray(point) - np.asarray(camera.position))
     f = 0.5 * height / np.tan(0.5 * camera.fov)
     return np.array([0.5 * width + f * pc[0] / pc[2], 0.5 * height + f * pc[1] / pc[2]])
+
+
+def test_control_run_view_draws_the_scene_and_its_speed_panel_follows_the_push(tmp_path: Path) -> None:
+    # The real command line a user types, defaults included: the view waits for the browser before anything moves.
+    from configs import SCENARIO_DIR
+
+    port = free_port()
+    log = tmp_path / "run.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from control.cli import main; sys.exit(main())", "run", "--view",
+         "--view-port", str(port), "--view-wait", "150", "--view-linger", "60", "--quiet",
+         "--scenario", str(SCENARIO_DIR / "push_x.yaml"), "--duration", "10", "--log", str(log)],
+        cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        with browser_page(f"http://127.0.0.1:{port}") as page:
+            field(page, "stop").wait_for()
+            deadline = time.monotonic() + 150.0
+            while field(page, "stop").input_value() == "running" and proc.poll() is None:
+                assert time.monotonic() < deadline, "the run never ended"
+                time.sleep(0.2)
+            assert field(page, "stop").input_value() != "running", proc.communicate()
+            speeds = [float(v) for v in recorded(page, "speed (mm/s)")]
+            img = screenshot(page, "control-run")
+    finally:
+        proc.send_signal(signal.SIGINT)  # ends the 60 s linger
+        _, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err, err
+    # At rest before the shove (the bias calibration holds the body still), then the coast it gives (≈ 110 mm/s).
+    assert speeds[0] < 1.0 and max(speeds) > 50.0, speeds
+    drawn = _objects_drawn(img)
+    assert min(drawn.values()) >= MIN_PIXELS, drawn
+    assert float(img.std()) > MIN_STD
+    meta = yaml.safe_load(meta_path(log).read_text(encoding="utf-8"))
+    assert meta["exit_code"] == 0 and meta["samples"] > 1000  # the run itself went its 10 s at 125 Hz
 
 
 def test_control_view_replay_slider_puts_mockup_at_logged_pose(sim_run_log: Path) -> None:
