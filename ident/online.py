@@ -1,0 +1,309 @@
+"""Recursive identification of the payload while the emulation runs (issue 17): 10 inertial + 6 bias parameters.
+
+Model: the sensor-frame wrench regressor of ``ident fit`` (:func:`ident.regressor.tcp_regressor_rows`),
+``w_T = Y_T(R, a_o, ω, α)·θ + e``, θ = [π (pinocchio order about the flange origin), b_T (6, {T})], per-channel
+weights ``q_j = 1/σ_j²`` (N, N·m).
+
+Instrumental variables with exponential forgetting. The regressor holds differentiated motion, whose noise
+correlates with the regressor itself, so least squares is biased (attenuation). An instrument ``Z`` — the same
+regressor evaluated on a motion correlated with the true one but not with its measurement noise (in ``control run``
+the emulated body's own commanded motion, which is noise-free) — gives the consistent estimate::
+
+    A_k = λⁿ A_{k−1} + Σ_j q_j Z_jᵀ Y_j,   b_k = λⁿ b_{k−1} + Σ_j q_j Z_jᵀ w_j,   θ̂ = A⁻¹ b
+    Cov θ̂ ≈ s² · A⁻¹ M A⁻ᵀ,   M = Σ λ^… Σ_j q_j Z_jᵀ Z_j,   s² = max(1, χ²/(6N))     (white equation error)
+
+(``s²``: the recent residual variance over the sensor's, so that noise in the differentiated motion, which the
+residual carries, widens the σ.)
+
+over blocks of ``n`` samples, ``λ = exp(−1/(memory_s·f))`` per sample: the recursive IV of Kubus et al. (2008) in
+information form, which is exact (no rank-1 drift) and lets a parameter be held. With ``Z = Y`` it is weighted
+least squares with forgetting, and with ``λ = 1`` the batch WLS of ``ident fit`` on the same samples. A weak prior
+(``prior_std``) keeps ``A`` invertible; it is far wider than any determined parameter's σ.
+
+Held parameters. After every block the free set is chosen with the verdicts of ``ident fit``
+(:func:`ident.verdicts.parameter_verdicts`, on the propagated 1σ of m, c, I_c): a quantity that is "not
+determined" keeps its previous value, in the user's terms (a held CoM component keeps ``c_i``, a held inertia keeps
+``I_c`` about the CoM), and its σ is reported as NaN; when the mass is not determined nothing is updated.
+
+Change detection. Each block's mean residual per channel against the current θ̂, in units of its white-noise 1σ
+``σ_j/√n``: a block above ``change_threshold`` is set aside (a push, someone touching the mock-up: the external
+wrench is not in the model), not learnt. If such blocks persist for ``change_persist_s`` the payload has changed:
+the inertial information is dropped, the bias keeps its marginal information (the sensor did not change), and the
+set-aside blocks (but the first, which straddles the change) are learnt afresh. A transient that ends sooner is discarded.
+
+Pure math: no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from control.payload import InertialParams
+from trajectories.frames import skew
+from ident.inertial import propagate_uncertainty
+from ident.regressor import N_INERTIAL, N_PARAMS, tcp_regressor_rows, wrench_to_tcp
+from ident.verdicts import NOT_DETERMINED, parameter_verdicts
+
+WEAK_PRIOR_STD = np.array([1e3] + [1e2] * 3 + [1e1] * 6 + [1e3] * 3 + [1e2] * 3)
+"""Default 1σ of the prior on θ: 1000 kg, 100 kg·m, 10 kg·m², 1000 N, 100 N·m — information that decides nothing
+(it only keeps ``A`` invertible), so every verdict comes from the data."""
+
+_HELD_BY_VERDICT = (("m", 0), ("cx", 1), ("cy", 2), ("cz", 3), ("Ixx", 4), ("Ixy", 5), ("Iyy", 6), ("Ixz", 7),
+                    ("Iyz", 8), ("Izz", 9))
+"""Verdict name → the π entry it holds (π's order: Iyy before Ixz)."""
+
+
+def _six(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The six entries of a symmetric 3×3 in π's order ``[xx, xy, yy, xz, yz, zz]``."""
+    return matrix[(0, 0, 1, 0, 1, 2), (0, 1, 1, 2, 2, 2)]
+
+
+@dataclass(frozen=True)
+class OnlineSettings:
+    """How the estimator weighs and forgets. Rates in Hz, times in s, noise 1σ per {T} channel (N, N·m)."""
+
+    rate_hz: float
+    noise_std: NDArray[np.float64]
+    memory_s: float = 30.0  # time constant of the forgetting (s); inf: no forgetting
+    block: int = 25  # samples per update
+    change_threshold: float = 8.0  # block-mean residual, in its white-noise σ, that sets a block aside
+    change_persist_s: float = 0.5  # set-aside blocks lasting this long mean the payload changed (s)
+
+    def forgetting(self) -> float:
+        """λ per sample."""
+        return 1.0 if math.isinf(self.memory_s) else math.exp(-1.0 / (self.memory_s * self.rate_hz))
+
+
+@dataclass
+class OnlineEstimate:
+    """The estimator's current answer. ``cov`` NaN rows/columns for held parameters."""
+
+    theta: NDArray[np.float64]  # 16
+    cov: NDArray[np.float64]  # 16×16
+    params: InertialParams
+    verdicts: dict[str, str]
+    updated: NDArray[np.bool_]  # 10: which inertial parameters the last solve changed
+    consistent: bool  # physically consistent (pseudo-inertia positive definite)
+    samples: int  # samples learnt since the start or the last change
+    changes: int  # payload changes detected so far
+    std: dict[str, float] = field(default_factory=dict)  # 1σ of m (kg), cx, cy, cz (m); NaN when held
+
+
+def _held_values(theta: NDArray[np.float64], held: NDArray[np.bool_], old: InertialParams) -> NDArray[np.float64]:
+    """π with the held entries at their old values in the user's terms, at the current mass and CoM of ``theta``: a
+    held mass keeps ``m``, a held CoM component keeps ``c_i``, a held inertia entry keeps that entry of ``I_c``
+    (about the CoM: its value about the flange moves with the new mass and CoM by the parallel-axis term)."""
+    out = theta.copy()
+    m = old.mass if held[0] else float(theta[0])
+    out[0] = m
+    com = np.where(held[1:4], old.com, theta[1:4] / m if m != 0.0 else old.com)
+    out[1:4] = m * com
+    s = skew(com)
+    parallel = _six(m * (s.T @ s))
+    out[4:N_INERTIAL] = np.where(held[4:], _six(old.inertia) + parallel, theta[4:N_INERTIAL])
+    return out
+
+
+class OnlineInertialEstimator:
+    """Recursive IV estimator of θ (module docstring). Feed samples with :meth:`add`; read :attr:`estimate`."""
+
+    def __init__(self, settings: OnlineSettings, prior: InertialParams, prior_bias: ArrayLike = np.zeros(6),
+                 prior_std: ArrayLike = WEAK_PRIOR_STD) -> None:
+        self.settings = settings
+        self._q = 1.0 / np.asarray(settings.noise_std, dtype=float) ** 2
+        self._lam = settings.forgetting()
+        theta0 = np.concatenate([prior.to_vector(), np.asarray(prior_bias, dtype=float).reshape(6)])
+        # Information form: the prior (p) and the forgotten data (d) apart, so that forgetting never erodes the prior.
+        self._pa = np.diag(1.0 / np.asarray(prior_std, dtype=float) ** 2)
+        self._pb = self._pa @ theta0
+        self._clear_data()
+        self._pending: list[tuple[NDArray[np.float64], ...]] = []
+        self._buffer: list[tuple[NDArray[np.float64], ...]] = []
+        self._persist_blocks = max(1, int(math.ceil(settings.change_persist_s * settings.rate_hz / settings.block)))
+        self.estimate = OnlineEstimate(theta0, np.full((N_PARAMS, N_PARAMS), np.nan), prior,
+                                       {"m": NOT_DETERMINED}, np.zeros(N_INERTIAL, dtype=bool),
+                                       prior.is_physically_consistent(), 0, 0)
+        self.rejected_blocks = 0
+        # The unconstrained solve (nothing held) and its covariance: what the change test compares the data with.
+        self._theta_free, self._cov_free = theta0, np.diag(1.0 / np.diag(self._pa))
+
+    # ------------------------------------------------------------------------------------------------ input
+    def add(self, rotation: ArrayLike, accel_origin: ArrayLike, omega: ArrayLike, alpha: ArrayLike,
+            wrench: ArrayLike, instrument: tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike] | None = None) -> bool:
+        """Take samples: ``R`` (n,3,3), ``a_o``, ``ω``, ``α`` (world, m/s², rad/s, rad/s²), the raw wrench (world
+        axes, about the TCP, no payload removed: N, N·m), and optionally the instrument motion ``(R, a_o, ω, α)``.
+        Returns True when a block was processed (the estimate may have changed)."""
+        r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+        parts = (r, np.asarray(accel_origin, dtype=float).reshape(-1, 3), np.asarray(omega, dtype=float).reshape(-1, 3),
+                 np.asarray(alpha, dtype=float).reshape(-1, 3), np.asarray(wrench, dtype=float).reshape(-1, 6))
+        inst = parts[:4] if instrument is None else tuple(np.asarray(x, dtype=float) for x in instrument)
+        self._buffer.append(parts + tuple(inst))
+        held = sum(len(b[0]) for b in self._buffer)
+        if held < self.settings.block:
+            return False
+        cols = [np.concatenate([b[i] for b in self._buffer]) for i in range(9)]
+        self._buffer = []
+        self._block(*cols)
+        return True
+
+    def _block(self, r, a, w, al, wrench, zr, za, zw, zal) -> None:  # type: ignore[no-untyped-def]
+        y = tcp_regressor_rows(r, a, w, al)  # (6, 16, n)
+        z = tcp_regressor_rows(zr.reshape(-1, 3, 3), za.reshape(-1, 3), zw.reshape(-1, 3), zal.reshape(-1, 3))
+        wt = wrench_to_tcp(r, wrench)
+        n = wt.shape[0]
+        resid = wt - np.einsum("jpn,p->nj", y, self._theta_free)
+        # The block-mean residual against its 1σ: the noise's (the sensor's, or the spread within the block when
+        # larger: noise in the differentiated motion), plus what the estimate's own uncertainty predicts (so a
+        # parameter the data never determined cannot raise a false alarm when excitation arrives).
+        y_mean = y.mean(axis=2)
+        # The spread from successive differences (robust: a step inside the block, a push starting, adds one
+        # difference, not a variance).
+        mad = np.median(np.abs(np.diff(resid, axis=0)), axis=0) * (1.4826 / math.sqrt(2.0))
+        spread = np.maximum(1.0 / self._q, mad**2) / n
+        var = spread + np.einsum("jp,pq,jq->j", y_mean, self._cov_free, y_mean)
+        zscore = np.abs(resid.mean(axis=0)) / np.sqrt(var)
+        sums = self._sums(y, z, wt)
+        if float(zscore.max()) > self.settings.change_threshold:
+            self._pending.append(sums)
+            self.rejected_blocks += 1
+            if len(self._pending) >= self._persist_blocks:
+                self._reset_inertial()
+                for s in self._pending[1:]:  # the first straddles the change: part of it is the old payload
+                    self._learn(s)
+                self._pending = []
+                self.estimate.changes += 1
+                self._solve()
+            return
+        self._pending = []
+        self._learn(sums)
+        self._solve()
+
+    def _sums(self, y: NDArray[np.float64], z: NDArray[np.float64], wt: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        a = np.zeros((N_PARAMS, N_PARAMS))
+        m = np.zeros((N_PARAMS, N_PARAMS))
+        b = np.zeros(N_PARAMS)
+        yy = np.zeros((N_PARAMS, N_PARAMS))
+        yw = np.zeros(N_PARAMS)
+        for j in range(6):
+            zq = z[j] * self._q[j]
+            a += zq @ y[j].T
+            m += zq @ z[j].T
+            b += zq @ wt[:, j]
+            yq = y[j] * self._q[j]
+            yy += yq @ y[j].T
+            yw += yq @ wt[:, j]
+        ww = float(np.sum(wt**2 * self._q))
+        return a, m, b, yy, yw, np.array([ww, wt.shape[0]])
+
+    def _learn(self, sums: tuple[NDArray[np.float64], ...]) -> None:
+        a, m, b, yy, yw, (ww, k) = sums
+        decay = self._lam ** k
+        self._da = decay * self._da + a
+        self._dm = decay * self._dm + m
+        self._db = decay * self._db + b
+        self._dyy = decay * self._dyy + yy
+        self._dyw = decay * self._dyw + yw
+        self._dww = decay * self._dww + ww
+        self._dn = decay * self._dn + k
+        self.estimate.samples += int(k)
+
+    def _clear_data(self) -> None:
+        """Forget every sample: the IV sums (A, M, b) and the least-squares sums that give the residual χ²."""
+        p = N_PARAMS
+        self._da, self._dm, self._db = np.zeros((p, p)), np.zeros((p, p)), np.zeros(p)
+        self._dyy, self._dyw, self._dww, self._dn = np.zeros((p, p)), np.zeros(p), 0.0, 0.0
+
+    def _reset_inertial(self) -> None:
+        """A new payload: drop what the data said about π; keep the bias's marginal information as a prior."""
+        a, m, _ = self._system()
+        cov = self._covariance(a, m) * self.noise_scale()
+        bias = slice(N_INERTIAL, N_PARAMS)
+        theta = self.estimate.theta
+        self._pa[bias, bias] += np.linalg.inv(cov[bias, bias])
+        self._pa = 0.5 * (self._pa + self._pa.T)
+        self._pb = self._pa @ theta
+        self._clear_data()
+        self.estimate.samples = 0
+
+    def _system(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(A, M, b)`` of the module docstring, prior included (it counts as information in both A and M)."""
+        return self._pa + self._da, self._pa + self._dm, self._pb + self._db
+
+    # ------------------------------------------------------------------------------------------------ solve
+    def noise_scale(self, theta: NDArray[np.float64] | None = None) -> float:
+        """Variance factor of the 1σ: the weighted residual ``χ²(θ)/(6N − p)`` of the (forgotten) data at ``θ``
+        (default the unconstrained solve) over the sensor's, at least 1. Noise in the differentiated motion, model
+        misfit and coloured noise make it exceed 1."""
+        t = self._theta_free if theta is None else theta
+        dof = 6.0 * self._dn - N_PARAMS
+        if dof <= 0:
+            return 1.0
+        chi2 = self._dww - 2.0 * float(self._dyw @ t) + float(t @ self._dyy @ t)
+        return max(1.0, chi2 / dof)
+
+    @staticmethod
+    def _covariance(a: NDArray[np.float64], m: NDArray[np.float64]) -> NDArray[np.float64]:
+        ainv = np.linalg.inv(a)
+        cov = ainv @ m @ ainv.T
+        return 0.5 * (cov + cov.T)
+
+    def _solve_with(self, held: NDArray[np.bool_], old: InertialParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """θ̂ with the held inertial parameters fixed at their old values (in user terms); a few fixed-point passes,
+        as the held π entries depend on the new mass and CoM."""
+        a, m, b = self._system()
+        theta = self.estimate.theta.copy()
+        fixed = np.concatenate([held[:N_INERTIAL], np.zeros(6, dtype=bool)])
+        f = np.flatnonzero(~fixed)
+        u = np.flatnonzero(fixed)
+        for _ in range(3 if fixed.any() else 1):
+            theta = _held_values(theta, held, old) if fixed.any() else theta
+            rhs = b[f] - a[np.ix_(f, u)] @ theta[u]
+            theta[f] = np.linalg.solve(a[np.ix_(f, f)], rhs)
+        theta = _held_values(theta, held, old) if fixed.any() else theta
+        cov = np.full((N_PARAMS, N_PARAMS), np.nan)
+        cov[np.ix_(f, f)] = self._covariance(a[np.ix_(f, f)], m[np.ix_(f, f)]) * self.noise_scale(theta)
+        return theta, cov
+
+    def _solve(self) -> None:
+        """Solve with nothing held; the verdicts of that solve pick what is held; solve again with those held."""
+        old = self.estimate.params
+        held = np.zeros(N_INERTIAL, dtype=bool)
+        theta, cov = self._solve_with(held, old)
+        self._theta_free, self._cov_free = theta, cov
+        verdicts: dict[str, str] = {"m": NOT_DETERMINED}
+        params = InertialParams.from_vector(theta[:N_INERTIAL]) if theta[0] > 0.0 else None
+        if params is None:
+            held[:] = True
+        else:
+            unc = propagate_uncertainty(params, cov[:N_INERTIAL, :N_INERTIAL], np.ones(N_INERTIAL, dtype=bool))
+            verdicts = parameter_verdicts(params, unc, False)
+            for name, idx in _HELD_BY_VERDICT:
+                held[idx] = verdicts[name] == NOT_DETERMINED
+            if held[0]:
+                held[:] = True
+        if held.all():
+            theta = np.concatenate([old.to_vector(), theta[N_INERTIAL:]])
+        elif held.any():
+            theta, cov = self._solve_with(held, old)
+        self._publish(theta, cov, held, verdicts)
+
+    def _publish(self, theta: NDArray[np.float64], cov: NDArray[np.float64], held: NDArray[np.bool_],
+                 verdicts: dict[str, str]) -> None:
+        est = self.estimate
+        params = InertialParams.from_vector(theta[:N_INERTIAL])
+        for i in np.flatnonzero(held):
+            cov[i, :] = np.nan
+            cov[:, i] = np.nan
+        std = {"m": math.nan, "cx": math.nan, "cy": math.nan, "cz": math.nan}
+        if not held[0]:
+            c10 = np.where(np.isnan(cov[:N_INERTIAL, :N_INERTIAL]), 0.0, cov[:N_INERTIAL, :N_INERTIAL])
+            unc = propagate_uncertainty(params, c10, ~held)
+            std["m"] = float(unc.mass_std)
+            for i, name in enumerate(("cx", "cy", "cz")):
+                std[name] = math.nan if held[1 + i] else float(unc.com_std[i])
+        self.estimate = OnlineEstimate(theta, cov, params, verdicts, ~held, params.is_physically_consistent(),
+                                       est.samples, est.changes, std)
