@@ -104,7 +104,7 @@ def identification_section(result: FitResult) -> dict[str, Any]:
                            "condition_number": finite_or_none(result.condition_number),
                            "inertia_identified": result.inertia_identified,
                            "motion": result.options.motion, "cutoff_hz": result.options.cutoff_hz,
-                           "notes": list(result.notes)}
+                           "notes": list(result.notes), "warnings": list(result.warnings)}
     w = result.wls
     if w is not None:
         out["parameters_identified"] = {n: bool(v) for n, v in zip(INERTIAL_PARAMETER_NAMES, w.identified)}
@@ -145,7 +145,8 @@ def write_config(path: str | Path, cfg: MockupConfig) -> Path | None:
 
 def json_summary(result: FitResult) -> dict[str, Any]:
     """The ``--json`` object: exactly ``mass, com, inertia, mass_std, com_std, inertia_std, bias, consistent,
-    condition_number, method`` (+ ``damping`` with coast data); null where the data do not determine a value."""
+    condition_number, method, covariance, covariance_info, verdicts, warnings, residual_diagnostics`` (+ ``damping``
+    with coast data); null where the data do not determine a value."""
     p, u = result.params, result.uncertainty
     out: dict[str, Any] = {
         "mass": float(p.mass),
@@ -162,6 +163,8 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "covariance": result.covariance.get("method", "none"),
         "covariance_info": finite_or_none_dict(result.covariance),
         "verdicts": dict(result.verdicts),
+        "warnings": list(result.warnings),
+        "residual_diagnostics": [finite_or_none_dict(d.to_dict()) for d in result.diagnostics],
     }
     v = result.verdicts
     if v.get("m") == "not determined":
@@ -222,6 +225,13 @@ def text_summary(result: FitResult) -> str:
         lines.append(f"physically consistent: {'yes' if result.consistent else 'NO'}   condition number: "
                      + (f"{result.condition_number:.1f}" if result.condition_number else "n/a"))
         lines.append(f"UR controller: {ur_payload(result)['urscript']}")
+        if result.diagnostics:
+            lines.append("residuals (unfiltered, {T}): RMS vs the fit's σ and the white floor σ_Δ, lag-1 ρ, "
+                         "Ljung–Box p, structure test p (AR-prewhitened)")
+            for d in result.diagnostics:
+                lines.append(f"  {d.channel}: {d.rms:.3g} (σ {d.noise_std:.3g}, σ_Δ {d.white_floor:.3g})  ρ₁ "
+                             f"{d.lag1:+.2f}  LB p {d.ljung_box_p:.1e}  AR({d.ar_order})  structure p "
+                             f"{d.structure_p:.1e}" + ("  MISFIT" if d.misfit else ""))
     if result.paper is not None:
         pr = result.paper
         lines.append("paper method: R² of F = −m·a per sweep: " + ", ".join(f"{k} {v:.3f}" for k, v in pr.r2.items()))

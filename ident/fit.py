@@ -24,6 +24,7 @@ from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profi
                            fit_push_recursion, servo_settle_s,
                            fit_residual_drag)
 from ident.covariance import RobustCovariance, hac_covariance
+from ident.diagnostics import ChannelDiagnostics, LogSignals, diagnose, warning_lines
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, central_derivative,
@@ -63,6 +64,7 @@ class FitOptions:
     prior_weight: float = 0.0
     keep_arrays: bool = False  # keep per-log motion/wrench for plots
     bias: str = "shared"  # 'shared' (one sensor bias for all logs) | 'per-log'
+    report: Path | None = None  # where --report writes (named in the diagnostics' warnings)
 
 
 @dataclass
@@ -123,6 +125,8 @@ class FitResult:
     covariance: dict[str, Any] = field(default_factory=dict)  # which covariance the 1σ come from, and its settings
     verdicts: dict[str, str] = field(default_factory=dict)  # ident.verdicts, per user-facing parameter
     residuals: list[NDArray[np.float64]] = field(default_factory=list)  # per log (N_used, 6), {T}, N and N·m
+    diagnostics: list[ChannelDiagnostics] = field(default_factory=list)  # ident.diagnostics, per channel
+    warnings: list[str] = field(default_factory=list)  # one line each (misfit the model lacks, poor prediction)
 
 
 def sha256_file(path: Path, block: int = 1 << 22) -> str:
@@ -415,6 +419,36 @@ def robust_covariance(prepared: list[PreparedLog], est: InertialEstimate, info: 
     return cov, rc, resids
 
 
+DIAGNOSTIC_SAMPLES = 20_000
+"""Samples per log the diagnostics look at (a longer log is decimated for them; the fit uses every sample)."""
+RESIDUAL_FIGURE = "residual_diagnostics.png"
+
+
+def log_signals(prepared: PreparedLog, residual: NDArray[np.float64]) -> LogSignals:
+    """The diagnostics' inputs for one log (:class:`ident.diagnostics.LogSignals`) on the residual's samples:
+    the fitted prediction is the unfiltered wrench in ``{T}`` minus the residual (so a per-log bias is in it)."""
+    m = prepared.motion
+    assert m is not None and prepared.valid is not None and prepared.wrench_raw is not None
+    idx = np.flatnonzero(prepared.valid)
+    prediction = wrench_to_tcp(m.rotation[idx], prepared.wrench_raw[idx]) - residual
+    step = max(1, int(math.ceil(len(idx) / DIAGNOSTIC_SAMPLES)))
+    # The rate probe is differentiated at the full rate, before any decimation.
+    rate = np.gradient(prediction, m.time[idx], axis=0) if len(idx) > 2 else np.zeros_like(prediction)
+    k = idx[::step]
+    return LogSignals(m.time[k], residual[::step], tcp_regressor_rows(m.rotation[k], m.accel[k], m.omega[k], m.alpha[k]),
+                      prediction[::step], rate[::step], m.rotation[k], m.velocity[k], m.omega[k])
+
+
+def residual_diagnostics(prepared: list[PreparedLog], residuals: list[NDArray[np.float64]], est: InertialEstimate,
+                         report: Path | None) -> tuple[list[ChannelDiagnostics], list[str]]:
+    """Per-channel diagnostics of the fit's residuals and the warnings for structure the model lacks."""
+    signals = [log_signals(p, e) for p, e in zip(prepared, residuals)]
+    diags = diagnose(signals, est.noise_std)
+    figure = (str(Path(report) / RESIDUAL_FIGURE) if report is not None
+              else f"the residual figure (ident fit --report DIR: DIR/{RESIDUAL_FIGURE})")
+    return diags, warning_lines(diags, figure)
+
+
 def release_arrays(prepared: PreparedLog) -> None:
     prepared.motion = prepared.position = prepared.omega_raw = None
     prepared.wrench_raw = prepared.wrench_filtered = prepared.valid = None
@@ -650,6 +684,8 @@ def run_fit(options: FitOptions) -> FitResult:
         prepared.append(pl)
     wls = est = None
     paper = None
+    diagnostics: list[ChannelDiagnostics] = []
+    warnings: list[str] = []
     robust: RobustCovariance | None = None
     residuals: list[NDArray[np.float64]] = []
     if prepared:
@@ -674,6 +710,7 @@ def run_fit(options: FitOptions) -> FitResult:
                                                           per_log_ne if per_log else None)
         wls.cov = robust_cov
         est.cov = robust_cov.copy()
+        diagnostics, warnings = residual_diagnostics(prepared, residuals, est, options.report)
         if options.method == "paper":
             sweeps = [PaperSweep(p.path.name, p.motion.time, p.motion.rotation, p.position, p.motion.accel,
                                  p.omega_raw, p.wrench_raw, p.valid, p.wrench_filtered) for p in prepared]  # type: ignore[union-attr]
@@ -743,7 +780,8 @@ def run_fit(options: FitOptions) -> FitResult:
         ctrl = base.controller if base is not None else ControllerParams()
         damping, coast_summ = fit_damping_logs(coast_paths, ctrl, params.mass)
     return FitResult(options.method, params, inertia_ok, derived, bias, bias_std, consistent, cond, wls, est, paper,
-                     prepared, coast_summ, damping, base, fallback, notes, options, covariance, verdicts, residuals)
+                     prepared, coast_summ, damping, base, fallback, notes, options, covariance, verdicts, residuals,
+                     diagnostics, warnings)
 
 
 def finite_or_none(x: Any) -> Any:

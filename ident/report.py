@@ -7,10 +7,54 @@ from pathlib import Path
 
 import numpy as np
 
-from ident.fit import FitResult
+from ident.covariance import autocorrelation
+from ident.fit import RESIDUAL_FIGURE, FitResult
 from ident.regressor import CHANNELS, N_PARAMS, wrench_regressor
 
 MAX_POINTS = 4000
+ACF_SECONDS = 1.0
+"""Lags shown in the residual autocorrelation panels (s)."""
+
+
+def residual_figure(out: Path, result: FitResult) -> None:
+    """``residual_diagnostics.png``: per channel the unfiltered residual in ``{T}`` over time (logs one after the
+    other) and its autocorrelation up to :data:`ACF_SECONDS`, with the white-noise 95 % band ``±1.96/√n``; a
+    channel flagged for structure the model lacks is titled so."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(6, 2, figsize=(12, 12), gridspec_kw={"width_ratios": [3, 1]})
+    diags = {d.channel: d for d in result.diagnostics}
+    offset = 0.0
+    for log, e in zip(result.logs, result.residuals):
+        if log.motion is None or log.valid is None or len(e) == 0:
+            continue
+        t = log.motion.time[log.valid] - log.motion.time[0] + offset
+        step = max(1, len(t) // MAX_POINTS)
+        lags = max(1, min(len(e) - 1, int(ACF_SECONDS * log.rate_hz)))
+        for j in range(6):
+            axes[j, 0].plot(t[::step], e[::step, j], lw=0.4, label=log.path.name)
+            axes[j, 1].plot(np.arange(lags + 1) / log.rate_hz, autocorrelation(e[:, j], lags), lw=0.8)
+        offset = float(t[-1]) + 1.0
+    n = max(sum(len(e) for e in result.residuals), 1)
+    for j, name in enumerate(CHANNELS):
+        d = diags.get(name)
+        unit = "N" if j < 3 else "N·m"
+        axes[j, 0].set_ylabel(f"{name} ({unit})")
+        title = f"{name}: RMS {d.rms:.3g} {unit}, white floor {d.white_floor:.3g}, ρ₁ {d.lag1:+.2f}" if d else name
+        if d is not None and d.misfit:
+            title += f" — STRUCTURE THE MODEL LACKS ({d.structure_rms:.3g} {unit}, like '{d.likely}')"
+        axes[j, 0].set_title(title, fontsize=8, color="red" if d is not None and d.misfit else "black")
+        axes[j, 1].axhline(1.96 / np.sqrt(n), color="grey", lw=0.6, ls="--")
+        axes[j, 1].axhline(-1.96 / np.sqrt(n), color="grey", lw=0.6, ls="--")
+        axes[j, 1].set_ylim(-0.3, 1.05)
+    axes[0, 0].legend(fontsize=6, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s), logs one after the other")
+    axes[-1, 1].set_xlabel("lag (s)")
+    axes[0, 1].set_title("autocorrelation", fontsize=8)
+    fig.suptitle("residuals of the unfiltered wrench against the fit, sensor frame {T}")
+    fig.tight_layout()
+    fig.savefig(out / RESIDUAL_FIGURE, dpi=90)
+    plt.close(fig)
 
 
 def _theta(result: FitResult, log: object = None) -> np.ndarray:
@@ -62,6 +106,8 @@ def write_report(directory: str | Path, result: FitResult) -> Path:
     fig_r.tight_layout()
     fig_r.savefig(out / "residuals.png", dpi=90)
     plt.close(fig_r)
+    if result.diagnostics:
+        residual_figure(out, result)
 
     p, u = result.params, result.uncertainty
     labels = ["m (kg)", "cx (mm)", "cy (mm)", "cz (mm)"]
@@ -92,6 +138,8 @@ def write_report(directory: str | Path, result: FitResult) -> Path:
         md.append(f"| {name} | " + " | ".join(f"{r:.3g}" for r in rms) + " |")
     md += ["", "Residual RMS of the filtered wrench (N, N·m).", "",
            "![parameters](parameters.png)", "", "![residuals](residuals.png)", ""]
+    if result.diagnostics:
+        md += [f"![residual diagnostics]({RESIDUAL_FIGURE})", ""] + [f"**{w}**" for w in result.warnings] + [""]
     md += [f"![{log.path.stem}](wrench_{log.path.stem}.png)" for log in result.logs if log.motion is not None]
     summary = out / "summary.md"
     summary.write_text("\n".join(md) + "\n", encoding="utf-8")

@@ -13,10 +13,12 @@ import yaml
 
 from control.config import load_mockup, load_scenario
 from ident.cli import main
+from ident.regressor import CHANNELS
 from ident.synthetic import paper_protocol, sweep_columns, write_columns_csv, write_sweep_log
 
 JSON_KEYS = {"mass", "com", "inertia", "mass_std", "com_std", "inertia_std", "bias", "consistent",
-             "condition_number", "method", "covariance", "covariance_info", "verdicts"}
+             "condition_number", "method", "covariance", "covariance_info", "verdicts", "warnings",
+             "residual_diagnostics"}
 TRUTH = load_scenario().payload
 SHORT = paper_protocol(cycles=2, rotation_s=5.0)
 RAW = ["timestamp", "actual_TCP_pose", "actual_TCP_speed", "ft_raw_wrench"]
@@ -50,6 +52,7 @@ def test_json_config_provenance_and_backup(tmp_path: Path, capsys: pytest.Captur
     assert code == 0, stderr
     data = json.loads(stdout)
     assert set(data) == JSON_KEYS and data["method"] == "consistent" and data["consistent"] is True
+    assert data["warnings"] == [] and [d["channel"] for d in data["residual_diagnostics"]] == list(CHANNELS)
     assert _within(data["mass"], TRUTH.mass, data["mass_std"])
     assert all(_within(c, t, s) for c, t, s in zip(data["com"], TRUTH.com, data["com_std"]))
     assert np.all(np.abs(np.array(data["inertia"]) - TRUTH.inertia) <= 4 * np.array(data["inertia_std"]))

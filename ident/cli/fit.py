@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         logs=[Path(p) for p in args.logs], coast_logs=[Path(p) for p in args.coast], method=args.method,
         wrench=args.wrench, motion=args.motion, cutoff_hz=args.cutoff, config=args.config, out=args.out,
         prior=args.prior, prior_weight=args.prior_weight if args.prior is not None else 0.0,
-        keep_arrays=args.report is not None, bias=args.bias,
+        keep_arrays=args.report is not None, bias=args.bias, report=args.report,
     )
     result = run_fit(options)
     command = _command_line(args)
@@ -114,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
 
         write_report(args.report, result)
     out_stream = sys.stderr if args.json else sys.stdout
+    for line in result.warnings:
+        print(line, file=sys.stderr)
     if args.json:
         print(json.dumps(json_summary(result)))
     print(text_summary(result), file=out_stream)
