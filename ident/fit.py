@@ -430,7 +430,7 @@ def log_signals(prepared: PreparedLog, residual: NDArray[np.float64]) -> LogSign
     m = prepared.motion
     assert m is not None and prepared.valid is not None and prepared.wrench_raw is not None
     idx = np.flatnonzero(prepared.valid)
-    prediction = wrench_to_tcp(m.rotation[idx], prepared.wrench_raw[idx]) - residual
+    prediction = wrench_in_tcp_axes(m.rotation[idx], prepared.wrench_raw[idx]) - residual
     step = max(1, int(math.ceil(len(idx) / DIAGNOSTIC_SAMPLES)))
     # The rate probe is differentiated at the full rate, before any decimation.
     rate = np.gradient(prediction, m.time[idx], axis=0) if len(idx) > 2 else np.zeros_like(prediction)
