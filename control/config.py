@@ -388,7 +388,15 @@ def _umask() -> int:
 
 
 def write_yaml_atomic(path: str | Path, data: dict[str, Any], header: str = "", backup: bool = True) -> Path | None:
-    """Write YAML through a temporary file and a rename, so a crash never leaves half a file.
+    """Write YAML through a temporary file and a rename, so a crash never leaves half a file
+    (:func:`write_text_atomic`). Returns the path of the backup of the previous file (``NAME.bak``) when there was one.
+    """
+    text = header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True)
+    return write_text_atomic(path, text, backup)
+
+
+def write_text_atomic(path: str | Path, text: str, backup: bool = True) -> Path | None:
+    """Write ``text`` through a temporary file and a rename, so a crash never leaves half a file.
 
     The file keeps the mode of the one it replaces (a new one gets ``0o666`` less the umask, like any file the
     user creates; ``mkstemp`` alone would make every rewrite ``0o600``); so does the backup.
@@ -396,7 +404,6 @@ def write_yaml_atomic(path: str | Path, data: dict[str, Any], header: str = "", 
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    text = header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     backup_path = None
     try:
@@ -457,8 +464,101 @@ def load_robot_limits(path: str | Path = DEFAULT_ROBOT) -> RobotLimits:
     if np.any(limits.joint_acceleration_max <= 0.0):
         raise ConfigError(p, "joint_acceleration_max", f"must be > 0 rad/s² for every joint, got "
                           f"{limits.joint_acceleration_max.tolist()}")
+    if top.has(SERVO_RESPONSE_KEY):
+        _servo_response(top.section(SERVO_RESPONSE_KEY))  # checked here too, so a bad one never goes unnoticed
     top.done()
     return limits
+
+
+SERVO_RESPONSE_KEY = "servo_response"
+"""The robot config's section written by ``control characterize`` (issue 15)."""
+SERVO_AXES = ("x", "y", "z", "rx", "ry", "rz")
+"""Axes a servo response is measured on: translations along and rotations about the world axes."""
+
+
+@dataclass(frozen=True)
+class ServoResponse:
+    """A measured servo response (``servo_response:`` of a robot config; ``control characterize``, issue 15).
+
+    Per axis (``axes``): the extra delay ``d`` (s) and first-order lag ``τ`` (s) of the command-to-actual response
+    beyond the controller's servo model, with 1σ; the summary values are the worst axis (largest ``d + τ``). The
+    wrench–motion skew ``s`` (s): the wrench sample is that much older than the motion sample it comes with.
+    """
+
+    extra_delay_s: float
+    extra_delay_std_s: float
+    lag_time_constant_s: float
+    lag_time_constant_std_s: float
+    wrench_skew_s: float | None
+    wrench_skew_std_s: float | None
+    lookahead_s: float  # the servoL settings it was measured with
+    gain: float
+    rate_hz: float
+    axes: dict[str, dict[str, Any]]
+    provenance: dict[str, Any]
+
+
+def _servo_response(sec: _Section) -> ServoResponse:
+    n = sec.number
+    skew = sec.raw("wrench_skew_s")
+    axes = sec.raw("axes", {}) or {}
+    if not isinstance(axes, dict) or not set(axes) <= set(SERVO_AXES):
+        raise ConfigError(sec.path, sec.key("axes"), f"must map axis names ({', '.join(SERVO_AXES)}) to figures",
+                          "re-run control characterize")
+    provenance = sec.raw("provenance", {})
+    if not isinstance(provenance, dict) or "date" not in provenance:
+        raise ConfigError(sec.path, sec.key("provenance"), "must say where the response was measured (date, robot)",
+                          "re-run control characterize; a response without provenance is not trusted")
+    resp = ServoResponse(
+        extra_delay_s=n("extra_delay_s", lo=-0.05, hi=0.5, unit="s"),
+        extra_delay_std_s=n("extra_delay_std_s", lo=0.0, unit="s"),
+        lag_time_constant_s=n("lag_time_constant_s", lo=0.0, hi=1.0, unit="s"),
+        lag_time_constant_std_s=n("lag_time_constant_std_s", lo=0.0, unit="s"),
+        wrench_skew_s=None if skew is None else n("wrench_skew_s", lo=-0.05, hi=0.1, unit="s"),
+        wrench_skew_std_s=None if skew is None else n("wrench_skew_std_s", lo=0.0, unit="s"),
+        lookahead_s=n("lookahead_s", lo=0.03, hi=0.2, unit="s"),
+        gain=n("gain", lo=100.0, hi=2000.0),
+        rate_hz=n("rate_hz", lo=1.0, hi=1000.0, unit="Hz"),
+        axes=dict(axes),
+        provenance=dict(provenance),
+    )
+    sec.raw("model")
+    sec.raw("worst_axis")
+    sec.done()
+    return resp
+
+
+def load_servo_response(path: str | Path = DEFAULT_ROBOT) -> ServoResponse | None:
+    """The measured servo response of a robot config, or None when it has none (checked as every config)."""
+    p, data = _read_yaml(path)
+    top = _Section(p, "", data)
+    if not top.has(SERVO_RESPONSE_KEY):
+        return None
+    return _servo_response(top.section(SERVO_RESPONSE_KEY))
+
+
+def servo_response_of_text(text: str, path: str | Path) -> ServoResponse:
+    """Check a robot config's text before it is written: the ``servo_response:`` it carries, parsed as on load."""
+    data = yaml.safe_load(text)
+    return _servo_response(_Section(Path(path), "", data).section(SERVO_RESPONSE_KEY))
+
+
+def with_servo_response(text: str, response: dict[str, Any]) -> str:
+    """A robot config's text with its ``servo_response:`` section replaced by (or extended with) ``response``; every
+    other line, comments included, kept as it was."""
+    lines = text.splitlines(keepends=True)
+    out: list[str] = []
+    skipping = False
+    for line in lines:
+        top_level = bool(line.strip()) and not line[0].isspace() and not line.lstrip().startswith("#")
+        if top_level:
+            skipping = line.split(":", 1)[0].strip() == SERVO_RESPONSE_KEY
+        if not skipping:
+            out.append(line)
+    body = "".join(out).rstrip("\n")
+    block = yaml.safe_dump({SERVO_RESPONSE_KEY: response}, sort_keys=False, default_flow_style=None,
+                           allow_unicode=True)
+    return (body + "\n" if body else "") + block
 
 
 # --------------------------------------------------------------------------------------------------- scenarios

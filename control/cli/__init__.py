@@ -1,4 +1,5 @@
-"""``control``: run the free-floating emulator, validate its logs, serve the simulator over RTDE."""
+"""``control``: run the free-floating emulator, validate its logs, characterize the servo, serve the simulator over
+RTDE."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from typing import Sequence
 from control.cli.common import run_cli
 
 SUBCOMMANDS = ("control.cli.run", "control.cli.validate", "control.cli.fake_ur", "control.cli.demo",
-               "control.cli.view")
+               "control.cli.view", "control.cli.characterize")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
