@@ -7,7 +7,8 @@ machine with margin; the per-period wall time is the budget left for a real robo
     python benchmarks/closed_loop.py [--duration S] [--scenario FILE] [--no-log] [--view]
 
 ``--view`` runs every rate twice, without and with the live 3D view (``control run --view``: the loop appends to
-the view's drop-oldest feed, a 30 Hz thread draws into a viser server with a client that never reads), and prints
+the view's drop-oldest feed, a 30 Hz forwarder sends the newest samples to the view's own process, which draws
+into a viser server with a client that never reads), and prints
 the controller step's compute time and the loop's wall period (median, p99, p99.9) of both.
 """
 
@@ -82,12 +83,12 @@ def _stalled_client(port: int) -> socket.socket:
 
 def _timing(rate: float, cfg, limits, sc, duration: float, log: Path | None, view: bool) -> tuple[np.ndarray, ...]:
     """(compute_s, wall period_s) per step of one unpaced run, the view on or off."""
-    from control.view.live import open_live_view
+    from control.view.live_process import open_live_view
 
     live = stalled = None
     if view:
         live = open_live_view(cfg.payload, limits.workspace_min, limits.workspace_max, "127.0.0.1", 0, False)
-        stalled = _stalled_client(live.view.port)
+        stalled = _stalled_client(live.port)
     walls: list[float] = []
     computes: list[float] = []
 
@@ -104,7 +105,7 @@ def _timing(rate: float, cfg, limits, sc, duration: float, log: Path | None, vie
         if live is not None:
             live.close()
             stalled.close()
-            live.view.stop()
+            live.stop()
     assert result.exit_code == 0, result.reason
     return np.array(computes), np.diff(np.array(walls))
 

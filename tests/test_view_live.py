@@ -37,24 +37,26 @@ def _stalled_client(port: int) -> socket.socket:
 
 def test_loop_never_blocks_on_a_client_that_never_reads() -> None:
     from control.config import load_mockup, load_robot_limits
-    from control.view.live import open_live_view
+    from control.view.live_process import open_live_view
 
     limits = load_robot_limits()
     live = open_live_view(load_mockup().payload, limits.workspace_min, limits.workspace_max, "127.0.0.1",
                           free_port(), False)
-    stalled = _stalled_client(live.view.port)
+    stalled = _stalled_client(live.port)
     try:
         result = _sim_run(None, 8.0, monitor=live.feed.put)
         live.feed.finish(result.reason)
         live.close()
+        status = live.status()
     finally:
         stalled.close()
-        live.view.stop()
+        live.stop()
     assert result.exit_code == 0, result.reason
     assert result.steps == 1000
     assert live.feed.published == result.steps  # every period went into the feed, none waited for the reader
-    assert live.drawn > 0 and live.panels.stop.value == result.reason
-    assert live.view.clients() >= 0
+    assert status is not None
+    drawn, stop_text, _clients = status
+    assert drawn > 0 and stop_text == result.reason  # the view's process drew, and shows why the run ended
 
 
 def test_replay_sim_b_path_is_the_closed_form_coast(tmp_path: Path) -> None:

@@ -116,14 +116,14 @@ def run(args: argparse.Namespace) -> int:
     target = f"robot {args.robot}" if args.robot else f"simulator ({scenario.name if scenario else ''})"
     live = None
     if args.view:
-        from control.view.live import open_live_view
+        from control.view.live_process import open_live_view
 
         live = open_live_view(config.payload, limits.workspace_min, limits.workspace_max, args.view_host,
                               args.view_port, args.view_allow_remote)
         opts.monitor = live.feed.put
-        print(f"control run: view on {live.view.url}", file=sys.stderr, flush=True)
+        print(f"control run: view on {live.url}", file=sys.stderr, flush=True)
         if args.view_wait > 0.0:
-            if not live.view.wait_for_browser(args.view_wait):
+            if not live.wait_for_browser(args.view_wait):
                 print(f"control run: no browser after {args.view_wait:g} s; starting anyway", file=sys.stderr)
     print(f"control run: {target} at {args.rate:g} Hz, config {args.config}, log {log_path}", file=sys.stderr)
     try:
@@ -134,8 +134,8 @@ def run(args: argparse.Namespace) -> int:
             live.close()
             from control.view.cli_args import hold_page
 
-            hold_page(args.view_linger, live.view.url)
+            hold_page(args.view_linger, live.url)
     finally:
         if live is not None:
-            live.view.stop()
+            live.stop()
     return result.exit_code

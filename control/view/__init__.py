@@ -3,7 +3,8 @@
 Layout: :mod:`control.view.scene` (the geometry drawn, pure), :mod:`control.view.feed` (the loop's bounded
 drop-oldest hand-off, pure), :mod:`control.view.replay` (a log's rows, coasts, pushes and Simulation B, pure),
 :mod:`control.view.server` (the viser server and its scene, the only module that imports viser),
-:mod:`control.view.live` (the ~30 Hz reader thread of ``control run --view``),
+:mod:`control.view.live` (what ``control run --view`` draws), :mod:`control.view.live_process` (the view in its
+own process, fed at ~30 Hz from the loop's drop-oldest queue),
 :mod:`control.view.preview` (the trajectory preview of ``ident sweep --view``).
 
 viser is the optional extra ``[view]``: :func:`require_viser` is called before anything connects or moves, so a

@@ -1,5 +1,6 @@
-"""``control run --view``: the reader thread that takes the loop's samples from a :class:`control.view.feed.LiveFeed`
-at ~30 Hz and draws them (network I/O through :class:`control.view.server.ViewServer`; never touches the loop).
+"""``control run --view``, what is drawn: the panels, the history kept, and the choice of samples the loop's process
+forwards (network I/O through :class:`control.view.server.ViewServer`, in the view's own process:
+:mod:`control.view.live_process`; nothing here touches the loop).
 
 Panels: speed ‖v‖ (mm/s) and angular speed ‖ω‖ (deg/s) of the emulated body over the last 20 s (plot and value),
 raw (bias-removed) and filtered force ‖F‖ (N), the confirmation counters and contact state, the brake factor β,
@@ -11,16 +12,13 @@ from __future__ import annotations
 
 import collections
 import math
-import threading
-import time
 from typing import Any
 
 import numpy as np
 
-from control.view.feed import LiveFeed, LiveSample
+from control.view.feed import LiveSample
 from control.view.server import ViewServer
 
-REFRESH_HZ = 30.0
 HISTORY_S = 20.0
 HISTORY_STEP_S = 0.1
 """Spacing of the samples kept for the path and the plot (s of controller time): 200 points over 20 s."""
@@ -82,55 +80,33 @@ class LivePanels:
         self.skipped.value = str(skipped)
 
 
-class LiveView:
-    """Draws a :class:`LiveFeed` into a :class:`ViewServer` from its own daemon thread at :data:`REFRESH_HZ`."""
+def forwarded(items: list[tuple[Any, ...]], last_kept_t: float | None) -> tuple[list[LiveSample], LiveSample | None]:
+    """Of the loop's queued ``items`` (oldest first), the samples worth sending to the view: one every
+    :data:`HISTORY_STEP_S` after ``last_kept_t`` for the path and the plot, and the newest. Converting only these
+    keeps the loop's process's share of the work a few hundred µs per refresh however fast the loop runs."""
+    kept: list[LiveSample] = []
+    for item in items:
+        t = float(item[0])
+        if last_kept_t is None or t - last_kept_t >= HISTORY_STEP_S:
+            kept.append(to_sample(item))
+            last_kept_t = t
+    return kept, (to_sample(items[-1]) if items else None)
 
-    def __init__(self, view: ViewServer, feed: LiveFeed) -> None:
+
+class LiveDrawer:
+    """Draws forwarded samples into a :class:`ViewServer`: the 20 s history, the scene and the panels."""
+
+    def __init__(self, view: ViewServer) -> None:
         self.view = view
-        self.feed = feed
         self.panels = LivePanels(view)
         self.history: collections.deque[LiveSample] = collections.deque()
-        self.late = 0
         self.drawn = 0
-        self._done = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="control-view", daemon=True)
 
-    def start(self) -> "LiveView":
-        self._thread.start()
-        return self
-
-    def _run(self) -> None:
-        period = 1.0 / REFRESH_HZ
-        while not self._done.is_set():
-            t0 = time.monotonic()
-            try:
-                self.refresh()
-            except Exception as exc:  # noqa: BLE001 - the view must never take the loop down
-                self.panels.stop.value = f"view error: {type(exc).__name__}: {exc}"
-            self._done.wait(max(0.0, period - (time.monotonic() - t0)))
-
-    def refresh(self) -> None:
-        """Take what the loop queued and draw the newest sample (and the stop reason once there is one).
-
-        Only the newest sample is converted, plus one every :data:`HISTORY_STEP_S` for the path and the plot: the
-        thread's work per refresh stays a few hundred µs however fast the loop runs, so its hold on the GIL (which
-        the loop waits for) stays short."""
-        items = self.feed.drain()
-        if items:
-            self.late += sum(1 for item in items if item[5])
-            for item in items:
-                if not self.history or float(item[0]) - self.history[-1].t >= HISTORY_STEP_S:
-                    self.history.append(to_sample(item))
-            newest = to_sample(items[-1])
-            while self.history and newest.t - self.history[0].t > HISTORY_S:
-                self.history.popleft()
-            self._draw(newest)
-            self.drawn += 1
-        if self.feed.stop_message is not None and self.panels.stop.value != self.feed.stop_message:
-            self.panels.stop.value = self.feed.stop_message
-
-    def _draw(self, s: LiveSample) -> None:
-        view = self.view
+    def draw(self, kept: list[LiveSample], newest: LiveSample, late: int, skipped: int) -> None:
+        self.history.extend(kept)
+        while self.history and newest.t - self.history[0].t > HISTORY_S:
+            self.history.popleft()
+        view, s = self.view, newest
         h = list(self.history) + [s]
         with view.server.atomic():
             view.show_robot(s.q, s.tcp_pose)
@@ -138,21 +114,11 @@ class LiveView:
             view.show_wrench(s.tcp_pose, s.filtered if s.force_confirmed else None)
             speeds = np.array([math.hypot(*x.velocity) for x in h])
             view.show_path([x.model_pose[:3] for x in h], speeds)
-            self.panels.update(s, self.late, self.feed.dropped)
+            self.panels.update(s, late, skipped)
             t = np.array([x.t for x in h])
             self.panels.plot.data = (t - t[-1], speeds * 1e3,
                                      np.array([math.degrees(math.hypot(*x.angular_velocity)) for x in h]))
+        self.drawn += 1
 
-    def close(self) -> None:
-        """Stop the thread after a last refresh (the stop reason drawn)."""
-        self._done.set()
-        self._thread.join(timeout=2.0)
-        self.refresh()
-
-
-def open_live_view(payload: Any, workspace_min: Any, workspace_max: Any, host: str, port: int,
-                   allow_remote: bool) -> LiveView:
-    """Serve the live view and start its reader thread; the loop writes into ``.feed``."""
-    view = ViewServer(payload, workspace_min, workspace_max, host=host, port=port, allow_remote=allow_remote,
-                      title="control run")
-    return LiveView(view, LiveFeed()).start()
+    def show_stop(self, message: str) -> None:
+        self.panels.stop.value = message
