@@ -23,7 +23,7 @@ import yaml
 from numpy.typing import NDArray
 
 from configs import CONFIG_DIR, SCENARIO_DIR
-from control.payload import InertialParams
+from control.payload import InertialParams, combined_body
 from control.yaml_io import YamlFileError, load_yaml
 from trajectories.limits import RobotLimits
 from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT, joint_inertia_diagonal
@@ -143,8 +143,12 @@ def _read_yaml(path: str | Path) -> tuple[Path, Any]:
         raise ConfigError(p, "", exc.located_problem, exc.fix) from None
 
 
+MAX_PAYLOAD_KG = 12.5
+"""The UR10e's rated payload (kg; UR10e technical specifications)."""
+
+
 def _payload(sec: _Section, require_consistent: bool = True) -> InertialParams:
-    mass = sec.number("mass", lo=0.0, lo_open=True, hi=12.5, unit="kg")
+    mass = sec.number("mass", lo=0.0, lo_open=True, hi=MAX_PAYLOAD_KG, unit="kg")
     com = sec.array("com", (3,), unit="m, {T}")
     if np.linalg.norm(com) > 1.0:
         raise ConfigError(sec.path, sec.key("com"), f"is {np.linalg.norm(com):.3f} m from the flange",
@@ -697,6 +701,15 @@ class Push:
     profile: str = "half_sine"  # half_sine | constant
 
 
+@dataclass(frozen=True)
+class PayloadChange:
+    """A scenario event: at ``at_s`` (s of simulated time) ``body`` (mass kg, CoM m in ``{T}``, inertia kg·m² about
+    its own CoM, ``{T}`` axes) is attached rigidly to the mock-up — a grasped part, a docked module, ballast."""
+
+    at_s: float
+    body: InertialParams
+
+
 ENGINES = ("kinematic", "mujoco")
 """Simulator engines: the kinematic servo model (default) or the dynamic MuJoCo arm (``docs/simulator.md``)."""
 
@@ -776,6 +789,11 @@ class Scenario:
     engine: str = "kinematic"  # ENGINES
     arm: ArmModel = field(default_factory=ArmModel)  # used by engine: mujoco
     servo: ServoTruth = field(default_factory=ServoTruth)  # the servo's truth against the controller's model
+    payload_changes: tuple[PayloadChange, ...] = ()  # bodies attached during the run, in time order
+
+    def payload_at(self, t: float) -> InertialParams:
+        """The true mock-up at simulated time ``t`` (s): the payload with every body attached by then."""
+        return combined_body(self.payload, *(c.body for c in self.payload_changes if c.at_s <= t))
 
 
 def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
@@ -829,6 +847,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
             magnitude=fs.number("magnitude", 0.0, lo=0.0),
         ))
         fs.done()
+    changes = _payload_changes(p, top, payload)
     engine = top.string("engine", "kinematic", ENGINES)
     arm = _arm_model(top.section("arm")) if top.has("arm") else ArmModel()
     servo = _servo_truth(top.section("servo")) if top.has("servo") else ServoTruth()
@@ -845,11 +864,37 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         engine=engine,
         arm=arm,
         servo=servo,
+        payload_changes=changes,
     )
     top.done()
     if engine == "mujoco":
-        check_arm_stability(p, arm, payload, scenario.initial_q)
+        for c in (0.0,) + tuple(ch.at_s for ch in changes):
+            check_arm_stability(p, arm, scenario.payload_at(c), scenario.initial_q)
     return scenario
+
+
+def _payload_changes(p: Path, top: "_Section", payload: InertialParams) -> tuple[PayloadChange, ...]:
+    """The ``payload_change`` key: one ``{at_s, mass, com, inertia}`` or a list of them; the bodies attached, in
+    time order, none making the mock-up heavier than the UR10e's rated 12.5 kg."""
+    raw = top.raw("payload_change", []) or []
+    items = [raw] if isinstance(raw, dict) else raw
+    if not isinstance(items, list):
+        raise ConfigError(p, "payload_change", "must be {at_s, mass, com, inertia} or a list of them")
+    out = []
+    for i, item in enumerate(items):
+        where = "payload_change" if isinstance(raw, dict) else f"payload_change[{i}]"
+        sec = _Section(p, where, item)
+        at_s = sec.number("at_s", lo=0.0, unit="s")
+        out.append(PayloadChange(at_s, _payload(sec)))
+        sec.done()
+    out.sort(key=lambda c: c.at_s)
+    total = payload.mass
+    for c in out:
+        total += c.body.mass
+        if total > MAX_PAYLOAD_KG:
+            raise ConfigError(p, "payload_change", f"makes the mock-up {total:g} kg at {c.at_s:g} s",
+                              f"the UR10e carries at most {MAX_PAYLOAD_KG:g} kg: attach less")
+    return tuple(out)
 
 
 def _servo_truth(sec: "_Section") -> ServoTruth:

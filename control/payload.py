@@ -84,6 +84,13 @@ class InertialParams:
         return bool(np.linalg.eigvalsh(self.pseudo_inertia())[0] > tolerance)
 
 
+def combined_body(*bodies: InertialParams) -> InertialParams:
+    """Rigidly joined bodies as one: their π vectors about the flange origin add (mass, first moment ``m·c`` and
+    inertia about the origin are sums over the bodies' mass elements), so ``m = Σ m_i``, ``c = Σ m_i c_i / m`` and
+    ``I_c`` by the parallel-axis theorem."""
+    return InertialParams.from_vector(np.sum([b.to_vector() for b in bodies], axis=0))
+
+
 def inertia_from_six(six: ArrayLike) -> NDArray[np.float64]:
     """The symmetric 3×3 inertia of its six entries in π's order, ``[Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`` (kg·m²)."""
     v = np.asarray(six, dtype=float).reshape(6)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import Scenario
+from control.payload import InertialParams
 from control.robot.sim.following_arm import FollowingArm
 from control.robot.sim.kinematic_arm import KinematicArm
 from control.robot.sim.motion import ArmInstant
@@ -69,6 +70,9 @@ class ArmModel(Protocol):
     def commanded_pose(self) -> NDArray[np.float64] | None: ...
     def set_configured_payload(self, mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> None:
         """setPayload / setTargetPayload (kg, m in ``{T}``, kg·m²): what a joint servo's feed-forward assumes."""
+        ...
+    def set_true_payload(self, payload: InertialParams) -> None:
+        """The mock-up itself changed (a scenario's ``payload_change``): the true body the flange carries from now."""
         ...
 
 

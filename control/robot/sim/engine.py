@@ -59,7 +59,7 @@ from numpy.typing import ArrayLike, NDArray
 from control.config import TICK_S, Scenario
 from control.payload import InertialParams
 from control.robot.sim.arm import ArmModel, make_arm
-from control.robot.sim.faults import DISCONNECT, PROTECTIVE_STOP, FaultSchedule
+from control.robot.sim.faults import DISCONNECT, PROTECTIVE_STOP, TIME_EPS, FaultSchedule
 from control.robot.sim.motion import MOVE, SERVO, JointLimitError
 from control.robot.sim.sensor import FTSensor
 from control.robot.sim.sensor_artefacts import SensorArtefacts
@@ -107,6 +107,7 @@ class SimulatedUR10e:
         self.tick_s = float(tick_s)
         self._lock = threading.RLock()
         self._payload: InertialParams = scenario.payload
+        self._changes = list(scenario.payload_changes)  # still to come, in time order
         # Independent streams: sensor noise/drift, spikes, fault spike directions. Same seed, same run.
         seq = np.random.SeedSequence(int(scenario.seed))
         s_noise, s_spike, s_fault = seq.spawn(3)
@@ -249,12 +250,19 @@ class SimulatedUR10e:
             return self.sensor.bias_tcp()
 
     def ground_truth(self) -> dict[str, Any]:
-        """True payload and sensor state, for a log's sidecar (plain lists)."""
+        """True payload (now) and sensor state, for a log's sidecar (plain lists); with payload changes also the
+        initial payload and the changes."""
         p = self._payload
         with self._lock:
             self._flush()
-            return {"payload": {"mass": float(p.mass), "com": p.com.tolist(), "inertia": p.inertia.tolist()},
-                    **self.sensor.ground_truth(), "servo_stops": self._servo_stops, "time": self.time}
+            out = {"payload": {"mass": float(p.mass), "com": p.com.tolist(), "inertia": p.inertia.tolist()},
+                   **self.sensor.ground_truth(), "servo_stops": self._servo_stops, "time": self.time}
+            if self.scenario.payload_changes:  # the mock-up at the start and what was attached when
+                p0 = self.scenario.payload
+                out["initial_payload"] = {"mass": float(p0.mass), "com": p0.com.tolist(), "inertia": p0.inertia.tolist()}
+                out["payload_changes"] = [{"at_s": c.at_s, "mass": float(c.body.mass), "com": c.body.com.tolist(),
+                                           "inertia": c.body.inertia.tolist()} for c in self.scenario.payload_changes]
+            return out
 
     # ------------------------------------------------------------------------------------------ commands
     def servo_l(self, pose: ArrayLike, time: float = 0.008, lookahead: float = 0.1, gain: float = 300.0) -> bool:
@@ -439,6 +447,12 @@ class SimulatedUR10e:
             if faults.event_faults:
                 self._fire_faults(t)
             arm = self.arm
+            if self._changes and t >= self._changes[0].at_s - TIME_EPS:
+                while self._changes and t >= self._changes[0].at_s - TIME_EPS:
+                    self._changes.pop(0)
+                # The body is attached at the start of this tick: its weight and inertia act over the tick.
+                self._payload = self.scenario.payload_at(t + TIME_EPS)
+                arm.set_true_payload(self._payload)
             checked = arm.step(t)
             if arm.failure:
                 self.ur.stop_reason, arm.failure = arm.failure, ""

@@ -19,6 +19,7 @@ from control.robot.sim.kinematic_arm import KinematicArm
 from control.robot.sim.motion import SERVO, ArmInstant, flange_motion
 
 if TYPE_CHECKING:  # pragma: no cover - MuJoCo is imported only by a scenario that runs it (control.robot.sim.arm)
+    from control.payload import InertialParams
     from control.robot.sim.mujoco_arm import MujocoArm
 
 
@@ -78,6 +79,11 @@ class FollowingArm:
 
     def set_configured_payload(self, mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> None:
         self.dynamic.set_configured_payload(mass, cog, inertia)
+
+    def set_true_payload(self, payload: "InertialParams") -> None:
+        """The reference's pushes follow the new CoM; the dynamic arm carries the new body."""
+        self.reference.set_true_payload(payload)
+        self.dynamic.set_true_payload(payload)
 
     # ---- the tick and the actual state
     def step(self, t: float) -> bool:

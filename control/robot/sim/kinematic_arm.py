@@ -353,6 +353,12 @@ class KinematicArm:
         r = pin.exp3(s * mv["dth"]) @ mv["r0"]
         return np.concatenate([mv["p0"] + s * mv["dp"], pin.log3(r)])
 
+    def set_true_payload(self, payload: InertialParams) -> None:
+        """A body was attached to the mock-up: the wrench from the next reading on is the combined body's, and a
+        push without a point goes through its CoM."""
+        self.payload = payload
+        self.pushes.set_com(payload.com)
+
     def set_configured_payload(self, mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> None:
         """The payload the controller was told (setPayload / setTargetPayload): the kinematic arm follows its
         commands exactly and has no feed-forward to use it for."""

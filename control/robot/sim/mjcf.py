@@ -47,7 +47,7 @@ def _fmt(values: NDArray[np.float64] | list[float] | tuple[float, ...]) -> str:
     return " ".join(f"{float(v):.17g}" for v in np.asarray(values, dtype=float).ravel())
 
 
-def _quat(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+def mujoco_quat(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
     """MuJoCo quaternion ``[w, x, y, z]`` of a rotation matrix."""
     q = pin.Quaternion(np.asarray(rotation, dtype=float))
     return np.array([q.w, q.x, q.y, q.z])
@@ -72,14 +72,14 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
         inertia = model.inertias[j]
         i = j - 1
         bodies.append(
-            f'<body name="link{j}" pos="{_fmt(placement.translation)}" quat="{_fmt(_quat(placement.rotation))}">'
+            f'<body name="link{j}" pos="{_fmt(placement.translation)}" quat="{_fmt(mujoco_quat(placement.rotation))}">'
             f'{_inertial(inertia.mass, inertia.lever, inertia.inertia)}'
             f'<joint name="joint{j}" type="hinge" axis="0 0 1" '
             f'frictionloss="{joints.friction_coulomb[i]:.17g}" armature="{joints.armature[i]:.17g}"/>'
         )
     tool = model.frames[model.getFrameId("tool0")].placement
     mockup = (
-        f'<body name="{MOCKUP_BODY}" pos="{_fmt(tool.translation)}" quat="{_fmt(_quat(tool.rotation))}">'
+        f'<body name="{MOCKUP_BODY}" pos="{_fmt(tool.translation)}" quat="{_fmt(mujoco_quat(tool.rotation))}">'
         f'{_inertial(payload.mass, payload.com, payload.inertia)}'
         f'<site name="{FT_SITE}" pos="0 0 0"/></body>'
     )

@@ -38,7 +38,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import ArmModel
-from control.robot.sim.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model
+from control.robot.sim.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model, mujoco_quat
 from control.payload import InertialParams
 from trajectories.ur10e import build_model
 
@@ -92,6 +92,19 @@ class MujocoArm:
         self.set_configured_payload(0.0, np.zeros(3))
         self.time = 0.0
         self.hold(q0)
+
+    def set_true_payload(self, payload: InertialParams) -> None:
+        """A body attached to the mock-up: the welded body's mass, CoM and inertia (principal moments and axes in
+        the body frame, which is ``{T}``) replaced in the compiled model. MuJoCo recomputes the composite inertia,
+        the bias forces and the F/T sensor from these every step; the state (q, q̇) is untouched."""
+        model, b = self.model, self._body
+        moments, axes = payload.principal()
+        model.body_mass[b] = payload.mass
+        model.body_ipos[b] = payload.com
+        model.body_inertia[b] = moments
+        model.body_iquat[b] = mujoco_quat(axes)
+        self.payload = payload
+        self._stale = True
 
     # -------------------------------------------------------------------------------------------- controller
     def set_configured_payload(self, mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> None:

@@ -25,6 +25,10 @@ class OperatorPushes:
         self.pushes: tuple[Push, ...] = tuple(pushes)
         self._com = com
 
+    def set_com(self, com: NDArray[np.float64]) -> None:
+        """The mock-up's CoM after a body was attached: a push without a ``point`` goes through the new one."""
+        self._com = np.asarray(com, dtype=float).copy()
+
     def __bool__(self) -> bool:
         return bool(self.pushes)
 
