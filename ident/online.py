@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 from control.payload import InertialParams
 from trajectories.frames import skew
 from ident.inertial import propagate_uncertainty
-from ident.regressor import N_INERTIAL, N_PARAMS, tcp_regressor_rows, wrench_to_tcp
+from ident.regressor import N_INERTIAL, N_PARAMS, tcp_regressor_rows, wrench_in_tcp_axes
 from ident.verdicts import NOT_DETERMINED, parameter_verdicts
 
 WEAK_PRIOR_STD = np.array([1e3] + [1e2] * 3 + [1e1] * 6 + [1e3] * 3 + [1e2] * 3)
@@ -153,7 +153,7 @@ class OnlineInertialEstimator:
     def _block(self, r, a, w, al, wrench, zr, za, zw, zal) -> None:  # type: ignore[no-untyped-def]
         y = tcp_regressor_rows(r, a, w, al)  # (6, 16, n)
         z = tcp_regressor_rows(zr.reshape(-1, 3, 3), za.reshape(-1, 3), zw.reshape(-1, 3), zal.reshape(-1, 3))
-        wt = wrench_to_tcp(r, wrench)
+        wt = wrench_in_tcp_axes(r, wrench)
         n = wt.shape[0]
         resid = wt - np.einsum("jpn,p->nj", y, self._theta_free)
         # The block-mean residual against its 1σ: the noise's (the sensor's, or the spread within the block when
