@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from control.cli.common import check_output_path, whole_number
+from control.cli.common import add_robot_or_scenario, check_output_path, whole_number
 from control.config import (
     DEFAULT_MOCKUP,
     DEFAULT_ROBOT,
@@ -51,10 +51,7 @@ exit status: 0 done; 2 bad input or refused by preflight (nothing moved, nothing
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser("characterize", help="measure the servo's response and the wrench–motion skew",
                               description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--robot", default=None, metavar="HOST",
-                   help="IP address of a real UR10e (or `control fake-ur`); without it, the simulator")
-    p.add_argument("--scenario", type=Path, default=None, metavar="FILE",
-                   help="simulator scenario (true mock-up, sensor, servo truth) [configs/scenarios/default.yaml]")
+    add_robot_or_scenario(p, "simulator scenario (true mock-up, sensor, servo truth) [configs/scenarios/default.yaml]")
     p.add_argument("--axes", default=",".join(SERVO_AXES), metavar="LIST",
                    help="comma-separated axes: x, y, z (translation, m) and rx, ry, rz (rotation about world axes "
                         f"through the TCP) [{','.join(SERVO_AXES)}]")
@@ -101,8 +98,6 @@ def run(args: argparse.Namespace) -> int:
     from trajectories.preflight import preflight
     from trajectories.ur10e import UR10eModel
 
-    if args.robot and args.scenario:
-        return _error("--scenario configures the simulator; it cannot be used with --robot")
     if args.rate not in RATES:
         return _error(f"--rate must be 125 or 500 Hz, got {args.rate:g}")
     axes = [a.strip().lower() for a in args.axes.split(",") if a.strip()]

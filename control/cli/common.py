@@ -15,8 +15,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
-from typing import Callable, Iterable, NoReturn
-from typing import Sequence
+from typing import Any, Callable, Iterable, NoReturn, Sequence
 
 from control import interrupts
 from control.exit_codes import EXIT_BAD_INPUT, EXIT_INTERRUPTED
@@ -71,6 +70,27 @@ def whole_number(kind: str, *, lo: int | None = None, unit: str = "") -> Callabl
 
     parse.__name__ = kind
     return parse
+
+
+ROBOT_HELP = "a real UR controller's address (or `control fake-ur`'s); without it, the simulator"
+
+
+def add_robot_or_scenario(group: Any, scenario_help: str) -> None:
+    """``--robot HOST`` or ``--scenario FILE`` (the simulator's), never both: argparse refuses the pair in one line.
+    For the commands that move the arm through a sweep (``ident sweep``, ``ident excite``, ``control characterize``);
+    ``control run`` accepts both and ignores the scenario with a note."""
+    either = group.add_mutually_exclusive_group()
+    either.add_argument("--robot", default=None, metavar="HOST", help=ROBOT_HELP)
+    either.add_argument("--scenario", type=Path, default=None, metavar="FILE", help=scenario_help)
+
+
+SETTLE_MAX_S = 60.0
+"""The longest rest before zeroing the sensor that a sweep accepts (s)."""
+
+
+def settle_seconds(text: str) -> float:
+    """argparse ``type=`` of ``--settle`` (s, 0–:data:`SETTLE_MAX_S`)."""
+    return number("--settle", lo=0.0, hi=SETTLE_MAX_S, unit="s")(text)
 
 
 def _writable_folder(folder: Path) -> bool:

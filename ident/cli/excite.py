@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from control.cli.common import check_output_path, number, positive_number, whole_number
+from control.cli.common import (add_robot_or_scenario, check_output_path, positive_number, settle_seconds,
+                                whole_number)
 from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
 from control.exit_codes import EXIT_BAD_INPUT
 from control.logs import meta_path, utc_stamp
@@ -91,13 +92,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     how = p.add_argument_group("how to run it")
     how.add_argument("--rate", type=whole_number("--rate", unit="Hz"), choices=(125, 500), default=500,
                      help="servoL control and logging rate in Hz (default 500)")
-    how.add_argument("--robot", metavar="HOST", help="a real UR controller's address; without it, the simulator")
-    how.add_argument("--scenario", type=Path, metavar="FILE",
-                     help="simulator scenario YAML (default configs/scenarios/default.yaml); its sensor noise "
-                          "weights the design")
+    add_robot_or_scenario(how, "simulator scenario YAML (default configs/scenarios/default.yaml); its sensor "
+                               "noise weights the design")
     how.add_argument("--limits", type=Path, metavar="FILE", default=DEFAULT_ROBOT,
                      help="robot limits YAML (default configs/robot.yaml)")
-    how.add_argument("--settle", type=number("--settle", lo=0.0, unit="s"), default=SETTLE_S, metavar="S",
+    how.add_argument("--settle", type=settle_seconds, default=SETTLE_S, metavar="S",
                      help=f"rest at the start pose before zeroing the sensor, s (default {SETTLE_S:g})")
     how.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
     how.add_argument("--quiet", action="store_true", help="no progress bar or optimiser progress")
@@ -164,10 +163,6 @@ def _command_line(args: argparse.Namespace, traj_file: Path | None) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Design or load, preflight, (save,) execute and log."""
-    if args.robot and args.scenario:
-        return _error("--scenario configures the simulator; it cannot be used with --robot")
-    if not (math.isfinite(args.settle) and 0.0 <= args.settle <= 60.0):
-        return _error(f"--settle must be between 0 and 60 s, got {args.settle:g}")
     if args.view:
         from control.view.cli_args import check_view_arguments
 
