@@ -154,6 +154,25 @@ class FloatingBodyModel:
         """Orientation ``(w, x, y, z)`` of ``{T}`` in ``{W}``."""
         return self._q
 
+    def change_payload(self, payload: InertialParams) -> None:
+        """Take a new body (an online estimate, issue 17) without a jump: the pose is kept, the linear momentum
+        ``m·v`` and the angular momentum about the CoM ``I_W·ω`` carry over, as when mass is added to a floating
+        body: ``v' = (m/m')·v``, ``ω' = I_W'⁻¹·I_W·ω`` with ``I_W = R·I_B·Rᵀ`` (world axes; the shift of the CoM
+        relative to the flange is a change of the model's reference, not a motion, so it moves nothing)."""
+        new = InertialParams(payload.mass, payload.com, payload.inertia)
+        rot = np.array(quat_to_matrix(self._q)).reshape(3, 3)
+        i_old = rot @ np.array(self._ib).reshape(3, 3) @ rot.T
+        i_new = rot @ new.inertia @ rot.T
+        w = np.linalg.solve(i_new, i_old @ np.array(self._w))
+        k = self._m / float(new.mass)
+        self._v = (self._v[0] * k, self._v[1] * k, self._v[2] * k)
+        self._w = (float(w[0]), float(w[1]), float(w[2]))
+        self.payload = new
+        self._m = float(new.mass)
+        self._c = tuple(float(x) for x in new.com)
+        self._ib = tuple(float(x) for x in new.inertia.ravel())
+        self._ibinv = tuple(float(x) for x in np.linalg.inv(new.inertia).ravel())
+
     # ---- the law
     def step(self, wrench_filtered: Sequence[float], brake_factor: float = 1.0) -> None:
         """Advance one period ``dt`` under the filtered wrench ``[F (N), τ about the TCP (N·m)]`` (world axes).

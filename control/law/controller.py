@@ -53,13 +53,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import ControllerParams
-from control.law.body import FloatingBodyModel
+from control.law.body import FloatingBodyModel, quat_to_matrix
 from control.law.brake import brake_factor
 from control.law.conditioner import BiasEstimate, WrenchConditioner
 from control.law.push_phase.pipeline import PushPhasePipeline
 from control.law.step import StepResult
 from control.law.vectors import ZERO6, Vec6
 from control.payload import InertialParams
+from trajectories.frames import GRAVITY
+
+GRAVITY_TUPLE = tuple(float(x) for x in GRAVITY)
 
 
 class AdmittanceController:
@@ -75,7 +78,8 @@ class AdmittanceController:
             ``params.inertial_compensation``, else none.
     """
 
-    __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase")
+    __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase", "calibrated_payload",
+                 "_gravity_delta")
 
     def __init__(self, payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
                  bias: Sequence[float] | BiasEstimate = ZERO6, push_phase: PushPhasePipeline | None = None) -> None:
@@ -96,6 +100,26 @@ class AdmittanceController:
         self.push_phase = push_phase
         if push_phase is not None:
             self.conditioner = push_phase.conditioner
+        # The body the static bias was calibrated with; a later estimate's gravity differs from it (issue 17).
+        self.calibrated_payload = payload
+        self._gravity_delta: tuple[float, float, float, float] | None = None
+
+    def change_payload(self, payload: InertialParams) -> None:
+        """Take a new estimate of the mock-up (online identification, issue 17) between two steps.
+
+        The emulated body changes without a jump (:meth:`FloatingBodyModel.change_payload`: pose kept, momentum
+        conserved); the improved push phase compensates the new body's reaction; and the reading loses, every step
+        from now, the gravity by which the new body differs from the one the static bias was calibrated with:
+        ``Δw = [Δm·g, (R·Δh) × g]``, ``Δm = m' − m₀``, ``Δh = m'c' − m₀c₀`` (N, N·m; world axes, about the TCP; ``R``
+        the model's rotation), since otherwise a grasped part's weight reads as a push."""
+        self.model.change_payload(payload)
+        self.payload = payload
+        if self.push_phase is not None:
+            self.push_phase.change_payload(payload)
+        p0 = self.calibrated_payload
+        dm = float(payload.mass - p0.mass)
+        dh = payload.mass * np.asarray(payload.com, dtype=float) - p0.mass * np.asarray(p0.com, dtype=float)
+        self._gravity_delta = (dm, float(dh[0]), float(dh[1]), float(dh[2]))
 
     def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float], periods: int = 1) -> StepResult:
         """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s).
@@ -108,10 +132,20 @@ class AdmittanceController:
         w0, w1, w2, w3, w4, w5 = wrench
         b0, b1, b2, b3, b4, b5 = self.bias
         unbiased: Vec6 = (w0 - b0, w1 - b1, w2 - b2, w3 - b3, w4 - b4, w5 - b5)
+        if self._gravity_delta is not None:
+            unbiased = self._without_gravity_delta(unbiased)
         while periods > 1:
             self._step_unbiased(unbiased, q, qd)
             periods -= 1
         return self._step_unbiased(unbiased, q, qd)
+
+    def _without_gravity_delta(self, w: Vec6) -> Vec6:
+        dm, hx, hy, hz = self._gravity_delta  # type: ignore[misc]
+        r = quat_to_matrix(self.model.quaternion)
+        gx, gy, gz = GRAVITY_TUPLE
+        cx, cy, cz = r[0] * hx + r[1] * hy + r[2] * hz, r[3] * hx + r[4] * hy + r[5] * hz, r[6] * hx + r[7] * hy + r[8] * hz
+        return (w[0] - dm * gx, w[1] - dm * gy, w[2] - dm * gz,
+                w[3] - (cy * gz - cz * gy), w[4] - (cz * gx - cx * gz), w[5] - (cx * gy - cy * gx))
 
     def _step_unbiased(self, unbiased: Vec6, q: Sequence[float], qd: Sequence[float]) -> StepResult:
         if self.push_phase is not None:

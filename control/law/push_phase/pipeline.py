@@ -113,6 +113,12 @@ class PushPhasePipeline:
         self.last_compensation: tuple[float, ...] = (0.0,) * 6
         self._in_contact = False
 
+    def change_payload(self, payload: InertialParams) -> None:
+        """A new estimate of the mock-up (issue 17): it is both the body on the sensor and the emulated one."""
+        self.physical = payload
+        self.compensator.physical = payload
+        self._c = tuple(float(x) for x in payload.com)
+
     def step(self, model: FloatingBodyModel, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float]
              ) -> StepResult:
         """One improved step of the controller's ``model`` on the bias-corrected reading ``unbiased`` (N, N·m) at
