@@ -305,37 +305,6 @@ def push_phase_section(log: LogLike, payload: InertialParams, params: Controller
     return {"available": True, "reason": None, "pushes": pushes}
 
 
-def push_phase_markdown(section: dict[str, Any] | None) -> str:
-    """A report section (markdown) for :func:`push_phase_section`'s result."""
-    out = ["## Push-phase fidelity (issue 8)\n"]
-    if section is None:
-        out.append("Not computed.\n")
-        return "\n".join(out)
-    if not section.get("available"):
-        out.append(f"Not available: {section.get('reason')}.\n")
-        return "\n".join(out)
-    if not section.get("pushes"):
-        out.append(f"{section.get('reason') or 'No push found'}.\n")
-        return "\n".join(out)
-    out.append("The emulated body against the target dynamics (Eqs. 10–15, configured mass, full inertia, damping and "
-               "decays) driven by the simulator's true external wrench; see `docs/push-phase.md`.\n")
-    out.append("| push | t (s) | axis | impulse (N·s) | received (N·s) | momentum error (%) | velocity RMS (mm/s) "
-               "| rotation RMS (°) | robot rotation RMS (°) |")
-    out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-
-    def f(x: Any, fmt: str) -> str:
-        return "–" if x is None else format(float(x), fmt)
-
-    for i, p in enumerate(section["pushes"], 1):
-        j = math.sqrt(sum((x or 0.0) ** 2 for x in p["impulse_n_s"]))
-        r = math.sqrt(sum((x or 0.0) ** 2 for x in p["received_impulse_n_s"]))
-        out.append(f"| {i} | {f(p['start_s'], '.2f')} | {p['axis']} | {j:.3f} | {r:.3f} | "
-                   f"{f(p['momentum_error_pct'], '.2f')} | {f(p['velocity_rms_mm_s'], '.2f')} | "
-                   f"{f(p['rotation_rms_deg'], '.3f')} | {f(p['robot_rotation_rms_deg'], '.3f')} |")
-    out.append("")
-    return "\n".join(out)
-
-
 def push_phase_figure(log: LogLike, payload: InertialParams, params: ControllerParams,
                       settle_s: float = DEFAULT_SETTLE_S) -> Any:
     """A matplotlib figure (or ``None`` without ground truth): per push, the speed along the push of the model, the
