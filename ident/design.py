@@ -1,3 +1,6 @@
+# Over 500 lines on purpose: one optimisation problem. The symbolic regressor, the Fourier rotation series, the
+# constraint layout and the re-linearisation loop all index the same decision vector; split, each part would
+# have to restate that layout.
 """Optimal excitation design: the Fourier coefficients of :mod:`trajectories.fourier` that maximise the information
 of the 10 inertial + 6 bias parameters under the robot's limits (CasADi + IPOPT).
 

@@ -1,3 +1,6 @@
+# Over 500 lines on purpose: the simulated controller's tick and the ur_rtde-shaped calls that read and command it
+# share one lock and one published snapshot; the arm, servo, sensor, faults and UR state are already modules of
+# their own (arm.py, servo.py, sensor.py, faults.py, ur_state.py), and what is left is their sequencing.
 """A simulated UR10e with a wrist F/T sensor carrying a rigid mock-up: the engine behind the ``sim`` backend.
 
 :class:`SimulatedUR10e` is advanced by :meth:`SimulatedUR10e.tick`, one step (default 2 ms) of the UR controller's
