@@ -223,6 +223,7 @@ class ControllerParams:
     inertial_compensation: bool = False  # issue 8: add back the mock-up's inertial reaction (off = the paper)
     compensation_gain: float = 1.0  # fraction of the inertial reaction added back
     push_phase: PushPhaseOptions = PushPhaseOptions()  # the improved mode's options (with inertial_compensation)
+    online_identification: bool = False  # issue 17: estimate the payload while running and take significant changes
 
     def at_rate(self, rate_hz: float) -> "ControllerParams":
         """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
@@ -280,6 +281,7 @@ def _controller(sec: _Section) -> ControllerParams:
         bias_max_torque_std=n("bias_max_torque_std", d.bias_max_torque_std, lo=0.0, lo_open=True, unit="N·m"),
         inertial_compensation=sec.boolean("inertial_compensation", d.inertial_compensation),
         compensation_gain=n("compensation_gain", d.compensation_gain, lo=0.0, hi=1.0),
+        online_identification=sec.boolean("online_identification", d.online_identification),
     )
     if sec.has("push_phase"):
         kw["push_phase"] = _push_phase(sec.section("push_phase"))

@@ -23,7 +23,7 @@ class StatusLine:
         self.interval = 0.25 if self.tty else 2.0
         self.next_t = 0.0
 
-    def update(self, t: float, r: StepResult, overruns: int) -> None:
+    def update(self, t: float, r: StepResult, overruns: int, extra: str | None = None) -> None:
         if not self.enabled or t < self.next_t:
             return
         self.next_t = t + self.interval
@@ -31,7 +31,7 @@ class StatusLine:
         w = math.sqrt(sum(x * x for x in r.angular_velocity))
         state = "CONTACT" if r.force_confirmed else ("coast" if v > 1e-3 else "idle")
         line = (f"t {t:7.2f} s | speed {v * 1e3:6.1f} mm/s | ω {w:5.3f} rad/s | {state:7s} | "
-                f"brake {r.brake_factor:4.2f} | overruns {overruns}")
+                f"brake {r.brake_factor:4.2f} | overruns {overruns}" + (f" | {extra}" if extra else ""))
         self.stream.write(("\r" + line) if self.tty else (line + "\n"))
         self.stream.flush()
 

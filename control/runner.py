@@ -68,6 +68,8 @@ import numpy as np
 from control import interrupts
 from control.config import ControllerParams, MockupConfig, controller_to_dict, mockup_to_dict
 from control.exit_codes import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
+from control.online_id import LOG_FIELDS as ONLINE_LOG_FIELDS
+from control.online_id import OnlineIdentification
 from control.law.conditioner import BiasEstimate, calibrate_bias
 from control.law.controller import AdmittanceController
 from control.law.errors import BiasCalibrationError
@@ -366,6 +368,7 @@ class _Session:
         self.max_gap = max(0.1, 10.0 * self.period)
         self.lookahead, self.gain = self.params.servo_lookahead, self.params.servo_gain
         self.nan_run = self.stale_run = self.missing_run = 0
+        self.online: OnlineIdentification | None = None
         self.overrun_times: collections.deque[float] = collections.deque()  # the loop's clock (wall paced, else robot)
         # The model keeps the robot's clock: after a late period the sample stands for every period that passed
         # (control.law.controller: the pipeline runs once per period), so a late cycle during a push loses no impulse.
@@ -413,10 +416,16 @@ class _Session:
         assert self.bias is not None
         pose0 = [float(x) for x in st_rest.tcp_pose]
         self.ctrl = AdmittanceController(opts.config.payload, self.params, pose0, self.bias)
+        # Issue 17: only with the key on; off, nothing below exists and the loop is the paper's bit for bit.
+        self.online = (OnlineIdentification(opts.config.payload, self.rate, st_rest.tcp_pose, st_rest.ft_raw_wrench)
+                       if self.params.online_identification else None)
         if opts.log_path is not None:
             meta = _metadata(robot, opts, self.params, self.bias, pose0)
             meta["safety"]["loop_realtime_priority"] = self.priority
-            self.log = LogWriter(opts.log_path, log_fields(st_rest.true_external_wrench is not None), meta)
+            fields = log_fields(st_rest.true_external_wrench is not None)
+            if self.online is not None:
+                fields += list(ONLINE_LOG_FIELDS)
+            self.log = LogWriter(opts.log_path, fields, meta)
         self.with_truth = self.log is not None and st_rest.true_external_wrench is not None
         self.ts_prev = float(st_rest.timestamp)
         self.prev_wrench: list[float] | None = st_rest.tcp_force.tolist()
@@ -444,6 +453,14 @@ class _Session:
         periods = self._catch_up(ts)
         r = self.ctrl.step(wrench, st.q.tolist(), st.qd.tolist(), periods)
         fault = self._command(r.pose)
+        online = self.online
+        if online is not None:
+            contact = r.force_counter > 0 or r.torque_counter > 0 or r.spike_rejected
+            online.feed(ts, st.tcp_pose, st.tcp_speed, st.ft_raw_wrench, r.pose, r.velocity, r.angular_velocity,
+                        contact)
+            new = online.take(ts - self.t_first)
+            if new is not None:  # between two steps: the next pose continues from this one
+                self.ctrl.change_payload(new)
         compute = time.perf_counter() - wall
         if self.paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
             overrun = True
@@ -562,6 +579,8 @@ class _Session:
             "overrun": float(overrun), "model_periods": float(periods)}
         if self.with_truth:
             row["true_external_wrench"] = st.true_external_wrench
+        if self.online is not None:
+            row.update(self.online.columns())
         return row
 
     def _end_checks(self, ts: float, r: StepResult) -> None:
@@ -572,7 +591,8 @@ class _Session:
         # No kick_watchdog() here: servoL's write of input_int_register_0 is what the watchdog watches, and a
         # kick right behind it overwrites the command register within the same 2 ms controller cycle, so the
         # controller never sees the servoL (the robot stops following, then jumps).
-        self.status.update(ts - self.t_first, r, self.stats.overruns)
+        self.status.update(ts - self.t_first, r, self.stats.overruns,
+                           self.online.status() if self.online is not None else None)
         stop = self.stop
         if stop.is_set():
             raise _Stop(stop.code, stop.reason, EXIT_INTERRUPTED)
@@ -587,6 +607,9 @@ class _Session:
         robot = self.robot
         gc.unfreeze()
         self.status.end()
+        online = getattr(self, "online", None)
+        if online is not None:
+            online.close()
         try:
             stopped = robot.servo_stop(self.opts.stop_deceleration)
         except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
@@ -603,7 +626,9 @@ class _Session:
                 end_truth = robot.ground_truth()
             except Exception as exc:  # noqa: BLE001 - informational only; the log must still be closed
                 end_truth = {"error": str(exc)}
-            extra = {"ground_truth_end": end_truth} if end_truth is not None else {}
+            extra: dict[str, Any] = {"ground_truth_end": end_truth} if end_truth is not None else {}
+            if online is not None:
+                extra["payload_updates"] = [u.as_dict() for u in online.updates]
             self.log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary,
                            **extra)
         return reason, summary

@@ -27,7 +27,7 @@ determined" keeps its previous value, in the user's terms (a held CoM component 
 
 Change detection. Each block's mean residual per channel against the current θ̂, in units of its white-noise 1σ
 ``σ_j/√n``: a block above ``change_threshold`` is set aside (a push, someone touching the mock-up: the external
-wrench is not in the model), not learnt. If such blocks persist for ``change_persist_s`` the payload has changed:
+wrench is not in the model), not learnt; so is a block the caller marks as ``contact``. If such blocks persist for ``change_persist_s`` the payload has changed:
 the inertial information is dropped, the bias keeps its marginal information (the sensor did not change), and the
 set-aside blocks (but the first, which straddles the change) are learnt afresh. A transient that ends sooner is discarded.
 
@@ -72,6 +72,7 @@ class OnlineSettings:
     block: int = 25  # samples per update
     change_threshold: float = 8.0  # block-mean residual, in its white-noise σ, that sets a block aside
     change_persist_s: float = 0.5  # set-aside blocks lasting this long mean the payload changed (s)
+    change_floor: tuple[float, float] = (2.5, 0.2)  # N, N·m: a smaller block-mean residual is misfit, not a change
 
     def forgetting(self) -> float:
         """λ per sample."""
@@ -123,6 +124,8 @@ class OnlineInertialEstimator:
         self._clear_data()
         self._pending: list[tuple[NDArray[np.float64], ...]] = []
         self._buffer: list[tuple[NDArray[np.float64], ...]] = []
+        self._contact = False
+        self._after_change = False
         self._persist_blocks = max(1, int(math.ceil(settings.change_persist_s * settings.rate_hz / settings.block)))
         self.estimate = OnlineEstimate(theta0, np.full((N_PARAMS, N_PARAMS), np.nan), prior,
                                        {"m": NOT_DETERMINED}, np.zeros(N_INERTIAL, dtype=bool),
@@ -133,24 +136,29 @@ class OnlineInertialEstimator:
 
     # ------------------------------------------------------------------------------------------------ input
     def add(self, rotation: ArrayLike, accel_origin: ArrayLike, omega: ArrayLike, alpha: ArrayLike,
-            wrench: ArrayLike, instrument: tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike] | None = None) -> bool:
+            wrench: ArrayLike, instrument: tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike] | None = None,
+            contact: bool = False) -> bool:
         """Take samples: ``R`` (n,3,3), ``a_o``, ``ω``, ``α`` (world, m/s², rad/s, rad/s²), the raw wrench (world
         axes, about the TCP, no payload removed: N, N·m), and optionally the instrument motion ``(R, a_o, ω, α)``.
+        ``contact``: something outside the model may act on the mock-up in these samples (the controller's
+        conditioner saw a push): their block is set aside like an outlier (module docstring).
         Returns True when a block was processed (the estimate may have changed)."""
         r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
         parts = (r, np.asarray(accel_origin, dtype=float).reshape(-1, 3), np.asarray(omega, dtype=float).reshape(-1, 3),
                  np.asarray(alpha, dtype=float).reshape(-1, 3), np.asarray(wrench, dtype=float).reshape(-1, 6))
         inst = parts[:4] if instrument is None else tuple(np.asarray(x, dtype=float) for x in instrument)
         self._buffer.append(parts + tuple(inst))
+        self._contact = self._contact or contact
         held = sum(len(b[0]) for b in self._buffer)
         if held < self.settings.block:
             return False
         cols = [np.concatenate([b[i] for b in self._buffer]) for i in range(9)]
         self._buffer = []
-        self._block(*cols)
+        contact, self._contact = self._contact, False
+        self._block(*cols, contact=contact)
         return True
 
-    def _block(self, r, a, w, al, wrench, zr, za, zw, zal) -> None:  # type: ignore[no-untyped-def]
+    def _block(self, r, a, w, al, wrench, zr, za, zw, zal, contact: bool = False) -> None:  # type: ignore[no-untyped-def]
         y = tcp_regressor_rows(r, a, w, al)  # (6, 16, n)
         z = tcp_regressor_rows(zr.reshape(-1, 3, 3), za.reshape(-1, 3), zw.reshape(-1, 3), zal.reshape(-1, 3))
         wt = wrench_in_tcp_axes(r, wrench)
@@ -167,7 +175,16 @@ class OnlineInertialEstimator:
         var = spread + np.einsum("jp,pq,jq->j", y_mean, self._cov_free, y_mean)
         zscore = np.abs(resid.mean(axis=0)) / np.sqrt(var)
         sums = self._sums(y, z, wt)
-        if float(zscore.max()) > self.settings.change_threshold:
+        # Outliers: significant AND large (the controller's deadbands: a smaller misfit, a residual drag of ~1 N, moves
+        # nothing and is learnt). After a change, contact persisting is the new body's weight: learnt, until the
+        # controller takes the new body and the contact ends.
+        floor = np.repeat(np.asarray(self.settings.change_floor, dtype=float), 3)
+        outlier = bool(np.any((zscore > self.settings.change_threshold) & (np.abs(resid.mean(axis=0)) > floor)))
+        if contact and self._after_change:
+            contact = False
+        elif not contact:
+            self._after_change = False
+        if contact or outlier:
             self._pending.append(sums)
             self.rejected_blocks += 1
             if len(self._pending) >= self._persist_blocks:
@@ -175,6 +192,7 @@ class OnlineInertialEstimator:
                 for s in self._pending[1:]:  # the first straddles the change: part of it is the old payload
                     self._learn(s)
                 self._pending = []
+                self._after_change = True
                 self.estimate.changes += 1
                 self._solve()
             return

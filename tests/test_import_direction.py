@@ -11,7 +11,8 @@ The layer graph (a module may import from its own layer and from the layers abov
     2  control.law                  the admittance law and the push-phase pipeline: no I/O, no robot layer at all
     3  ident (not ident.cli)        identification: regressor, design, motion, fits, sweep execution, config writing
     4  control.robot                backends: the registry, ur_rtde, the simulator, the fake UR controller
-    5  control.runner               the real-time loop (and control.run_stats, its status line and summary)
+    5  control.runner               the real-time loop (and control.run_stats, its status line and summary;
+                                    control.online_id, the online identification beside it)
     6  control.analysis,            validation, push-phase fidelity, figures, report; the browser view (live and
        control.view                 replay), which draws what the analysis finds
     7  ident.cli, control.cli       the two command lines
@@ -43,7 +44,7 @@ LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (2, ("control.law",)),
     (3, ("ident",)),
     (4, ("control.robot",)),
-    (5, ("control.runner", "control.run_stats")),
+    (5, ("control.runner", "control.run_stats", "control.online_id")),
     (6, ("control.analysis", "control.view")),
     (7, ("ident.cli", "control.cli")),
 )
