@@ -190,6 +190,7 @@ class PushPhaseOptions:
     impulse_preserving_ema: bool = True  # keep what is still to come out of the EMA when α changes
     residual_drag: float = 0.0  # N·s/m of a known velocity-proportional residual force added back (0: none)
     report_contact_until_settled: bool = True  # the logged force counter stays saturated until the push stops
+    wrench_skew_s: float | None = None  # s the wrench lags the motion; None: the robot config's servo_response (else 0)
 
 
 @dataclass(frozen=True)
@@ -330,6 +331,8 @@ def _push_phase(sec: _Section) -> PushPhaseOptions:
         impulse_preserving_ema=sec.boolean("impulse_preserving_ema", d.impulse_preserving_ema),
         residual_drag=sec.number("residual_drag", d.residual_drag, lo=0.0, hi=200.0, unit="N·s/m"),
         report_contact_until_settled=sec.boolean("report_contact_until_settled", d.report_contact_until_settled),
+        wrench_skew_s=sec.number("wrench_skew_s", lo=0.0, hi=0.1, unit="s")
+        if sec.has("wrench_skew_s") and sec.raw("wrench_skew_s") is not None else None,
     )
     sec.done()
     return opts

@@ -58,12 +58,46 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="late periods of the loop tolerated within 1 s before a fault stop (a late period is "
                         "caught up on the robot's clock; this stops a loop that cannot keep its rate) "
                         "[a quarter of the periods: 31 at 125 Hz, 125 at 500 Hz]")
+    p.add_argument("--assume-servo-model", action="store_true",
+                   help="with --robot and inertial_compensation: accept the controller's servo model (lookahead, "
+                        "gain; no extra delay or lag, no wrench–motion skew) when the robot config has no measured "
+                        "servo_response (control characterize); without it the improved mode is refused there")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     from control.view.cli_args import add_view_arguments
 
     add_view_arguments(p, "the arm, the mock-up, the workspace box, the body's path and live panels")
     p.set_defaults(func=run)
     return p
+
+
+def _check_improved_mode(args: argparse.Namespace, config: Any) -> Any:
+    """The improved push phase's gate, before anything connects or moves: its stability region under the measured
+    servo response when the robot config has one (else the controller's servo model), refused on a real robot
+    without a measured response unless --assume-servo-model; the measured skew goes to the pipeline unless the
+    config sets ``push_phase.wrench_skew_s``. Returns the config to run with."""
+    from dataclasses import replace
+
+    from control.config import ConfigError, load_servo_response
+    from control.law.push_phase.stability import ServoModel, check_compensation_settings
+
+    response = load_servo_response(args.limits)
+    if response is None and args.robot is not None and not args.assume_servo_model:
+        raise ConfigError(args.limits, "servo_response", "is missing: the improved push phase (inertial_compensation: "
+                          "true) on a real robot needs the measured servo response and wrench–motion skew",
+                          f"run control characterize --robot {args.robot} first, or pass --assume-servo-model to "
+                          "accept the controller's servo model (lookahead, gain, no extra delay or lag, no skew)")
+    params = config.controller.for_rate(float(args.rate))
+    servo = ServoModel.from_params(params, measured=response)
+    check_compensation_settings(params, config.payload, servo=servo,
+                                where=f"{args.config}: controller (checked with the {servo.describe()})")
+    print(f"control run: improved push phase inside its stability region with the {servo.describe()}"
+          + (f", from {args.limits}" if response is not None else ""), file=sys.stderr)
+    opts = config.controller.push_phase
+    if opts.wrench_skew_s is None and response is not None and response.wrench_skew_s is not None:
+        skew = max(0.0, float(response.wrench_skew_s))
+        print(f"control run: wrench–motion skew {skew * 1e3:.2f} ms (measured) aligned", file=sys.stderr)
+        config = replace(config, controller=replace(config.controller, push_phase=replace(opts, wrench_skew_s=skew)))
+    return config
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,13 +118,9 @@ def run(args: argparse.Namespace) -> int:
 
         check_view_arguments(args)
     config = load_mockup(args.config)
-    if config.controller.inertial_compensation:
-        # The stability region of the improved push phase, checked before anything connects or moves.
-        from control.law.push_phase.stability import check_compensation_settings
-
-        check_compensation_settings(config.controller.for_rate(float(args.rate)), config.payload,
-                                    where=f"{args.config}: controller")
     limits = load_robot_limits(args.limits)
+    if config.controller.inertial_compensation:
+        config = _check_improved_mode(args, config)
     check_start_pose(limits, where=str(args.limits))  # before connecting, let alone moving home
     log_path = args.log if args.log is not None else Path("logs") / f"run-{utc_stamp()}.csv"
     keep = None if args.overwrite else "choose another --log, or pass --overwrite to replace it"

@@ -59,6 +59,12 @@ class InertialCompensator:
         self._last_velocity: tuple[float, ...] = (0.0, 0.0, 0.0)
         self._filtered = (0.0,) * 6
         self._history: deque[tuple[float, ...]] = deque([(0.0,) * 9] * self.settings.extra_delay_steps)
+        # With a wrench–motion skew: the joints and the acceleration estimates of the last steps, newest first.
+        skew = self.settings.wrench_skew_s / self.dt
+        self._skew_steps = skew
+        depth = int(np.ceil(skew)) + 3
+        self._joint_history: deque[tuple[NDArray[np.float64], NDArray[np.float64]]] = deque(maxlen=depth)
+        self._qdd_history: deque[NDArray[np.float64]] = deque(maxlen=depth)
         self.last_motion: tuple[float, ...] = (0.0,) * 9  # [a_o, ω, α] used on the last step
 
     # ------------------------------------------------------------------------------------------- estimates
@@ -87,7 +93,9 @@ class InertialCompensator:
         qdd = np.zeros(6) if self._prev_qd is None else (qdv - self._prev_qd) / self.dt
         self._prev_qd = qdv.copy()
         lead = float(self.settings.measured_lead)
-        if lead:
+        if self._skew_steps > 0.0:
+            qv, qdv, qdd = self._skewed(qv, qdv, qdd, lead)
+        elif lead:
             qdd_half = qdd
             qdd = qdd_half + lead * (qdd_half - self._prev_qdd)
             self._prev_qdd = qdd_half
@@ -100,6 +108,27 @@ class InertialCompensator:
             raw = tuple(b * x + (1.0 - b) * y for x, y in zip(raw, self._filtered))
         self._filtered = raw
         return (*raw[:3], *twist[3:].tolist(), *raw[3:])
+
+    def _skewed(self, q: NDArray[np.float64], qd: NDArray[np.float64], qdd_half: NDArray[np.float64], lead: float
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The joints and the acceleration ``s`` (σ steps) before the sample, linear between the last samples:
+        the joints as logged, the acceleration as the per-sample estimates ``â_k = a_{k−½} + L (a_{k−½} − a_{k−3/2})``
+        (what the lead alone gives at the sample). (Interpolating the differences themselves, each the mean over
+        its period, is right only at whole steps: half a step back it missed the instant's acceleration by
+        3 % of a push's momentum on the simulator.)"""
+        self._joint_history.appendleft((q.copy(), qd.copy()))
+        self._qdd_history.appendleft(qdd_half + lead * (qdd_half - self._prev_qdd))
+        self._prev_qdd = qdd_half
+        joints, estimates = self._joint_history, self._qdd_history
+        sigma = self._skew_steps
+        i = min(int(sigma), len(joints) - 1)
+        j = min(i + 1, len(joints) - 1)
+        f = sigma - i
+
+        def mix(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+            return a if f == 0.0 else (1.0 - f) * a + f * b
+
+        return (mix(joints[i][0], joints[j][0]), mix(joints[i][1], joints[j][1]), mix(estimates[i], estimates[j]))
 
     # ------------------------------------------------------------------------------------------- the wrench
     def wrench(self, rotation: ArrayLike, velocity: Sequence[float], angular_velocity: Sequence[float],

@@ -31,6 +31,10 @@ class CompensationSettings:
             1.2/0.4/2.9 %).
         extra_delay_steps: control steps of additional delay on the motion estimate (for the analysis and for
             robots whose reading lags the joint data).
+        wrench_skew_s: the measured wrench–motion skew ``s`` (s; ``control characterize``): the wrench sample of
+            step ``k`` belongs to the motion at ``t_k − s``, so the ``"measured"`` motion estimate is taken there —
+            the joints interpolated ``s`` back, the differenced acceleration moved from ``t_k − ½ dt`` to
+            ``t_k − s + (L − ½) dt`` (inter- or extrapolated along its own history). 0: as without it, bit for bit.
         accel_filter_alpha: EMA coefficient per step on the measured acceleration (1 = none).
         com_referenced_torque: condition the torque about the CoM (the Eq. 13 fix, module docstring).
         impulse_gate: give back what Eq. 8's confirmation and Eq. 7's deadband cut out of a confirmed contact
@@ -62,6 +66,7 @@ class CompensationSettings:
     source: str = _OPTIONS.source
     measured_lead: float = _OPTIONS.lead_steps
     extra_delay_steps: int = 0
+    wrench_skew_s: float = 0.0
     accel_filter_alpha: float = 1.0
     com_referenced_torque: bool = _OPTIONS.com_referenced_torque
     impulse_gate: bool = _OPTIONS.impulse_gate
@@ -80,6 +85,8 @@ class CompensationSettings:
             raise ValueError(f"accel_filter_alpha must be in (0, 1], got {self.accel_filter_alpha}")
         if self.extra_delay_steps < 0:
             raise ValueError("extra_delay_steps must be ≥ 0")
+        if not 0.0 <= self.wrench_skew_s <= 0.1:
+            raise ValueError(f"wrench_skew_s must be in [0, 0.1] s, got {self.wrench_skew_s}")
 
     @classmethod
     def from_params(cls, params: ControllerParams, **overrides: object) -> "CompensationSettings":
@@ -90,6 +97,7 @@ class CompensationSettings:
             "com_referenced_torque": o.com_referenced_torque, "impulse_gate": o.impulse_gate,
             "report_contact_until_settled": o.report_contact_until_settled, "residual_drag": float(o.residual_drag),
             "contact_ema_gain": o.contact_ema_gain, "torque_ema_gain": o.torque_ema_gain,
-            "impulse_preserving_ema": o.impulse_preserving_ema}
+            "impulse_preserving_ema": o.impulse_preserving_ema,
+            "wrench_skew_s": float(o.wrench_skew_s or 0.0)}
         kw.update(overrides)
         return cls(**kw)  # type: ignore[arg-type]

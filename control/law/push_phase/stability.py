@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
-from control.config import ControllerParams
+from control.config import ControllerParams, ServoResponse
 from control.law.push_phase.settings import CompensationSettings, CompensationSettingsError
 from control.payload import InertialParams
 
@@ -42,11 +42,28 @@ class ServoModel:
     kd: float = 2.0 * math.sqrt(500.0)  # 1/s
     command_delay_s: float = 0.002
     hold: bool = False
+    extra_delay_s: float = 0.0  # s, a measured servo's extra delay of the target (control characterize)
+    lag_time_constant_s: float = 0.0  # s, and its first-order lag: the set-point follows the target through it
+    source: str = "assumed"  # "assumed" (the model above) or "measured" (with a configured servo_response)
 
     @classmethod
-    def from_params(cls, params: ControllerParams, command_delay_s: float = 0.002, hold: bool = False) -> "ServoModel":
+    def from_params(cls, params: ControllerParams, command_delay_s: float = 0.002, hold: bool = False,
+                    measured: "ServoResponse | None" = None) -> "ServoModel":
+        """The servo of ``params`` (lookahead, gain); with ``measured`` (a robot config's ``servo_response``) its
+        extra delay and lag too (negative delays, within the fit's σ of 0, count as 0)."""
         gain = float(params.servo_gain)
-        return cls(2.0 / params.servo_lookahead, gain, 2.0 * math.sqrt(gain), command_delay_s, hold)
+        if measured is None:
+            return cls(2.0 / params.servo_lookahead, gain, 2.0 * math.sqrt(gain), command_delay_s, hold)
+        return cls(2.0 / params.servo_lookahead, gain, 2.0 * math.sqrt(gain), command_delay_s, hold,
+                   max(0.0, float(measured.extra_delay_s)), max(0.0, float(measured.lag_time_constant_s)), "measured")
+
+    def describe(self) -> str:
+        """Which servo the check used, for messages."""
+        base = f"lookahead {2.0 / self.omega_n:g} s, gain {self.kp:g}"
+        if self.source == "measured":
+            return (f"measured servo response ({base}, + {self.extra_delay_s * 1e3:.1f} ms delay, lag "
+                    f"{self.lag_time_constant_s * 1e3:.1f} ms)")
+        return f"assumed servo model ({base}, no extra delay or lag)"
 
     @property
     def lag_s(self) -> float:
@@ -71,24 +88,44 @@ class LoopChannel:
     name: str = ""
 
 
-def _layout(settings: CompensationSettings) -> dict[str, int]:
+def _command_delay(servo: ServoModel, dt: float) -> tuple[int, float]:
+    """The target's delay after the sample as whole periods (the model's speeds queued) and the rest (s, < dt)."""
+    total = max(servo.command_delay_s, 0.0) + servo.extra_delay_s
+    whole = int(math.floor(total / dt + 1e-9))
+    return whole, min(max(total - whole * dt, 0.0), dt)
+
+
+def _layout(settings: CompensationSettings, servo: ServoModel | None = None, dt: float = 1.0) -> dict[str, int]:
     d = settings.extra_delay_steps
-    names = (["F", "v"] + [f"vh{i}" for i in range(d + 1)] + ["p", "vs", "q", "vr"]
-             + [f"vrh{i}" for i in range(d + 1)] + ["ahat", "araw"])
+    queued = _command_delay(servo, dt)[0] if servo is not None else 0
+    lag = ["e"] if servo is not None and servo.lag_time_constant_s > 0.0 else []
+    names = (["F", "v"] + [f"vh{i}" for i in range(d + 1)] + ["p", "vs", "q", "vr"] + lag
+             + [f"vrh{i}" for i in range(d + 1)] + ["ahat", "araw"] + [f"vq{i}" for i in range(queued + 1 if queued else 0)])
     return {n: i for i, n in enumerate(names)}
 
 
 def _servo_maps(servo: ServoModel, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Exact transition maps of ``[p = x_c − x_s, v_s, q = x_s − x, v_r, u]`` over the command delay and the rest of
-    the period; ``u`` is the target's speed (used only for a ramped target; a held one jumps between the maps)."""
+    """Exact transition maps of ``[p = y − x_s, v_s, q = x_s − x, v_r, (e = x_c − y), u]`` over the command delay's
+    rest and the rest of the period; ``u`` is the target's speed (used only for a ramped target; a held one jumps
+    between the maps); ``y`` the target the set-point sees: ``x_c`` itself, or through a measured servo's lag,
+    ``τ ẏ = x_c − y`` (then ``ė = u − e/τ``, ``ṗ = e/τ − v_s``)."""
     w, kp, kd = servo.omega_n, servo.kp, servo.kd
     ramp = 0.0 if servo.hold else 1.0
-    a = np.array([[0.0, -1.0, 0.0, 0.0, ramp],
-                  [w * w, -2.0 * w, 0.0, 0.0, 0.0],
-                  [0.0, 1.0, 0.0, -1.0, 0.0],
-                  [0.0, kd, kp, -kd, 0.0],
-                  [0.0, 0.0, 0.0, 0.0, 0.0]])
-    h = min(max(servo.command_delay_s, 0.0), dt)
+    tau = servo.lag_time_constant_s
+    if tau > 0.0:
+        a = np.array([[0.0, -1.0, 0.0, 0.0, 1.0 / tau, 0.0],
+                      [w * w, -2.0 * w, 0.0, 0.0, 0.0, 0.0],
+                      [0.0, 1.0, 0.0, -1.0, 0.0, 0.0],
+                      [0.0, kd, kp, -kd, 0.0, 0.0],
+                      [0.0, 0.0, 0.0, 0.0, -1.0 / tau, ramp],
+                      [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    else:
+        a = np.array([[0.0, -1.0, 0.0, 0.0, ramp],
+                      [w * w, -2.0 * w, 0.0, 0.0, 0.0],
+                      [0.0, 1.0, 0.0, -1.0, 0.0],
+                      [0.0, kd, kp, -kd, 0.0],
+                      [0.0, 0.0, 0.0, 0.0, 0.0]])
+    h = _command_delay(servo, dt)[1]
     return expm(a * h), expm(a * (dt - h))
 
 
@@ -111,7 +148,7 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
 
     ``g`` = 0 is the paper's loop. Linear in ``(x, F_ext)``.
     """
-    lay = layout or _layout(settings)
+    lay = layout or _layout(settings, servo, dt)
     phi1, phi2 = maps or _servo_maps(servo, dt)
     d = settings.extra_delay_steps
     y = x.copy()
@@ -131,10 +168,18 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
     f_f = channel.ema_alpha * f_c + (1.0 - channel.ema_alpha) * x[lay["F"]]
     v = x[lay["v"]]
     v_next = channel.decay * (v * (1.0 - channel.damping * dt / channel.virtual) + dt * f_f / channel.virtual)
-    z = phi1 @ np.array([p, vs, q, vr, v])  # until the new target takes over: the previous one (ramping at v_k)
+    # The speed that takes over the target this period: the model's new one, or (a measured servo's whole periods
+    # of extra delay) the one queued that many periods ago.
+    # Queue vq0..vq_n = v_k … v_{k−n}: the speed taking over is v_{k+1−n}, the one before it v_{k−n}.
+    queued = _command_delay(servo, dt)[0]
+    v_cmd = x[lay[f"vq{queued - 1}"]] if queued else v_next
+    v_prev = x[lay[f"vq{queued}"]] if queued else v
+    lagged = "e" in lay
+    state = [p, vs, q, vr] + ([x[lay["e"]]] if lagged else []) + [v_prev]
+    z = phi1 @ np.array(state)  # until the new target takes over: the previous one (ramping at its speed)
     if servo.hold:
-        z[0] += v_next * dt  # the held target jumps by one step of the model
-    z[4] = v_next
+        z[4 if lagged else 0] += v_cmd * dt  # the held target jumps by one step of the model
+    z[-1] = v_cmd
     z = phi2 @ z
     y[lay["F"]] = f_f
     y[lay["v"]] = v_next
@@ -144,6 +189,12 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
     y[lay["vh0"]] = v
     y[lay["vrh0"]] = vr
     y[lay["p"]], y[lay["vs"]], y[lay["q"]], y[lay["vr"]] = z[0], z[1], z[2], z[3]
+    if lagged:
+        y[lay["e"]] = z[4]
+    for i in range(queued, 0, -1):
+        y[lay[f"vq{i}"]] = x[lay[f"vq{i - 1}"]]
+    if queued:
+        y[lay["vq0"]] = v_next
     y[lay["ahat"]] = ahat
     y[lay["araw"]] = a_raw
     return y
@@ -152,7 +203,7 @@ def loop_step(x: NDArray[np.float64], f_ext: float, channel: LoopChannel, settin
 def closed_loop_matrix(channel: LoopChannel, settings: CompensationSettings, servo: ServoModel,
                        dt: float) -> NDArray[np.float64]:
     """State-transition matrix ``A`` of :func:`loop_step` (``x⁺ = A x`` with ``F_ext = 0``), column by column."""
-    lay = _layout(settings)
+    lay = _layout(settings, servo, dt)
     maps = _servo_maps(servo, dt)
     n = len(lay)
     a = np.empty((n, n))
@@ -171,7 +222,7 @@ def spectral_radius(channel: LoopChannel, settings: CompensationSettings, servo:
 def simulate_loop(channel: LoopChannel, settings: CompensationSettings, servo: ServoModel, dt: float,
                   f_ext: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Run the linear loop on a force sequence: model velocity ``v`` and robot velocity ``v_r`` per step."""
-    lay = _layout(settings)
+    lay = _layout(settings, servo, dt)
     maps = _servo_maps(servo, dt)
     x = np.zeros(len(lay))
     f = np.asarray(f_ext, dtype=float)
