@@ -17,6 +17,7 @@ from control import __version__
 from control.config import ConfigError, ControllerParams, MockupConfig, load_mockup, mockup_to_dict, write_yaml_atomic
 from control.payload import INERTIAL_PARAMETER_NAMES
 from ident.fit import FitResult, finite_or_none
+from ident.regressor import CHANNELS
 
 HEADER = ("# Written by `ident fit`. payload: SI units (kg, m in {T}, kg·m² about the CoM in {T} axes).\n"
           "# controller: per-step values at controller.rate_hz. Informational sections follow.\n")
@@ -104,7 +105,8 @@ def identification_section(result: FitResult) -> dict[str, Any]:
                            "condition_number": finite_or_none(result.condition_number),
                            "inertia_identified": result.inertia_identified,
                            "motion": result.options.motion, "cutoff_hz": result.options.cutoff_hz,
-                           "notes": list(result.notes), "warnings": list(result.warnings)}
+                           "notes": list(result.notes), "warnings": list(result.warnings),
+                           "validation": [v.to_dict() for v in result.validation]}
     w = result.wls
     if w is not None:
         out["parameters_identified"] = {n: bool(v) for n, v in zip(INERTIAL_PARAMETER_NAMES, w.identified)}
@@ -145,8 +147,8 @@ def write_config(path: str | Path, cfg: MockupConfig) -> Path | None:
 
 def json_summary(result: FitResult) -> dict[str, Any]:
     """The ``--json`` object: exactly ``mass, com, inertia, mass_std, com_std, inertia_std, bias, consistent,
-    condition_number, method, covariance, covariance_info, verdicts, warnings, residual_diagnostics`` (+ ``damping``
-    with coast data); null where the data do not determine a value."""
+    condition_number, method, covariance, covariance_info, verdicts, warnings, residual_diagnostics, validation``
+    (+ ``damping`` with coast data); null where the data do not determine a value."""
     p, u = result.params, result.uncertainty
     out: dict[str, Any] = {
         "mass": float(p.mass),
@@ -165,6 +167,7 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "verdicts": dict(result.verdicts),
         "warnings": list(result.warnings),
         "residual_diagnostics": [finite_or_none_dict(d.to_dict()) for d in result.diagnostics],
+        "validation": [finite_or_none_dict(v.to_dict()) for v in result.validation],
     }
     v = result.verdicts
     if v.get("m") == "not determined":
@@ -232,6 +235,11 @@ def text_summary(result: FitResult) -> str:
                 lines.append(f"  {d.channel}: {d.rms:.3g} (σ {d.noise_std:.3g}, σ_Δ {d.white_floor:.3g})  ρ₁ "
                              f"{d.lag1:+.2f}  LB p {d.ljung_box_p:.1e}  AR({d.ar_order})  structure p "
                              f"{d.structure_p:.1e}" + ("  MISFIT" if d.misfit else ""))
+    for v in result.validation:
+        lines.append(f"held out {v.name}: NRMSE / R² per channel (a constant has 1 / 0)"
+                     + ("  WORSE THAN A CONSTANT: " + ", ".join(v.worse_than_constant) if v.flagged else ""))
+        lines.append("  " + "  ".join(f"{c} {n:.3f}/{r:.3f}" + ("" if s else " (no signal)")
+                                      for c, n, r, s in zip(CHANNELS, v.nrmse, v.r2, v.signal)))
     if result.paper is not None:
         pr = result.paper
         lines.append("paper method: R² of F = −m·a per sweep: " + ", ".join(f"{k} {v:.3f}" for k, v in pr.r2.items()))

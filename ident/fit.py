@@ -25,6 +25,7 @@ from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profi
                            fit_residual_drag)
 from ident.covariance import RobustCovariance, hac_covariance
 from ident.diagnostics import ChannelDiagnostics, LogSignals, diagnose, warning_lines
+from ident.validation import HeldOutScore, score_held_out, warning_line as held_out_warning
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, central_derivative,
@@ -65,6 +66,7 @@ class FitOptions:
     keep_arrays: bool = False  # keep per-log motion/wrench for plots
     bias: str = "shared"  # 'shared' (one sensor bias for all logs) | 'per-log'
     report: Path | None = None  # where --report writes (named in the diagnostics' warnings)
+    validate_logs: list[Path] = field(default_factory=list)  # held out: predicted, not fitted (--validate)
 
 
 @dataclass
@@ -127,6 +129,7 @@ class FitResult:
     residuals: list[NDArray[np.float64]] = field(default_factory=list)  # per log (N_used, 6), {T}, N and N·m
     diagnostics: list[ChannelDiagnostics] = field(default_factory=list)  # ident.diagnostics, per channel
     warnings: list[str] = field(default_factory=list)  # one line each (misfit the model lacks, poor prediction)
+    validation: list[HeldOutScore] = field(default_factory=list)  # ident.validation, per --validate log
 
 
 def sha256_file(path: Path, block: int = 1 << 22) -> str:
@@ -449,6 +452,31 @@ def residual_diagnostics(prepared: list[PreparedLog], residuals: list[NDArray[np
     return diags, warning_lines(diags, figure)
 
 
+def validation_figure(log: Path) -> str:
+    return f"validation_{Path(log).stem}.png"
+
+
+def validate_held_out(paths: list[Path], options: FitOptions, params: InertialParams,
+                      noise_std: NDArray[np.float64]) -> tuple[list[HeldOutScore], list[str]]:
+    """Each held-out log read and filtered like a training log, predicted from ``params`` with its own bias
+    (:mod:`ident.validation`); the warnings for those predicted worse than a constant."""
+    scores, warnings = [], []
+    for path in paths:
+        pl = prepare_log(Path(path), options)
+        m = pl.motion
+        assert m is not None and pl.valid is not None and pl.wrench_filtered is not None
+        k = np.flatnonzero(pl.valid)
+        sc = score_held_out(pl.path.name, m.rotation[k], m.accel[k], m.omega[k], m.alpha[k], pl.wrench_filtered[k],
+                            params.to_vector(), noise_std, pl.rate_hz, options.cutoff_hz, m.time[k] - m.time[0],
+                            keep=options.keep_arrays)
+        scores.append(sc)
+        if sc.flagged:
+            figure = (str(Path(options.report) / validation_figure(path)) if options.report is not None
+                      else "the validation figure (ident fit --report DIR)")
+            warnings.append(held_out_warning(sc, figure))
+    return scores, warnings
+
+
 def release_arrays(prepared: PreparedLog) -> None:
     prepared.motion = prepared.position = prepared.omega_raw = None
     prepared.wrench_raw = prepared.wrench_filtered = prepared.valid = None
@@ -663,6 +691,15 @@ def run_fit(options: FitOptions) -> FitResult:
             notes.append(f"{path.name}: a controller log (operator pushes act on the mock-up): used for damping only")
         else:
             inertial_paths.append(path)
+    for p in options.validate_logs:
+        path = Path(p)
+        if not path.is_file():
+            raise LogError(path, "file not found (--validate)", "check the path")
+        if any(path.resolve() == Path(q).resolve() for q in options.logs):
+            raise LogError(path, "is both fitted and held out (--validate)", "hold out a log the fit does not use")
+        if is_controller_log(read_header(path)):
+            raise LogError(path, "is a controller log: operator pushes act on it, it cannot be predicted (--validate)",
+                           "hold out a sweep log")
     prepared: list[PreparedLog] = []
     ne = NormalEquations()
     per_log = options.bias == "per-log"
@@ -776,12 +813,18 @@ def run_fit(options: FitOptions) -> FitResult:
                          + ("prior" if prior is not None else "existing config"))
     elif options.method == "paper":
         covariance = {"method": "paper-sandwich", "estimator": "batch means over 0.5 s (ident.paper_method)"}
+    validation: list[HeldOutScore] = []
+    if options.validate_logs:
+        if est is None:
+            raise LogError("--validate", "held-out logs need a fit from sweep logs", "name sweep logs to fit")
+        validation, held_warnings = validate_held_out(options.validate_logs, options, params, est.noise_std)
+        warnings += held_warnings
     if coast_paths:
         ctrl = base.controller if base is not None else ControllerParams()
         damping, coast_summ = fit_damping_logs(coast_paths, ctrl, params.mass)
     return FitResult(options.method, params, inertia_ok, derived, bias, bias_std, consistent, cond, wls, est, paper,
                      prepared, coast_summ, damping, base, fallback, notes, options, covariance, verdicts, residuals,
-                     diagnostics, warnings)
+                     diagnostics, warnings, validation)
 
 
 def finite_or_none(x: Any) -> Any:

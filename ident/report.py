@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ident.covariance import autocorrelation
-from ident.fit import RESIDUAL_FIGURE, FitResult
+from ident.fit import RESIDUAL_FIGURE, FitResult, validation_figure
+from ident.validation import HeldOutScore
 from ident.regressor import CHANNELS, N_PARAMS, wrench_regressor
 
 MAX_POINTS = 4000
@@ -64,6 +65,40 @@ def _theta(result: FitResult, log: object = None) -> np.ndarray:
     return np.concatenate([result.params.to_vector(), np.nan_to_num(bias)])[:N_PARAMS]
 
 
+def held_out_figure(out: Path, score: HeldOutScore) -> None:
+    """``validation_<log>.png``: per channel the held-out log's measured (filtered) wrench against the prediction
+    from the fit, ``{T}`` axes, with the identity line, NRMSE and R²; and both over time."""
+    import matplotlib.pyplot as plt
+
+    if score.measured is None:
+        return
+    step = max(1, len(score.measured) // MAX_POINTS)
+    meas, pred, t = score.measured[::step], score.predicted[::step], score.time[::step]
+    fig, axes = plt.subplots(4, 3, figsize=(12, 11), gridspec_kw={"height_ratios": [3, 1.3, 3, 1.3]})
+    for j, name in enumerate(CHANNELS):
+        unit = "N" if j < 3 else "N·m"
+        row, col = 2 * (j // 3), j % 3
+        ax = axes[row, col]
+        ax.plot(pred[:, j], meas[:, j], ".", ms=1.5, alpha=0.5)
+        lo, hi = float(min(pred[:, j].min(), meas[:, j].min())), float(max(pred[:, j].max(), meas[:, j].max()))
+        ax.plot([lo, hi], [lo, hi], "k--", lw=0.7)
+        bad = score.signal[j] and score.r2[j] < 0
+        ax.set_title(f"{name}: NRMSE {score.nrmse[j]:.3f}, R² {score.r2[j]:.3f}"
+                     + ("" if score.signal[j] else " (no signal)") + (" — WORSE THAN A CONSTANT" if bad else ""),
+                     fontsize=8, color="red" if bad else "black")
+        ax.set_xlabel(f"predicted ({unit})", fontsize=8)
+        ax.set_ylabel(f"measured ({unit})", fontsize=8)
+        axt = axes[row + 1, col]
+        axt.plot(t, meas[:, j], lw=0.6, label="measured")
+        axt.plot(t, pred[:, j], lw=0.6, ls="--", label="predicted")
+        axt.set_xlabel("time (s)", fontsize=8)
+    axes[1, 0].legend(fontsize=7)
+    fig.suptitle(f"held out {score.name}: predicted from the fit (its own bias) vs measured, sensor frame {{T}}")
+    fig.tight_layout()
+    fig.savefig(out / validation_figure(Path(score.name)), dpi=90)
+    plt.close(fig)
+
+
 def write_report(directory: str | Path, result: FitResult) -> Path:
     """Write ``wrench_<log>.png``, ``residuals.png``, ``parameters.png`` and ``summary.md``; returns the summary."""
     import matplotlib
@@ -108,6 +143,8 @@ def write_report(directory: str | Path, result: FitResult) -> Path:
     plt.close(fig_r)
     if result.diagnostics:
         residual_figure(out, result)
+    for score in result.validation:
+        held_out_figure(out, score)
 
     p, u = result.params, result.uncertainty
     labels = ["m (kg)", "cx (mm)", "cy (mm)", "cz (mm)"]
@@ -141,6 +178,9 @@ def write_report(directory: str | Path, result: FitResult) -> Path:
     if result.diagnostics:
         md += [f"![residual diagnostics]({RESIDUAL_FIGURE})", ""] + [f"**{w}**" for w in result.warnings] + [""]
     md += [f"![{log.path.stem}](wrench_{log.path.stem}.png)" for log in result.logs if log.motion is not None]
+    for score in result.validation:
+        md += ["", f"Held out {score.name}" + (" (**predicted worse than a constant**)" if score.flagged else ""),
+               "", f"![{score.name}]({validation_figure(Path(score.name))})"]
     summary = out / "summary.md"
     summary.write_text("\n".join(md) + "\n", encoding="utf-8")
     return summary

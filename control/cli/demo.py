@@ -1,8 +1,10 @@
 """``control demo [--out-dir DIR]``: the whole product in one go on the simulator.
 
 1. ``ident sweep --protocol paper``: the paper's identification sweeps (translations along X, Y, Z, then rotations
-   about X, Y, Z) on the default scenario, whose true mock-up differs from Table 1 (full inertia, CoM off-axis).
-2. ``ident fit``: mass, CoM and inertia from those logs, written to ``DIR/mockup.yaml``.
+   about X, Y, Z) on the default scenario, whose true mock-up differs from Table 1 (full inertia, CoM off-axis),
+   and one more sweep held out of the fit (a rotation about Y, 10 deg at 0.4 Hz, into ``DIR/heldout/``).
+2. ``ident fit --validate``: mass, CoM and inertia from the protocol's logs, written to ``DIR/mockup.yaml``; the
+   held-out sweep is predicted from them and scored (NRMSE, R² per channel).
 3. ``control run`` with the fitted config on a push scenario (``push_x`` by default) whose true mock-up is the
    same one the sweeps saw, so the emulator runs with what identification found.
 4. ``control validate --report``: the coast-phase validation; the last line printed is the report's path.
@@ -30,6 +32,8 @@ from control.yaml_io import load_yaml
 
 PROG = "control demo"
 STAGES = 4
+HELD_OUT_SWEEP = ("--axis", "y", "--rotation", "--amplitude", "10", "--frequency", "0.4", "--duration", "7.5")
+"""The sweep ``control demo`` holds out of the fit: unlike every protocol sweep in axis, amplitude and frequency."""
 
 
 def add_parser(subparsers: Any) -> None:
@@ -106,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     out = args.out_dir or Path("logs") / f"demo-{utc_stamp()}"
     sweeps_dir = out / "sweeps"
+    held_out = out / "heldout" / "sweep-heldout-rotation-y.csv"
     config = out / "mockup.yaml"
     run_log = out / "run.csv"
     report = out / "report"
@@ -122,19 +127,25 @@ def run(args: argparse.Namespace) -> int:
     print(f"{PROG}: everything goes to {out}")
 
     def sweep() -> int:
-        if sweeps_dir.exists() and any(sweeps_dir.glob("*.csv")):
-            print(f"    {sweeps_dir} already holds sweep logs: using them")
-            return 0
         where = [] if args.engine == "kinematic" else [
             "--scenario", str(engine_scenario(DEFAULT_SCENARIO, args.engine, out / f"sweep-{args.engine}.yaml"))]
-        return ident_main(["sweep", "--protocol", "paper", "--out-dir", str(sweeps_dir), "--quiet", *where])
+        if sweeps_dir.exists() and any(sweeps_dir.glob("*.csv")):
+            print(f"    {sweeps_dir} already holds sweep logs: using them")
+        else:
+            code = ident_main(["sweep", "--protocol", "paper", "--out-dir", str(sweeps_dir), "--quiet", *where])
+            if code:
+                return code
+        if held_out.is_file():
+            print(f"    {held_out} exists: using it as the held-out sweep")
+            return 0
+        return ident_main(["sweep", *HELD_OUT_SWEEP, "--out", str(held_out), "--quiet", *where])
 
     def fit() -> int:
         logs = sorted(str(p) for p in sweeps_dir.glob("*.csv"))
         if not logs:
             print(f"{PROG}: no sweep logs in {sweeps_dir}", file=sys.stderr)
             return 2
-        return ident_main(["fit", *logs, "--out", str(config)])
+        return ident_main(["fit", *logs, "--validate", str(held_out), "--out", str(config)])
 
     def emulate() -> int:
         if not push_file.is_file():
@@ -149,8 +160,8 @@ def run(args: argparse.Namespace) -> int:
         return control_main(["validate", str(run_log), "--report", str(report)])
 
     stages: list[tuple[str, str, Callable[[], int]]] = [
-        ("ident.cli.sweep", "identification sweeps, the paper's protocol (ident sweep --protocol paper)", sweep),
-        ("ident.cli.fit", f"inertial fit (ident fit → {config})", fit),
+        ("ident.cli.sweep", "identification sweeps, the paper's protocol and one held out (ident sweep)", sweep),
+        ("ident.cli.fit", f"inertial fit, validated on the held-out sweep (ident fit --validate → {config})", fit),
         ("control.cli.run", f"admittance control on push_{args.push} with the fitted config (control run)", emulate),
         ("control.cli.validate", "coast-phase validation (control validate --report)", validate),
     ]

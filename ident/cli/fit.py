@@ -37,6 +37,9 @@ def add_parser(subparsers: Any) -> None:
                               description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("logs", nargs="*", metavar="LOG", help="sweep logs (CSV); controller logs are used for damping")
     p.add_argument("--coast", nargs="+", default=[], metavar="LOG", help="controller logs with coasts (damping fit)")
+    p.add_argument("--validate", nargs="+", default=[], metavar="LOG",
+                   help="held-out sweep logs, not fitted: each is predicted from the fit (with its own sensor bias) "
+                        "and scored per channel (NRMSE, R²); one predicted worse than a constant is flagged")
     p.add_argument("--method", choices=METHODS, default="consistent", help="estimator (default: consistent)")
     p.add_argument("--wrench", choices=WRENCH_CHOICES, default="auto",
                    help="wrench column (auto: ft_raw_wrench if present, else actual_TCP_force)")
@@ -77,6 +80,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--prior", str(args.prior), "--prior-weight", f"{args.prior_weight:g}"]
     if args.bias != "shared":
         parts += ["--bias", args.bias]
+    if args.validate:
+        parts += ["--validate", *args.validate]
     return " ".join(shlex.quote(str(p)) for p in parts)
 
 
@@ -94,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
         raise LogError("--prior-weight", f"must be ≥ 0, got {args.prior_weight:g}")
     # Every output checked before the fit: a fit can take a minute, and nothing may be written when one is bad.
     if not args.dry_run:
-        check_output_path(args.out, "--out", suffixes=(".yaml", ".yml"), not_one_of=[*args.logs, *args.coast])
+        check_output_path(args.out, "--out", suffixes=(".yaml", ".yml"),
+                          not_one_of=[*args.logs, *args.coast, *args.validate])
     if args.report is not None:
         check_output_path(args.report, "--report", folder=True)
     options = FitOptions(
@@ -102,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
         wrench=args.wrench, motion=args.motion, cutoff_hz=args.cutoff, config=args.config, out=args.out,
         prior=args.prior, prior_weight=args.prior_weight if args.prior is not None else 0.0,
         keep_arrays=args.report is not None, bias=args.bias, report=args.report,
+        validate_logs=[Path(p) for p in args.validate],
     )
     result = run_fit(options)
     command = _command_line(args)
