@@ -10,7 +10,8 @@ waits at most about that long when it wants the interpreter back.
 
 What the controller takes (:meth:`OnlineIdentification.take`, in the loop, cheap): the newest estimate when
 
-* its mass is ``determined`` (``ident fit``'s verdict on the online 1σ), it is physically consistent, and
+* its mass is ``determined`` (``ident fit``'s verdict on the online 1σ); the CoM components and the inertia are
+  taken where determined, else the controller's are kept; the body so formed is physically consistent; and
 * it differs significantly from the body the controller runs: ``|m' − m| > SIGNIFICANCE·σ_m`` or, for a determined
   CoM component, ``|c'_i − c_i| > SIGNIFICANCE·σ_ci``.
 
@@ -43,6 +44,8 @@ SIGNIFICANCE = 3.0
 CHANGE_PERSIST_S = 1.0
 """Set-aside data lasting this long mean a new payload (s): longer than a push's contact (the paper's shoves keep the
 conditioner's counter up for about 0.5 s), so a push is not taken for a change."""
+REWIND_WINDOW_S = 5.0
+"""Updates within this long after a detected change's onset take back the motion since the onset (s)."""
 SWITCH_INTERVAL_S = 2e-4
 """The interpreter's thread switch interval during a run with online identification (s; Python's default 5 ms)."""
 LOG_FIELDS: tuple[tuple[str, int], ...] = (("online_mass", 1), ("online_com", 3), ("online_mass_std", 1),
@@ -116,6 +119,7 @@ class OnlineIdentification:
         self._queue: collections.deque[tuple[Any, ...]] = collections.deque()
         self._latest: OnlineEstimate | None = None
         self._taken_changes = 0
+        self._times: list[float] = []  # robot time of every sample given to the estimator, in order
         self.updates: list[PayloadUpdate] = []
         self._wake = threading.Event()
         self._done = threading.Event()
@@ -135,18 +139,24 @@ class OnlineIdentification:
         if len(self._queue) >= 8:
             self._wake.set()
 
-    def take(self, t: float) -> InertialParams | None:
-        """The newest estimate if the controller should take it now (module docstring), else None."""
+    def take(self, t: float) -> tuple[InertialParams, float | None] | None:
+        """The newest estimate if the controller should take it now (module docstring), else None; with it the
+        robot time (s) at which the change it follows began, when this is the first update since that change."""
         est = self._latest
-        if est is None or est.verdicts.get("m") != DETERMINED or not est.consistent:
+        if est is None or est.verdicts.get("m") != DETERMINED:
             return None
         cur = self.controller_payload
-        new = est.params
+        # What the controller takes: the determined parts of the estimate, the rest of the body it runs.
+        determined = [est.verdicts.get(n) == DETERMINED and math.isfinite(est.std[n]) for n in ("cx", "cy", "cz")]
+        com = np.where(determined, est.params.com, cur.com)
+        inertia = est.params.inertia if est.verdicts.get("inertia") == DETERMINED else cur.inertia
+        new = InertialParams(est.params.mass, com, inertia)
+        if not new.is_physically_consistent():
+            return None
         differs = abs(new.mass - cur.mass) > SIGNIFICANCE * est.std["m"]
         for i, name in enumerate(("cx", "cy", "cz")):
-            s = est.std[name]
-            if math.isfinite(s) and est.verdicts.get(name) == DETERMINED:
-                differs = differs or abs(new.com[i] - cur.com[i]) > SIGNIFICANCE * s
+            if determined[i]:
+                differs = differs or abs(new.com[i] - cur.com[i]) > SIGNIFICANCE * est.std[name]
         if not differs:
             return None
         self.updates.append(PayloadUpdate(t, float(new.mass), tuple(float(x) for x in new.com),  # type: ignore[arg-type]
@@ -154,7 +164,15 @@ class OnlineIdentification:
                                           tuple(float(est.std[n]) for n in ("cx", "cy", "cz")),  # type: ignore[arg-type]
                                           dict(est.verdicts), float(cur.mass)))
         self.controller_payload = new
-        return new
+        # The change's onset goes with every update that follows it within REWIND_WINDOW_S: until the new body is
+        # fully taken its weight keeps reading as a push, and the motion it gave the model is taken back each time.
+        onset = None
+        if est.changes > 0 and 0 <= est.change_onset_sample < len(self._times):
+            t_on = self._times[est.change_onset_sample]
+            if self._times[-1] - t_on <= REWIND_WINDOW_S:
+                onset = t_on
+        self._taken_changes = est.changes
+        return new, onset
 
     def columns(self) -> dict[str, Any]:
         """This period's :data:`LOG_FIELDS` values."""
@@ -199,12 +217,13 @@ class OnlineIdentification:
             t, pose, speed, raw, mpose, mv, mw, contact = queue.popleft()
             rot = rotvec_to_matrix(pose[3:])
             got = self._measured.push(np.asarray(speed, dtype=float), (rot, np.asarray(speed[3:], dtype=float),
-                                                                        np.asarray(raw, dtype=float), contact))
+                                                                        np.asarray(raw, dtype=float), contact, t))
             ref = self._commanded.push(np.array(tuple(mv) + tuple(mw)),
                                        (rotvec_to_matrix(mpose[3:]), np.array(mw, dtype=float)))
             if got is None or ref is None:
                 continue
-            (acc, (r, om, w, touched)), (acc_z, (r_z, om_z)) = got, ref
+            (acc, (r, om, w, touched, t_c)), (acc_z, (r_z, om_z)) = got, ref
+            self._times.append(t_c)
             if self.estimator.add(r, acc[:3], om, acc[3:], w, instrument=(r_z, acc_z[:3], om_z, acc_z[3:]),
                                   contact=touched):
                 self._latest = self.estimator.estimate

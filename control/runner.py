@@ -419,6 +419,8 @@ class _Session:
         # Issue 17: only with the key on; off, nothing below exists and the loop is the paper's bit for bit.
         self.online = (OnlineIdentification(opts.config.payload, self.rate, st_rest.tcp_pose, st_rest.ft_raw_wrench)
                        if self.params.online_identification else None)
+        # The body's recent motion, to take back what a new payload's weight did before it was identified.
+        self.model_history: collections.deque[tuple[float, Any, Any]] = collections.deque(maxlen=int(10 * self.rate))
         if opts.log_path is not None:
             meta = _metadata(robot, opts, self.params, self.bias, pose0)
             meta["safety"]["loop_realtime_priority"] = self.priority
@@ -458,9 +460,12 @@ class _Session:
             contact = r.force_counter > 0 or r.torque_counter > 0 or r.spike_rejected
             online.feed(ts, st.tcp_pose, st.tcp_speed, st.ft_raw_wrench, r.pose, r.velocity, r.angular_velocity,
                         contact)
-            new = online.take(ts - self.t_first)
-            if new is not None:  # between two steps: the next pose continues from this one
-                self.ctrl.change_payload(new)
+            self.model_history.append((ts, r.velocity, r.angular_velocity))
+            taken = online.take(ts - self.t_first)
+            if taken is not None:  # between two steps: the next pose continues from this one
+                new, onset = taken
+                before = self._model_state_at(onset) if onset is not None else None
+                self.ctrl.change_payload(new, *(before or (None, None)))
         compute = time.perf_counter() - wall
         if self.paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
             overrun = True
@@ -480,6 +485,15 @@ class _Session:
         self._end_checks(ts, r)
         self.k += 1
         robot.wait_period(t0)
+
+    def _model_state_at(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+        """The body's ``(v, ω)`` logged last before robot time ``t`` (the onset of a payload change), if kept."""
+        found = None
+        for ts, v, w in self.model_history:
+            if ts > t:
+                break
+            found = (v, w)
+        return found
 
     def _clock(self, st: RobotState, wall: float) -> tuple[float, float, bool] | None:
         """``(timestamp, loop period, late)`` of this period, or ``None`` (last target held) when the state did not

@@ -92,6 +92,7 @@ class OnlineEstimate:
     samples: int  # samples learnt since the start or the last change
     changes: int  # payload changes detected so far
     std: dict[str, float] = field(default_factory=dict)  # 1σ of m (kg), cx, cy, cz (m); NaN when held
+    change_onset_sample: int = -1  # index (in samples given to add) where the last detected change began
 
 
 def _held_values(theta: NDArray[np.float64], held: NDArray[np.bool_], old: InertialParams) -> NDArray[np.float64]:
@@ -123,6 +124,8 @@ class OnlineInertialEstimator:
         self._pb = self._pa @ theta0
         self._clear_data()
         self._pending: list[tuple[NDArray[np.float64], ...]] = []
+        self._pending_start = 0  # sample index of the first set-aside block
+        self._samples_in = 0  # samples taken by add so far
         self._buffer: list[tuple[NDArray[np.float64], ...]] = []
         self._contact = False
         self._after_change = False
@@ -155,10 +158,12 @@ class OnlineInertialEstimator:
         cols = [np.concatenate([b[i] for b in self._buffer]) for i in range(9)]
         self._buffer = []
         contact, self._contact = self._contact, False
-        self._block(*cols, contact=contact)
+        start, self._samples_in = self._samples_in, self._samples_in + len(cols[0])
+        self._block(*cols, contact=contact, start=start)
         return True
 
-    def _block(self, r, a, w, al, wrench, zr, za, zw, zal, contact: bool = False) -> None:  # type: ignore[no-untyped-def]
+    def _block(self, r, a, w, al, wrench, zr, za, zw, zal, contact: bool = False,  # type: ignore[no-untyped-def]
+               start: int = 0) -> None:
         y = tcp_regressor_rows(r, a, w, al)  # (6, 16, n)
         z = tcp_regressor_rows(zr.reshape(-1, 3, 3), za.reshape(-1, 3), zw.reshape(-1, 3), zal.reshape(-1, 3))
         wt = wrench_in_tcp_axes(r, wrench)
@@ -185,6 +190,8 @@ class OnlineInertialEstimator:
         elif not contact:
             self._after_change = False
         if contact or outlier:
+            if not self._pending:
+                self._pending_start = start
             self._pending.append(sums)
             self.rejected_blocks += 1
             if len(self._pending) >= self._persist_blocks:
@@ -194,6 +201,7 @@ class OnlineInertialEstimator:
                 self._pending = []
                 self._after_change = True
                 self.estimate.changes += 1
+                self.estimate.change_onset_sample = self._pending_start
                 self._solve()
             return
         self._pending = []
@@ -324,4 +332,4 @@ class OnlineInertialEstimator:
             for i, name in enumerate(("cx", "cy", "cz")):
                 std[name] = math.nan if held[1 + i] else float(unc.com_std[i])
         self.estimate = OnlineEstimate(theta, cov, params, verdicts, ~held, params.is_physically_consistent(),
-                                       est.samples, est.changes, std)
+                                       est.samples, est.changes, std, est.change_onset_sample)

@@ -76,3 +76,18 @@ def test_without_a_switch_the_law_is_untouched() -> None:
     r = ctrl.step(w, [0.0] * 6, [0.0] * 6)
     assert r.unbiased == (3.0 - 0.5, -1.0 + 0.2, 2.0 - 1.0, 0.3 - 0.01, -0.2 - 0.02, 0.1 + 0.03)
     assert isinstance(FloatingBodyModel(OLD, P, POSE0).payload, InertialParams)
+
+
+def test_the_switch_can_take_back_the_motion_a_misread_weight_gave() -> None:
+    """With the motion before the change's onset given, that motion's momentum is what carries over (the pose the
+    body moved meanwhile stays: no jump)."""
+    ctrl = AdmittanceController(OLD, P, POSE0)
+    ctrl.model.set_velocity([0.0, 0.0, -0.15], [0.0, 0.0, 0.0])  # what 1 s of a part's weight did
+    pose = ctrl.model.pose()
+    before_v, before_w = (0.04, 0.0, 0.0), (0.0, 0.0, 0.02)
+    ctrl.change_payload(NEW, before_v, before_w)
+    assert ctrl.model.pose() == pose
+    assert np.allclose(NEW.mass * np.array(ctrl.model.velocity), OLD.mass * np.array(before_v), rtol=0, atol=1e-15)
+    rot = pin.exp3(np.array(pose[3:]))
+    assert np.allclose(rot @ NEW.inertia @ rot.T @ np.array(ctrl.model.angular_velocity),
+                       rot @ OLD.inertia @ rot.T @ np.array(before_w), rtol=0, atol=1e-15)

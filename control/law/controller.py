@@ -104,14 +104,21 @@ class AdmittanceController:
         self.calibrated_payload = payload
         self._gravity_delta: tuple[float, float, float, float] | None = None
 
-    def change_payload(self, payload: InertialParams) -> None:
+    def change_payload(self, payload: InertialParams, velocity: Sequence[float] | None = None,
+                       angular_velocity: Sequence[float] | None = None) -> None:
         """Take a new estimate of the mock-up (online identification, issue 17) between two steps.
 
         The emulated body changes without a jump (:meth:`FloatingBodyModel.change_payload`: pose kept, momentum
         conserved); the improved push phase compensates the new body's reaction; and the reading loses, every step
         from now, the gravity by which the new body differs from the one the static bias was calibrated with:
         ``Δw = [Δm·g, (R·Δh) × g]``, ``Δm = m' − m₀``, ``Δh = m'c' − m₀c₀`` (N, N·m; world axes, about the TCP; ``R``
-        the model's rotation), since otherwise a grasped part's weight reads as a push."""
+        the model's rotation), since otherwise a grasped part's weight reads as a push.
+
+        ``velocity``, ``angular_velocity`` (m/s, rad/s, world): the body's motion to carry over instead of the current
+        one — the motion before the change's onset, so that what the new body's weight did to the model while it was
+        read as a push is taken back (its momentum; the pose it moved is kept, no jump)."""
+        if velocity is not None and angular_velocity is not None:
+            self.model.set_velocity(velocity, angular_velocity)
         self.model.change_payload(payload)
         self.payload = payload
         if self.push_phase is not None:

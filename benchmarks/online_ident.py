@@ -1,0 +1,109 @@
+"""Online identification (issue 17) on the simulator: what ``control run`` does with ``online_identification`` when
+the payload changes, and when the config is wrong. Prints every figure, goals and misses alike.
+
+    python benchmarks/online_ident.py [--rate 125] [--duration 16]
+
+Runs (unpaced simulator, the runner's own loop through :func:`control.runner.run_session`):
+
+1. ``configs/scenarios/grasp_x.yaml`` (push, coast, a 2 kg part 10 cm off the CoM at 9 s, push), paper and
+   improved mode, online identification off and on: how the run ended, the updates the controller took, and the
+   online estimate's error against the true combined body (mass %, CoM mm) 3 s after the part arrived and at the
+   end. Goals (issue 17): mass within 2 %, CoM within 5 mm within 3 s of pushes; the second push's momentum and
+   rotation error ≤ 1.5× the unchanged case (reported only for runs that reach the second push's end).
+2. ``push_x.yaml`` with a config 50 % light, online on, paper mode: does the estimate converge, does the controller
+   take it, does the run end on its duration (goal: converges, no stability trip).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from control.config import CONFIG_DIR, load_mockup, load_robot_limits, load_scenario  # noqa: E402
+from control.logs import read_log  # noqa: E402
+from control.robot.sim.backend import SimRobot  # noqa: E402
+from control.runner import RunOptions, run_session  # noqa: E402
+
+SCENARIOS = CONFIG_DIR / "scenarios"
+
+
+def _run(scenario_name: str, improved: bool, online: bool, rate: float, duration: float, folder: Path,
+         mass_scale: float = 1.0) -> tuple[object, object, object]:
+    cfg = load_mockup()
+    ctrl = dataclasses.replace(cfg.controller, inertial_compensation=improved, online_identification=online,
+                               ema_reset_unconfirmed=not improved)
+    payload = dataclasses.replace(cfg.payload, mass=cfg.payload.mass * mass_scale)
+    cfg = dataclasses.replace(cfg, controller=ctrl, payload=payload)
+    sc = load_scenario(SCENARIOS / f"{scenario_name}.yaml")
+    log_path = folder / f"{scenario_name}_{'imp' if improved else 'pap'}_{'on' if online else 'off'}_{mass_scale:g}.csv"
+    opts = RunOptions(cfg, load_robot_limits(), rate, duration, log_path, status=False)
+    result = run_session(SimRobot(sc, rate_hz=rate), opts)
+    return sc, result, read_log(log_path)
+
+
+def _errors(sc, log, t_sim: float) -> str:  # type: ignore[no-untyped-def]
+    """Online estimate vs the true body at simulated time ``t_sim`` (or the last sample before it)."""
+    cols = log.columns
+    if "online_mass" not in cols:
+        return "–"
+    t = cols["timestamp"]
+    k = int(np.searchsorted(t, t_sim, side="right")) - 1
+    if k < 0:
+        return "–"
+    truth = sc.payload_at(t[k])
+    m, s = cols["online_mass"][k], cols["online_mass_std"][k]
+    com = np.array([cols[f"online_com_{i}"][k] for i in range(3)])
+    dm = 100.0 * (m - truth.mass) / truth.mass
+    dc = 1e3 * np.abs(com - truth.com)
+    return (f"t {t[k]:.1f} s: m {m:.3f} ± {s:.3f} kg ({dm:+.1f} %), |Δc| [{dc[0]:.0f}, {dc[1]:.0f}, {dc[2]:.0f}] mm, "
+            f"controller runs {cols['payload_mass'][k]:.3f} kg")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--rate", type=float, default=125.0, help="loop rate (Hz)")
+    ap.add_argument("--duration", type=float, default=16.0, help="run length after the bias calibration (s)")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        print(f"1. grasp_x.yaml at {args.rate:g} Hz, {args.duration:g} s (part attached at 9.0 s simulated time)")
+        for improved in (False, True):
+            for online in (False, True):
+                sc, result, log = _run("grasp_x", improved, online, args.rate, args.duration, folder)
+                change = sc.payload_changes[0].at_s
+                mode = "improved" if improved else "paper"
+                updates = log.meta.get("payload_updates", []) if online else []
+                end_t = log.columns["timestamp"][-1]
+                print(f"  {mode:8s} online {'on ' if online else 'off'}: {result.code} (exit {result.exit_code}) at "
+                      f"{end_t:.1f} s; {len(updates)} updates taken"
+                      + (f" (first at {updates[0]['t_s']:.2f} s loop time, {updates[0]['mass']:.3f} kg)" if updates else ""))
+                if online:
+                    print(f"      3 s after the part: {_errors(sc, log, change + 3.0)}")
+                    print(f"      at the end:         {_errors(sc, log, end_t)}")
+                second = max(p.start_s + p.duration_s for p in sc.pushes)
+                if end_t < second + 1.0:
+                    print(f"      second push (ends {second:.2f} s): not reached with the body in the workspace — "
+                          "momentum/rotation error vs the unchanged case NOT MEASURED")
+        print("2. push_x.yaml, the config's mass 50 % light, online on, paper mode")
+        sc, result, log = _run("push_x", False, True, args.rate, args.duration, folder, mass_scale=0.5)
+        updates = log.meta.get("payload_updates", [])
+        print(f"  {result.code} (exit {result.exit_code}); {len(updates)} updates taken"
+              + (f", first at {updates[0]['t_s']:.2f} s ({updates[0]['mass']:.3f} kg)" if updates else ""))
+        print(f"  at the end: {_errors(sc, log, log.columns['timestamp'][-1])}")
+        cols = log.columns
+        comp = cols["loop_compute_s"] * 1e6
+        print(f"  loop compute with the estimator: median {np.median(comp):.0f} µs, p99.9 "
+              f"{np.percentile(comp, 99.9):.0f} µs, max {comp.max():.0f} µs (unpaced simulator on a shared machine)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
