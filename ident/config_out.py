@@ -76,7 +76,7 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
                       "note": "moments ascending (kg·m²); axes are the columns, {T}"},
         "ur_payload": ur_payload(result),
         "provenance": {
-            "inputs": [p.summary() for p in result.logs] + result.coast_logs,
+            "inputs": [p.summary() for p in result.logs] + result.static_logs + result.coast_logs,
             "method": result.method,
             "software_version": __version__,
             "time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -168,6 +168,7 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "warnings": list(result.warnings),
         "residual_diagnostics": [finite_or_none_dict(d.to_dict()) for d in result.diagnostics],
         "validation": [finite_or_none_dict(v.to_dict()) for v in result.validation],
+        "static": None if result.static is None else finite_or_none_dict(static_summary(result)),
     }
     v = result.verdicts
     if v.get("m") == "not determined":
@@ -179,6 +180,16 @@ def json_summary(result: FitResult) -> dict[str, Any]:
     if result.damping is not None:
         out["damping"] = finite_or_none_dict(result.damping.to_dict())
     return out
+
+
+def static_summary(result: FitResult) -> dict[str, Any]:
+    """The static poses' own fit (before any fusion with sweeps): mass, CoM, bias with 1σ, poses, Birge ratio."""
+    st = result.static
+    assert st is not None
+    sd = np.sqrt(np.diag(st.cov))
+    return {"poses": st.poses, "birge_ratio": st.birge, "mass": st.mass, "mass_std": float(sd[0]),
+            "com": st.com.tolist(), "com_std": np.sqrt(np.diag(st.com_cov())).tolist(), "bias": st.bias.tolist(),
+            "bias_std": sd[4:].tolist(), "logs": list(result.static_logs)}
 
 
 def _pm(std: float) -> str:
@@ -195,7 +206,13 @@ def text_summary(result: FitResult) -> str:
         for n in log.notes:
             lines.append(f"  {log.path.name}: {n}")
     v = result.verdicts
-    if result.logs:
+    if result.static is not None:
+        st = result.static
+        lines.append(f"static poses: {st.poses} (Birge ratio {st.birge:.2f}): mass {st.mass:.4f} ± "
+                     f"{np.sqrt(st.cov[0, 0]):.4f} kg, CoM [" + ", ".join(
+                         f"{1000 * c:.2f} ± {1000 * s:.2f}" for c, s in zip(st.com, np.sqrt(np.diag(st.com_cov()))))
+                     + "] mm" + (" (fused with the sweeps below)" if result.logs else ""))
+    if result.logs or result.static is not None:
         if result.covariance.get("method") == "hac":
             cv = result.covariance
             lines.append(f"1σ: HAC (coloured noise and misfit), batches of {cv['block_samples']} samples, "

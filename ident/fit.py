@@ -25,6 +25,7 @@ from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profi
                            fit_residual_drag)
 from ident.covariance import RobustCovariance, hac_covariance
 from ident.diagnostics import ChannelDiagnostics, LogSignals, diagnose, warning_lines
+from ident.static_fit import STATIC_INDEX, StaticFit, fit_static, pose_mean
 from ident.validation import HeldOutScore, score_held_out, warning_line as held_out_warning
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
@@ -130,6 +131,8 @@ class FitResult:
     diagnostics: list[ChannelDiagnostics] = field(default_factory=list)  # ident.diagnostics, per channel
     warnings: list[str] = field(default_factory=list)  # one line each (misfit the model lacks, poor prediction)
     validation: list[HeldOutScore] = field(default_factory=list)  # ident.validation, per --validate log
+    static: StaticFit | None = None  # the static poses' own fit (ident.static_fit), when static logs were given
+    static_logs: list[dict[str, Any]] = field(default_factory=list)
 
 
 def sha256_file(path: Path, block: int = 1 << 22) -> str:
@@ -422,6 +425,64 @@ def robust_covariance(prepared: list[PreparedLog], est: InertialEstimate, info: 
     return cov, rc, resids
 
 
+STATIC_COLUMN = "static_pose_index"
+"""The column that makes a log a static-pose log (``ident sweep --static``, :mod:`ident.static_sweep`)."""
+
+
+def is_static_log(header: list[str]) -> bool:
+    return STATIC_COLUMN in header
+
+
+def read_static_log(path: Path, options: FitOptions) -> tuple[list[Any], dict[str, Any]]:
+    """One static log's per-pose means (:func:`ident.static_fit.pose_mean`, wrench in ``{T}``) and a summary."""
+    header = read_header(path)
+    wrench_col = choose_wrench(header, options.wrench, path)
+    if wrench_col == "actual_TCP_force":
+        raise LogError(path, "static poses need ft_raw_wrench (the payload wizard's raw reading)",
+                       "record getFtRawWrench, or use --wrench auto")
+    if "actual_TCP_pose_0" not in header:
+        raise LogError(path, "has no column actual_TCP_pose_0", "the static fit needs the flange orientation")
+    log = read_log(path, columns=["actual_TCP_pose", wrench_col, STATIC_COLUMN])
+    index = log.scalar(STATIC_COLUMN)
+    pose = log.vector("actual_TCP_pose", 6)
+    wrench = log.vector(wrench_col, 6)
+    ok = np.all(np.isfinite(pose), axis=1) & np.all(np.isfinite(wrench), axis=1) & ~_implausible_wrench(wrench)
+    means = []
+    for k in sorted(set(int(i) for i in index[np.isfinite(index)] if i >= 0)):
+        rows = (index == k) & ok
+        if rows.sum() < 10:
+            continue
+        rot = rotvec_to_matrix_batch(pose[rows, 3:])
+        means.append(pose_mean(rot, wrench_in_tcp_axes(rot, wrench[rows])))
+    if len(means) < 3:
+        raise LogError(path, f"has {len(means)} usable static poses", "record at least 3 (ident sweep --static)")
+    return means, {"path": str(path), "sha256": sha256_file(path), "static_poses": len(means),
+                   "wrench_column": wrench_col, "samples": int(len(index))}
+
+
+def fuse_static(est: InertialEstimate, static: StaticFit) -> None:
+    """Combine the dynamic estimate with the static poses' (independent data): information-weighted,
+    ``θ = (H_d + H_s)⁻¹ (H_d θ_d + H_s θ_s)`` over the parameters the dynamic fit determines, ``H = Σ⁻¹``,
+    with ``H_s`` the static fit's information on m, m·c and the bias; the covariance is ``(H_d + H_s)⁻¹``."""
+    free = np.isfinite(np.diag(est.cov))
+    fidx = np.flatnonzero(free)
+    pos = {int(i): n for n, i in enumerate(fidx)}
+    h_d = np.linalg.inv(est.cov[np.ix_(fidx, fidx)])
+    h_s = np.zeros_like(h_d)
+    theta_s = np.zeros(len(fidx))
+    sidx = [pos[int(i)] for i in STATIC_INDEX]
+    h_s[np.ix_(sidx, sidx)] = np.linalg.inv(static.cov)
+    theta_s[sidx] = static.theta
+    cov = np.linalg.inv(h_d + h_s)
+    theta = est.theta.copy()
+    theta[fidx] = cov @ (h_d @ est.theta[fidx] + h_s @ theta_s)
+    full = np.full(est.cov.shape, np.nan)
+    full[np.ix_(fidx, fidx)] = 0.5 * (cov + cov.T)
+    est.theta, est.cov = theta, full
+    est.params = InertialParams.from_vector(theta[:N_INERTIAL])
+    est.consistent = est.params.is_physically_consistent()
+
+
 DIAGNOSTIC_SAMPLES = 20_000
 """Samples per log the diagnostics look at (a longer log is decimated for them; the fit uses every sample)."""
 RESIDUAL_FIGURE = "residual_diagnostics.png"
@@ -681,14 +742,18 @@ def run_fit(options: FitOptions) -> FitResult:
     prior = load_mockup(options.prior).payload if options.prior is not None else None
     notes: list[str] = []
     inertial_paths: list[Path] = []
+    static_paths: list[Path] = []
     coast_paths = [Path(p) for p in options.coast_logs]
     for p in options.logs:
         path = Path(p)
         if not path.is_file():
             raise LogError(path, "file not found", "check the path")
-        if is_controller_log(read_header(path)):
+        header = read_header(path)
+        if is_controller_log(header):
             coast_paths.append(path)
             notes.append(f"{path.name}: a controller log (operator pushes act on the mock-up): used for damping only")
+        elif is_static_log(header):
+            static_paths.append(path)
         else:
             inertial_paths.append(path)
     for p in options.validate_logs:
@@ -758,9 +823,39 @@ def run_fit(options: FitOptions) -> FitResult:
         if not options.keep_arrays:
             for p in prepared:
                 release_arrays(p)
+    static: StaticFit | None = None
+    static_summ: list[dict[str, Any]] = []
+    if static_paths:
+        if options.method == "paper" or per_log:
+            raise LogError(static_paths[0], "static poses go with --method wls or consistent and one shared bias",
+                           "drop --method paper / --bias per-log, or fit the static log on its own")
+        means = []
+        for path in static_paths:
+            m_k, summ = read_static_log(path, options)
+            means += m_k
+            static_summ.append(summ)
+        try:
+            static = fit_static(means)
+        except ValueError as exc:
+            raise LogError(", ".join(map(str, static_paths)), str(exc)) from None
+        if est is not None:
+            fuse_static(est, static)
+            notes.append(f"{len(means)} static poses fused with the sweeps' fit (information-weighted; their own "
+                         f"fit: mass {static.mass:.4f} kg, Birge ratio {static.birge:.2f})")
+        else:
+            notes.append(f"{len(means)} static poses alone: mass, CoM and sensor bias from gravity (Birge ratio "
+                         f"{static.birge:.2f}); the inertia is kept from the prior or the existing config")
     damping = None
     coast_summ: list[dict[str, Any]] = []
-    if options.method == "paper" and paper is not None:
+    if est is None and static is not None:
+        keep = prior if prior is not None else fallback
+        params, inertia_ok = InertialParams(static.mass, static.com, keep.inertia), False
+        cov16 = np.full((16, 16), np.nan)
+        cov16[np.ix_(STATIC_INDEX, STATIC_INDEX)] = static.cov
+        derived = propagate_uncertainty(params, cov16, np.array([True] * 4 + [False] * 6))
+        bias, bias_std = static.bias.copy(), np.sqrt(np.diag(static.cov)[4:])
+        consistent, cond = params.is_physically_consistent(), None
+    elif options.method == "paper" and paper is not None:
         params = paper.params(fallback.inertia)
         inertia_ok = paper.inertia_diag is not None
         derived = propagate_uncertainty(params, np.full((16, 16), np.nan), np.ones(10, dtype=bool))
@@ -813,6 +908,13 @@ def run_fit(options: FitOptions) -> FitResult:
                          + ("prior" if prior is not None else "existing config"))
     elif options.method == "paper":
         covariance = {"method": "paper-sandwich", "estimator": "batch means over 0.5 s (ident.paper_method)"}
+    if static is not None:
+        covariance = dict(covariance, static={"estimator": "per-pose means, their standard errors from each hold's "
+                                              "autocorrelation, WLS scaled by the Birge ratio",
+                                              "poses": static.poses, "birge_ratio": round(static.birge, 3)})
+        if est is None:
+            covariance["method"] = "static-wls"
+            verdicts = parameter_verdicts(params, derived, True)
     validation: list[HeldOutScore] = []
     if options.validate_logs:
         if est is None:
@@ -824,7 +926,7 @@ def run_fit(options: FitOptions) -> FitResult:
         damping, coast_summ = fit_damping_logs(coast_paths, ctrl, params.mass)
     return FitResult(options.method, params, inertia_ok, derived, bias, bias_std, consistent, cond, wls, est, paper,
                      prepared, coast_summ, damping, base, fallback, notes, options, covariance, verdicts, residuals,
-                     diagnostics, warnings, validation)
+                     diagnostics, warnings, validation, static, static_summ)
 
 
 def finite_or_none(x: Any) -> Any:

@@ -225,18 +225,7 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
         status, reason = "completed", "completed"
         try:
             try:
-                _check_ready(robot, "before moving")
-                if not robot.set_payload(CONTROLLER_PAYLOAD["mass"], CONTROLLER_PAYLOAD["cog"]):
-                    raise SweepStopped("the controller refused set_payload(0 kg)")
-                if not robot.move_j(limits.home_q):
-                    raise SweepStopped("move_j to the start joints (robot limits home_q) failed")
-                _hold(robot, settle_s, rate, "while settling at the start pose")
-                if not robot.zero_ft_sensor():
-                    raise SweepStopped("the controller refused zero_ft_sensor")
-                zeroed_truth = robot.ground_truth()
-                if zeroed_truth is not None:
-                    # The sensor's true bias during the sweep is the one right after zeroing; written at close.
-                    writer.meta["ground_truth_at_zero"] = zeroed_truth
+                zero_at_start(robot, limits, rate, settle_s, writer)
                 total = len(commands) + n_tail
                 with _progress(total, progress, label) as bar:
                     for i in range(total):
@@ -290,6 +279,23 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
                 extra["ground_truth_end"] = end_truth
             writer.close(reason=reason, ok=status == "completed", **extra)
     return SweepOutcome(Path(log_path), writer.rows, status, reason)
+
+
+def zero_at_start(robot: Robot, limits: RobotLimits, rate_hz: float, settle_s: float, writer: LogWriter) -> None:
+    """Steps 1–3 of every identification recording: payload 0, moveJ to ``home_q``, settle, ``zeroFtSensor``;
+    the simulator's truth right after zeroing goes into the sidecar. Raises :class:`SweepStopped`."""
+    _check_ready(robot, "before moving")
+    if not robot.set_payload(CONTROLLER_PAYLOAD["mass"], CONTROLLER_PAYLOAD["cog"]):
+        raise SweepStopped("the controller refused set_payload(0 kg)")
+    if not robot.move_j(limits.home_q):
+        raise SweepStopped("move_j to the start joints (robot limits home_q) failed")
+    _hold(robot, settle_s, rate_hz, "while settling at the start pose")
+    if not robot.zero_ft_sensor():
+        raise SweepStopped("the controller refused zero_ft_sensor")
+    zeroed_truth = robot.ground_truth()
+    if zeroed_truth is not None:
+        # The sensor's true bias during the recording is the one right after zeroing; written at close.
+        writer.meta["ground_truth_at_zero"] = zeroed_truth
 
 
 def _safe_stop(robot: Robot) -> bool:

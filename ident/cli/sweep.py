@@ -72,6 +72,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                       help="rotate about the world axis through the TCP (Eq. 4) instead of translating (Eq. 1)")
     what.add_argument("--protocol", choices=("paper",),
                       help="run the paper's whole protocol: translations x, y, z then rotations x, y, z")
+    what.add_argument("--static", action="store_true",
+                      help="the static-pose protocol instead of a sweep: --poses orientations tilted up to 60 deg "
+                           "about the TCP, each reached by a checked moveJ, settled 1.5 s and averaged 2 s "
+                           "(mass, CoM and sensor bias from gravity alone; ident fit takes the log)")
+    what.add_argument("--poses", type=whole_number("--poses"), default=None, metavar="N",
+                      help="with --static: number of poses (default 12, at least 3)")
     what.add_argument("--amplitude", type=positive_number("amplitude"), metavar="A",
                       help="amplitude: mm for translations (default 100 along x/y, 40 along z), "
                            "deg with --rotation (default 12)")
@@ -190,8 +196,65 @@ def _error(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
+def _stopped(outcome: SweepOutcome) -> int:
+    """The one line for a recording that ended on a fault or an interrupt; its exit code."""
+    print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
+          f"{outcome.log_path} (reason in {meta_path(outcome.log_path)})", file=sys.stderr)
+    return outcome.exit_code
+
+
+def run_static(args: argparse.Namespace) -> int:
+    """``--static``: plan and check every pose and moveJ, then run them on the robot and log one file."""
+    from ident.static_sweep import check_moves, execute_static
+    from trajectories.static_poses import DEFAULT_POSES, plan_static_poses
+
+    clash = [flag for flag, on in (("--axis", args.axis), ("--rotation", args.rotation), ("--protocol", args.protocol),
+                                   ("--amplitude", args.amplitude is not None), ("--frequency", args.frequency is not None),
+                                   ("--cycles", args.cycles is not None), ("--duration", args.duration is not None),
+                                   ("--view", args.view)) if on]
+    if clash:
+        return _error(f"--static moves through poses, not a sweep: drop {', '.join(clash)}")
+    if args.robot and args.scenario:
+        return _error("--scenario configures the simulator; it cannot be used with --robot")
+    if not (math.isfinite(args.settle) and 0.0 <= args.settle <= 60.0):
+        return _error(f"--settle must be between 0 and 60 s, got {args.settle:g}")
+    if args.out is not None and args.out_dir is not None:
+        return _error("give --out or --out-dir, not both")
+    limits = load_robot_limits(args.limits)
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    n = DEFAULT_POSES if args.poses is None else args.poses
+    poses = plan_static_poses(limits, n)  # PreflightError: one line, exit 2 (ident.cli)
+    path = args.out if args.out is not None else (args.out_dir or Path("logs")) / f"sweep-static-{utc_stamp()}.csv"
+    flag = "--out" if args.out is not None else "--out-dir"
+    fix = "choose another --out/--out-dir or remove it"
+    check_output_path(path, flag, suffixes=(".csv",), refuse_existing=fix)
+    check_output_path(meta_path(path), f"{flag} (sidecar)", refuse_existing=fix)
+    robot = open_robot(args.robot, scenario, rate_hz=float(args.rate), realtime=args.realtime)
+    try:
+        check_moves(robot.state().q, poses, limits)  # before anything moves or the log exists
+        command = shlex.join(["ident", "sweep", "--static", "--poses", str(n), "--rate", str(args.rate), "--limits",
+                              str(args.limits), "--settle", f"{args.settle:g}"]
+                             + (["--robot", args.robot] if args.robot else
+                                (["--scenario", str(args.scenario)] if args.scenario else [])))
+        meta = {"produced_by": "ident sweep", "command": command, "argv": list(sys.argv), "kind": "static",
+                "poses": n, "limits_file": str(args.limits), "scenario_file": str(args.scenario) if args.scenario else None}
+        outcome = execute_static(robot, poses, limits, path, meta, float(args.rate), settle_s=args.settle,
+                                 progress=not args.quiet)
+    finally:
+        robot.disconnect()
+    if not outcome.ok:
+        return _stopped(outcome)
+    print(f"{outcome.log_path}  ({outcome.samples} samples, {n} static poses at {args.rate} Hz; sidecar "
+          f"{meta_path(outcome.log_path).name})")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Plan, preflight every sweep, then run them on one robot connection; stop at the first that fails."""
+    if args.static:
+        return run_static(args)
+    if args.poses is not None:
+        return _error("--poses goes with --static")
     if args.view:
         from control.view.cli_args import check_view_arguments
 
@@ -233,9 +296,7 @@ def run(args: argparse.Namespace) -> int:
                                     progress=not args.quiet, label=label)
             outcomes.append(outcome)
             if not outcome.ok:
-                print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
-                      f"{outcome.log_path} (reason in {meta_path(outcome.log_path)})", file=sys.stderr)
-                return outcome.exit_code
+                return _stopped(outcome)
             print(f"{outcome.log_path}  ({outcome.samples} samples, {sweep.kind} {sweep.axis_name}, "
                   f"{sweep.duration:g} s at {args.rate} Hz; sidecar {meta_path(outcome.log_path).name})")
     finally:
