@@ -1,12 +1,13 @@
 """``control characterize`` and the skew alignment against the simulator's truths (issue 15 §1).
 
-    python benchmarks/characterize.py [--seeds N] [--skip-mujoco]
+    python benchmarks/characterize.py [--seeds N] [--coverage N] [--skip-mujoco] [--only TABLE]
 
 1. Recovery: ``control characterize`` (the user's command, in-process, 500 Hz, one period, axes x and rz) on
    scenarios with a wrench–motion skew of 4, 8 and 16 ms and a servo truth of +10 ms and a 6 Hz first-order lag,
    kinematic engine; the same at 8 ms on the MuJoCo engine (axis x; there the arm's own dynamics add to the truth, so
    its servo figures are also given as the ratio to a run without the truth). Prints injected vs recovered, σ, and
    the error in σ.
+   The coverage of the skew's σ over ``--coverage`` seeds of the sensor noise (axis x, 8 ms).
 2. Momentum error of a half-strength push_x shove (improved mode defaults, no drag artefact, 125 Hz; the issue's
    case) with the skew injected, unaligned (``wrench_skew_s`` 0) and aligned (the injected value): noise-free, and
    with the scenario's sensor noise over ``--seeds`` seeds (mean and worst). At 125 Hz a 4 ms skew is half a period:
@@ -48,9 +49,9 @@ TRUTH = load_scenario().payload
 CFG = load_mockup()
 
 
-def characterize(folder: Path, skew: float, engine: str, truth: bool, axes: str):
+def characterize(folder: Path, skew: float, engine: str, truth: bool, axes: str, seed: int = 0):
     payload = {"mass": TRUTH.mass, "com": TRUTH.com.tolist(), "inertia": TRUTH.inertia.tolist()}
-    scenario = {"payload": payload, "engine": engine, "sensor": {"wrench_skew_s": skew}}
+    scenario = {"payload": payload, "engine": engine, "sensor": {"wrench_skew_s": skew}, "seed": seed}
     if truth:
         scenario["servo"] = {"extra_delay_s": DELAY_S, "bandwidth_hz": BANDWIDTH_HZ}
     folder.mkdir(parents=True, exist_ok=True)
@@ -89,6 +90,19 @@ def recovery_table(tmp: Path, mujoco: bool) -> None:
               f"dynamics). The truth from the ratio of the two runs: {fit.delay_s * 1e3:.2f} ± "
               f"{fit.delay_std_s * 1e3:.2f} ms, {fit.lag_bandwidth_hz:.3f} ± {fit.lag_bandwidth_std_hz:.3f} Hz "
               f"(truth {DELAY_S * 1e3:.0f} ms, {BANDWIDTH_HZ:g} Hz).\n")
+
+
+def coverage_table(tmp: Path, seeds: int) -> None:
+    print(f"## Coverage of the skew's σ over {seeds} seeds (kinematic, axis x, skew 8 ms, servo truth as above)\n")
+    z = []
+    for seed in range(seeds):
+        r = characterize(tmp / f"cov-{seed}", 0.008, "kinematic", True, "x", seed)
+        z.append((r.wrench_skew_s - 0.008) / r.wrench_skew_std_s)
+        print(f"seed {seed}: {r.wrench_skew_s * 1e3:.3f} ± {r.wrench_skew_std_s * 1e3:.3f} ms "
+              f"(error {z[-1]:+.2f}σ)", flush=True)
+    za = np.abs(np.array(z))
+    print(f"\nwithin 1σ: {np.sum(za <= 1)}/{seeds}, within 2σ: {np.sum(za <= 2)}/{seeds}, "
+          f"within 3σ: {np.sum(za <= 3)}/{seeds}; mean error {np.mean(z):+.2f}σ\n")
 
 
 def momentum_error(skew_sim: float, skew_cfg: float, seed: int | None, rate: float, folder: Path,
@@ -135,12 +149,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=5, help="seeds of the noisy momentum rows [5]")
     ap.add_argument("--skip-mujoco", action="store_true", help="kinematic engine only")
-    ap.add_argument("--only", choices=("recovery", "momentum"), default=None, help="one table only")
+    ap.add_argument("--only", choices=("recovery", "momentum", "coverage"), default=None, help="one table only")
+    ap.add_argument("--coverage", type=int, default=6, metavar="N", help="seeds of the skew σ coverage [6]")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         if args.only in (None, "recovery"):
             recovery_table(Path(tmp), not args.skip_mujoco)
+        if args.only in (None, "coverage"):
+            coverage_table(Path(tmp), args.coverage)
         if args.only in (None, "momentum"):
             momentum_table(Path(tmp), args.seeds)
     print(f"(total {time.perf_counter() - t0:.0f} s wall)")
