@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from control.config import CONFIG_DIR, load_mockup, load_robot_limits, load_scenario  # noqa: E402
+from control.analysis.push_fidelity import push_phase_section  # noqa: E402
 from control.logs import read_log  # noqa: E402
 from control.robot.sim.backend import SimRobot  # noqa: E402
 from control.runner import RunOptions, run_session  # noqa: E402
@@ -46,7 +47,23 @@ def _run(scenario_name: str, improved: bool, online: bool, rate: float, duration
     log_path = folder / f"{scenario_name}_{'imp' if improved else 'pap'}_{'on' if online else 'off'}_{mass_scale:g}.csv"
     opts = RunOptions(cfg, load_robot_limits(), rate, duration, log_path, status=False)
     result = run_session(SimRobot(sc, rate_hz=rate), opts)
-    return sc, result, read_log(log_path)
+    return sc, result, read_log(log_path), cfg.controller.for_rate(rate)
+
+
+def _fidelity(sc, log, params) -> str:  # type: ignore[no-untyped-def]
+    """Momentum and rotation error of each push against the target dynamics of the body true at its start (the
+    first push: the unchanged mock-up; the second: the combined body)."""
+    out = []
+    for i, push in enumerate(sorted(sc.pushes, key=lambda p: p.start_s)):
+        section = push_phase_section(log, sc.payload_at(push.start_s), params)
+        found = [p for p in section["pushes"] if abs(p["start_s"] - push.start_s) < 0.1]
+        if not found:
+            out.append(f"push {i + 1}: not found in the log")
+            continue
+        p = found[0]
+        out.append(f"push {i + 1}: momentum error {p['momentum_error_pct']:.1f} %, rotation RMS "
+                   f"{p['rotation_rms_deg']:.3f}°")
+    return "; ".join(out)
 
 
 def _errors(sc, log, t_sim: float) -> str:  # type: ignore[no-untyped-def]
@@ -77,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"1. grasp_x.yaml at {args.rate:g} Hz, {args.duration:g} s (part attached at 9.0 s simulated time)")
         for improved in (False, True):
             for online in (False, True):
-                sc, result, log = _run("grasp_x", improved, online, args.rate, args.duration, folder)
+                sc, result, log, params = _run("grasp_x", improved, online, args.rate, args.duration, folder)
                 change = sc.payload_changes[0].at_s
                 mode = "improved" if improved else "paper"
                 updates = log.meta.get("payload_updates", []) if online else []
@@ -92,16 +109,18 @@ def main(argv: list[str] | None = None) -> int:
                 if end_t < second + 1.0:
                     print(f"      second push (ends {second:.2f} s): not reached with the body in the workspace — "
                           "momentum/rotation error vs the unchanged case NOT MEASURED")
+                else:
+                    print(f"      {_fidelity(sc, log, params)} (goal: push 2 ≤ 1.5× push 1)")
         print("2. push_x.yaml, the config's mass 50 % light, online on, paper mode")
-        sc, result, log = _run("push_x", False, True, args.rate, args.duration, folder, mass_scale=0.5)
+        sc, result, log, _ = _run("push_x", False, True, args.rate, args.duration, folder, mass_scale=0.5)
         updates = log.meta.get("payload_updates", [])
         print(f"  {result.code} (exit {result.exit_code}); {len(updates)} updates taken"
               + (f", first at {updates[0]['t_s']:.2f} s ({updates[0]['mass']:.3f} kg)" if updates else ""))
         print(f"  at the end: {_errors(sc, log, log.columns['timestamp'][-1])}")
         cols = log.columns
         comp = cols["loop_compute_s"] * 1e6
-        print(f"  loop compute with the estimator: median {np.median(comp):.0f} µs, p99.9 "
-              f"{np.percentile(comp, 99.9):.0f} µs, max {comp.max():.0f} µs (unpaced simulator on a shared machine)")
+        print(f"  loop compute with the estimator in the loop (unpaced: no worker thread): median {np.median(comp):.0f} µs, "
+              f"p99.9 {np.percentile(comp, 99.9):.0f} µs, max {comp.max():.0f} µs (shared machine)")
     return 0
 
 

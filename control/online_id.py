@@ -1,12 +1,15 @@
 """Online identification beside ``control run``'s loop (issue 17, ``controller.online_identification``). Thread I/O.
 
 The loop's side is :meth:`OnlineIdentification.feed`, once per logged period: one tuple appended to a deque (the
-flange rotation, its measured twist, the raw wrench, the emulated body's pose and twist). A worker thread drains
+flange rotation, its measured twist, the raw wrench, the emulated body's pose and twist). Paced by the wall clock
+(a real robot, ``control fake-ur``, ``--realtime``) a worker thread drains
 the deque, forms the causal accelerations (:class:`ident.online_motion.CentredSlope`, on the measured twist for the
 regressor and on the body's commanded twist for the instrument), and runs :class:`ident.online.
 OnlineInertialEstimator`; its solves (milliseconds) never run in the loop's period. The worker holds the GIL only in
 short stretches: the process's switch interval is lowered to :data:`SWITCH_INTERVAL_S` for the run, so the loop
-waits at most about that long when it wants the interpreter back.
+waits at most about that long when it wants the interpreter back. Unpaced (the simulator's own time) the samples
+are processed in the loop at once: the run is then deterministic (with a thread, when an estimate is ready would
+depend on the machine's load).
 
 What the controller takes (:meth:`OnlineIdentification.take`, in the loop, cheap): the newest estimate when
 
@@ -108,7 +111,8 @@ class OnlineIdentification:
     """
 
     def __init__(self, payload: InertialParams, rate_hz: float, rest_pose: NDArray[np.float64],
-                 rest_raw_wrench: NDArray[np.float64], noise_std: NDArray[np.float64] = PAPER_NOISE_STD) -> None:
+                 rest_raw_wrench: NDArray[np.float64], noise_std: NDArray[np.float64] = PAPER_NOISE_STD,
+                 threaded: bool = True) -> None:
         self.rate = float(rate_hz)
         self.controller_payload = payload
         settings = OnlineSettings(self.rate, np.asarray(noise_std, dtype=float), change_persist_s=CHANGE_PERSIST_S)
@@ -123,10 +127,12 @@ class OnlineIdentification:
         self.updates: list[PayloadUpdate] = []
         self._wake = threading.Event()
         self._done = threading.Event()
-        self._switch = sys.getswitchinterval()
-        sys.setswitchinterval(SWITCH_INTERVAL_S)
-        self._thread = threading.Thread(target=self._run, name="online-identification", daemon=True)
-        self._thread.start()
+        self._thread: threading.Thread | None = None
+        if threaded:
+            self._switch = sys.getswitchinterval()
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
+            self._thread = threading.Thread(target=self._run, name="online-identification", daemon=True)
+            self._thread.start()
 
     # ------------------------------------------------------------------------------------------- loop side
     def feed(self, t: float, tcp_pose: NDArray[np.float64], tcp_speed: NDArray[np.float64],
@@ -136,7 +142,9 @@ class OnlineIdentification:
         conditioner sees something on the mock-up (a push, or a new body's weight)."""
         self._queue.append((t, tcp_pose, tcp_speed, raw_wrench, model_pose, model_velocity, model_angular_velocity,
                             contact))
-        if len(self._queue) >= 8:
+        if self._thread is None:  # unthreaded (the unpaced simulator): at once, so the run is deterministic
+            self._drain()
+        elif len(self._queue) >= 8:
             self._wake.set()
 
     def take(self, t: float) -> tuple[InertialParams, float | None] | None:
@@ -196,6 +204,8 @@ class OnlineIdentification:
 
     def close(self) -> None:
         """Stop the worker (it finishes the samples queued) and restore the switch interval."""
+        if self._thread is None:
+            return
         self._done.set()
         self._wake.set()
         self._thread.join(timeout=5.0)

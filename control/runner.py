@@ -417,7 +417,8 @@ class _Session:
         pose0 = [float(x) for x in st_rest.tcp_pose]
         self.ctrl = AdmittanceController(opts.config.payload, self.params, pose0, self.bias)
         # Issue 17: only with the key on; off, nothing below exists and the loop is the paper's bit for bit.
-        self.online = (OnlineIdentification(opts.config.payload, self.rate, st_rest.tcp_pose, st_rest.ft_raw_wrench)
+        self.online = (OnlineIdentification(opts.config.payload, self.rate, st_rest.tcp_pose, st_rest.ft_raw_wrench,
+                                            threaded=self.paced)
                        if self.params.online_identification else None)
         # The body's recent motion, to take back what a new payload's weight did before it was identified.
         self.model_history: collections.deque[tuple[float, Any, Any]] = collections.deque(maxlen=int(10 * self.rate))
@@ -457,7 +458,8 @@ class _Session:
         fault = self._command(r.pose)
         online = self.online
         if online is not None:
-            contact = r.force_counter > 0 or r.torque_counter > 0 or r.spike_rejected
+            # The force counter: a torque alone flickers at its deadband in a coast (the drag's moment about the CoM).
+            contact = r.force_counter > 0 or r.spike_rejected
             online.feed(ts, st.tcp_pose, st.tcp_speed, st.ft_raw_wrench, r.pose, r.velocity, r.angular_velocity,
                         contact)
             self.model_history.append((ts, r.velocity, r.angular_velocity))

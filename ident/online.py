@@ -72,7 +72,7 @@ class OnlineSettings:
     block: int = 25  # samples per update
     change_threshold: float = 8.0  # block-mean residual, in its white-noise σ, that sets a block aside
     change_persist_s: float = 0.5  # set-aside blocks lasting this long mean the payload changed (s)
-    change_floor: tuple[float, float] = (2.5, 0.2)  # N, N·m: a smaller block-mean residual is misfit, not a change
+    change_floor: tuple[float, float] = (2.5, 0.5)  # N, N·m: a smaller block-mean residual is misfit, not a change
 
     def forgetting(self) -> float:
         """λ per sample."""

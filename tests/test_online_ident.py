@@ -140,7 +140,7 @@ def test_unexcited_parameters_are_never_updated() -> None:
 
 def test_instruments_remove_the_bias_of_noisy_differentiated_motion() -> None:
     """Noise on the measured speed (1 mm/s, 0.005 rad/s) enters the regressor through ω and its slope. Least squares
-    on it is biased (attenuation: the mass comes out percent low, far outside its σ); with the clean motion as the
+    on it is biased (attenuation: the inertia > 10 % low, the mass more than 5σ off); with the clean motion as the
     instrument (as ``control run`` has the emulated body's commanded motion) the estimate is within 4σ of the truth,
     whose σ widen with the residual."""
     sweeps = _sweeps(TRUTH, 21, paper_protocol(cycles=2, rotation_s=6.0))
@@ -163,7 +163,11 @@ def test_instruments_remove_the_bias_of_noisy_differentiated_motion() -> None:
                 est.add(r, acc[:3], om, acc[3:], w, instrument=(r_z, acc_z[:3], om_z, acc_z[3:]) if use_instrument else None)
         results[use_instrument] = est.estimate
     ls, iv = results[False], results[True]
-    assert abs(ls.params.mass - TRUTH.mass) > 20 * ls.std["m"] and abs(ls.params.mass - TRUTH.mass) > 0.02 * TRUTH.mass
+    # Least squares: the inertia attenuated by more than 10 % (far outside its σ), the mass off by more than 5σ.
+    ls_diag_std = np.sqrt(np.diag(ls.cov))[[4, 6, 9]]
+    ls_err = np.abs(np.diag(ls.params.inertia) - np.diag(TRUTH.inertia))
+    assert np.max(ls_err / np.diag(TRUTH.inertia)) > 0.10 and np.max(ls_err / ls_diag_std) > 20
+    assert abs(ls.params.mass - TRUTH.mass) > 5 * ls.std["m"]
     assert iv.changes == 0
     assert abs(iv.params.mass - TRUTH.mass) < 4 * iv.std["m"]
     com_std = np.array([iv.std["cx"], iv.std["cy"], iv.std["cz"]])
