@@ -25,7 +25,7 @@ from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profi
                            fit_residual_drag)
 from ident.covariance import RobustCovariance, hac_covariance
 from ident.diagnostics import ChannelDiagnostics, LogSignals, diagnose, warning_lines
-from ident.static_fit import STATIC_INDEX, StaticFit, fit_static, pose_mean
+from ident.static_fit import STATIC_INDEX, StaticFit, fit_static, pose_means
 from ident.validation import HeldOutScore, score_held_out, warning_line as held_out_warning
 from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
                             propagate_uncertainty)
@@ -434,7 +434,7 @@ def is_static_log(header: list[str]) -> bool:
 
 
 def read_static_log(path: Path, options: FitOptions) -> tuple[list[Any], dict[str, Any]]:
-    """One static log's per-pose means (:func:`ident.static_fit.pose_mean`, wrench in ``{T}``) and a summary."""
+    """One static log's per-pose means (:func:`ident.static_fit.pose_means`, wrench in ``{T}``) and a summary."""
     header = read_header(path)
     wrench_col = choose_wrench(header, options.wrench, path)
     if wrench_col == "actual_TCP_force":
@@ -447,13 +447,14 @@ def read_static_log(path: Path, options: FitOptions) -> tuple[list[Any], dict[st
     pose = log.vector("actual_TCP_pose", 6)
     wrench = log.vector(wrench_col, 6)
     ok = np.all(np.isfinite(pose), axis=1) & np.all(np.isfinite(wrench), axis=1) & ~_implausible_wrench(wrench)
-    means = []
+    holds = []
     for k in sorted(set(int(i) for i in index[np.isfinite(index)] if i >= 0)):
         rows = (index == k) & ok
         if rows.sum() < 10:
             continue
         rot = rotvec_to_matrix_batch(pose[rows, 3:])
-        means.append(pose_mean(rot, wrench_in_tcp_axes(rot, wrench[rows])))
+        holds.append((rot, wrench_in_tcp_axes(rot, wrench[rows])))
+    means = pose_means(holds) if len(holds) >= 3 else []
     if len(means) < 3:
         raise LogError(path, f"has {len(means)} usable static poses", "record at least 3 (ident sweep --static)")
     return means, {"path": str(path), "sha256": sha256_file(path), "static_poses": len(means),

@@ -5,8 +5,9 @@ Per pose ``k`` the hold's samples are averaged in the sensor frame: ``w̄_k = me
 
     F̄_k = γ̄_k·m + b_F,        τ̄_k = −S(γ̄_k)·h + b_τ
 
-Each mean's standard error comes from its own hold, allowing for coloured noise: ``se² = s²·τ_int/n`` with
-``τ_int`` the integrated autocorrelation time of the hold's samples (:func:`ident.covariance.integrated_time`).
+Each mean's standard error allows for coloured noise: ``se² = s²·τ_j/n`` with ``s²`` the hold's own variance and
+``τ_j`` the channel's integrated autocorrelation time pooled over all holds (one sensor; a single 2 s hold under
+a 4 Hz low-pass has only ~25 independent samples, too few for its own τ; :func:`ident.covariance.correlation_times`).
 Weighted least squares with ``1/se²``; the covariance ``(AᵀWA)⁻¹`` is scaled by the Birge ratio
 ``max(1, χ²/(n_rows − 10))`` so that a misfit between poses (the arm's deflection, a sensor that drifted) widens
 the 1σ instead of being ignored. ``c = h/m`` with its 1σ by first-order propagation.
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ident.covariance import autocorrelation, integrated_time
+from ident.covariance import correlation_times
 from ident.regressor import N_INERTIAL, N_PARAMS
 from trajectories.frames import GRAVITY
 
@@ -65,17 +66,17 @@ class StaticFit:
         return jac @ self.cov[:4, :4] @ jac.T
 
 
-def pose_mean(rotation: NDArray[np.float64], wrench_tcp: NDArray[np.float64]) -> PoseMean:
-    """Average one hold: ``rotation`` ``(n, 3, 3)``, the wrench already in ``{T}`` ``(n, 6)``."""
-    n = len(wrench_tcp)
-    gamma = np.einsum("nji,j->ni", rotation, GRAVITY).mean(axis=0)
-    mean = wrench_tcp.mean(axis=0)
-    se = np.zeros(6)
-    for j in range(6):
-        x = wrench_tcp[:, j]
-        tau = integrated_time(autocorrelation(x, max(2, n // 2))) if n > 8 else 1.0
-        se[j] = float(np.std(x, ddof=1) * np.sqrt(tau / n)) if n > 1 else np.inf
-    return PoseMean(gamma, mean, se, n)
+def pose_means(holds: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> list[PoseMean]:
+    """Average each hold ``(rotation (n, 3, 3), wrench in {T} (n, 6))``; standard errors with the pooled τ."""
+    centred = [w - w.mean(axis=0) for _, w in holds]
+    tau = correlation_times(centred) if min(len(w) for w in centred) > 8 else np.ones(6)
+    out = []
+    for rot, w in holds:
+        n = len(w)
+        gamma = np.einsum("nji,j->ni", rot, GRAVITY).mean(axis=0)
+        se = np.std(w, axis=0, ddof=1) * np.sqrt(tau / n) if n > 1 else np.full(6, np.inf)
+        out.append(PoseMean(gamma, w.mean(axis=0), se, n))
+    return out
 
 
 def static_rows(gravity: NDArray[np.float64]) -> NDArray[np.float64]:
