@@ -149,3 +149,50 @@ def sensor_noise(n: int, rate_hz: float, kind: str, rng: np.random.Generator,
         drift = np.cumsum(rng.normal(size=(n, 6)), axis=0) * math.sqrt(1.0 / rate_hz)
         return coloured + drift * np.array([0.004] * 3 + [0.0002] * 3)[None, :]
     raise ValueError(f"unknown noise kind {kind!r} (one of {', '.join(NOISE_KINDS)})")
+
+
+MISFITS = ("delay", "base bias", "crosstalk", "gain", "drag")
+"""Model misfits :func:`with_misfit` adds to a sweep's wrench (what the residual diagnostics must catch)."""
+MISFIT_BASE_BIAS = np.array([0.8, -0.5, 1.0, 0.03, 0.02, -0.03])
+"""'base bias': constant in base (world) axes, N and N·m: a typical sensor bias size."""
+
+
+def joint_velocities(columns: dict[str, NDArray[np.float64]], q_seed: NDArray[np.float64] | None = None
+                     ) -> NDArray[np.float64]:
+    """Joint speeds (rad/s) of a sweep's flange poses: the UR10e's inverse kinematics from ``q_seed`` (default
+    ``HOME_Q``), differentiated; independent of the TCP twist the residual diagnostics probe with."""
+    from trajectories.ur10e import HOME_Q, UR10eModel
+
+    model = UR10eModel()
+    q = np.array(HOME_Q if q_seed is None else q_seed, dtype=float)
+    qs = []
+    for pose in columns["actual_TCP_pose"]:
+        q = model.ik(pose, q)
+        qs.append(q)
+    return np.gradient(np.array(qs), columns["timestamp"], axis=0)
+
+
+def with_misfit(columns: dict[str, NDArray[np.float64]], kind: str,
+                qd: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """The sweep's ``ft_raw_wrench`` (world axes) with one misfit of :data:`MISFITS` the sensor model lacks:
+    'delay' the wrench 10 ms late; 'base bias' :data:`MISFIT_BASE_BIAS`; 'crosstalk' 0.5 N per rad/s of joints 4
+    and 5 into sensor Fy, Fz and 0.05 N·m per rad/s of joint 6 into sensor τx (``qd`` from :func:`joint_velocities`);
+    'gain' sensor Fz 3 % high; 'drag' −3 N·s/m times the flange velocity (world)."""
+    t, w = columns["timestamp"], np.array(columns["ft_raw_wrench"], dtype=float)
+    if kind == "delay":
+        return np.column_stack([np.interp(t - 0.010, t, w[:, j]) for j in range(6)])
+    if kind == "base bias":
+        return w + MISFIT_BASE_BIAS
+    if kind == "drag":
+        return w - np.hstack([3.0 * columns["actual_TCP_speed"][:, :3], np.zeros((len(t), 3))])
+    if kind not in ("crosstalk", "gain"):
+        raise ValueError(f"unknown misfit {kind!r} (one of {', '.join(MISFITS)})")
+    rot = np.array([rotvec_to_matrix(r) for r in columns["actual_TCP_pose"][:, 3:]])
+    w_t = np.hstack([np.einsum("nji,nj->ni", rot, w[:, :3]), np.einsum("nji,nj->ni", rot, w[:, 3:])])
+    if kind == "crosstalk":
+        k = np.zeros((6, 6))
+        k[1, 3], k[2, 4], k[3, 5] = 0.5, 0.5, 0.05
+        w_t += (joint_velocities(columns) if qd is None else qd) @ k.T
+    else:
+        w_t[:, 2] *= 1.03
+    return np.hstack([np.einsum("nij,nj->ni", rot, w_t[:, :3]), np.einsum("nij,nj->ni", rot, w_t[:, 3:])])

@@ -27,8 +27,7 @@ from ident.fit import RESIDUAL_FIGURE, accumulate, prepare_arrays, residual_diag
 from ident.inertial import fit_wls
 from ident.motion import rotvec_to_matrix_batch
 from ident.regressor import NormalEquations
-from ident.synthetic import paper_protocol, sensor_noise, sweep_columns, write_sweep_log
-from trajectories.ur10e import HOME_Q, UR10eModel
+from ident.synthetic import joint_velocities, paper_protocol, sensor_noise, sweep_columns, with_misfit, write_sweep_log
 
 RATE = 500.0
 BIAS = np.array([1.2, -0.8, 2.0, 0.05, -0.04, 0.03])
@@ -43,38 +42,14 @@ def clean() -> tuple:
 
 
 @functools.lru_cache(maxsize=None)
-def joint_velocities() -> list[np.ndarray]:
-    model = UR10eModel()
-    out = []
-    for c in clean()[0]:
-        q, qs = np.array(HOME_Q, dtype=float), []
-        for pose in c["actual_TCP_pose"]:
-            q = model.ik(pose, q)
-            qs.append(q)
-        out.append(np.gradient(np.array(qs), c["timestamp"], axis=0))
-    return out
+def joint_speeds() -> list[np.ndarray]:
+    return [joint_velocities(c) for c in clean()[0]]
 
 
 def misfit_wrench(i: int, c: dict, kind: str | None) -> np.ndarray:
-    t, w = c["timestamp"], c["ft_raw_wrench"].copy()
-    if kind == "delay":  # the wrench 10 ms late
-        return np.column_stack([np.interp(t - 0.010, t, w[:, j]) for j in range(6)])
-    if kind == "base bias":  # constant in world axes, a typical sensor bias size
-        return w + np.array([0.8, -0.5, 1.0, 0.03, 0.02, -0.03])
-    rot = rotvec_to_matrix_batch(c["actual_TCP_pose"][:, 3:])
-    w_t = np.hstack([np.einsum("nji,nj->ni", rot, w[:, :3]), np.einsum("nji,nj->ni", rot, w[:, 3:])])
-    if kind == "crosstalk":  # in the sensor's electronics: N (N·m) per rad/s of a joint, sensor channels
-        k = np.zeros((6, 6))
-        k[1, 3], k[2, 4], k[3, 5] = 0.5, 0.5, 0.05
-        w_t += joint_velocities()[i] @ k.T
-    elif kind == "gain":  # Fz reads 3 % high (a calibration error, not named by the issue)
-        w_t[:, 2] *= 1.03
-    if kind in ("crosstalk", "gain"):
-        return np.hstack([np.einsum("nij,nj->ni", rot, w_t[:, :3]), np.einsum("nij,nj->ni", rot, w_t[:, 3:])])
-    if kind == "drag":  # cable drag on the force, 3 N·s/m in world axes: {T} Fx, Fy are world y, x
-        return w - np.hstack([3.0 * c["actual_TCP_speed"][:, :3], np.zeros((len(t), 3))])
-    assert kind is None
-    return w
+    if kind is None:
+        return c["ft_raw_wrench"].copy()
+    return with_misfit(c, kind, joint_speeds()[i] if kind == "crosstalk" else None)
 
 
 def ringing(n: int, rng: np.random.Generator) -> np.ndarray:
