@@ -282,7 +282,7 @@ def ident_cells(runs: list[dict[str, Any]] | None, method: str) -> tuple[str, st
               f", {len(good)} seeds")
     z = np.abs(np.array([g["z"] for g in good]))
     worst = np.unravel_index(int(np.argmax(z)), z.shape)
-    coverage = (f"±2σ {100 * np.mean(z <= 2):.0f} %, ±3σ {100 * np.mean(z <= 3):.0f} % of {z.size}; max |z| "
+    coverage = (f"±2σ {100 * np.mean(z <= 2):.0f} %, ±3σ {100 * np.mean(z <= 3):.0f} % of {z.size}; max \\|z\\| "
                 f"{z.max():.1f} ({PARAMETERS[worst[1]]})")
     if failed:
         errors += f"; {len(failed)} failed: {failed[0]}"
