@@ -163,7 +163,7 @@ class RunOptions:
     scenario_path: str | None = None
     extra_meta: dict[str, Any] = field(default_factory=dict)
     # Called once per logged period with ``(timestamp, state, step result, loop_period_s, compute_s, overrun,
-    # periods)``; must not block (``control run --view``: :meth:`control.view.feed.LiveFeed.put`).
+    # periods)``; must not block (``control run --view``: :meth:`control.view.feed.SampleRing.put`).
     monitor: Callable[[tuple[Any, ...]], None] | None = None
 
 

@@ -61,12 +61,18 @@ def test_control_run_view_draws_the_scene_and_its_speed_panel_follows_the_push(t
     try:
         with browser_page(f"http://127.0.0.1:{port}") as page:
             field(page, "stop").wait_for()
+            # Headless Chromium renders WebGL in software: redrawing the moving scene takes both cores and the page's
+            # own scripts (the panels, the recorder) then run only after the run. The canvas is hidden while the
+            # run goes and shown again for the screenshot; a browser with a GPU draws both at once.
+            hidden = page.add_style_tag(content="canvas { display: none !important; }")
             deadline = time.monotonic() + 150.0
             while field(page, "stop").input_value() == "running" and proc.poll() is None:
                 assert time.monotonic() < deadline, "the run never ended"
                 time.sleep(0.2)
             assert field(page, "stop").input_value() != "running", proc.communicate()
             speeds = [float(v) for v in recorded(page, "speed (mm/s)")]
+            hidden.evaluate("e => e.remove()")
+            time.sleep(3.0)
             img = screenshot(page, "control-run")
     finally:
         proc.send_signal(signal.SIGINT)  # ends the 60 s linger

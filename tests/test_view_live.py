@@ -1,5 +1,5 @@
 """The live view against the real loop: a browser that connects and never reads does not slow or block the loop
-(the loop only appends to the drop-oldest feed); the replay's Simulation B path against the closed form."""
+(the loop only writes into the drop-oldest shared ring); the replay's Simulation B path against the closed form."""
 
 from __future__ import annotations
 
@@ -55,8 +55,9 @@ def test_loop_never_blocks_on_a_client_that_never_reads() -> None:
     assert result.steps == 1000
     assert live.feed.published == result.steps  # every period went into the feed, none waited for the reader
     assert status is not None
-    drawn, stop_text, _clients = status
+    drawn, stop_text, _clients, read = status
     assert drawn > 0 and stop_text == result.reason  # the view's process drew, and shows why the run ended
+    assert read == result.steps  # and it read the ring up to the last period (1000 < the run's 8 s, no lap lost)
 
 
 def test_replay_sim_b_path_is_the_closed_form_coast(tmp_path: Path) -> None:

@@ -13,7 +13,6 @@ from scipy.spatial.transform import Rotation
 
 from control.config import load_mockup, load_robot_limits
 from control.payload import InertialParams
-from control.view.feed import LiveFeed
 from control.view.preview import closest_approaches
 from control.view.scene import ArmGeometry, arm_rods, box_edges, mockup_pose, mockup_shape, rod_between
 from trajectories.ur10e import DH_A, DH_ALPHA, DH_D
@@ -95,31 +94,54 @@ def test_closest_approach_of_a_translation_sweep() -> None:
     assert rows["elbow singularity"].margin > 0 and rows["wrist singularity"].margin > 0
 
 
-def test_feed_drops_oldest_and_never_blocks_a_writer_nobody_reads() -> None:
-    feed = LiveFeed(capacity=8)
+def _period(k: float):
+    """A loop period whose every field is ``k`` (a torn record would mix two periods' values)."""
+    from types import SimpleNamespace
+
+    st = SimpleNamespace(q=(k,) * 6, tcp_pose=(k,) * 6)
+    r = SimpleNamespace(pose=(k,) * 6, velocity=(k,) * 3, angular_velocity=(k,) * 3, unbiased=(k,) * 6,
+                        filtered=(k,) * 6, force_counter=k, torque_counter=k, force_confirmed=k, brake_factor=k)
+    return (k, st, r, k, k, k, k)
+
+
+def test_ring_drops_oldest_and_never_blocks_a_writer_nobody_reads() -> None:
+    from control.view.feed import SampleRing
+
+    ring = SampleRing(capacity=8)
     worst = 0.0
     for k in range(20000):
+        item = _period(float(k))
         t0 = time.perf_counter()
-        feed.put(k)
+        ring.put(item)
         worst = max(worst, time.perf_counter() - t0)
-    assert len(feed) == 8 and feed.dropped == 20000 - 8
-    assert feed.drain() == list(range(20000 - 8, 20000))
-    assert len(feed) == 0 and feed.dropped == 20000 - 8
-    # a reader on another thread takes what it finds; the writer's order is kept and nothing is duplicated
-    feed = LiveFeed(capacity=64)
-    got: list[int] = []
+    reader = SampleRing(capacity=8, fd=ring.fd)  # a second mapping, as the view's process has
+    rows, since, lost = reader.read_new(0)
+    # a full lap behind, the oldest slot is the one the loop writes next: left out (it could be half written)
+    assert rows[:, 0].tolist() == list(range(20000 - 7, 20000)) and since == 20000 and lost == 20000 - 7
+    assert np.all(rows == rows[:, :1])  # whole records
+    assert reader.read_new(since)[0].shape[0] == 0
+    # a reader on another thread, behind or not: the writer's order kept, nothing twice, no record torn
+    ring = SampleRing(capacity=64)
+    reader = SampleRing(capacity=64, fd=ring.fd)
+    got: list[float] = []
+    lost_total = 0
     done = threading.Event()
 
-    def reader() -> None:
-        while not done.is_set() or len(feed):
-            got.extend(feed.drain())
+    def read() -> None:
+        nonlocal lost_total
+        since = 0
+        while not done.is_set() or since < 50000:
+            rows, since, lost = reader.read_new(since)
+            assert np.all(rows == rows[:, :1]), "a torn record"
+            got.extend(rows[:, 0].tolist())
+            lost_total += lost
             time.sleep(0.001)
 
-    th = threading.Thread(target=reader)
+    th = threading.Thread(target=read)
     th.start()
     for k in range(50000):
-        feed.put(k)
+        ring.put(_period(float(k)))
     done.set()
     th.join()
     assert got == sorted(set(got)) and got[-1] == 49999
-    assert len(got) + feed.dropped == 50000
+    assert len(got) + lost_total == 50000

@@ -46,7 +46,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--rate", type=positive_number("--rate", "Hz"), default=125.0, metavar="HZ",
                    help="control rate, Hz: 125 (the paper's) or 500 (RTDE native); per-step parameters are "
                         "rescaled to keep the physical behaviour [125]")
-    p.add_argument("--realtime", action="store_true", help="pace the simulator at wall-clock speed")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace the simulator at wall-clock speed (implied by --view: a person watches it)")
     p.add_argument("--log", type=Path, default=None, metavar="FILE.csv",
                    help="log file (ur_rtde column names + NAME.meta.yaml) [logs/run-UTCSTAMP.csv]; an existing "
                         "one is refused unless --overwrite")
@@ -128,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
     check_output_path(meta_path(log_path), "--log (sidecar)", refuse_existing=keep)
     scenario = None
     scenario_path = None
+    if args.view and args.robot is None:
+        args.realtime = True  # unpaced, a simulated run is over before the page has drawn its first frame
     if args.robot is None:
         scenario_path = args.scenario or DEFAULT_RUN_SCENARIO
         scenario = load_scenario(scenario_path)

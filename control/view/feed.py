@@ -1,21 +1,29 @@
-"""The bounded, drop-oldest hand-off from the real-time loop to the view. No I/O.
+"""The bounded, drop-oldest hand-off from the real-time loop to the view's process: a ring of float64 records in a
+file mapping both processes share. Memory-mapped I/O only; no math.
 
-The loop calls :meth:`LiveFeed.put` once per period: one ``deque.append`` on a deque with ``maxlen`` (a single
-bytecode-level operation in CPython, atomic under the GIL, no lock, no allocation beyond the tuple the caller built),
-so it never waits for the reader. When the reader falls behind (a stalled browser, a busy machine) the oldest
-samples fall out of the queue; the loop's own log keeps every sample. The reader (the view's thread, ~30 Hz)
-takes everything queued with :meth:`LiveFeed.drain` and draws the newest; :attr:`LiveFeed.dropped` says how many
-it never saw.
+Layout: one int64 write count ``n``, then :data:`DEFAULT_CAPACITY` records of :data:`RECORD_WIDTH` floats (the
+fields of :class:`LiveSample`, in order). The loop (:meth:`SampleRing.put`) writes record ``n mod capacity`` and
+then ``n + 1``: no lock, no queue, no thread, nothing that can wait for the reader. The reader
+(:meth:`SampleRing.read_new`, in the view's process) copies the records written since it last looked; records
+that the loop overwrote meanwhile (a reader more than ``capacity`` records behind) are counted as dropped, never
+shown torn. The loop's own log keeps every sample.
 """
 
 from __future__ import annotations
 
-import collections
+import mmap
+import os
+import tempfile
 from dataclasses import dataclass
 from typing import Any
 
-DEFAULT_CAPACITY = 256
-"""Samples held for the reader: 2 s at 125 Hz, 0.5 s at 500 Hz (the reader drains every 33 ms)."""
+import numpy as np
+from numpy.typing import NDArray
+
+DEFAULT_CAPACITY = 512
+"""Records held for the reader: 4 s at 125 Hz, 1 s at 500 Hz (the reader looks every 33 ms)."""
+HEADER = 1
+"""int64 words before the records: the write count."""
 
 
 @dataclass(frozen=True)
@@ -23,7 +31,7 @@ class LiveSample:
     """One control period as the view sees it (SI units, world frame ``{W}``, conventions).
 
     ``q`` (rad) and ``tcp_pose`` are the robot's actual joints and flange pose, ``model_pose`` the controller's
-    commanded pose, ``velocity``/``angular_velocity`` the emulated body's (m/s, rad/s), ``raw_force`` the wrench
+    commanded pose, ``velocity``/``angular_velocity`` the emulated body's (m/s, rad/s), ``raw_wrench`` the wrench
     minus the bias and ``filtered`` the model's input wrench (N, N·m), ``loop_period_s``/``compute_s`` the loop's
     timing, ``periods`` how many control periods the sample stood for (> 1: late, caught up).
     """
@@ -46,44 +54,89 @@ class LiveSample:
     periods: int
 
 
-class LiveFeed:
-    """A bounded drop-oldest queue of :class:`LiveSample` (or any object) plus the end-of-run message."""
+_VECTORS = (("q", 6), ("tcp_pose", 6), ("model_pose", 6), ("velocity", 3), ("angular_velocity", 3),
+            ("raw_wrench", 6), ("filtered", 6))
+RECORD_WIDTH = 1 + sum(n for _, n in _VECTORS) + 8
+"""Floats per record: t, the vectors, then the eight scalars of :class:`LiveSample`."""
 
-    def __init__(self, capacity: int = DEFAULT_CAPACITY) -> None:
+
+def sample_from_record(row: NDArray[np.float64]) -> LiveSample:
+    """The :class:`LiveSample` a record holds."""
+    vals = row.tolist()
+    fields: dict[str, Any] = {"t": vals[0]}
+    k = 1
+    for name, n in _VECTORS:
+        fields[name] = tuple(vals[k:k + n])
+        k += n
+    fc, tc, conf, brake, period, compute, overrun, periods = vals[k:k + 8]
+    return LiveSample(force_counter=int(fc), torque_counter=int(tc), force_confirmed=bool(conf), brake_factor=brake,
+                      loop_period_s=period, compute_s=compute, overrun=bool(overrun), periods=int(periods), **fields)
+
+
+class SampleRing:
+    """The shared ring. ``SampleRing()`` creates it (the loop's side; :attr:`fd` is what the reader opens);
+    ``SampleRing(fd=..., capacity=...)`` maps an existing one (the view's side)."""
+
+    def __init__(self, capacity: int = DEFAULT_CAPACITY, fd: int | None = None) -> None:
         if capacity < 1:
-            raise ValueError(f"LiveFeed capacity must be ≥ 1, got {capacity}")
-        self._queue: collections.deque[Any] = collections.deque(maxlen=capacity)
-        self._put = self._queue.append
+            raise ValueError(f"SampleRing capacity must be ≥ 1, got {capacity}")
+        size = 8 * (HEADER + capacity * RECORD_WIDTH)
+        self._file = None
+        if fd is None:
+            self._file = tempfile.TemporaryFile(prefix="ur-floating-view-")  # unlinked: gone with both processes
+            os.ftruncate(self._file.fileno(), size)
+            fd = self._file.fileno()
+        self.fd = fd
         self.capacity = capacity
+        self._map = mmap.mmap(fd, size)
+        words = np.frombuffer(self._map, dtype=np.float64)
+        self._count = words[:HEADER].view(np.int64)
+        self._records = words[HEADER:].reshape(capacity, RECORD_WIDTH)
         self.published = 0
-        self.taken = 0
         self.stop_message: str | None = None
 
-    def put(self, sample: Any) -> None:
-        """Never blocks: appends, pushing the oldest sample out when full."""
-        self._put(sample)
-        self.published += 1
-
-    def drain(self) -> list[Any]:
-        """Everything queued, oldest first (the reader's side)."""
-        out = []
-        pop = self._queue.popleft
-        while True:
-            try:
-                out.append(pop())
-            except IndexError:
-                break
-        self.taken += len(out)
-        return out
+    def put(self, item: tuple[Any, ...]) -> None:
+        """One period of the loop, ``(timestamp, state, step result, loop_period_s, compute_s, overrun, periods)``
+        (:attr:`control.runner.RunOptions.monitor`): written over the oldest record, never waits."""
+        ts, st, r, loop_period, compute, overrun, periods = item
+        n = self.published
+        self._records[n % self.capacity] = (
+            ts, *st.q, *st.tcp_pose, *r.pose, *r.velocity, *r.angular_velocity, *r.unbiased, *r.filtered,
+            r.force_counter, r.torque_counter, r.force_confirmed, r.brake_factor, loop_period, compute, overrun,
+            periods)
+        self.published = n + 1
+        self._count[0] = n + 1
 
     def finish(self, message: str) -> None:
-        """The loop has stopped: ``message`` (the stop reason) is shown by the view."""
+        """The loop has stopped: ``message`` (the stop reason) is for the view to show."""
         self.stop_message = message
 
-    @property
-    def dropped(self) -> int:
-        """Samples the reader never saw (pushed out while it was behind); approximate while both run."""
-        return max(0, self.published - self.taken - len(self._queue))
+    def written(self) -> int:
+        """Records written so far (the reader's view of the count)."""
+        return int(self._count[0])
+
+    def read_new(self, since: int) -> tuple[NDArray[np.float64], int, int]:
+        """``(records written from index since on, oldest first; the next since; how many were lost)``. A reader a
+        full lap behind gets at most ``capacity − 1``: the oldest slot is the one the loop writes next."""
+        n = int(self._count[0])
+        start = max(since, n - self.capacity)
+        rows = self._records[np.arange(start, n) % self.capacity].copy()
+        # Records the loop reused while they were copied: every index below n_now − capacity, and the one it may be
+        # writing now (n_now mod capacity, which held n_now − capacity).
+        unsafe = min(len(rows), int(self._count[0]) + 1 - self.capacity - start)
+        if unsafe > 0:
+            rows = rows[unsafe:]
+            start += unsafe
+        return rows, n, start - since
+
+    def close(self) -> None:
+        self._records = self._count = None  # type: ignore[assignment]
+        try:
+            self._map.close()
+        except BufferError:  # a view still exported (an array someone kept): the OS unmaps at exit
+            pass
+        if self._file is not None:
+            self._file.close()
 
     def __len__(self) -> int:
-        return len(self._queue)
+        return min(self.published, self.capacity)

@@ -1,5 +1,5 @@
-"""``control run --view``, what is drawn: the panels, the history kept, and the choice of samples the loop's process
-forwards (network I/O through :class:`control.view.server.ViewServer`, in the view's own process:
+"""``control run --view``, what is drawn: the panels, the history kept and the samples taken from the loop's ring
+(network I/O through :class:`control.view.server.ViewServer`, in the view's own process:
 :mod:`control.view.live_process`; nothing here touches the loop).
 
 Panels: speed ‖v‖ (mm/s) and angular speed ‖ω‖ (deg/s) of the emulated body over the last 20 s (plot and value),
@@ -12,30 +12,20 @@ from __future__ import annotations
 
 import collections
 import math
-from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from control.view.feed import LiveSample
+from control.view.feed import LiveSample, sample_from_record
 from control.view.server import ViewServer
 
 HISTORY_S = 20.0
 HISTORY_STEP_S = 0.1
 """Spacing of the samples kept for the path and the plot (s of controller time): 200 points over 20 s."""
-
-
-def to_sample(item: tuple[Any, ...]) -> LiveSample:
-    """A :class:`LiveSample` from the loop's ``(timestamp, state, step result, loop_period_s, compute_s, overrun,
-    periods)`` (see :attr:`control.runner.RunOptions.monitor`): the conversion runs on the reader's thread."""
-    ts, st, r, loop_period, compute, overrun, periods = item
-    return LiveSample(
-        t=float(ts), q=tuple(float(x) for x in st.q), tcp_pose=tuple(float(x) for x in st.tcp_pose),
-        model_pose=tuple(float(x) for x in r.pose), velocity=tuple(float(x) for x in r.velocity),
-        angular_velocity=tuple(float(x) for x in r.angular_velocity),
-        raw_wrench=tuple(float(x) for x in r.unbiased), filtered=tuple(float(x) for x in r.filtered),
-        force_counter=int(r.force_counter), torque_counter=int(r.torque_counter),
-        force_confirmed=bool(r.force_confirmed), brake_factor=float(r.brake_factor),
-        loop_period_s=float(loop_period), compute_s=float(compute), overrun=bool(overrun), periods=int(periods))
+TRACE_REDRAW_S = 0.5
+"""The path and the plot (the heavy messages: 200 segments, 3 × 200 points) are sent at most this often (s of
+controller time); the arm, the mock-up, the arrows and the numbers go out every refresh. At 30 Hz the traces alone
+kept a software-rendered browser (headless Chromium on 2 cores) from drawing anything until the run ended."""
 
 
 class LivePanels:
@@ -80,17 +70,17 @@ class LivePanels:
         self.skipped.value = str(skipped)
 
 
-def forwarded(items: list[tuple[Any, ...]], last_kept_t: float | None) -> tuple[list[LiveSample], LiveSample | None]:
-    """Of the loop's queued ``items`` (oldest first), the samples worth sending to the view: one every
-    :data:`HISTORY_STEP_S` after ``last_kept_t`` for the path and the plot, and the newest. Converting only these
-    keeps the loop's process's share of the work a few hundred µs per refresh however fast the loop runs."""
+def kept_samples(records: NDArray[np.float64], last_kept_t: float | None) -> tuple[list[LiveSample], LiveSample | None]:
+    """Of the ring's new ``records`` (oldest first), the samples worth drawing: one every :data:`HISTORY_STEP_S`
+    after ``last_kept_t`` for the path and the plot, and the newest. Only these are converted, so a refresh costs
+    the same however fast the loop runs."""
     kept: list[LiveSample] = []
-    for item in items:
-        t = float(item[0])
+    for k in range(len(records)):
+        t = float(records[k, 0])
         if last_kept_t is None or t - last_kept_t >= HISTORY_STEP_S:
-            kept.append(to_sample(item))
+            kept.append(sample_from_record(records[k]))
             last_kept_t = t
-    return kept, (to_sample(items[-1]) if items else None)
+    return kept, (sample_from_record(records[-1]) if len(records) else None)
 
 
 class LiveDrawer:
@@ -101,6 +91,7 @@ class LiveDrawer:
         self.panels = LivePanels(view)
         self.history: collections.deque[LiveSample] = collections.deque()
         self.drawn = 0
+        self._traces_t: float | None = None  # controller time the path and plot were last sent
 
     def draw(self, kept: list[LiveSample], newest: LiveSample, late: int, skipped: int) -> None:
         self.history.extend(kept)
@@ -112,12 +103,14 @@ class LiveDrawer:
             view.show_robot(s.q, s.tcp_pose)
             view.show_model_pose(s.model_pose)
             view.show_wrench(s.tcp_pose, s.filtered if s.force_confirmed else None)
-            speeds = np.array([math.hypot(*x.velocity) for x in h])
-            view.show_path([x.model_pose[:3] for x in h], speeds)
             self.panels.update(s, late, skipped)
-            t = np.array([x.t for x in h])
-            self.panels.plot.data = (t - t[-1], speeds * 1e3,
-                                     np.array([math.degrees(math.hypot(*x.angular_velocity)) for x in h]))
+            if self._traces_t is None or s.t - self._traces_t >= TRACE_REDRAW_S or s.t < self._traces_t:
+                self._traces_t = s.t
+                speeds = np.array([math.hypot(*x.velocity) for x in h])
+                view.show_path([x.model_pose[:3] for x in h], speeds)
+                t = np.array([x.t for x in h])
+                self.panels.plot.data = (t - t[-1], speeds * 1e3,
+                                         np.array([math.degrees(math.hypot(*x.angular_velocity)) for x in h]))
         self.drawn += 1
 
     def show_stop(self, message: str) -> None:
