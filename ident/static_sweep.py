@@ -21,9 +21,9 @@ from numpy.typing import NDArray
 
 from control import interrupts
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
-from control.robot.interface import Robot, RobotError
+from control.robot.interface import Robot
 from ident.sweep import (_STATE_OF_COLUMN, CONTROLLER_PAYLOAD, SETTLE_S, SweepOutcome, SweepStopped, _progress,
-                         _safe_stop, _state_fault, zero_at_start)
+                         _state_fault, stopped_recording, zero_at_start)
 from trajectories.limits import RobotLimits
 from trajectories.preflight import check_joint_move
 
@@ -77,33 +77,14 @@ def execute_static(robot: Robot, poses_q: list[NDArray[np.float64]], limits: Rob
             robot.wait_period(t0)
 
     with interrupts.handlers():
-        writer = LogWriter(log_path, fields, full_meta)
-        status, reason = "completed", "completed"
-        try:
-            try:
-                zero_at_start(robot, limits, rate_hz, settle_s, writer)
-                with _progress(len(poses_q), progress, "static poses") as bar:
-                    for k, q in enumerate(poses_q):
-                        if not robot.move_j(q):
-                            raise SweepStopped(f"move_j to static pose {k + 1} failed")
-                        rest(pose_settle_s, -1, f"while settling at static pose {k + 1}")
-                        rest(average_s, k, f"while averaging static pose {k + 1}")
-                        bar.update(1)
-            except RobotError as exc:
-                raise SweepStopped(f"robot error: {exc}") from None
-        except SweepStopped as exc:
-            status, reason = "fault", str(exc)
-        except KeyboardInterrupt as exc:
-            status = "interrupted"
-            reason = exc.reason if isinstance(exc, interrupts.Interrupted) else "interrupted by Ctrl-C (SIGINT)"
-        except BaseException as exc:
-            with interrupts.shield():
-                _safe_stop(robot)
-                writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error")
-            raise
-        with interrupts.shield():
-            stop_ok = _safe_stop(robot)
-            end_truth = robot.ground_truth()
-            extra: dict[str, Any] = {"ground_truth_end": end_truth} if end_truth is not None else {}
-            writer.close(reason=reason, ok=status == "completed", outcome=status, servo_stop_ok=stop_ok, **extra)
-    return SweepOutcome(Path(log_path), writer.rows, status, reason)
+        with stopped_recording(robot, lambda: LogWriter(log_path, fields, full_meta)) as end:
+            writer = end.writer
+            zero_at_start(robot, limits, rate_hz, settle_s, writer)
+            with _progress(len(poses_q), progress, "static poses") as bar:
+                for k, q in enumerate(poses_q):
+                    if not robot.move_j(q):
+                        raise SweepStopped(f"move_j to static pose {k + 1} failed")
+                    rest(pose_settle_s, -1, f"while settling at static pose {k + 1}")
+                    rest(average_s, k, f"while averaging static pose {k + 1}")
+                    bar.update(1)
+    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason)

@@ -23,11 +23,12 @@ the backend has ground truth (simulator).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Iterator
 
 import numpy as np
 from tqdm import tqdm
@@ -220,65 +221,88 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
     # Paced by the wall clock (a robot, --realtime), the stream runs at real-time priority when granted: at normal
     # priority a loaded machine wakes the loop late and the robot's servo holds, then jumps.
     with interrupts.handlers(), realtime_priority(bool(getattr(robot, "realtime", True))):
-        # Created last before the try, so no signal can land between a log that exists and the code that closes it.
-        writer = LogWriter(log_path, log_fields(has_truth), full_meta)
-        status, reason = "completed", "completed"
+        with stopped_recording(robot, lambda: LogWriter(log_path, log_fields(has_truth), full_meta), counters) as end:
+            writer = end.writer
+            zero_at_start(robot, limits, rate, settle_s, writer)
+            total = len(commands) + n_tail
+            with _progress(total, progress, label) as bar:
+                for i in range(total):
+                    t0 = robot.init_period()
+                    state = robot.state()
+                    fault = _state_fault(robot, state)
+                    k = i if i < len(commands) else None
+                    t_sweep = float(commands.time[k]) if k is not None else \
+                        float(commands.time[-1]) + (i - len(commands) + 1) * dt
+                    if fault and fault.startswith("connection"):
+                        # After a lost connection the readings are stale: do not log them as new samples.
+                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+                    pose = commands.pose[k] if k is not None else commands.pose[-1]
+                    try:
+                        check_pose(pose, limits)
+                    except PreflightError as exc:
+                        raise SweepStopped(f"command refused at sweep time {t_sweep:.3f} s: {exc}") from None
+                    log_row(state, t_sweep, k)
+                    if fault:
+                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+                    if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
+                        # Over RTDE the safety bits arrive a cycle or two after the refusals begin.
+                        cause = _state_fault(robot, state_after_refusal(
+                            robot, lambda s: _state_fault(robot, s) is not None))
+                        if cause:
+                            raise SweepStopped(f"{cause} at sweep time {t_sweep:.3f} s")
+                        raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
+                                           f"(pose {np.round(pose, 4).tolist()})")
+                    robot.wait_period(t0)
+                    bar.update(1)
+    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason)
+
+
+@dataclass
+class RecordingEnd:
+    """How a recording ended (``completed``, ``fault``, ``interrupted``) and why, and its log."""
+
+    writer: LogWriter
+    status: str = "completed"
+    reason: str = "completed"
+
+
+@contextlib.contextmanager
+def stopped_recording(robot: Robot, open_log: Callable[[], LogWriter],
+                      counters: dict[str, Any] | None = None) -> Iterator[RecordingEnd]:
+    """The motion inside the block, recorded; however it ends, the robot stops and the log closes saying why.
+
+    :class:`SweepStopped` or a :class:`RobotError` is a fault, Ctrl-C/SIGTERM an interruption (both end the block
+    quietly, the reason in :attr:`RecordingEnd.reason`); anything else closes the log as an error and propagates.
+    The stop runs under :func:`control.interrupts.shield`: a second Ctrl-C 1 ms after the first is only counted.
+    ``counters`` (read at the close) go into the sidecar. Call it inside :func:`control.interrupts.handlers`."""
+    counters = counters if counters is not None else {}
+    # The log is opened last before the try, so no signal can land between a log that exists and the code that
+    # closes it.
+    end = RecordingEnd(open_log())
+    try:
         try:
-            try:
-                zero_at_start(robot, limits, rate, settle_s, writer)
-                total = len(commands) + n_tail
-                with _progress(total, progress, label) as bar:
-                    for i in range(total):
-                        t0 = robot.init_period()
-                        state = robot.state()
-                        fault = _state_fault(robot, state)
-                        k = i if i < len(commands) else None
-                        t_sweep = float(commands.time[k]) if k is not None else \
-                            float(commands.time[-1]) + (i - len(commands) + 1) * dt
-                        if fault and fault.startswith("connection"):
-                            # After a lost connection the readings are stale: do not log them as new samples.
-                            raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
-                        pose = commands.pose[k] if k is not None else commands.pose[-1]
-                        try:
-                            check_pose(pose, limits)
-                        except PreflightError as exc:
-                            raise SweepStopped(f"command refused at sweep time {t_sweep:.3f} s: {exc}") from None
-                        log_row(state, t_sweep, k)
-                        if fault:
-                            raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
-                        if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
-                            # Over RTDE the safety bits arrive a cycle or two after the refusals begin.
-                            cause = _state_fault(robot, state_after_refusal(
-                                robot, lambda s: _state_fault(robot, s) is not None))
-                            if cause:
-                                raise SweepStopped(f"{cause} at sweep time {t_sweep:.3f} s")
-                            raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
-                                               f"(pose {np.round(pose, 4).tolist()})")
-                        robot.wait_period(t0)
-                        bar.update(1)
-            except RobotError as exc:
-                raise SweepStopped(f"robot error: {exc}") from None
-        except SweepStopped as exc:
-            status, reason = "fault", str(exc)
-        except KeyboardInterrupt as exc:
-            status = "interrupted"
-            reason = exc.reason if isinstance(exc, interrupts.Interrupted) else "interrupted by Ctrl-C (SIGINT)"
-        except BaseException as exc:
-            with interrupts.shield():
-                _safe_stop(robot)
-                writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error", **counters)
-            raise
-        # The controlled stop: no signal may cut it short (a second Ctrl-C 1 ms after the first is only counted).
+            yield end
+        except RobotError as exc:
+            raise SweepStopped(f"robot error: {exc}") from None
+    except SweepStopped as exc:
+        end.status, end.reason = "fault", str(exc)
+    except KeyboardInterrupt as exc:
+        end.status = "interrupted"
+        end.reason = exc.reason if isinstance(exc, interrupts.Interrupted) else "interrupted by Ctrl-C (SIGINT)"
+    except BaseException as exc:
         with interrupts.shield():
-            stop_ok = _safe_stop(robot)
-            end_truth = robot.ground_truth()
-            extra: dict[str, Any] = dict(counters, outcome=status, servo_stop_ok=stop_ok)
-            if interrupts.ignored_signals():
-                extra["signals_ignored_while_stopping"] = interrupts.ignored_signals()
-            if end_truth is not None:
-                extra["ground_truth_end"] = end_truth
-            writer.close(reason=reason, ok=status == "completed", **extra)
-    return SweepOutcome(Path(log_path), writer.rows, status, reason)
+            _safe_stop(robot)
+            end.writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error", **counters)
+        raise
+    with interrupts.shield():
+        stop_ok = _safe_stop(robot)
+        end_truth = robot.ground_truth()
+        extra: dict[str, Any] = dict(counters, outcome=end.status, servo_stop_ok=stop_ok)
+        if interrupts.ignored_signals():
+            extra["signals_ignored_while_stopping"] = interrupts.ignored_signals()
+        if end_truth is not None:
+            extra["ground_truth_end"] = end_truth
+        end.writer.close(reason=end.reason, ok=end.status == "completed", **extra)
 
 
 def zero_at_start(robot: Robot, limits: RobotLimits, rate_hz: float, settle_s: float, writer: LogWriter) -> None:
