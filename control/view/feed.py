@@ -111,10 +111,6 @@ class SampleRing:
         """The loop has stopped: ``message`` (the stop reason) is for the view to show."""
         self.stop_message = message
 
-    def written(self) -> int:
-        """Records written so far (the reader's view of the count)."""
-        return int(self._count[0])
-
     def read_new(self, since: int) -> tuple[NDArray[np.float64], int, int]:
         """``(records written from index since on, oldest first; the next since; how many were lost)``. A reader a
         full lap behind gets at most ``capacity − 1``: the oldest slot is the one the loop writes next."""
@@ -137,6 +133,3 @@ class SampleRing:
             pass
         if self._file is not None:
             self._file.close()
-
-    def __len__(self) -> int:
-        return min(self.published, self.capacity)
