@@ -23,31 +23,41 @@ DT = P.dt
 BODY = InertialParams(7.148, np.array([0.1228, -0.0145, -0.0142]), np.diag([0.384, 0.505, 0.290]))
 
 
-def _closed_form_log(force: float = 5.0, push_s: float = 0.32, share: float = 0.5) -> tuple[LogData, float]:
-    """2 s at rest, a constant push ``force`` (N, +X) for ``push_s`` during which the flange accelerates uniformly at
-    ``share·F/m``, then 2 s at the reached speed. The reading is ``F − m a`` (UR payload = the mock-up's: gravity
-    removed), the torque about the TCP ``−c_w × m a``; no noise, no bias. Returns the log and ``a``."""
-    n0, n1, n2 = int(2.0 / DT), int(round(push_s / DT)), int(2.0 / DT)
+def _log_of(t: np.ndarray, force: np.ndarray, accel: np.ndarray, speed: np.ndarray, position: np.ndarray,
+            noise: tuple[float, float] = (0.0, 0.0), rng: np.random.Generator | None = None) -> LogData:
+    """A log of a push along +X through the TCP: the flange (tool down, R = diag(1, −1, −1)) moves along X with the
+    given acceleration, speed and position; the reading is ``F − m a`` (UR payload = the mock-up's: gravity removed),
+    the torque about the TCP ``−c_w × m a``; white noise of ``noise`` (N, N·m) 1σ per row and axis; no bias."""
+    n = len(t)
+    pose = np.zeros((n, 6))
+    pose[:, 0] = 0.5 + position
+    pose[:, 3] = np.pi
+    twist = np.zeros((n, 6))
+    twist[:, 0] = speed
+    c_w = np.diag([1.0, -1.0, -1.0]) @ BODY.com
+    reading = np.zeros((n, 6))
+    reading[:, 0] = force - BODY.mass * accel
+    reading[:, 3:] = -np.cross(c_w, BODY.mass * np.column_stack([accel, np.zeros(n), np.zeros(n)]))
+    if rng is not None:
+        reading += rng.standard_normal((n, 6)) * np.array([noise[0]] * 3 + [noise[1]] * 3)
+    return LogData.from_arrays({"timestamp": t, "actual_TCP_pose": pose, "actual_TCP_speed": twist,
+                                "wrench_unbiased": reading, "model_velocity": twist[:, :3], "model_pose": pose})
+
+
+def _closed_form_log(force: float = 5.0, push_s: float = 0.32, share: float = 0.5,
+                     noise: tuple[float, float] = (0.0, 0.0), rng: np.random.Generator | None = None,
+                     rest_s: float = 2.0, after_s: float = 2.0) -> tuple[LogData, float]:
+    """``rest_s`` at rest, a constant push ``force`` (N, +X) for ``push_s`` during which the flange accelerates
+    uniformly at ``share·F/m``, then ``after_s`` at the reached speed (:func:`_log_of`). Returns the log and ``a``."""
+    n0, n1, n2 = int(rest_s / DT), int(round(push_s / DT)), int(after_s / DT)
     n = n0 + n1 + n2
     t = np.arange(n) * DT
     a = share * force / BODY.mass
     tp = np.clip(t - t[n0], 0.0, push_s)  # time pushed so far
     x = 0.5 * a * tp**2 + a * push_s * np.clip(t - t[n0] - push_s, 0.0, None)
-    v = a * tp
-    pose = np.zeros((n, 6))
-    pose[:, 0] = 0.5 + x
-    pose[:, 3] = np.pi  # tool down: R = diag(1, −1, −1)
-    speed = np.zeros((n, 6))
-    speed[:, 0] = v
     pushing = (t >= t[n0]) & (t < t[n0] + push_s - 1e-9)
     acc = np.where(pushing, a, 0.0)
-    c_w = np.diag([1.0, -1.0, -1.0]) @ BODY.com
-    reading = np.zeros((n, 6))
-    reading[:, 0] = np.where(pushing, force, 0.0) - BODY.mass * acc
-    reading[:, 3:] = -np.cross(c_w, BODY.mass * np.column_stack([acc, np.zeros(n), np.zeros(n)]))
-    log = LogData.from_arrays({"timestamp": t, "actual_TCP_pose": pose, "actual_TCP_speed": speed,
-                               "wrench_unbiased": reading, "model_velocity": speed[:, :3], "model_pose": pose})
-    return log, a
+    return _log_of(t, np.where(pushing, force, 0.0), acc, a * tp, x, noise, rng), a
 
 
 def test_a_closed_form_push_gives_back_its_impulse_exactly_without_noise():
@@ -86,6 +96,60 @@ def test_the_payload_sigma_enters_the_impulse_sigma_as_sigma_m_times_delta_v():
     log, a = _closed_form_log(force=5.0, push_s=0.32)
     push = push_phase(log, BODY, P, EstimateInputs(BODY, PayloadStd(mass=0.05)))["pushes"][0]
     assert push["impulse_std_n_s"][0] == pytest.approx(0.05 * a * 0.32, rel=1e-3)
+
+
+def test_the_contact_window_gives_the_closed_form_impulse_of_a_half_sine_push_while_the_arm_keeps_accelerating():
+    """A soft push ``F₀ sin(π s/T)`` (T = 0.3 s) whose arm motion outlasts it: the flange's acceleration is the smooth
+    bump ``a₀ sin²(π s/2T)`` over 2T, so at the contact's end the arm is still accelerating (as in paper mode, where
+    the EMA lags the push). Only the contact is summed; the inertial part is m·Δv_c at its ends. Closed form:
+    ``J = 2 F₀ T/π``, nothing off the push axis."""
+    f0, big_t, a0 = 6.0, 0.3, 0.4
+    t = np.arange(int(5.0 / DT)) * DT
+    s = t - 2.0
+    on = (s >= 0.0) & (s <= big_t)
+    moving = (s >= 0.0) & (s <= 2 * big_t)
+    u = np.clip(s, 0.0, 2 * big_t)
+    accel = np.where(moving, a0 * np.sin(np.pi * u / (2 * big_t)) ** 2, 0.0)
+    speed = a0 * (u / 2 - big_t / (2 * np.pi) * np.sin(np.pi * u / big_t))
+    position = (a0 * (u**2 / 4 + big_t**2 / (2 * np.pi**2) * (np.cos(np.pi * u / big_t) - 1))
+                + a0 * big_t * np.clip(s - 2 * big_t, 0.0, None))
+    log = _log_of(t, np.where(on, f0 * np.sin(np.pi * np.clip(s, 0, big_t) / big_t), 0.0), accel, speed, position)
+    push = push_phase(log, BODY, P, EstimateInputs(BODY))["pushes"][0]
+    closed = 2 * f0 * big_t / np.pi  # 1.146 N·s
+    # The rows sample the sine at 125 Hz: the midpoint rule's error (π dt/T)²/24 = 2.9e-4 of J bounds the difference.
+    np.testing.assert_allclose(push["impulse_n_s"], [closed, 0.0, 0.0], atol=3e-4 * closed)
+    # The whole contact and not much more is summed: it starts within 0.1 s before the push (the low-passed force's
+    # zero crossing), not 2.5/f_c = 0.31 s.
+    assert -0.1 <= push["start_s"] - 2.0 <= 0.0
+    assert big_t <= push["contact_s"] <= big_t + 0.2
+
+
+def test_the_impulse_sigma_matches_the_scatter_over_seeds_and_sits_near_the_noise_floor():
+    """200 synthetic logs of one constant push (5 N for 0.32 s, 40 rows; 1.6 s at rest before it) with the paper's
+    white noise (0.3 N, 0.02 N·m): ``z = (Ĵ − J)/σ_J`` must scatter as a unit normal on every axis, without bias
+    (the window is chosen from the same noisy data), and σ_J must sit near the Cramér–Rao floor
+    ``σ_n dt √(n_c (1 + n_c/N_b))`` of summing the 40 contact rows alone with the bias from the 125 baseline rows
+    (0.0174 N·s; the old window's 2 × 0.31 s margins, about 128 rows, made σ_J 2.2× that)."""
+    from control.analysis.push_estimate import estimated_impulses, log_estimate
+    from control.analysis.wrench_estimate import impulse_noise_floor
+
+    rng = np.random.default_rng(16)
+    z, sig = [], []
+    for _ in range(200):
+        log, _ = _closed_form_log(force=5.0, push_s=0.32, noise=(0.3, 0.02), rng=rng, rest_s=1.6, after_s=0.8)
+        est = log_estimate(log, EstimateInputs(BODY), P)
+        assert est is not None
+        found = estimated_impulses(est, P, EstimateInputs(BODY))
+        assert len(found) == 1
+        imp = found[0][1]
+        z.append((imp.impulse - [1.6, 0.0, 0.0]) / imp.impulse_std)
+        sig.append(imp.impulse_std[0])
+    z_arr = np.array(z)
+    # 200 draws: the sample σ of a unit normal is 1 ± 0.05, the mean 0 ± 0.071 (1σ); bounds at 3σ.
+    assert np.all(np.abs(z_arr.std(axis=0, ddof=1) - 1.0) < 0.15), z_arr.std(axis=0, ddof=1)
+    assert np.all(np.abs(z_arr.mean(axis=0)) < 0.21), z_arr.mean(axis=0)
+    floor = impulse_noise_floor(0.3, DT, 40, 125)
+    assert floor < np.mean(sig) < 1.3 * floor, np.mean(sig) / floor
 
 
 def _sim_run(tmp_path, name: str) -> tuple[object, object]:

@@ -2,15 +2,19 @@
 and on simulator logs against the ground truth too, side by side. Pure: no I/O.
 
 A push is found in the estimate (:func:`control.analysis.wrench_estimate.contact_rows`; contacts closer than 0.1 s
-merged), widened by ``MARGIN_S`` on both sides, and measured as issue 8's pushes
-(:func:`control.analysis.push_fidelity.measure_push`) against the target driven by the estimate over that contact
-(zero elsewhere, the local baseline removed). Each push carries ``reference`` (``estimated`` or ``ground_truth``),
-``impulse_std_n_s`` and ``momentum_error_std_pct`` (1σ, :mod:`control.analysis.wrench_estimate`).
+merged), widened on both sides while the smoothed force along it stays positive
+(:func:`control.analysis.wrench_estimate.extend_contact`), and measured as issue 8's pushes
+(:func:`control.analysis.push_fidelity.measure_push`) against the target driven by the sample-by-sample estimate over
+that contact (zero elsewhere, the local baseline removed), whose impulse is the telescoped ``Ĵ``. Each push carries
+``reference`` (``estimated`` or ``ground_truth``), ``impulse_std_n_s`` and ``momentum_error_std_pct`` (1σ,
+:mod:`control.analysis.wrench_estimate`).
 
 With ground truth, ``pushes`` are issue 8's (``reference: ground_truth``); each holds ``estimated`` (the entry the
 estimate gives for the estimated push that overlaps it, or ``None``) and ``difference``: ``impulse_pct``
-``= 100‖Ĵ − J‖/‖J‖``, ``impulse_sigmas`` ``= max_axis |Ĵ − J|/σ_J``, ``momentum_error_pp`` and ``rotation_rms_deg``
-(estimated minus true). Estimated pushes that overlap no true one are listed in ``estimated_only``.
+``= 100‖Ĵ − J‖/‖J‖`` (the 3-vector: the impulse's direction counts, as in the momentum error),
+``impulse_axis_pct`` ``= 100 (Ĵ − J)·J/‖J‖²`` (along the push, signed), ``impulse_sigmas`` ``= max_axis |Ĵ − J|/σ_J``,
+``impulse_chi2`` ``= Σ_axes ((Ĵ − J)/σ_J)²`` (χ² with 3 degrees of freedom when σ_J is right: 7.81 at 95 %),
+``momentum_error_pp`` and ``rotation_rms_deg`` (estimated minus true). Estimated pushes that overlap no true one are listed in ``estimated_only``.
 """
 
 from __future__ import annotations
@@ -23,8 +27,9 @@ from numpy.typing import NDArray
 
 from control.analysis.push_fidelity import (GROUND_TRUTH_COLUMN, DEFAULT_SETTLE_S, LogLike, PushColumns, PushWindow,
                                             detect_pushes, measure_push, push_columns, push_phase_section, _vec)
-from control.analysis.wrench_estimate import (MARGIN_S, EstimateInputs, WrenchEstimate, contact_rows,
-                                              estimate_external_wrench, momentum_error_std, push_impulse)
+from control.analysis.wrench_estimate import (MARGIN_S, EstimateInputs, ImpulseEstimate, WrenchEstimate, contact_rows,
+                                              estimate_external_wrench, extend_contact, momentum_error_std,
+                                              push_impulse, smoothed_force)
 from control.config import ControllerParams
 from control.payload import InertialParams
 
@@ -32,10 +37,11 @@ NO_ESTIMATE = ("the log has neither true_external_wrench columns nor what an est
                "actual_TCP_force, or wrench_unbiased)")
 
 
-def log_estimate(log: LogLike, inputs: EstimateInputs, params: ControllerParams,
-                 rate_hz: float | None = None) -> WrenchEstimate | None:
+def log_estimate(log: LogLike, inputs: EstimateInputs, params: ControllerParams, rate_hz: float | None = None,
+                 periods: NDArray[np.float64] | None = None) -> WrenchEstimate | None:
     """The estimate from the log's columns: ``actual_TCP_force`` minus the calibrated bias, else ``wrench_unbiased``
-    (the controller's own bias-corrected reading); ``None`` when neither, or no ``actual_TCP_pose``."""
+    (the controller's own bias-corrected reading); ``None`` when neither, or no ``actual_TCP_pose``. ``periods``:
+    the log's ``model_periods`` (:func:`control.analysis.push_fidelity.push_columns`)."""
     pose = _vec(log, "actual_TCP_pose", 6)
     speed = _vec(log, "actual_TCP_speed", 6)
     raw = _vec(log, "actual_TCP_force", 6)
@@ -50,39 +56,46 @@ def log_estimate(log: LogLike, inputs: EstimateInputs, params: ControllerParams,
         inputs = EstimateInputs(inputs.payload, inputs.payload_std, inputs.configured_mass, inputs.configured_com, None)
     if not np.all(np.isfinite(reading)):
         reading = np.where(np.isfinite(reading), reading, 0.0)
-    return estimate_external_wrench(log.time, pose, speed, reading, inputs, params, rate_hz)
+    return estimate_external_wrench(log.time, pose, speed, reading, inputs, params, rate_hz, periods)
 
 
-def estimated_windows(time_s: NDArray[np.float64], contact: NDArray[np.bool_], dt: float,
+def estimated_windows(time_s: NDArray[np.float64], contact: NDArray[np.bool_], smooth: NDArray[np.float64], dt: float,
                       settle_s: float = DEFAULT_SETTLE_S) -> list[PushWindow]:
-    """Pushes in the contact rows, each widened by ``MARGIN_S`` (not into its neighbour)."""
+    """Pushes in the contact rows, each widened by :func:`extend_contact` (at most ``MARGIN_S``, not into its
+    neighbour); ``smooth`` is :func:`control.analysis.wrench_estimate.smoothed_force`."""
     flag = np.zeros((len(time_s), 6))
     flag[contact, 0] = 1.0
     core = detect_pushes(time_s, flag, settle_s=settle_s)
     margin = int(round(MARGIN_S / dt))
     out: list[PushWindow] = []
     for i, w in enumerate(core):
-        lo = max(w.start - margin, out[-1].contact_stop if out else 0)
-        nxt = core[i + 1].start - margin if i + 1 < len(core) else len(time_s)
-        hi = min(w.contact_stop + margin, max(nxt, w.contact_stop))
+        nxt = core[i + 1].start if i + 1 < len(core) else len(time_s)
+        lo, hi = extend_contact(smooth, w.start, w.contact_stop, out[-1].contact_stop if out else 0, nxt, margin)
         stop = max(hi, min(w.stop, nxt))
         out.append(PushWindow(lo, hi, stop, float(time_s[lo]), float(time_s[hi - 1] - time_s[lo]) + dt,
                               float(time_s[stop - 1] - time_s[lo]) + dt))
     return out
 
 
-def _estimated_pushes(cols: PushColumns, est: WrenchEstimate, payload: InertialParams, params: ControllerParams,
-                      inputs: EstimateInputs, settle_s: float) -> list[tuple[PushWindow, dict[str, Any]]]:
-    t = cols.time
-    windows = estimated_windows(t, contact_rows(est, params.rate_hz), params.dt, settle_s)
+def estimated_impulses(est: WrenchEstimate, params: ControllerParams, inputs: EstimateInputs,
+                       settle_s: float = DEFAULT_SETTLE_S) -> list[tuple[PushWindow, ImpulseEstimate]]:
+    """Every push found in the estimate with its impulse and σ (:func:`control.analysis.wrench_estimate.push_impulse`,
+    the baseline from quiet rows outside every push)."""
+    t = est.motion.time
+    windows = estimated_windows(t, contact_rows(est, params.rate_hz), smoothed_force(est, params.rate_hz), params.dt,
+                                settle_s)
     quiet = np.ones(len(t), dtype=bool)
     for w in windows:
         quiet[w.start:w.contact_stop] = False
+    return [(w, push_impulse(est, w.start, w.contact_stop, quiet, params, inputs)) for w in windows]
+
+
+def _estimated_pushes(cols: PushColumns, est: WrenchEstimate, payload: InertialParams, params: ControllerParams,
+                      inputs: EstimateInputs, settle_s: float) -> list[tuple[PushWindow, dict[str, Any]]]:
     out = []
-    for w in windows:
-        imp = push_impulse(est, w.start, w.contact_stop, quiet, params, inputs, cols.periods)
-        wrench = np.zeros((len(t), 6))
-        wrench[w.start:w.contact_stop] = est.wrench[w.start:w.contact_stop] - imp.baseline
+    for w, imp in estimated_impulses(est, params, inputs, settle_s):
+        wrench = np.zeros((len(cols.time), 6))
+        wrench[w.start:w.contact_stop] = est.sample_wrench[w.start:w.contact_stop] - imp.baseline
         entry = measure_push(cols, w, wrench, payload, params)
         entry["reference"] = "estimated"
         entry["impulse_std_n_s"] = [round(float(x), 6) for x in imp.impulse_std]
@@ -100,8 +113,12 @@ def _difference(true: dict[str, Any], est: dict[str, Any]) -> dict[str, Any]:
         a, b = est.get(key), true.get(key)
         return None if a is None or b is None else round(float(a) - float(b), 5)
 
-    return {"impulse_pct": round(100.0 * float(np.linalg.norm(je - jt) / np.linalg.norm(jt)), 4),
-            "impulse_sigmas": round(float(np.max(np.abs(je - jt) / np.where(sj > 0, sj, np.inf))), 3),
+    z = (je - jt) / np.where(sj > 0, sj, np.inf)
+    jn = float(np.linalg.norm(jt))
+    return {"impulse_pct": round(100.0 * float(np.linalg.norm(je - jt)) / jn, 4),
+            "impulse_axis_pct": round(100.0 * float((je - jt) @ jt) / jn**2, 4),
+            "impulse_sigmas": round(float(np.max(np.abs(z))), 3),
+            "impulse_chi2": round(float(np.sum(z**2)), 3),
             "momentum_error_pp": sub("momentum_error_pct"), "rotation_rms_deg": sub("rotation_rms_deg")}
 
 
@@ -111,7 +128,8 @@ def push_phase(log: LogLike, payload: InertialParams, params: ControllerParams, 
     ``inputs`` what the estimate needs (``None``: ground truth only). ``params`` at the log's rate."""
     truth_section = push_phase_section(log, payload, params, settle_s) if log.has(GROUND_TRUTH_COLUMN) else None
     cols = push_columns(log)
-    est = None if (inputs is None or isinstance(cols, str)) else log_estimate(log, inputs, params, params.rate_hz)
+    est = None if (inputs is None or isinstance(cols, str)) else log_estimate(log, inputs, params, params.rate_hz,
+                                                                              cols.periods)
     if est is None or isinstance(cols, str):
         if truth_section is not None:
             return truth_section
@@ -156,7 +174,7 @@ def push_phase_markdown(section: dict[str, Any] | None) -> str:
     out.append("The emulated body against the target dynamics (Eqs. 10–15, configured mass, full inertia, damping and "
                "decays) driven by the external wrench: the simulator's ground truth where the log has it, and the "
                "estimate from the reading, the identified payload and the logged motion (`docs/push-phase.md` §8). "
-               "σ: 1σ from the sensor noise at rest "
+               "σ: 1σ from the sensor noise measured over the log "
                f"({', '.join(f'{x:.3g}' for x in section.get('noise_std', [])[:3])} N) and the payload's σ.\n")
     out.append("| push | t (s) | reference | impulse (N·s) | ± 1σ (N·s) | received (N·s) | momentum error (%) "
                "| ± 1σ (pp) | rotation RMS (°) |")
@@ -206,7 +224,7 @@ def push_estimate_figure(log: LogLike, section: dict[str, Any], inputs: Estimate
     from ident.motion import lowpass
 
     t = np.asarray(log.time, dtype=float)
-    force = lowpass(est.wrench[:, :3], params.rate_hz)
+    force = lowpass(est.sample_wrench[:, :3], params.rate_hz)
     truth = _vec(log, GROUND_TRUTH_COLUMN, 6)
     fig = matplotlib.figure.Figure(figsize=(10, 3.4 * len(pushes)), layout="constrained")
     axes = fig.subplots(len(pushes), 1, squeeze=False)[:, 0]

@@ -14,15 +14,30 @@ actual pose and speed, differentiated once by the zero-phase filter that ``ident
 (``k_drag`` = ``controller.push_phase.residual_drag``, the identified velocity-proportional residual of the reading,
 0 unless configured). World axes, torque about the TCP, N and N·m.
 
-Its 1σ, per row and axis: the sensor's white noise ``σ_n``, measured on the log's rest rows (robot still) as the
-robust spread of first differences, ``1.4826·MAD(Δw)/√2``. Per push (:func:`push_impulse`), the impulse
-``Ĵ = Σ F̂ dt`` over the contact ± a margin, minus a local baseline (the mean of the estimate over the quiet
-``baseline_s`` before it: what the static bias has drifted since the calibration) has
+The impulse of a push (:func:`push_impulse`) needs no differentiation at all: over rows ``[a, b)`` the inertial
+force integrates to the change of the CoM's momentum, ``Σ m̂ a_c dt = m̂ Δv_c``, so
 
-    σ_J² = n σ_n² dt² + (n dt)² σ_n²/n_b + Σ_θ (∂Ĵ/∂θ σ_θ)²
+    Ĵ = Σ_{k∈[a,b)} (r_k − r̄_base) n_k dt + m̂ (v̄_c(b − ½) − v̄_c(a − ½)),    r = w_read − b̂ − (m̂ − m_cfg) g + k_drag v
 
-for ``n`` rows in the window, ``n_b`` baseline rows and the payload's 1σ ``σ_θ`` (mass and CoM, from the config's
-``uncertainty`` section when it has one), the last term by central differences of the whole estimate.
+with ``v_c = v_o + ω × R ĉ`` from the logged twist, unfiltered, ``v̄_c(k + ½) = ½(v_c,k + v_c,k+1)`` (the rows' sum
+spans ``t_a − dt/2 … t_b − dt/2``), ``n_k`` the periods a row stood for and ``r̄_base`` the mean of the same
+estimate over the quiet ``baseline_s`` before the push (what the static bias has drifted since the calibration).
+Row by row this is ``sample_wrench``: the inertial term from the twist differenced between neighbouring half-samples,
+``ā_k = (v̄(k + ½) − v̄(k − ½))/(n_k dt)``, whose sum telescopes; it holds no filter's smear, so a window needs to cover
+the contact only and no margin of reading noise. With white reading noise ``σ_n`` per row and axis, ``n_b`` baseline
+rows and the CoM speed's white noise ``σ_v`` (the twist's, at rest):
+
+    σ_J² = σ_n² dt² Σ n_k² + (dt Σ n_k)² σ_n²/n_b + m̂² σ_v² + Σ_θ (∂Ĵ/∂θ σ_θ)²,    θ ∈ {m, c_x, c_y, c_z}
+
+(the ``Δv̄_c`` of the two ends averages four samples: ``Var = 4 σ_v²/4``), the payload's 1σ ``σ_θ`` from the config's
+``uncertainty`` section when it has one, the last term by central differences of the whole estimate. For the rows of
+the contact alone and a baseline of ``N_b`` rows this is the Cramér–Rao bound of any unbiased estimate of ``Σ F dt``
+from these readings (each row's force is a free unknown seen once): ``σ_J,min = σ_n dt √(n_c (1 + n_c/N_b))``.
+Not in σ_J: the bias's random walk between the baseline and the push (``σ_d·√(T_b/3)·T_w``, 4e-4 N·s at the scenarios'
+0.002 N/√s) and coloured reading noise (the noise level is taken white). The noise level ``σ_n`` is the robust
+spread of first differences of ``ŵ_ext`` over every row of the log, ``1.4826·MAD(Δŵ)/√2``; ``σ_v`` the same of
+``v_c`` over the rest rows (robot still).
+
 Electrical spikes (a sample farther than ``force_spike``/``torque_spike`` from the median of its ±2 neighbours, the
 controller's own Eq. 7 thresholds) are replaced by that median first.
 """
@@ -37,7 +52,9 @@ from scipy.ndimage import median_filter
 
 from control.config import ControllerParams
 from control.payload import InertialParams, gravity_wrench, sensor_wrench
-from ident.motion import DEFAULT_CUTOFF_HZ, Motion, estimate_motion, lowpass
+from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, central_derivative,
+                          estimate_motion, lowpass)
+from trajectories.frames import GRAVITY
 
 REST_SPEED_M_S = 0.002
 """Rest rows for the noise level: translational speed below 2 mm/s and angular below 0.01 rad/s."""
@@ -49,8 +66,8 @@ CONTACT_FLOOR_N = 0.5
 CONTACT_SIGMAS = 6.0
 """Contact where the smoothed estimate's force exceeds this many σ of its own spread at rest."""
 MARGIN_S = 2.5 / DEFAULT_CUTOFF_HZ
-"""Each push's window is widened by this on both sides (s): the zero-phase filter's smear of the inertial term
-lasts ``2.5/f_c`` (:func:`ident.motion.edge_samples`)."""
+"""Longest extension of a contact on either side (s) while the smoothed force along the push stays positive: the
+zero-phase filter's smear lasts ``2.5/f_c`` (:func:`ident.motion.edge_samples`)."""
 BASELINE_S = 1.0
 """Quiet rows before a push whose mean estimate is the drift of the bias since the calibration."""
 
@@ -74,16 +91,28 @@ class EstimateInputs:
     configured_com: NDArray[np.float64] | None = None
     bias: NDArray[np.float64] | None = None
 
+    def configured(self) -> tuple[float, NDArray[np.float64]]:
+        """The UR's configured payload ``(m_cfg, c_cfg)``: the identified one unless given."""
+        m = self.payload.mass if self.configured_mass is None else self.configured_mass
+        c = self.payload.com if self.configured_com is None else self.configured_com
+        return float(m), np.asarray(c, dtype=float)
+
 
 @dataclass(frozen=True)
 class WrenchEstimate:
-    """Per row: the estimated external wrench (N, 6), world axes, torque about the TCP; the noise level (6,)."""
+    """Per row (N, 6), world axes, torque about the TCP: ``wrench`` the estimate through ``ident fit``'s filtered
+    motion, ``sample_wrench`` the same with the inertial term telescoping sample to sample (module docstring: what
+    impulses are summed from); the reading's white-noise level (6,) and the CoM speed's (3,, m/s)."""
 
     wrench: NDArray[np.float64]
     noise_std: NDArray[np.float64]
     rest_rows: int
     motion: Motion
     reading: NDArray[np.float64]  # the bias-corrected, spike-cleaned reading (N, 6)
+    sample_wrench: NDArray[np.float64]
+    twist: NDArray[np.float64]  # the logged twist [v, ω] (N, 6), unfiltered (from the pose when not logged)
+    weights: NDArray[np.float64]  # periods each row stood for (N,)
+    com_speed_std: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -136,70 +165,142 @@ def inertial_reading(payload: InertialParams, motion: Motion, configured_mass: f
     return out
 
 
+def telescoped_rate(x: ArrayLike, weights: ArrayLike, dt: float) -> NDArray[np.float64]:
+    """``ā_k = (x̄(k + ½) − x̄(k − ½))/(n_k dt)`` with ``x̄(k + ½) = ½(x_k + x_{k+1})`` (the first and last rows
+    one-sided): a rate whose sum ``Σ_{[a,b)} ā_k n_k dt`` is ``x̄(b − ½) − x̄(a − ½)`` exactly."""
+    arr = np.asarray(x, dtype=float)
+    edges = np.concatenate([arr[:1], 0.5 * (arr[1:] + arr[:-1]), arr[-1:]])
+    return np.diff(edges, axis=0) / (np.asarray(weights, dtype=float).reshape(-1, 1) * dt)
+
+
+def com_velocity(rotation: NDArray[np.float64], twist: NDArray[np.float64], com: ArrayLike) -> NDArray[np.float64]:
+    """Velocity of the CoM ``v_c = v_o + ω × R c`` (m/s, world) per row, ``com`` in {T}."""
+    c_w = rotation @ np.asarray(com, dtype=float)
+    return twist[:, :3] + np.cross(twist[:, 3:], c_w)
+
+
+def sample_inertial_reading(payload: InertialParams, rotation: NDArray[np.float64], twist: NDArray[np.float64],
+                            weights: NDArray[np.float64], dt: float, configured_mass: float,
+                            configured_com: ArrayLike) -> NDArray[np.float64]:
+    """:func:`inertial_reading` with the rates telescoped sample to sample (:func:`telescoped_rate`): the force
+    ``m̂ (g − ā_c) − m_cfg g`` from the CoM velocity itself, so its sum over rows is ``−m̂ Δv̄_c`` plus the static
+    part; the torque from ``ā_o``, ``ω``, ``ᾱ``."""
+    n = len(twist)
+    a_o = telescoped_rate(twist[:, :3], weights, dt)
+    alpha = telescoped_rate(twist[:, 3:], weights, dt)
+    motion = Motion(np.zeros(n), rotation, twist[:, :3], a_o, twist[:, 3:], alpha, np.ones(n, dtype=bool))
+    out = inertial_reading(payload, motion, configured_mass, configured_com)
+    a_c = telescoped_rate(com_velocity(rotation, twist, payload.com), weights, dt)
+    out[:, :3] = payload.mass * (np.asarray(GRAVITY) - a_c) - configured_mass * np.asarray(GRAVITY)
+    return out
+
+
+def logged_twist(time_s: NDArray[np.float64], pose: NDArray[np.float64], rotation: NDArray[np.float64],
+                 speed: ArrayLike | None) -> NDArray[np.float64]:
+    """The logged ``actual_TCP_speed`` as it is, else central differences of the pose (unfiltered)."""
+    if speed is not None:
+        return np.asarray(speed, dtype=float).reshape(len(time_s), 6).copy()
+    return np.hstack([central_derivative(pose[:, :3], time_s), angular_velocity_from_rotations(rotation, time_s)])
+
+
+def _sample_estimate(reading: NDArray[np.float64], rotation: NDArray[np.float64], twist: NDArray[np.float64],
+                     weights: NDArray[np.float64], payload: InertialParams, inputs: EstimateInputs,
+                     params: ControllerParams) -> NDArray[np.float64]:
+    m_cfg, c_cfg = inputs.configured()
+    est = reading - sample_inertial_reading(payload, rotation, twist, weights, params.dt, m_cfg, c_cfg)
+    if params.push_phase.residual_drag:
+        est[:, :3] += params.push_phase.residual_drag * twist[:, :3]
+    return est
+
+
 def estimate_external_wrench(time_s: ArrayLike, pose: ArrayLike, speed: ArrayLike | None, reading: ArrayLike,
                              inputs: EstimateInputs, params: ControllerParams,
-                             rate_hz: float | None = None) -> WrenchEstimate:
-    """The module docstring's ``ŵ_ext`` for every row. ``reading`` is ``actual_TCP_force`` (bias subtracted here
-    when ``inputs.bias`` is given, else taken as already unbiased); ``params`` at the log's rate."""
+                             rate_hz: float | None = None, periods: ArrayLike | None = None) -> WrenchEstimate:
+    """The module docstring's ``ŵ_ext`` for every row, filtered and sample by sample. ``reading`` is
+    ``actual_TCP_force`` (bias subtracted here when ``inputs.bias`` is given, else taken as already unbiased);
+    ``params`` at the log's rate; ``periods`` the log's ``model_periods`` (default one per row)."""
     t = np.asarray(time_s, dtype=float)
-    motion = estimate_motion(t, pose, speed, rate_hz)
+    p = np.asarray(pose, dtype=float)
+    motion = estimate_motion(t, p, speed, rate_hz)
     w = np.asarray(reading, dtype=float)
     if inputs.bias is not None:
         w = w - np.asarray(inputs.bias, dtype=float).reshape(1, 6)
     w = despike(w, params.force_spike, params.torque_spike)
-    m_cfg = inputs.payload.mass if inputs.configured_mass is None else inputs.configured_mass
-    c_cfg = inputs.payload.com if inputs.configured_com is None else inputs.configured_com
+    m_cfg, c_cfg = inputs.configured()
     est = w - inertial_reading(inputs.payload, motion, m_cfg, c_cfg)
     drag = params.push_phase.residual_drag
     if drag:
         est[:, :3] += drag * motion.velocity
+    weights = np.ones(len(t)) if periods is None else np.asarray(periods, dtype=float).reshape(len(t))
+    twist = logged_twist(t, p, motion.rotation, speed)
+    sample = _sample_estimate(w, motion.rotation, twist, weights, inputs.payload, inputs, params)
     rest = rest_rows(motion)
-    return WrenchEstimate(est, noise_level(w, rest), int(np.count_nonzero(rest)), motion, w)
+    v_c = com_velocity(motion.rotation, twist, inputs.payload.com)
+    # The reading's noise from every row with the inertial term removed (the MAD ignores the few differences a
+    # push's edges make): seven times the rows of the rest phase alone, whose σ_n scattered 9 % (1σ) from log to
+    # log on push_x, and the noise of a moving arm is the one a push is summed over.
+    return WrenchEstimate(est, noise_level(est, motion.valid), int(np.count_nonzero(rest)), motion, w, sample, twist,
+                          weights, noise_level(v_c, rest))
+
+
+def smoothed_force(estimate: WrenchEstimate, rate_hz: float) -> NDArray[np.float64]:
+    """The sample-by-sample estimate's force (N, 3), low-passed as the motion, less its median at rest (what the
+    estimate holds at rest, the bias's drift since the calibration or a payload's static error, is no push)."""
+    rest = rest_rows(estimate.motion)
+    force = lowpass(estimate.sample_wrench[:, :3], rate_hz)
+    return force - np.median(force[rest] if np.count_nonzero(rest) >= 10 else force, axis=0)
 
 
 def contact_rows(estimate: WrenchEstimate, rate_hz: float) -> NDArray[np.bool_]:
-    """Contact: the estimate's force, low-passed as the motion and less its median at rest, above
-    ``CONTACT_SIGMAS`` of its own spread at rest (and above ``CONTACT_FLOOR_N``)."""
+    """Contact: :func:`smoothed_force` above ``CONTACT_SIGMAS`` of its own spread at rest (and above
+    ``CONTACT_FLOOR_N``), away from the log's ends (``motion.valid``)."""
     rest = rest_rows(estimate.motion)
-    force = lowpass(estimate.wrench[:, :3], rate_hz)
-    # What the estimate holds at rest (the bias's drift since the calibration, a payload's static error) is no push.
-    force = force - np.median(force[rest] if np.count_nonzero(rest) >= 10 else force, axis=0)
-    smooth = np.linalg.norm(force, axis=1)
+    smooth = np.linalg.norm(smoothed_force(estimate, rate_hz), axis=1)
     pool = smooth[rest] if np.count_nonzero(rest) >= 10 else smooth
     spread = MAD_TO_STD * float(np.median(np.abs(pool - np.median(pool)))) + float(np.median(pool))
-    return smooth > max(CONTACT_FLOOR_N, CONTACT_SIGMAS * spread)
+    # Not within the filter's edge transients at the log's ends (a push there could not be measured anyway).
+    return estimate.motion.valid & (smooth > max(CONTACT_FLOOR_N, CONTACT_SIGMAS * spread))
 
 
-def _rows(motion: Motion, start: int, stop: int) -> Motion:
-    sl = slice(start, stop)
-    return Motion(motion.time[sl], motion.rotation[sl], motion.velocity[sl], motion.accel[sl], motion.omega[sl],
-                  motion.alpha[sl], motion.valid[sl])
-
-
-def _window_impulse(est: NDArray[np.float64], weights: NDArray[np.float64], start: int, stop: int,
-                    base_rows: NDArray[np.int64], dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    baseline = est[base_rows].mean(axis=0) if len(base_rows) else np.zeros(6)
-    seg = (est[start:stop] - baseline) * weights[start:stop, None]
-    return seg[:, :3].sum(axis=0) * dt, baseline
+def extend_contact(smooth: NDArray[np.float64], start: int, stop: int, lower: int, upper: int,
+                   max_rows: int) -> tuple[int, int]:
+    """Rows ``[start, stop)`` of a contact widened on each side (not past ``lower``/``upper``, at most ``max_rows``)
+    while the smoothed force along the contact's mean direction stays positive: the threshold crossing cuts the
+    ramps of a soft push, the zero crossing does not (a step's zero-phase smear crosses zero before the step)."""
+    u = smooth[start:stop].sum(axis=0)
+    u = u / max(float(np.linalg.norm(u)), 1e-12)
+    along = smooth @ u
+    lo, hi = start, stop
+    while lo > lower and start - lo < max_rows and along[lo - 1] > 0.0:
+        lo -= 1
+    while hi < upper and hi - stop < max_rows and along[hi] > 0.0:
+        hi += 1
+    return lo, hi
 
 
 def push_impulse(estimate: WrenchEstimate, start: int, stop: int, quiet: NDArray[np.bool_], params: ControllerParams,
-                 inputs: EstimateInputs, periods: ArrayLike | None = None) -> ImpulseEstimate:
+                 inputs: EstimateInputs) -> ImpulseEstimate:
     """Impulse over rows ``[start, stop)`` with the module docstring's baseline and σ. ``quiet``: rows outside
     every push's window (baseline candidates). The payload term of σ_J re-estimates the window with the payload
     moved by ±σ (``inputs.payload_std``; none without it)."""
     dt = params.dt
-    n_rows = len(estimate.wrench)
-    weights = np.ones(n_rows) if periods is None else np.asarray(periods, dtype=float).reshape(n_rows)
+    weights = estimate.weights
     nb = int(round(BASELINE_S / dt))
     candidates = np.flatnonzero(quiet[:start] & estimate.motion.valid[:start])[-nb:]
     base_rows = candidates if len(candidates) >= 10 else np.array([], dtype=np.int64)
-    impulse, baseline = _window_impulse(estimate.wrench, weights, start, stop, base_rows, dt)
-    n_eff = float(weights[start:stop].sum())
+    lo_row = int(base_rows[0]) if len(base_rows) else start
+
+    def window(sample: NDArray[np.float64], offset: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        baseline = sample[base_rows - offset].mean(axis=0) if len(base_rows) else np.zeros(6)
+        seg = (sample[start - offset:stop - offset] - baseline) * weights[start:stop, None]
+        return seg[:, :3].sum(axis=0) * dt, baseline
+
+    impulse, baseline = window(estimate.sample_wrench, 0)
+    w = weights[start:stop]
     sn = estimate.noise_std[:3]
-    var = n_eff * (sn * dt) ** 2
+    var = (sn * dt) ** 2 * float(np.sum(w**2)) + (inputs.payload.mass * estimate.com_speed_std) ** 2
     if len(base_rows):
-        var = var + (n_eff * dt) ** 2 * sn**2 / len(base_rows)
+        var = var + (float(np.sum(w)) * dt) ** 2 * sn**2 / len(base_rows)
     std = inputs.payload_std
     if std is not None:
         p = inputs.payload
@@ -208,23 +309,24 @@ def push_impulse(estimate: WrenchEstimate, start: int, stop: int, quiet: NDArray
             d = np.zeros(3)
             d[i] = s
             perturbations.append((replace(p, com=p.com + d), replace(p, com=p.com - d), s))
+        # Only the inertial term depends on p̂: the bias-corrected reading stays, the inertial reading changes. One
+        # row of context on each side keeps the telescoped rates of the rows used those of the whole log.
+        a, z = max(lo_row - 1, 0), min(stop + 1, len(weights))
+        sl = slice(a, z)
         for hi, lo, s in perturbations:
             if not s:
                 continue
-            # Only the inertial term depends on p̂: the bias-corrected reading stays, the inertial reading changes.
-            m_cfg = p.mass if inputs.configured_mass is None else inputs.configured_mass
-            c_cfg = p.com if inputs.configured_com is None else inputs.configured_com
-            lo_row = int(base_rows[0]) if len(base_rows) else start
-            part = _rows(estimate.motion, lo_row, stop)
-            j = []
-            for q in (hi, lo):
-                est = estimate.reading[lo_row:stop] - inertial_reading(q, part, m_cfg, c_cfg)
-                if params.push_phase.residual_drag:
-                    est[:, :3] += params.push_phase.residual_drag * part.velocity
-                j.append(_window_impulse(est, weights[lo_row:stop], start - lo_row, stop - lo_row,
-                                         base_rows - lo_row, dt)[0])
+            j = [window(_sample_estimate(estimate.reading[sl], estimate.motion.rotation[sl], estimate.twist[sl],
+                                         weights[sl], q, inputs, params), a)[0] for q in (hi, lo)]
             var = var + ((j[0] - j[1]) / 2.0) ** 2
     return ImpulseEstimate(start, stop, impulse, np.sqrt(var), baseline)
+
+
+def impulse_noise_floor(noise_std: float, dt: float, contact_rows: int, baseline_rows: int) -> float:
+    """Cramér–Rao bound (N·s, one axis) of any unbiased estimate of ``Σ F dt`` over ``contact_rows`` rows of
+    readings with white noise ``noise_std`` (N), the bias known from ``baseline_rows`` rest rows: every row's force
+    is a free unknown seen once, so ``σ_J,min = σ_n dt √(n_c (1 + n_c/N_b))``."""
+    return float(noise_std * dt * np.sqrt(contact_rows * (1.0 + contact_rows / max(baseline_rows, 1))))
 
 
 def momentum_error_std(received: ArrayLike, impulse: ArrayLike, impulse_std: ArrayLike) -> float:
