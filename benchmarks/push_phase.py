@@ -321,16 +321,25 @@ def noise_floor_table(params: ControllerParams, virtual: InertialParams, improve
 
 
 def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
-    """Issue 16's goals (module docstring, 3.): per scenario the noise-free run and ``seeds`` noisy ones."""
+    """Issue 16's goals (module docstring, 3.): per scenario the noise-free run and ``seeds`` noisy ones.
+
+    Columns: the impulse difference as the 3-vector ``100‖Ĵ − J‖/‖J‖`` (the goal's measure: the impulse is a vector
+    and the momentum error it is paired with is one) and along the push ``100|(Ĵ − J)·J|/‖J‖²``; the seeds within
+    2 %; σ_J along the push and the Cramér–Rao floor ``σ_n dt √n_c`` of any unbiased estimate (n_c true contact rows,
+    the bias taken as known, ``wrench_estimate.impulse_noise_floor``); the scatter of ``z = (Ĵ − J)/σ_J`` over the
+    seeds (its standard deviation: 1 when σ_J is right; along the push and pooled over the three axes); coverage
+    within 1.96σ along the push and of ``Σ z² ≤ 7.81`` (χ², 3 dof, 95 %); the rows summed against the true contact's."""
     from control.analysis.push_estimate import push_phase
-    from control.analysis.wrench_estimate import EstimateInputs
+    from control.analysis.wrench_estimate import EstimateInputs, impulse_noise_floor
 
     cfg = load_mockup()
     print(f"\n# Push phase against the estimated external wrench vs the ground truth ({seeds} seeds, {rate:g} Hz, "
           "paper mode)\n")
-    print("| scenario | sensor | impulse diff. mean / max (%) | σ_J (% of J) | within 1.96σ | "
-          "momentum-error diff. mean / max (pp) | rotation-RMS diff. mean / max (°) | missed pushes |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| scenario | sensor | impulse diff. ‖·‖ mean / max (%) | within 2 % | along the push mean / max (%) | "
+          "σ_J (% of J) | noise floor (% of J) | z scatter along / all axes | within 1.96σ | χ²₃ ≤ 7.81 | "
+          "momentum-error diff. mean / max (pp) | rotation-RMS diff. mean / max (°) | rows summed / contact | "
+          "missed pushes |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     names = [(n, f"configs/scenarios/{n}.yaml") for n in SCENARIOS]
     if hardware:
         names += [(f"paper_hardware_{n}", f"configs/scenarios/paper_hardware_{n}.yaml") for n in SCENARIOS]
@@ -347,7 +356,8 @@ def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
         runs = [("noise-free", quiet, [None])] if not name.startswith("paper_hardware") else []
         runs.append(("as shipped", base, list(range(1, seeds + 1))))
         for label, sc, seed_list in runs:
-            imp, sig, cover, mom, rot, missed = [], [], 0, [], [], 0
+            imp, axis, sig, floor, z_axis, z_all, cover, chi, mom, rot, rows = ([] for _ in range(11))
+            missed = 0
             for seed in seed_list:
                 run_sc = sc if seed is None else dataclasses.replace(sc, seed=seed)
                 log, _, _ = run(run_sc, params, cfg.payload, None, rate, 9.0)
@@ -358,19 +368,38 @@ def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
                     continue
                 est, d = push["estimated"], push["difference"]
                 jt = np.asarray(push["impulse_n_s"], dtype=float)
+                je = np.asarray(est["impulse_n_s"], dtype=float)
+                sj = np.asarray(est["impulse_std_n_s"], dtype=float)
+                jn = float(np.linalg.norm(jt))
                 k = int(np.argmax(np.abs(jt)))
                 imp.append(d["impulse_pct"])
-                sig.append(100.0 * est["impulse_std_n_s"][k] / float(np.linalg.norm(jt)))
-                cover += abs(est["impulse_n_s"][k] - jt[k]) <= 1.96 * est["impulse_std_n_s"][k]
+                axis.append(abs(d["impulse_axis_pct"]))
+                sig.append(100.0 * sj[k] / jn)
+                n_c = int(round(push["contact_s"] / p.dt))
+                floor.append(100.0 * impulse_noise_floor(sc.sensor.force_noise_std, p.dt, n_c, 10**9) / jn)
+                rows.append((int(round(est["contact_s"] / p.dt)), n_c))
+                if np.all(sj > 0):
+                    z = (je - jt) / sj
+                    z_axis.append(z[k])
+                    z_all.extend(z.tolist())
+                    cover.append(abs(z[k]) <= 1.96)
+                    chi.append(float(np.sum(z**2)) <= 7.81)
                 mom.append(abs(d["momentum_error_pp"]))
                 rot.append(abs(d["rotation_rms_deg"]))
-            n = len(imp)
 
             def mm(v: list[float], spec: str) -> str:
                 return "–" if not v else f"{np.mean(v):{spec}} / {np.max(v):{spec}}"
 
-            print(f"| {name} | {label} | {mm(imp, '.2f')} | {fmt(float(np.mean(sig)) if sig else None, '.2f')} | "
-                  f"{cover}/{n} | {mm(mom, '.2f')} | {mm(rot, '.3f')} | {missed} |", flush=True)
+            def sd(v: list[float]) -> str:
+                return "–" if len(v) < 2 else f"{np.std(v, ddof=1):.2f}"
+
+            within = f"{sum(x <= 2.0 for x in imp)}/{len(imp)}"
+            summed = "–" if not rows else f"{np.mean([r[0] for r in rows]):.1f} / {np.mean([r[1] for r in rows]):.1f}"
+            print(f"| {name} | {label} | {mm(imp, '.2f')} | {within} | {mm(axis, '.2f')} | "
+                  f"{fmt(float(np.mean(sig)) if sig else None, '.2f')} | "
+                  f"{fmt(float(np.mean(floor)) if floor else None, '.2f')} | {sd(z_axis)} / {sd(z_all)} | "
+                  f"{sum(cover)}/{len(imp)} | {sum(chi)}/{len(imp)} | {mm(mom, '.2f')} | {mm(rot, '.3f')} | "
+                  f"{summed} | {missed} |", flush=True)
 
 
 def plot(sweep_rows: list[Any], r_edge: float, path: str) -> None:
