@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from configs import CONFIG_DIR, SCENARIO_DIR
 from control.payload import InertialParams, combined_body
+from control.sensor_correction import N_JOINTS, SensorCorrection
 from control.yaml_io import YamlFileError, load_yaml
 from trajectories.limits import RobotLimits
 from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT, joint_inertia_diagonal
@@ -225,6 +226,7 @@ class ControllerParams:
     compensation_gain: float = 1.0  # fraction of the inertial reaction added back
     push_phase: PushPhaseOptions = PushPhaseOptions()  # the improved mode's options (with inertial_compensation)
     online_identification: bool = False  # issue 17: estimate the payload while running and take significant changes
+    sensor_correction: SensorCorrection | None = None  # issue 15 §2: the reading's fitted systematic errors (None: none)
 
     def at_rate(self, rate_hz: float) -> "ControllerParams":
         """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
@@ -286,6 +288,8 @@ def _controller(sec: _Section) -> ControllerParams:
     )
     if sec.has("push_phase"):
         kw["push_phase"] = _push_phase(sec.section("push_phase"))
+    if sec.has("sensor_correction") and sec.raw("sensor_correction") is not None:
+        kw["sensor_correction"] = _sensor_correction(sec.section("sensor_correction"))
     if kw["inertial_compensation"]:
         # The improved push phase's EMA gives out, after the counter drops, the impulse still in it: that tail is
         # part of the push's momentum (docs/push-phase.md), so the paper mode's reset does not apply there.
@@ -309,6 +313,34 @@ def _controller(sec: _Section) -> ControllerParams:
                               "an EMA coefficient above 1 is unstable")
     sec.done()
     return ControllerParams(**kw)
+
+
+def _sensor_correction(sec: _Section) -> SensorCorrection:
+    """``controller.sensor_correction`` (``ident fit --sensor-correction`` writes it; :mod:`control.sensor_correction`).
+    ``apply`` is off unless said: a config that only carries the model runs the paper's pipeline bit for bit."""
+    eps = sec.number("velocity_tolerance", lo=0.0, lo_open=True, hi=1.0, unit="rad/s")
+    blocks = [sec.array("coulomb", (6, N_JOINTS), unit="N, N·m"), sec.array("viscous", (6, N_JOINTS), unit="N·s/rad"),
+              sec.array("gravity", (6, 3), unit="N, N·m per unit gravity direction")]
+    k = np.hstack(blocks)
+    std = None
+    if sec.has("std") and sec.raw("std") is not None:
+        s = _Section(sec.path, sec.key("std"), sec.raw("std"))
+        parts = []
+        for name, cols in (("coulomb", N_JOINTS), ("viscous", N_JOINTS), ("gravity", 3)):
+            raw = s.raw(name)
+            try:
+                arr = np.array([[np.nan if v is None else float(v) for v in row] for row in raw], dtype=float)
+            except (TypeError, ValueError):
+                raise ConfigError(sec.path, s.key(name), f"must be a 6×{cols} list of numbers or null") from None
+            if arr.shape != (6, cols):
+                raise ConfigError(sec.path, s.key(name), f"must have shape (6, {cols}), got {arr.shape}")
+            parts.append(arr)
+        s.done()
+        std = np.hstack(parts)
+    prov = sec.raw("provenance")
+    out = SensorCorrection(k, eps, sec.boolean("apply", False), std, prov if isinstance(prov, dict) else None)
+    sec.done()
+    return out
 
 
 def _push_phase(sec: _Section) -> PushPhaseOptions:
@@ -371,7 +403,25 @@ def controller_to_dict(params: ControllerParams) -> dict[str, Any]:
     ctrl["brake_joint_speed"] = list(ctrl["brake_joint_speed"])
     ctrl["brake_zone"] = list(ctrl["brake_zone"])
     ctrl["push_phase"] = {f.name: getattr(params.push_phase, f.name) for f in fields(PushPhaseOptions)}
+    sc = ctrl.pop("sensor_correction")
+    if sc is not None:
+        ctrl["sensor_correction"] = sensor_correction_to_dict(sc)
     return ctrl
+
+
+def sensor_correction_to_dict(sc: SensorCorrection) -> dict[str, Any]:
+    """Plain-YAML form of ``controller.sensor_correction`` (the inverse of its loader; NaN σ as null)."""
+    def rows(a: NDArray[np.float64]) -> list[list[float | None]]:
+        return [[float(v) if math.isfinite(float(v)) else None for v in row] for row in a]
+
+    out: dict[str, Any] = {"apply": bool(sc.apply), "velocity_tolerance": float(sc.velocity_tolerance),
+                           "coulomb": rows(sc.coulomb), "viscous": rows(sc.viscous), "gravity": rows(sc.gravity)}
+    if sc.std is not None:
+        out["std"] = {"coulomb": rows(sc.std[:, :N_JOINTS]), "viscous": rows(sc.std[:, N_JOINTS:2 * N_JOINTS]),
+                      "gravity": rows(sc.std[:, 2 * N_JOINTS:])}
+    if sc.provenance:
+        out["provenance"] = sc.provenance
+    return out
 
 
 def mockup_to_dict(cfg: MockupConfig) -> dict[str, Any]:

@@ -57,6 +57,9 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
         if d.residual_drag is not None:
             k = d.residual_drag.coefficient if d.residual_drag.significant else 0.0
             ctrl = replace(ctrl, push_phase=replace(ctrl.push_phase, residual_drag=float(k)))
+    if result.sensor_correction is not None:
+        ctrl = replace(ctrl, sensor_correction=replace(result.sensor_correction.model,
+                                                       provenance=correction_provenance(result)))
     u = result.uncertainty
     extra: dict[str, Any] = {
         "uncertainty": {
@@ -88,6 +91,38 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
     if result.damping is not None:
         extra["damping_fit"] = finite_or_none_dict(result.damping.to_dict())
     return MockupConfig(result.params, ctrl, None, extra)
+
+
+def correction_provenance(result: FitResult) -> dict[str, Any]:
+    """What ``controller.sensor_correction`` was fitted from, and what it did to the residual."""
+    fc = result.sensor_correction
+    assert fc is not None
+    return finite_or_none_dict({
+        "fitted_by": "ident fit --sensor-correction (jointly with the payload; ident/sensor_correction_fit.py)",
+        "logs": [p.path.name for p in result.logs],
+        "directions_determined_per_channel": dict(zip(CHANNELS, fc.ranks)),
+        "chi2_by_velocity_tolerance": {f"{k:g}": float(v) for k, v in fc.chi2_by_tolerance.items()},
+        "residual_rms_without": result.correction_rms.get("without"),
+        "residual_rms_with": result.correction_rms.get("with"),
+        "note": "std: 1σ per entry (HAC-inflated), null where the sweeps do not determine it; residual RMS per "
+                "channel Fx..τz of the unfiltered reading in {T} (N, N·m)",
+    })
+
+
+def correction_summary(result: FitResult) -> dict[str, Any] | None:
+    """``--json``'s ``sensor_correction``: ε, the terms more than 3σ from zero, the residual RMS without/with."""
+    fc = result.sensor_correction
+    if fc is None:
+        return None
+    return finite_or_none_dict({
+        "velocity_tolerance": fc.model.velocity_tolerance,
+        "terms": [{"channel": c, "feature": f, "value": v, "std": sd} for c, f, v, sd in fc.significant_terms()],
+        "directions_determined": dict(zip(CHANNELS, fc.ranks)),
+        "residual_rms_without": result.correction_rms.get("without"),
+        "residual_rms_with": result.correction_rms.get("with"),
+        "coefficients": fc.model.coefficients.tolist(),
+        "std": fc.model.std.tolist() if fc.model.std is not None else None,
+    })
 
 
 def finite_or_none_dict(d: Any) -> Any:
@@ -169,6 +204,7 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "residual_diagnostics": [finite_or_none_dict(d.to_dict()) for d in result.diagnostics],
         "validation": [finite_or_none_dict(v.to_dict()) for v in result.validation],
         "static": None if result.static is None else finite_or_none_dict(static_summary(result)),
+        "sensor_correction": correction_summary(result),
     }
     v = result.verdicts
     if v.get("m") == "not determined":
@@ -252,6 +288,17 @@ def text_summary(result: FitResult) -> str:
                 lines.append(f"  {d.channel}: {d.rms:.3g} (σ {d.noise_std:.3g}, σ_Δ {d.white_floor:.3g})  ρ₁ "
                              f"{d.lag1:+.2f}  LB p {d.ljung_box_p:.1e}  AR({d.ar_order})  structure p "
                              f"{d.structure_p:.1e}" + ("  MISFIT" if d.misfit else ""))
+    fc = result.sensor_correction
+    if fc is not None:
+        terms = fc.significant_terms()
+        rms = result.correction_rms
+        lines.append(f"sensor correction (ε {fc.model.velocity_tolerance:g} rad/s; written as controller."
+                     f"sensor_correction, apply: true): {len(terms)} terms beyond 3σ")
+        for c, f, val, sd in terms:
+            lines.append(f"  {c} ← {f}: {val:+.4g} ± {sd:.2g}")
+        if rms:
+            lines.append("  residual RMS without → with: " + ", ".join(
+                f"{c} {a:.3g} → {b:.3g}" for c, a, b in zip(CHANNELS, rms["without"], rms["with"])))
     for v in result.validation:
         lines.append(f"held out {v.name}: NRMSE / R² per channel (a constant has 1 / 0)"
                      + ("  WORSE THAN A CONSTANT: " + ", ".join(v.worse_than_constant) if v.flagged else ""))

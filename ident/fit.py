@@ -5,8 +5,8 @@
 
 This module does the I/O (reading logs, hashing inputs); the math lives in :mod:`ident.motion`,
 :mod:`ident.regressor`, :mod:`ident.inertial`, :mod:`ident.paper_method`, :mod:`ident.damping` (through
-:mod:`ident.coast_fit`), :mod:`ident.covariance`, :mod:`ident.diagnostics`, :mod:`ident.static_fit` and
-:mod:`ident.validation`.
+:mod:`ident.coast_fit`), :mod:`ident.covariance`, :mod:`ident.diagnostics`, :mod:`ident.static_fit`,
+:mod:`ident.validation` and, with ``--sensor-correction``, :mod:`ident.sensor_correction_fit`.
 Every problem with an input becomes one :class:`control.logs.LogError` naming the file.
 """
 
@@ -30,13 +30,16 @@ from ident.covariance import RobustCovariance, hac_covariance
 from ident.diagnostics import ChannelDiagnostics, LogSignals, diagnose, warning_lines
 from ident.static_fit import STATIC_INDEX, StaticFit, fit_static, pose_means
 from ident.validation import HeldOutScore, score_held_out, warning_line as held_out_warning
-from ident.inertial import (DerivedUncertainty, IdentificationError, InertialEstimate, fit_consistent, fit_wls,
-                            propagate_uncertainty)
+from ident.inertial import (INITIAL_NOISE_STD, DerivedUncertainty, IdentificationError, InertialEstimate,
+                            fit_consistent, fit_wls, propagate_uncertainty)
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations,
                           commanded_motion, edge_samples, estimate_motion, lowpass, rotvec_to_matrix_batch)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.verdicts import NOT_DETERMINED, parameter_verdicts
 from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_in_tcp_axes
+from ident.sensor_correction_fit import (VELOCITY_TOLERANCES, CorrectionEquations, FittedCorrection, concentrate,
+                                         solve as solve_correction)
+from control.sensor_correction import FREE as CORRECTION_FREE, features as correction_features, gravity_direction_tcp
 from trajectories.frames import GRAVITY
 
 METHODS = ("paper", "wls", "consistent")
@@ -70,6 +73,7 @@ class FitOptions:
     bias: str = "shared"  # 'shared' (one sensor bias for all logs) | 'per-log'
     report: Path | None = None  # where --report writes (named in the diagnostics' warnings)
     validate_logs: list[Path] = field(default_factory=list)  # held out: predicted, not fitted (--validate)
+    sensor_correction: bool = False  # fit the sensor's systematic errors jointly (--sensor-correction, issue 15 §2)
 
 
 @dataclass
@@ -94,6 +98,8 @@ class PreparedLog:
     valid: NDArray[np.bool_] | None = None
     bias: NDArray[np.float64] | None = None  # this log's own sensor bias (--bias per-log), N and N·m, {T}
     bias_std: NDArray[np.float64] | None = None
+    joint_speed: NDArray[np.float64] | None = None  # actual_qd (N, 6), rad/s: the sensor correction's input
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ
 
     def summary(self) -> dict[str, Any]:
         out = {"path": str(self.path), "sha256": self.sha256, "samples": self.samples,
@@ -135,6 +141,8 @@ class FitResult:
     validation: list[HeldOutScore] = field(default_factory=list)  # ident.validation, per --validate log
     static: StaticFit | None = None  # the static poses' own fit (ident.static_fit), when static logs were given
     static_logs: list[dict[str, Any]] = field(default_factory=list)
+    sensor_correction: FittedCorrection | None = None  # --sensor-correction: fitted jointly with the payload
+    correction_rms: dict[str, list[float]] = field(default_factory=dict)  # residual RMS per channel without/with it
 
 
 def _drop_bad_timestamps(log: LogData, notes: list[str]) -> None:
@@ -217,8 +225,12 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
     # The measured twist: the motion itself with --motion actual; with the analytic command, only the paper method's
     # measured angular velocity (Section 2.2 differentiates the robot's own reading for the inertia).
     use_speed = (options.motion == "actual" or analytic) and "actual_TCP_speed_0" in header
+    if options.sensor_correction and "actual_qd_0" not in header:
+        raise LogError(path, "has no actual_qd columns: the sensor correction is a model in the joint speeds",
+                       "record with `ident sweep` (it logs actual_qd), or drop --sensor-correction")
     wanted = [pose_col, wrench_col] + (["actual_TCP_speed"] if use_speed else []) + \
-        (["commanded_twist", "commanded_accel"] if analytic else [])
+        (["commanded_twist", "commanded_accel"] if analytic else []) + \
+        (["actual_qd"] if options.sensor_correction else [])
     log = read_log(path, columns=wanted, check_time=False)
     notes = list(log.notes)
     _drop_bad_timestamps(log, notes)
@@ -230,11 +242,12 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
     if not use_speed and options.motion == "actual":
         notes.append("no actual_TCP_speed: velocities differentiated from the pose")
     command = (log.vector("commanded_twist", 6), log.vector("commanded_accel", 6)) if analytic else None
+    qd = log.vector("actual_qd", 6) if options.sensor_correction else None
     if options.motion == "commanded":
         notes.append("motion from the sweep's analytic command (commanded_pose, _twist, _accel): it leads the arm by "
                      "the servo lag" if analytic else "motion from target_TCP_pose, differentiated (the log has no "
                      "commanded_* columns)")
-    nonfinite = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []))
+    nonfinite = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []) + ([qd] if qd is not None else []))
     absurd = _implausible_wrench(wrench) & ~nonfinite
     bad = nonfinite | absurd
     nan_rows = int(bad.sum())
@@ -256,6 +269,7 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
         pose = _fill_rows(t, pose, bad)
         wrench = _fill_rows(t, wrench, bad)
         speed = _fill_rows(t, speed, bad) if speed is not None else None
+        qd = _fill_rows(t, qd, bad) if qd is not None else None
     meta = log.meta
     payload_cfg = None
     if wrench_col == "actual_TCP_force":
@@ -277,8 +291,10 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
                 wrench = wrench + np.hstack([np.broadcast_to(force, (len(t), 3)), np.cross(c_w, force)])
                 notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
             payload_cfg = {"mass": pm, "cog": pc.tolist()}
-    return prepare_arrays(path, t, pose, wrench, speed, rate, options.cutoff_hz, bad, notes,
-                          sha256_file(path), wrench_col, meta is not None, payload_cfg, command)
+    prepared = prepare_arrays(path, t, pose, wrench, speed, rate, options.cutoff_hz, bad, notes,
+                              sha256_file(path), wrench_col, meta is not None, payload_cfg, command)
+    prepared.joint_speed = qd
+    return prepared
 
 
 def prepare_arrays(path: Path, t: NDArray[np.float64], pose: NDArray[np.float64], wrench: NDArray[np.float64],
@@ -316,24 +332,52 @@ def prepare_arrays(path: Path, t: NDArray[np.float64], pose: NDArray[np.float64]
     omega_raw = speed[:, 3:] if speed is not None else angular_velocity_from_rotations(motion.rotation, t)
     a_max = float(np.max(np.linalg.norm(motion.accel[valid], axis=1)))
     al_max = float(np.max(np.linalg.norm(motion.alpha[valid], axis=1)))
-    prepared = PreparedLog(path, sha256, len(t), int(valid.sum()), rate, wrench_col, sidecar, payload_cfg, nan_rows, notes, motion, pose[:, :3].copy(), omega_raw, wrench, wrench_f, valid)
+    prepared = PreparedLog(path, sha256, len(t), int(valid.sum()), rate, wrench_col, sidecar, payload_cfg, nan_rows, notes, motion, pose[:, :3].copy(), omega_raw, wrench, wrench_f, valid, cutoff_hz=cutoff_hz)
     prepared.notes.append(f"peak |a_o| {a_max:.3g} m/s², peak |α| {al_max:.3g} rad/s²")
     if a_max < MIN_ACCEL and al_max < MIN_ALPHA:
         prepared.notes.append("no excitation")
     return prepared
 
 
-def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK) -> None:
-    """Add one log's valid samples to the normal equations, ``chunk`` samples at a time."""
+def filtered_correction_features(prepared: PreparedLog, velocity_tolerance: float) -> NDArray[np.float64]:
+    """The sensor correction's features ``z`` ``(N, 15)`` of a log, through the same zero-phase filter as its wrench
+    (the fit compares filtered with filtered)."""
+    assert prepared.joint_speed is not None and prepared.motion is not None
+    z = correction_features(prepared.joint_speed, gravity_direction_tcp(prepared.motion.rotation), velocity_tolerance)
+    return lowpass(z, prepared.rate_hz, prepared.cutoff_hz)
+
+
+def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK,
+               corrections: list[CorrectionEquations] | None = None) -> None:
+    """Add one log's valid samples to the normal equations, ``chunk`` samples at a time (and to the sensor
+    correction's, one per candidate ε, when given)."""
     m = prepared.motion
     assert m is not None and prepared.valid is not None
     idx = np.flatnonzero(prepared.valid)
+    feats = [filtered_correction_features(prepared, c.velocity_tolerance) for c in corrections or []]
     for s in range(0, len(idx), chunk):
         k = idx[s:s + chunk]
         rot = m.rotation[k]
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
         # Sensor frame: where the noise lives per channel; the rotation goes onto the 6-vector, not the regressor.
-        ne.add_rows(rows, wrench_in_tcp_axes(rot, prepared.wrench_filtered[k]), wrench_in_tcp_axes(rot, prepared.wrench_raw[k]))
+        w_f, w_r = wrench_in_tcp_axes(rot, prepared.wrench_filtered[k]), wrench_in_tcp_axes(rot, prepared.wrench_raw[k])
+        ne.add_rows(rows, w_f, w_r)
+        for c, z in zip(corrections or [], feats):
+            c.add_rows(z[k], rows, w_f, w_r)
+
+
+def subtract_correction(prepared: PreparedLog, coefficients: NDArray[np.float64], velocity_tolerance: float) -> None:
+    """Take the fitted correction ``B·K·z`` out of a log's wrench: with the filtered features from the filtered
+    wrench (as fitted), with the raw ones from the raw wrench (whose Coulomb steps the filter would smear)."""
+    m = prepared.motion
+    assert m is not None and prepared.joint_speed is not None
+    assert prepared.wrench_raw is not None and prepared.wrench_filtered is not None
+    r = m.rotation
+    z_raw = correction_features(prepared.joint_speed, gravity_direction_tcp(r), velocity_tolerance)
+    for name, z in (("wrench_raw", z_raw), ("wrench_filtered", lowpass(z_raw, prepared.rate_hz, prepared.cutoff_hz))):
+        e = z @ coefficients.T
+        world = np.hstack([np.einsum("nij,nj->ni", r, e[:, :3]), np.einsum("nij,nj->ni", r, e[:, 3:])])
+        setattr(prepared, name, getattr(prepared, name) - world)
 
 
 def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weights: NDArray[np.float64],
@@ -491,12 +535,16 @@ def validation_figure(log: Path) -> str:
 
 
 def validate_held_out(paths: list[Path], options: FitOptions, params: InertialParams,
-                      noise_std: NDArray[np.float64]) -> tuple[list[HeldOutScore], list[str]]:
-    """Each held-out log read and filtered like a training log, predicted from ``params`` with its own bias
-    (:mod:`ident.validation`); the warnings for those predicted worse than a constant."""
+                      noise_std: NDArray[np.float64], correction: FittedCorrection | None = None
+                      ) -> tuple[list[HeldOutScore], list[str]]:
+    """Each held-out log read and filtered like a training log, predicted from ``params`` (and the sensor
+    correction, when fitted) with its own bias (:mod:`ident.validation`); the warnings for those predicted worse
+    than a constant."""
     scores, warnings = [], []
     for path in paths:
         pl = prepare_log(Path(path), options)
+        if correction is not None:
+            subtract_correction(pl, correction.model.coefficients, correction.model.velocity_tolerance)
         m = pl.motion
         assert m is not None and pl.valid is not None and pl.wrench_filtered is not None
         k = np.flatnonzero(pl.valid)
@@ -512,7 +560,7 @@ def validate_held_out(paths: list[Path], options: FitOptions, params: InertialPa
 
 
 def release_arrays(prepared: PreparedLog) -> None:
-    prepared.motion = prepared.position = prepared.omega_raw = None
+    prepared.motion = prepared.position = prepared.omega_raw = prepared.joint_speed = None
     prepared.wrench_raw = prepared.wrench_filtered = prepared.valid = None
 
 
@@ -571,6 +619,12 @@ def run_fit(options: FitOptions) -> FitResult:
     ne = NormalEquations()
     per_log = options.bias == "per-log"
     per_log_ne: list[NormalEquations] = []
+    corrections: list[CorrectionEquations] | None = None
+    if options.sensor_correction:
+        if per_log or options.method == "paper":
+            raise LogError("--sensor-correction", "is fitted jointly with one shared sensor bias by wls or consistent",
+                           "drop --bias per-log / --method paper")
+        corrections = [CorrectionEquations(eps) for eps in VELOCITY_TOLERANCES]
     for path in inertial_paths:
         pl = prepare_log(path, options)
         rate = pl.rate_hz
@@ -578,7 +632,7 @@ def run_fit(options: FitOptions) -> FitResult:
             notes.append(f"{path.name} is at {rate:.4g} Hz, {prepared[0].path.name} at {prepared[0].rate_hz:.4g} Hz: "
                          "each log is filtered at its own rate")
         sub = NormalEquations()
-        accumulate(pl, sub)
+        accumulate(pl, sub, corrections=corrections)
         if per_log:
             # Each log's bias concentrated out of its own equations: the joint fit with one bias per log.
             per_log_ne.append(sub)
@@ -592,6 +646,8 @@ def run_fit(options: FitOptions) -> FitResult:
     warnings: list[str] = []
     robust: RobustCovariance | None = None
     residuals: list[NDArray[np.float64]] = []
+    fitted_correction: FittedCorrection | None = None
+    correction_rms: dict[str, list[float]] = {}
     if prepared:
         excited = [p for p in prepared if "no excitation" not in p.notes]
         if not excited:
@@ -603,17 +659,34 @@ def run_fit(options: FitOptions) -> FitResult:
                 notes.append(f"{p.path.name}: no excitation; it only helps the bias estimate")
         names = ", ".join(str(p.path) for p in prepared)
         try:
+            conc = chi2_by_eps = None
+            if corrections is not None:
+                rms_before = np.sqrt(ne.rss(fit_wls(ne, fallback).theta, raw=True) / max(ne.samples, 1))
+                conc, chi2_by_eps = _concentrated(ne, corrections, fallback)
+                ne = conc.ne
             wls = fit_wls(ne, fallback)
             est = wls
             if options.method == "consistent":
                 est = fit_consistent(ne, wls, fallback, prior, options.prior_weight)
         except IdentificationError as exc:
             raise LogError(names, str(exc)) from None
+        if conc is not None:
+            # The residuals, scores and diagnostics below are those of the joint fit: the correction at θ̂ out.
+            first = solve_correction(conc, est.theta, est.cov, est.noise_std)
+            for p in prepared:
+                subtract_correction(p, first.model.coefficients, first.model.velocity_tolerance)
         # Coloured noise and misfit: the sandwich covariance replaces the white-noise one for every estimator.
         robust_cov, robust, residuals = robust_covariance(prepared, est, ne.information(1.0 / est.noise_std**2),
                                                           per_log_ne if per_log else None)
         wls.cov = robust_cov
         est.cov = robust_cov.copy()
+        if conc is not None:
+            fitted_correction = solve_correction(conc, est.theta, est.cov, est.noise_std, robust.inflation, chi2_by_eps)
+            rms_after = np.sqrt(np.mean(np.vstack(residuals) ** 2, axis=0))
+            correction_rms = {"without": [float(x) for x in rms_before], "with": [float(x) for x in rms_after]}
+            notes.append(f"sensor correction fitted jointly (ε = {conc.eqs.velocity_tolerance:g} rad/s of "
+                         f"{', '.join(f'{e:g}' for e in VELOCITY_TOLERANCES)}; "
+                         f"{sum(fitted_correction.ranks)} of {int(CORRECTION_FREE.sum())} terms' directions determined)")
         diagnostics, warnings = residual_diagnostics(prepared, residuals, est, options.report)
         if options.method == "paper":
             sweeps = [PaperSweep(p.path.name, p.motion.time, p.motion.rotation, p.position, p.motion.accel,
@@ -721,14 +794,30 @@ def run_fit(options: FitOptions) -> FitResult:
     if options.validate_logs:
         if est is None:
             raise LogError("--validate", "held-out logs need a fit from sweep logs", "name sweep logs to fit")
-        validation, held_warnings = validate_held_out(options.validate_logs, options, params, est.noise_std)
+        validation, held_warnings = validate_held_out(options.validate_logs, options, params, est.noise_std,
+                                                      fitted_correction)
         warnings += held_warnings
     if coast_paths:
         ctrl = base.controller if base is not None else ControllerParams()
         damping, coast_summ = fit_damping_logs(coast_paths, ctrl, params.mass)
     return FitResult(options.method, params, inertia_ok, derived, bias, bias_std, consistent, cond, wls, est, paper,
                      prepared, coast_summ, damping, base, fallback, notes, options, covariance, verdicts, residuals,
-                     diagnostics, warnings, validation, static, static_summ)
+                     diagnostics, warnings, validation, static, static_summ, fitted_correction, correction_rms)
+
+
+def _concentrated(ne: NormalEquations, corrections: list[CorrectionEquations], fallback: InertialParams
+                  ) -> tuple[Any, dict[float, float]]:
+    """The payload's equations with the correction profiled out, for the ε of lowest joint χ² (at the paper's
+    noise weights, the same for every candidate), and that χ² per candidate."""
+    q0 = 1.0 / INITIAL_NOISE_STD**2
+    best, chi2s = None, {}
+    for c in corrections:
+        conc = concentrate(ne, c)
+        chi2s[c.velocity_tolerance] = chi2 = conc.ne.chi2(fit_wls(conc.ne, fallback).theta, q0)
+        if best is None or chi2 < chi2s[best.eqs.velocity_tolerance]:
+            best = conc
+    assert best is not None
+    return best, chi2s
 
 
 def finite_or_none(x: Any) -> Any:

@@ -175,6 +175,18 @@ def tables_markdown(result: ValidationResult) -> str:
             fm = (".3f", ".4f", ".3f", ".3f")
             out.append("| mean |  |  |  |  | " + " | ".join(_f(s[0] if s else None, f) for s, f in zip(stats, fm)) + " |")
             out.append("| ± std |  |  |  |  | " + " | ".join(_f(s[1] if s else None, f) for s, f in zip(stats, fm)) + " |")
+        corrected = [c for c in cs if c.correction is not None]
+        if corrected:
+            out.append("\nResidual during the coasts without → with the sensor correction (issue 15 §2; "
+                       + ("applied in the run" if corrected[0].correction["applied"] else "not applied in the run")
+                       + "): ‖F‖res is the paper's mean of the norm, ‖mean F‖ its systematic part.\n")
+            out.append("| coast | ‖F‖res (N) | ‖mean F‖ (N) | ‖τ‖res (N·m) |")
+            out.append("| --- | --- | --- | --- |")
+            for c in corrected:
+                w, wo = c.correction["with"], c.correction["without"]
+                out.append(f"| {c.index} | {wo['residual_force_n']:.3f} → {w['residual_force_n']:.3f} | "
+                           f"{wo['residual_force_mean_n']:.3f} → {w['residual_force_mean_n']:.3f} | "
+                           f"{wo['residual_torque_nm']:.3f} → {w['residual_torque_nm']:.3f} |")
         out.append("\n## Coast-entry velocity in the TCP frame (Table 3)\n")
         out.append("| coast | world axis | v0,xT (mm/s) | v0,yT (mm/s) | v0,zT (mm/s) | ‖v0‖ (mm/s) |")
         out.append("| --- | --- | --- | --- | --- | --- |")
@@ -239,6 +251,12 @@ def text_summary(result: ValidationResult) -> str:
                      f"speed RMS {_f(c.speed_rms_mm_s, '.3f')} mm/s, correlation {_f(c.correlation, '.4f')}, "
                      f"|F|res {_f(c.residual_force_n, '.3f')} N, |tau|res {_f(c.residual_torque_nm, '.3f')} N·m, "
                      f"replica RMS {_f(c.replica_rms_mm, '.3g')} mm, |SimB-Eq17| {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} mm/s")
+        if c.correction is not None:
+            w, wo = c.correction["with"], c.correction["without"]
+            lines.append(f"  sensor correction ({'applied in the run' if c.correction['applied'] else 'not applied in the run'}): "
+                         f"|F|res {wo['residual_force_n']:.3f} → {w['residual_force_n']:.3f} N, ‖mean F‖ "
+                         f"{wo['residual_force_mean_n']:.3f} → {w['residual_force_mean_n']:.3f} N, |tau|res "
+                         f"{wo['residual_torque_nm']:.3f} → {w['residual_torque_nm']:.3f} N·m (without → with)")
     if not result.coasts:
         lines.append("no coast found")
     if result.rotation is not None:

@@ -107,6 +107,8 @@ class CoastResult:
     sim_b_velocity: NDArray[np.float64] = field(repr=False)  # (n, 3) m/s, world
     eq17_speed: NDArray[np.float64] = field(repr=False)  # (n,) m/s
     residual_wrench: NDArray[np.float64] | None = field(default=None, repr=False)  # (n, 6) N, N·m, world
+    residual_force_mean_n: float | None = None  # ‖mean F‖ over the coast (N): the systematic part, noise averaged out
+    correction: dict[str, Any] | None = None  # issue 15 §2: the residuals without and with the sensor correction
 
     @property
     def robot_speed(self) -> NDArray[np.float64]:
@@ -472,6 +474,7 @@ def validate(
         notes.append(f"controller parameters given at {params.rate_hz:g} Hz rescaled to the log's {rate_hz:g} Hz")
 
     actual = _vec(log, "actual_TCP_pose", 6)
+    correction_delta = _correction_delta(log, p, actual, initial_pose, notes)
     model_pose = _vec(log, "model_pose", 6)
     wf = _vec(log, "wrench_filtered", 6)
     brake = _scalar(log, "brake_factor")
@@ -534,7 +537,7 @@ def validate(
                     break
             try:
                 coasts.append(_coast(i, seg, t, p, payload, factory, actual, v_robot, w_robot, unbiased, replica,
-                                     model_pose, notes, periods))
+                                     model_pose, notes, periods, correction_delta))
             except (ValueError, ArithmeticError) as exc:
                 notes.append(f"coast at t = {seg.start_s:.2f} s could not be analysed: {exc}")
         if coasts and unbiased is None:
@@ -581,7 +584,8 @@ def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParam
            factory: ModelFactory, actual: NDArray[np.float64] | None, v_robot: NDArray[np.float64],
            w_robot: NDArray[np.float64], unbiased: NDArray[np.float64] | None, replica: ReplicaResult | None,
            model_pose: NDArray[np.float64] | None, notes: list[str],
-           periods: NDArray[np.float64] | None = None) -> CoastResult:
+           periods: NDArray[np.float64] | None = None,
+           correction_delta: NDArray[np.float64] | None = None) -> CoastResult:
     s, e = seg.start, seg.stop
     v0 = v_robot[s].copy()
     w0 = w_robot[s].copy() if w_robot is not None and np.all(np.isfinite(w_robot[s])) else np.zeros(3)
@@ -612,7 +616,44 @@ def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParam
         continuous_vs_sim_b_max_mm_s=float(np.max(np.abs(s_b - eq17_continuous_speed(s0, counts, p, payload.mass)))) * 1e3,
         t_s=t[s:e] - t[s], robot_velocity=v_robot[s:e].copy(), sim_b_velocity=vb, eq17_speed=s_17,
         residual_wrench=None if residual is None else residual.copy(),
+        residual_force_mean_n=None if residual is None else float(np.linalg.norm(np.nanmean(residual[:, :3], axis=0))),
+        correction=None if residual is None or correction_delta is None else
+        _coast_correction(residual, correction_delta[s:e], bool(p.sensor_correction and p.sensor_correction.apply)),
     )
+
+
+def _residual_figures(w: NDArray[np.float64]) -> dict[str, float]:
+    return {"residual_force_n": float(np.nanmean(np.linalg.norm(w[:, :3], axis=1))),
+            "residual_force_mean_n": float(np.linalg.norm(np.nanmean(w[:, :3], axis=0))),
+            "residual_torque_nm": float(np.nanmean(np.linalg.norm(w[:, 3:], axis=1)))}
+
+
+def _coast_correction(residual: NDArray[np.float64], delta: NDArray[np.float64], applied: bool) -> dict[str, Any]:
+    """The coast's residual without and with the sensor correction: the logged ``wrench_unbiased`` is one of the two
+    (``applied``: the run subtracted ``delta``), the other is that ± ``delta``."""
+    without, with_ = (residual + delta, residual) if applied else (residual, residual - delta)
+    return {"applied": applied, "without": _residual_figures(without), "with": _residual_figures(with_)}
+
+
+def _correction_delta(log: LogLike, p: ControllerParams, actual: NDArray[np.float64] | None,
+                      initial_pose: ArrayLike | None, notes: list[str]) -> NDArray[np.float64] | None:
+    """Per row, what the configured sensor correction subtracts from the unbiased reading,
+    ``B·e(q̇, ĝ_T) − B₀·e(0, ĝ_T0)`` (:mod:`control.sensor_correction`; world axes, N and N·m), from ``actual_qd``
+    and ``actual_TCP_pose`` (``R₀``: the initial pose, else the first row). None without a correction."""
+    sc = p.sensor_correction
+    if sc is None:
+        return None
+    qd = _vec(log, "actual_qd", 6)
+    if qd is None or actual is None:
+        notes.append("the sensor correction is configured but the log lacks actual_qd or actual_TCP_pose: "
+                     "residuals with and without it not computed")
+        return None
+    from ident.motion import rotvec_to_matrix_batch
+
+    rot = rotvec_to_matrix_batch(actual[:, 3:])
+    pose0 = np.asarray(initial_pose if initial_pose is not None else actual[0], dtype=float)
+    rest = sc.error_world(np.zeros((1, 6)), rotvec_to_matrix(pose0[3:])[None])
+    return sc.error_world(qd, rot) - rest
 
 
 # ------------------------------------------------------------------------------------------------- metrics
@@ -633,6 +674,10 @@ def metrics(result: ValidationResult) -> dict[str, Any]:
         "start_s": _num(c.start_s), "duration_s": _num(c.duration_s), "v0_mm_s": _num(c.v0_mm_s),
         "speed_rms_mm_s": _num(c.speed_rms_mm_s), "correlation": _num(c.correlation, 8),
         "residual_force_n": _num(c.residual_force_n), "residual_torque_nm": _num(c.residual_torque_nm),
+        "residual_force_mean_n": _num(c.residual_force_mean_n),
+        "sensor_correction": None if c.correction is None else {
+            "applied": c.correction["applied"],
+            **{k: {n: _num(v) for n, v in c.correction[k].items()} for k in ("without", "with")}},
         "v0_tcp_mm_s": [_num(x) for x in c.v0_tcp_mm_s], "replica_rms_mm": _num(c.replica_rms_mm, 12),
         "analytic_vs_sim_b_max_mm_s": _num(c.analytic_vs_sim_b_max_mm_s, None),  # unrounded: shows the rounding level
     } for c in result.coasts]

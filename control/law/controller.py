@@ -6,7 +6,10 @@ The law apart from the plumbing (in the style of ros2_controllers' admittance co
 Pipeline of one step at rate ``f`` (``dt = 1/f`` s), all vectors in ``{W}``, torques about the TCP unless said:
 
 1. **Bias** (N, N·m): ``w_u = w − w_bias``; ``w_bias`` is the mean of ``bias_samples`` readings at rest
-   (:func:`calibrate_bias`, which refuses when the readings vary: someone is touching the mock-up).
+   (:func:`calibrate_bias`, which refuses when the readings vary: someone is touching the mock-up). With a
+   sensor correction configured and applied (``sensor_correction.apply``, issue 15 §2) also
+   ``w_u ← w_u − (B·e(q̇, ĝ_T) − B₀·e(0, ĝ_T0))`` (:class:`control.sensor_correction.SensorCorrector`, ``R`` the
+   model's rotation, ``R₀`` the start's).
 2. **Spike rejection**: a sample with ``‖F_u‖ > 50 N`` or ``‖τ_u‖ > 8 N·m`` (or any non-finite component) is
    rejected whole and replaced by zeros, so it counts as "no contact" in the counters.
 3. **Deadband, per axis** (Eq. 7): ``x_dead = x if |x| ≥ x_db else 0`` with ``F_db = 2.5 N``, ``τ_db = 0.20 N·m``.
@@ -60,6 +63,7 @@ from control.law.push_phase.pipeline import PushPhasePipeline
 from control.law.step import StepResult
 from control.law.vectors import ZERO6, Vec6
 from control.payload import InertialParams
+from control.sensor_correction import SensorCorrector
 from trajectories.frames import GRAVITY
 
 GRAVITY_TUPLE = tuple(float(x) for x in GRAVITY)
@@ -79,7 +83,7 @@ class AdmittanceController:
     """
 
     __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase", "calibrated_payload",
-                 "_gravity_delta")
+                 "_gravity_delta", "sensor_corrector")
 
     def __init__(self, payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
                  bias: Sequence[float] | BiasEstimate = ZERO6, push_phase: PushPhasePipeline | None = None) -> None:
@@ -103,6 +107,11 @@ class AdmittanceController:
         # The body the static bias was calibrated with; a later estimate's gravity differs from it (issue 17).
         self.calibrated_payload = payload
         self._gravity_delta: tuple[float, float, float, float] | None = None
+        # Issue 15 §2: the reading's fitted systematic errors, relative to their value at rest where the bias was
+        # calibrated (the model's start pose); only with ``apply``, so that a config without it runs the paper's bits.
+        sc = params.sensor_correction
+        self.sensor_corrector = SensorCorrector(sc, quat_to_matrix(self.model.quaternion)) \
+            if sc is not None and sc.apply else None
 
     def change_payload(self, payload: InertialParams, velocity: Sequence[float] | None = None,
                        angular_velocity: Sequence[float] | None = None) -> None:
@@ -139,6 +148,10 @@ class AdmittanceController:
         w0, w1, w2, w3, w4, w5 = wrench
         b0, b1, b2, b3, b4, b5 = self.bias
         unbiased: Vec6 = (w0 - b0, w1 - b1, w2 - b2, w3 - b3, w4 - b4, w5 - b5)
+        if self.sensor_corrector is not None:
+            c0, c1, c2, c3, c4, c5 = self.sensor_corrector.world(qd, quat_to_matrix(self.model.quaternion))
+            unbiased = (unbiased[0] - c0, unbiased[1] - c1, unbiased[2] - c2,
+                        unbiased[3] - c3, unbiased[4] - c4, unbiased[5] - c5)
         if self._gravity_delta is not None:
             unbiased = self._without_gravity_delta(unbiased)
         while periods > 1:

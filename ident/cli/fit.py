@@ -63,6 +63,11 @@ def add_parser(subparsers: Any) -> None:
                    help="sensor bias (N, N·m, sensor frame): one for all logs (shared, default: sweeps zeroed at the "
                         "same pose) or one per log (per-log: recordings re-zeroed or drifted between logs; "
                         "wls/consistent only; --json's bias is then a list, one 6-vector per log)")
+    p.add_argument("--sensor-correction", action="store_true",
+                   help="also fit the sensor's systematic errors, jointly with the payload: Coulomb (N, N·m) and "
+                        "viscous (N·s/rad) terms in each joint speed actual_qd and gravity-direction offsets (N, N·m) "
+                        "in the sensor frame; written as controller.sensor_correction with apply: true, which "
+                        "`control run` then subtracts from the reading (docs/identification.md)")
     p.add_argument("--dry-run", action="store_true", help="fit and print, but write no config")
     p.set_defaults(func=run)
 
@@ -82,6 +87,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--bias", args.bias]
     if args.validate:
         parts += ["--validate", *args.validate]
+    if args.sensor_correction:
+        parts.append("--sensor-correction")
     return " ".join(shlex.quote(str(p)) for p in parts)
 
 
@@ -108,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
         wrench=args.wrench, motion=args.motion, cutoff_hz=args.cutoff, config=args.config, out=args.out,
         prior=args.prior, prior_weight=args.prior_weight if args.prior is not None else 0.0,
         keep_arrays=args.report is not None, bias=args.bias, report=args.report,
-        validate_logs=[Path(p) for p in args.validate],
+        validate_logs=[Path(p) for p in args.validate], sensor_correction=args.sensor_correction,
     )
     result = run_fit(options)
     command = _command_line(args)
