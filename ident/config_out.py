@@ -182,7 +182,8 @@ def write_config(path: str | Path, cfg: MockupConfig) -> Path | None:
 
 def json_summary(result: FitResult) -> dict[str, Any]:
     """The ``--json`` object: exactly ``mass, com, inertia, mass_std, com_std, inertia_std, bias, consistent,
-    condition_number, method, covariance, covariance_info, verdicts, warnings, residual_diagnostics, validation``
+    condition_number, method, covariance, covariance_info, verdicts, warnings, residual_diagnostics, validation,
+    static, sensor_correction``
     (+ ``damping`` with coast data); null where the data do not determine a value."""
     p, u = result.params, result.uncertainty
     out: dict[str, Any] = {

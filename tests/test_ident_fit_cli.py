@@ -18,7 +18,7 @@ from ident.synthetic import paper_protocol, sweep_columns, write_columns_csv, wr
 
 JSON_KEYS = {"mass", "com", "inertia", "mass_std", "com_std", "inertia_std", "bias", "consistent",
              "condition_number", "method", "covariance", "covariance_info", "verdicts", "warnings",
-             "residual_diagnostics", "validation", "static"}
+             "residual_diagnostics", "validation", "static", "sensor_correction"}
 TRUTH = load_scenario().payload
 SHORT = paper_protocol(cycles=2, rotation_s=5.0)
 RAW = ["timestamp", "actual_TCP_pose", "actual_TCP_speed", "ft_raw_wrench"]

@@ -13,7 +13,8 @@ from control.logs import LogWriter, meta_path
 from test_validation import P0, R0, TRACK_OFFSET, rotvec, write_synthetic
 
 COAST_KEYS = {"start_s", "duration_s", "v0_mm_s", "speed_rms_mm_s", "correlation", "residual_force_n",
-              "residual_torque_nm", "v0_tcp_mm_s", "replica_rms_mm", "analytic_vs_sim_b_max_mm_s"}
+              "residual_torque_nm", "v0_tcp_mm_s", "replica_rms_mm", "analytic_vs_sim_b_max_mm_s",
+              "residual_force_mean_n", "sensor_correction"}
 FIGURES = ("fig03_coast_speed.png", "fig04_timeline_world.png", "fig05_timeline_tcp.png", "fig06_residuals.png",
            "fig07_rotation.png", "fig08_angular_velocity.png", "fig09_trajectory.png", "fig10_tracking.png")
 

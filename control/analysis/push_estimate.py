@@ -47,16 +47,19 @@ def log_estimate(log: LogLike, inputs: EstimateInputs, params: ControllerParams,
     raw = _vec(log, "actual_TCP_force", 6)
     if pose is None or not np.all(np.isfinite(pose)):
         return None
+    sc = params.sensor_correction
     if raw is not None and inputs.bias is not None:
-        reading = raw
+        reading, corrected = raw, False
     else:
         reading = _vec(log, "wrench_unbiased", 6)
         if reading is None:
             return None
+        corrected = sc is not None and sc.apply  # the run took the correction out of what it logged
         inputs = EstimateInputs(inputs.payload, inputs.payload_std, inputs.configured_mass, inputs.configured_com, None)
     if not np.all(np.isfinite(reading)):
         reading = np.where(np.isfinite(reading), reading, 0.0)
-    return estimate_external_wrench(log.time, pose, speed, reading, inputs, params, rate_hz, periods)
+    qd = _vec(log, "actual_qd", 6) if sc is not None and not corrected else None
+    return estimate_external_wrench(log.time, pose, speed, reading, inputs, params, rate_hz, periods, qd)
 
 
 def estimated_windows(time_s: NDArray[np.float64], contact: NDArray[np.bool_], smooth: NDArray[np.float64], dt: float,

@@ -12,7 +12,10 @@ actual pose and speed, differentiated once by the zero-phase filter that ``ident
     ŵ_ext = w_read − b̂ − sensor_wrench(p̂, R, a_o, ω, α) + gravity_wrench(m_cfg, c_cfg, R) + k_drag·[v, 0]
 
 (``k_drag`` = ``controller.push_phase.residual_drag``, the identified velocity-proportional residual of the reading,
-0 unless configured). World axes, torque about the TCP, N and N·m.
+0 unless configured). With a sensor correction configured (``controller.sensor_correction``, issue 15 §2) and the
+joint speeds given, ``w_read`` loses its fitted systematic errors first, relative to the first row (where the bias
+was calibrated at rest): ``w_read ← w_read − (B·e(q̇, ĝ_T) − B₀·e(0, ĝ_T0))``. World axes, torque about the TCP,
+N and N·m.
 
 The impulse of a push (:func:`push_impulse`) needs no differentiation at all: over rows ``[a, b)`` the inertial
 force integrates to the change of the CoM's momentum, ``Σ m̂ a_c dt = m̂ Δv_c``, so
@@ -215,16 +218,22 @@ def _sample_estimate(reading: NDArray[np.float64], rotation: NDArray[np.float64]
 
 def estimate_external_wrench(time_s: ArrayLike, pose: ArrayLike, speed: ArrayLike | None, reading: ArrayLike,
                              inputs: EstimateInputs, params: ControllerParams,
-                             rate_hz: float | None = None, periods: ArrayLike | None = None) -> WrenchEstimate:
+                             rate_hz: float | None = None, periods: ArrayLike | None = None,
+                             joint_speed: ArrayLike | None = None) -> WrenchEstimate:
     """The module docstring's ``ŵ_ext`` for every row, filtered and sample by sample. ``reading`` is
     ``actual_TCP_force`` (bias subtracted here when ``inputs.bias`` is given, else taken as already unbiased);
-    ``params`` at the log's rate; ``periods`` the log's ``model_periods`` (default one per row)."""
+    ``params`` at the log's rate; ``periods`` the log's ``model_periods`` (default one per row); ``joint_speed``
+    (``actual_qd``, rad/s) when the configured sensor correction is still to be taken out of the reading."""
     t = np.asarray(time_s, dtype=float)
     p = np.asarray(pose, dtype=float)
     motion = estimate_motion(t, p, speed, rate_hz)
     w = np.asarray(reading, dtype=float)
     if inputs.bias is not None:
         w = w - np.asarray(inputs.bias, dtype=float).reshape(1, 6)
+    sc = params.sensor_correction
+    if sc is not None and joint_speed is not None:
+        rot = motion.rotation
+        w = sc.corrected(w, joint_speed, rot) + sc.error_world(np.zeros((1, 6)), rot[:1])
     w = despike(w, params.force_spike, params.torque_spike)
     m_cfg, c_cfg = inputs.configured()
     est = w - inertial_reading(inputs.payload, motion, m_cfg, c_cfg)
