@@ -1,9 +1,11 @@
 """Online identification (issue 17) on the simulator: what ``control run`` does with ``online_identification`` when
 the payload changes, and when the config is wrong. Prints every figure, goals and misses alike.
 
-    python benchmarks/online_ident.py [--rate 125] [--duration 16]
+    python benchmarks/online_ident.py [--rate 125] [--duration 16] [--seeds N] [--no-drag]
 
-Runs (unpaced simulator, the runner's own loop through :func:`control.runner.run_session`):
+Runs (unpaced simulator, the runner's own loop through :func:`control.runner.run_session`; the config's
+``controller.push_phase.residual_drag`` set to the scenario's ``velocity_drag``, as ``ident fit --coast`` would
+write it, unless ``--no-drag``):
 
 1. ``configs/scenarios/grasp_x.yaml`` (push, coast, a 2 kg part 10 cm off the CoM at 9 s, push), paper and
    improved mode, online identification off and on: how the run ended, the updates the controller took, and the
@@ -12,6 +14,11 @@ Runs (unpaced simulator, the runner's own loop through :func:`control.runner.run
    rotation error ≤ 1.5× the unchanged case (reported only for runs that reach the second push's end).
 2. ``push_x.yaml`` with a config 50 % light, online on, paper mode: does the estimate converge, does the controller
    take it, does the run end on its duration (goal: converges, no stability trip).
+
+``--seeds N``: instead, grasp_x with online identification on, paper and improved mode, for N scenario seeds (the
+shipped seed and the next N − 1, on a copy: sensor noise, drift), and per mode the mean and max over seeds of the
+mass error and the worst CoM component's error 3 s after the part, and of the second push's momentum and rotation
+error over the first's (goal ≤ 1.5).
 """
 
 from __future__ import annotations
@@ -37,33 +44,90 @@ SCENARIOS = CONFIG_DIR / "scenarios"
 
 
 def _run(scenario_name: str, improved: bool, online: bool, rate: float, duration: float, folder: Path,
-         mass_scale: float = 1.0) -> tuple[object, object, object]:
+         mass_scale: float = 1.0, seed: int | None = None, drag: bool = True) -> tuple[object, object, object]:
+    sc = load_scenario(SCENARIOS / f"{scenario_name}.yaml")
+    if seed is not None:
+        sc = dataclasses.replace(sc, seed=seed)
     cfg = load_mockup()
+    push_phase = dataclasses.replace(cfg.controller.push_phase,
+                                     residual_drag=sc.sensor.velocity_drag if drag else 0.0)
     ctrl = dataclasses.replace(cfg.controller, inertial_compensation=improved, online_identification=online,
-                               ema_reset_unconfirmed=not improved)
+                               ema_reset_unconfirmed=not improved, push_phase=push_phase)
     payload = dataclasses.replace(cfg.payload, mass=cfg.payload.mass * mass_scale)
     cfg = dataclasses.replace(cfg, controller=ctrl, payload=payload)
-    sc = load_scenario(SCENARIOS / f"{scenario_name}.yaml")
-    log_path = folder / f"{scenario_name}_{'imp' if improved else 'pap'}_{'on' if online else 'off'}_{mass_scale:g}.csv"
+    log_path = folder / (f"{scenario_name}_{'imp' if improved else 'pap'}_{'on' if online else 'off'}_{mass_scale:g}"
+                         f"_{sc.seed}.csv")
     opts = RunOptions(cfg, load_robot_limits(), rate, duration, log_path, status=False)
     result = run_session(SimRobot(sc, rate_hz=rate), opts)
     return sc, result, read_log(log_path), cfg.controller.for_rate(rate)
 
 
-def _fidelity(sc, log, params) -> str:  # type: ignore[no-untyped-def]
-    """Momentum and rotation error of each push against the target dynamics of the body true at its start (the
-    first push: the unchanged mock-up; the second: the combined body)."""
-    out = []
-    for i, push in enumerate(sorted(sc.pushes, key=lambda p: p.start_s)):
+def _push_errors(sc, log, params) -> list[tuple[float, float] | None]:  # type: ignore[no-untyped-def]
+    """(momentum error %, rotation RMS °) of each push against the target dynamics of the body true at its start
+    (the first push: the unchanged mock-up; the second: the combined body); None: not found in the log."""
+    out: list[tuple[float, float] | None] = []
+    for push in sorted(sc.pushes, key=lambda p: p.start_s):
         section = push_phase_section(log, sc.payload_at(push.start_s), params)
         found = [p for p in section["pushes"] if abs(p["start_s"] - push.start_s) < 0.1]
-        if not found:
-            out.append(f"push {i + 1}: not found in the log")
-            continue
-        p = found[0]
-        out.append(f"push {i + 1}: momentum error {p['momentum_error_pct']:.1f} %, rotation RMS "
-                   f"{p['rotation_rms_deg']:.3f}°")
+        out.append((found[0]["momentum_error_pct"], found[0]["rotation_rms_deg"]) if found else None)
+    return out
+
+
+def _fidelity(sc, log, params) -> str:  # type: ignore[no-untyped-def]
+    out = []
+    for i, e in enumerate(_push_errors(sc, log, params)):
+        out.append(f"push {i + 1}: not found in the log" if e is None else
+                   f"push {i + 1}: momentum error {e[0]:.1f} %, rotation RMS {e[1]:.3f}°")
     return "; ".join(out)
+
+
+def _estimate_error(sc, log, t_sim: float) -> tuple[float, float] | None:  # type: ignore[no-untyped-def]
+    """(mass error %, worst CoM component's error mm) of the online estimate at simulated time ``t_sim``."""
+    cols = log.columns
+    t = cols["timestamp"]
+    k = int(np.searchsorted(t, t_sim, side="right")) - 1
+    if "online_mass" not in cols or k < 0:
+        return None
+    truth = sc.payload_at(t[k])
+    com = np.array([cols[f"online_com_{i}"][k] for i in range(3)])
+    return (100.0 * (cols["online_mass"][k] - truth.mass) / truth.mass, 1e3 * float(np.max(np.abs(com - truth.com))))
+
+
+def _seeds(args) -> None:  # type: ignore[no-untyped-def]
+    """The ``--seeds`` summary (module docstring)."""
+    base = load_scenario(SCENARIOS / "grasp_x.yaml").seed
+    seeds = [base + i for i in range(args.seeds)]
+    print(f"grasp_x.yaml at {args.rate:g} Hz, {args.duration:g} s, online on, seeds {seeds[0]}–{seeds[-1]}, "
+          f"residual_drag {'= the scenario' if not args.no_drag else '0'}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for improved in (False, True):
+            mode = "improved" if improved else "paper"
+            mass, com, p_ratio, r_ratio, ended = [], [], [], [], []
+            for seed in seeds:
+                sc, result, log, params = _run("grasp_x", improved, True, args.rate, args.duration, Path(tmp),
+                                               seed=seed, drag=not args.no_drag)
+                ended.append(result.code)
+                err = _estimate_error(sc, log, sc.payload_changes[0].at_s + 3.0)
+                if err is not None:
+                    mass.append(abs(err[0]))
+                    com.append(err[1])
+                pushes = _push_errors(sc, log, params) if log.columns["timestamp"][-1] > \
+                    max(p.start_s + p.duration_s for p in sc.pushes) + 1.0 else [None, None]
+                if pushes[0] is not None and pushes[1] is not None:
+                    p_ratio.append(pushes[1][0] / pushes[0][0])
+                    r_ratio.append(pushes[1][1] / pushes[0][1])
+                print(f"  {mode:8s} seed {seed}: {result.code}; 3 s after the part "
+                      + (f"m {err[0]:+.2f} %, worst CoM {err[1]:.1f} mm" if err else "–")
+                      + (f"; push 2/push 1 momentum {p_ratio[-1]:.2f}, rotation {r_ratio[-1]:.2f}"
+                         if pushes[1] is not None and pushes[0] is not None else "; second push not reached"))
+
+            def mm(x: list[float], unit: str) -> str:
+                return f"mean {np.mean(x):.2f}{unit}, max {np.max(x):.2f}{unit}" if x else "–"
+
+            print(f"  {mode}: {sum(c == 'duration' for c in ended)} of {len(seeds)} runs reach the duration; "
+                  f"3 s after the part |m error| {mm(mass, ' %')} (goal 2 %), worst CoM {mm(com, ' mm')} (goal 5 mm); "
+                  f"push 2/push 1 momentum error {mm(p_ratio, '')}, rotation {mm(r_ratio, '')} (goal ≤ 1.5; "
+                  f"{len(p_ratio)} seeds reach the second push)")
 
 
 def _errors(sc, log, t_sim: float) -> str:  # type: ignore[no-untyped-def]
@@ -88,13 +152,20 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rate", type=float, default=125.0, help="loop rate (Hz)")
     ap.add_argument("--duration", type=float, default=16.0, help="run length after the bias calibration (s)")
+    ap.add_argument("--seeds", type=int, default=0, help="grasp_x over this many scenario seeds (summary only)")
+    ap.add_argument("--no-drag", action="store_true", help="leave the config's residual_drag at 0")
     args = ap.parse_args(argv)
+    if args.seeds > 0:
+        _seeds(args)
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        print(f"1. grasp_x.yaml at {args.rate:g} Hz, {args.duration:g} s (part attached at 9.0 s simulated time)")
+        print(f"1. grasp_x.yaml at {args.rate:g} Hz, {args.duration:g} s (part attached at 9.0 s simulated time), "
+              f"residual_drag {'= the scenario' if not args.no_drag else '0'}")
         for improved in (False, True):
             for online in (False, True):
-                sc, result, log, params = _run("grasp_x", improved, online, args.rate, args.duration, folder)
+                sc, result, log, params = _run("grasp_x", improved, online, args.rate, args.duration, folder,
+                                               drag=not args.no_drag)
                 change = sc.payload_changes[0].at_s
                 mode = "improved" if improved else "paper"
                 updates = log.meta.get("payload_updates", []) if online else []
@@ -112,14 +183,15 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     print(f"      {_fidelity(sc, log, params)} (goal: push 2 ≤ 1.5× push 1)")
         print("2. push_x.yaml, the config's mass 50 % light, online on, paper mode")
-        sc, result, log, _ = _run("push_x", False, True, args.rate, args.duration, folder, mass_scale=0.5)
+        sc, result, log, _ = _run("push_x", False, True, args.rate, args.duration, folder, mass_scale=0.5,
+                                  drag=not args.no_drag)
         updates = log.meta.get("payload_updates", [])
         print(f"  {result.code} (exit {result.exit_code}); {len(updates)} updates taken"
               + (f", first at {updates[0]['t_s']:.2f} s ({updates[0]['mass']:.3f} kg)" if updates else ""))
         print(f"  at the end: {_errors(sc, log, log.columns['timestamp'][-1])}")
         cols = log.columns
         comp = cols["loop_compute_s"] * 1e6
-        print(f"  loop compute with the estimator in the loop (unpaced: no worker thread): median {np.median(comp):.0f} µs, "
+        print(f"  loop compute with the estimator in the loop (unpaced: no process): median {np.median(comp):.0f} µs, "
               f"p99.9 {np.percentile(comp, 99.9):.0f} µs, max {comp.max():.0f} µs (shared machine)")
     return 0
 

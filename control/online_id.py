@@ -1,15 +1,14 @@
-"""Online identification beside ``control run``'s loop (issue 17, ``controller.online_identification``). Thread I/O.
+"""Online identification beside ``control run``'s loop (issue 17, ``controller.online_identification``): the loop's
+side. Process I/O through :mod:`control.online_process` when paced; none otherwise.
 
-The loop's side is :meth:`OnlineIdentification.feed`, once per logged period: one tuple appended to a deque (the
-flange rotation, its measured twist, the raw wrench, the emulated body's pose and twist). Paced by the wall clock
-(a real robot, ``control fake-ur``, ``--realtime``) a worker thread drains
-the deque, forms the causal accelerations (:class:`ident.online_motion.CentredSlope`, on the measured twist for the
-regressor and on the body's commanded twist for the instrument), and runs :class:`ident.online.
-OnlineInertialEstimator`; its solves (milliseconds) never run in the loop's period. The worker holds the GIL only in
-short stretches: the process's switch interval is lowered to :data:`SWITCH_INTERVAL_S` for the run, so the loop
-waits at most about that long when it wants the interpreter back. Unpaced (the simulator's own time) the samples
-are processed in the loop at once: the run is then deterministic (with a thread, when an estimate is ready would
-depend on the machine's load).
+Per logged period :meth:`OnlineIdentification.feed` hands the estimator one record
+(:func:`control.online_core.sample_record`: the flange pose and measured twist, the raw wrench, the emulated
+body's pose and twist, the contact flag). Paced by the wall clock (a real robot, ``control fake-ur``,
+``--realtime``) the record goes into a shared-memory ring and the estimator runs in a process of its own
+(:class:`control.online_process.EstimatorProcess`); the loop polls a shared slot for its newest estimate and never
+waits for it. Unpaced (the simulator's own time) :class:`control.online_core.EstimationCore` runs in the loop at
+once, so the run is deterministic (with a process, when an estimate arrives would depend on the machine's load).
+Both run the same core on the same records: the same estimates (``tests/test_online_process.py``).
 
 What the controller takes (:meth:`OnlineIdentification.take`, in the loop, cheap): the newest estimate when
 
@@ -25,32 +24,26 @@ body's gravity out of the reading).
 
 from __future__ import annotations
 
-import collections
 import math
-import sys
-import threading
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from control.payload import InertialParams, gravity_wrench
-from ident.online import OnlineEstimate, OnlineInertialEstimator, OnlineSettings
-from ident.online_motion import CentredSlope
+from control.online_core import (AT_CHANGES, AT_COM, AT_MASS, AT_STD, AT_VERDICTS, DETERMINED_CODE, RECORD_WIDTH,
+                                 VERDICT_NAMES, EstimateView, EstimationCore, fill_record)
+from control.online_process import EstimatorProcess
+from control.payload import InertialParams
 from ident.synthetic import PAPER_NOISE_STD
 from ident.verdicts import DETERMINED
-from trajectories.frames import rotvec_to_matrix
 
 SIGNIFICANCE = 3.0
 """A new estimate is taken when it differs from the controller's body by more than this many 1σ."""
-CHANGE_PERSIST_S = 1.0
-"""Set-aside data lasting this long mean a new payload (s): longer than a push's contact (the paper's shoves keep the
-conditioner's counter up for about 0.5 s), so a push is not taken for a change."""
 REWIND_WINDOW_S = 5.0
 """Updates within this long after a detected change's onset take back the motion since the onset (s)."""
-SWITCH_INTERVAL_S = 2e-4
-"""The interpreter's thread switch interval during a run with online identification (s; Python's default 5 ms)."""
+CHECK_EVERY_S = 0.25
+"""How often the loop asks whether the estimator's process still runs (s of loop time)."""
 LOG_FIELDS: tuple[tuple[str, int], ...] = (("online_mass", 1), ("online_com", 3), ("online_mass_std", 1),
                                            ("online_com_std", 3), ("online_changes", 1), ("payload_mass", 1))
 """Log columns with online identification: the estimator's current m (kg), c (m, {T}) and their 1σ (NaN: not
@@ -75,26 +68,8 @@ class PayloadUpdate:
                 "previous_mass": self.previous_mass}
 
 
-PRIOR_REL_STD = (0.1, 0.1, 0.5)
-"""Prior 1σ on the configured body, relative: mass, first moment (of ``m·max(|c|, 2 cm)``), inertia (of its largest
-moment). The config is ``ident fit``'s answer: a fair start, which the data overrule (a large misfit is a change)."""
-PRIOR_BIAS_STD = (1.0, 0.1)
-"""Prior 1σ of the sensor bias from the reading at rest (N, N·m): the configured body's error is in it."""
-
-
-def prior_from_rest(payload: InertialParams, rest_pose: NDArray[np.float64], rest_raw_wrench: NDArray[np.float64]
-                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The estimator's prior: the sensor bias in {T} that the raw reading at rest implies for the configured body,
-    ``b_T = blockdiag(Rᵀ, Rᵀ)(w_raw − [m g, (R c) × m g])``, and the 1σ of θ (:data:`PRIOR_REL_STD`,
-    :data:`PRIOR_BIAS_STD`)."""
-    rot = rotvec_to_matrix(np.asarray(rest_pose, dtype=float)[3:])
-    resid = np.asarray(rest_raw_wrench, dtype=float) - gravity_wrench(payload.mass, payload.com, rot)
-    bias = np.concatenate([rot.T @ resid[:3], rot.T @ resid[3:]])
-    m, (rm, rh, ri) = payload.mass, PRIOR_REL_STD
-    h = rh * m * max(float(np.linalg.norm(payload.com)), 0.02)
-    i = ri * float(np.max(np.linalg.eigvalsh(payload.inertia)))
-    std = np.array([rm * m, h, h, h, i, i, i, i, i, i] + [PRIOR_BIAS_STD[0]] * 3 + [PRIOR_BIAS_STD[1]] * 3)
-    return bias, std
+_VERDICT = {name: AT_VERDICTS + i for i, name in enumerate(VERDICT_NAMES)}
+"""Where each verdict's code is in a packed estimate."""
 
 
 def _finite(x: float) -> float | None:
@@ -107,32 +82,30 @@ class OnlineIdentification:
     Args:
         payload: the body the controller starts with (and the estimator's prior values).
         rate_hz: the loop's rate (Hz).
+        rest_pose, rest_raw_wrench: the flange pose and the raw wrench at rest (the prior on the sensor bias).
         noise_std: the sensor's 1σ per {T} channel (N, N·m); default the paper's.
+        in_process: run the estimator in a process of its own (paced loops); else in the loop.
+        residual_drag: the configured residual drag (N·s/m), taken out of the estimator's wrench.
     """
 
     def __init__(self, payload: InertialParams, rate_hz: float, rest_pose: NDArray[np.float64],
                  rest_raw_wrench: NDArray[np.float64], noise_std: NDArray[np.float64] = PAPER_NOISE_STD,
-                 threaded: bool = True) -> None:
+                 in_process: bool = True, residual_drag: float = 0.0) -> None:
         self.rate = float(rate_hz)
         self.controller_payload = payload
-        settings = OnlineSettings(self.rate, np.asarray(noise_std, dtype=float), change_persist_s=CHANGE_PERSIST_S)
-        bias, std = prior_from_rest(payload, rest_pose, rest_raw_wrench)
-        self.estimator = OnlineInertialEstimator(settings, payload, bias, std)
-        self._measured = CentredSlope(1.0 / self.rate)
-        self._commanded = CentredSlope(1.0 / self.rate)
-        self._queue: collections.deque[tuple[Any, ...]] = collections.deque()
-        self._latest: OnlineEstimate | None = None
-        self._taken_changes = 0
-        self._times: list[float] = []  # robot time of every sample given to the estimator, in order
+        self._latest: list[float] | None = None  # the newest estimate, packed (EstimateView.pack)
+        self._fresh = False  # _latest not judged by take yet
         self.updates: list[PayloadUpdate] = []
-        self._wake = threading.Event()
-        self._done = threading.Event()
-        self._thread: threading.Thread | None = None
-        if threaded:
-            self._switch = sys.getswitchinterval()
-            sys.setswitchinterval(SWITCH_INTERVAL_S)
-            self._thread = threading.Thread(target=self._run, name="online-identification", daemon=True)
-            self._thread.start()
+        self.core: EstimationCore | None = None
+        self.process: EstimatorProcess | None = None
+        if in_process:
+            self.process = EstimatorProcess(payload, self.rate, rest_pose, rest_raw_wrench, noise_std, residual_drag)
+        else:
+            self.core = EstimationCore(payload, self.rate, rest_pose, rest_raw_wrench, noise_std, residual_drag)
+        self._check_every = max(1, int(round(CHECK_EVERY_S * self.rate)))
+        self._fed = 0
+        self._t = 0.0
+        self.info: dict[str, Any] = {}
 
     # ------------------------------------------------------------------------------------------- loop side
     def feed(self, t: float, tcp_pose: NDArray[np.float64], tcp_speed: NDArray[np.float64],
@@ -140,32 +113,52 @@ class OnlineIdentification:
              model_angular_velocity: tuple[float, ...], contact: bool) -> None:
         """One period's sample (world axes; the raw wrench not payload-compensated, N and N·m); ``contact``: the
         conditioner sees something on the mock-up (a push, or a new body's weight)."""
-        self._queue.append((t, tcp_pose, tcp_speed, raw_wrench, model_pose, model_velocity, model_angular_velocity,
-                            contact))
-        if self._thread is None:  # unthreaded (the unpaced simulator): at once, so the run is deterministic
-            self._drain()
-        elif len(self._queue) >= 8:
-            self._wake.set()
+        sample = (t, tcp_pose, tcp_speed, raw_wrench, model_pose, model_velocity, model_angular_velocity, contact)
+        self._fed += 1
+        self._t = t
+        if self.core is not None:
+            record = np.empty(RECORD_WIDTH)
+            fill_record(record, *sample)
+            if self.core.add(record):
+                assert self.core.view is not None
+                self._latest, self._fresh = self.core.view.pack().tolist(), True
+            return
+        process = self.process
+        assert process is not None
+        if process.died is not None:
+            return
+        process.put(*sample)
+        packed = process.poll()
+        if packed is not None:
+            self._latest, self._fresh = packed, True
+        if self._fed % self._check_every == 0:
+            process.check(t)
 
     def take(self, t: float) -> tuple[InertialParams, float | None] | None:
         """The newest estimate if the controller should take it now (module docstring), else None; with it the
         robot time (s) at which the change it follows began, when this is the first update since that change."""
-        est = self._latest
-        if est is None or est.verdicts.get("m") != DETERMINED:
+        v = self._latest
+        if not self._fresh or v is None:  # the same estimate gives the same answer: judged once
+            return None
+        self._fresh = False
+        # The test on the σ first, on the packed floats: most estimates stop here, cheaply, in the loop's period.
+        if v[_VERDICT["m"]] != DETERMINED_CODE:
             return None
         cur = self.controller_payload
+        determined = [v[_VERDICT[n]] == DETERMINED_CODE and math.isfinite(v[AT_STD + 1 + i])
+                      for i, n in enumerate(("cx", "cy", "cz"))]
+        differs = abs(v[AT_MASS] - cur.mass) > SIGNIFICANCE * v[AT_STD]
+        for i in range(3):
+            differs = differs or (determined[i] and
+                                  abs(v[AT_COM + i] - cur.com[i]) > SIGNIFICANCE * v[AT_STD + 1 + i])
+        if not differs:
+            return None
         # What the controller takes: the determined parts of the estimate, the rest of the body it runs.
-        determined = [est.verdicts.get(n) == DETERMINED and math.isfinite(est.std[n]) for n in ("cx", "cy", "cz")]
+        est = EstimateView.unpack(np.array(v))
         com = np.where(determined, est.params.com, cur.com)
         inertia = est.params.inertia if est.verdicts.get("inertia") == DETERMINED else cur.inertia
         new = InertialParams(est.params.mass, com, inertia)
         if not new.is_physically_consistent():
-            return None
-        differs = abs(new.mass - cur.mass) > SIGNIFICANCE * est.std["m"]
-        for i, name in enumerate(("cx", "cy", "cz")):
-            if determined[i]:
-                differs = differs or abs(new.com[i] - cur.com[i]) > SIGNIFICANCE * est.std[name]
-        if not differs:
             return None
         self.updates.append(PayloadUpdate(t, float(new.mass), tuple(float(x) for x in new.com),  # type: ignore[arg-type]
                                           float(est.std["m"]),
@@ -175,65 +168,38 @@ class OnlineIdentification:
         # The change's onset goes with every update that follows it within REWIND_WINDOW_S: until the new body is
         # fully taken its weight keeps reading as a push, and the motion it gave the model is taken back each time.
         onset = None
-        if est.changes > 0 and 0 <= est.change_onset_sample < len(self._times):
-            t_on = self._times[est.change_onset_sample]
-            if self._times[-1] - t_on <= REWIND_WINDOW_S:
-                onset = t_on
-        self._taken_changes = est.changes
+        if est.changes > 0 and math.isfinite(est.onset_t) and est.last_t - est.onset_t <= REWIND_WINDOW_S:
+            onset = est.onset_t
         return new, onset
 
     def columns(self) -> dict[str, Any]:
         """This period's :data:`LOG_FIELDS` values."""
-        est = self._latest
-        if est is None:
+        v = self._latest
+        if v is None:
             nan3 = (math.nan,) * 3
             return {"online_mass": math.nan, "online_com": nan3, "online_mass_std": math.nan, "online_com_std": nan3,
                     "online_changes": 0.0, "payload_mass": self.controller_payload.mass}
-        return {"online_mass": est.params.mass, "online_com": est.params.com, "online_mass_std": est.std["m"],
-                "online_com_std": (est.std["cx"], est.std["cy"], est.std["cz"]),
-                "online_changes": float(est.changes), "payload_mass": self.controller_payload.mass}
+        return {"online_mass": v[AT_MASS], "online_com": v[AT_COM:AT_COM + 3], "online_mass_std": v[AT_STD],
+                "online_com_std": v[AT_STD + 1:AT_STD + 4], "online_changes": v[AT_CHANGES],
+                "payload_mass": self.controller_payload.mass}
 
     def status(self) -> str:
         """A few characters for the live status line."""
-        est = self._latest
-        if est is None:
+        if self.process is not None and self.process.died is not None:
+            return "ident DIED (last estimate kept)"
+        v = self._latest
+        if v is None:
             return "ident …"
-        s = est.std["m"]
+        s = v[AT_STD]
         sigma = f"±{s:.2f}" if math.isfinite(s) else " (not determined)"
-        return f"ident m {est.params.mass:.2f}{sigma} kg, run {self.controller_payload.mass:.2f} kg"
+        return f"ident m {v[AT_MASS]:.2f}{sigma} kg, run {self.controller_payload.mass:.2f} kg"
 
-    def close(self) -> None:
-        """Stop the worker (it finishes the samples queued) and restore the switch interval."""
-        if self._thread is None:
-            return
-        self._done.set()
-        self._wake.set()
-        self._thread.join(timeout=5.0)
-        sys.setswitchinterval(self._switch)
-
-    # ------------------------------------------------------------------------------------------ the worker
-    def _run(self) -> None:
-        while True:
-            self._wake.wait(0.05)
-            self._wake.clear()
-            self._drain()
-            if self._done.is_set():
-                self._drain()
-                return
-
-    def _drain(self) -> None:
-        queue = self._queue
-        while queue:
-            t, pose, speed, raw, mpose, mv, mw, contact = queue.popleft()
-            rot = rotvec_to_matrix(pose[3:])
-            got = self._measured.push(np.asarray(speed, dtype=float), (rot, np.asarray(speed[3:], dtype=float),
-                                                                        np.asarray(raw, dtype=float), contact, t))
-            ref = self._commanded.push(np.array(tuple(mv) + tuple(mw)),
-                                       (rotvec_to_matrix(mpose[3:]), np.array(mw, dtype=float)))
-            if got is None or ref is None:
-                continue
-            (acc, (r, om, w, touched, t_c)), (acc_z, (r_z, om_z)) = got, ref
-            self._times.append(t_c)
-            if self.estimator.add(r, acc[:3], om, acc[3:], w, instrument=(r_z, acc_z[:3], om_z, acc_z[3:]),
-                                  contact=touched):
-                self._latest = self.estimator.estimate
+    def close(self) -> dict[str, Any]:
+        """At the stop (after the robot's): the estimator's process takes its last records and ends; returns the
+        sidecar's ``online_identification`` entry (where it ran, whether it died)."""
+        if self.process is None:
+            self.info = {"estimator": "ran in the loop (unpaced)", "records_sent": self._fed,
+                         "records_taken": self._fed, "records_lost": 0}
+        elif not self.info:
+            self.info = self.process.close(self._t)
+        return self.info

@@ -418,7 +418,8 @@ class _Session:
         self.ctrl = AdmittanceController(opts.config.payload, self.params, pose0, self.bias)
         # Issue 17: only with the key on; off, nothing below exists and the loop is the paper's bit for bit.
         self.online = (OnlineIdentification(opts.config.payload, self.rate, st_rest.tcp_pose, st_rest.ft_raw_wrench,
-                                            threaded=self.paced)
+                                            in_process=self.paced,
+                                            residual_drag=self.params.push_phase.residual_drag)
                        if self.params.online_identification else None)
         # The body's recent motion, to take back what a new payload's weight did before it was identified.
         self.model_history: collections.deque[tuple[float, Any, Any]] = collections.deque(maxlen=int(10 * self.rate))
@@ -623,14 +624,13 @@ class _Session:
         robot = self.robot
         gc.unfreeze()
         self.status.end()
-        online = getattr(self, "online", None)
-        if online is not None:
-            online.close()
         try:
             stopped = robot.servo_stop(self.opts.stop_deceleration)
         except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
             stopped = False
             reason += f"; servo_stop failed: {exc}"
+        online = getattr(self, "online", None)
+        online_info = online.close() if online is not None else None  # after the robot's stop: it may wait
         duration = (self.t_last - self.t_first + self.period) if self.steps else 0.0
         summary = self.stats.as_dict(self.steps, duration)
         summary["servo_started"] = self.servo_started
@@ -645,6 +645,7 @@ class _Session:
             extra: dict[str, Any] = {"ground_truth_end": end_truth} if end_truth is not None else {}
             if online is not None:
                 extra["payload_updates"] = [u.as_dict() for u in online.updates]
+                extra["online_identification"] = online_info
             self.log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary,
                            **extra)
         return reason, summary

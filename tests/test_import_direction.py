@@ -12,7 +12,8 @@ The layer graph (a module may import from its own layer and from the layers abov
     3  ident (not ident.cli)        identification: regressor, design, motion, fits, sweep execution, config writing
     4  control.robot                backends: the registry, ur_rtde, the simulator, the fake UR controller
     5  control.runner               the real-time loop (and control.run_stats, its status line and summary;
-                                    control.online_id, the online identification beside it)
+                                    control.online_id, the online identification beside it, with online_core,
+                                    its estimating side, and online_process, that side in a process of its own)
     6  control.analysis,            validation, push-phase fidelity, figures, report; the browser view (live and
        control.view                 replay), which draws what the analysis finds
     7  ident.cli, control.cli       the two command lines
@@ -44,7 +45,7 @@ LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (2, ("control.law",)),
     (3, ("ident",)),
     (4, ("control.robot",)),
-    (5, ("control.runner", "control.run_stats", "control.online_id")),
+    (5, ("control.runner", "control.run_stats", "control.online_id", "control.online_core", "control.online_process")),
     (6, ("control.analysis", "control.view")),
     (7, ("ident.cli", "control.cli")),
 )

@@ -23,7 +23,8 @@ def realtime_priority(enabled: bool = True, priority: int = LOOP_PRIORITY) -> It
 
     Why: a loop paced by the wall clock sleeps in ``wait_period``; at normal priority on a loaded machine it wakes
     milliseconds late (measured on this 2-core machine at load 11, ``control run --robot`` at 125 Hz: 34 % of
-    periods over 1.5 periods; with the priority, none). Only this thread: ur_rtde's receive threads keep theirs.
+    periods over 1.5 periods; with the priority, none).
+    Only this thread: ur_rtde's receive threads keep theirs, and a process it starts begins at normal priority.
     The previous policy is restored on leaving, however the block ends.
     """
     if not enabled or priority <= 0 or not hasattr(os, "sched_setscheduler"):
@@ -31,7 +32,9 @@ def realtime_priority(enabled: bool = True, priority: int = LOOP_PRIORITY) -> It
         return
     try:
         before = (os.sched_getscheduler(0), os.sched_getparam(0))
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: the calling thread (Linux)
+        # 0: the calling thread (Linux). RESET_ON_FORK: a process started from the loop (the online identification's)
+        # begins at normal priority; inheriting SCHED_FIFO, its start-up (imports) stalled the loop by 140 ms.
+        os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
     except OSError:  # PermissionError included: not granted
         yield None
         return

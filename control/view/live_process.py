@@ -15,8 +15,6 @@ the socket closes, so it cannot outlive a killed ``control run``.
 
 from __future__ import annotations
 
-import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -24,6 +22,7 @@ import time
 from multiprocessing.connection import Connection
 from typing import Any
 
+from control.child_process import start_child
 from control.errors import ViewUnavailable
 from control.view.feed import SampleRing
 
@@ -106,22 +105,7 @@ class LiveViewProcess:
     def __init__(self, payload: Any, workspace_min: Any, workspace_max: Any, host: str, port: int,
                  allow_remote: bool) -> None:
         self.feed = SampleRing()
-        # A fresh interpreter (not a fork of a process that holds a robot connection, and not multiprocessing's
-        # spawn, which would import the caller's main script again), talking over a socket pair.
-        parent_sock, child_sock = socket.socketpair()
-        # The child inherits a blocked SIGINT (kept across exec): a Ctrl-C meant for the run never reaches it, and a
-        # Ctrl-C that arrives meanwhile is delivered to this process once unblocked.
-        in_main = threading.current_thread() is threading.main_thread()
-        if in_main:
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
-            self._proc = subprocess.Popen([sys.executable, "-m", "control.view.live_process", str(child_sock.fileno())],
-                                          pass_fds=(child_sock.fileno(), self.feed.fd), stdin=subprocess.DEVNULL)
-        finally:
-            if in_main:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-            child_sock.close()
-        self._conn = Connection(parent_sock.detach())
+        self._proc, self._conn = start_child("control.view.live_process", (self.feed.fd,))
         self._lock = threading.Lock()
         self._stop_sent = False
         self._conn.send((payload, workspace_min, workspace_max, host, port, allow_remote, self.feed.fd,
