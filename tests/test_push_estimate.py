@@ -124,6 +124,22 @@ def test_the_contact_window_gives_the_closed_form_impulse_of_a_half_sine_push_wh
     assert big_t <= push["contact_s"] <= big_t + 0.2
 
 
+def test_an_electrical_spike_in_the_contact_is_removed_by_its_norm_even_when_every_component_is_under_the_threshold():
+    """An 80 N spike (the simulator's size) along (1, 1, 1)/√3 has 46.2 N on each axis, under the 50 N ``force_spike``
+    threshold that Eq. 7 applies to ``|F|``: kept, it would add 46.2·dt = 0.37 N·s to each axis of the impulse."""
+    log, _ = _closed_form_log(force=5.0, push_s=0.32)
+    clean = push_phase(log, BODY, P, EstimateInputs(BODY))["pushes"][0]["impulse_n_s"]
+    reading = np.asarray(log.vector("wrench_unbiased", 6)).copy()
+    reading[int(2.0 / DT) + 20, :3] += 80.0 / np.sqrt(3.0)  # mid-contact
+    cols = {"timestamp": log.time, "wrench_unbiased": reading}
+    for name in ("actual_TCP_pose", "actual_TCP_speed", "model_pose"):
+        cols[name] = np.asarray(log.vector(name, 6))
+    cols["model_velocity"] = np.asarray(log.vector("model_velocity", 3))
+    spiked = push_phase(LogData.from_arrays(cols), BODY, P, EstimateInputs(BODY))["pushes"][0]["impulse_n_s"]
+    # The spike sample becomes its ±2 neighbours' median, here the push's own 5 N − m·a: nothing changes.
+    np.testing.assert_allclose(spiked, clean, atol=1e-9)
+
+
 def test_the_impulse_sigma_matches_the_scatter_over_seeds_and_sits_near_the_noise_floor():
     """200 synthetic logs of one constant push (5 N for 0.32 s, 40 rows; 1.6 s at rest before it) with the paper's
     white noise (0.3 N, 0.02 N·m): ``z = (Ĵ − J)/σ_J`` must scatter as a unit normal on every axis, without bias

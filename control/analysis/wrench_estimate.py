@@ -41,8 +41,8 @@ Not in σ_J: the bias's random walk between the baseline and the push (``σ_d·�
 spread of first differences of ``ŵ_ext`` over every row of the log, ``1.4826·MAD(Δŵ)/√2``; ``σ_v`` the same of
 ``v_c`` over the rest rows (robot still).
 
-Electrical spikes (a sample farther than ``force_spike``/``torque_spike`` from the median of its ±2 neighbours, the
-controller's own Eq. 7 thresholds) are replaced by that median first.
+Electrical spikes (a sample whose force or torque is farther than ``force_spike``/``torque_spike`` from the median of
+its ±2 neighbours, the controller's own Eq. 7 thresholds on the vectors' norms) are replaced by that median first.
 """
 
 from __future__ import annotations
@@ -130,11 +130,15 @@ class ImpulseEstimate:
 
 
 def despike(reading: ArrayLike, force_spike: float, torque_spike: float) -> NDArray[np.float64]:
-    """Samples farther than the spike thresholds (N, N·m) from their ±2-neighbour median, replaced by that median."""
+    """Samples whose force or torque is farther than the spike thresholds (N, N·m, as vectors: Eq. 7 judges ``|F|``
+    and ``|τ|``) from their ±2-neighbour median, replaced by that median (all six components)."""
     w = np.asarray(reading, dtype=float).copy()
     med = median_filter(w, size=(5, 1), mode="nearest")
-    limit = np.array([force_spike] * 3 + [torque_spike] * 3)
-    bad = np.abs(w - med) > limit
+    dev = w - med
+    # By the norm, not per axis: an 80 N spike in a random direction keeps every component under the 50 N threshold
+    # in 1.3 % of the cases (a 10 N·m torque spike under 8 N·m in 40 %), and one such sample in a push's window or
+    # its baseline moves the impulse by up to 0.37 or 0.12 N·s (18 or 6 % of push_x's).
+    bad = (np.linalg.norm(dev[:, :3], axis=1) > force_spike) | (np.linalg.norm(dev[:, 3:], axis=1) > torque_spike)
     w[bad] = med[bad]
     return w
 
