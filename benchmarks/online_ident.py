@@ -39,6 +39,7 @@ from control.analysis.push_fidelity import push_phase_section  # noqa: E402
 from control.logs import read_log  # noqa: E402
 from control.robot.sim.backend import SimRobot  # noqa: E402
 from control.runner import RunOptions, run_session  # noqa: E402
+from ident.verdicts import verdict  # noqa: E402
 
 SCENARIOS = CONFIG_DIR / "scenarios"
 
@@ -93,6 +94,10 @@ def _estimate_error(sc, log, t_sim: float) -> tuple[float, float] | None:  # typ
     return (100.0 * (cols["online_mass"][k] - truth.mass) / truth.mass, 1e3 * float(np.max(np.abs(com - truth.com))))
 
 
+def _ratio(a: float, b: float) -> float:
+    return a / b if b > 0 else (float("inf") if a > 0 else 1.0)
+
+
 def _seeds(args) -> None:  # type: ignore[no-untyped-def]
     """The ``--seeds`` summary (module docstring)."""
     base = load_scenario(SCENARIOS / "grasp_x.yaml").seed
@@ -102,7 +107,7 @@ def _seeds(args) -> None:  # type: ignore[no-untyped-def]
     with tempfile.TemporaryDirectory() as tmp:
         for improved in (False, True):
             mode = "improved" if improved else "paper"
-            mass, com, p_ratio, r_ratio, ended = [], [], [], [], []
+            mass, com, p_ratio, r_ratio, ended, firsts, seconds = [], [], [], [], [], [], []
             for seed in seeds:
                 sc, result, log, params = _run("grasp_x", improved, True, args.rate, args.duration, Path(tmp),
                                                seed=seed, drag=not args.no_drag)
@@ -114,8 +119,10 @@ def _seeds(args) -> None:  # type: ignore[no-untyped-def]
                 pushes = _push_errors(sc, log, params) if log.columns["timestamp"][-1] > \
                     max(p.start_s + p.duration_s for p in sc.pushes) + 1.0 else [None, None]
                 if pushes[0] is not None and pushes[1] is not None:
-                    p_ratio.append(pushes[1][0] / pushes[0][0])
-                    r_ratio.append(pushes[1][1] / pushes[0][1])
+                    firsts.append(pushes[0])
+                    seconds.append(pushes[1])
+                    p_ratio.append(_ratio(pushes[1][0], pushes[0][0]))
+                    r_ratio.append(_ratio(pushes[1][1], pushes[0][1]))
                 print(f"  {mode:8s} seed {seed}: {result.code}; 3 s after the part "
                       + (f"m {err[0]:+.2f} %, worst CoM {err[1]:.1f} mm" if err else "–")
                       + (f"; push 2/push 1 momentum {p_ratio[-1]:.2f}, rotation {r_ratio[-1]:.2f}"
@@ -125,9 +132,13 @@ def _seeds(args) -> None:  # type: ignore[no-untyped-def]
                 return f"mean {np.mean(x):.2f}{unit}, max {np.max(x):.2f}{unit}" if x else "–"
 
             print(f"  {mode}: {sum(c == 'duration' for c in ended)} of {len(seeds)} runs reach the duration; "
-                  f"3 s after the part |m error| {mm(mass, ' %')} (goal 2 %), worst CoM {mm(com, ' mm')} (goal 5 mm); "
-                  f"push 2/push 1 momentum error {mm(p_ratio, '')}, rotation {mm(r_ratio, '')} (goal ≤ 1.5; "
-                  f"{len(p_ratio)} seeds reach the second push)")
+                  f"3 s after the part |m error| {mm(mass, ' %')} (goal 2 %), worst CoM {mm(com, ' mm')} (goal 5 mm)")
+            if firsts:
+                f, s = np.array(firsts), np.array(seconds)
+                print(f"  {mode}: push 2/push 1 momentum error {mm(p_ratio, '')}, rotation {mm(r_ratio, '')} (goal ≤ "
+                      f"1.5; {len(p_ratio)} seeds reach the second push); means push 1 → push 2: momentum "
+                      f"{f[:, 0].mean():.1f} → {s[:, 0].mean():.1f} %, rotation RMS {f[:, 1].mean():.3f} → "
+                      f"{s[:, 1].mean():.3f}°")
 
 
 def _errors(sc, log, t_sim: float) -> str:  # type: ignore[no-untyped-def]
@@ -144,8 +155,10 @@ def _errors(sc, log, t_sim: float) -> str:  # type: ignore[no-untyped-def]
     com = np.array([cols[f"online_com_{i}"][k] for i in range(3)])
     dm = 100.0 * (m - truth.mass) / truth.mass
     dc = 1e3 * np.abs(com - truth.com)
-    return (f"t {t[k]:.1f} s: m {m:.3f} ± {s:.3f} kg ({dm:+.1f} %), |Δc| [{dc[0]:.0f}, {dc[1]:.0f}, {dc[2]:.0f}] mm, "
-            f"controller runs {cols['payload_mass'][k]:.3f} kg")
+    sd = cols["online_mass_std_data"][k]
+    return (f"t {t[k]:.1f} s: m {m:.3f} ± {s:.3f} kg ({dm:+.1f} %; from the data alone ± {sd:.3g} kg: "
+            f"{verdict(sd, m)}), |Δc| [{dc[0]:.0f}, {dc[1]:.0f}, {dc[2]:.0f}] mm, controller runs "
+            f"{cols['payload_mass'][k]:.3f} kg")
 
 
 def main(argv: list[str] | None = None) -> int:

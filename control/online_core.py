@@ -52,13 +52,16 @@ RECORD_FIELDS: tuple[tuple[str, int], ...] = (("t", 1), ("tcp_pose", 6), ("tcp_s
 RECORD_WIDTH = sum(n for _, n in RECORD_FIELDS)
 """Floats per record (module docstring)."""
 
-STD_NAMES = ("m", "cx", "cy", "cz")
+STD_NAMES = ("m", "cx", "cy", "cz", "m_data")
+"""The 1σ an estimate carries: m (kg), c (m), and m from the recent data alone (kg,
+:meth:`ident.online.OnlineInertialEstimator.data_mass_std`)."""
 VERDICT_NAMES = ("m", "cx", "cy", "cz", "com", *(name for _, _, name in INERTIA_ENTRIES), "inertia")
 _VERDICT_CODES = (DETERMINED, WEAK, NOT_DETERMINED)
 VIEW_WIDTH = 1 + 3 + 6 + len(STD_NAMES) + len(VERDICT_NAMES) + 4
 """Floats of a packed :class:`EstimateView`: m, c, the six entries of I_c, the 1σ, the verdict codes, changes,
 onset time, newest sample's time, records taken."""
-AT_MASS, AT_COM, AT_STD, AT_VERDICTS = 0, 1, 10, 14
+AT_MASS, AT_COM, AT_STD = 0, 1, 10
+AT_VERDICTS = AT_STD + len(STD_NAMES)
 AT_CHANGES = AT_VERDICTS + len(VERDICT_NAMES)
 """Where :meth:`EstimateView.pack` puts m, c (3), the 1σ (in :data:`STD_NAMES` order), the verdict codes (in
 :data:`VERDICT_NAMES` order) and the change count: the loop reads these straight from the packed floats, so that
@@ -97,7 +100,7 @@ def prior_from_rest(payload: InertialParams, rest_pose: NDArray[np.float64], res
 
 @dataclass(frozen=True)
 class EstimateView:
-    """The estimate as the loop sees it. ``std``: 1σ of m (kg), cx, cy, cz (m), NaN when not determined (held);
+    """The estimate as the loop sees it. ``std``: 1σ of :data:`STD_NAMES`, NaN when not determined (held);
     ``onset_t``: robot time (s) at which the last detected change began, NaN if none or no longer known;
     ``last_t``: robot time of the newest sample learnt; ``records``: records the estimator has taken."""
 
@@ -194,6 +197,6 @@ class EstimationCore:
         back = self._learnt - est.change_onset_sample  # samples since the onset, newest is 1
         if est.changes > 0 and est.change_onset_sample >= 0 and 0 < back <= len(self._times):
             onset = self._times[-back]
-        view = EstimateView(est.params, dict(est.std), dict(est.verdicts), est.changes, onset, self._times[-1],
-                            self.records)
+        view = EstimateView(est.params, {**est.std, "m_data": est.mass_std_data}, dict(est.verdicts), est.changes,
+                            onset, self._times[-1], self.records)
         return EstimateView.unpack(view.pack())  # what the slot carries: the two paths then agree bit for bit

@@ -17,6 +17,12 @@ What the controller takes (:meth:`OnlineIdentification.take`, in the loop, cheap
 * it differs significantly from the body the controller runs: ``|m' − m| > SIGNIFICANCE·σ_m`` or, for a determined
   CoM component, ``|c'_i − c_i| > SIGNIFICANCE·σ_ci``.
 
+What the mass is known from: at one orientation with pushes set aside, ``m·g`` and the sensor bias along gravity
+read the same, so the estimate's σ_m rests on the prior (the configured body, and the bias the reading at rest
+implies for it): it measures a *change* against the configured body (a grasped part), not a wrong configured mass.
+The 1σ of m from the recent data alone (``online_mass_std_data``) says which: when its verdict is "not determined"
+the status line adds "vs config" and the sidecar's ``online_identification.absolute_mass`` says so at the end.
+
 A quantity the recent data do not determine keeps the controller's value (the estimator holds it). The switch
 itself is :meth:`control.law.controller.AdmittanceController.change_payload` (no jump, momentum conserved, the new
 body's gravity out of the reading).
@@ -36,7 +42,7 @@ from control.online_core import (AT_CHANGES, AT_COM, AT_MASS, AT_STD, AT_VERDICT
 from control.online_process import EstimatorProcess
 from control.payload import InertialParams
 from ident.synthetic import PAPER_NOISE_STD
-from ident.verdicts import DETERMINED
+from ident.verdicts import DETERMINED, verdict
 
 SIGNIFICANCE = 3.0
 """A new estimate is taken when it differs from the controller's body by more than this many 1σ."""
@@ -45,9 +51,11 @@ REWIND_WINDOW_S = 5.0
 CHECK_EVERY_S = 0.25
 """How often the loop asks whether the estimator's process still runs (s of loop time)."""
 LOG_FIELDS: tuple[tuple[str, int], ...] = (("online_mass", 1), ("online_com", 3), ("online_mass_std", 1),
-                                           ("online_com_std", 3), ("online_changes", 1), ("payload_mass", 1))
+                                           ("online_com_std", 3), ("online_mass_std_data", 1), ("online_changes", 1),
+                                           ("payload_mass", 1))
 """Log columns with online identification: the estimator's current m (kg), c (m, {T}) and their 1σ (NaN: not
-determined), the payload changes it detected, and the mass the controller runs."""
+determined), the 1σ of m from the recent data alone (kg: the absolute mass; the other σ_m leans on the configured
+body), the payload changes it detected, and the mass the controller runs."""
 
 
 @dataclass(frozen=True)
@@ -70,6 +78,12 @@ class PayloadUpdate:
 
 _VERDICT = {name: AT_VERDICTS + i for i, name in enumerate(VERDICT_NAMES)}
 """Where each verdict's code is in a packed estimate."""
+
+
+def absolute_mass_verdict(packed: list[float]) -> str:
+    """``ident fit``'s verdict on the mass from the recent data alone (a packed estimate's ``m_data`` 1σ): "not
+    determined" means the estimate's mass is known relative to the configured body only (module docstring)."""
+    return verdict(packed[AT_STD + 4], packed[AT_MASS])
 
 
 def _finite(x: float) -> float | None:
@@ -178,10 +192,11 @@ class OnlineIdentification:
         if v is None:
             nan3 = (math.nan,) * 3
             return {"online_mass": math.nan, "online_com": nan3, "online_mass_std": math.nan, "online_com_std": nan3,
-                    "online_changes": 0.0, "payload_mass": self.controller_payload.mass}
+                    "online_mass_std_data": math.nan, "online_changes": 0.0,
+                    "payload_mass": self.controller_payload.mass}
         return {"online_mass": v[AT_MASS], "online_com": v[AT_COM:AT_COM + 3], "online_mass_std": v[AT_STD],
-                "online_com_std": v[AT_STD + 1:AT_STD + 4], "online_changes": v[AT_CHANGES],
-                "payload_mass": self.controller_payload.mass}
+                "online_com_std": v[AT_STD + 1:AT_STD + 4], "online_mass_std_data": v[AT_STD + 4],
+                "online_changes": v[AT_CHANGES], "payload_mass": self.controller_payload.mass}
 
     def status(self) -> str:
         """A few characters for the live status line."""
@@ -192,7 +207,8 @@ class OnlineIdentification:
             return "ident …"
         s = v[AT_STD]
         sigma = f"±{s:.2f}" if math.isfinite(s) else " (not determined)"
-        return f"ident m {v[AT_MASS]:.2f}{sigma} kg, run {self.controller_payload.mass:.2f} kg"
+        relative = "" if absolute_mass_verdict(v) == DETERMINED else " vs config"
+        return f"ident m {v[AT_MASS]:.2f}{sigma} kg{relative}, run {self.controller_payload.mass:.2f} kg"
 
     def close(self) -> dict[str, Any]:
         """At the stop (after the robot's): the estimator's process takes its last records and ends; returns the
@@ -202,4 +218,7 @@ class OnlineIdentification:
                          "records_taken": self._fed, "records_lost": 0}
         elif not self.info:
             self.info = self.process.close(self._t)
+        last = self.process.latest if self.process is not None and self.process.latest else self._latest
+        if last is not None:
+            self.info["absolute_mass"] = absolute_mass_verdict(last)
         return self.info

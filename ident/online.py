@@ -92,6 +92,8 @@ class OnlineEstimate:
     samples: int  # samples learnt since the start or the last change
     changes: int  # payload changes detected so far
     std: dict[str, float] = field(default_factory=dict)  # 1σ of m (kg), cx, cy, cz (m); NaN when held
+    # 1σ of m (kg) from the recent data alone (OnlineInertialEstimator.data_mass_std): the absolute mass
+    mass_std_data: float = math.nan
     change_onset_sample: int = -1  # index (in samples given to add) where the last detected change began
 
 
@@ -332,4 +334,16 @@ class OnlineInertialEstimator:
             for i, name in enumerate(("cx", "cy", "cz")):
                 std[name] = math.nan if held[1 + i] else float(unc.com_std[i])
         self.estimate = OnlineEstimate(theta, cov, params, verdicts, ~held, params.is_physically_consistent(),
-                                       est.samples, est.changes, std, est.change_onset_sample)
+                                       est.samples, est.changes, std, change_onset_sample=est.change_onset_sample,
+                                       mass_std_data=self.data_mass_std())
+
+    def data_mass_std(self) -> float:
+        """1σ of m (kg) from the (forgotten) data alone: their IV sums with only :data:`WEAK_PRIOR_STD` in place of
+        the caller's prior and of the bias information kept across a change. At one orientation with no
+        acceleration (coasts; pushes are set aside) ``m·g`` and the sensor bias along gravity read the same, so
+        this stays large however small :attr:`estimate`'s σ_m, which then rests on the prior (in ``control run``
+        the configured body and the bias the reading at rest implies for it): the mass is known relative to the
+        configured body only."""
+        weak = np.diag(1.0 / WEAK_PRIOR_STD**2)
+        cov = self._covariance(weak + self._da, weak + self._dm) * self.noise_scale()
+        return float(math.sqrt(cov[0, 0])) if cov[0, 0] >= 0.0 else math.nan

@@ -113,6 +113,16 @@ def test_a_short_push_is_set_aside_not_learnt() -> None:
     assert abs(est.estimate.params.mass - TRUTH.mass) < 4 * est.estimate.std["m"]
 
 
+def _at_rest_with_a_known_bias():  # type: ignore[no-untyped-def]
+    """The estimate after 2 s at rest, tool down, the bias known to 10 mN / 1 mN·m."""
+    rest = _sweeps(TRUTH, 7, [SweepSpec("translation", 0, 0.0, 0.5, 2.0)])[0]
+    bias_known = WEAK_PRIOR_STD.copy()
+    bias_known[10:] = [0.01, 0.01, 0.01, 0.001, 0.001, 0.001]
+    est = OnlineInertialEstimator(_no_forgetting(), PRIOR, BIAS, prior_std=bias_known)
+    _feed(est, rest)
+    return est.estimate
+
+
 def test_unexcited_parameters_are_never_updated() -> None:
     """Translation only: the inertia is not determined and stays the prior's, bit for bit up to rounding; the CoM
     and mass are learnt. Static data at one orientation with a known bias: the CoM along gravity stays the prior's."""
@@ -126,12 +136,7 @@ def test_unexcited_parameters_are_never_updated() -> None:
     assert abs(e.params.mass - TRUTH.mass) < 4 * e.std["m"]
 
     # At rest, tool down ({T} z along gravity): F gives m, the torques m·cx and m·cy, nothing gives cz.
-    rest = _sweeps(TRUTH, 7, [SweepSpec("translation", 0, 0.0, 0.5, 2.0)])[0]
-    bias_known = WEAK_PRIOR_STD.copy()
-    bias_known[10:] = [0.01, 0.01, 0.01, 0.001, 0.001, 0.001]
-    est = OnlineInertialEstimator(_no_forgetting(), PRIOR, BIAS, prior_std=bias_known)
-    _feed(est, rest)
-    e = est.estimate
+    e = _at_rest_with_a_known_bias()
     assert e.verdicts["m"] == "determined" and e.verdicts["cz"] == NOT_DETERMINED
     assert e.params.com[2] == PRIOR.com[2] and math.isnan(e.std["cz"])
     assert abs(e.params.mass - TRUTH.mass) < 4 * e.std["m"]
@@ -174,3 +179,22 @@ def test_instruments_remove_the_bias_of_noisy_differentiated_motion() -> None:
     assert np.all(np.abs(iv.params.com - TRUTH.com) < 4 * com_std)
     diag_std = np.sqrt(np.diag(iv.cov))[[4, 6, 9]]  # about the flange; the CoM terms are known far better
     assert np.all(np.abs(np.diag(iv.params.inertia) - np.diag(TRUTH.inertia)) < 4 * diag_std)
+
+
+def test_the_absolute_mass_is_judged_on_the_data_alone() -> None:
+    """At rest at one orientation the mass is "determined" only through a known bias (m·g and the bias along
+    gravity read the same): the data-alone 1σ says "not determined". Translation sweeps (accelerations) determine
+    it from the data, and with a weak prior both σ agree."""
+    from ident.verdicts import verdict
+
+    e = _at_rest_with_a_known_bias()
+    assert e.verdicts["m"] == "determined" and verdict(e.mass_std_data, e.params.mass) == NOT_DETERMINED
+    assert e.mass_std_data > 100 * e.std["m"]
+
+    est = OnlineInertialEstimator(_no_forgetting(), PRIOR)
+    for c in _sweeps(TRUTH, 6, paper_protocol(cycles=2)[:3]):
+        _feed(est, c)
+    e = est.estimate
+    assert verdict(e.mass_std_data, e.params.mass) == "determined"
+    assert 0.9 < e.mass_std_data / e.std["m"] < 1.1
+    assert abs(e.params.mass - TRUTH.mass) < 4 * e.mass_std_data
