@@ -5,7 +5,10 @@ Inputs are realistic: sensor noise, a push every 2 s (contact, confirmation, coa
 as numpy arrays exactly as ``control run`` gets them from ``Robot.state()`` (the loop converts with ``tolist()``,
 which is counted here too).
 
-    python benchmarks/controller_step.py [--steps N] [--rate HZ]
+    python benchmarks/controller_step.py [--steps N] [--rate HZ] [--config FILE]
+
+``--config``: another mock-up config, e.g. one ``ident fit --sensor-correction`` wrote (its correction then runs in
+every step).
 """
 
 from __future__ import annotations
@@ -27,8 +30,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=200_000)
     ap.add_argument("--rate", type=float, default=125.0)
+    ap.add_argument("--config", default=None, help="mock-up config [configs/mockup.yaml]")
     args = ap.parse_args()
-    cfg = load_mockup()
+    cfg = load_mockup() if args.config is None else load_mockup(args.config)
     params = cfg.controller.for_rate(args.rate)
     pose0 = UR10eModel().fk_pose(HOME_Q)
     ctrl = AdmittanceController(cfg.payload, params, pose0, (0.1, -0.1, 0.2, 0.01, 0.0, 0.0))

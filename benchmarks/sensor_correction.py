@@ -13,7 +13,9 @@ realistic sensor with its joint-motion crosstalk, drag and gravity offsets):
    ‖mean F‖, N), the coast speed RMS (mm/s) and correlation (Table 2), and the push impulse estimated without ground
    truth against the true one (issue 16, %).
 3. Unless ``--skip-improved``: the improved push phase (``inertial_compensation: true``) with each config, on the push
-   at half its force (5 s: momentum error %) and as shipped (5 s: rotation RMS °, the push passes through the CoM).
+   at half its force (5 s: momentum error %) and as shipped (5 s: rotation RMS °, the push passes through the CoM);
+   and with the correction, on the ½ push with the config's mass 25 % low and 25 % high (a mis-identified mock-up:
+   the run must end on its duration, not on a fault, and the body's momentum stay bounded).
 
 Prints progress and one markdown table (per scenario, then the mean), "without → with" the correction. Does I/O:
 runs subprocesses, writes into a temporary folder (or ``--keep DIR``), prints.
@@ -70,11 +72,12 @@ def identify(out: Path, seed: int) -> dict[str, Any]:
     return result
 
 
-def improved(config: Path, out: Path) -> Path:
+def improved(config: Path, out: Path, mass_scale: float = 1.0) -> Path:
     data = yaml.safe_load(config.read_text())
     data["controller"]["inertial_compensation"] = True
     data["controller"]["ema_reset_unconfirmed"] = False  # the improved mode refuses the paper's reset
-    return _write_yaml(data, out / f"{config.stem}_improved.yaml")
+    data["payload"]["mass"] = float(data["payload"]["mass"]) * mass_scale
+    return _write_yaml(data, out / f"{config.stem}_improved_m{mass_scale:g}.yaml")
 
 
 def run_case(scenario: Path, config: Path, duration_s: float, log: Path) -> dict[str, Any]:
@@ -145,11 +148,13 @@ def main() -> int:
             if not args.skip_improved:
                 imp = improved(config, out)
                 cases += [("improved ½", imp, 0.5, 5.0), ("improved", imp, 1.0, 5.0)]
+                if cfg == "with":
+                    cases += [(f"improved ½, mass ×{k:g}", improved(config, out, k), 0.5, 5.0) for k in (0.75, 1.25)]
             results[cfg] = {case: {} for case, *_ in cases}
             for name in PUSHES:
                 for case, conf, scale, duration in cases:
                     scenario = SCENARIOS / f"{name}.yaml" if scale == 1.0 else scenario_copy(name, out, push_scale=scale)
-                    tag = case.replace(" ½", "_half")
+                    tag = case.replace(" ½", "_half").replace(", mass ×", "_m")
                     t1 = time.perf_counter()
                     r = run_case(scenario, conf, duration, out / f"{name}_{tag}_{cfg}.csv")
                     results[cfg][case][name] = r
@@ -166,6 +171,13 @@ def main() -> int:
         for row, case, key, spec in ROWS:
             if case in results["without"]:
                 print(f"| {row} | {cell(results, case, key, spec)} |")
+        for k in (0.75, 1.25):
+            case = f"improved ½, mass ×{k:g}"
+            if case in results["with"]:
+                rs = [results["with"][case][n] for n in PUSHES]
+                print(f"| improved ½ with the correction, config mass ×{k:g}: run exits, momentum error % | "
+                      + ", ".join(f"exit {r['run_exit']}, {r.get('momentum_error_pct', float('nan')):.1f}" for r in rs)
+                      + " |")
         ratio = [(_mean([results["without"]["paper"][n].get("speed_rms_mm_s") for n in PUSHES]) or float("nan"))
                  / (_mean([results["with"]["paper"][n].get("speed_rms_mm_s") for n in PUSHES]) or float("nan"))]
         print(f"\ncoast speed RMS, without / with: {ratio[0]:.2f}× (goal ≥ 2×)")

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import mul
 from typing import Sequence
 
 import numpy as np
@@ -134,7 +135,7 @@ class SensorCorrector:
         g_t = (r[0] * gx + r[3] * gy + r[6] * gz, r[1] * gx + r[4] * gy + r[7] * gz, r[2] * gx + r[5] * gy + r[8] * gz)
         eps = self._eps
         z = tuple(math.tanh(v / eps) for v in qd) + tuple(qd) + g_t
-        e = [sum(k * x for k, x in zip(row, z)) for row in self._rows]
+        e = [sum(map(mul, row, z)) for row in self._rows]
         f = (r[0] * e[0] + r[1] * e[1] + r[2] * e[2], r[3] * e[0] + r[4] * e[1] + r[5] * e[2],
              r[6] * e[0] + r[7] * e[1] + r[8] * e[2])
         t = (r[0] * e[3] + r[1] * e[4] + r[2] * e[5], r[3] * e[3] + r[4] * e[4] + r[5] * e[5],

@@ -65,7 +65,8 @@ HINTS = {"parameters": "this channel disagrees with the others' parameters (scal
          "coupling": "a gain or cross-axis coupling error of the sensor",
          "rate": "a delay between wrench and motion",
          "base axes": "a bias constant in base axes (not in the sensor frame)",
-         "twist": "a velocity-dependent term (joint-velocity crosstalk, cable drag, friction, or a delay)"}
+         "twist": "a velocity-dependent term (joint-velocity crosstalk, cable drag, friction, or a delay; "
+                  "ident fit --sensor-correction models joint-speed terms)"}
 
 
 @dataclass
