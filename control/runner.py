@@ -461,8 +461,10 @@ class _Session:
         if online is not None:
             # The force counter: a torque alone flickers at its deadband in a coast (the drag's moment about the CoM).
             contact = r.force_counter > 0 or r.spike_rejected
-            online.feed(ts, st.tcp_pose, st.tcp_speed, st.ft_raw_wrench, r.pose, r.velocity, r.angular_velocity,
-                        contact)
+            # The estimator sees the reading the controller saw: with the sensor correction applied, without it.
+            raw = st.ft_raw_wrench if self.ctrl.last_correction is None else \
+                st.ft_raw_wrench - np.asarray(self.ctrl.last_correction)
+            online.feed(ts, st.tcp_pose, st.tcp_speed, raw, r.pose, r.velocity, r.angular_velocity, contact)
             self.model_history.append((ts, r.velocity, r.angular_velocity))
             taken = online.take(ts - self.t_first)
             if taken is not None:  # between two steps: the next pose continues from this one

@@ -83,7 +83,7 @@ class AdmittanceController:
     """
 
     __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase", "calibrated_payload",
-                 "_gravity_delta", "sensor_corrector")
+                 "_gravity_delta", "sensor_corrector", "last_correction")
 
     def __init__(self, payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
                  bias: Sequence[float] | BiasEstimate = ZERO6, push_phase: PushPhasePipeline | None = None) -> None:
@@ -112,6 +112,7 @@ class AdmittanceController:
         sc = params.sensor_correction
         self.sensor_corrector = SensorCorrector(sc, quat_to_matrix(self.model.quaternion)) \
             if sc is not None and sc.apply else None
+        self.last_correction: Vec6 | None = None  # what the last step subtracted (world axes, N and N·m)
 
     def change_payload(self, payload: InertialParams, velocity: Sequence[float] | None = None,
                        angular_velocity: Sequence[float] | None = None) -> None:
@@ -149,7 +150,8 @@ class AdmittanceController:
         b0, b1, b2, b3, b4, b5 = self.bias
         unbiased: Vec6 = (w0 - b0, w1 - b1, w2 - b2, w3 - b3, w4 - b4, w5 - b5)
         if self.sensor_corrector is not None:
-            c0, c1, c2, c3, c4, c5 = self.sensor_corrector.world(qd, quat_to_matrix(self.model.quaternion))
+            c0, c1, c2, c3, c4, c5 = self.last_correction = self.sensor_corrector.world(  # type: ignore[assignment]
+                qd, quat_to_matrix(self.model.quaternion))
             unbiased = (unbiased[0] - c0, unbiased[1] - c1, unbiased[2] - c2,
                         unbiased[3] - c3, unbiased[4] - c4, unbiased[5] - c5)
         if self._gravity_delta is not None:
