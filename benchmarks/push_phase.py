@@ -328,7 +328,8 @@ def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
     2 %; σ_J along the push and the Cramér–Rao floor ``σ_n dt √n_c`` of any unbiased estimate (n_c true contact rows,
     the bias taken as known, ``wrench_estimate.impulse_noise_floor``); the scatter of ``z = (Ĵ − J)/σ_J`` over the
     seeds (its standard deviation: 1 when σ_J is right; along the push and pooled over the three axes); coverage
-    within 1.96σ along the push and of ``Σ z² ≤ 7.81`` (χ², 3 dof, 95 %); the rows summed against the true contact's."""
+    within 1.96σ along the push and of ``Σ z² ≤ 7.81`` (χ², 3 dof, 95 %); the rows summed against the true contact's.
+    Scenario i runs seeds ``1000·i + 1 … 1000·i + N``."""
     from control.analysis.push_estimate import push_phase
     from control.analysis.wrench_estimate import EstimateInputs, impulse_noise_floor
 
@@ -343,7 +344,7 @@ def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
     names = [(n, f"configs/scenarios/{n}.yaml") for n in SCENARIOS]
     if hardware:
         names += [(f"paper_hardware_{n}", f"configs/scenarios/paper_hardware_{n}.yaml") for n in SCENARIOS]
-    for name, rel in names:
+    for index, (name, rel) in enumerate(names):
         if not (ROOT / rel).is_file():
             continue
         base = load_scenario(ROOT / rel)
@@ -354,7 +355,9 @@ def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
         quiet = dataclasses.replace(base, sensor=dataclasses.replace(
             base.sensor, force_noise_std=0.0, torque_noise_std=0.0, drift_std=(0.0, 0.0), spike_rate_hz=0.0))
         runs = [("noise-free", quiet, [None])] if not name.startswith("paper_hardware") else []
-        runs.append(("as shipped", base, list(range(1, seeds + 1))))
+        # Seeds of their own per scenario: one seed draws the same sensor noise in every scenario (the pushes start
+        # at the same row), so shared seeds made the three rows one sample of the noise, not three.
+        runs.append(("as shipped", base, list(range(1000 * index + 1, 1000 * index + seeds + 1))))
         for label, sc, seed_list in runs:
             imp, axis, sig, floor, z_axis, z_all, cover, chi, mom, rot, rows = ([] for _ in range(11))
             missed = 0
