@@ -12,8 +12,8 @@ record in order, and writes the estimate into the slot after every update. Recor
 Faults: the child runs at nice 10, ignores Ctrl-C (:func:`control.child_process.start_child`) and exits when the
 parent's end of the socket closes. If it dies, the loop goes on with the last estimate it took (no update after),
 says so in the status line and in the sidecar (``online_identification.estimator``); nothing waits for it: the
-start does not (the ring holds the first records while the child imports), and the stop waits at most
-:data:`FINISH_TIMEOUT_S`, after the robot's stop.
+start does not (the ring holds the first records while the child imports), and the stop waits, after the robot's
+stop, at most :data:`FINISH_TIMEOUT_S` for a started child (:data:`START_TIMEOUT_S` for one still starting).
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -37,7 +38,9 @@ RING_CAPACITY = 16384
 POLL_S = 0.01
 """How often the child reads the ring (s)."""
 FINISH_TIMEOUT_S = 3.0
-"""How long the stop waits for the child to take the last records and exit (s); then it is killed."""
+"""How long the stop waits for a started child to take the last records and exit (s); then it is killed."""
+START_TIMEOUT_S = 20.0
+"""How long the stop waits for a child still starting (its imports, on a loaded machine: seconds) (s)."""
 
 
 def _serve(conn: Connection) -> None:
@@ -48,6 +51,7 @@ def _serve(conn: Connection) -> None:
     ring, slot = SharedRing(RECORD_WIDTH, capacity, fd=ring_fd), SharedSlot(VIEW_WIDTH, fd=slot_fd)
     core = EstimationCore(InertialParams(mass, com, inertia), rate, np.array(rest_pose), np.array(rest_raw),
                           np.array(noise_std), drag)
+    conn.send(("ready",))
     since = lost_total = 0
     try:
         while True:
@@ -134,9 +138,15 @@ class EstimatorProcess:
         if self.check(t) is None:
             try:
                 self._conn.send(("finish",))
-                if self._conn.poll(FINISH_TIMEOUT_S):
-                    _, self.records_taken, self.records_lost = self._conn.recv()
-                    finished = True
+                # Its "ready" (queued since it started) gives it FINISH_TIMEOUT_S from now; until then it is starting.
+                deadline = time.monotonic() + START_TIMEOUT_S
+                while not finished and self._conn.poll(max(0.0, deadline - time.monotonic())):
+                    msg = self._conn.recv()
+                    if msg[0] == "ready":
+                        deadline = time.monotonic() + FINISH_TIMEOUT_S
+                    elif msg[0] == "finished":
+                        _, self.records_taken, self.records_lost = msg
+                        finished = True
             except (OSError, EOFError):  # it ended meanwhile
                 pass
         try:
@@ -146,7 +156,7 @@ class EstimatorProcess:
         if not finished and self.check(t) is None:  # alive but not answering: it must not outlive the run
             self._proc.kill()
             self._proc.wait(timeout=FINISH_TIMEOUT_S)
-            self.died = f"the estimator's process did not finish within {FINISH_TIMEOUT_S:g} s of the stop: killed"
+            self.died = "the estimator's process did not finish in time after the stop: killed"
         elif self._proc.poll() is None:
             self._proc.kill()
             self._proc.wait(timeout=FINISH_TIMEOUT_S)

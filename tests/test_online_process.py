@@ -115,7 +115,9 @@ def test_a_killed_estimator_process_leaves_the_run_finishing_with_its_log(tmp_pa
     result, log, proc = _paced_run(tmp_path, monkeypatch, on_step)
     assert result.exit_code == 0 and result.code == "duration", result.reason
     cols = log.columns
-    assert len(cols["timestamp"]) == result.steps and result.steps >= int(4.0 * RATE) - 1  # every period logged
+    # Every period logged; on a loaded machine a late period is caught up (model_periods > 1), so the periods the
+    # rows stand for, not the rows, add up to the duration.
+    assert len(cols["timestamp"]) == result.steps and cols["model_periods"].sum() >= int(4.0 * RATE) - 1
     said = log.meta["online_identification"]["estimator"]
     assert "ended" in said and "-9" in said, said
     # After the kill (detected within CHECK_EVERY_S) the columns hold the last estimate: no new one arrives.
