@@ -7,7 +7,9 @@ Thin over :class:`control.robot.interface.Robot`; the order of operations is the
 2. ``moveJ`` to the start joints, then hold still ``settle_s`` (≈ 1 s) so the arm and the sensor settle;
 3. ``zeroFtSensor`` at rest;
 4. stream the preflighted path with ``servoL`` at the control rate (lookahead and gain from Table 1), one log row
-   per control cycle, then hold the final pose for ``tail_s`` while the servo lag dies out;
+   per control cycle, then hold the final pose for ``tail_s`` while the servo lag dies out. The path is indexed by
+   the robot's clock: a cycle that comes late sends the sample of its time (the ones in between are skipped, and
+   ``skipped_samples`` in the sidecar counts them), so the command keeps the robot's time base;
 5. ``servoStop`` and close the log, recording in the sidecar why the recording ended.
 
 A fault (lost connection, protective or emergency stop, ``servoL`` refused, non-finite joint or pose state),
@@ -191,7 +193,7 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
     )
     if truth is not None:
         full_meta["ground_truth"] = truth
-    counters = {"nan_wrench_samples": 0, "stale_samples": 0}
+    counters = {"nan_wrench_samples": 0, "stale_samples": 0, "skipped_samples": 0}
     last_time = -math.inf
     zeros6 = np.zeros(6)
 
@@ -226,9 +228,24 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
             zero_at_start(robot, limits, rate, settle_s, writer)
             total = len(commands) + n_tail
             with _progress(total, progress, label) as bar:
-                for i in range(total):
+                i, start_time = -1, None
+                while True:
                     t0 = robot.init_period()
                     state = robot.state()
+                    # The path runs on the robot's clock: a period the loop missed (a loaded machine over RTDE)
+                    # skips the samples it stood for instead of stretching the path, so the log's command and
+                    # motion share one time base (what a multisine's lines and the fits assume).
+                    if start_time is None or not math.isfinite(state.timestamp):
+                        step = 1
+                    else:
+                        step = max(1, int(round((state.timestamp - start_time) / dt)) - i)
+                    if start_time is None and math.isfinite(state.timestamp):
+                        start_time = state.timestamp
+                    i += step
+                    counters["skipped_samples"] += step - 1
+                    if i >= total:
+                        break
+                    bar.update(step)
                     fault = _state_fault(robot, state)
                     k = i if i < len(commands) else None
                     t_sweep = float(commands.time[k]) if k is not None else \
@@ -253,7 +270,6 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
                         raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
                                            f"(pose {np.round(pose, 4).tolist()})")
                     robot.wait_period(t0)
-                    bar.update(1)
     return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason)
 
 

@@ -130,6 +130,24 @@ def test_nan_wrench_samples_are_logged_and_counted_not_a_fault(tmp_path: Path) -
     assert _sidecar(out)["nan_wrench_samples"] == nan_rows
 
 
+def test_late_cycles_skip_samples_and_keep_the_path_on_the_robots_clock(tmp_path: Path) -> None:
+    """Periods 6 ms late for 0.4 s (the loaded machine over RTDE): the command a row logs is the path's sample at that
+    row's robot time, not one per loop pass, so the path is not stretched; the skipped samples are counted."""
+    scenario = _scenario(tmp_path, [{"type": "late_cycles", "start_s": 1.0, "duration_s": 0.4, "magnitude": 0.006}])
+    out = tmp_path / "late.csv"
+    assert main(["sweep", "--axis", "x", "--amplitude", "30", *SHORT, "--scenario", str(scenario),
+                 "--out", str(out)]) == 0
+    log = read_log(out)
+    t, st = log.time, log.scalar("sweep_time")
+    moving = np.flatnonzero(np.isfinite(st))
+    lag = (t[moving] - t[moving[0]]) - (st[moving] - st[moving[0]])
+    assert np.max(np.abs(lag)) < 1.01 * 0.002  # within one period of the robot's clock
+    late_rows = int(np.sum(np.diff(t) > 0.003))
+    assert late_rows > 20  # the fault made periods late
+    skipped = _sidecar(out)["skipped_samples"]
+    assert skipped >= late_rows  # each late period skipped at least the sample it missed
+
+
 class _HookedSim(SimRobot):
     """The simulator with a hook run on the n-th servo_l call (to inject interrupts and refusals)."""
 
