@@ -78,10 +78,24 @@ class InertialParams:
         return pseudo_inertia(self.to_vector())
 
     def is_physically_consistent(self, tolerance: float = 0.0) -> bool:
-        """True when the pseudo-inertia is positive definite (smallest eigenvalue > ``tolerance``)."""
+        """True when the pseudo-inertia is positive definite (smallest eigenvalue > ``tolerance``).
+
+        At ``tolerance`` 0 it is decided without eigenvalues, in plain floats (cheap enough for the control loop,
+        where the online identification's switch checks each new body): ``J = [[Σ_c + m·c·cᵀ, m·c], [m·cᵀ, m]]``
+        is positive definite exactly when ``m > 0`` and its Schur complement ``Σ_c = ½·tr(I_c)·1 − I_c`` is, which
+        Sylvester's leading minors decide."""
         if not (np.all(np.isfinite(self.inertia)) and np.all(np.isfinite(self.com)) and np.isfinite(self.mass)):
             return False
-        return bool(np.linalg.eigvalsh(self.pseudo_inertia())[0] > tolerance)
+        if tolerance != 0.0:
+            return bool(np.linalg.eigvalsh(self.pseudo_inertia())[0] > tolerance)
+        if not self.mass > 0.0:
+            return False
+        (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = self.inertia.tolist()
+        half = 0.5 * (ixx + iyy + izz)
+        a, b, c = half - ixx, half - iyy, half - izz  # Σ_c = [[a, −ixy, −ixz], [−ixy, b, −iyz], [−ixz, −iyz, c]]
+        minor2 = a * b - ixy * ixy
+        det = a * (b * c - iyz * iyz) + ixy * (-ixy * c - iyz * ixz) - ixz * (ixy * iyz + b * ixz)
+        return a > 0.0 and minor2 > 0.0 and det > 0.0
 
 
 def combined_body(*bodies: InertialParams) -> InertialParams:

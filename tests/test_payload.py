@@ -58,6 +58,19 @@ def test_physical_consistency() -> None:
     # Triangle inequality broken: 1 > 0.2 + 0.2.
     assert not InertialParams(1.0, [0, 0, 0], [1.0, 0.2, 0.2]).is_physically_consistent()
     assert not InertialParams(-1.0, [0, 0, 0], [0.1, 0.1, 0.1]).is_physically_consistent()
+    # The fast test (Schur complement, leading minors) against the definition, the pseudo-inertia's eigenvalues,
+    # on random bodies consistent or not (negative masses, broken triangle inequalities, products of inertia).
+    rng = np.random.default_rng(4)
+    agreed = {True: 0, False: 0}
+    for _ in range(2000):
+        m = rng.uniform(-1.0, 5.0)
+        a = rng.normal(size=(3, 3)) * 0.05
+        p = InertialParams(m, rng.normal(size=3) * 0.1, a + a.T + np.diag(rng.uniform(0.0, 0.6, 3)))
+        lam = np.linalg.eigvalsh(p.pseudo_inertia())[0]
+        if abs(lam) > 1e-9:
+            assert p.is_physically_consistent() == (lam > 0.0)
+            agreed[bool(lam > 0.0)] += 1
+    assert min(agreed.values()) > 100  # both kinds drawn often
     moments, axes = InertialParams(1.0, [0, 0, 0], [0.3, 0.1, 0.2]).principal()
     assert np.allclose(moments, [0.1, 0.2, 0.3]) and np.isclose(np.linalg.det(axes), 1.0)
 
