@@ -32,6 +32,7 @@ from ident.static_fit import STATIC_INDEX, StaticFit, fit_static, pose_means
 from ident.validation import HeldOutScore, score_held_out, warning_line as held_out_warning
 from ident.inertial import (INITIAL_NOISE_STD, DerivedUncertainty, IdentificationError, InertialEstimate,
                             fit_consistent, fit_wls, propagate_uncertainty)
+from ident.missed_cycles import cycle_indices, fill_missed_cycles
 from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations,
                           commanded_motion, edge_samples, estimate_motion, lowpass, rotvec_to_matrix_batch)
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
@@ -270,6 +271,22 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
         wrench = _fill_rows(t, wrench, bad)
         speed = _fill_rows(t, speed, bad) if speed is not None else None
         qd = _fill_rows(t, qd, bad) if qd is not None else None
+    # Missed cycles (a client that fell behind the robot) back onto the grid, so the filter sees an unbroken series;
+    # the filled rows are interpolated, not measured: they are filtered through but not fitted.
+    extra = [a for a in (speed, qd) if a is not None] + (list(command) if command is not None else [])
+    t, pose, filled_cols, n_filled = fill_missed_cycles(t, pose, wrench, bad.astype(float), *extra)
+    missed = np.zeros(len(t), dtype=bool)
+    if n_filled:
+        logged = np.zeros(len(t), dtype=bool)
+        logged[cycle_indices(log.time)[0]] = True  # type: ignore[index]
+        missed = ~logged
+        wrench, bad_f, *rest = filled_cols
+        bad = bad_f > 0.5
+        speed = rest.pop(0) if speed is not None else None
+        qd = rest.pop(0) if qd is not None else None
+        command = (rest[0], rest[1]) if command is not None else None
+        notes.append(f"{n_filled} missed cycles ({100 * n_filled / len(t):.1f} %) filled back onto the "
+                     f"{rate:.4g} Hz grid for the filter; they are not fitted")
     meta = log.meta
     payload_cfg = None
     if wrench_col == "actual_TCP_force":
@@ -294,6 +311,10 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
     prepared = prepare_arrays(path, t, pose, wrench, speed, rate, options.cutoff_hz, bad, notes,
                               sha256_file(path), wrench_col, meta is not None, payload_cfg, command)
     prepared.joint_speed = qd
+    if missed.any():
+        assert prepared.valid is not None
+        prepared.valid &= ~missed
+        prepared.used_samples = int(prepared.valid.sum())
     return prepared
 
 

@@ -134,3 +134,60 @@ def test_a_fault_during_a_sweep_keeps_the_log_and_writes_no_response(tmp_path, c
     assert not out.exists()
     log = tmp_path / "logs" / "characterize-x.csv"
     assert read_meta(meta_path(log))["outcome"] == "fault" and len(read_log(log)) > 100
+
+
+def test_characterize_over_rtde_against_fake_ur_recovers_the_skew(tmp_path) -> None:
+    """``control characterize --robot`` through the real ur_rtde client and ``control fake-ur``: on this loaded machine
+    the client misses cycles (the log has gaps), which bent the filtered motion at every gap and gave 2.2 ms for a true
+    8 ms before the missed cycles were filled back onto the robot's grid (ident.missed_cycles)."""
+    import os
+    import subprocess
+    import sys
+
+    from control.robot.fake_ur.harness import wait_ports_free
+    from control.robot.fake_ur.server import FakeUR
+
+    scenario, mockup = _files(tmp_path, 0.008, truth=False)
+    host = f"127.0.0.{2 + (os.getpid() + 7) % 250}"
+    assert wait_ports_free(host), "the loopback ports are taken: another stand-in is running"
+    out = tmp_path / "robot.yaml"
+    lines: list[str] = []
+    with FakeUR(load_scenario(scenario), host=host, log=lines.append):
+        done = subprocess.run([sys.executable, "-m", "control.cli", "characterize", "--robot", host, "--config",
+                               str(mockup), "--axes", "x", "--periods", "1", "--out", str(out), "--log-dir",
+                               str(tmp_path / "logs"), "--quiet"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr + "\n".join(lines)
+    resp = load_servo_response(out)
+    assert resp is not None
+    err = resp.wrench_skew_s - 0.008
+    assert abs(err) < 0.001 and abs(err) < 3.0 * resp.wrench_skew_std_s + 1e-4, (resp.wrench_skew_s, resp.wrench_skew_std_s)
+
+
+def test_missed_cycles_are_filled_on_the_grid_and_along_the_geodesic() -> None:
+    """Against the closed form: a rotation about a fixed axis at constant rate through π (where the rotation
+    vector flips), positions on a parabola; every tenth row and a run of five removed."""
+    import pinocchio as pin
+
+    from ident.missed_cycles import fill_missed_cycles
+
+    h = 0.002
+    t = np.arange(400) * h
+    axis = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)
+    angle = math.pi - 0.2 + 1.0 * t  # crosses π at t = 0.2 s
+    pose = np.column_stack([0.1 * t**2, -t, np.zeros_like(t), np.zeros((len(t), 3))])
+    for i, a in enumerate(angle):
+        pose[i, 3:] = pin.log3(pin.exp3(axis * a))
+    keep = np.ones(len(t), dtype=bool)
+    keep[::10] = False
+    keep[0] = keep[-1] = True
+    keep[100:105] = False
+    wrench = np.column_stack([np.sin(20 * t)] * 6)
+    ft, fp, (fw,), filled = fill_missed_cycles(t[keep], pose[keep], wrench[keep])
+    assert filled == int((~keep).sum()) and len(ft) == len(t)
+    assert np.allclose(ft, t, atol=1e-12)
+    assert np.max(np.abs(fp[:, :3] - pose[:, :3])) < 0.1 * (6 * h) ** 2  # a parabola's chord error
+    rot_err = [np.linalg.norm(pin.log3(pin.exp3(a).T @ pin.exp3(b))) for a, b in zip(fp[:, 3:], pose[:, 3:])]
+    assert max(rot_err) < 1e-9  # constant-rate rotation: the geodesic is exact
+    assert np.max(np.abs(fw - wrench)) < 0.5 * (20 * 6 * h) ** 2
+    same_t, same_p, _, none = fill_missed_cycles(t, pose, wrench)
+    assert none == 0 and same_p is not None and np.array_equal(same_t, t)

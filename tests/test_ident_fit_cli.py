@@ -398,3 +398,37 @@ def test_per_log_bias_on_the_command_line(tmp_path: Path, capsys: pytest.Capture
                            capsys)
     assert code == 2 and len(stderr.strip().splitlines()) == 1 and "per-log" in stderr
     assert not (tmp_path / "p.yaml").exists()
+
+
+def test_missed_cycles_are_filled_for_the_filter_and_not_fitted(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A recording whose client missed 8 % of the cycles (every 12th row and runs of three gone): the fit fills them
+    back for the filter, fits only the logged rows, and gets the full log's payload within its σ and its residual;
+    filtered across the gaps as if they were not there, the same rows gave a residual 18 % above the noise (at 0.5 Hz;
+    the 15 Hz characterization sweeps got newtons, tests/test_characterize.py)."""
+    import ident.fit as fit_module
+    from ident.fit import FitOptions, run_fit
+
+    full = _sweeps(tmp_path / "full")
+    gapped = []
+    for i, path in enumerate(full):
+        cols = _columns(i)
+        keep = np.ones(len(cols["timestamp"]), dtype=bool)
+        keep[5::12] = False
+        keep[200::400] = keep[201::400] = keep[202::400] = False
+        keep[0] = keep[-1] = True
+        out = tmp_path / "gapped" / f"s{i}.csv"
+        gapped.append(str(write_columns_csv(out, {k: v[keep] for k, v in cols.items()}, RAW)))
+    a = run_fit(FitOptions(logs=[Path(p) for p in full], method="wls"))
+    b = run_fit(FitOptions(logs=[Path(p) for p in gapped], method="wls"))
+    assert any("missed cycles" in n for n in b.logs[0].notes)
+    assert abs(b.params.mass - a.params.mass) < 2.0 * a.uncertainty.mass_std
+    assert np.all(np.abs(b.params.com - a.params.com) < 3.0 * a.uncertainty.com_std)
+    assert np.all(b.wls.noise_std < 1.1 * a.wls.noise_std)
+    # The same rows filtered as if the gaps were not there (the fill switched off): the filter's bends show.
+    original = fit_module.fill_missed_cycles
+    try:
+        fit_module.fill_missed_cycles = lambda t, pose, *cols: (np.asarray(t), np.asarray(pose), list(cols), 0)
+        c = run_fit(FitOptions(logs=[Path(p) for p in gapped], method="wls"))
+    finally:
+        fit_module.fill_missed_cycles = original
+    assert c.wls.noise_std[0] > 1.1 * a.wls.noise_std[0]

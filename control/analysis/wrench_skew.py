@@ -29,6 +29,7 @@ from scipy.optimize import minimize_scalar
 
 from control.analysis.wrench_estimate import inertial_reading
 from control.payload import InertialParams
+from ident.missed_cycles import fill_missed_cycles
 from ident.motion import estimate_motion, lowpass
 
 CUTOFF_HZ = 30.0
@@ -71,7 +72,8 @@ def skew_segment(time_s: ArrayLike, pose: ArrayLike, reading: ArrayLike, payload
     speed is half a step old, which read as −0.5 ms of skew), the payload's reading on it
     (the controller's payload ``configured_*`` compensated, as in ``actual_TCP_force``), both low-passed and in
     ``{T}``; the filter's edge samples dropped."""
-    t = np.asarray(time_s, dtype=float)
+    # The filter runs over samples: a log's missed cycles first go back onto the robot's grid (ident.missed_cycles).
+    t, pose, (reading,), _ = fill_missed_cycles(time_s, pose, reading)
     rate = float((len(t) - 1) / (t[-1] - t[0]))
     motion = estimate_motion(t, pose, None, rate, cutoff_hz)
     predicted = inertial_reading(payload, motion, configured_mass, configured_com)
