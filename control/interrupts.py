@@ -103,6 +103,10 @@ def resurface(call: Callable[..., T], /, *args: object, **kwargs: object) -> T:
     ``KeyboardInterruptException`` and returns with status ``NonIpopt_Exception_Thrown``, so a Ctrl-C or SIGTERM
     during a 40 s excitation design would otherwise be lost and the command would finish with exit 0."""
     before = _State.raised
+    if before is not None:
+        # An interrupt was raised and this command is still running: something between then and now caught it
+        # (a library that swallows what a signal handler raises). Do not start another long call: raise it again.
+        raise before
     _State.raised = None
     stderr = sys.stderr
     sys.stderr = _WithoutInterruptWarning(stderr)  # the one line the command prints is the interrupt's own
@@ -138,6 +142,18 @@ def _handler(signum: int, frame: FrameType | None) -> None:
         timer.start()
         return
     interrupt(signum)
+
+
+def pending() -> Interrupted | None:
+    """The interrupt raised in this command that nothing has acted on yet, if any (:func:`run_cli` checks it when
+    a command returns: a signal swallowed on the way still ends the command with exit 130)."""
+    return _State.raised
+
+
+def acknowledge() -> None:
+    """The interrupt was the command's expected end (``control view``: serve until Ctrl-C), not a stop: forget it
+    (the shield stays up)."""
+    _State.raised = None
 
 
 def reset() -> None:

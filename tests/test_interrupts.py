@@ -177,3 +177,53 @@ def test_a_signal_during_a_casadi_solve_is_not_swallowed(sig):
         assert solver.stats()["return_status"] == "NonIpopt_Exception_Thrown"  # what CasADi made of it
         assert caught.value.code == interrupts.SIGNAL_REASONS[sig][0]
     assert not interrupts.shielded()  # the handlers are restored and the shield is down for the next command
+
+
+def _swallowing_signal() -> None:
+    """A library call that catches what a signal handler raises (as CasADi's SWIG layer or a ``__del__`` can)."""
+    try:
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(1000):  # the handler runs at the next bytecode boundaries
+            time.sleep(0.001)
+    except KeyboardInterrupt:
+        pass
+
+
+def test_an_interrupt_swallowed_before_a_long_call_is_raised_again_at_its_start() -> None:
+    """The CI run that lost a SIGTERM at the start of `ident excite`: the interrupt was caught somewhere before the
+    40 s design, which then ran to the end. resurface() now refuses to start another call with one pending."""
+    from control import interrupts
+
+    started = []
+    with interrupts.handlers():
+        _swallowing_signal()
+        assert interrupts.pending() is not None
+        with pytest.raises(interrupts.Interrupted, match="SIGTERM"):
+            interrupts.resurface(lambda: started.append(1))
+    assert started == []
+
+
+def test_a_command_that_swallowed_the_signal_still_exits_130(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Even if nothing long follows: run_cli ends a command that returned 0 with an interrupt pending as interrupted."""
+    from control.cli.common import run_cli
+
+    module = tmp_path / "swallow_cmd.py"
+    module.write_text("import os, signal, time\n"
+                      "def add_parser(sub):\n"
+                      "    p = sub.add_parser('swallow')\n"
+                      "    def run(args):\n"
+                      "        try:\n"
+                      "            os.kill(os.getpid(), signal.SIGTERM)\n"
+                      "            for _ in range(1000):\n"
+                      "                time.sleep(0.001)\n"
+                      "        except KeyboardInterrupt:\n"
+                      "            pass\n"
+                      "        return 0\n"
+                      "    p.set_defaults(func=run)\n", encoding="utf-8")
+    sys.path.insert(0, str(tmp_path))
+    try:
+        code = run_cli("demo-prog", "a test program", ["swallow_cmd"], ["swallow"])
+    finally:
+        sys.path.remove(str(tmp_path))
+    assert code == 130
+    assert "terminated by SIGTERM" in capsys.readouterr().err

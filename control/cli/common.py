@@ -198,7 +198,11 @@ def run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[
             parser.print_help()
             return EXIT_BAD_INPUT
         try:
-            return int(args.func(args) or 0)
+            code = int(args.func(args) or 0)
+            lost = interrupts.pending()
+            if lost is not None and code == 0:
+                raise lost  # a signal some library swallowed on the way: the user still asked to stop
+            return code
         except USER_ERRORS as exc:
             print(f"{prog}{command}: error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT

@@ -7,6 +7,7 @@ import argparse
 import sys
 import time
 
+from control import interrupts
 from control.view.server import DEFAULT_PORT
 
 
@@ -55,10 +56,10 @@ def hold_page(linger_s: float | None, url: str) -> None:
         try:
             input()
         except (EOFError, KeyboardInterrupt):
-            pass
+            interrupts.acknowledge()  # Enter or Ctrl-C is how the lingering page ends
         return
     try:
         time.sleep(linger_s)
     except KeyboardInterrupt:
-        pass
+        interrupts.acknowledge()
 

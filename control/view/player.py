@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from control import interrupts
 from control.view.replay import ReplayTrack
 from control.view.server import ViewServer
 
@@ -109,4 +110,4 @@ def serve_forever(seconds: float | None) -> None:
                 time.sleep(3600.0)
         time.sleep(seconds if math.isfinite(seconds) else 0.0)
     except KeyboardInterrupt:
-        pass
+        interrupts.acknowledge()  # Ctrl-C is how this command ends
