@@ -11,7 +11,7 @@ one bias per log)::
     A'_j = A_j − Z̃Yᵀ Z̃Z⁻¹ Z̃Y,   b'_j = b_j − Z̃Yᵀ Z̃Z⁻¹ Z̃b,   c'_j = c_j − Z̃bᵀ Z̃Z⁻¹ Z̃b
 
 and every payload estimator then runs unchanged on ``A', b', c'``: its minimiser and covariance are those of the
-joint fit, so the correction cannot absorb the payload (what it shares with the payload is the payload's). Then
+joint fit, so the correction cannot absorb the payload, and the payload's σ pays for what the two share. Then
 ``κ̂_j = Z̃Z⁻¹ (Z̃b − Z̃Y θ̂)`` with ``Cov κ̂_j = s·σ_j² Z̃Z⁻¹ + G Cov θ̂ Gᵀ``, ``G = Z̃Z⁻¹ Z̃Y``, ``s`` the HAC
 inflation of the payload's covariance (coloured noise).
 
