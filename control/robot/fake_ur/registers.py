@@ -62,6 +62,7 @@ class Registers:
     output_bit_high: dict[int, bool] = field(default_factory=dict)
     writes: int = 0  # data packages written; the script acts on each new one once
     int_writes: dict[int, float] = field(default_factory=dict)  # register index → wall time of the last write
+    int_zeroes: dict[int, int] = field(default_factory=dict)  # register index → how many times 0 was written to it
 
     def write(self, fields: dict[str, Any], now: float) -> None:
         """Apply one input data package."""
@@ -70,6 +71,8 @@ class Registers:
                 i = int(name[19:])
                 self.input_int[i] = int(value)
                 self.int_writes[i] = now
+                if int(value) == 0:
+                    self.int_zeroes[i] = self.int_zeroes.get(i, 0) + 1
             elif name.startswith("input_double_register_"):
                 self.input_double[int(name[22:])] = float(value)
             elif name == "input_bit_registers0_to_31":
@@ -115,6 +118,7 @@ class ControlScript:
         self._executing = False
         self._seen_writes = -1
         self._blocking: Callable[[], bool] | None = None  # the loop waits inside a command until this is True
+        self._zeroes_at_command = 0  # Registers.int_zeroes of the command register when the command began
         self._blocking_what = ""
         self._async: str | None = None  # "move" | "stop" while the script's move/stop thread runs
         self._servoing = False
@@ -207,6 +211,10 @@ class ControlScript:
             self._signal(SCRIPT_DONE)
             return
         cmd = self.reg.input_int[self.offset + 0]
+        if self._executing and self.reg.int_zeroes.get(self.offset + 0, 0) != self._zeroes_at_command:
+            # The client cleared the command (0) and wrote the next one before this cycle saw the 0 (two input
+            # packages between two cycles): the real script's loop would have seen both; act on the clear.
+            self._executing = False
         new_write = self.reg.writes != self._seen_writes
         self._seen_writes = self.reg.writes
         if cmd in REALTIME_COMMANDS:
@@ -220,6 +228,7 @@ class ControlScript:
             self._signal(SCRIPT_READY)
         elif not self._executing:
             self._executing = True
+            self._zeroes_at_command = self.reg.int_zeroes.get(self.offset + 0, 0)
             self._count(cmd)
             self._command(cmd)
             if self.running and self._blocking is None:
