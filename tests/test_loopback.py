@@ -200,6 +200,26 @@ def test_control_script_handshake_done_then_ready_after_clear() -> None:
     assert sim.calls[-1][1][0] == 3.0 and sim.calls[-1][1][1].tolist() == [0.0, 0.0, 0.1]
 
 
+def test_a_clear_and_the_next_command_between_two_cycles_run_the_next_command() -> None:
+    """Two input packages between two script cycles (a loaded machine): the clear (0) of a finished setPayload and the
+    next command. The stand-in used to see only the new command while still "executing" the old one, ignore it and
+    keep signalling done, so the client took a move that never ran for finished."""
+    script, sim, reg = _script()
+    payload = {"input_double_register_0": 2.0, "input_double_register_1": 0.0, "input_double_register_2": 0.0,
+               "input_double_register_3": 0.1}
+    reg.write({"input_int_register_0": 17, **payload}, now=0.0)
+    script.step(0.002)
+    assert reg.output_int[0] == SCRIPT_DONE
+    pose = {f"input_double_register_{i}": 0.1 * i for i in range(11)}
+    reg.write({"input_int_register_0": 0}, now=0.0025)
+    reg.write({"input_int_register_0": 3, "input_int_register_1": 0, **pose}, now=0.003)  # a blocking moveL
+    script.step(0.004)
+    assert sim.calls[-1][0] == "move_l" and reg.output_int[0] != SCRIPT_DONE  # running, not "done"
+    sim.motion_done = True
+    script.step(0.006)
+    assert reg.output_int[0] == SCRIPT_DONE
+
+
 def test_control_script_realtime_servo_blocking_move_and_async_progress() -> None:
     script, sim, reg = _script()
     assert 24 in REALTIME_COMMANDS and 1 not in REALTIME_COMMANDS

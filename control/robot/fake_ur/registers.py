@@ -215,6 +215,7 @@ class ControlScript:
             # The client cleared the command (0) and wrote the next one before this cycle saw the 0 (two input
             # packages between two cycles): the real script's loop would have seen both; act on the clear.
             self._executing = False
+            self._signal(SCRIPT_READY)
         new_write = self.reg.writes != self._seen_writes
         self._seen_writes = self.reg.writes
         if cmd in REALTIME_COMMANDS:
