@@ -43,9 +43,6 @@ FEATURE_NAMES: tuple[str, ...] = tuple(f"sign(qd{i + 1})" for i in range(6)) + t
     + ("gx", "gy", "gz")
 DEFAULT_VELOCITY_TOLERANCE = 0.01  # rad/s: ε, well under the joint speeds of a sweep or a coast (≳ 0.03 rad/s)
 
-FREE: NDArray[np.bool_] = np.ones((6, N_FEATURES), dtype=bool)
-"""Which entries of ``K = [C | V | G]`` (6×15) are parameters: all (the module docstring says why the gravity
-offsets that look like the payload are kept too)."""
 
 _GRAVITY_DIR = tuple(float(x) for x in np.asarray(GRAVITY, dtype=float) / float(np.linalg.norm(GRAVITY)))
 
@@ -54,6 +51,13 @@ def gravity_direction_tcp(rotation: ArrayLike) -> NDArray[np.float64]:
     """``ĝ_T = Rᵀ g/|g|`` for rotations ``(…, 3, 3)`` (flange in world): the unit gravity direction in ``{T}``."""
     r = np.asarray(rotation, dtype=float)
     return np.einsum("...ij,i->...j", r, np.asarray(_GRAVITY_DIR))
+
+
+def tcp_wrench_to_world(rotation: ArrayLike, wrench_tcp: ArrayLike) -> NDArray[np.float64]:
+    """``B·w`` per row: wrenches ``(N, 6)`` in each row's ``{T}`` axes into world axes, ``B = blockdiag(R, R)``."""
+    r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+    w = np.asarray(wrench_tcp, dtype=float).reshape(-1, 6)
+    return np.hstack([np.einsum("nij,nj->ni", r, w[:, :3]), np.einsum("nij,nj->ni", r, w[:, 3:])])
 
 
 def features(joint_speed: ArrayLike, gravity_tcp: ArrayLike, velocity_tolerance: float) -> NDArray[np.float64]:
@@ -105,8 +109,7 @@ class SensorCorrection:
     def error_world(self, joint_speed: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
         """``B·e`` ``(N, 6)`` in world axes (torque about the TCP), what :meth:`corrected` subtracts."""
         r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
-        e = self.error_tcp(joint_speed, r)
-        return np.hstack([np.einsum("nij,nj->ni", r, e[:, :3]), np.einsum("nij,nj->ni", r, e[:, 3:])])
+        return tcp_wrench_to_world(r, self.error_tcp(joint_speed, r))
 
     def corrected(self, wrench: ArrayLike, joint_speed: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
         """``w − B·e`` for world-axis readings ``(N, 6)``."""

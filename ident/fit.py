@@ -40,7 +40,8 @@ from ident.verdicts import NOT_DETERMINED, parameter_verdicts
 from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_in_tcp_axes
 from ident.sensor_correction_fit import (VELOCITY_TOLERANCES, CorrectionEquations, FittedCorrection, concentrate,
                                          solve as solve_correction)
-from control.sensor_correction import FREE as CORRECTION_FREE, features as correction_features, gravity_direction_tcp
+from control.sensor_correction import N_FEATURES as CORRECTION_FEATURES, features as correction_features, \
+    gravity_direction_tcp, tcp_wrench_to_world
 from trajectories.frames import GRAVITY
 
 METHODS = ("paper", "wls", "consistent")
@@ -396,9 +397,7 @@ def subtract_correction(prepared: PreparedLog, coefficients: NDArray[np.float64]
     r = m.rotation
     z_raw = correction_features(prepared.joint_speed, gravity_direction_tcp(r), velocity_tolerance)
     for name, z in (("wrench_raw", z_raw), ("wrench_filtered", lowpass(z_raw, prepared.rate_hz, prepared.cutoff_hz))):
-        e = z @ coefficients.T
-        world = np.hstack([np.einsum("nij,nj->ni", r, e[:, :3]), np.einsum("nij,nj->ni", r, e[:, 3:])])
-        setattr(prepared, name, getattr(prepared, name) - world)
+        setattr(prepared, name, getattr(prepared, name) - tcp_wrench_to_world(r, z @ coefficients.T))
 
 
 def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weights: NDArray[np.float64],
@@ -707,7 +706,7 @@ def run_fit(options: FitOptions) -> FitResult:
             correction_rms = {"without": [float(x) for x in rms_before], "with": [float(x) for x in rms_after]}
             notes.append(f"sensor correction fitted jointly (ε = {conc.eqs.velocity_tolerance:g} rad/s of "
                          f"{', '.join(f'{e:g}' for e in VELOCITY_TOLERANCES)}; "
-                         f"{sum(fitted_correction.ranks)} of {int(CORRECTION_FREE.sum())} terms' directions determined)")
+                         f"{sum(fitted_correction.ranks)} of {6 * CORRECTION_FEATURES} terms' directions determined)")
         diagnostics, warnings = residual_diagnostics(prepared, residuals, est, options.report)
         if options.method == "paper":
             sweeps = [PaperSweep(p.path.name, p.motion.time, p.motion.rotation, p.position, p.motion.accel,

@@ -1,8 +1,8 @@
 """The sensor correction fitted jointly with the payload (``ident fit --sensor-correction``, issue 15 §2).
 
 Model (:mod:`control.sensor_correction`): per channel ``j`` of the reading in ``{T}``, ``w_j = Y_j·θ + z·κ_j + noise``
-with ``θ`` the 16 payload-and-bias parameters of :mod:`ident.regressor` and ``κ_j`` channel ``j``'s free entries of
-``K = [C | V | G]`` (:data:`control.sensor_correction.FREE`), ``z`` the 15 features of a sample. Pure math: no I/O.
+with ``θ`` the 16 payload-and-bias parameters of :mod:`ident.regressor` and ``κ_j`` channel ``j``'s row of
+``K = [C | V | G]`` (:mod:`control.sensor_correction`), ``z`` the 15 features of a sample. Pure math: no I/O.
 
 Joint least squares by concentration. ``κ_j`` enters channel ``j`` only, so it is profiled out per channel with the
 Schur complement of the joint normal equations (as :meth:`ident.regressor.NormalEquations.without_offsets` does for
@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from control.sensor_correction import FEATURE_NAMES, FREE, N_FEATURES, SensorCorrection
+from control.sensor_correction import FEATURE_NAMES, N_FEATURES, SensorCorrection
 from ident.inertial import INITIAL_NOISE_STD
 from ident.regressor import CHANNELS, NormalEquations
 
@@ -70,7 +70,7 @@ class CorrectionEquations:
 @dataclass
 class Concentrated:
     """The payload's equations with the correction profiled out, and per channel the kept directions ``T_j``
-    (15 × r_j, zero rows for fixed entries) and ``Z̃Z⁻¹`` of :mod:`this module's <ident.sensor_correction_fit>`
+    (15 × r_j) and ``Z̃Z⁻¹`` of :mod:`this module's <ident.sensor_correction_fit>`
     docstring."""
 
     ne: NormalEquations
@@ -102,20 +102,18 @@ def concentrate(ne: NormalEquations, eqs: CorrectionEquations,
     m_inv = _pinv_scaled(ne.information(q))
     transforms, determined = [], np.zeros((6, N_FEATURES), dtype=bool)
     for j in range(6):
-        free = np.flatnonzero(FREE[j])
-        zz = eqs.zz[j][np.ix_(free, free)]
+        zz = eqs.zz[j]
         d = np.sqrt(np.maximum(np.diag(zz) / n, 1e-300))
         zs = zz / np.outer(d, d)
-        ys = eqs.zy[j][free] / d[:, None]
+        ys = eqs.zy[j] / d[:, None]
         s = zs - q[j] * ys @ m_inv @ ys.T
         lam, vec = np.linalg.eigh(0.5 * (s + s.T))
         keep = lam >= KEEP_FRACTION * n
         u = vec[:, keep]
-        t = np.zeros((N_FEATURES, int(keep.sum())))
-        t[free] = u / d[:, None]
+        t = u / d[:, None]
         transforms.append(t)
         dropped = vec[:, ~keep]
-        determined[j, free] = np.sum(dropped**2, axis=1) < 1e-3
+        determined[j] = np.sum(dropped**2, axis=1) < 1e-3
         a, b, c, br, cr = ne.a[j], ne.b[j], ne.c[j], ne.b_raw[j], ne.c_raw[j]
         if t.shape[1]:
             zt = t.T @ eqs.zz[j] @ t
@@ -174,7 +172,6 @@ def solve(conc: Concentrated, theta: NDArray[np.float64], cov_theta: NDArray[np.
         cov = t @ cov_kt @ t.T
         sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
         std[j] = np.where(conc.determined[j], sd, np.nan)
-    k[~FREE] = 0.0
     model = SensorCorrection(k, eqs.velocity_tolerance, True, std)
     return FittedCorrection(model, conc.determined.copy(), [t.shape[1] for t in conc.transforms],
                             dict(chi2_by_tolerance or {}))
