@@ -47,7 +47,8 @@ from ident.verdicts import DETERMINED, verdict
 SIGNIFICANCE = 3.0
 """A new estimate is taken when it differs from the controller's body by more than this many 1σ."""
 REWIND_WINDOW_S = 5.0
-"""Updates within this long after a detected change's onset take back the motion since the onset (s)."""
+"""Updates within this long after a detected change's onset may take back what the new weight did to the body (s;
+how much: :mod:`control.phantom_motion`)."""
 CHECK_EVERY_S = 0.25
 """How often the loop asks whether the estimator's process still runs (s of loop time)."""
 LOG_FIELDS: tuple[tuple[str, int], ...] = (("online_mass", 1), ("online_com", 3), ("online_mass_std", 1),
@@ -180,7 +181,8 @@ class OnlineIdentification:
                                           dict(est.verdicts), float(cur.mass)))
         self.controller_payload = new
         # The change's onset goes with every update that follows it within REWIND_WINDOW_S: until the new body is
-        # fully taken its weight keeps reading as a push, and the motion it gave the model is taken back each time.
+        # fully taken its weight keeps reading as a push; control.phantom_motion says how much of the motion since
+        # the onset that was (a push after the weight stopped passing the conditioner is kept).
         onset = None
         if est.changes > 0 and math.isfinite(est.onset_t) and est.last_t - est.onset_t <= REWIND_WINDOW_S:
             onset = est.onset_t

@@ -70,6 +70,7 @@ from control.config import ControllerParams, MockupConfig, controller_to_dict, m
 from control.exit_codes import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
 from control.online_id import LOG_FIELDS as ONLINE_LOG_FIELDS
 from control.online_id import OnlineIdentification
+from control.phantom_motion import PhantomMotion
 from control.law.conditioner import BiasEstimate, calibrate_bias
 from control.law.controller import AdmittanceController
 from control.law.errors import BiasCalibrationError
@@ -421,8 +422,8 @@ class _Session:
                                             in_process=self.paced,
                                             residual_drag=self.params.push_phase.residual_drag)
                        if self.params.online_identification else None)
-        # The body's recent motion, to take back what a new payload's weight did before it was identified.
-        self.model_history: collections.deque[tuple[float, Any, Any]] = collections.deque(maxlen=int(10 * self.rate))
+        # The law's recent velocity increments, to take back what a new payload's weight did before it was identified.
+        self.phantom = PhantomMotion(self.rate, self.params.force_deadband, self.params.torque_deadband)
         if opts.log_path is not None:
             meta = _metadata(robot, opts, self.params, self.bias, pose0)
             meta["safety"]["loop_realtime_priority"] = self.priority
@@ -455,9 +456,12 @@ class _Session:
         ts, loop_period, overrun = clock
         wrench = self._wrench(st)
         periods = self._catch_up(ts)
+        online = self.online
+        if online is not None:
+            model = self.ctrl.model
+            v_before, w_before = model.velocity, model.angular_velocity
         r = self.ctrl.step(wrench, st.q.tolist(), st.qd.tolist(), periods)
         fault = self._command(r.pose)
-        online = self.online
         if online is not None:
             # The force counter: a torque alone flickers at its deadband in a coast (the drag's moment about the CoM).
             contact = r.force_counter > 0 or r.spike_rejected
@@ -465,12 +469,16 @@ class _Session:
             raw = st.ft_raw_wrench if self.ctrl.last_correction is None else \
                 st.ft_raw_wrench - np.asarray(self.ctrl.last_correction)
             online.feed(ts, st.tcp_pose, st.tcp_speed, raw, r.pose, r.velocity, r.angular_velocity, contact)
-            self.model_history.append((ts, r.velocity, r.angular_velocity))
+            self.phantom.record(ts, v_before, w_before, r.velocity, r.angular_velocity, r.filtered)
             taken = online.take(ts - self.t_first)
             if taken is not None:  # between two steps: the next pose continues from this one
                 new, onset = taken
-                before = self._model_state_at(onset) if onset is not None else None
-                self.ctrl.change_payload(new, *(before or (None, None)))
+                carried: tuple[Any, Any] = (None, None)
+                if onset is not None:
+                    (dvx, dvy, dvz), (dwx, dwy, dwz) = self.phantom.take_back(onset)
+                    (vx, vy, vz), (wx, wy, wz) = r.velocity, r.angular_velocity
+                    carried = ((vx - dvx, vy - dvy, vz - dvz), (wx - dwx, wy - dwy, wz - dwz))
+                self.ctrl.change_payload(new, *carried)
         compute = time.perf_counter() - wall
         if self.paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
             overrun = True
@@ -490,15 +498,6 @@ class _Session:
         self._end_checks(ts, r)
         self.k += 1
         robot.wait_period(t0)
-
-    def _model_state_at(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
-        """The body's ``(v, ω)`` logged last before robot time ``t`` (the onset of a payload change), if kept."""
-        found = None
-        for ts, v, w in self.model_history:
-            if ts > t:
-                break
-            found = (v, w)
-        return found
 
     def _clock(self, st: RobotState, wall: float) -> tuple[float, float, bool] | None:
         """``(timestamp, loop period, late)`` of this period, or ``None`` (last target held) when the state did not
