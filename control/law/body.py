@@ -51,6 +51,37 @@ def quat_to_matrix(q: tuple[float, float, float, float]) -> tuple[float, ...]:
             2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy))
 
 
+def inverse_sym3(m: Sequence[float]) -> tuple[float, ...]:
+    """Row-major inverse of a symmetric 3×3 matrix ``m`` (row-major, 9 floats), by cofactors: ``M⁻¹ = adj(M)/det M``,
+    ``adj`` symmetric too, so six cofactors. For an inertia (positive definite) the relative error is a few ulp times
+    its condition number, as LU's. ``det M`` zero or not finite raises ``numpy.linalg.LinAlgError``."""
+    a, b, c, _, d, e, _, _, f = m  # [[a, b, c], [b, d, e], [c, e, f]]: the upper triangle is what is read
+    c00 = d * f - e * e
+    c01 = c * e - b * f
+    c02 = b * e - c * d
+    det = a * c00 + b * c01 + c * c02
+    if det == 0.0 or det - det != 0.0:
+        raise np.linalg.LinAlgError(f"inertia is singular or not finite (det {det!r}): {tuple(m)!r}")
+    s = 1.0 / det
+    i00, i01, i02 = c00 * s, c01 * s, c02 * s
+    i11 = (a * f - c * c) * s
+    i12 = (b * c - a * e) * s
+    i22 = (a * d - b * b) * s
+    return (i00, i01, i02, i01, i11, i12, i02, i12, i22)
+
+
+def _mat_vec(m: Sequence[float], x: Sequence[float]) -> Vec3:
+    """``M·x`` for a row-major 3×3 ``m``."""
+    x0, x1, x2 = x
+    return (m[0] * x0 + m[1] * x1 + m[2] * x2, m[3] * x0 + m[4] * x1 + m[5] * x2, m[6] * x0 + m[7] * x1 + m[8] * x2)
+
+
+def _mat_t_vec(m: Sequence[float], x: Sequence[float]) -> Vec3:
+    """``Mᵀ·x`` for a row-major 3×3 ``m``."""
+    x0, x1, x2 = x
+    return (m[0] * x0 + m[3] * x1 + m[6] * x2, m[1] * x0 + m[4] * x1 + m[7] * x2, m[2] * x0 + m[5] * x1 + m[8] * x2)
+
+
 def _vec3(v: Sequence[float], name: str) -> Vec3:
     out = tuple(float(x) for x in v)
     if len(out) != 3 or not all(math.isfinite(x) for x in out):
@@ -158,20 +189,30 @@ class FloatingBodyModel:
         """Take a new body (an online estimate, issue 17) without a jump: the pose is kept, the linear momentum
         ``m·v`` and the angular momentum about the CoM ``I_W·ω`` carry over, as when mass is added to a floating
         body: ``v' = (m/m')·v``, ``ω' = I_W'⁻¹·I_W·ω`` with ``I_W = R·I_B·Rᵀ`` (world axes; the shift of the CoM
-        relative to the flange is a change of the model's reference, not a motion, so it moves nothing)."""
-        new = InertialParams(payload.mass, payload.com, payload.inertia)
-        rot = np.array(quat_to_matrix(self._q)).reshape(3, 3)
-        i_old = rot @ np.array(self._ib).reshape(3, 3) @ rot.T
-        i_new = rot @ new.inertia @ rot.T
-        w = np.linalg.solve(i_new, i_old @ np.array(self._w))
-        k = self._m / float(new.mass)
-        self._v = (self._v[0] * k, self._v[1] * k, self._v[2] * k)
-        self._w = (float(w[0]), float(w[1]), float(w[2]))
+        relative to the flange is a change of the model's reference, not a motion, so it moves nothing).
+
+        Computed in body axes, as :meth:`step` does, in plain floats (it runs inside one control period): since
+        ``I_W'⁻¹ = R·I_B'⁻¹·Rᵀ`` and ``RᵀR = 1``, ``ω' = R·I_B'⁻¹·I_B·Rᵀω``, with ``I_B'⁻¹`` by cofactors
+        (:func:`inverse_sym3`). An :class:`InertialParams` is taken as it is (its construction already checked and
+        symmetrised it); anything else with ``mass``, ``com``, ``inertia`` is made one first. A singular or
+        non-finite inertia raises ``numpy.linalg.LinAlgError`` (a ``ValueError``) and leaves the model as it was."""
+        new = payload if isinstance(payload, InertialParams) else \
+            InertialParams(payload.mass, payload.com, payload.inertia)
+        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = new.inertia.tolist()
+        ib = (a00, a01, a02, a10, a11, a12, a20, a21, a22)
+        ibinv = inverse_sym3(ib)
+        mass = new.mass
+        r = quat_to_matrix(self._q)
+        k = self._m / mass
+        vx, vy, vz = self._v
+        self._v = (vx * k, vy * k, vz * k)
+        self._w = _mat_vec(r, _mat_vec(ibinv, _mat_vec(self._ib, _mat_t_vec(r, self._w))))
         self.payload = new
-        self._m = float(new.mass)
-        self._c = tuple(float(x) for x in new.com)
-        self._ib = tuple(float(x) for x in new.inertia.ravel())
-        self._ibinv = tuple(float(x) for x in np.linalg.inv(new.inertia).ravel())
+        self._m = mass
+        cx, cy, cz = new.com.tolist()
+        self._c = (cx, cy, cz)
+        self._ib = ib
+        self._ibinv = ibinv
 
     # ---- the law
     def step(self, wrench_filtered: Sequence[float], brake_factor: float = 1.0) -> None:

@@ -130,13 +130,16 @@ class AdmittanceController:
         if velocity is not None and angular_velocity is not None:
             self.model.set_velocity(velocity, angular_velocity)
         self.model.change_payload(payload)
-        self.payload = payload
+        # The model's body: the argument itself when it is an InertialParams, else one made of it.
+        body = self.payload = self.model.payload
         if self.push_phase is not None:
-            self.push_phase.change_payload(payload)
+            self.push_phase.change_payload(body)
+        # In plain floats, as the rest of the switch: it runs inside one control period.
         p0 = self.calibrated_payload
-        dm = float(payload.mass - p0.mass)
-        dh = payload.mass * np.asarray(payload.com, dtype=float) - p0.mass * np.asarray(p0.com, dtype=float)
-        self._gravity_delta = (dm, float(dh[0]), float(dh[1]), float(dh[2]))
+        m, m0 = body.mass, float(p0.mass)
+        cx, cy, cz = body.com.tolist()
+        c0x, c0y, c0z = p0.com.tolist()
+        self._gravity_delta = (m - m0, m * cx - m0 * c0x, m * cy - m0 * c0y, m * cz - m0 * c0z)
 
     def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float], periods: int = 1) -> StepResult:
         """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s).

@@ -117,7 +117,7 @@ class PushPhasePipeline:
         """A new estimate of the mock-up (issue 17): it is both the body on the sensor and the emulated one."""
         self.physical = payload
         self.compensator.physical = payload
-        self._c = tuple(float(x) for x in payload.com)
+        self._c = tuple(payload.com.tolist())
 
     def step(self, model: FloatingBodyModel, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float]
              ) -> StepResult:
