@@ -72,7 +72,7 @@ def main() -> None:
     ref = np.empty(n // 2)
     for k in range(len(ref)):
         c0 = cpu_clock()
-        _reference_work()
+        reference_work()
         ref[k] = cpu_clock() - c0
     ref /= 1e3
     print(f"  reference (fixed ~same-size pure-Python work, thread CPU): median {np.median(ref):6.2f} µs   "
@@ -81,7 +81,9 @@ def main() -> None:
           f" load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
 
 
-def _reference_work() -> float:
+def reference_work() -> float:
+    """A fixed pure-Python workload (120 square roots in a loop) whose time is the machine's own floor; other
+    benchmarks (``payload_switch.py``) report their figures against it too."""
     s = 0.0
     for i in range(120):
         s += math.sqrt(i * 1.1)
