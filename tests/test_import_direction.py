@@ -13,7 +13,8 @@ The layer graph (a module may import from its own layer and from the layers abov
     4  control.robot                backends: the registry, ur_rtde, the simulator, the fake UR controller
     5  control.runner               the real-time loop (and control.run_stats, its status line and summary;
                                     control.online_id, the online identification beside it, with online_core,
-                                    its estimating side, and online_process, that side in a process of its own)
+                                    its estimating side, online_process, that side in a process of its own, and
+                                    phantom_motion, what a payload switch takes back)
     6  control.analysis,            validation, push-phase fidelity, figures, report; the browser view (live and
        control.view                 replay), which draws what the analysis finds
     7  ident.cli, control.cli       the two command lines
@@ -45,7 +46,8 @@ LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (2, ("control.law",)),
     (3, ("ident",)),
     (4, ("control.robot",)),
-    (5, ("control.runner", "control.run_stats", "control.online_id", "control.online_core", "control.online_process")),
+    (5, ("control.runner", "control.run_stats", "control.online_id", "control.online_core", "control.online_process",
+         "control.phantom_motion")),
     (6, ("control.analysis", "control.view")),
     (7, ("ident.cli", "control.cli")),
 )
