@@ -52,6 +52,9 @@ WEAK_PRIOR_STD = np.array([1e3] + [1e2] * 3 + [1e1] * 6 + [1e3] * 3 + [1e2] * 3)
 """Default 1σ of the prior on θ: 1000 kg, 100 kg·m, 10 kg·m², 1000 N, 100 N·m — information that decides nothing
 (it only keeps ``A`` invertible), so every verdict comes from the data."""
 
+NEWTON_PASSES = 3
+"""Newton passes of the solve with held parameters (:meth:`OnlineInertialEstimator._solve_with`): ``g`` is a
+ratio of quadratics in θ_f, nearly linear over a block's change."""
 _HELD_BY_VERDICT = (("m", 0), ("cx", 1), ("cy", 2), ("cz", 3), ("Ixx", 4), ("Ixy", 5), ("Iyy", 6), ("Ixz", 7),
                     ("Iyz", 8), ("Izz", 9))
 """Verdict name → the π entry it holds (π's order: Iyy before Ixz)."""
@@ -280,20 +283,39 @@ class OnlineInertialEstimator:
         return 0.5 * (cov + cov.T)
 
     def _solve_with(self, held: NDArray[np.bool_], old: InertialParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """θ̂ with the held inertial parameters fixed at their old values (in user terms); a few fixed-point passes,
-        as the held π entries depend on the new mass and CoM."""
+        """θ̂ with the held inertial parameters fixed at their old values in user terms, ``θ_u = g(θ_f)``: the held
+        π entries depend on the new mass and first moment (a held ``c_i`` is ``h_i/m``, a held ``I_c`` entry moves
+        by the parallel-axis term ``S(h)ᵀS(h)/m``). Newton on the free rows ``A_ff θ_f + A_fu g(θ_f) = b_f`` from the
+        unconstrained solve, with ``G = ∂g/∂θ_f`` by differences; the 1σ use ``A_ff + A_fu G``, the instrument's
+        system for the free parameters once the held ones follow them. (A plain fixed-point pass, θ_u from the last
+        θ_f, diverges when the held entries are strongly coupled to the free ones in the data: seen after a grasp,
+        the mass running to 10¹⁷ kg in three blocks.)"""
         a, m, b = self._system()
-        theta = self.estimate.theta.copy()
+        theta = self._theta_free.copy() if held.any() else self.estimate.theta.copy()
         fixed = np.concatenate([held[:N_INERTIAL], np.zeros(6, dtype=bool)])
         f = np.flatnonzero(~fixed)
         u = np.flatnonzero(fixed)
-        for _ in range(3 if fixed.any() else 1):
-            theta = _held_values(theta, held, old) if fixed.any() else theta
-            rhs = b[f] - a[np.ix_(f, u)] @ theta[u]
-            theta[f] = np.linalg.solve(a[np.ix_(f, f)], rhs)
-        theta = _held_values(theta, held, old) if fixed.any() else theta
+        a_ff, a_fu = a[np.ix_(f, f)], a[np.ix_(f, u)]
+        lhs = a_ff
+        if not fixed.any():
+            theta[f] = np.linalg.solve(a_ff, b[f])
+        else:
+            moments = [col for col, idx in enumerate(f) if idx < 4]  # m and h: what g depends on
+            theta = _held_values(theta, held, old)
+            for _ in range(NEWTON_PASSES):
+                g0 = theta[u]
+                jac = np.zeros((len(u), len(f)))
+                for col in moments:
+                    idx = f[col]
+                    step = 1e-7 * max(1.0, abs(theta[idx]))
+                    shifted = theta.copy()
+                    shifted[idx] += step
+                    jac[:, col] = (_held_values(shifted, held, old)[u] - g0) / step
+                lhs = a_ff + a_fu @ jac
+                theta[f] = np.linalg.solve(lhs, b[f] - a_fu @ (g0 - jac @ theta[f]))
+                theta = _held_values(theta, held, old)
         cov = np.full((N_PARAMS, N_PARAMS), np.nan)
-        cov[np.ix_(f, f)] = self._covariance(a[np.ix_(f, f)], m[np.ix_(f, f)]) * self.noise_scale(theta)
+        cov[np.ix_(f, f)] = self._covariance(lhs, m[np.ix_(f, f)]) * self.noise_scale(theta)
         return theta, cov
 
     def _solve(self) -> None:
