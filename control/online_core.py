@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from control.payload import InertialParams, gravity_wrench
 from ident.online import OnlineInertialEstimator, OnlineSettings
-from ident.online_motion import CentredSlope
+from ident.online_motion import CentredSlope, half_window_for
 from ident.verdicts import DETERMINED, INERTIA_ENTRIES, NOT_DETERMINED, WEAK
 from trajectories.frames import rotvec_to_matrix
 
@@ -156,8 +156,9 @@ class EstimationCore:
         settings = OnlineSettings(rate, np.asarray(noise_std, dtype=float), change_persist_s=CHANGE_PERSIST_S)
         bias, std = prior_from_rest(payload, rest_pose, rest_raw_wrench)
         self.estimator = OnlineInertialEstimator(settings, payload, bias, std)
-        self._measured = CentredSlope(1.0 / rate)
-        self._commanded = CentredSlope(1.0 / rate)
+        h = half_window_for(rate)
+        self._measured = CentredSlope(1.0 / rate, h)
+        self._commanded = CentredSlope(1.0 / rate, h)
         self._times: collections.deque[float] = collections.deque(maxlen=int(ONSET_MEMORY_S * rate) + 1)
         self._learnt = 0  # samples handed to the estimator (its sample index of a change's onset counts these)
         self.records = 0

@@ -21,8 +21,18 @@ from collections import deque
 import numpy as np
 from numpy.typing import NDArray
 
+HALF_SPAN_S = 0.02
+"""``h·dt`` (s): the window spans 40 ms whatever the rate. Longer, the slope smooths over the kinks of the motion a
+grasped part's weight gives the body before it is identified (the velocity cap, the rewind): over 168 ms at 125 Hz
+(``h = 10``) that misfit reached 3.4 N RMS and put the new CoM 15–20 mm off at 3 s; shorter, the noise
+``σ_v/(dt·√(Σk²))`` of a noisy measured speed grows (IV keeps it unbiased; the residual widens the σ)."""
 DEFAULT_HALF_WINDOW = 10
-"""``h`` (samples) of the default window: 21 samples, 42 ms at 500 Hz, 168 ms at 125 Hz."""
+"""``h`` (samples) of the default window: 21 samples, 40 ms at 500 Hz (:data:`HALF_SPAN_S`)."""
+
+
+def half_window_for(rate_hz: float) -> int:
+    """``h`` for a rate (Hz): :data:`HALF_SPAN_S` in samples, at least 2 (5 samples: 2 at 125 Hz, 10 at 500 Hz)."""
+    return max(2, int(round(HALF_SPAN_S * float(rate_hz))))
 
 
 class CentredSlope:
