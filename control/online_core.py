@@ -3,18 +3,25 @@ current estimate out. It runs in the loop when the loop is unpaced (the simulato
 deterministic) and in a process of its own when paced (:mod:`control.online_process`); both run this class on
 the same float64 records, so they give the same estimates bit for bit. Pure computation: no I/O.
 
-A record (:data:`RECORD_WIDTH` floats, :func:`sample_record`): robot time ``t`` (s), the flange pose and measured
+A record (:data:`RECORD_WIDTH` floats, :func:`fill_record`): robot time ``t`` (s), the flange pose and measured
 twist (world, m, rad, m/s, rad/s), the raw wrench (world axes, about the TCP, not payload-compensated: N, N·m),
-the emulated body's commanded pose and twist, and a contact flag (the conditioner sees something on the mock-up).
+and a contact flag (the conditioner sees something on the mock-up).
 
-The configured residual drag (``controller.push_phase.residual_drag``, ``k`` N·s/m, what ``ident fit --coast``
-identifies: the reading carries ``−k·v`` on the force, ``v`` the flange's measured velocity, world) is added back
-to the raw wrench before the estimator sees it: the regressor has no term for it, and in a coast at speed the fit
-can only explain it with a wrong mass, CoM or bias (8 N·s/m at the 0.2 m/s cap is 1.6 N; docs/online-identification.md).
+The residual drag (the reading carries ``−k·v`` on the force, ``v`` the flange's measured velocity, world) is a
+parameter of the estimator (:data:`ident.online.DRAG`), with the configured ``controller.push_phase.residual_drag``
+(what ``ident fit --coast`` identifies) as its prior, 10 % 1σ, or 0 ± 20 N·s/m when none is configured. In a coast
+whose speed decays exponentially, ``a = −v/τ``, the drag reads exactly as a mass ``k·τ`` (8 N·s/m over τ ≈ 2 s is
+16 kg): without the term the fit took it for a new payload; with it, the mass from coasts is only as well known as
+the drag, and the σ say so.
 
-Per record: the causal accelerations (:class:`ident.online_motion.CentredSlope`, on the measured twist for the
-regressor and on the body's commanded twist for the instrument), then :class:`ident.online.OnlineInertialEstimator`.
-After a gap in the records (lost by a reader that fell behind) both slopes restart, so none straddles it.
+Per record: the causal accelerations (:class:`ident.online_motion.CentredSlope` on the measured twist), then
+:class:`ident.online.OnlineInertialEstimator`. The instrument is the same measured motion one whole slope window
+earlier (``2h + 1`` samples): its speed noise is disjoint from the regressor's, so it removes the attenuation bias
+as the instrumental-variable form needs, and it follows the arm. The emulated body's commanded motion, the
+instrument before, does not: it leads the arm by the servo's lag and jumps at a payload switch, and on grasp_x
+that weak instrument let unidentified directions wander into the CoM (z-scores up to 128, the CoM 7 mm off on
+average 3 s after the part; with the lagged instrument 99 % of |z| < 2 and 0.8 mm). After a gap in the records
+(lost by a reader that fell behind) the slope and the instrument's history restart, so none straddles it.
 
 The estimate is handed out as :class:`EstimateView` (what the loop needs: the body, its 1σ, the verdicts, the
 changes detected and when the last began), which packs into :data:`VIEW_WIDTH` floats for the shared slot.
@@ -47,8 +54,7 @@ PRIOR_BIAS_STD = (1.0, 0.1)
 """Prior 1σ of the sensor bias from the reading at rest (N, N·m): the configured body's error is in it."""
 
 RECORD_FIELDS: tuple[tuple[str, int], ...] = (("t", 1), ("tcp_pose", 6), ("tcp_speed", 6), ("raw_wrench", 6),
-                                              ("model_pose", 6), ("model_velocity", 3),
-                                              ("model_angular_velocity", 3), ("contact", 1))
+                                              ("contact", 1))
 RECORD_WIDTH = sum(n for _, n in RECORD_FIELDS)
 """Floats per record (module docstring)."""
 
@@ -57,9 +63,9 @@ STD_NAMES = ("m", "cx", "cy", "cz", "m_data")
 :meth:`ident.online.OnlineInertialEstimator.data_mass_std`)."""
 VERDICT_NAMES = ("m", "cx", "cy", "cz", "com", *(name for _, _, name in INERTIA_ENTRIES), "inertia")
 _VERDICT_CODES = (DETERMINED, WEAK, NOT_DETERMINED)
-VIEW_WIDTH = 1 + 3 + 6 + len(STD_NAMES) + len(VERDICT_NAMES) + 4
+VIEW_WIDTH = 1 + 3 + 6 + len(STD_NAMES) + len(VERDICT_NAMES) + 4 + 4
 """Floats of a packed :class:`EstimateView`: m, c, the six entries of I_c, the 1σ, the verdict codes, changes,
-onset time, newest sample's time, records taken."""
+onset time, newest sample's time, records taken, the first body's m and c."""
 AT_MASS, AT_COM, AT_STD = 0, 1, 10
 AT_VERDICTS = AT_STD + len(STD_NAMES)
 AT_CHANGES = AT_VERDICTS + len(VERDICT_NAMES)
@@ -71,16 +77,13 @@ DETERMINED_CODE = float(_VERDICT_CODES.index(DETERMINED))
 
 
 def fill_record(out: NDArray[np.float64], t: float, tcp_pose: object, tcp_speed: object, raw_wrench: object,
-                model_pose: object, model_velocity: object, model_angular_velocity: object, contact: bool) -> None:
+                contact: bool) -> None:
     """Write one period's record (module docstring; each vector any sequence of floats) into ``out``, in place."""
     out[0] = t
     out[1:7] = tcp_pose
     out[7:13] = tcp_speed
     out[13:19] = raw_wrench
-    out[19:25] = model_pose
-    out[25:28] = model_velocity
-    out[28:31] = model_angular_velocity
-    out[31] = contact
+    out[19] = contact
 
 
 def prior_from_rest(payload: InertialParams, rest_pose: NDArray[np.float64], rest_raw_wrench: NDArray[np.float64]
@@ -102,7 +105,9 @@ def prior_from_rest(payload: InertialParams, rest_pose: NDArray[np.float64], res
 class EstimateView:
     """The estimate as the loop sees it. ``std``: 1σ of :data:`STD_NAMES`, NaN when not determined (held);
     ``onset_t``: robot time (s) at which the last detected change began, NaN if none or no longer known;
-    ``last_t``: robot time of the newest sample learnt; ``records``: records the estimator has taken."""
+    ``last_t``: robot time of the newest sample learnt; ``records``: records the estimator has taken;
+    ``first_body``: ``(m, c_x, c_y, c_z)`` (kg, m, {T}) of the body on the sensor at the start, as now estimated
+    (:attr:`ident.online.OnlineEstimate.first_body`): what the bias at rest was calibrated with."""
 
     params: InertialParams
     std: dict[str, float]
@@ -111,6 +116,7 @@ class EstimateView:
     onset_t: float
     last_t: float
     records: int
+    first_body: tuple[float, float, float, float]
 
     def pack(self) -> NDArray[np.float64]:
         """:data:`VIEW_WIDTH` floats (a verdict absent: code −1)."""
@@ -119,7 +125,7 @@ class EstimateView:
         codes = [float(_VERDICT_CODES.index(self.verdicts[n])) if n in self.verdicts else -1.0 for n in VERDICT_NAMES]
         std = [self.std.get(n, math.nan) for n in STD_NAMES]
         return np.array([p.mass, *p.com, *inertia, *std, *codes, self.changes, self.onset_t, self.last_t,
-                         self.records], dtype=float)
+                         self.records, *self.first_body], dtype=float)
 
     @classmethod
     def unpack(cls, values: NDArray[np.float64]) -> "EstimateView":
@@ -134,7 +140,9 @@ class EstimateView:
         verdicts = {n: _VERDICT_CODES[int(c)] for n, c in zip(VERDICT_NAMES, v[k:k + len(VERDICT_NAMES)]) if c >= 0}
         k += len(VERDICT_NAMES)
         changes, onset_t, last_t, records = v[k:k + 4]
-        return cls(InertialParams(v[0], v[1:4], inertia), std, verdicts, int(changes), onset_t, last_t, int(records))
+        first = v[k + 4:k + 8]
+        return cls(InertialParams(v[0], v[1:4], inertia), std, verdicts, int(changes), onset_t, last_t, int(records),
+                   (first[0], first[1], first[2], first[3]))
 
 
 class EstimationCore:
@@ -155,39 +163,41 @@ class EstimationCore:
         self.residual_drag = float(residual_drag)
         settings = OnlineSettings(rate, np.asarray(noise_std, dtype=float), change_persist_s=CHANGE_PERSIST_S)
         bias, std = prior_from_rest(payload, rest_pose, rest_raw_wrench)
-        self.estimator = OnlineInertialEstimator(settings, payload, bias, std)
+        self.estimator = OnlineInertialEstimator(settings, payload, bias, std, drag=self.residual_drag)
         h = half_window_for(rate)
         self._measured = CentredSlope(1.0 / rate, h)
-        self._commanded = CentredSlope(1.0 / rate, h)
+        # The instrument: the measured motion one whole slope window earlier (its speed noise is disjoint).
+        self._earlier: collections.deque[tuple[object, ...]] = collections.deque(maxlen=2 * h + 2)
         self._times: collections.deque[float] = collections.deque(maxlen=int(ONSET_MEMORY_S * rate) + 1)
         self._learnt = 0  # samples handed to the estimator (its sample index of a change's onset counts these)
         self.records = 0
         self.view: EstimateView | None = None
 
     def gap(self) -> None:
-        """Records were lost: restart both slopes, so that none straddles the gap."""
+        """Records were lost: restart the slope and the instrument's history, so that none straddles the gap."""
         self._measured.reset()
-        self._commanded.reset()
+        self._earlier.clear()
 
     def add(self, record: NDArray[np.float64]) -> bool:
         """One record (module docstring); True when the estimate changed (:attr:`view` is new)."""
         self.records += 1
+        record = np.array(record, dtype=float)  # its slices wait in the slope's window: never the caller's buffer
         t = float(record[0])
         pose, speed, raw = record[1:7], record[7:13], record[13:19]
-        mpose, mtwist, contact = record[19:25], record[25:31], bool(record[31])
-        if self.residual_drag:
-            raw = raw.copy()
-            raw[:3] += self.residual_drag * speed[:3]
+        contact = bool(record[19])
         rot = rotvec_to_matrix(pose[3:])
-        got = self._measured.push(speed, (rot, speed[3:], raw, contact, t))
-        ref = self._commanded.push(mtwist, (rotvec_to_matrix(mpose[3:]), mtwist[3:]))
-        if got is None or ref is None:
+        got = self._measured.push(speed, (rot, speed[3:], raw, contact, t, speed[:3]))
+        if got is None:
             return False
-        (acc, (r, om, w, touched, t_c)), (acc_z, (r_z, om_z)) = got, ref
+        acc, (r, om, w, touched, t_c, v) = got
+        self._earlier.append((r, acc[:3], om, acc[3:], v))
+        if len(self._earlier) < self._earlier.maxlen:  # type: ignore[operator]
+            return False
         self._times.append(t_c)
         self._learnt += 1
-        if not self.estimator.add(r, acc[:3], om, acc[3:], w, instrument=(r_z, acc_z[:3], om_z, acc_z[3:]),
-                                  contact=touched):
+        z_r, z_a, z_om, z_al, z_v = self._earlier[0]
+        if not self.estimator.add(r, acc[:3], om, acc[3:], w, instrument=(z_r, z_a, z_om, z_al), contact=touched,
+                                  velocity=v, instrument_velocity=z_v):
             return False
         self.view = self._make_view()
         return True
@@ -198,6 +208,7 @@ class EstimationCore:
         back = self._learnt - est.change_onset_sample  # samples since the onset, newest is 1
         if est.changes > 0 and est.change_onset_sample >= 0 and 0 < back <= len(self._times):
             onset = self._times[-back]
+        first = est.first_body if est.first_body is not None else est.params
         view = EstimateView(est.params, {**est.std, "m_data": est.mass_std_data}, dict(est.verdicts), est.changes,
-                            onset, self._times[-1], self.records)
+                            onset, self._times[-1], self.records, (float(first.mass), *first.com.tolist()))
         return EstimateView.unpack(view.pack())  # what the slot carries: the two paths then agree bit for bit

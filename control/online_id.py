@@ -2,8 +2,7 @@
 side. Process I/O through :mod:`control.online_process` when paced; none otherwise.
 
 Per logged period :meth:`OnlineIdentification.feed` hands the estimator one record
-(:func:`control.online_core.sample_record`: the flange pose and measured twist, the raw wrench, the emulated
-body's pose and twist, the contact flag). Paced by the wall clock (a real robot, ``control fake-ur``,
+(:func:`control.online_core.fill_record`: the flange pose and measured twist, the raw wrench, the contact flag). Paced by the wall clock (a real robot, ``control fake-ur``,
 ``--realtime``) the record goes into a shared-memory ring and the estimator runs in a process of its own
 (:class:`control.online_process.EstimatorProcess`); the loop polls a shared slot for its newest estimate and never
 waits for it. Unpaced (the simulator's own time) :class:`control.online_core.EstimationCore` runs in the loop at
@@ -12,8 +11,9 @@ Both run the same core on the same records: the same estimates (``tests/test_onl
 
 What the controller takes (:meth:`OnlineIdentification.take`, in the loop, cheap): the newest estimate when
 
-* its mass is ``determined`` (``ident fit``'s verdict on the online 1σ); the CoM components and the inertia are
-  taken where determined, else the controller's are kept; the body so formed is physically consistent; and
+* its mass is ``determined`` (``ident fit``'s verdict on the online 1σ), or ``weak`` with a 1σ under
+  :data:`WEAK_TAKEN_REL` of it; the CoM components and the inertia are taken where determined, else the
+  controller's are kept; the body so formed is physically consistent; and
 * it differs significantly from the body the controller runs: ``|m' − m| > SIGNIFICANCE·σ_m`` or, for a determined
   CoM component, ``|c'_i − c_i| > SIGNIFICANCE·σ_ci``.
 
@@ -22,6 +22,10 @@ read the same, so the estimate's σ_m rests on the prior (the configured body, a
 implies for it): it measures a *change* against the configured body (a grasped part), not a wrong configured mass.
 The 1σ of m from the recent data alone (``online_mass_std_data``) says which: when its verdict is "not determined"
 the status line adds "vs config" and the sidecar's ``online_identification.absolute_mass`` says so at the end.
+When the data alone contradict the configured mass (more than 4σ apart for 1 s,
+:meth:`ident.online.OnlineInertialEstimator._check_prior`), the estimator drops the prior and the data decide; the
+switch is then told the body that was on the sensor at the bias calibration, so that the bias's share of its weight
+is not subtracted twice.
 
 A quantity the recent data do not determine keeps the controller's value (the estimator holds it). The switch
 itself is :meth:`control.law.controller.AdmittanceController.change_payload` (no jump, momentum conserved, the new
@@ -46,6 +50,10 @@ from ident.verdicts import DETERMINED, verdict
 
 SIGNIFICANCE = 3.0
 """A new estimate is taken when it differs from the controller's body by more than this many 1σ."""
+WEAK_TAKEN_REL = 0.08
+"""A mass that is only "weak" (1σ between 5 % and a third of it) is taken too when its 1σ is below this fraction of
+it: its 3σ then stay within the ±25 % the loop is shown stable with (docs/sensor-correction.md: the configured mass
+×0.75 and ×1.25 run to their duration), and it replaces a body more than 3σ off (a wrong configured mass)."""
 REWIND_WINDOW_S = 5.0
 """Updates within this long after a detected change's onset may take back what the new weight did to the body (s;
 how much: :mod:`control.phantom_motion`)."""
@@ -124,11 +132,10 @@ class OnlineIdentification:
 
     # ------------------------------------------------------------------------------------------- loop side
     def feed(self, t: float, tcp_pose: NDArray[np.float64], tcp_speed: NDArray[np.float64],
-             raw_wrench: NDArray[np.float64], model_pose: tuple[float, ...], model_velocity: tuple[float, ...],
-             model_angular_velocity: tuple[float, ...], contact: bool) -> None:
+             raw_wrench: NDArray[np.float64], contact: bool) -> None:
         """One period's sample (world axes; the raw wrench not payload-compensated, N and N·m); ``contact``: the
         conditioner sees something on the mock-up (a push, or a new body's weight)."""
-        sample = (t, tcp_pose, tcp_speed, raw_wrench, model_pose, model_velocity, model_angular_velocity, contact)
+        sample = (t, tcp_pose, tcp_speed, raw_wrench, contact)
         self._fed += 1
         self._t = t
         if self.core is not None:
@@ -149,15 +156,17 @@ class OnlineIdentification:
         if self._fed % self._check_every == 0:
             process.check(t)
 
-    def take(self, t: float) -> tuple[InertialParams, float | None] | None:
+    def take(self, t: float) -> tuple[InertialParams, float | None, tuple[float, float, float, float]] | None:
         """The newest estimate if the controller should take it now (module docstring), else None; with it the
-        robot time (s) at which the change it follows began, when this is the first update since that change."""
+        robot time (s) at which the change it follows began (within :data:`REWIND_WINDOW_S`, else None), and the
+        estimate of the body that was on the sensor at the start, ``(m, c)`` (kg, m in {T}: the bias was calibrated
+        with it)."""
         v = self._latest
         if not self._fresh or v is None:  # the same estimate gives the same answer: judged once
             return None
         self._fresh = False
         # The test on the σ first, on the packed floats: most estimates stop here, cheaply, in the loop's period.
-        if v[_VERDICT["m"]] != DETERMINED_CODE:
+        if v[_VERDICT["m"]] != DETERMINED_CODE and not v[AT_STD] < WEAK_TAKEN_REL * v[AT_MASS]:
             return None
         cur = self.controller_payload
         determined = [v[_VERDICT[n]] == DETERMINED_CODE and math.isfinite(v[AT_STD + 1 + i])
@@ -186,7 +195,7 @@ class OnlineIdentification:
         onset = None
         if est.changes > 0 and math.isfinite(est.onset_t) and est.last_t - est.onset_t <= REWIND_WINDOW_S:
             onset = est.onset_t
-        return new, onset
+        return new, onset, est.first_body
 
     def columns(self) -> dict[str, Any]:
         """This period's :data:`LOG_FIELDS` values."""

@@ -468,17 +468,17 @@ class _Session:
             # The estimator sees the reading the controller saw: with the sensor correction applied, without it.
             raw = st.ft_raw_wrench if self.ctrl.last_correction is None else \
                 st.ft_raw_wrench - np.asarray(self.ctrl.last_correction)
-            online.feed(ts, st.tcp_pose, st.tcp_speed, raw, r.pose, r.velocity, r.angular_velocity, contact)
+            online.feed(ts, st.tcp_pose, st.tcp_speed, raw, contact)
             self.phantom.record(ts, v_before, w_before, r.velocity, r.angular_velocity, r.filtered)
             taken = online.take(ts - self.t_first)
             if taken is not None:  # between two steps: the next pose continues from this one
-                new, onset = taken
+                new, onset, first_body = taken
                 carried: tuple[Any, Any] = (None, None)
                 if onset is not None:
                     (dvx, dvy, dvz), (dwx, dwy, dwz) = self.phantom.take_back(onset)
                     (vx, vy, vz), (wx, wy, wz) = r.velocity, r.angular_velocity
                     carried = ((vx - dvx, vy - dvy, vz - dvz), (wx - dwx, wy - dwy, wz - dwz))
-                self.ctrl.change_payload(new, *carried)
+                self.ctrl.change_payload(new, *carried, first_body=first_body)
         compute = time.perf_counter() - wall
         if self.paced and compute > period:  # unpaced (simulated time), the wall clock says nothing about real time
             overrun = True

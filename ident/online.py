@@ -1,13 +1,16 @@
-"""Recursive identification of the payload while the emulation runs (issue 17): 10 inertial + 6 bias parameters.
+"""Recursive identification of the payload while the emulation runs (issue 17): 10 inertial + 6 bias parameters and
+the residual drag.
 
-Model: the sensor-frame wrench regressor of ``ident fit`` (:func:`ident.regressor.tcp_regressor_rows`),
-``w_T = Y_T(R, a_o, ω, α)·θ + e``, θ = [π (pinocchio order about the flange origin), b_T (6, {T})], per-channel
-weights ``q_j = 1/σ_j²`` (N, N·m).
+Model: the sensor-frame wrench regressor of ``ident fit`` (:func:`ident.regressor.tcp_regressor_rows`) and a drag
+column, ``w_T = Y_T(R, a_o, ω, α)·[π, b_T] − k·Rᵀ[v, 0] + e``, θ = [π (pinocchio order about the flange origin),
+b_T (6, {T}), k (N·s/m)], per-channel weights ``q_j = 1/σ_j²`` (N, N·m). The drag is a parameter because in a coast
+whose speed decays, ``a ∝ −v``, a force ``−k·v`` reads exactly as more mass; its prior is what the coasts' own fit
+(``ident fit --coast``) gave, which a wrong configured body does not touch.
 
 Instrumental variables with exponential forgetting. The regressor holds differentiated motion, whose noise
 correlates with the regressor itself, so least squares is biased (attenuation). An instrument ``Z`` — the same
 regressor evaluated on a motion correlated with the true one but not with its measurement noise (in ``control run``
-the emulated body's own commanded motion, which is noise-free) — gives the consistent estimate::
+the measured motion one whole slope window earlier, :mod:`control.online_core`) — gives the consistent estimate::
 
     A_k = λⁿ A_{k−1} + Σ_j q_j Z_jᵀ Y_j,   b_k = λⁿ b_{k−1} + Σ_j q_j Z_jᵀ w_j,   θ̂ = A⁻¹ b
     Cov θ̂ ≈ s² · A⁻¹ M A⁻ᵀ,   M = Σ λ^… Σ_j q_j Z_jᵀ Z_j,   s² = max(1, χ²/(6N))     (white equation error)
@@ -27,9 +30,16 @@ determined" keeps its previous value, in the user's terms (a held CoM component 
 
 Change detection. Each block's mean residual per channel against the current θ̂, in units of its white-noise 1σ
 ``σ_j/√n``: a block above ``change_threshold`` is set aside (a push, someone touching the mock-up: the external
-wrench is not in the model), not learnt; so is a block the caller marks as ``contact``. If such blocks persist for ``change_persist_s`` the payload has changed:
-the inertial information is dropped, the bias keeps its marginal information (the sensor did not change), and the
-set-aside blocks (but the first, which straddles the change) are learnt afresh. A transient that ends sooner is discarded.
+wrench is not in the model), not learnt; so is a block the caller marks as ``contact``. If such blocks persist for
+``change_persist_s`` the payload has changed: the inertial information is dropped, the bias and the drag keep their
+marginal information (the sensor and the air did not change) as their prior, and the set-aside blocks (but the
+first, which straddles the change) are learnt afresh. A transient that ends sooner is discarded. The estimate just
+before the first change is kept as :attr:`OnlineEstimate.first_body`: the body the caller's bias was calibrated with.
+
+A wrong prior. The mass from the recent data alone (:meth:`OnlineInertialEstimator.data_mass`: no prior from the
+configured body, the drag's kept) is compared with the estimate every block; more than ``prior_conflict`` combined
+1σ apart for ``prior_conflict_s`` while the data determine it at least weakly, the prior on π and b_T is dropped
+(once) and the data decide.
 
 Pure math: no I/O.
 """
@@ -46,8 +56,17 @@ from control.payload import InertialParams
 from trajectories.frames import skew
 from ident.inertial import propagate_uncertainty
 from ident.regressor import N_INERTIAL, N_PARAMS, tcp_regressor_rows, wrench_in_tcp_axes
-from ident.verdicts import NOT_DETERMINED, parameter_verdicts
+from ident.verdicts import NOT_DETERMINED, parameter_verdicts, verdict
 
+N_ONLINE = N_PARAMS + 1
+"""θ's length: π (10), the sensor bias b_T (6), the residual drag k (N·s/m)."""
+DRAG = N_PARAMS
+"""θ's index of the residual drag."""
+DRAG_UNKNOWN_STD = 20.0
+"""Prior 1σ of the residual drag when none is configured (N·s/m): what paper-size coasts could hide (the
+scenarios' 8 N·s/m is 0.4 N at 5 cm/s)."""
+DRAG_CONFIGURED_REL = 0.1
+"""Prior 1σ of a configured residual drag, relative (``ident fit --coast`` gave 8.03 ± 0.39 N·s/m: 5 %)."""
 WEAK_PRIOR_STD = np.array([1e3] + [1e2] * 3 + [1e1] * 6 + [1e3] * 3 + [1e2] * 3)
 """Default 1σ of the prior on θ: 1000 kg, 100 kg·m, 10 kg·m², 1000 N, 100 N·m — information that decides nothing
 (it only keeps ``A`` invertible), so every verdict comes from the data."""
@@ -76,6 +95,8 @@ class OnlineSettings:
     change_threshold: float = 8.0  # block-mean residual, in its white-noise σ, that sets a block aside
     change_persist_s: float = 0.5  # set-aside blocks lasting this long mean the payload changed (s)
     change_floor: tuple[float, float] = (2.5, 0.5)  # N, N·m: a smaller block-mean residual is misfit, not a change
+    prior_conflict: float = 4.0  # data-alone mass this many combined 1σ from the estimate: the prior is wrong
+    prior_conflict_s: float = 1.0  # … in every block for this long (s) before the prior is dropped
 
     def forgetting(self) -> float:
         """λ per sample."""
@@ -86,8 +107,8 @@ class OnlineSettings:
 class OnlineEstimate:
     """The estimator's current answer. ``cov`` NaN rows/columns for held parameters."""
 
-    theta: NDArray[np.float64]  # 16
-    cov: NDArray[np.float64]  # 16×16
+    theta: NDArray[np.float64]  # N_ONLINE: π, b_T, k
+    cov: NDArray[np.float64]  # N_ONLINE × N_ONLINE
     params: InertialParams
     verdicts: dict[str, str]
     updated: NDArray[np.bool_]  # 10: which inertial parameters the last solve changed
@@ -98,6 +119,18 @@ class OnlineEstimate:
     # 1σ of m (kg) from the recent data alone (OnlineInertialEstimator.data_mass_std): the absolute mass
     mass_std_data: float = math.nan
     change_onset_sample: int = -1  # index (in samples given to add) where the last detected change began
+    prior_dropped_sample: int = -1  # index (in samples given to add) where the prior was found wrong and dropped
+    # the estimate of the body that was on the sensor at the start (this estimate until a change is detected, then the
+    # last one before the first change): the body the caller's bias at rest was calibrated with
+    first_body: InertialParams | None = None
+
+
+def _with_drag(y: NDArray[np.float64], rot: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The regressor ``(6, 16, n)`` with the drag's column: the reading carries ``−k·v`` on the force (world), so
+    ``−Rᵀv`` in the {T} force rows and nothing on the torque → ``(6, 17, n)``."""
+    col = np.zeros((6, 1, y.shape[2]))
+    col[:3, 0, :] = -np.einsum("nij,ni->jn", rot, v)
+    return np.concatenate([y, col], axis=1)
 
 
 def _held_values(theta: NDArray[np.float64], held: NDArray[np.bool_], old: InertialParams) -> NDArray[np.float64]:
@@ -119,14 +152,21 @@ class OnlineInertialEstimator:
     """Recursive IV estimator of θ (module docstring). Feed samples with :meth:`add`; read :attr:`estimate`."""
 
     def __init__(self, settings: OnlineSettings, prior: InertialParams, prior_bias: ArrayLike = np.zeros(6),
-                 prior_std: ArrayLike = WEAK_PRIOR_STD) -> None:
+                 prior_std: ArrayLike = WEAK_PRIOR_STD, drag: float = 0.0,
+                 drag_std: float | None = None) -> None:
         self.settings = settings
         self._q = 1.0 / np.asarray(settings.noise_std, dtype=float) ** 2
         self._lam = settings.forgetting()
-        theta0 = np.concatenate([prior.to_vector(), np.asarray(prior_bias, dtype=float).reshape(6)])
+        drag = float(drag)
+        if drag_std is None:
+            drag_std = DRAG_CONFIGURED_REL * drag if drag > 0.0 else DRAG_UNKNOWN_STD
+        theta0 = np.concatenate([prior.to_vector(), np.asarray(prior_bias, dtype=float).reshape(6), [drag]])
         # Information form: the prior (p) and the forgotten data (d) apart, so that forgetting never erodes the prior.
-        self._pa = np.diag(1.0 / np.asarray(prior_std, dtype=float) ** 2)
+        self._pa = np.diag(1.0 / np.concatenate([np.asarray(prior_std, dtype=float), [drag_std]]) ** 2)
         self._pb = self._pa @ theta0
+        # The drag's prior comes from the coasts' own fit, not from the configured body: the data alone keep it.
+        self._weak = np.diag(1.0 / np.concatenate([WEAK_PRIOR_STD, [drag_std]]) ** 2)
+        self._weak_b = self._weak[DRAG, DRAG] * drag
         self._clear_data()
         self._pending: list[tuple[NDArray[np.float64], ...]] = []
         self._pending_start = 0  # sample index of the first set-aside block
@@ -135,7 +175,10 @@ class OnlineInertialEstimator:
         self._contact = False
         self._after_change = False
         self._persist_blocks = max(1, int(math.ceil(settings.change_persist_s * settings.rate_hz / settings.block)))
-        self.estimate = OnlineEstimate(theta0, np.full((N_PARAMS, N_PARAMS), np.nan), prior,
+        self._conflict_blocks = max(1, int(math.ceil(settings.prior_conflict_s * settings.rate_hz / settings.block)))
+        self._conflicts = 0  # consecutive blocks in which the data alone contradict the prior's mass
+        self._first_body: InertialParams | None = None  # frozen at the first change (OnlineEstimate.first_body)
+        self.estimate = OnlineEstimate(theta0, np.full((N_ONLINE, N_ONLINE), np.nan), prior,
                                        {"m": NOT_DETERMINED}, np.zeros(N_INERTIAL, dtype=bool),
                                        prior.is_physically_consistent(), 0, 0)
         self.rejected_blocks = 0
@@ -145,32 +188,38 @@ class OnlineInertialEstimator:
     # ------------------------------------------------------------------------------------------------ input
     def add(self, rotation: ArrayLike, accel_origin: ArrayLike, omega: ArrayLike, alpha: ArrayLike,
             wrench: ArrayLike, instrument: tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike] | None = None,
-            contact: bool = False) -> bool:
+            contact: bool = False, velocity: ArrayLike | None = None,
+            instrument_velocity: ArrayLike | None = None) -> bool:
         """Take samples: ``R`` (n,3,3), ``a_o``, ``ω``, ``α`` (world, m/s², rad/s, rad/s²), the raw wrench (world
         axes, about the TCP, no payload removed: N, N·m), and optionally the instrument motion ``(R, a_o, ω, α)``.
         ``contact``: something outside the model may act on the mock-up in these samples (the controller's
         conditioner saw a push): their block is set aside like an outlier (module docstring).
+        ``velocity``: the flange's linear velocity (world, m/s), for the residual drag ``−k·v`` on the reading, and
+        ``instrument_velocity`` its instrument (default itself); without it the drag stays at its prior.
         Returns True when a block was processed (the estimate may have changed)."""
         r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
         parts = (r, np.asarray(accel_origin, dtype=float).reshape(-1, 3), np.asarray(omega, dtype=float).reshape(-1, 3),
                  np.asarray(alpha, dtype=float).reshape(-1, 3), np.asarray(wrench, dtype=float).reshape(-1, 6))
         inst = parts[:4] if instrument is None else tuple(np.asarray(x, dtype=float) for x in instrument)
-        self._buffer.append(parts + tuple(inst))
+        v = np.zeros((len(r), 3)) if velocity is None else np.asarray(velocity, dtype=float).reshape(-1, 3)
+        v_z = v if instrument_velocity is None else np.asarray(instrument_velocity, dtype=float).reshape(-1, 3)
+        self._buffer.append(parts + tuple(inst) + (v, v_z))
         self._contact = self._contact or contact
         held = sum(len(b[0]) for b in self._buffer)
         if held < self.settings.block:
             return False
-        cols = [np.concatenate([b[i] for b in self._buffer]) for i in range(9)]
+        cols = [np.concatenate([b[i] for b in self._buffer]) for i in range(11)]
         self._buffer = []
         contact, self._contact = self._contact, False
         start, self._samples_in = self._samples_in, self._samples_in + len(cols[0])
         self._block(*cols, contact=contact, start=start)
         return True
 
-    def _block(self, r, a, w, al, wrench, zr, za, zw, zal, contact: bool = False,  # type: ignore[no-untyped-def]
-               start: int = 0) -> None:
-        y = tcp_regressor_rows(r, a, w, al)  # (6, 16, n)
-        z = tcp_regressor_rows(zr.reshape(-1, 3, 3), za.reshape(-1, 3), zw.reshape(-1, 3), zal.reshape(-1, 3))
+    def _block(self, r, a, w, al, wrench, zr, za, zw, zal, v, vz,  # type: ignore[no-untyped-def]
+               contact: bool = False, start: int = 0) -> None:
+        zr = zr.reshape(-1, 3, 3)
+        y = _with_drag(tcp_regressor_rows(r, a, w, al), r, v)  # (6, 17, n)
+        z = _with_drag(tcp_regressor_rows(zr, za.reshape(-1, 3), zw.reshape(-1, 3), zal.reshape(-1, 3)), zr, vz)
         wt = wrench_in_tcp_axes(r, wrench)
         n = wt.shape[0]
         resid = wt - np.einsum("jpn,p->nj", y, self._theta_free)
@@ -200,10 +249,13 @@ class OnlineInertialEstimator:
             self._pending.append(sums)
             self.rejected_blocks += 1
             if len(self._pending) >= self._persist_blocks:
+                if self.estimate.changes == 0:
+                    self._first_body = self.estimate.params
                 self._reset_inertial()
                 for s in self._pending[1:]:  # the first straddles the change: part of it is the old payload
                     self._learn(s)
                 self._pending = []
+                self._conflicts = 0
                 self._after_change = True
                 self.estimate.changes += 1
                 self.estimate.change_onset_sample = self._pending_start
@@ -212,13 +264,37 @@ class OnlineInertialEstimator:
         self._pending = []
         self._learn(sums)
         self._solve()
+        self._check_prior(start)
+
+    def _check_prior(self, start: int) -> None:
+        """The prior against the data alone (module docstring): the mass the recent data give with no prior
+        (:meth:`data_mass`), when they determine it at least weakly, more than ``prior_conflict`` combined 1σ from
+        the estimate in every block for ``prior_conflict_s``: the configured body is wrong, and with it the bias the
+        reading at rest implied for it. Both are dropped (the weak prior alone stays) and the data decide; once."""
+        est = self.estimate
+        if est.prior_dropped_sample >= 0 or not math.isfinite(est.std["m"]):
+            self._conflicts = 0
+            return
+        m_data, s_data = self.data_mass()
+        conflict = (verdict(s_data, m_data) != NOT_DETERMINED
+                    and abs(m_data - est.params.mass) > self.settings.prior_conflict * math.hypot(s_data, est.std["m"]))
+        self._conflicts = self._conflicts + 1 if conflict else 0
+        if self._conflicts < self._conflict_blocks:
+            return
+        self._pa = self._weak.copy()
+        self._pb = self._weak @ est.theta
+        self._pb[DRAG] = self._weak_b
+        est.prior_dropped_sample = start
+        self._conflicts = 0
+        self._solve()
 
     def _sums(self, y: NDArray[np.float64], z: NDArray[np.float64], wt: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-        a = np.zeros((N_PARAMS, N_PARAMS))
-        m = np.zeros((N_PARAMS, N_PARAMS))
-        b = np.zeros(N_PARAMS)
-        yy = np.zeros((N_PARAMS, N_PARAMS))
-        yw = np.zeros(N_PARAMS)
+        p = N_ONLINE
+        a = np.zeros((p, p))
+        m = np.zeros((p, p))
+        b = np.zeros(p)
+        yy = np.zeros((p, p))
+        yw = np.zeros(p)
         for j in range(6):
             zq = z[j] * self._q[j]
             a += zq @ y[j].T
@@ -244,18 +320,24 @@ class OnlineInertialEstimator:
 
     def _clear_data(self) -> None:
         """Forget every sample: the IV sums (A, M, b) and the least-squares sums that give the residual χ²."""
-        p = N_PARAMS
+        p = N_ONLINE
         self._da, self._dm, self._db = np.zeros((p, p)), np.zeros((p, p)), np.zeros(p)
         self._dyy, self._dyw, self._dww, self._dn = np.zeros((p, p)), np.zeros(p), 0.0, 0.0
 
     def _reset_inertial(self) -> None:
-        """A new payload: drop what the data said about π; keep the bias's marginal information as a prior."""
+        """A new payload: drop what the data and the prior said about π (the prior was the old body: a 2 kg part is
+        28 % of the mock-up, far outside its 10 %, and its flange inertia, held about a moved CoM, pulled the CoM off);
+        keep the marginal information of the bias and the drag (the sensor and the air did not change), prior
+        included, as the new prior."""
         a, m, _ = self._system()
         cov = self._covariance(a, m) * self.noise_scale()
-        bias = slice(N_INERTIAL, N_PARAMS)
+        bias = slice(N_INERTIAL, N_ONLINE)
         theta = self.estimate.theta
-        self._pa[bias, bias] += np.linalg.inv(cov[bias, bias])
-        self._pa = 0.5 * (self._pa + self._pa.T)
+        pa = self._pa.copy()
+        pa[bias, :] = 0.0
+        pa[:, bias] = 0.0
+        pa[bias, bias] = np.linalg.inv(cov[bias, bias])
+        self._pa = 0.5 * (pa + pa.T)
         self._pb = self._pa @ theta
         self._clear_data()
         self.estimate.samples = 0
@@ -270,7 +352,7 @@ class OnlineInertialEstimator:
         (default the unconstrained solve) over the sensor's, at least 1. Noise in the differentiated motion, model
         misfit and coloured noise make it exceed 1."""
         t = self._theta_free if theta is None else theta
-        dof = 6.0 * self._dn - N_PARAMS
+        dof = 6.0 * self._dn - N_ONLINE
         if dof <= 0:
             return 1.0
         chi2 = self._dww - 2.0 * float(self._dyw @ t) + float(t @ self._dyy @ t)
@@ -292,7 +374,7 @@ class OnlineInertialEstimator:
         the mass running to 10¹⁷ kg in three blocks.)"""
         a, m, b = self._system()
         theta = self._theta_free.copy() if held.any() else self.estimate.theta.copy()
-        fixed = np.concatenate([held[:N_INERTIAL], np.zeros(6, dtype=bool)])
+        fixed = np.concatenate([held[:N_INERTIAL], np.zeros(N_ONLINE - N_INERTIAL, dtype=bool)])
         f = np.flatnonzero(~fixed)
         u = np.flatnonzero(fixed)
         a_ff, a_fu = a[np.ix_(f, f)], a[np.ix_(f, u)]
@@ -314,7 +396,7 @@ class OnlineInertialEstimator:
                 lhs = a_ff + a_fu @ jac
                 theta[f] = np.linalg.solve(lhs, b[f] - a_fu @ (g0 - jac @ theta[f]))
                 theta = _held_values(theta, held, old)
-        cov = np.full((N_PARAMS, N_PARAMS), np.nan)
+        cov = np.full((N_ONLINE, N_ONLINE), np.nan)
         cov[np.ix_(f, f)] = self._covariance(lhs, m[np.ix_(f, f)]) * self.noise_scale(theta)
         return theta, cov
 
@@ -357,7 +439,20 @@ class OnlineInertialEstimator:
                 std[name] = math.nan if held[1 + i] else float(unc.com_std[i])
         self.estimate = OnlineEstimate(theta, cov, params, verdicts, ~held, params.is_physically_consistent(),
                                        est.samples, est.changes, std, change_onset_sample=est.change_onset_sample,
-                                       mass_std_data=self.data_mass_std())
+                                       mass_std_data=self.data_mass()[1],
+                                       prior_dropped_sample=est.prior_dropped_sample,
+                                       first_body=self._first_body if self._first_body is not None else params)
+
+    def data_mass(self) -> tuple[float, float]:
+        """m (kg) and its 1σ from the (forgotten) data alone (:meth:`data_mass_std`): no prior from the configured
+        body, the drag's own prior kept."""
+        weak = self._weak
+        a = weak + self._da
+        rhs = self._db + weak @ self.estimate.theta
+        rhs[DRAG] = self._db[DRAG] + self._weak_b
+        theta = np.linalg.solve(a, rhs)
+        cov = self._covariance(a, weak + self._dm) * self.noise_scale()
+        return float(theta[0]), (float(math.sqrt(cov[0, 0])) if cov[0, 0] >= 0.0 else math.nan)
 
     def data_mass_std(self) -> float:
         """1σ of m (kg) from the (forgotten) data alone: their IV sums with only :data:`WEAK_PRIOR_STD` in place of
@@ -366,6 +461,4 @@ class OnlineInertialEstimator:
         this stays large however small :attr:`estimate`'s σ_m, which then rests on the prior (in ``control run``
         the configured body and the bias the reading at rest implies for it): the mass is known relative to the
         configured body only."""
-        weak = np.diag(1.0 / WEAK_PRIOR_STD**2)
-        cov = self._covariance(weak + self._da, weak + self._dm) * self.noise_scale()
-        return float(math.sqrt(cov[0, 0])) if cov[0, 0] >= 0.0 else math.nan
+        return self.data_mass()[1]

@@ -74,7 +74,7 @@ def test_converges_to_the_batch_fit_on_the_same_data(tmp_path: Path) -> None:
     # And the online σ is the batch's (same information), so both are honest about the truth.
     assert 0.8 < e.std["m"] / u.mass_std < 1.25
     assert abs(e.params.mass - TRUTH.mass) < 4 * e.std["m"]
-    assert np.allclose(e.theta[10:], BIAS, atol=0.1)
+    assert np.allclose(e.theta[10:16], BIAS, atol=0.1)
 
 
 def test_a_mass_step_is_detected_and_tracked() -> None:
@@ -100,7 +100,7 @@ def test_a_mass_step_is_detected_and_tracked() -> None:
     assert abs(e.params.mass - combined.mass) < 4 * e.std["m"]
     assert abs(e.params.mass - combined.mass) / combined.mass < 0.002
     assert np.all(np.abs(e.params.com - combined.com) < 4 * np.array([e.std["cx"], e.std["cy"], e.std["cz"]]))
-    assert np.allclose(e.theta[10:], BIAS, atol=0.1)
+    assert np.allclose(e.theta[10:16], BIAS, atol=0.1)
 
 
 def test_a_short_push_is_set_aside_not_learnt() -> None:
@@ -198,3 +198,33 @@ def test_the_absolute_mass_is_judged_on_the_data_alone() -> None:
     assert verdict(e.mass_std_data, e.params.mass) == "determined"
     assert 0.9 < e.mass_std_data / e.std["m"] < 1.1
     assert abs(e.params.mass - TRUTH.mass) < 4 * e.mass_std_data
+
+
+def test_the_loops_instrument_removes_the_bias_of_noisy_differentiated_motion() -> None:
+    """What ``control run`` runs (:class:`control.online_core.EstimationCore`, 500 Hz) on the same noisy speed as above:
+    its instrument is the measured motion one whole slope window earlier, whose speed noise is disjoint from the
+    regressor's. Least squares on the same records is attenuated (above); the core's estimate is within 4σ of the
+    truth in mass, CoM and the inertia's diagonal (the config: the true body, so that its 10 % prior is fair)."""
+    from control.online_core import RECORD_WIDTH, EstimationCore, fill_record
+
+    rest = _sweeps(TRUTH, 7, [SweepSpec("translation", 0, 0.0, 0.5, 2.0)])[0]  # the loop starts at rest
+    sweeps = [rest] + _sweeps(TRUTH, 21, paper_protocol(cycles=2, rotation_s=6.0))
+    noise = np.array([0.001] * 3 + [0.005] * 3)
+    rng = np.random.default_rng(5)
+    core = EstimationCore(TRUTH, RATE, rest["actual_TCP_pose"][0], rest["ft_raw_wrench"][0], PAPER_NOISE_STD)
+    rec = np.empty(RECORD_WIDTH)
+    t0 = 0.0
+    for cols in sweeps:
+        speed = cols["actual_TCP_speed"] + rng.normal(size=cols["actual_TCP_speed"].shape) * noise
+        for k in range(len(speed)):
+            fill_record(rec, t0 + k / RATE, cols["actual_TCP_pose"][k], speed[k], cols["ft_raw_wrench"][k], False)
+            core.add(rec)
+        t0 += len(speed) / RATE + 1.0
+        core.gap()  # the sweeps are not contiguous
+    e = core.estimator.estimate
+    assert e.changes == 0
+    assert abs(e.params.mass - TRUTH.mass) < 4 * e.std["m"] and abs(e.params.mass - TRUTH.mass) < 0.02 * TRUTH.mass
+    com_std = np.array([e.std["cx"], e.std["cy"], e.std["cz"]])
+    assert np.all(np.abs(e.params.com - TRUTH.com) < 4 * com_std)
+    diag_std = np.sqrt(np.diag(e.cov))[[4, 6, 9]]
+    assert np.all(np.abs(np.diag(e.params.inertia) - np.diag(TRUTH.inertia)) < 4 * diag_std)

@@ -36,9 +36,8 @@ def _samples(tmp_path: Path) -> list[tuple]:  # type: ignore[type-arg]
         return np.stack([c[f"{name}_{i}"] for i in range(n)], axis=1)
 
     pose, speed, raw = vec("actual_TCP_pose", 6), vec("actual_TCP_speed", 6), vec("ft_raw_wrench", 6)
-    mpose, mv, mw = vec("model_pose", 6), vec("model_velocity", 3), vec("model_angular_velocity", 3)
     contact = (c["force_counter"] > 0) | (c["spike_rejected"] > 0)
-    return [(c["timestamp"][k], pose[k], speed[k], raw[k], mpose[k], mv[k], mw[k], bool(contact[k]))
+    return [(c["timestamp"][k], pose[k], speed[k], raw[k], bool(contact[k]))
             for k in range(len(contact))]
 
 

@@ -83,7 +83,7 @@ class AdmittanceController:
     """
 
     __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase", "calibrated_payload",
-                 "_gravity_delta", "sensor_corrector", "last_correction")
+                 "_gravity_delta", "_gravity_at_rest", "_rest_rotation", "sensor_corrector", "last_correction")
 
     def __init__(self, payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
                  bias: Sequence[float] | BiasEstimate = ZERO6, push_phase: PushPhasePipeline | None = None) -> None:
@@ -107,6 +107,8 @@ class AdmittanceController:
         # The body the static bias was calibrated with; a later estimate's gravity differs from it (issue 17).
         self.calibrated_payload = payload
         self._gravity_delta: tuple[float, float, float, float] | None = None
+        self._gravity_at_rest: Vec6 = ZERO6
+        self._rest_rotation = quat_to_matrix(self.model.quaternion)  # the orientation the bias was calibrated at
         # Issue 15 §2: the reading's fitted systematic errors, relative to their value at rest where the bias was
         # calibrated (the model's start pose); only with ``apply``, so that a config without it runs the paper's bits.
         sc = params.sensor_correction
@@ -115,7 +117,8 @@ class AdmittanceController:
         self.last_correction: Vec6 | None = None  # what the last step subtracted (world axes, N and N·m)
 
     def change_payload(self, payload: InertialParams, velocity: Sequence[float] | None = None,
-                       angular_velocity: Sequence[float] | None = None) -> None:
+                       angular_velocity: Sequence[float] | None = None,
+                       first_body: tuple[float, float, float, float] | None = None) -> None:
         """Take a new estimate of the mock-up (online identification, issue 17) between two steps.
 
         The emulated body changes without a jump (:meth:`FloatingBodyModel.change_payload`: pose kept, momentum
@@ -126,7 +129,13 @@ class AdmittanceController:
 
         ``velocity``, ``angular_velocity`` (m/s, rad/s, world): the body's motion to carry over instead of the current
         one — the motion before the change's onset, so that what the new body's weight did to the model while it was
-        read as a push is taken back (its momentum; the pose it moved is kept, no jump)."""
+        read as a push is taken back (its momentum; the pose it moved is kept, no jump).
+
+        ``first_body`` ``(m₁, c₁)`` (kg, m in {T}): the body that was on the sensor when the bias was calibrated, as
+        now estimated, when it was not the configured one (a wrong config found out). The bias then holds that
+        body's gravity difference at the rest orientation ``R₀``, ``Δw₁ = [Δm₁·g, (R₀·Δh₁) × g]`` with ``Δm₁ = m₁ − m₀``,
+        ``Δh₁ = m₁c₁ − m₀c₀``, and the reading loses ``Δw(R) − Δw₁`` instead: zero for the same body at rest, so that
+        correcting a wrong configured mass is not read as a push of its whole weight."""
         if velocity is not None and angular_velocity is not None:
             self.model.set_velocity(velocity, angular_velocity)
         self.model.change_payload(payload)
@@ -140,6 +149,10 @@ class AdmittanceController:
         cx, cy, cz = body.com.tolist()
         c0x, c0y, c0z = p0.com.tolist()
         self._gravity_delta = (m - m0, m * cx - m0 * c0x, m * cy - m0 * c0y, m * cz - m0 * c0z)
+        if first_body is not None:
+            m1, c1x, c1y, c1z = first_body
+            self._gravity_at_rest = _gravity_wrench_world(
+                (m1 - m0, m1 * c1x - m0 * c0x, m1 * c1y - m0 * c0y, m1 * c1z - m0 * c0z), self._rest_rotation)
 
     def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float], periods: int = 1) -> StepResult:
         """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s).
@@ -165,12 +178,10 @@ class AdmittanceController:
         return self._step_unbiased(unbiased, q, qd)
 
     def _without_gravity_delta(self, w: Vec6) -> Vec6:
-        dm, hx, hy, hz = self._gravity_delta  # type: ignore[misc]
-        r = quat_to_matrix(self.model.quaternion)
-        gx, gy, gz = GRAVITY_TUPLE
-        cx, cy, cz = r[0] * hx + r[1] * hy + r[2] * hz, r[3] * hx + r[4] * hy + r[5] * hz, r[6] * hx + r[7] * hy + r[8] * hz
-        return (w[0] - dm * gx, w[1] - dm * gy, w[2] - dm * gz,
-                w[3] - (cy * gz - cz * gy), w[4] - (cz * gx - cx * gz), w[5] - (cx * gy - cy * gx))
+        d = _gravity_wrench_world(self._gravity_delta, quat_to_matrix(self.model.quaternion))  # type: ignore[arg-type]
+        r = self._gravity_at_rest
+        return (w[0] - d[0] + r[0], w[1] - d[1] + r[1], w[2] - d[2] + r[2],
+                w[3] - d[3] + r[3], w[4] - d[4] + r[4], w[5] - d[5] + r[5])
 
     def _step_unbiased(self, unbiased: Vec6, q: Sequence[float], qd: Sequence[float]) -> StepResult:
         if self.push_phase is not None:
@@ -181,6 +192,15 @@ class AdmittanceController:
         model.step(filt, beta)
         return StepResult(unbiased, rejected, dead, cf, ct, conf, filt, model._v, model._w,  # noqa: SLF001
                           model._p + model._rotvec, beta, f_ok, t_ok)  # noqa: SLF001
+
+
+def _gravity_wrench_world(mh: tuple[float, float, float, float], r: tuple[float, ...]) -> Vec6:
+    """``[m·g, (R·h) × g]`` (N, N·m, world, about the TCP) of a mass ``m`` (kg) with first moment ``h = m·c`` (kg·m,
+    {T}) at the row-major rotation ``r``: in plain floats (it runs every step after a switch)."""
+    dm, hx, hy, hz = mh
+    gx, gy, gz = GRAVITY_TUPLE
+    cx, cy, cz = r[0] * hx + r[1] * hy + r[2] * hz, r[3] * hx + r[4] * hy + r[5] * hz, r[6] * hx + r[7] * hy + r[8] * hz
+    return (dm * gx, dm * gy, dm * gz, cy * gz - cz * gy, cz * gx - cx * gz, cx * gy - cy * gx)
 
 
 def replay_model(payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
