@@ -63,14 +63,15 @@ STD_NAMES = ("m", "cx", "cy", "cz", "m_data")
 :meth:`ident.online.OnlineInertialEstimator.data_mass_std`)."""
 VERDICT_NAMES = ("m", "cx", "cy", "cz", "com", *(name for _, _, name in INERTIA_ENTRIES), "inertia")
 _VERDICT_CODES = (DETERMINED, WEAK, NOT_DETERMINED)
-VIEW_WIDTH = 1 + 3 + 6 + len(STD_NAMES) + len(VERDICT_NAMES) + 4 + 4
+VIEW_WIDTH = 1 + 3 + 6 + len(STD_NAMES) + len(VERDICT_NAMES) + 4 + 4 + 1
 """Floats of a packed :class:`EstimateView`: m, c, the six entries of I_c, the 1σ, the verdict codes, changes,
-onset time, newest sample's time, records taken, the first body's m and c."""
+onset time, newest sample's time, records taken, the first body's m and c, when the prior was dropped."""
 AT_MASS, AT_COM, AT_STD = 0, 1, 10
 AT_VERDICTS = AT_STD + len(STD_NAMES)
 AT_CHANGES = AT_VERDICTS + len(VERDICT_NAMES)
+AT_PRIOR_DROPPED = VIEW_WIDTH - 1
 """Where :meth:`EstimateView.pack` puts m, c (3), the 1σ (in :data:`STD_NAMES` order), the verdict codes (in
-:data:`VERDICT_NAMES` order) and the change count: the loop reads these straight from the packed floats, so that
+:data:`VERDICT_NAMES` order), the change count and when the prior was dropped: the loop reads these straight from the packed floats, so that
 an estimate it does not take costs it no unpacking."""
 DETERMINED_CODE = float(_VERDICT_CODES.index(DETERMINED))
 """The packed code of a ``determined`` verdict."""
@@ -107,7 +108,9 @@ class EstimateView:
     ``onset_t``: robot time (s) at which the last detected change began, NaN if none or no longer known;
     ``last_t``: robot time of the newest sample learnt; ``records``: records the estimator has taken;
     ``first_body``: ``(m, c_x, c_y, c_z)`` (kg, m, {T}) of the body on the sensor at the start, as now estimated
-    (:attr:`ident.online.OnlineEstimate.first_body`): what the bias at rest was calibrated with."""
+    (:attr:`ident.online.OnlineEstimate.first_body`): what the bias at rest was calibrated with;
+    ``prior_dropped_t``: robot time (s) at which the data alone contradicted the configured body and its prior was
+    dropped, NaN if never."""
 
     params: InertialParams
     std: dict[str, float]
@@ -117,6 +120,7 @@ class EstimateView:
     last_t: float
     records: int
     first_body: tuple[float, float, float, float]
+    prior_dropped_t: float = math.nan
 
     def pack(self) -> NDArray[np.float64]:
         """:data:`VIEW_WIDTH` floats (a verdict absent: code −1)."""
@@ -125,7 +129,7 @@ class EstimateView:
         codes = [float(_VERDICT_CODES.index(self.verdicts[n])) if n in self.verdicts else -1.0 for n in VERDICT_NAMES]
         std = [self.std.get(n, math.nan) for n in STD_NAMES]
         return np.array([p.mass, *p.com, *inertia, *std, *codes, self.changes, self.onset_t, self.last_t,
-                         self.records, *self.first_body], dtype=float)
+                         self.records, *self.first_body, self.prior_dropped_t], dtype=float)
 
     @classmethod
     def unpack(cls, values: NDArray[np.float64]) -> "EstimateView":
@@ -142,7 +146,7 @@ class EstimateView:
         changes, onset_t, last_t, records = v[k:k + 4]
         first = v[k + 4:k + 8]
         return cls(InertialParams(v[0], v[1:4], inertia), std, verdicts, int(changes), onset_t, last_t, int(records),
-                   (first[0], first[1], first[2], first[3]))
+                   (first[0], first[1], first[2], first[3]), v[k + 8])
 
 
 class EstimationCore:
@@ -170,6 +174,7 @@ class EstimationCore:
         self._earlier: collections.deque[tuple[object, ...]] = collections.deque(maxlen=2 * h + 2)
         self._times: collections.deque[float] = collections.deque(maxlen=int(ONSET_MEMORY_S * rate) + 1)
         self._learnt = 0  # samples handed to the estimator (its sample index of a change's onset counts these)
+        self._prior_dropped_t = math.nan
         self.records = 0
         self.view: EstimateView | None = None
 
@@ -208,7 +213,11 @@ class EstimationCore:
         back = self._learnt - est.change_onset_sample  # samples since the onset, newest is 1
         if est.changes > 0 and est.change_onset_sample >= 0 and 0 < back <= len(self._times):
             onset = self._times[-back]
+        if est.prior_dropped_sample >= 0 and math.isnan(self._prior_dropped_t):
+            back = self._learnt - est.prior_dropped_sample
+            self._prior_dropped_t = self._times[-min(max(back, 1), len(self._times))]
         first = est.first_body if est.first_body is not None else est.params
         view = EstimateView(est.params, {**est.std, "m_data": est.mass_std_data}, dict(est.verdicts), est.changes,
-                            onset, self._times[-1], self.records, (float(first.mass), *first.com.tolist()))
+                            onset, self._times[-1], self.records, (float(first.mass), *first.com.tolist()),
+                            self._prior_dropped_t)
         return EstimateView.unpack(view.pack())  # what the slot carries: the two paths then agree bit for bit

@@ -41,8 +41,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.online_core import (AT_CHANGES, AT_COM, AT_MASS, AT_STD, AT_VERDICTS, DETERMINED_CODE, RECORD_WIDTH,
-                                 VERDICT_NAMES, EstimateView, EstimationCore, fill_record)
+from control.online_core import (AT_CHANGES, AT_COM, AT_MASS, AT_PRIOR_DROPPED, AT_STD, AT_VERDICTS,
+                                 DETERMINED_CODE, RECORD_WIDTH, VERDICT_NAMES, EstimateView, EstimationCore,
+                                 fill_record)
 from control.online_process import EstimatorProcess
 from control.payload import InertialParams
 from ident.synthetic import PAPER_NOISE_STD
@@ -128,6 +129,7 @@ class OnlineIdentification:
         self._check_every = max(1, int(round(CHECK_EVERY_S * self.rate)))
         self._fed = 0
         self._t = 0.0
+        self._t0 = 0.0  # robot time of the first record
         self.info: dict[str, Any] = {}
 
     # ------------------------------------------------------------------------------------------- loop side
@@ -136,6 +138,8 @@ class OnlineIdentification:
         """One period's sample (world axes; the raw wrench not payload-compensated, N and N·m); ``contact``: the
         conditioner sees something on the mock-up (a push, or a new body's weight)."""
         sample = (t, tcp_pose, tcp_speed, raw_wrench, contact)
+        if self._fed == 0:
+            self._t0 = t
         self._fed += 1
         self._t = t
         if self.core is not None:
@@ -219,6 +223,8 @@ class OnlineIdentification:
         s = v[AT_STD]
         sigma = f"±{s:.2f}" if math.isfinite(s) else " (not determined)"
         relative = "" if absolute_mass_verdict(v) == DETERMINED else " vs config"
+        if math.isfinite(v[AT_PRIOR_DROPPED]):
+            relative += " (config contradicted)"
         return f"ident m {v[AT_MASS]:.2f}{sigma} kg{relative}, run {self.controller_payload.mass:.2f} kg"
 
     def close(self) -> dict[str, Any]:
@@ -232,4 +238,7 @@ class OnlineIdentification:
         last = self.process.latest if self.process is not None and self.process.latest else self._latest
         if last is not None:
             self.info["absolute_mass"] = absolute_mass_verdict(last)
+            if math.isfinite(last[AT_PRIOR_DROPPED]):
+                # robot time since the loop's start, as payload_updates' t_s
+                self.info["configured_body_contradicted_at_s"] = last[AT_PRIOR_DROPPED] - self._t0
         return self.info

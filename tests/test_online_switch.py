@@ -91,3 +91,35 @@ def test_the_switch_can_take_back_the_motion_a_misread_weight_gave() -> None:
     rot = pin.exp3(np.array(pose[3:]))
     assert np.allclose(rot @ NEW.inertia @ rot.T @ np.array(ctrl.model.angular_velocity),
                        rot @ OLD.inertia @ rot.T @ np.array(before_w), rtol=0, atol=1e-15)
+
+
+def test_correcting_a_wrong_configured_mass_is_not_read_as_a_push() -> None:
+    """The config said OLD but the body on the sensor at the bias calibration was NEW all along: the bias then
+    holds NEW's extra weight at the rest orientation R₀, and the unbiased reading at R₀ is zero. Switching to NEW with
+    ``first_body`` = NEW subtracts nothing at R₀ (the body stays at rest); at another orientation R it subtracts
+    the closed form ``[Δm g, (R Δh) × g] − [Δm g, (R₀ Δh) × g]``, Δ = NEW − OLD. Without ``first_body`` the whole
+    weight difference is subtracted and the body sinks."""
+    q, qd = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0], [0.0] * 6
+    first = (NEW.mass, *NEW.com.tolist())
+    told = AdmittanceController(OLD, P, POSE0)
+    told.change_payload(NEW, first_body=first)
+    untold = AdmittanceController(OLD, P, POSE0)
+    untold.change_payload(NEW)
+    zero = [0.0] * 6
+    for _ in range(125):
+        r_told = told.step(zero, q, qd)
+        r_untold = untold.step(zero, q, qd)
+    assert max(abs(x) for x in r_told.unbiased) < 1e-12 and max(abs(x) for x in r_told.velocity) < 1e-12
+    assert r_untold.velocity[2] > 0.05  # m/s up: the extra 19.6 N subtracted from a reading that never had it
+
+    tilted = AdmittanceController(OLD, P, POSE0)  # the bias taken at R₀ …
+    rot0 = pin.exp3(np.array(POSE0[3:]))
+    tilt = pin.exp3(np.array([0.3, -0.2, 0.1]))
+    tilted.model.reset(POSE0[:3] + pin.log3(tilt @ rot0).tolist())  # … the body now at R
+    tilted.change_payload(NEW, first_body=first)
+    r = tilted.step(zero, q, qd)
+    rot = tilt @ rot0
+    dm, dh = NEW.mass - OLD.mass, NEW.mass * NEW.com - OLD.mass * OLD.com
+    g = np.asarray(GRAVITY)
+    expected = -(np.concatenate([dm * g, np.cross(rot @ dh, g)]) - np.concatenate([dm * g, np.cross(rot0 @ dh, g)]))
+    assert np.allclose(r.unbiased, expected, rtol=0, atol=1e-12)
