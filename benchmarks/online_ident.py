@@ -12,8 +12,9 @@ write it, unless ``--no-drag``):
    online estimate's error against the true combined body (mass %, CoM mm) 3 s after the part arrived and at the
    end. Goals (issue 17): mass within 2 %, CoM within 5 mm within 3 s of pushes; the second push's momentum and
    rotation error ≤ 1.5× the unchanged case (reported only for runs that reach the second push's end).
-2. ``push_x.yaml`` with a config 50 % light, online on, paper mode: does the estimate converge, does the controller
-   take it, does the run end on its duration (goal: converges, no stability trip).
+2. ``push_x.yaml`` and ``push_z.yaml`` with the config's mass 50 % light and heavy, online on, paper and improved
+   mode: is the config found out, does the estimate converge, does the controller take it, does the run end on its
+   duration (goal: converges, no stability trip).
 
 ``--seeds N``: instead, grasp_x with online identification on, paper and improved mode, for N scenario seeds (the
 shipped seed and the next N − 1, on a copy: sensor noise, drift), and per mode the mean and max over seeds of the
@@ -94,6 +95,24 @@ def _estimate_error(sc, log, t_sim: float) -> tuple[float, float] | None:  # typ
     return (100.0 * (cols["online_mass"][k] - truth.mass) / truth.mass, 1e3 * float(np.max(np.abs(com - truth.com))))
 
 
+def _z_scores(sc, log) -> list[float]:  # type: ignore[no-untyped-def]
+    """|error|/1σ of the online mass and of each determined CoM component against the true body, every 0.5 s from
+    the first update the controller took to the end (NaN σ, not determined, left out)."""
+    cols = log.columns
+    t = cols["timestamp"]
+    updates = log.meta.get("payload_updates", [])
+    if not updates:
+        return []
+    out = []
+    for ts in np.arange(updates[0]["t_s"] + t[0], t[-1], 0.5):
+        k = int(np.searchsorted(t, ts, side="right")) - 1
+        truth = sc.payload_at(t[k])
+        z = [(cols["online_mass"][k] - truth.mass) / cols["online_mass_std"][k]]
+        z += [(cols[f"online_com_{i}"][k] - truth.com[i]) / cols[f"online_com_std_{i}"][k] for i in range(3)]
+        out += [abs(x) for x in z if np.isfinite(x)]
+    return out
+
+
 def _ratio(a: float, b: float) -> float:
     return a / b if b > 0 else (float("inf") if a > 0 else 1.0)
 
@@ -107,11 +126,12 @@ def _seeds(args) -> None:  # type: ignore[no-untyped-def]
     with tempfile.TemporaryDirectory() as tmp:
         for improved in (False, True):
             mode = "improved" if improved else "paper"
-            mass, com, p_ratio, r_ratio, ended, firsts, seconds = [], [], [], [], [], [], []
+            mass, com, p_ratio, r_ratio, ended, firsts, seconds, zs = [], [], [], [], [], [], [], []
             for seed in seeds:
                 sc, result, log, params = _run("grasp_x", improved, True, args.rate, args.duration, Path(tmp),
                                                seed=seed, drag=not args.no_drag)
                 ended.append(result.code)
+                zs += _z_scores(sc, log)
                 err = _estimate_error(sc, log, sc.payload_changes[0].at_s + 3.0)
                 if err is not None:
                     mass.append(abs(err[0]))
@@ -131,6 +151,10 @@ def _seeds(args) -> None:  # type: ignore[no-untyped-def]
             def mm(x: list[float], unit: str) -> str:
                 return f"mean {np.mean(x):.2f}{unit}, max {np.max(x):.2f}{unit}" if x else "–"
 
+            z = np.array(zs)
+            print(f"  {mode}: the online 1σ against the truth, every 0.5 s from the first update, m and the determined "
+                  f"CoM components: {len(z)} values, {100 * np.mean(z < 2):.0f} % within 2σ, {100 * np.mean(z < 3):.0f} %"
+                  f" within 3σ, max {z.max():.1f}σ")
             print(f"  {mode}: {sum(c == 'duration' for c in ended)} of {len(seeds)} runs reach the duration; "
                   f"3 s after the part |m error| {mm(mass, ' %')} (goal 2 %), worst CoM {mm(com, ' mm')} (goal 5 mm)")
             if firsts:
@@ -195,17 +219,20 @@ def main(argv: list[str] | None = None) -> int:
                           "momentum/rotation error vs the unchanged case NOT MEASURED")
                 else:
                     print(f"      {_fidelity(sc, log, params)} (goal: push 2 ≤ 1.5× push 1)")
-        print("2. push_x.yaml, the config's mass 50 % light, online on, paper mode")
-        sc, result, log, _ = _run("push_x", False, True, args.rate, args.duration, folder, mass_scale=0.5,
-                                  drag=not args.no_drag)
-        updates = log.meta.get("payload_updates", [])
-        print(f"  {result.code} (exit {result.exit_code}); {len(updates)} updates taken"
-              + (f", first at {updates[0]['t_s']:.2f} s ({updates[0]['mass']:.3f} kg)" if updates else ""))
-        print(f"  at the end: {_errors(sc, log, log.columns['timestamp'][-1])}")
-        cols = log.columns
-        comp = cols["loop_compute_s"] * 1e6
-        print(f"  loop compute with the estimator in the loop (unpaced: no process): median {np.median(comp):.0f} µs, "
-              f"p99.9 {np.percentile(comp, 99.9):.0f} µs, max {comp.max():.0f} µs (shared machine)")
+        print("2. a wrong configured mass (the true body is Table 1), online on, residual_drag configured")
+        for scenario in ("push_x", "push_z"):
+            for improved in (False, True):
+                for scale in (0.5, 1.5):
+                    sc, result, log, _ = _run(scenario, improved, True, args.rate, args.duration, folder,
+                                              mass_scale=scale, drag=not args.no_drag)
+                    cols = log.columns
+                    info = log.meta.get("online_identification", {})
+                    found = info.get("configured_body_contradicted_at_s")
+                    print(f"  {scenario} {'improved' if improved else 'paper   '} config ×{scale:g}: {result.code}"
+                          f" (exit {result.exit_code}); {len(log.meta.get('payload_updates', []))} updates; config "
+                          + (f"contradicted at {found:.1f} s" if found is not None else "never contradicted")
+                          + f"; controller ends at {cols['payload_mass'][-1]:.3f} kg")
+                    print(f"      at the end: {_errors(sc, log, cols['timestamp'][-1])}")
     return 0
 
 
