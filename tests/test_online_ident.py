@@ -146,8 +146,8 @@ def test_unexcited_parameters_are_never_updated() -> None:
 def test_instruments_remove_the_bias_of_noisy_differentiated_motion() -> None:
     """Noise on the measured speed (1 mm/s, 0.005 rad/s) enters the regressor through ω and its slope. Least squares
     on it is biased (attenuation: the inertia > 10 % low, the mass more than 5σ off); with the clean motion as the
-    instrument (as ``control run`` has the emulated body's commanded motion) the estimate is within 4σ of the truth,
-    whose σ widen with the residual."""
+    instrument the estimate is within 4σ of the truth, whose σ widen with the residual (``control run``'s own
+    instrument, the motion one slope window earlier: the last test of this file)."""
     sweeps = _sweeps(TRUTH, 21, paper_protocol(cycles=2, rotation_s=6.0))
     noise = np.array([0.001] * 3 + [0.005] * 3)
     results = {}
