@@ -120,8 +120,9 @@ def test_a_signal_while_a_command_starts_is_one_line_and_exit_130(tmp_path, prog
     assert code == 130, (code, err)
     assert "Traceback" not in err and ("Ctrl-C" if sig == signal.SIGINT else "SIGTERM") in err, err
     sidecars = list(tmp_path.rglob("*.meta.yaml"))
-    if not sidecars:  # stopped before anything started: one line, nothing else
-        assert len(err.strip().splitlines()) == 1, err
+    if not sidecars:  # stopped before any recording: the stop in one line, after at most the command's banner
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 or (len(lines) == 2 and lines[0].startswith(f"{prog} ")), err
     for sidecar in tmp_path.rglob("*.meta.yaml"):  # a recording the signal cut short still says why it ended
         assert yaml.safe_load(sidecar.read_text(encoding="utf-8"))["status"] != "recording"
 
@@ -149,13 +150,16 @@ def test_a_finished_command_ignores_late_signals_through_interpreter_shutdown():
         assert proc.returncode == 130, proc.stderr
 
 
-def _slow_nlp():  # IPOPT on 2000 variables, 200 iterations: about 4 s on a quiet machine
+def _slow_nlp():  # IPOPT on 2000 variables, 1000 iterations: about 7 s on a quiet machine (CasADi 3.8)
     import casadi as ca
 
     x = ca.SX.sym("x", 2000)
     cost = ca.sumsqr(ca.sin(x) * x - 1) + ca.sum1(ca.exp(0.01 * x))
+    # No "acceptable" exit either: CasADi 3.8's IPOPT stops there after 17 iterations (0.2 s), before the signal;
+    # and 1000 iterations, as 200 take 1.5 s there, too close to the 2 s the test allows after the signal.
     return ca.nlpsol("slow", "ipopt", {"x": x, "f": cost}, {"ipopt.print_level": 0, "print_time": False,
-                                                           "ipopt.max_iter": 200, "ipopt.tol": 1e-30})
+                                                           "ipopt.max_iter": 1000, "ipopt.tol": 1e-30,
+                                                           "ipopt.acceptable_iter": 0})
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -173,7 +177,7 @@ def test_a_signal_during_a_casadi_solve_is_not_swallowed(sig):
         started = time.monotonic()
         with pytest.raises(interrupts.Interrupted) as caught:
             interrupts.resurface(solver, x0=1.0)
-        assert time.monotonic() - started < 2.0  # the solve ended at the signal, not after its 200 iterations
+        assert time.monotonic() - started < 2.0  # the solve ended at the signal, not after its 1000 iterations
         assert solver.stats()["return_status"] == "NonIpopt_Exception_Thrown"  # what CasADi made of it
         assert caught.value.code == interrupts.SIGNAL_REASONS[sig][0]
     assert not interrupts.shielded()  # the handlers are restored and the shield is down for the next command
