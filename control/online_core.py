@@ -157,17 +157,17 @@ class EstimationCore:
         rate_hz: the loop's rate (Hz).
         rest_pose, rest_raw_wrench: the flange pose and raw wrench at rest (the bias prior, :func:`prior_from_rest`).
         noise_std: the sensor's 1σ per {T} channel (N, N·m).
-        residual_drag: ``k`` (N·s/m) of the reading's ``−k·v`` (module docstring); 0: none.
+        residual_drag: the configured ``k`` (N·s/m) of the reading's ``−k·v``, the prior of the estimator's drag
+            (module docstring); 0: none configured.
     """
 
     def __init__(self, payload: InertialParams, rate_hz: float, rest_pose: NDArray[np.float64],
                  rest_raw_wrench: NDArray[np.float64], noise_std: NDArray[np.float64],
                  residual_drag: float = 0.0) -> None:
         rate = float(rate_hz)
-        self.residual_drag = float(residual_drag)
         settings = OnlineSettings(rate, np.asarray(noise_std, dtype=float), change_persist_s=CHANGE_PERSIST_S)
         bias, std = prior_from_rest(payload, rest_pose, rest_raw_wrench)
-        self.estimator = OnlineInertialEstimator(settings, payload, bias, std, drag=self.residual_drag)
+        self.estimator = OnlineInertialEstimator(settings, payload, bias, std, drag=float(residual_drag))
         h = half_window_for(rate)
         self._measured = CentredSlope(1.0 / rate, h)
         # The instrument: the measured motion one whole slope window earlier (its speed noise is disjoint).

@@ -109,7 +109,7 @@ class OnlineIdentification:
         rest_pose, rest_raw_wrench: the flange pose and the raw wrench at rest (the prior on the sensor bias).
         noise_std: the sensor's 1σ per {T} channel (N, N·m); default the paper's.
         in_process: run the estimator in a process of its own (paced loops); else in the loop.
-        residual_drag: the configured residual drag (N·s/m), taken out of the estimator's wrench.
+        residual_drag: the configured residual drag (N·s/m), the prior of the estimator's drag parameter.
     """
 
     def __init__(self, payload: InertialParams, rate_hz: float, rest_pose: NDArray[np.float64],

@@ -370,6 +370,7 @@ class _Session:
         self.lookahead, self.gain = self.params.servo_lookahead, self.params.servo_gain
         self.nan_run = self.stale_run = self.missing_run = 0
         self.online: OnlineIdentification | None = None
+        self.phantom: PhantomMotion | None = None
         self.overrun_times: collections.deque[float] = collections.deque()  # the loop's clock (wall paced, else robot)
         # The model keeps the robot's clock: after a late period the sample stands for every period that passed
         # (control.law.controller: the pipeline runs once per period), so a late cycle during a push loses no impulse.
@@ -423,7 +424,8 @@ class _Session:
                                             residual_drag=self.params.push_phase.residual_drag)
                        if self.params.online_identification else None)
         # The law's recent velocity increments, to take back what a new payload's weight did before it was identified.
-        self.phantom = PhantomMotion(self.rate, self.params.force_deadband, self.params.torque_deadband)
+        self.phantom = PhantomMotion(self.rate, self.params.force_deadband, self.params.torque_deadband) \
+            if self.online is not None else None
         if opts.log_path is not None:
             meta = _metadata(robot, opts, self.params, self.bias, pose0)
             meta["safety"]["loop_realtime_priority"] = self.priority
@@ -463,6 +465,7 @@ class _Session:
         r = self.ctrl.step(wrench, st.q.tolist(), st.qd.tolist(), periods)
         fault = self._command(r.pose)
         if online is not None:
+            assert self.phantom is not None
             # The force counter: a torque alone flickers at its deadband in a coast (the drag's moment about the CoM).
             contact = r.force_counter > 0 or r.spike_rejected
             # The estimator sees the reading the controller saw: with the sensor correction applied, without it.

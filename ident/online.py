@@ -166,7 +166,8 @@ class OnlineInertialEstimator:
         self._pb = self._pa @ theta0
         # The drag's prior comes from the coasts' own fit, not from the configured body: the data alone keep it.
         self._weak = np.diag(1.0 / np.concatenate([WEAK_PRIOR_STD, [drag_std]]) ** 2)
-        self._weak_b = self._weak[DRAG, DRAG] * drag
+        self._drag_prior = drag
+        self._data_mass = (math.nan, math.nan)  # data_mass() at the last solve
         self._clear_data()
         self._pending: list[tuple[NDArray[np.float64], ...]] = []
         self._pending_start = 0  # sample index of the first set-aside block
@@ -275,15 +276,14 @@ class OnlineInertialEstimator:
         if est.prior_dropped_sample >= 0 or not math.isfinite(est.std["m"]):
             self._conflicts = 0
             return
-        m_data, s_data = self.data_mass()
+        m_data, s_data = self._data_mass
         conflict = (verdict(s_data, m_data) != NOT_DETERMINED
                     and abs(m_data - est.params.mass) > self.settings.prior_conflict * math.hypot(s_data, est.std["m"]))
         self._conflicts = self._conflicts + 1 if conflict else 0
         if self._conflicts < self._conflict_blocks:
             return
         self._pa = self._weak.copy()
-        self._pb = self._weak @ est.theta
-        self._pb[DRAG] = self._weak_b
+        self._pb = self._weak_information(est.theta)
         est.prior_dropped_sample = start
         self._conflicts = 0
         self._solve()
@@ -325,10 +325,10 @@ class OnlineInertialEstimator:
         self._dyy, self._dyw, self._dww, self._dn = np.zeros((p, p)), np.zeros(p), 0.0, 0.0
 
     def _reset_inertial(self) -> None:
-        """A new payload: drop what the data and the prior said about π (the prior was the old body: a 2 kg part is
-        28 % of the mock-up, far outside its 10 %, and its flange inertia, held about a moved CoM, pulled the CoM off);
-        keep the marginal information of the bias and the drag (the sensor and the air did not change), prior
-        included, as the new prior."""
+        """A new payload: drop what the data said about π (the prior on π stays: it regularises what the new data do
+        not determine, and with a weak one the IV solve wandered along the undetermined inertia); the marginal
+        information of the bias and the drag (the sensor and the air did not change), prior included, replaces their
+        prior."""
         a, m, _ = self._system()
         cov = self._covariance(a, m) * self.noise_scale()
         bias = slice(N_INERTIAL, N_ONLINE)
@@ -437,21 +437,26 @@ class OnlineInertialEstimator:
             std["m"] = float(unc.mass_std)
             for i, name in enumerate(("cx", "cy", "cz")):
                 std[name] = math.nan if held[1 + i] else float(unc.com_std[i])
+        self._data_mass = self.data_mass()
         self.estimate = OnlineEstimate(theta, cov, params, verdicts, ~held, params.is_physically_consistent(),
                                        est.samples, est.changes, std, change_onset_sample=est.change_onset_sample,
-                                       mass_std_data=self.data_mass()[1],
+                                       mass_std_data=self._data_mass[1],
                                        prior_dropped_sample=est.prior_dropped_sample,
                                        first_body=self._first_body if self._first_body is not None else params)
+
+    def _weak_information(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``b`` of the prior with nothing from the configured body: the weak prior centred on ``theta`` (it decides
+        nothing), the drag's own prior at its configured value."""
+        b = self._weak @ theta
+        b[DRAG] = self._weak[DRAG, DRAG] * self._drag_prior
+        return b
 
     def data_mass(self) -> tuple[float, float]:
         """m (kg) and its 1σ from the (forgotten) data alone (:meth:`data_mass_std`): no prior from the configured
         body, the drag's own prior kept."""
-        weak = self._weak
-        a = weak + self._da
-        rhs = self._db + weak @ self.estimate.theta
-        rhs[DRAG] = self._db[DRAG] + self._weak_b
-        theta = np.linalg.solve(a, rhs)
-        cov = self._covariance(a, weak + self._dm) * self.noise_scale()
+        a = self._weak + self._da
+        theta = np.linalg.solve(a, self._db + self._weak_information(self.estimate.theta))
+        cov = self._covariance(a, self._weak + self._dm) * self.noise_scale()
         return float(theta[0]), (float(math.sqrt(cov[0, 0])) if cov[0, 0] >= 0.0 else math.nan)
 
     def data_mass_std(self) -> float:

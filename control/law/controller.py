@@ -145,14 +145,10 @@ class AdmittanceController:
             self.push_phase.change_payload(body)
         # In plain floats, as the rest of the switch: it runs inside one control period.
         p0 = self.calibrated_payload
-        m, m0 = body.mass, float(p0.mass)
-        cx, cy, cz = body.com.tolist()
-        c0x, c0y, c0z = p0.com.tolist()
-        self._gravity_delta = (m - m0, m * cx - m0 * c0x, m * cy - m0 * c0y, m * cz - m0 * c0z)
+        base = (float(p0.mass), *p0.com.tolist())
+        self._gravity_delta = _mass_moment_delta((body.mass, *body.com.tolist()), base)
         if first_body is not None:
-            m1, c1x, c1y, c1z = first_body
-            self._gravity_at_rest = _gravity_wrench_world(
-                (m1 - m0, m1 * c1x - m0 * c0x, m1 * c1y - m0 * c0y, m1 * c1z - m0 * c0z), self._rest_rotation)
+            self._gravity_at_rest = _gravity_wrench_world(_mass_moment_delta(first_body, base), self._rest_rotation)
 
     def step(self, wrench: Sequence[float], q: Sequence[float], qd: Sequence[float], periods: int = 1) -> StepResult:
         """One control step: the wrench read (``actual_TCP_force``: N, N·m), joints ``q`` (rad), ``q̇`` (rad/s).
@@ -192,6 +188,14 @@ class AdmittanceController:
         model.step(filt, beta)
         return StepResult(unbiased, rejected, dead, cf, ct, conf, filt, model._v, model._w,  # noqa: SLF001
                           model._p + model._rotvec, beta, f_ok, t_ok)  # noqa: SLF001
+
+
+def _mass_moment_delta(body: tuple[float, float, float, float], base: tuple[float, float, float, float]
+                       ) -> tuple[float, float, float, float]:
+    """``(Δm, Δh)`` of two bodies given as ``(m, c_x, c_y, c_z)`` (kg, m in {T}): ``m − m₀`` and ``m·c − m₀·c₀``."""
+    m, cx, cy, cz = body
+    m0, c0x, c0y, c0z = base
+    return (m - m0, m * cx - m0 * c0x, m * cy - m0 * c0y, m * cz - m0 * c0z)
 
 
 def _gravity_wrench_world(mh: tuple[float, float, float, float], r: tuple[float, ...]) -> Vec6:
