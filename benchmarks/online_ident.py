@@ -46,11 +46,12 @@ SCENARIOS = CONFIG_DIR / "scenarios"
 
 
 def _run(scenario_name: str, improved: bool, online: bool, rate: float, duration: float, folder: Path,
-         mass_scale: float = 1.0, seed: int | None = None, drag: bool = True) -> tuple[object, object, object]:
+         mass_scale: float = 1.0, seed: int | None = None, drag: bool = True,
+         config: Path | None = None) -> tuple[object, object, object]:
     sc = load_scenario(SCENARIOS / f"{scenario_name}.yaml")
     if seed is not None:
         sc = dataclasses.replace(sc, seed=seed)
-    cfg = load_mockup()
+    cfg = load_mockup(config) if config is not None else load_mockup()
     push_phase = dataclasses.replace(cfg.controller.push_phase,
                                      residual_drag=sc.sensor.velocity_drag if drag else 0.0)
     ctrl = dataclasses.replace(cfg.controller, inertial_compensation=improved, online_identification=online,
@@ -119,17 +120,17 @@ def _ratio(a: float, b: float) -> float:
 
 def _seeds(args) -> None:  # type: ignore[no-untyped-def]
     """The ``--seeds`` summary (module docstring)."""
-    base = load_scenario(SCENARIOS / "grasp_x.yaml").seed
+    base = load_scenario(SCENARIOS / f"{args.scenario}.yaml").seed
     seeds = [base + i for i in range(args.seeds)]
-    print(f"grasp_x.yaml at {args.rate:g} Hz, {args.duration:g} s, online on, seeds {seeds[0]}–{seeds[-1]}, "
+    print(f"{args.scenario}.yaml at {args.rate:g} Hz, {args.duration:g} s, online on, seeds {seeds[0]}–{seeds[-1]}, "
           f"residual_drag {'= the scenario' if not args.no_drag else '0'}")
     with tempfile.TemporaryDirectory() as tmp:
         for improved in (False, True):
             mode = "improved" if improved else "paper"
             mass, com, p_ratio, r_ratio, ended, firsts, seconds, zs = [], [], [], [], [], [], [], []
             for seed in seeds:
-                sc, result, log, params = _run("grasp_x", improved, True, args.rate, args.duration, Path(tmp),
-                                               seed=seed, drag=not args.no_drag)
+                sc, result, log, params = _run(args.scenario, improved, True, args.rate, args.duration, Path(tmp),
+                                               seed=seed, drag=not args.no_drag, config=args.config)
                 ended.append(result.code)
                 zs += _z_scores(sc, log)
                 err = _estimate_error(sc, log, sc.payload_changes[0].at_s + 3.0)
@@ -191,18 +192,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=16.0, help="run length after the bias calibration (s)")
     ap.add_argument("--seeds", type=int, default=0, help="grasp_x over this many scenario seeds (summary only)")
     ap.add_argument("--no-drag", action="store_true", help="leave the config's residual_drag at 0")
+    ap.add_argument("--config", type=Path, default=None,
+                    help="the base mock-up config (default configs/mockup.yaml); e.g. what ident fit "
+                         "--sensor-correction wrote from the paper_hardware sweeps")
+    ap.add_argument("--scenario", default="grasp_x",
+                    help="the grasp scenario of part 1 and --seeds, in configs/scenarios (paper_hardware_grasp_x: "
+                         "the dynamic arm and the paper's sensor artefacts)")
     args = ap.parse_args(argv)
     if args.seeds > 0:
         _seeds(args)
         return 0
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        print(f"1. grasp_x.yaml at {args.rate:g} Hz, {args.duration:g} s (part attached at 9.0 s simulated time), "
+        print(f"1. {args.scenario}.yaml at {args.rate:g} Hz, {args.duration:g} s (part attached at 9.0 s simulated time), "
               f"residual_drag {'= the scenario' if not args.no_drag else '0'}")
         for improved in (False, True):
             for online in (False, True):
-                sc, result, log, params = _run("grasp_x", improved, online, args.rate, args.duration, folder,
-                                               drag=not args.no_drag)
+                sc, result, log, params = _run(args.scenario, improved, online, args.rate, args.duration, folder,
+                                               drag=not args.no_drag, config=args.config)
                 change = sc.payload_changes[0].at_s
                 mode = "improved" if improved else "paper"
                 updates = log.meta.get("payload_updates", []) if online else []
@@ -224,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
             for improved in (False, True):
                 for scale in (0.5, 1.5):
                     sc, result, log, _ = _run(scenario, improved, True, args.rate, args.duration, folder,
-                                              mass_scale=scale, drag=not args.no_drag)
+                                              mass_scale=scale, drag=not args.no_drag, config=args.config)
                     cols = log.columns
                     info = log.meta.get("online_identification", {})
                     found = info.get("configured_body_contradicted_at_s")

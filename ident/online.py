@@ -38,8 +38,9 @@ before the first change is kept as :attr:`OnlineEstimate.first_body`: the body t
 
 A wrong prior. The mass from the recent data alone (:meth:`OnlineInertialEstimator.data_mass`: no prior from the
 configured body, the drag's kept) is compared with the estimate every block; more than ``prior_conflict`` combined
-1σ apart for ``prior_conflict_s`` while the data determine it at least weakly, the prior on π and b_T is dropped
-(once) and the data decide.
+1σ apart for ``prior_conflict_s`` while the data determine it at least weakly and fit the model (their residual
+variance over the sensor's at most ``prior_conflict_max_misfit``), the prior on π and b_T is dropped (once) and the
+data decide.
 
 Pure math: no I/O.
 """
@@ -97,6 +98,7 @@ class OnlineSettings:
     change_floor: tuple[float, float] = (2.5, 0.5)  # N, N·m: a smaller block-mean residual is misfit, not a change
     prior_conflict: float = 4.0  # data-alone mass this many combined 1σ from the estimate: the prior is wrong
     prior_conflict_s: float = 1.0  # … in every block for this long (s) before the prior is dropped
+    prior_conflict_max_misfit: float = 1.5  # … and only while the data fit the model: s² (χ²/dof) at most this
 
     def forgetting(self) -> float:
         """λ per sample."""
@@ -269,7 +271,8 @@ class OnlineInertialEstimator:
 
     def _check_prior(self, start: int) -> None:
         """The prior against the data alone (module docstring): the mass the recent data give with no prior
-        (:meth:`data_mass`), when they determine it at least weakly, more than ``prior_conflict`` combined 1σ from
+        (:meth:`data_mass`), when they determine it at least weakly and fit the model (``s² ≤
+        prior_conflict_max_misfit``), more than ``prior_conflict`` combined 1σ from
         the estimate in every block for ``prior_conflict_s``: the configured body is wrong, and with it the bias the
         reading at rest implied for it. Both are dropped (the weak prior alone stays) and the data decide; once."""
         est = self.estimate
@@ -277,7 +280,10 @@ class OnlineInertialEstimator:
             self._conflicts = 0
             return
         m_data, s_data = self._data_mass
+        # Only data the model explains may overrule the config: an unmodelled sensor error (the hardware preset's
+        # joint-motion crosstalk, s² ≈ 2 without the sensor correction) moved the data-alone mass to 59 ± 3 kg.
         conflict = (verdict(s_data, m_data) != NOT_DETERMINED
+                    and self.noise_scale() <= self.settings.prior_conflict_max_misfit
                     and abs(m_data - est.params.mass) > self.settings.prior_conflict * math.hypot(s_data, est.std["m"]))
         self._conflicts = self._conflicts + 1 if conflict else 0
         if self._conflicts < self._conflict_blocks:

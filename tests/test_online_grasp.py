@@ -17,10 +17,12 @@ from control.runner import RunOptions, run_session
 RATE = 125.0
 
 
-def _grasp_run(folder: Path, seed: int | None = None):  # type: ignore[no-untyped-def]
-    """grasp_x (the shipped seed unless given), paper mode, online identification on and the residual drag
-    configured (what ``ident fit --coast`` writes): ``(scenario, controller params, log)``."""
-    sc = load_scenario(CONFIG_DIR / "scenarios" / "grasp_x.yaml")
+def _grasp_run(folder: Path, seed: int | None = None, scenario: str = "grasp_x",  # type: ignore[no-untyped-def]
+               must_finish: bool = True):
+    """``scenario`` (the shipped seed unless given), paper mode, online identification on and the residual drag
+    configured (what ``ident fit --coast`` writes): ``(scenario, controller params, log)``; ``must_finish``: the run
+    must reach its duration."""
+    sc = load_scenario(CONFIG_DIR / "scenarios" / f"{scenario}.yaml")
     if seed is not None:
         sc = dataclasses.replace(sc, seed=seed)
     cfg = load_mockup()
@@ -31,7 +33,7 @@ def _grasp_run(folder: Path, seed: int | None = None):  # type: ignore[no-untype
     path = folder / "grasp.csv"
     result = run_session(SimRobot(sc, rate_hz=RATE), RunOptions(cfg, load_robot_limits(), RATE, 16.0, path,
                                                                 status=False))
-    assert result.exit_code == 0, result.reason
+    assert result.exit_code == 0 or not must_finish, result.reason
     return sc, cfg.controller.for_rate(RATE), read_log(path)
 
 
@@ -89,3 +91,19 @@ def test_the_online_sigma_covers_the_truth_after_the_grasp(grasp) -> None:  # ty
     z = z[np.isfinite(z)]  # NaN: not determined (held)
     assert len(z) > 40
     assert z.max() < 4.0 and np.mean(z < 2.5) >= 0.95, (z.max(), np.mean(z < 2.5))
+
+
+def test_on_the_paper_hardware_a_misfit_does_not_overrule_the_config(tmp_path: Path) -> None:
+    """paper_hardware_grasp_x without the sensor correction: the reading's joint-motion crosstalk and gravity offsets
+    are not in the estimator's model (s² ≈ 2). The data-alone mass then said 59 ± 3 kg for the 7.148 kg mock-up, the
+    configured body was dropped and 58.6 kg taken. Only data that fit the model may overrule the config: no drop,
+    and every update within 10 % of the body true at its time."""
+    # Uncorrected, it ends on the workspace floor after the second push (13.3 s); what matters here is what it took.
+    sc, _, log = _grasp_run(tmp_path, scenario="paper_hardware_grasp_x", must_finish=False)
+    assert "configured_body_contradicted_at_s" not in log.meta["online_identification"]
+    t0 = log.columns["timestamp"][0]
+    updates = log.meta["payload_updates"]
+    assert updates
+    for u in updates:
+        truth = sc.payload_at(u["t_s"] + t0).mass
+        assert abs(u["mass"] - truth) < 0.1 * truth, u
