@@ -6,10 +6,12 @@ machine with margin; the per-period wall time is the budget left for a real robo
 
     python benchmarks/closed_loop.py [--duration S] [--scenario FILE] [--no-log] [--view | --online]
 
-``--view`` runs every rate twice, without and with the live 3D view (``control run --view``: the loop appends to
-the view's drop-oldest feed, a 30 Hz forwarder sends the newest samples to the view's own process, which draws
-into a viser server with a client that never reads), and prints
-the controller step's compute time and the loop's wall period (median, p99, p99.9) of both.
+``--view`` runs every rate twice, paced by the wall clock as ``control run --view`` is, without and with the live
+3D view (the loop writes each period into the view's shared-memory ring; the view's own process draws into a viser
+server), and prints the controller step's compute time and the loop's wall period (median, p99, p99.9) of both.
+The page is drawn by a headless Chromium (Debian's ``/usr/bin/chromium``, driven by playwright), which renders
+WebGL in software and so takes what CPU it can get, as a browser on the same 2-core machine does; without it, a
+websocket client that never reads stands in (said in the output).
 
 ``--online`` does the same for ``controller.online_identification`` (issue 17), paced by the wall clock as on a
 robot (the simulator with ``realtime``: the estimator runs in its own process, fed by a shared-memory ring), on
@@ -88,6 +90,35 @@ def main() -> None:
                   f"{t1 - t0:.2f} s wall; stop: {result.code}")
 
 
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+class _Browser:
+    """A headless Chromium showing ``url`` until :meth:`close` (playwright; its own empty profile)."""
+
+    def __init__(self, url: str) -> None:
+        from playwright.sync_api import sync_playwright
+
+        self._tmp = tempfile.TemporaryDirectory(prefix="closed-loop-chromium-")
+        self._pw = sync_playwright().start()
+        self._ctx = self._pw.chromium.launch_persistent_context(
+            self._tmp.name, executable_path=CHROMIUM, args=CHROMIUM_FLAGS, headless=True,
+            viewport={"width": 800, "height": 560})
+        self._page = self._ctx.new_page()
+        self._page.goto(url, timeout=120_000)
+
+    def close(self) -> None:
+        self._ctx.close()
+        self._pw.stop()
+        self._tmp.cleanup()
+
+
+def _browser(url: str) -> _Browser:
+    return _Browser(url)
+
+
 def _stalled_client(port: int) -> socket.socket:
     """A browser stand-in that completes the websocket handshake and never reads."""
     s = socket.create_connection(("127.0.0.1", port))
@@ -98,18 +129,20 @@ def _stalled_client(port: int) -> socket.socket:
     return s
 
 
-def _timing(rate: float, cfg, limits, sc, duration: float, log: Path | None, view: bool = False,
+def _timing(rate: float, cfg, limits, sc, duration: float, log: Path | None, view: bool | None = None,
             online: bool | None = None) -> tuple[np.ndarray, ...]:
     """(compute_s, wall period_s, the loop thread's CPU time per period_s; the online identification's own time
-    per period_s) per step of one run: the view on or off (unpaced), or online identification on or
-    off (paced by the wall clock; None: unpaced, no online identification)."""
+    per period_s) per step of one run, paced by the wall clock: the view on or off, or online identification on or
+    off (both None: unpaced, neither)."""
     from control.view.live_process import open_live_view
 
-    paced = online is not None
-    live = stalled = None
+    paced = online is not None or view is not None
+    live = client = None
     if view:
         live = open_live_view(cfg.payload, limits.workspace_min, limits.workspace_max, "127.0.0.1", 0, False)
-        stalled = _stalled_client(live.port)
+        client = _browser(live.url) if Path(CHROMIUM).exists() else _stalled_client(live.port)
+        if not live.wait_for_browser(120.0) and isinstance(client, _Browser):
+            raise SystemExit("closed_loop: the headless Chromium did not draw the view within 120 s")
     walls: list[float] = []
     computes: list[float] = []
     cpus: list[float] = []
@@ -133,7 +166,7 @@ def _timing(rate: float, cfg, limits, sc, duration: float, log: Path | None, vie
             restore()
         if live is not None:
             live.close()
-            stalled.close()
+            client.close()
             live.stop()
     # grasp_x without online identification ends on the workspace floor (the part's weight reads as a push), and a
     # loaded machine can stop a paced run on its overrun budget: the periods until then are still the loop's cost.
@@ -176,17 +209,18 @@ def compare(cfg, limits, sc, args, what: str) -> None:
         return f"median {p[0]:6.0f}  p99 {p[1]:6.0f}  p99.9 {p[2]:6.0f} µs"
 
     paced = what == "online"
-    print(f"  {what} off and on back to back, {args.repeats}× alternating, pooled; "
-          f"{'paced by the wall clock' if paced else 'unpaced'}; load average {os.getloadavg()[0]:.1f} on "
-          f"{os.cpu_count()} CPUs")
+    drawn_by = ("; the view drawn by headless Chromium" if Path(CHROMIUM).exists() else
+                "; no Chromium here: a websocket client that never reads stands in") if what == "view" else ""
+    print(f"  {what} off and on back to back, {args.repeats}× alternating, pooled; paced by the wall clock"
+          f"{drawn_by}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     for rate in (125.0, 500.0):
         rows: dict[bool, list[tuple[np.ndarray, ...]]] = {False: [], True: []}
         for _ in range(args.repeats):
             for on in (False, True):
                 with tempfile.TemporaryDirectory() as tmp:
                     log = None if args.no_log else Path(tmp) / "bench.csv"
-                    rows[on].append(_timing(rate, cfg, limits, sc, args.duration, log, view=on and not paced,
-                                            online=on if paced else None))
+                    rows[on].append(_timing(rate, cfg, limits, sc, args.duration, log,
+                                            view=None if paced else on, online=on if paced else None))
         for name, k in (("loop compute  ", 0), ("loop period   ", 1), ("CPU per period", 2)):
             off = np.concatenate([r[k] for r in rows[False]])
             on = np.concatenate([r[k] for r in rows[True]])

@@ -1,4 +1,4 @@
-"""Hand-offs from the real-time loop to a process of its own, through a file mapping both processes share: a
+"""Hand-offs from the real-time loop to a process of its own, through a memory mapping both processes share: a
 bounded, drop-oldest ring of float64 records (loop → child) and a single latest-value slot (child → loop). Neither
 side ever waits for the other: no lock, no queue, no thread. Memory-mapped I/O only; no math.
 
@@ -31,14 +31,23 @@ HEADER = 1
 
 
 class _Mapping:
-    """``words`` float64 words in an unlinked temporary file (``fd=None``: created here, the writer's side) or in
-    the file an inherited ``fd`` names (the other process's side)."""
+    """``words`` float64 words in an anonymous memory file (``fd=None``: created here, the writer's side) or in
+    the file an inherited ``fd`` names (the other process's side).
+
+    Why anonymous memory (``memfd_create``, Linux) and not a temporary file: a shared mapping of a file on disk is
+    written back by the kernel every few seconds, and a store into a page under writeback makes the real-time
+    loop wait for the disk. A memory file has no backing store, so a store never waits. Where ``memfd_create`` is
+    missing, an unlinked temporary file stands in.
+    """
 
     def __init__(self, words: int, fd: int | None, prefix: str) -> None:
         size = 8 * words
         self._file = None
         if fd is None:
-            self._file = tempfile.TemporaryFile(prefix=prefix)  # unlinked: gone with both processes
+            if hasattr(os, "memfd_create"):
+                self._file = os.fdopen(os.memfd_create(prefix), "r+b", buffering=0)  # gone with both processes
+            else:
+                self._file = tempfile.TemporaryFile(prefix=prefix)  # unlinked: gone with both processes
             os.ftruncate(self._file.fileno(), size)
             fd = self._file.fileno()
         self.fd = fd

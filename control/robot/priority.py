@@ -42,3 +42,17 @@ def realtime_priority(enabled: bool = True, priority: int = LOOP_PRIORITY) -> It
         yield priority
     finally:
         os.sched_setscheduler(0, before[0], before[1])
+
+
+def realtime_permitted() -> bool:
+    """Whether this process may put a thread at ``SCHED_FIFO`` (root or CAP_SYS_NICE): tried on the calling thread
+    at the lowest priority and undone at once."""
+    if not hasattr(os, "sched_setscheduler"):
+        return False
+    try:
+        before = (os.sched_getscheduler(0), os.sched_getparam(0))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    except OSError:
+        return False
+    os.sched_setscheduler(0, before[0], before[1])
+    return True

@@ -9,7 +9,7 @@ period into a :class:`control.view.feed.SampleRing` (a file mapping both process
 at :data:`REFRESH_HZ`. A slow or stalled child, or browser, only makes the child skip records.
 
 The socket pair carries the start-up arguments and the few requests (wait for a browser, status, the stop
-reason, quit). The child runs at nice 10, ignores Ctrl-C (the parent stops it) and exits when the parent's end of
+reason, quit). The child runs at nice 10 unless the loop may run at real-time priority, ignores Ctrl-C (the parent stops it) and exits when the parent's end of
 the socket closes, so it cannot outlive a killed ``control run``.
 """
 
@@ -37,7 +37,13 @@ def _serve(conn: Connection) -> None:
     (the first message carries the server's arguments and the ring's file descriptor)."""
     import os
 
-    os.nice(10)  # below the loop's process: on a busy machine the scheduler runs the loop first
+    from control.robot.priority import realtime_permitted
+
+    # A loop that may run at real-time priority is ahead of this process whatever its niceness; one that may not
+    # (no CAP_SYS_NICE) competes with it, so the view then steps back. Niced while the loop is real-time, the view
+    # would only lose to the browser that draws it (and show a run in a handful of frames).
+    if not realtime_permitted():
+        os.nice(10)
     from control.view.live import LiveDrawer, kept_samples
     from control.view.server import ViewServer
 
