@@ -22,16 +22,14 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from configs import CONFIG_DIR, SCENARIO_DIR
+from configs import (CONFIG_DIR, DEFAULT_MOCKUP, DEFAULT_ROBOT, DEFAULT_SCENARIO, ENGINES,  # noqa: F401
+                     SCENARIO_DIR, SERVO_AXES)
 from control.payload import InertialParams, combined_body
 from control.sensor_correction import N_JOINTS, SensorCorrection
 from control.yaml_io import YamlFileError, load_yaml
 from trajectories.limits import RobotLimits
 from trajectories.ur10e import HOME_Q, JOINT_SPEED_LIMIT, joint_inertia_diagonal
 
-DEFAULT_MOCKUP = CONFIG_DIR / "mockup.yaml"
-DEFAULT_ROBOT = CONFIG_DIR / "robot.yaml"
-DEFAULT_SCENARIO = SCENARIO_DIR / "default.yaml"
 PAPER_RATE_HZ = 125.0
 RATE_TOLERANCE = 1e-3
 """Relative difference below which two control rates are the same rate (:meth:`ControllerParams.for_rate`)."""
@@ -222,11 +220,11 @@ class ControllerParams:
     bias_samples: int = 500  # at rate_hz
     bias_max_force_std: float = 0.6  # N: more wrench variation while calibrating means someone touches the mock-up
     bias_max_torque_std: float = 0.05  # N·m
-    inertial_compensation: bool = False  # issue 8: add back the mock-up's inertial reaction (off = the paper)
+    inertial_compensation: bool = False  # add back the mock-up's inertial reaction (off = the paper)
     compensation_gain: float = 1.0  # fraction of the inertial reaction added back
     push_phase: PushPhaseOptions = PushPhaseOptions()  # the improved mode's options (with inertial_compensation)
-    online_identification: bool = False  # issue 17: estimate the payload while running and take significant changes
-    sensor_correction: SensorCorrection | None = None  # issue 15 §2: the reading's fitted systematic errors (None: none)
+    online_identification: bool = False  # estimate the payload while running and take significant changes
+    sensor_correction: SensorCorrection | None = None  # the reading's fitted systematic errors (None: none)
 
     def at_rate(self, rate_hz: float) -> "ControllerParams":
         """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
@@ -530,14 +528,12 @@ def load_robot_limits(path: str | Path = DEFAULT_ROBOT) -> RobotLimits:
 
 
 SERVO_RESPONSE_KEY = "servo_response"
-"""The robot config's section written by ``control characterize`` (issue 15)."""
-SERVO_AXES = ("x", "y", "z", "rx", "ry", "rz")
-"""Axes a servo response is measured on: translations along and rotations about the world axes."""
+"""The robot config's section written by ``control characterize``."""
 
 
 @dataclass(frozen=True)
 class ServoResponse:
-    """A measured servo response (``servo_response:`` of a robot config; ``control characterize``, issue 15).
+    """A measured servo response (``servo_response:`` of a robot config; ``control characterize``).
 
     Per axis (``axes``): the extra delay ``d`` (s) and first-order lag ``τ`` (s) of the command-to-actual response
     beyond the controller's servo model, with 1σ; the summary values are the worst axis (largest ``d + τ``). The
@@ -765,8 +761,6 @@ class PayloadChange:
     body: InertialParams
 
 
-ENGINES = ("kinematic", "mujoco")
-"""Simulator engines: the kinematic servo model (default) or the dynamic MuJoCo arm (``docs/simulator.md``)."""
 
 
 @dataclass(frozen=True)
@@ -799,7 +793,7 @@ MAX_SERVO_EXTRA_DELAY_S = 0.2
 
 @dataclass(frozen=True)
 class ServoTruth:
-    """How the simulated servo differs from the controller's model of it (``servo:`` in a scenario; issue 15).
+    """How the simulated servo differs from the controller's model of it (``servo:`` in a scenario).
 
     Between the interpolated joint target and the set-point filter (control/robot/sim/servo.py): a pure delay
     ``extra_delay_s`` and a first-order lag of bandwidth ``bandwidth_hz`` (−3 dB; ``None``: no lag), so the

@@ -52,6 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 from control.interrupts import resurface
 from control.payload import InertialParams
 from ident.inertial import DerivedUncertainty, propagate_uncertainty
+from ident.options import DEFAULT_MAX_ROTATION
 from ident.regressor import N_INERTIAL, N_PARAMS, PARAMETER_NAMES
 from ident.regressor import information_matrix as regressor_information
 from trajectories.fourier import ExcitationTrajectory, fourier_basis, left_jacobian, rest_constraint_matrix
@@ -65,8 +66,6 @@ from trajectories.ur10e import HOME_Q, IKError, UR10eModel
 _TAYLOR_A = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(8)]
 _TAYLOR_B = [(-1.0) ** n / math.factorial(2 * n + 2) for n in range(8)]
 _TAYLOR_C = [(-1.0) ** n / math.factorial(2 * n + 3) for n in range(8)]
-DEFAULT_MAX_ROTATION = math.radians(34.0)
-"""Default bound of the rotation away from the start orientation, |θ| (rad)."""
 MAX_ROTATION_LIMIT = 1.5
 """Hard upper bound of the rotation amplitude |θ| (rad) the symbolic series are accurate for."""
 

@@ -42,16 +42,15 @@ from ident.sensor_correction_fit import (VELOCITY_TOLERANCES, CorrectionEquation
                                          solve as solve_correction)
 from control.sensor_correction import N_FEATURES as CORRECTION_FEATURES, features as correction_features, \
     gravity_direction_tcp, tcp_wrench_to_world
+from ident.options import METHODS, WRENCH_CHOICES  # noqa: F401
 from trajectories.frames import GRAVITY
 
-METHODS = ("paper", "wls", "consistent")
-WRENCH_CHOICES = ("auto", "ft_raw_wrench", "actual_TCP_force")
 CONTROLLER_COLUMNS = ("force_counter", "model_velocity_0")
 ANALYTIC_COMMAND_COLUMNS = ("commanded_pose", "commanded_twist", "commanded_accel")
 """A sweep log's own command (ident.sweep): what --motion commanded uses when present."""
 MIN_DURATION_S = 1.0
 # A wrench row beyond these is not a reading: the UR10e's payload is at most 12.5 kg (123 N) and its sensor's range
-# about 100 N / 10 N·m (shared/docs/ur-hardware-facts.md); ten times that is a unit or recording error.
+# about 100 N / 10 N·m (unofficial copies of its specification; UR's datasheet was not found); ten times that is a unit or recording error.
 MAX_FORCE_N = 1000.0
 MAX_TORQUE_NM = 100.0
 MIN_ACCEL = 0.05  # m/s²: below this everywhere a log has no translational excitation
@@ -75,7 +74,7 @@ class FitOptions:
     bias: str = "shared"  # 'shared' (one sensor bias for all logs) | 'per-log'
     report: Path | None = None  # where --report writes (named in the diagnostics' warnings)
     validate_logs: list[Path] = field(default_factory=list)  # held out: predicted, not fitted (--validate)
-    sensor_correction: bool = False  # fit the sensor's systematic errors jointly (--sensor-correction, issue 15 §2)
+    sensor_correction: bool = False  # fit the sensor's systematic errors jointly (--sensor-correction)
 
 
 @dataclass

@@ -17,8 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import butter, sosfiltfilt
 
-DEFAULT_CUTOFF_HZ = 8.0
-"""Default low-pass cutoff (Hz): well above the 0.5 Hz sweeps and their ramps, below most vibration."""
+from ident.options import DEFAULT_CUTOFF_HZ
+
 FILTER_ORDER = 4
 
 

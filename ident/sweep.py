@@ -41,6 +41,7 @@ from control.exit_codes import EXIT_FAULT, EXIT_INTERRUPTED
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
 from control.robot.priority import realtime_priority
+from ident.options import SETTLE_S
 from trajectories.limits import PreflightError, RobotLimits
 from trajectories.preflight import PreflightReport, check_joint_move, check_pose
 from trajectories.sweeps import Trajectory
@@ -50,8 +51,6 @@ SERVO_LOOKAHEAD_S = _TABLE1.servo_lookahead
 """servoL lookahead time (s), Table 1."""
 SERVO_GAIN = _TABLE1.servo_gain
 """servoL gain, Table 1."""
-SETTLE_S = 1.0
-"""Rest before zeroing the sensor (s)."""
 TAIL_S = 0.25
 """Final pose held (and logged) after the path, while the servo lag dies out (s)."""
 CONTROLLER_PAYLOAD: dict[str, Any] = {"mass": 0.0, "cog": [0.0, 0.0, 0.0]}

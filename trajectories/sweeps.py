@@ -2,7 +2,7 @@
 
 The interface (:class:`Trajectory`) is shared by the sweeps here and by optimised excitation trajectories: a duration
 and analytic samples of pose, twist and acceleration at any times. Everything is SI and world-frame
-(``shared/docs/conventions.md``): positions in m, angles in rad, twists ``[v (m/s), ω (rad/s)]`` and accelerations
+(``docs/reference/conventions.md``): positions in m, angles in rad, twists ``[v (m/s), ω (rad/s)]`` and accelerations
 ``[a (m/s²), α (rad/s²)]`` of the flange origin, world axes; poses are ur_rtde poses ``[x, y, z, rx, ry, rz]``.
 
 Sweeps
@@ -41,17 +41,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
-
-DEFAULT_FREQUENCY_HZ = 0.5
-"""Paper's sweep frequency (Hz), translations and rotations."""
-DEFAULT_TRANSLATION_AMPLITUDE_M: dict[str, float] = {"x": 0.100, "y": 0.100, "z": 0.040}
-"""Paper's translation amplitudes (m): 100 mm along X and Y, 40 mm along Z (vertical workspace)."""
-DEFAULT_TRANSLATION_CYCLES = 4.0
-"""Paper's translation sweep length (cycles, ramps included)."""
-DEFAULT_ROTATION_AMPLITUDE_RAD = math.radians(12.0)
-"""Paper's rotation amplitude Θ (rad), 12°."""
-DEFAULT_ROTATION_DURATION_S = 12.0
-"""Paper's rotation sweep duration (s)."""
+from trajectories.paper_protocol import (DEFAULT_FREQUENCY_HZ, DEFAULT_ROTATION_AMPLITUDE_RAD,  # noqa: F401
+                                         DEFAULT_ROTATION_DURATION_S, DEFAULT_TRANSLATION_AMPLITUDE_M,
+                                         DEFAULT_TRANSLATION_CYCLES)
 
 AXES: dict[str, NDArray[np.float64]] = {
     "x": np.array([1.0, 0.0, 0.0]),

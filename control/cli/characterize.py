@@ -1,4 +1,4 @@
-"""``control characterize``: measure the servo's command-to-actual response and the wrench–motion skew (issue 15).
+"""``control characterize``: measure the servo's command-to-actual response and the wrench–motion skew.
 
 Thin: the sweeps are :mod:`trajectories.multisine`, checked by :func:`trajectories.preflight.preflight` and run by
 :func:`ident.sweep.execute_sweep`; the fits are :mod:`control.analysis.characterization`; the section is written with
@@ -14,20 +14,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from configs import DEFAULT_MOCKUP, DEFAULT_ROBOT, SERVO_AXES
 from control.cli.common import add_robot_or_scenario, check_output_path, whole_number
-from control.config import (
-    DEFAULT_MOCKUP,
-    DEFAULT_ROBOT,
-    SERVO_AXES,
-    load_mockup,
-    load_robot_limits,
-    load_scenario,
-    servo_response_of_text,
-    with_servo_response,
-    write_text_atomic,
-)
 from control.exit_codes import EXIT_BAD_INPUT
-from control.logs import meta_path, utc_now, utc_stamp
 
 PROG = "control characterize"
 RATES = (125.0, 500.0)
@@ -82,6 +71,10 @@ def _error(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from control.config import (load_mockup, load_robot_limits, load_scenario, servo_response_of_text,
+                                with_servo_response, write_text_atomic)
+    from control.logs import meta_path, utc_now, utc_stamp
+
     import json
 
     from control.analysis.characterization import (

@@ -185,14 +185,13 @@ def run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[
     interrupts.reset()
     command = ""
     try:
-        from control.errors import USER_ERRORS
-
         parser = build_parser(prog, description, modules)
         try:
             args = parser.parse_args(argv)
         except UsageError as exc:
             print(exc, file=sys.stderr)
             return EXIT_BAD_INPUT
+        from control.errors import USER_ERRORS  # after parsing: it loads the numerical stack, which --help needs not
         command = f" {args.command}" if getattr(args, "command", None) else ""
         if not getattr(args, "func", None):
             parser.print_help()

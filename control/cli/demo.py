@@ -23,12 +23,9 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 
-from configs import SCENARIO_DIR
+from configs import DEFAULT_SCENARIO, ENGINES, SCENARIO_DIR
 from control.cli.common import check_output_path, positive_number
-from control.config import DEFAULT_SCENARIO, ENGINES, write_yaml_atomic
 from control.exit_codes import EXIT_BAD_INPUT
-from control.logs import meta_path, utc_stamp
-from control.yaml_io import load_yaml
 
 PROG = "control demo"
 STAGES = 4
@@ -78,6 +75,9 @@ def _stage_failed(i: int, title: str, code: int) -> int:
 
 def engine_scenario(path: Path, engine: str, out_path: Path) -> Path:
     """A copy of a scenario run on ``engine`` (plain YAML; validated when loaded)."""
+    from control.config import write_yaml_atomic
+    from control.yaml_io import load_yaml
+
     data = load_yaml(path, "scenario")
     data["engine"] = engine
     write_yaml_atomic(out_path, data, backup=False)
@@ -88,6 +88,9 @@ def push_scenario(push_path: Path, truth_path: Path, out_path: Path, engine: str
     """A copy of the push scenario whose true payload is the sweep scenario's, so identification and emulation
     face the same mock-up (on ``engine`` when given). Plain YAML merge; :func:`control.config.load_scenario`
     validates it when the run loads it."""
+    from control.config import write_yaml_atomic
+    from control.yaml_io import load_yaml
+
     push = load_yaml(push_path, "scenario")
     truth = load_yaml(truth_path, "scenario")
     push["payload"] = truth["payload"]
@@ -101,6 +104,7 @@ def push_scenario(push_path: Path, truth_path: Path, out_path: Path, engine: str
 
 
 def run(args: argparse.Namespace) -> int:
+    from control.logs import meta_path, utc_stamp
     from control.cli import main as control_main
     from ident.cli import main as ident_main
 

@@ -10,7 +10,6 @@ from typing import Any
 
 from control.cli.common import positive_number
 from control.exit_codes import EXIT_BAD_INPUT
-from control.robot.fake_ur.harness import READY_LINE
 
 _EPILOG = """\
 ports (fixed by ur_rtde): 30004 RTDE, 29999 dashboard, 30003 script. One stand-in per address.
@@ -53,6 +52,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from control.robot.fake_ur.harness import READY_LINE
     from control.config import load_scenario
     from control.robot.fake_ur.server import FakeUR, FakeURError
 

@@ -8,10 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from configs import SCENARIO_DIR
+from configs import DEFAULT_MOCKUP, DEFAULT_ROBOT, SCENARIO_DIR
 from control.cli.common import check_output_path, positive_number, whole_number
-from control.config import DEFAULT_MOCKUP, DEFAULT_ROBOT, load_mockup, load_robot_limits, load_scenario
-from control.logs import meta_path, utc_stamp
 
 DEFAULT_RUN_SCENARIO = SCENARIO_DIR / "push_x.yaml"
 """The simulator scenario of a plain ``control run``: one impulsive push along world X, then a coast."""
@@ -102,6 +100,8 @@ def _check_improved_mode(args: argparse.Namespace, config: Any) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    from control.config import load_mockup, load_robot_limits, load_scenario
+    from control.logs import meta_path, utc_stamp
     from control.runner import RunOptions, check_start_pose, format_summary
     from control.runner import run as run_loop
 

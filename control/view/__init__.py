@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import importlib.util
 
-from control.errors import ViewUnavailable
-
+DEFAULT_PORT = 8080
+"""Port of the browser view (the next free one is taken when it is busy)."""
 INSTALL_HINT = "--view needs the optional extra `view` (viser): pip install -e '.[view]'"
 
 
 def require_viser() -> None:
     """Raise :class:`control.errors.ViewUnavailable` (one line: how to install it) when viser cannot be imported."""
+    from control.errors import ViewUnavailable
+
     try:
         found = importlib.util.find_spec("viser") is not None
     except (ImportError, ValueError):

@@ -8,7 +8,7 @@ import sys
 import time
 
 from control import interrupts
-from control.view.server import DEFAULT_PORT
+from control.view import DEFAULT_PORT
 
 
 def add_view_arguments(parser: argparse.ArgumentParser, what: str, switch: bool = True) -> None:

@@ -3,7 +3,7 @@ drawing run in a child process, so the real-time loop never waits for them. Proc
 
 Why a process: in the loop's process the viser server's event loop and the drawing hold the GIL for milliseconds at
 a time (serialising the path, the plot and the arm for the websocket), and the loop waits for it: with the view in
-a thread, the loop's p99.9 period was 2–3× the view-off figure (benchmarks/closed_loop.py --view). A forwarding
+a thread, the loop's p99.9 period grows to a multiple of the view-off figure (benchmarks/closed_loop.py --view). A forwarding
 thread left in the loop's process cost it the same kind of tail at 500 Hz, so there is none: the loop writes each
 period into a :class:`control.view.feed.SampleRing` (a file mapping both processes share) and the child reads it
 at :data:`REFRESH_HZ`. A slow or stalled child, or browser, only makes the child skip records.

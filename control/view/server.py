@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from control.errors import ViewUnavailable
 from control.payload import InertialParams
+from control.view import DEFAULT_PORT
 from control.view.scene import (
     ArmGeometry,
     arm_rods,
@@ -37,7 +38,6 @@ from control.view.scene import (
     speed_colours,
 )
 
-DEFAULT_PORT = 8080
 ROBOT_COLOUR = (235, 140, 20)
 MOCKUP_COLOUR = (40, 190, 90)
 WORKSPACE_COLOUR = (0, 160, 170)

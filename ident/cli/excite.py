@@ -13,33 +13,18 @@ import math
 import shlex
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
+from configs import DEFAULT_ROBOT
 from control.cli.common import (add_robot_or_scenario, check_output_path, positive_number, settle_seconds,
                                 whole_number)
-from control.config import DEFAULT_ROBOT, SensorModel, load_robot_limits, load_scenario
 from control.exit_codes import EXIT_BAD_INPUT
-from control.logs import meta_path, utc_stamp
-from control.robot.registry import open_robot
-from ident.design import (
-    DEFAULT_MAX_ROTATION,
-    DesignOptions,
-    ExcitationLimits,
-    design_information,
-    log_det,
-    optimise_excitation,
-    predicted_std,
-    user_std,
-)
-from ident.excitation_file import load_excitation, save_excitation
-from ident.regressor import PARAMETER_NAMES, PARAMETER_UNITS
-from ident.sweep import SETTLE_S, execute_sweep
-from trajectories.fourier import ExcitationTrajectory
-from trajectories.limits import PreflightError
-from trajectories.preflight import preflight
-from trajectories.ur10e import UR10eModel
+from ident.options import DEFAULT_MAX_ROTATION, SETTLE_S
+
+if TYPE_CHECKING:  # annotations only; the run functions import what they call
+    import numpy as np
+
+    from trajectories.fourier import ExcitationTrajectory
 
 PROG = "ident excite"
 DEFAULT_DURATION_S = 20.0
@@ -119,6 +104,11 @@ def _error(message: str) -> int:
 def format_design(traj: ExcitationTrajectory, information: np.ndarray, params: Any | None,
                   rate_hz: float) -> str:
     """The trajectory and its predicted 1σ per parameter, as printed before moving."""
+    import numpy as np
+
+    from ident.design import log_det, predicted_std, user_std
+    from ident.regressor import PARAMETER_NAMES, PARAMETER_UNITS
+
     samples = traj.sample_at_rate(rate_hz)
     pos = samples.pose[:, :3] - traj.start_pose[:3]
     lines = [
@@ -146,6 +136,8 @@ def format_design(traj: ExcitationTrajectory, information: np.ndarray, params: A
 
 
 def _scaled_condition(information: np.ndarray) -> float:
+    import numpy as np
+
     d = np.sqrt(np.clip(np.diag(information), 1e-300, None))
     return float(np.linalg.cond(information / np.outer(d, d)))
 
@@ -163,6 +155,20 @@ def _command_line(args: argparse.Namespace, traj_file: Path | None) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Design or load, preflight, (save,) execute and log."""
+    import numpy as np
+
+    from control.config import SensorModel, load_robot_limits, load_scenario
+    from control.logs import meta_path, utc_stamp
+    from control.robot.registry import open_robot
+    from ident.design import (DesignOptions, ExcitationLimits, design_information, log_det, optimise_excitation,
+                              predicted_std)
+    from ident.excitation_file import load_excitation, save_excitation
+    from ident.regressor import PARAMETER_NAMES
+    from ident.sweep import execute_sweep
+    from trajectories.limits import PreflightError
+    from trajectories.preflight import preflight
+    from trajectories.ur10e import UR10eModel
+
     if args.view:
         from control.view.cli_args import check_view_arguments
 

@@ -9,11 +9,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from configs import DEFAULT_MOCKUP
 from control.cli.common import check_output_path, number, positive_number
-from control.config import DEFAULT_MOCKUP
-from control.logs import LogError
-from ident.fit import METHODS, WRENCH_CHOICES, FitOptions, run_fit
-from ident.motion import DEFAULT_CUTOFF_HZ
+from ident.options import DEFAULT_CUTOFF_HZ, METHODS, WRENCH_CHOICES
 
 DESCRIPTION = """\
 Fit the mock-up's inertial parameters to identification sweep logs (ur_rtde column names; the project's own logs
@@ -93,6 +91,8 @@ def _command_line(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from control.logs import LogError
+    from ident.fit import FitOptions, run_fit
     from ident.config_out import build_config, json_summary, text_summary, write_config
 
     if not args.logs and not args.coast:

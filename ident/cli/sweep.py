@@ -11,28 +11,20 @@ import math
 import shlex
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from configs import DEFAULT_ROBOT
 from control.cli.common import (add_robot_or_scenario, check_output_path, positive_number, settle_seconds,
                                 whole_number)
-from control.config import DEFAULT_ROBOT, load_robot_limits, load_scenario
 from control.exit_codes import EXIT_BAD_INPUT
-from control.logs import meta_path, utc_stamp
-from control.robot.registry import open_robot
-from ident.sweep import SETTLE_S, SweepOutcome, execute_sweep
-from trajectories.limits import PreflightError
-from trajectories.preflight import PreflightReport, preflight
-from trajectories.sweeps import (
-    DEFAULT_FREQUENCY_HZ,
-    DEFAULT_ROTATION_AMPLITUDE_RAD,
-    DEFAULT_ROTATION_DURATION_S,
-    DEFAULT_TRANSLATION_AMPLITUDE_M,
-    DEFAULT_TRANSLATION_CYCLES,
-    RotationSweep,
-    SinusoidalSweep,
-    TranslationSweep,
-)
-from trajectories.ur10e import UR10eModel
+from ident.options import SETTLE_S
+from trajectories.paper_protocol import (DEFAULT_FREQUENCY_HZ, DEFAULT_ROTATION_AMPLITUDE_RAD,
+                                         DEFAULT_ROTATION_DURATION_S, DEFAULT_TRANSLATION_AMPLITUDE_M,
+                                         DEFAULT_TRANSLATION_CYCLES)
+
+if TYPE_CHECKING:  # annotations only; the run functions import what they call
+    from ident.sweep import SweepOutcome
+    from trajectories.sweeps import SinusoidalSweep
 
 PROG = "ident sweep"
 
@@ -117,6 +109,8 @@ class _BadInput(Exception):
 
 def _plan(args: argparse.Namespace, start_pose: Any) -> list[SinusoidalSweep]:
     """The sweeps the flags ask for, in SI (amplitudes converted from mm or deg)."""
+    from trajectories.sweeps import RotationSweep, SinusoidalSweep, TranslationSweep
+
     length = {"cycles": args.cycles, "duration": args.duration}
     freq = args.frequency or DEFAULT_FREQUENCY_HZ
     if args.protocol:
@@ -145,6 +139,8 @@ def _plan(args: argparse.Namespace, start_pose: Any) -> list[SinusoidalSweep]:
 
 
 def _outputs(args: argparse.Namespace, sweeps: list[SinusoidalSweep]) -> list[Path]:
+    from control.logs import meta_path, utc_stamp
+
     stamp = utc_stamp()
     if args.out is not None:
         if len(sweeps) > 1:
@@ -198,6 +194,8 @@ def _error(message: str) -> int:
 
 def _stopped(outcome: SweepOutcome) -> int:
     """The one line for a recording that ended on a fault or an interrupt; its exit code."""
+    from control.logs import meta_path
+
     print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
           f"{outcome.log_path} (reason in {meta_path(outcome.log_path)})", file=sys.stderr)
     return outcome.exit_code
@@ -205,6 +203,9 @@ def _stopped(outcome: SweepOutcome) -> int:
 
 def run_static(args: argparse.Namespace) -> int:
     """``--static``: plan and check every pose and moveJ, then run them on the robot and log one file."""
+    from control.config import load_robot_limits, load_scenario
+    from control.logs import meta_path, utc_stamp
+    from control.robot.registry import open_robot
     from ident.static_sweep import check_moves, execute_static
     from trajectories.static_poses import DEFAULT_POSES, plan_static_poses
 
@@ -251,6 +252,14 @@ def run_static(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, preflight every sweep, then run them on one robot connection; stop at the first that fails."""
+    from control.config import load_robot_limits, load_scenario
+    from control.logs import meta_path
+    from control.robot.registry import open_robot
+    from ident.sweep import SweepOutcome, execute_sweep
+    from trajectories.limits import PreflightError
+    from trajectories.preflight import PreflightReport, preflight
+    from trajectories.ur10e import UR10eModel
+
     if args.static:
         return run_static(args)
     if args.poses is not None:
