@@ -1,4 +1,4 @@
-"""``control characterize`` and the skew alignment against the simulator's truths (issue 15 §1).
+"""``control characterize`` and the skew alignment against the simulator's truths.
 
     python benchmarks/characterize.py [--seeds N] [--coverage N] [--skip-mujoco] [--only TABLE]
 

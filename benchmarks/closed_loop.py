@@ -11,7 +11,7 @@ the view's drop-oldest feed, a 30 Hz forwarder sends the newest samples to the v
 into a viser server with a client that never reads), and prints
 the controller step's compute time and the loop's wall period (median, p99, p99.9) of both.
 
-``--online`` does the same for ``controller.online_identification`` (issue 17), paced by the wall clock as on a
+``--online`` does the same for ``controller.online_identification``, paced by the wall clock as on a
 robot (the simulator with ``realtime``: the estimator runs in its own process, fed by a shared-memory ring), on
 ``grasp_x.yaml`` by default (a push, a 2 kg part at 9 s, the switch to the new body, a push): the loop's own cost
 per period (state read to log row) off and on, back to back, and the on − off difference at p99.9 against the

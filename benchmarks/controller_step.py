@@ -1,6 +1,6 @@
 """Cost of one admittance-controller step (``AdmittanceController.step``): median, p99, p99.9 in µs.
 
-Goal (issue 4): median ≤ 25 µs and p99.9 ≤ 100 µs on this machine, a small fraction of the 2 ms cycle at 500 Hz.
+Goal: median ≤ 25 µs and p99.9 ≤ 100 µs on this machine, a small fraction of the 2 ms cycle at 500 Hz.
 Inputs are realistic: sensor noise, a push every 2 s (contact, confirmation, coast) and a little joint motion, fed
 as numpy arrays exactly as ``control run`` gets them from ``Robot.state()`` (the loop converts with ``tolist()``,
 which is counted here too).

@@ -1,4 +1,4 @@
-"""The README's "What it measures" figures in both simulated worlds: ideal and paper_hardware (issue 13 §4).
+"""The README's "What it measures" figures in both simulated worlds: ideal and paper_hardware.
 
     python benchmarks/hardware_world.py [--seeds 3] [--hardware-seeds 2] [--keep DIR] [--skip-ident] [--skip-push]
                                         [--worlds ideal paper_hardware]

@@ -1,4 +1,4 @@
-"""Online identification (issue 17) on the simulator: what ``control run`` does with ``online_identification`` when
+"""Online identification on the simulator: what ``control run`` does with ``online_identification`` when
 the payload changes, and when the config is wrong. Prints every figure, goals and misses alike.
 
     python benchmarks/online_ident.py [--rate 125] [--duration 16] [--seeds N] [--no-drag]
@@ -10,7 +10,7 @@ write it, unless ``--no-drag``):
 1. ``configs/scenarios/grasp_x.yaml`` (push, coast, a 2 kg part 10 cm off the CoM at 9 s, push), paper and
    improved mode, online identification off and on: how the run ended, the updates the controller took, and the
    online estimate's error against the true combined body (mass %, CoM mm) 3 s after the part arrived and at the
-   end. Goals (issue 17): mass within 2 %, CoM within 5 mm within 3 s of pushes; the second push's momentum and
+   end. Goals: mass within 2 %, CoM within 5 mm within 3 s of pushes; the second push's momentum and
    rotation error ≤ 1.5× the unchanged case (reported only for runs that reach the second push's end).
 2. ``push_x.yaml`` and ``push_z.yaml`` with the config's mass 50 % light and heavy, online on, paper and improved
    mode: is the config found out, does the estimate converge, does the controller take it, does the run end on its

@@ -1,4 +1,4 @@
-"""The paper's hardware in the simulator against the paper's own measurements (issue 13 §3).
+"""The paper's hardware in the simulator against the paper's own measurements.
 
     python benchmarks/paper_hardware.py [--duration 15] [--keep DIR] [--skip-ident]
 
@@ -10,7 +10,7 @@ nothing):
 2. ``ident sweep --protocol paper --scenario ur10e_paper_hardware.yaml`` and ``ident fit --method paper`` (the R²
    per translation sweep from the config it writes).
 
-Prints the six figures of issue 13's §3 table beside the paper's value and the band the preset must land in, with
+Prints the six figures below beside the paper's value and the band the preset must land in, with
 "in band" / "OUT". Each figure is the mean over the three tests (the paper's Table 2 and Table 4 means; for the
 rotation error the range of the three tests' total RMS, as the paper's "2–6°"). Does I/O: writes the logs into a
 temporary folder (or ``--keep DIR``) and prints.
@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "configs" / "scenarios"
 PUSHES = ("paper_hardware_push_x", "paper_hardware_push_y", "paper_hardware_push_z")
 
-# (figure, paper's value as text, band low, band high): issue 13 §3, from the paper's Tables 2 and 4, Figs. 7–8,
+# (figure, paper's value as text, band low, band high): from the paper's Tables 2 and 4, Figs. 7–8,
 # Sections 2.2 and 4.
 TABLE = (
     ("coast speed correlation (Table 2, mean)", "0.9992", 0.998, 0.9998),

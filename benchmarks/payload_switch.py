@@ -1,20 +1,20 @@
-"""Cost of the payload switch (``AdmittanceController.change_payload``, issue 17): median and p99 µs, before and
-after it was written in plain floats, and how far the two agree.
+"""Cost of the payload switch (``AdmittanceController.change_payload``): median and p99 µs of the
+controller's plain-float switch against a numpy reference formula, and how far the two agree.
 
     python benchmarks/payload_switch.py [--calls N] [--rate HZ]
 
 The switch runs inside one control period (``control run`` with ``online_identification``: 2 ms at 500 Hz) when
-the online identification hands the controller a new body. "before" is the numpy implementation it replaced
+the online identification hands the controller a new body. "numpy" is the reference formula
 (:func:`numpy_change_payload`, kept here only: ``R·I·Rᵀ`` and ``np.linalg.solve`` on 3×3 arrays, a second
-``InertialParams`` construction, ``np.linalg.inv``); "after" is the controller's own. Both run on twin controllers
+``InertialParams`` construction, ``np.linalg.inv``); "floats" is the controller's own. Both run on twin controllers
 (the shipped mock-up, at ``--rate``), alternating between the configured body and the body with a 2 kg part
 (grasp_x's) at a moving pose, in interleaved blocks so that the machine's load falls on both alike; the paper
 pipeline and the improved push phase (``inertial_compensation``) each.
 
-Printed per mode: wall-clock and thread-CPU median / p99 (µs) of both, the ratio before/after of the medians, each
+Printed per mode: wall-clock and thread-CPU median / p99 (µs) of both, the ratio numpy/floats of the medians, each
 median over the median of :func:`controller_step.reference_work` (the fixed pure-Python workload of
 ``benchmarks/controller_step.py``, timed the same way: the figure to compare across machines and loads), and the
-largest relative difference ``‖after − before‖/‖before‖`` of the new ``v``, ``ω`` and gravity correction over
+largest relative difference ``‖floats − numpy‖/‖numpy‖`` of the new ``v``, ``ω`` and gravity correction over
 random physically consistent bodies (condition numbers to ~300) and orientations, one switch from one state each.
 """
 
@@ -48,8 +48,8 @@ AGREEMENT_CASES = 2000
 
 
 def numpy_change_payload(ctrl: AdmittanceController, payload: InertialParams) -> None:
-    """``AdmittanceController.change_payload(payload)`` as it was before the plain-float rewrite (main at 89ee02b),
-    on the controller's private state; for the "before" figure and the agreement check only."""
+    """``AdmittanceController.change_payload(payload)`` written with numpy on 3×3 arrays,
+    on the controller's private state; for the "numpy" figure and the agreement check only."""
     model = ctrl.model
     new = InertialParams(payload.mass, payload.com, payload.inertia)
     rot = np.array(quat_to_matrix(model._q)).reshape(3, 3)  # noqa: SLF001
@@ -138,13 +138,13 @@ def _run_mode(label: str, params: object, payload: InertialParams, pose0: list[f
     for name, arrs in (("wall clock", wall), ("thread CPU", cpu)):
         (b_med, b_p99), (a_med, a_p99) = ((float(np.median(x)) / 1e3, float(np.percentile(x, 99)) / 1e3)
                                           for x in arrs)
-        print(f"  {name}: before median {b_med:7.2f} µs  p99 {b_p99:7.2f} µs   after median {a_med:6.2f} µs  "
-              f"p99 {a_p99:6.2f} µs   before/after {b_med / a_med:5.1f}×")
+        print(f"  {name}: numpy median {b_med:7.2f} µs  p99 {b_p99:7.2f} µs   floats median {a_med:6.2f} µs  "
+              f"p99 {a_p99:6.2f} µs   numpy/floats {b_med / a_med:5.1f}×")
     b_cpu, a_cpu = (float(np.median(x)) / 1e3 for x in cpu)
-    print(f"  thread-CPU median over the reference work's ({ref_med:.2f} µs): before {b_cpu / ref_med:5.2f}, "
-          f"after {a_cpu / ref_med:5.2f}")
+    print(f"  thread-CPU median over the reference work's ({ref_med:.2f} µs): numpy {b_cpu / ref_med:5.2f}, "
+          f"floats {a_cpu / ref_med:5.2f}")
     print(f"  agreement over {AGREEMENT_CASES} random bodies and poses, one switch each: largest "
-          f"‖after − before‖/‖before‖ of v, ω, the gravity correction {worst:.1e}")
+          f"‖floats − numpy‖/‖numpy‖ of v, ω, the gravity correction {worst:.1e}")
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
-"""Push-phase fidelity benchmark (issue 8): the paper's mode against the improved mode on the simulator.
+"""Push-phase fidelity benchmark: the paper's mode against the improved mode on the simulator.
 
     python benchmarks/push_phase.py [--rate 125] [--quick] [--plot FILE.png] [--seeds N]
-    python benchmarks/push_phase.py --estimate N [--hardware]     # issue 16 only: the estimated external wrench
+    python benchmarks/push_phase.py --estimate N [--hardware]     # only the estimated external wrench
 
 1. The three push scenarios (``configs/scenarios/push_{x,y,z}.yaml``) as shipped, paper vs improved: momentum
    error, velocity and rotation RMS error during the push against the target dynamics (``control.analysis.push_fidelity``),
@@ -14,7 +14,7 @@
    closed-loop check, with its 30 % margin) and what the simulator did: ``diverged`` when the emulated body's
    speed grows after the push or oscillates (sign changes), or the run stops on a fault.
 
-3. ``--estimate N`` (issue 16): the push phase measured against the external wrench estimated from the log
+3. ``--estimate N``: the push phase measured against the external wrench estimated from the log
    (``control.analysis.push_estimate``) against the ground truth, over N seeds, paper mode: impulse difference
    (goal ≤ 2 %, ≤ 5 % on the paper_hardware presets with ``--hardware``), momentum-error difference (goal ≤ 2
    percentage points), the σ's coverage of the impulse difference along the push (goal ≥ 95 % within 1.96σ) and the
@@ -321,7 +321,7 @@ def noise_floor_table(params: ControllerParams, virtual: InertialParams, improve
 
 
 def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
-    """Issue 16's goals (module docstring, 3.): per scenario the noise-free run and ``seeds`` noisy ones.
+    """The estimate's goals (module docstring, 3.): per scenario the noise-free run and ``seeds`` noisy ones.
 
     Columns: the impulse difference as the 3-vector ``100‖Ĵ − J‖/‖J‖`` (the goal's measure: the impulse is a vector
     and the momentum error it is paired with is one) and along the push ``100|(Ĵ − J)·J|/‖J‖²``; the seeds within
@@ -348,7 +348,7 @@ def estimate_table(rate: float, seeds: int, hardware: bool) -> None:
         if not (ROOT / rel).is_file():
             continue
         base = load_scenario(ROOT / rel)
-        # The known residual drag added back (ident fit --coast identifies it: docs/push-phase.md §7).
+        # The known residual drag added back (ident fit --coast identifies it: docs/how-it-works/push-phase.md).
         params = dataclasses.replace(cfg.controller, push_phase=dataclasses.replace(
             cfg.controller.push_phase, residual_drag=base.sensor.velocity_drag))
         p = params.at_rate(rate) if abs(params.rate_hz - rate) > 1e-6 else params

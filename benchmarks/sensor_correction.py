@@ -1,4 +1,4 @@
-"""The sensor correction on the paper's hardware (issue 15 §2–3): what it removes, and what that buys.
+"""The sensor correction on the paper's hardware: what it removes, and what that buys.
 
     python benchmarks/sensor_correction.py [--keep DIR] [--seed 0] [--skip-improved]
 
@@ -11,7 +11,7 @@ realistic sensor with its joint-motion crosstalk, drag and gravity offsets):
 2. For each ``paper_hardware_push_{x,y,z}.yaml``, with each of the two configs: ``control run`` (125 Hz, 15 s, paper
    mode) and ``control validate --json``: the coast residual (the paper's mean ‖F‖ and its systematic part
    ‖mean F‖, N), the coast speed RMS (mm/s) and correlation (Table 2), and the push impulse estimated without ground
-   truth against the true one (issue 16, %).
+   truth against the true one (%).
 3. Unless ``--skip-improved``: the improved push phase (``inertial_compensation: true``) with each config, on the push
    at half its force (5 s: momentum error %) and as shipped (5 s: rotation RMS °, the push passes through the CoM);
    and with the correction, on the ½ push with the config's mass 25 % low and 25 % high (a mis-identified mock-up:
@@ -111,7 +111,7 @@ ROWS = (  # (label, case, key, format)
     ("coast residual ‖mean F‖, N (its systematic part)", "paper", "residual_force_mean_n", ".3f"),
     ("coast speed RMS, mm/s (Table 2)", "paper", "speed_rms_mm_s", ".2f"),
     ("coast correlation (Table 2)", "paper", "correlation", ".5f"),
-    ("push impulse estimated without ground truth, % off the true one (issue 16)", "paper", "estimate_diff_pct", ".1f"),
+    ("push impulse estimated without ground truth, % off the true one", "paper", "estimate_diff_pct", ".1f"),
     ("improved mode, ½ push: momentum error %", "improved ½", "momentum_error_pct", ".2f"),
     ("improved mode, full push through the CoM: rotation RMS °", "improved", "rotation_rms_deg", ".3f"),
 )

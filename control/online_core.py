@@ -1,4 +1,4 @@
-"""The estimating side of ``control run``'s online identification (issue 17): one record per control period in, the
+"""The estimating side of ``control run``'s online identification: one record per control period in, the
 current estimate out. It runs in the loop when the loop is unpaced (the simulator's own time: the run is then
 deterministic) and in a process of its own when paced (:mod:`control.online_process`); both run this class on
 the same float64 records, so they give the same estimates bit for bit. Pure computation: no I/O.

@@ -1,4 +1,4 @@
-"""Online identification beside ``control run``'s loop (issue 17, ``controller.online_identification``): the loop's
+"""Online identification beside ``control run``'s loop (``controller.online_identification``): the loop's
 side. Process I/O through :mod:`control.online_process` when paced; none otherwise.
 
 Per logged period :meth:`OnlineIdentification.feed` hands the estimator one record

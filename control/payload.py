@@ -1,6 +1,6 @@
 """The mock-up as a rigid payload: inertial parameters and the wrench it exerts on the flange.
 
-One definition of the inertial-parameter conventions (``shared/docs/conventions.md``):
+One definition of the inertial-parameter conventions (``docs/reference/conventions.md``):
 
 * Users see mass ``m`` (kg), CoM ``c`` (m, ``{T}``) and inertia ``I_c`` (kg·m², about the CoM, ``{T}`` axes).
 * Regressors use pinocchio's 10-vector about the flange origin

@@ -1,4 +1,4 @@
-"""The motion a new payload's weight gave the emulated body before it was identified (issue 17), which a payload
+"""The motion a new payload's weight gave the emulated body before it was identified, which a payload
 switch takes back. Pure, plain floats, no I/O.
 
 When a part is grasped the reading gains the part's weight and moment. Until online identification hands the

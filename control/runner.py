@@ -403,7 +403,7 @@ class _Session:
             pending = exc
         finally:
             # The controlled stop: signals are only counted from here on, so nothing can skip servo_stop or the
-            # sidecar's stop reason (a Ctrl-C while stopping used to do both).
+            # sidecar's stop reason (a Ctrl-C while stopping would otherwise skip both).
             with interrupts.shield():
                 reason, summary = self._controlled_stop(code, reason, exit_code)
         if pending is not None:
@@ -418,7 +418,7 @@ class _Session:
         assert self.bias is not None
         pose0 = [float(x) for x in st_rest.tcp_pose]
         self.ctrl = AdmittanceController(opts.config.payload, self.params, pose0, self.bias)
-        # Issue 17: only with the key on; off, nothing below exists and the loop is the paper's bit for bit.
+        # Only with the key on; off, nothing below exists and the loop is the paper's bit for bit.
         self.online = (OnlineIdentification(opts.config.payload, self.rate, st_rest.tcp_pose, st_rest.ft_raw_wrench,
                                             in_process=self.paced,
                                             residual_drag=self.params.push_phase.residual_drag)

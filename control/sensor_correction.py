@@ -1,4 +1,4 @@
-"""The F/T sensor's systematic errors that the payload model does not explain, and their correction (issue 15 §2).
+"""The F/T sensor's systematic errors that the payload model does not explain, and their correction.
 
 Pure math, no I/O. The paper's Section 5 asks for "a learned correction capable of capturing ... the residual drag";
 this is its linear-in-parameters form. Per channel ``j`` of the reading in the sensor frame ``{T}`` (``Fx, Fy, Fz``

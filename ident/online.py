@@ -1,4 +1,4 @@
-"""Recursive identification of the payload while the emulation runs (issue 17): 10 inertial + 6 bias parameters and
+"""Recursive identification of the payload while the emulation runs: 10 inertial + 6 bias parameters and
 the residual drag.
 
 Model: the sensor-frame wrench regressor of ``ident fit`` (:func:`ident.regressor.tcp_regressor_rows`) and a drag

@@ -1,4 +1,4 @@
-"""The sensor correction fitted jointly with the payload (``ident fit --sensor-correction``, issue 15 §2).
+"""The sensor correction fitted jointly with the payload (``ident fit --sensor-correction``).
 
 Model (:mod:`control.sensor_correction`): per channel ``j`` of the reading in ``{T}``, ``w_j = Y_j·θ + z·κ_j + noise``
 with ``θ`` the 16 payload-and-bias parameters of :mod:`ident.regressor` and ``κ_j`` channel ``j``'s row of

@@ -122,7 +122,7 @@ def write_sweep_log(path: str | Path, columns: dict[str, NDArray[np.float64]], m
 
 
 NOISE_KINDS = ("white", "ar1", "hardware")
-"""Sensor noise of :func:`sensor_noise`: white; AR(1) 0.95 per sample (a ≈ 4 Hz low-pass at 500 Hz, issue 14);
+"""Sensor noise of :func:`sensor_noise`: white; AR(1) 0.95 per sample (a ≈ 4 Hz low-pass at 500 Hz);
 ``hardware``: the ur10e_paper_hardware preset's noise as far as it is noise — a first-order 60 Hz low-pass of the
 white noise plus a random-walk drift of 0.004 N/√s and 0.0002 N·m/√s (configs/scenarios/ur10e_paper_hardware.yaml)."""
 

@@ -1,4 +1,4 @@
-"""Bad input as a user gives it (issue 11): every case is one line on stderr naming the file, exit 2, no traceback,
+"""Bad input as a user gives it: every case is one line on stderr naming the file, exit 2, no traceback,
 nothing written; and the messages say what is actually wrong."""
 
 from __future__ import annotations

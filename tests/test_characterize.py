@@ -1,4 +1,4 @@
-"""``control characterize`` (issue 15 §1) recovers the simulator's truths it was not told: the wrench–motion skew
+"""``control characterize`` recovers the simulator's truths it was not told: the wrench–motion skew
 (4, 8, 16 ms) within 1 ms with a σ that covers the error, the servo's extra delay within 2 ms and its bandwidth within
 10 %, on both engines; bad input and faults write no config.
 

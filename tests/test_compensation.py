@@ -1,4 +1,4 @@
-"""Inertial-reaction compensation (issue 8) against closed forms and independent physics.
+"""Inertial-reaction compensation against closed forms and independent physics.
 
 The reaction of the mock-up is checked against a body made of point masses (Newton's law per particle, nothing
 shared with the code's rigid-body formula) and against ``control.payload.sensor_wrench``; the loop analysis against

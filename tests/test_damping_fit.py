@@ -217,7 +217,7 @@ def test_ident_fit_finds_the_simulators_residual_drag(tmp_path: Path, capsys: py
 
 def _assert_decays_match_the_configured_controller(d: dict) -> None:
     """The simulator's robot follows the configured controller through its servo: the robot's coast rates give the
-    configured λ_r and b_t within their σ (issue 14 item 6: they were 90σ and 9σ off), and each value names its data."""
+    configured λ_r and b_t within their σ, and each value names its data."""
     ctrl = load_mockup().controller
     k_r = -ctrl.rate_hz * math.log(ctrl.rotational_decay)
     rot = d["rotational_fit"]

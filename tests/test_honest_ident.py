@@ -1,4 +1,4 @@
-"""Issue 14 items 1 and 3: 1σ that hold under coloured noise, and identifiability verdicts.
+"""1σ that hold under coloured noise, and identifiability verdicts.
 
 The truth is the forward model's (control.payload.sensor_wrench through ident.synthetic), independent of the
 regressor; the errors are judged against the 1σ the fit reports, over a few noise seeds per kind (the ≥ 100-seed

@@ -109,7 +109,7 @@ def test_translation_only_data_do_not_give_inertia(logs_dir: str, tmp_path: Path
 
 def test_consistent_gives_a_physical_body_where_wls_does_not(tmp_path: Path) -> None:
     """A thin rod along z (tiny Izz) with the rotation about z barely excited: the noisy WLS Izz would go
-    negative. With honest (HAC) 1σ the inertia is "not determined" (issue 14), so neither method reports that
+    negative. With honest (HAC) 1σ the inertia is "not determined", so neither method reports that
     arbitrary, non-physical estimate: both keep a physical inertia and say it was not identified."""
     truth = InertialParams(2.0, [0.05, 0.01, 0.03], np.diag([0.02, 0.02, 0.0004]))
     home = np.eye(3)

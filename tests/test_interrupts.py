@@ -1,6 +1,6 @@
 """Signals as a user sends them: real SIGINT / SIGTERM to the real command lines (subprocesses), at chosen moments.
 
-What must hold (README exit codes, issue 11): any signal at any moment gives exit 130 and one line on stderr,
+What must hold (README exit codes): any signal at any moment gives exit 130 and one line on stderr,
 never a traceback or a silent 143; a second Ctrl-C 1 ms after the first still lets the controlled stop finish:
 ``servo_stop`` reaches the simulator (its own count, ``ground_truth_end.servo_stops``) and the sidecar records
 why the recording ended.

@@ -1,5 +1,5 @@
 """The estimating side of the online identification (``control.online_core``): the residual drag on the reading
-(issue 17), a parameter of the estimator with the configured drag as its prior, against a drag added to
+as a parameter of the estimator with the configured drag as its prior, against a drag added to
 independently simulated sensor data."""
 
 from __future__ import annotations

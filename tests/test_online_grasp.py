@@ -1,4 +1,4 @@
-"""Online identification on grasp_x (issue 17) in ``control run``: a 2 kg part attached 10 cm off the mock-up's
+"""Online identification on grasp_x in ``control run``: a 2 kg part attached 10 cm off the mock-up's
 CoM during a coast, found and tracked by the estimator beside the loop (the simulator's truth is the combined body)."""
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def grasp(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-
 
 
 def test_three_seconds_after_the_grasp_the_new_body_is_known(grasp) -> None:  # type: ignore[no-untyped-def]
-    """Issue 17's goal, 3 s after the part arrives: the online mass within 2 % (and within 4 of its σ) and the CoM
+    """The goal, 3 s after the part arrives: the online mass within 2 % (and within 4 of its σ) and the CoM
     within 5 mm of the combined body's (10 cm of the part's offset). With accelerations smoothed over 168 ms and the
     body's commanded motion as the instrument the CoM was 18 mm off."""
     sc, _, log = grasp

@@ -1,4 +1,4 @@
-"""The recursive (online) estimator of issue 17 against the batch `ident fit`, a payload change, and unexcited data.
+"""The recursive (online) estimator against the batch `ident fit`, a payload change, and unexcited data.
 
 The wrench of every synthetic sweep comes from control.payload.sensor_wrench (the forward model, independent of the
 regressor both estimators use); the batch answer from `ident fit` (its own motion estimation: zero-phase filters and

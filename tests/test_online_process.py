@@ -1,4 +1,4 @@
-"""The online identification in a process of its own (issue 17, paced loops): the same estimates as the in-loop
+"""The online identification in a process of its own (paced loops): the same estimates as the in-loop
 path on the same records, and faults of that process (killed, the run interrupted) never stop the run or cost it
 a logged sample."""
 

@@ -1,4 +1,4 @@
-"""``controller.online_identification`` in ``control run`` (issue 17) on the simulator: off, the paper's loop bit for
+"""``controller.online_identification`` in ``control run`` on the simulator: off, the paper's loop bit for
 bit; on, the estimator beside the loop, its columns, and no update taken when the config is already right."""
 
 from __future__ import annotations

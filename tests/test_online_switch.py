@@ -1,4 +1,4 @@
-"""Taking a new payload estimate in the admittance law (issue 17): no jump in the pose, momentum conserved, and the
+"""Taking a new payload estimate in the admittance law: no jump in the pose, momentum conserved, and the
 new body's extra weight no longer read as a push."""
 
 from __future__ import annotations

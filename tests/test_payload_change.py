@@ -1,4 +1,4 @@
-"""The scenario event ``payload_change`` (issue 17): a body attached to the mock-up during the run, on both engines.
+"""The scenario event ``payload_change``: a body attached to the mock-up during the run, on both engines.
 
 After the change the held arm's sensor must read the static wrench of the combined body, worked out here in closed
 form from the two bodies separately (no combined inertial parameters): ``F = (m₁ + m₂) g``,

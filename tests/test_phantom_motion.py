@@ -1,4 +1,4 @@
-"""What a payload switch takes back (issue 17, :mod:`control.phantom_motion`): the motion a new body's weight gave
+"""What a payload switch takes back (:mod:`control.phantom_motion`): the motion a new body's weight gave
 the emulated body while it was read as a push, and nothing an operator's push gave after it.
 
 The ledger is checked on a body whose law is written out here (``v' = v + F·dt/m``, no decay: the increments are

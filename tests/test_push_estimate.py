@@ -1,4 +1,4 @@
-"""Issue 16: push-phase fidelity against the external wrench estimated from the log (no ground truth needed)."""
+"""Push-phase fidelity against the external wrench estimated from the log (no ground truth needed)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Push-phase measurement (issue 8) and the improved mode on the simulator, against independent physics.
+"""Push-phase measurement and the improved mode on the simulator, against independent physics.
 
 Expected values come from Newton's law worked by hand (geometric series of Eqs. 10–11 and 15; the share of an
 impulse a body of virtual mass m_v takes up when a physical mass m_p rides on the sensor, m_v/(m_v + m_p)), never
@@ -228,7 +228,7 @@ def test_improved_mode_systematic_momentum_error_is_below_a_tenth_of_a_percent(t
 
 
 def _paper_step(cond: WrenchConditioner, model: FloatingBodyModel, bias, w, q, qd, params) -> StepResult:
-    """The paper's step composed by hand from its stages (the pipeline before issue 8's hook)."""
+    """The paper's step composed by hand from its stages (the pipeline without the improved push phase's hook)."""
     u = tuple(a - b for a, b in zip(w, bias))
     rej, dead, cf, ct, conf, filt, f_ok, t_ok = cond.step(u, model.speed)
     beta = brake_factor(q, qd, params)

@@ -1,4 +1,4 @@
-"""Issue 14 item 2: residual diagnostics, and the warning for structure the sensor model lacks.
+"""Residual diagnostics, and the warning for structure the sensor model lacks.
 
 Data: the forward model (control.payload.sensor_wrench through ident.synthetic) on the paper's protocol, shortened
 (1 cycle per translation, 4 s per rotation) so that 100 seeds stay cheap. The misfits are added to the wrench

@@ -1,4 +1,4 @@
-"""The sensor correction (issue 15 §2): its model against the simulator's own sensor artefacts, its joint fit with
+"""The sensor correction: its model against the simulator's own sensor artefacts, its joint fit with
 the payload (injected errors of known size recovered, a clean sensor's terms within their σ of zero), the config
 round trip, and the controller applying it only when asked."""
 

@@ -85,7 +85,7 @@ def test_mass_from_actual_motion_at_125_hz(tmp_path: Path, capsys: pytest.Captur
     capsys.readouterr()
     assert main(["fit", *logs, "--method", "wls", "--json", "--dry-run"]) == 0
     data = json.loads(capsys.readouterr().out.splitlines()[0])
-    # The 1σ is the HAC one (issue 14: it allows for the drift's correlation), a little wider than the white-noise
+    # The 1σ is the HAC one (it allows for the drift's correlation), a little wider than the white-noise
     # σ this bound was first set for (0.0076 against < 0.007 kg); the motion is consistent with the wrench when the
     # mass is within 0.3 % and within 3σ of the truth.
     assert data["mass_std"] < 0.008

@@ -1,4 +1,4 @@
-"""The simulator's truths against the controller's assumptions (issue 15): a wrench–motion skew and a servo whose
+"""The simulator's truths against the controller's assumptions: a wrench–motion skew and a servo whose
 delay and bandwidth differ from its model, on both engines, checked against closed forms.
 
 * Skew: on a steady sinusoid ``x = A sin ωt`` the noise-free reading is ``F_x = −m ẍ = m ω² x`` (the rigid mock-up's

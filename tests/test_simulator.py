@@ -511,7 +511,7 @@ def test_late_cycles_stretch_the_period() -> None:
 
 
 def test_long_unpaced_runs_keep_whole_periods() -> None:
-    """Issue 11: 60 s of 125 Hz periods, unpaced, advance the engine by exactly 4 ticks each (from t ≈ 41 s on a
+    """60 s of 125 Hz periods, unpaced, advance the engine by exactly 4 ticks each (from t ≈ 41 s on a
     float deadline summed period by period turned 35 of them into 5 ticks: late periods nobody had), and 200 Hz
     keeps the ideal schedule of 2.5 ticks (3, 2, 3, 2, … : period k ends at tick ceil(2.5 k))."""
     for rate, n, expected in ((125.0, 7500, lambda k: 4 * k), (200.0, 2000, lambda k: math.ceil(2.5 * k))):

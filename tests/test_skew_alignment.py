@@ -1,4 +1,4 @@
-"""The improved push phase with a measured servo response and wrench–motion skew (issue 15 §1):
+"""The improved push phase with a measured servo response and wrench–motion skew:
 
 * the motion estimate aligned with the configured skew gives a half-strength shove its momentum back (≤ 3 %) where
   the skew, unaligned, costs several percent (the simulator's ``sensor.wrench_skew_s``);

@@ -1,4 +1,4 @@
-"""Issue 14 item 5: the static-pose protocol (``ident sweep --static``) and mass, CoM and bias from it (``ident fit``).
+"""The static-pose protocol (``ident sweep --static``) and mass, CoM and bias from it (``ident fit``).
 
 Truth: the simulator's true payload and its sensor bias. The bias drifts (a random walk, the default scenario's
 0.002 N/√s, 0.0002 N·m/√s), so what the poses determine is its mean over the session: the bias right after zeroing

@@ -1,4 +1,4 @@
-"""The payload switch in plain floats (issue 17, ``change_payload`` inside one control period): on random bodies and
+"""The payload switch in plain floats (``change_payload`` inside one control period): on random bodies and
 orientations it must keep what a body taking on mass keeps — the pose, ``m·v`` and ``I_W·ω`` about the CoM with
 ``I_W = R·I·Rᵀ`` — and the body it switched to must be the one the next step and the improved push phase use.
 

@@ -26,7 +26,7 @@ def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, dict,
 
 
 def check_keys(obj: dict) -> None:
-    # push_phase (issues 8, 16) is there whenever the log supports it: with the estimated external wrench that is
+    # push_phase is there whenever the log supports it: with the estimated external wrench that is
     # every log with actual_TCP_pose, the reading and the model's columns.
     assert set(obj) - {"push_phase"} == {"coasts", "rotation", "tracking", "brake_activations"}
     if "push_phase" in obj:

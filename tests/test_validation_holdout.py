@@ -1,4 +1,4 @@
-"""Issue 14 item 4: ``ident fit TRAIN... --validate LOG...``, held-out prediction scored per channel.
+"""``ident fit TRAIN... --validate LOG...``, held-out prediction scored per channel.
 
 The logs come from the forward model (control.payload.sensor_wrench through ident.synthetic), not from the
 regressor. Expectations: a held-out log of the same payload is predicted to within its filtered noise; a

@@ -1,6 +1,6 @@
 """Frames, poses and rotations: the one definition of the project's geometric conventions.
 
-Conventions (``shared/docs/conventions.md``):
+Conventions (``docs/reference/conventions.md``):
 
 * ``{W}`` world = robot base frame, Z up, gravity ``GRAVITY = [0, 0, -9.81]`` m/s².
 * ``{T}`` TCP frame at the tool flange (F/T sensor origin); ``{B}`` body frame parallel to ``{T}`` at the CoM.

@@ -1,4 +1,4 @@
-"""Small multisine sweeps for measuring the servo's response (``control characterize``, issue 15). No I/O.
+"""Small multisine sweeps for measuring the servo's response (``control characterize``). No I/O.
 
 One scalar ``s(t)`` along or about one world axis (as the sweeps of :mod:`trajectories.sweeps`), a sum of sines on
 the harmonics of one period ``T`` under the same C³ envelope::

@@ -1,6 +1,6 @@
 name: grasp_x
 description: >
-  A mock-up whose mass changes (issue 17): the paper's push_x shove along world −X through the CoM after the bias
+  A mock-up whose mass changes: the paper's push_x shove along world −X through the CoM after the bias
   calibration, a coast, then a 2 kg part (a 10 cm cube, 0.0033 kg·m² about its centre) attached rigidly 10 cm off the
   mock-up's CoM, as a grasped part, and a second shove along +X against the motion. True mock-up = Table 1
   (= configs/mockup.yaml) until the part arrives; the paper's sensor noise, bias, drift and residual drag. The

@@ -7,7 +7,7 @@ seed: 2
 engine: mujoco                       # the dynamic arm (docs/simulator.md, "Engine mujoco")
 arm:                                 # per joint, 1 = base … 6 = wrist 3
   stiffness: [2500.0, 2500.0, 2500.0, 2500.0, 2500.0, 2500.0]  # N·m/rad: the joint servo's stiffness. UR publishes
-                                     # none (ur-hardware-facts); MuJoCo Menagerie's 5000 is a model-maker's gain,
+                                     # none; MuJoCo Menagerie's 5000 is a model-maker's gain,
                                      # not a measurement, and left the servo tracking at 0.52–0.66 mm / 0.03–0.07°
                                      # RMS on the three pushes, under the paper's Table 4 (1.61 mm / 0.089°). Half
                                      # of it is chosen (calibrated on Table 4: tracking scales ≈ 1/k): 1.07 mm /
@@ -20,7 +20,7 @@ arm:                                 # per joint, 1 = base … 6 = wrist 3
                                      # tracking (Table 4); uncompensated, as the joints' own friction
   friction_viscous: [10.0, 10.0, 5.0, 2.0, 2.0, 2.0]  # N·m·s/rad: Menagerie joint damping (size 4/4/3/2/2/2)
   armature: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]  # kg·m²: Menagerie's reflected rotor inertia
-  timestep_s: 0.001                  # s: MuJoCo step, 2 per 2 ms tick (issue 13: ≤ 1 ms)
+  timestep_s: 0.001                  # s: MuJoCo step, 2 per 2 ms tick (at most 1 ms)
 payload:                             # the TRUE mock-up: the paper's Table 1 (= configs/mockup.yaml)
   mass: 7.148
   com: [0.1228, -0.0145, -0.0142]    # m, {T}
@@ -34,11 +34,11 @@ sensor:
   torque_noise_std: 0.02             # N·m, 1σ: the paper's 0.06 N·m at 3σ
   bias: [1.2, -0.8, 2.0, 0.05, -0.04, 0.03]  # N, N·m in {T}: as default.yaml (within UR's ±5.5 N accuracy)
   drift_std: [0.004, 0.0002]         # N/√s, N·m/√s random walk: 1σ 0.08 N over 6 min, UR5e "stable to < 0.1 N
-                                     # within 6 min once settled" (ur-hardware-facts: ROS driver issue 269)
+                                     # within 6 min once settled" (Universal_Robots_ROS_Driver GitHub issue 269)
   spike_rate_hz: 0.0                 # 1/s: no electrical spikes (none reported for the built-in sensor)
   # --- the measured artefacts (control/robot/sim/sensor_artefacts.py)
   noise_cutoff_hz: 60.0              # Hz, first-order low pass of the noise: bandwidth not published anywhere
-                                     # found (ur-hardware-facts); 60 Hz is an assumption, not a measurement
+                                     # found; 60 Hz is an assumption, not a measurement
   resonance:                         # ringing bursts, UR5e "~200 Hz resonance bursts" (iparam_identifiacation LOGS)
     frequency_hz: 200.0              # Hz, as measured
     force: 2.0                       # N peak: chosen so the raw force swings ≈ ±5 N in motion with the noise,
@@ -47,7 +47,7 @@ sensor:
     rate_hz: 1.0                     # bursts per second: chosen (rate not published)
     decay_s: 0.02                    # s, envelope decay time: chosen (≈ 4 periods of ringing)
   warmup:                            # temperature-like settling after power-on
-    offset: [0.0, 0.0, 7.0, 0.0, 0.0, 0.0]  # N, N·m in {T}: UR5e +7 N in the 10 min after a reboot (issue 269);
+    offset: [0.0, 0.0, 7.0, 0.0, 0.0, 0.0]  # N, N·m in {T}: UR5e +7 N in the 10 min after a reboot (Universal_Robots_ROS_Driver GitHub issue 269);
                                      # put on Fz (the axis that moved most over hours there)
     time_constant_s: 150.0           # s: 10 min ≈ 4 τ, so the +7 N is reached by then
     elapsed_s: 600.0                 # s since power-on when the run starts: a user who waited the 10 min
@@ -79,7 +79,7 @@ sensor:
   resolution: [0.1, 0.005]           # N, N·m: an unofficial UR10e sheet says 2.0 N / 0.02 N·m, which could not
                                      # show the measured 0.1 N σ of a UR5e; finer than σ is chosen
   raw_offset: [25.0, -15.0, 40.0, 1.2, -0.8, 0.3]  # N, N·m in {T}: ft_raw_wrench's "large constant offset" that
-                                     # zero_ftsensor() does not remove (ROS driver issue 512); size not published
+                                     # zero_ftsensor() does not remove (Universal_Robots_ROS_Driver GitHub issue 512); size not published
 pushes:
   - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s), as push_x.yaml
     duration_s: 0.25                 # s

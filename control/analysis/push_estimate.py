@@ -1,15 +1,15 @@
-"""``control validate``'s ``push_phase`` on every log (issue 16): pushes measured against the estimated external wrench,
+"""``control validate``'s ``push_phase`` on every log: pushes measured against the estimated external wrench,
 and on simulator logs against the ground truth too, side by side. Pure: no I/O.
 
 A push is found in the estimate (:func:`control.analysis.wrench_estimate.contact_rows`; contacts closer than 0.1 s
 merged), widened on both sides while the smoothed force along it stays positive
-(:func:`control.analysis.wrench_estimate.extend_contact`), and measured as issue 8's pushes
+(:func:`control.analysis.wrench_estimate.extend_contact`), and measured as the ground-truth pushes are
 (:func:`control.analysis.push_fidelity.measure_push`) against the target driven by the sample-by-sample estimate over
 that contact (zero elsewhere, the local baseline removed), whose impulse is the telescoped ``Ĵ``. Each push carries
 ``reference`` (``estimated`` or ``ground_truth``), ``impulse_std_n_s`` and ``momentum_error_std_pct`` (1σ,
 :mod:`control.analysis.wrench_estimate`).
 
-With ground truth, ``pushes`` are issue 8's (``reference: ground_truth``); each holds ``estimated`` (the entry the
+With ground truth, ``pushes`` are measured against it (``reference: ground_truth``); each holds ``estimated`` (the entry the
 estimate gives for the estimated push that overlaps it, or ``None``) and ``difference``: ``impulse_pct``
 ``= 100‖Ĵ − J‖/‖J‖`` (the 3-vector: the impulse's direction counts, as in the momentum error),
 ``impulse_axis_pct`` ``= 100 (Ĵ − J)·J/‖J‖²`` (along the push, signed), ``impulse_sigmas`` ``= max_axis |Ĵ − J|/σ_J``,
@@ -167,7 +167,7 @@ def _norm(v: Any) -> float:
 def push_phase_markdown(section: dict[str, Any] | None) -> str:
     """The report's push-phase section: per push the reference, impulse ± 1σ, momentum and rotation errors; with
     ground truth the estimate beside it and their difference."""
-    out = ["## Push-phase fidelity (issues 8 and 16)\n"]
+    out = ["## Push-phase fidelity\n"]
     if section is None or not section.get("available"):
         out.append(f"Not available: {(section or {}).get('reason', 'not computed')}.\n")
         return "\n".join(out)
@@ -176,7 +176,7 @@ def push_phase_markdown(section: dict[str, Any] | None) -> str:
         return "\n".join(out)
     out.append("The emulated body against the target dynamics (Eqs. 10–15, configured mass, full inertia, damping and "
                "decays) driven by the external wrench: the simulator's ground truth where the log has it, and the "
-               "estimate from the reading, the identified payload and the logged motion (`docs/push-phase.md` §8). "
+               "estimate from the reading, the identified payload and the logged motion (`docs/how-it-works/push-phase.md`, without ground truth). "
                "σ: 1σ from the sensor noise measured over the log "
                f"({', '.join(f'{x:.3g}' for x in section.get('noise_std', [])[:3])} N) and the payload's σ.\n")
     out.append("| push | t (s) | reference | impulse (N·s) | ± 1σ (N·s) | received (N·s) | momentum error (%) "

@@ -1,4 +1,4 @@
-"""Push-phase fidelity (issue 8): how faithfully the emulated body responded *while* it was pushed. Pure: no I/O.
+"""Push-phase fidelity: how faithfully the emulated body responded *while* it was pushed. Pure: no I/O.
 
 The paper validates coasts only. During contact the question is whether the emulated body took up the push as the
 target dynamics would: Eqs. 10–11 and 12–15 (configured mass ``m``, full inertia ``I_B``, damping ``b_t``, decays

@@ -35,7 +35,7 @@ class LoadedLog:
     rate_hz: float
     notes: list[str] = field(default_factory=list)
     bias: NDArray[np.float64] | None = None  # the run's static bias (N, N·m), sidecar bias.wrench
-    estimate: EstimateInputs | None = None  # what push_phase's external-wrench estimate needs (issue 16)
+    estimate: EstimateInputs | None = None  # what push_phase's external-wrench estimate needs
 
 
 def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) -> tuple[InertialParams, ControllerParams]:
@@ -177,7 +177,7 @@ def tables_markdown(result: ValidationResult) -> str:
             out.append("| ± std |  |  |  |  | " + " | ".join(_f(s[1] if s else None, f) for s, f in zip(stats, fm)) + " |")
         corrected = [c for c in cs if c.correction is not None]
         if corrected:
-            out.append("\nResidual during the coasts without → with the sensor correction (issue 15 §2; "
+            out.append("\nResidual during the coasts without → with the sensor correction ("
                        + ("applied in the run" if corrected[0].correction["applied"] else "not applied in the run")
                        + "): ‖F‖res is the paper's mean of the norm, ‖mean F‖ its systematic part.\n")
             out.append("| coast | ‖F‖res (N) | ‖mean F‖ (N) | ‖τ‖res (N·m) |")
@@ -286,7 +286,7 @@ def full_metrics(loaded: LoadedLog, result: ValidationResult) -> dict[str, Any]:
                                    "rot_rms_deg": cmd.rot_rms_deg, "rot_peak_deg": cmd.rot_peak_deg}
     if result.rotation is not None and result.rotation.omega_rms_deg_s is not None:
         out["rotation"]["omega_rms_deg_s"] = [float(x) for x in result.rotation.omega_rms_deg_s]
-    out["push_phase"] = result.push_phase  # issue 8: always here, with the reason when it cannot be computed
+    out["push_phase"] = result.push_phase  # always here, with the reason when it cannot be computed
     return out
 
 
@@ -319,7 +319,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
         md.extend(f"- {n}" for n in result.notes)
         md.append("")
     md.append(tables_markdown(result))
-    md.append(_push_phase_markdown(loaded, result, out))  # issue 8 (docs/push-phase.md)
+    md.append(_push_phase_markdown(loaded, result, out))  # docs/how-it-works/push-phase.md
     md.append("## Figures\n")
     for name, caption, path in figures:
         if path is None:
@@ -331,7 +331,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
 
 
 def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path) -> str:
-    """Issues 8 and 16: the push-phase table, with ground truth its figure (``fig11_push_phase.png``), and the
+    """The push-phase table, with ground truth its figure (``fig11_push_phase.png``), and the
     estimated external force against what the model received (``fig12_push_estimate.png``)."""
     from control.analysis.push_estimate import push_estimate_figure, push_phase_markdown
     from control.analysis.push_fidelity import push_phase_figure

@@ -1,5 +1,5 @@
 """The servo's command-to-actual response from a multisine sweep, fitted as the controller's servo model times an
-extra delay and a first-order lag, with 1σ. Pure math, no I/O (``control characterize``, issue 15).
+extra delay and a first-order lag, with 1σ. Pure math, no I/O (``control characterize``).
 
 **Measured response.** On the analysis window (whole periods at full amplitude), the command ``c(t)`` and the
 actual motion ``x(t)`` of the swept axis (displacement along, or angle about, the world axis) are each fitted by

@@ -108,7 +108,7 @@ class CoastResult:
     eq17_speed: NDArray[np.float64] = field(repr=False)  # (n,) m/s
     residual_wrench: NDArray[np.float64] | None = field(default=None, repr=False)  # (n, 6) N, N·m, world
     residual_force_mean_n: float | None = None  # ‖mean F‖ over the coast (N): the systematic part, noise averaged out
-    correction: dict[str, Any] | None = None  # issue 15 §2: the residuals without and with the sensor correction
+    correction: dict[str, Any] | None = None  # the residuals without and with the sensor correction
 
     @property
     def robot_speed(self) -> NDArray[np.float64]:
@@ -171,7 +171,7 @@ class ValidationResult:
     tracking: TrackingResult | None
     brake_activations: int | None
     notes: list[str] = field(default_factory=list)
-    push_phase: dict[str, Any] | None = None  # issue 8: control.analysis.push_fidelity.push_phase_section (JSON key push_phase)
+    push_phase: dict[str, Any] | None = None  # control.analysis.push_fidelity.push_phase_section (JSON key push_phase)
     # model_pose (what servoL was sent) against actual_TCP_pose, when target_TCP_pose is the Table 4 reference:
     # the whole servo lag, not only the UR's internal tracking.
     command_tracking: TrackingResult | None = None
@@ -565,7 +565,7 @@ def validate(
     brakes = None if brake is None else brake_episodes(brake)
     if brake is None:
         notes.append("no brake_factor column: brake activations unknown")
-    # --- push phase (issues 8 and 16, docs/push-phase.md): against the estimated external wrench, and the
+    # --- push phase (docs/push-phase.md): against the estimated external wrench, and the
     # simulator's ground truth when the log has it
     from control.analysis.push_estimate import push_phase as push_phase_of
     from control.analysis.wrench_estimate import EstimateInputs
@@ -690,7 +690,7 @@ def metrics(result: ValidationResult) -> dict[str, Any]:
         "tracking": None if trk is None else {"pos_rms_mm": _num(trk.pos_rms_mm), "pos_peak_mm": _num(trk.pos_peak_mm),
                                               "rot_rms_deg": _num(trk.rot_rms_deg), "rot_peak_deg": _num(trk.rot_peak_deg)},
         "brake_activations": result.brake_activations,
-        # issue 8: only with ground truth (a simulator log); metrics.json always carries it, with the reason if not
+        # only with ground truth (a simulator log); metrics.json always carries it, with the reason if not
         **({"push_phase": result.push_phase} if result.push_phase and result.push_phase.get("available") else {}),
     }
 

@@ -1,4 +1,4 @@
-"""The operator's external wrench estimated from any controller log (issue 16). Pure: no I/O.
+"""The operator's external wrench estimated from any controller log. Pure: no I/O.
 
 With the UR's payload configured to ``(m_cfg, c_cfg)`` the sensor reads (conventions, :func:`control.payload.sensor_wrench`)
 
@@ -12,7 +12,7 @@ actual pose and speed, differentiated once by the zero-phase filter that ``ident
     ŵ_ext = w_read − b̂ − sensor_wrench(p̂, R, a_o, ω, α) + gravity_wrench(m_cfg, c_cfg, R) + k_drag·[v, 0]
 
 (``k_drag`` = ``controller.push_phase.residual_drag``, the identified velocity-proportional residual of the reading,
-0 unless configured). With a sensor correction configured (``controller.sensor_correction``, issue 15 §2) and the
+0 unless configured). With a sensor correction configured (``controller.sensor_correction``) and the
 joint speeds given, ``w_read`` loses its fitted systematic errors first, relative to the first row (where the bias
 was calibrated at rest): ``w_read ← w_read − (B·e(q̇, ĝ_T) − B₀·e(0, ĝ_T0))``. World axes, torque about the TCP,
 N and N·m.

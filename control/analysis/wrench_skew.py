@@ -1,5 +1,5 @@
 """The time skew between the wrench samples and the motion samples of a log, from the payload's own inertial
-reaction, with 1σ. Pure math, no I/O (``control characterize``, issue 15).
+reaction, with 1σ. Pure math, no I/O (``control characterize``).
 
 On a sweep of known payload (the identified one) the sensor must read, with no external wrench,
 ``p(t) = sensor_wrench(payload, R, a_o, ω, α) − gravity_wrench(configured payload)``

@@ -186,7 +186,7 @@ class FloatingBodyModel:
         return self._q
 
     def change_payload(self, payload: InertialParams) -> None:
-        """Take a new body (an online estimate, issue 17) without a jump: the pose is kept, the linear momentum
+        """Take a new body (an online estimate) without a jump: the pose is kept, the linear momentum
         ``m·v`` and the angular momentum about the CoM ``I_W·ω`` carry over, as when mass is added to a floating
         body: ``v' = (m/m')·v``, ``ω' = I_W'⁻¹·I_W·ω`` with ``I_W = R·I_B·Rᵀ`` (world axes; the shift of the CoM
         relative to the flange is a change of the model's reference, not a motion, so it moves nothing).

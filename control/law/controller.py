@@ -7,7 +7,7 @@ Pipeline of one step at rate ``f`` (``dt = 1/f`` s), all vectors in ``{W}``, tor
 
 1. **Bias** (N, N·m): ``w_u = w − w_bias``; ``w_bias`` is the mean of ``bias_samples`` readings at rest
    (:func:`calibrate_bias`, which refuses when the readings vary: someone is touching the mock-up). With a
-   sensor correction configured and applied (``sensor_correction.apply``, issue 15 §2) also
+   sensor correction configured and applied (``sensor_correction.apply``) also
    ``w_u ← w_u − (B·e(q̇, ĝ_T) − B₀·e(0, ĝ_T0))`` (:class:`control.sensor_correction.SensorCorrector`, ``R`` the
    model's rotation, ``R₀`` the start's).
 2. **Spike rejection**: a sample with ``‖F_u‖ > 50 N`` or ``‖τ_u‖ > 8 N·m`` (or any non-finite component) is
@@ -97,19 +97,19 @@ class AdmittanceController:
         self.bias: Vec6 = b  # type: ignore[assignment]
         self.conditioner = WrenchConditioner(params)
         self.model = FloatingBodyModel(payload, params, pose0)
-        # Issue 8 (docs/push-phase.md): the improved push phase only when asked for (``push_phase``, or built from
+        # The improved push phase only when asked for (``push_phase``, or built from
         # ``params.inertial_compensation``); without it the paper's pipeline, bit for bit.
         if push_phase is None and params.inertial_compensation:
             push_phase = PushPhasePipeline(payload, params)
         self.push_phase = push_phase
         if push_phase is not None:
             self.conditioner = push_phase.conditioner
-        # The body the static bias was calibrated with; a later estimate's gravity differs from it (issue 17).
+        # The body the static bias was calibrated with; a later estimate's gravity differs from it.
         self.calibrated_payload = payload
         self._gravity_delta: tuple[float, float, float, float] | None = None
         self._gravity_at_rest: Vec6 = ZERO6
         self._rest_rotation = quat_to_matrix(self.model.quaternion)  # the orientation the bias was calibrated at
-        # Issue 15 §2: the reading's fitted systematic errors, relative to their value at rest where the bias was
+        # The reading's fitted systematic errors, relative to their value at rest where the bias was
         # calibrated (the model's start pose); only with ``apply``, so that a config without it runs the paper's bits.
         sc = params.sensor_correction
         self.sensor_corrector = SensorCorrector(sc, quat_to_matrix(self.model.quaternion)) \
@@ -119,7 +119,7 @@ class AdmittanceController:
     def change_payload(self, payload: InertialParams, velocity: Sequence[float] | None = None,
                        angular_velocity: Sequence[float] | None = None,
                        first_body: tuple[float, float, float, float] | None = None) -> None:
-        """Take a new estimate of the mock-up (online identification, issue 17) between two steps.
+        """Take a new estimate of the mock-up (online identification) between two steps.
 
         The emulated body changes without a jump (:meth:`FloatingBodyModel.change_payload`: pose kept, momentum
         conserved); the improved push phase compensates the new body's reaction; and the reading loses, every step

@@ -1,11 +1,11 @@
-"""Inertial-reaction compensation for the push phase (issue 8), and the stability limits of that feedback.
+"""Inertial-reaction compensation for the push phase, and the stability limits of that feedback.
 
 Pure math: no I/O. The derivation, the stability region and the measured figures are in ``docs/push-phase.md``.
 
 Why
 ---
 The F/T sensor sits between the flange and the physical mock-up, so it reads the external wrench *minus* the
-mock-up's own inertial reaction (``shared/docs/conventions.md``). With the UR controller's payload configured to the
+mock-up's own inertial reaction (``docs/reference/conventions.md``). With the UR controller's payload configured to the
 identified ``(m, c)`` its gravity is removed and, with ``c_w = R c``, ``I_w = R I_c Rᵀ`` and the CoM acceleration
 ``a_c = a_o + α × c_w + ω × (ω × c_w)``::
 

@@ -1,4 +1,4 @@
-"""The improved push phase's step (issue 8): compensation → (CoM torque) → conditioning (impulse gate, contact EMA)
+"""The improved push phase's step: compensation → (CoM torque) → conditioning (impulse gate, contact EMA)
 → the floating body. Pure, deterministic, no I/O; used by :class:`control.law.controller.AdmittanceController` when
 it is given one or ``params.inertial_compensation`` is on."""
 
@@ -114,7 +114,7 @@ class PushPhasePipeline:
         self._in_contact = False
 
     def change_payload(self, payload: InertialParams) -> None:
-        """A new estimate of the mock-up (issue 17): it is both the body on the sensor and the emulated one."""
+        """A new estimate of the mock-up: it is both the body on the sensor and the emulated one."""
         self.physical = payload
         self.compensator.physical = payload
         self._c = tuple(payload.com.tolist())

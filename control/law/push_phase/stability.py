@@ -299,7 +299,7 @@ class StabilityReport:
 def default_servos(params: ControllerParams) -> tuple[ServoModel, ...]:
     """The servo model the region is drawn for: the target ramped over the period (servoL's ``time``, as the
     simulator does). :class:`ServoModel` with ``hold=True`` is a target applied at once and held
-    (``docs/push-phase.md``, §7)."""
+    (``docs/how-it-works/push-phase.md``, stability)."""
     return (ServoModel.from_params(params, hold=False),)
 
 

@@ -1,7 +1,7 @@
 """RTDE wire format: message framing, the controller's field/type table, recipes.
 
 Everything here is pure (no sockets held, no threads) so it can be unit-tested without ports. Facts are from
-UR's RTDE guide and from watching ur_rtde 1.6.5 talk to a stand-in (``shared/docs/rtde-loopback.md``):
+UR's RTDE guide and from watching ur_rtde 1.6.5 talk to a stand-in (``docs/how-it-works/fake-ur.md``):
 
 * a message is ``uint16 size`` (header included) + ``uint8 type`` + body, big-endian;
 * the client decodes outputs with its own built-in type table, which agrees with the controller's own types for

@@ -2,7 +2,7 @@
 
 The real ur_rtde client uploads a URScript that polls ``input_int_register_0`` every cycle and answers in
 ``output_int_register_0`` (1 = ready, 2 = done). :class:`ControlScript` does what that script does, against the
-simulator, without interpreting URScript: see ``shared/docs/rtde-loopback.md`` for the handshake.
+simulator, without interpreting URScript: see ``docs/how-it-works/fake-ur.md`` for the handshake.
 
 Everything is called from the server's tick thread with the server lock held; nothing here blocks or sleeps.
 """

@@ -1,7 +1,7 @@
-"""The wrench–motion skew of the simulated sensor (``sensor.wrench_skew_s``, issue 15). Pure computation, no I/O.
+"""The wrench–motion skew of the simulated sensor (``sensor.wrench_skew_s``). Pure computation, no I/O.
 
 A real F/T sensor's samples reach the controller on their own path; nothing published says they are taken at the
-instant of the encoder sample they are reported with (``shared/docs/ur-hardware-facts.md``). With a skew ``s`` the
+instant of the encoder sample they are reported with (UR publishes no figure for it). With a skew ``s`` the
 reading of instant ``t`` is the sensor's own sample of ``t − s`` — the true flange wrench in the sensor frame ``{T}``
 then, ``w_T(t − s) = Bᵀ(t − s)·w(t − s)`` — put into world axes with the flange rotation of ``t`` as the controller
 does with the pose it has: ``w_read(t) = B(t)·w_T(t − s)``, ``B = blockdiag(R, R)``. Between ticks the sample is
