@@ -111,7 +111,7 @@ def scenario_drag() -> float:
 
 
 def improved_config(out: Path, residual_drag: float | None = None) -> Path:
-    """``configs/mockup.yaml`` with the improved push phase switched on (docs/push-phase.md), everything else kept;
+    """``configs/mockup.yaml`` with the improved push phase switched on (docs/how-it-works/push-phase.md), everything else kept;
     with ``residual_drag`` (N·s/m) also that key of ``push_phase`` (the drag ``ident fit --coast`` identifies)."""
     data = yaml.safe_load(MOCKUP.read_text())
     data["controller"]["inertial_compensation"] = True

@@ -44,7 +44,7 @@ def run(rate: float, late_fraction: float, catch_up: bool, improved: bool, durat
                                  inertial_compensation=improved)
     base = load_scenario(ROOT / "configs" / "scenarios" / "push_x.yaml")
     # The paper's mode with the shipped 8 N shove; the improved mode with half of it and no residual drag, so that
-    # its body stays under the 200 mm/s cap (docs/push-phase.md).
+    # its body stays under the 200 mm/s cap (docs/how-it-works/push-phase.md).
     scale = 0.5 if improved else 1.0
     push = dataclasses.replace(base.pushes[0], start_s=2.0, force=base.pushes[0].force * scale)
     sensor = dataclasses.replace(base.sensor, velocity_drag=0.0) if improved else base.sensor

@@ -24,7 +24,7 @@ controller:
   ema_high_speed_gain: 0.4
   ema_reset_unconfirmed: true        # paper mode: no EMA tail into the coast, zero input once a counter drops
                                      # (Sections 3, 4.2); must be false with inertial_compensation: true (its EMA
-                                     # gives out the push's remaining impulse, docs/push-phase.md)
+                                     # gives out the push's remaining impulse, docs/how-it-works/push-phase.md)
   max_speed: 0.2                     # m/s
   max_angular_speed: 0.5             # rad/s
   servo_lookahead: 0.05              # s
@@ -34,7 +34,7 @@ controller:
   bias_samples: 500                  # at rate_hz: 4 s
   bias_max_force_std: 0.6            # N: more variation while calibrating = someone is touching
   bias_max_torque_std: 0.05          # N·m
-  inertial_compensation: false       # off = the paper's behaviour; true = the improved push phase (docs/push-phase.md)
+  inertial_compensation: false       # off = the paper's behaviour; true = the improved push phase (docs/how-it-works/push-phase.md)
   compensation_gain: 1.0             # fraction of the mock-up's inertial reaction added back, 0…1
   push_phase:                        # the improved push phase, one option per improvement (read only when the above is true)
     source: measured                 # motion for the reaction: measured (joints) | commanded (refused: unstable)

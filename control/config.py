@@ -174,7 +174,7 @@ PUSH_PHASE_SOURCES = ("measured", "commanded")
 
 @dataclass(frozen=True)
 class PushPhaseOptions:
-    """The improved push phase, one option per improvement (``controller.push_phase``; docs/push-phase.md).
+    """The improved push phase, one option per improvement (``controller.push_phase``; docs/how-it-works/push-phase.md).
 
     Read only when ``inertial_compensation`` is true; the defaults are the improved mode as measured. The paper's
     behaviour is ``inertial_compensation: false``, whatever these say.
@@ -290,11 +290,11 @@ def _controller(sec: _Section) -> ControllerParams:
         kw["sensor_correction"] = _sensor_correction(sec.section("sensor_correction"))
     if kw["inertial_compensation"]:
         # The improved push phase's EMA gives out, after the counter drops, the impulse still in it: that tail is
-        # part of the push's momentum (docs/push-phase.md), so the paper mode's reset does not apply there.
+        # part of the push's momentum (docs/how-it-works/push-phase.md), so the paper mode's reset does not apply there.
         if sec.has("ema_reset_unconfirmed") and kw["ema_reset_unconfirmed"]:
             raise ConfigError(sec.path, sec.key("ema_reset_unconfirmed"),
                               "true contradicts inertial_compensation: true (the improved push phase's EMA keeps "
-                              "the push's impulse after the counter drops; docs/push-phase.md)",
+                              "the push's impulse after the counter drops; docs/how-it-works/push-phase.md)",
                               "set ema_reset_unconfirmed: false, or inertial_compensation: false for the paper's reset")
         kw["ema_reset_unconfirmed"] = False
     bjs = sec.array("brake_joint_speed", (2,), list(d.brake_joint_speed), unit="rad/s")

@@ -180,7 +180,7 @@ class LogWriter:
 
 class LogLike(Protocol):
     """What the analysis reads from a log: :class:`LogData` satisfies it, so do in-memory logs of tests and
-    benchmarks. Columns by name (``docs/conventions.md``, log format); ``size`` checks a vector's width."""
+    benchmarks. Columns by name (``docs/reference/conventions.md``, log format); ``size`` checks a vector's width."""
 
     @property
     def time(self) -> NDArray[np.float64]: ...

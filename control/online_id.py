@@ -53,7 +53,7 @@ SIGNIFICANCE = 3.0
 """A new estimate is taken when it differs from the controller's body by more than this many 1σ."""
 WEAK_TAKEN_REL = 0.08
 """A mass that is only "weak" (1σ between 5 % and a third of it) is taken too when its 1σ is below this fraction of
-it: its 3σ then stay within the ±25 % the loop is shown stable with (docs/sensor-correction.md: the configured mass
+it: its 3σ then stay within the ±25 % the loop is shown stable with (docs/how-it-works/sensor-correction.md: the configured mass
 ×0.75 and ×1.25 run to their duration), and it replaces a body more than 3σ off (a wrong configured mass)."""
 REWIND_WINDOW_S = 5.0
 """Updates within this long after a detected change's onset may take back what the new weight did to the body (s;

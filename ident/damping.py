@@ -38,7 +38,7 @@ SETTLE_TIME_CONSTANTS = 12.0
 """Left out at the start of each coast, in time constants of the servo's slower stage (:func:`servo_settle_s`).
 
 The robot follows the model through the servo: a critically damped set-point follower (``ω_s = 2/lookahead``),
-then critically damped joints (``ω_j = √gain``; ``docs/simulator.md``). A coast's model speed ``s₀ e^(−kt)``
+then critically damped joints (``ω_j = √gain``; ``docs/how-it-works/simulator.md``). A coast's model speed ``s₀ e^(−kt)``
 comes out of each stage as ``H(−k) s₀ e^(−kt)`` plus transients ``(c₁ + c₂ t) e^(−ω t)`` started by the push's
 end: the mode keeps the model's rate ``k`` exactly (only its amplitude changes), the transients do not. With
 ``k_r ≈ 3.8/s`` (λ_r = 0.97 at 125 Hz) the rotational coast decays by e within 0.26 s, so fitting from the coast's

@@ -185,7 +185,7 @@ def test_linear_loop_steady_speed_closed_form():
     # Constant force: at steady state the robot does not accelerate, so the compensation drops out:
     # v = λ (v (1 − b dt/m) + dt F/m)  ⇒  v = λ dt F/m / (1 − λ (1 − b dt/m)).
     # (With the target ramped over the period: a held target makes the robot jerk within each period, and the
-    # sampled reaction then has a velocity-proportional part, docs/push-phase.md.)
+    # sampled reaction then has a velocity-proportional part, docs/how-it-works/push-phase.md.)
     ch = LoopChannel(7.148, 7.148, 7.148, 3.0, 0.9998, 0.09)
     v, _ = simulate_loop(ch, CompensationSettings(gain=1.0), ServoModel.from_params(P, hold=False), DT,
                          np.full(8000, 5.0))

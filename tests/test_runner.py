@@ -300,7 +300,7 @@ def test_cli_run(tmp_path):
 
 def test_cli_run_refuses_an_unstable_push_phase_before_anything_moves(tmp_path, capsys):
     """The improved push phase with the model's own acceleration ("commanded", one step behind: it leads the servo
-    and the loop is unstable, docs/push-phase.md) is refused with one line naming the file, exit 2, no log."""
+    and the loop is unstable, docs/how-it-works/push-phase.md) is refused with one line naming the file, exit 2, no log."""
     import yaml
 
     from control.cli import main

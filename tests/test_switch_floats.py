@@ -96,13 +96,13 @@ def test_the_next_step_runs_the_new_body(seed: int) -> None:
 @pytest.mark.parametrize("seed", range(10))
 def test_the_improved_push_phases_compensator_sees_the_new_body(seed: int) -> None:
     """With the commanded source the compensator adds, two steps on, the new body's reaction to the model's motion
-    between them (docs/push-phase.md): ``[m' a_c, (R c') × m' a_c + I_W' α + ω × I_W' ω]`` with
+    between them (docs/how-it-works/push-phase.md): ``[m' a_c, (R c') × m' a_c + I_W' α + ω × I_W' ω]`` with
     ``a = Δv/dt``, ``α = Δω/dt``, ``ω`` the newer, ``a_c = a + α × c_w + ω × (ω × c_w)``, ``c_w = R c'``."""
     rng = np.random.default_rng(200 + seed)
     new, pose0 = _body(rng), _pose(rng)
     params = dataclasses.replace(P, inertial_compensation=True)
     settings = CompensationSettings.from_params(params, source="commanded", gain=1.0, residual_drag=0.0)
-    # The commanded source at full gain is outside the stability region (docs/push-phase.md); two steps are not.
+    # The commanded source at full gain is outside the stability region (docs/how-it-works/push-phase.md); two steps are not.
     pipeline = PushPhasePipeline(OLD, params, settings=settings, check=False)
     ctrl = AdmittanceController(OLD, params, pose0, push_phase=pipeline)
     ctrl.model.set_velocity(rng.uniform(-0.05, 0.05, size=3), rng.uniform(-0.2, 0.2, size=3))

@@ -1,7 +1,7 @@
 """The 3D view in a real browser (headless Chromium): ``control run --view`` and ``control view LOG``.
 
 What is checked against what was not computed by the view: the speed panel against the push the scenario makes
-(at rest 0, then a coast above 50 mm/s: the scenario's shove gives ≈ 110 mm/s, docs/controller.md); the objects
+(at rest 0, then a coast above 50 mm/s: the scenario's shove gives ≈ 110 mm/s, docs/how-it-works/controller.md); the objects
 by their colours in the rendered screenshot; the replayed mock-up against the log's flange pose and the config's
 CoM, composed here with scipy's rotation (not pinocchio), and its image position against the browser's own camera.
 """

@@ -23,7 +23,7 @@ reports), least squares is biased by ``δ·M⁻¹ Σ Yᵀ W Ẏ θ`` to first or
 ``Ẏ`` is odd about ``t = 0`` and ``t = T/2``, so ``Σ Yᵀ W Ẏ = 0`` over the whole periods and the first-order
 latency bias vanishes. Then ``x_i(t) = Σ_k (b_ik/ω_k)(1 − cos ω_k t)``, ``ẋ_i = Σ_k b_ik sin ω_k t``, ``ẍ_i =
 Σ_k b_ik ω_k cos ω_k t``, and zero velocity at the ends holds by construction (what a general design's latency bias costs on the simulator
-is in ``docs/excitation.md``). :attr:`ident.design.DesignOptions.symmetric` = False frees the sine terms.
+is in ``docs/how-it-works/identification.md``). :attr:`ident.design.DesignOptions.symmetric` = False frees the sine terms.
 
 Pose: ``p(t) = p_start + x_{0:3}(t)``, ``R(t) = exp(S(θ(t)))·R_start`` (rotation about world axes through the TCP,
 composed on SO(3), never by adding rotation-vector components). With the left Jacobian of SO(3)

@@ -2,7 +2,7 @@
 
 Pure data, no I/O: :func:`control.config.load_robot_limits` builds a :class:`RobotLimits` from ``configs/robot.yaml``
 (validating every value); :mod:`trajectories.preflight` and the excitation designer (:mod:`ident.design`) read it.
-Units SI; positions are of the flange origin in the world frame ``{W}`` (``docs/conventions.md``).
+Units SI; positions are of the flange origin in the world frame ``{W}`` (``docs/reference/conventions.md``).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@ name: sim_faults
 description: >
   Every simulator fault once, on a quiet robot holding still (the default mock-up, the paper's sensor noise):
   NaN wrench, missing (stale) wrench, a spike burst, late control cycles, a protective stop and a dropped
-  connection that comes back. For tests and for trying a loop's fault handling; see docs/simulator.md.
+  connection that comes back. For tests and for trying a loop's fault handling; see docs/how-it-works/simulator.md.
 seed: 5
 payload:
   mass: 7.2

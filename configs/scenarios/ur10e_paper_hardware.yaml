@@ -6,7 +6,7 @@ description: >
   offset). Each value's source is in its comment; "chosen" marks a value no source gives. No operator.
   The arm: the dynamic MuJoCo engine with joint stiffness and friction (arm: below).
 seed: 0
-engine: mujoco                       # the dynamic arm (docs/simulator.md, "Engine mujoco")
+engine: mujoco                       # the dynamic arm (docs/how-it-works/simulator.md, "Engine mujoco")
 arm:                                 # per joint, 1 = base … 6 = wrist 3
   stiffness: [2500.0, 2500.0, 2500.0, 2500.0, 2500.0, 2500.0]  # N·m/rad: the joint servo's stiffness. UR publishes
                                      # none; MuJoCo Menagerie's 5000 is a model-maker's gain,
@@ -16,7 +16,7 @@ arm:                                 # per joint, 1 = base … 6 = wrist 3
                                      # 0.052° on paper_hardware_push_x (benchmarks/paper_hardware.py)
   damping: [210.0, 280.0, 210.0, 70.0, 70.0, 70.0]  # N·m·s/rad: ≈ critical 2√(k·M) for this mock-up at home
                                      # (chosen: the 5000 N·m/rad set scaled by √(2500/5000); Menagerie's 500
-                                     # needs its implicit integrator, docs/simulator.md)
+                                     # needs its implicit integrator, docs/how-it-works/simulator.md)
   friction_coulomb: [5.0, 5.0, 3.0, 1.0, 1.0, 1.0]  # N·m: not published for the UR10e; chosen so the stick band
                                      # τ_c/k ≈ 2 mrad (≈ 2 mm at the flange) is of the paper's 1.61 mm RMS servo
                                      # tracking (Table 4); uncompensated, as the joints' own friction
@@ -69,7 +69,7 @@ sensor:
       - {axis: Fy, joint: 2, coulomb: 1.6}  # 1.7 ± 0.8 N coast residual (Section 4) to joint friction; 1.6 N
       - {axis: Fz, joint: 3, coulomb: 1.6}  # per joint is chosen so the residual lands in that range with the
                                      # velocity drag below (0.6 N gave 0.67–0.89 N on the three push presets,
-                                     # 1.2 N 1.0–1.3 N; at 1.6 N see docs/simulator.md's calibration table)
+                                     # 1.2 N 1.0–1.3 N; at 1.6 N see docs/results.md, paper's hardware)
   velocity_drag: 8.0                 # N·s/m: 0.8 N at 100 mm/s, as push_x.yaml (the paper's friction drag)
   gravity_offset:                    # N, N·m per unit gravity direction ĝ in {T} (rows Fx..Tz, columns ĝx ĝy ĝz):
     - [0.5, 0.0, 0.0]                # the paper's "imperfections in the integrated gravity compensation that

@@ -71,7 +71,7 @@ def servo_response_section(results: list[AxisResult], skew: SkewFit | None, look
     axes = {r.axis: axis_summary(r.fit, lookahead_s, gain, period) for r in results}
     worst = max(results, key=lambda r: r.fit.delay_s + r.fit.time_constant_s)
     out: dict[str, Any] = {
-        "model": "controller's servo model (lookahead, gain; docs/simulator.md) × exp(−s·extra_delay) / "
+        "model": "controller's servo model (lookahead, gain; docs/how-it-works/simulator.md) × exp(−s·extra_delay) / "
                  "(1 + s·lag_time_constant); summary = the worst axis",
         "extra_delay_s": round(worst.fit.delay_s, 6),
         "extra_delay_std_s": round(worst.fit.delay_std_s, 6),

@@ -311,7 +311,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
           f"- Mock-up: m = {loaded.payload.mass:.3f} kg, CoM = {np.round(loaded.payload.com * 1e3, 1).tolist()} mm; "
           f"b_t = {result.params.translational_damping:g} N·s/m, λ_t = {result.params.translational_decay:.6g}, "
           f"λ_r = {result.params.rotational_decay:.6g} per step at {result.params.rate_hz:g} Hz",
-          "- Method: paper Section 3 (see `docs/validation.md`). Sim. A replays the logged filtered wrench through the "
+          "- Method: paper Section 3 (see `docs/how-it-works/validation.md`). Sim. A replays the logged filtered wrench through the "
           "controller's model; Sim. B restarts the rigid body from the robot's measured velocity at coast entry with "
           "zero wrench; Eq. 17 is the closed-form decay.\n"]
     if result.notes:

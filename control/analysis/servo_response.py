@@ -6,7 +6,7 @@ actual motion ``x(t)`` of the swept axis (displacement along, or angle about, th
 least squares with the lines of the multisine, ``Σ (a_k sin ω_k t + b_k cos ω_k t) + const``, at the samples' own
 times; ``H_k = X_k / C_k`` with ``X = a + jb``.
 
-**Assumed response**: the UR servo as the controller models it (docs/simulator.md, "servoL / servoJ"; the
+**Assumed response**: the UR servo as the controller models it (docs/how-it-works/simulator.md, "servoL / servoJ"; the
 stability check's ``ServoModel`` is its continuous form), written out here from the documented equations on purpose
 — characterize compares the robot with the model, so it must not read the simulator's code. The streamed target
 reaches the servo over servoL's ``time`` = the period ``T`` (a delay ``T``), then per 2 ms tick ``h`` a critically

@@ -565,7 +565,7 @@ def validate(
     brakes = None if brake is None else brake_episodes(brake)
     if brake is None:
         notes.append("no brake_factor column: brake activations unknown")
-    # --- push phase (docs/push-phase.md): against the estimated external wrench, and the
+    # --- push phase (docs/how-it-works/push-phase.md): against the estimated external wrench, and the
     # simulator's ground truth when the log has it
     from control.analysis.push_estimate import push_phase as push_phase_of
     from control.analysis.wrench_estimate import EstimateInputs

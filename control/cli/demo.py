@@ -43,7 +43,7 @@ def add_parser(subparsers: Any) -> None:
                    help="which push scenario to emulate: configs/scenarios/push_{x,y,z}.yaml (default x)")
     p.add_argument("--engine", choices=ENGINES, default="kinematic",
                    help="simulator engine: kinematic (the servo model, default) or mujoco (the dynamic arm: "
-                        "finite joint stiffness, friction, MuJoCo's F/T sensor); docs/simulator.md")
+                        "finite joint stiffness, friction, MuJoCo's F/T sensor); docs/how-it-works/simulator.md")
     p.add_argument("--duration", type=positive_number("--duration", "s"), default=20.0, metavar="S",
                    help="control run time after the bias calibration, s (default 20)")
     p.add_argument("--overwrite", action="store_true",

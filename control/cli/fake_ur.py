@@ -20,7 +20,7 @@ examples:
   ident sweep --robot 127.0.0.1 --axis x           # in another terminal: the real ur_rtde path
 
 The dashboard also answers stand-in extensions, e.g. `echo "fakeur state" | nc 127.0.0.1 29999`
-(state, truth, stats, freeze, thaw, drop [SECONDS], restore, protective_stop, unlock): see docs/fake-ur.md.
+(state, truth, stats, freeze, thaw, drop [SECONDS], restore, protective_stop, unlock): see docs/how-it-works/fake-ur.md.
 """
 
 

@@ -65,7 +65,7 @@ def add_parser(subparsers: Any) -> None:
                    help="also fit the sensor's systematic errors, jointly with the payload: Coulomb (N, N·m) and "
                         "viscous (N·s/rad) terms in each joint speed actual_qd and gravity-direction offsets (N, N·m) "
                         "in the sensor frame; written as controller.sensor_correction with apply: true, which "
-                        "`control run` then subtracts from the reading (docs/identification.md)")
+                        "`control run` then subtracts from the reading (docs/how-it-works/identification.md)")
     p.add_argument("--dry-run", action="store_true", help="fit and print, but write no config")
     p.set_defaults(func=run)
 

@@ -1,6 +1,7 @@
 """Inertial-reaction compensation for the push phase, and the stability limits of that feedback.
 
-Pure math: no I/O. The derivation, the stability region and the measured figures are in ``docs/push-phase.md``.
+Pure math: no I/O. The derivation and the stability region are in ``docs/how-it-works/push-phase.md``, the measured
+figures in ``docs/results.md``.
 
 Why
 ---

@@ -1,6 +1,6 @@
 """The inertial-reaction compensation of the push phase: :class:`InertialCompensator` (the motion estimate and the
 reaction it adds back, :func:`control.payload.inertial_reaction`) and the moves of a wrench's torque point between
-TCP and CoM. Pure math, no I/O (derivation in the package docstring and docs/push-phase.md)."""
+TCP and CoM. Pure math, no I/O (derivation in the package docstring and docs/how-it-works/push-phase.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The improved push phase's settings (``controller.push_phase`` in the config; docs/push-phase.md). No I/O."""
+"""The improved push phase's settings (``controller.push_phase`` in the config; docs/how-it-works/push-phase.md). No I/O."""
 
 from __future__ import annotations
 
@@ -12,12 +12,12 @@ _OPTIONS = PushPhaseOptions()
 
 
 class CompensationSettingsError(ConfigError):
-    """Compensation settings outside the documented stability region (``docs/push-phase.md``)."""
+    """Compensation settings outside the documented stability region (``docs/how-it-works/push-phase.md``)."""
 
 
 @dataclass(frozen=True)
 class CompensationSettings:
-    """How the improved mode conditions the push phase; the defaults are the improved mode (docs/push-phase.md).
+    """How the improved mode conditions the push phase; the defaults are the improved mode (docs/how-it-works/push-phase.md).
 
     The paper's pipeline is the controller with ``inertial_compensation`` off, not any setting here.
 
@@ -54,7 +54,7 @@ class CompensationSettings:
         torque_ema_gain: the same for the torque alone (``None``: ``contact_ema_gain``). The defaults, 4·0.06 and
             8·0.03 (``α = 0.24`` for both at 125 Hz, a 25 ms time constant), take most of the filter's lag out of
             the push (velocity RMS 13 → 6 mm/s, rotation 0.3° → < 0.1° on a 4° turn, against 1.5·α0) and stay well
-            inside the stability region (docs/push-phase.md).
+            inside the stability region (docs/how-it-works/push-phase.md).
         impulse_preserving_ema: when α changes (Eq. 9's speed switch, the contact EMA), rescale the filter state so
             that what is still to come out of it, ``y (1 − α)/α``, is unchanged. Eq. 9 as written multiplies it by
             ``(1 − α2)/α2 · α1/(1 − α1)`` (×3.9 when the body passes 5 mm/s early in a push, 1.5·α0 → 0.4·α0), so

@@ -1,5 +1,5 @@
 """Stability of the push phase's feedback: the linear loop per channel, its poles, and the check that refuses
-settings outside the stable region. Pure math, no I/O (docs/push-phase.md)."""
+settings outside the stable region. Pure math, no I/O (docs/how-it-works/push-phase.md)."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ pole on the unit circle — no damping and no decay, a truly free body — not a
 
 @dataclass(frozen=True)
 class ServoModel:
-    """Linear model of servoL tracking per Cartesian axis: the simulator's two-stage follower (docs/simulator.md).
+    """Linear model of servoL tracking per Cartesian axis: the simulator's two-stage follower (docs/how-it-works/simulator.md).
 
     A set-point ``ẍ_s = ω_s² (x_c − x_s) − 2 ω_s ẋ_s`` (``ω_s = 2/lookahead``) follows the streamed target ``x_c``;
     the joints follow the set-point, ``ẍ = K_p (x_s − x) + K_d (ẋ_s − ẋ)`` (``K_p = gain``, ``K_d = 2√K_p``). The target
@@ -355,7 +355,7 @@ def check_compensation_settings(params: ControllerParams, virtual: InertialParam
             f"outside the stability region: {name} has a closed-loop pole at |z| = {radius:.6f} "
             f"(limit {report.limit(name):.6f}, checked up to gain ×{safety_factor:g})",
             "lower compensation_gain, make the virtual body heavier relative to the mock-up, or take the motion "
-            "with less lag (no extra delay, less acceleration filtering) (docs/push-phase.md, 'Stability region')")
+            "with less lag (no extra delay, less acceleration filtering) (docs/how-it-works/push-phase.md, 'Stability region')")
     return report
 
 

@@ -3,7 +3,7 @@ scenario runs. No I/O.
 
 The engine keeps the UR state machine, the faults, the sensor and snapshot publishing; an :class:`ArmModel` owns the
 motion (servoL/servoJ/moveL/moveJ/stop) and says where the flange is at the tick's end and what true wrench the
-ideal sensor there would read (all SI, world axes, torque about the TCP). Two implement it (``docs/simulator.md``):
+ideal sensor there would read (all SI, world axes, torque about the TCP). Two implement it (``docs/how-it-works/simulator.md``):
 
 * ``engine: kinematic`` (default): :class:`control.robot.sim.kinematic_arm.KinematicArm`, the joints are the UR
   controller's servo and trajectory motion itself, and the wrench the rigid mock-up's

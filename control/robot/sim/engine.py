@@ -6,7 +6,7 @@
 :class:`SimulatedUR10e` is advanced by :meth:`SimulatedUR10e.tick`, one step (default 2 ms) of the UR controller's
 500 Hz loop. Commands (``servo_l``, ``move_l``, ``move_j``, ``set_payload``, ``zero_ft_sensor``, …) take effect at the
 next tick. Everything is in SI units, world axes, torque about the TCP (``docs/reference/conventions.md``). The full
-model (servo dynamics, sensor, pushes, faults) is written up in ``docs/simulator.md``; in short:
+model (servo dynamics, sensor, pushes, faults) is written up in ``docs/how-it-works/simulator.md``; in short:
 
 Joints (per joint i, every tick of length ``h``):
 
