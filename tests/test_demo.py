@@ -48,14 +48,17 @@ def _fitted_within_4_sigma_and_the_coast(out: Path) -> dict:
 
 
 @pytest.mark.slow
-def test_the_demo_identifies_the_swept_mockup_and_validates_its_emulation(tmp_path, capsys):
-    """README's first command, whole: the fitted payload is the scenario's true one within 4 of its claimed σ
-    (mass, CoM, all six inertia entries), and the run with that config passes the paper's checks (Simulation A
-    exact, Sim. B = Eq. 17, coast correlation ≥ 0.999); the last line printed is the report's path."""
-    out = tmp_path / "demo"
-    assert main(["demo", "--out-dir", str(out), "--duration", "14"]) == 0
-    last = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()][-1]
-    assert Path(last).resolve() == (out / "report" / "report.md").resolve() and Path(last).exists()
+def test_the_demo_identifies_the_swept_mockup_and_validates_its_emulation(getting_started):
+    """README's first command, whole (run once per session as docs/getting-started.md's first command, in the
+    guide's folder): the fitted payload is the scenario's true one within 4 of its claimed σ (mass, CoM, all six
+    inertia entries), and the run with that config passes the paper's checks (Simulation A exact, Sim. B = Eq. 17,
+    coast correlation ≥ 0.999); the last line printed is the report's path."""
+    folder, ran = getting_started
+    (demo,) = [r for r in ran if r.command.startswith("control demo ")]
+    assert demo.code == 0, demo.err
+    out = folder / demo.command.split("--out-dir ")[1].split()[0]
+    last = [ln for ln in demo.out.splitlines() if ln.strip()][-1]
+    assert (folder / last).resolve() == (out / "report" / "report.md").resolve() and (folder / last).exists()
     coast = _fitted_within_4_sigma_and_the_coast(out)
     assert coast["replica_rms_mm"] == 0.0 and coast["analytic_vs_sim_b_max_mm_s"] < 1e-9
     assert coast["correlation"] >= 0.999 and coast["v0_mm_s"] > 50.0
