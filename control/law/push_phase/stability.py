@@ -355,7 +355,7 @@ def check_compensation_settings(params: ControllerParams, virtual: InertialParam
             f"outside the stability region: {name} has a closed-loop pole at |z| = {radius:.6f} "
             f"(limit {report.limit(name):.6f}, checked up to gain ×{safety_factor:g})",
             "lower compensation_gain, make the virtual body heavier relative to the mock-up, or take the motion "
-            "with less lag (no extra delay, less acceleration filtering) (docs/how-it-works/push-phase.md, 'Stability region')")
+            "with less lag (no extra delay, less acceleration filtering) (docs/how-it-works/push-phase.md, stability)")
     return report
 
 
