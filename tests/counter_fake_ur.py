@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from control.cli.fake_ur import READY_LINE
+from control.robot.fake_ur.harness import READY_LINE
 from control.config import load_scenario
 from control.robot.fake_ur.server import FakeUR
 from control.robot.sim.engine import SimSnapshot, SimulatedUR10e
