@@ -72,7 +72,7 @@ def test_every_relative_link_resolves(page: Path) -> None:
         path, _, anchor = target.partition("#")
         dest = (page.parent / path).resolve() if path else page
         rel = dest.relative_to(ROOT).as_posix() if dest.is_relative_to(ROOT) else str(dest)
-        if rel in NOT_YET:
+        if rel in NOT_YET and not dest.exists():
             continue
         if not dest.exists():
             broken.append(f"{target}: no such file")

@@ -4,7 +4,7 @@ description: >
   mock-up's CoM after the 4 s bias calibration, then a free coast of more than 10 s) with the sensor of
   ur10e_paper_hardware.yaml (each value's source there and here).
 seed: 1
-engine: mujoco                       # the dynamic arm (docs/how-it-works/simulator.md, "Engine mujoco")
+engine: mujoco                       # the dynamic arm (docs/how-it-works/simulator.md, "The dynamic arm")
 arm:                                 # per joint, 1 = base … 6 = wrist 3
   stiffness: [2500.0, 2500.0, 2500.0, 2500.0, 2500.0, 2500.0]  # N·m/rad: the joint servo's stiffness. UR publishes
                                      # none; MuJoCo Menagerie's 5000 is a model-maker's gain,

@@ -6,7 +6,7 @@ description: >
   offset). Each value's source is in its comment; "chosen" marks a value no source gives. No operator.
   The arm: the dynamic MuJoCo engine with joint stiffness and friction (arm: below).
 seed: 0
-engine: mujoco                       # the dynamic arm (docs/how-it-works/simulator.md, "Engine mujoco")
+engine: mujoco                       # the dynamic arm (docs/how-it-works/simulator.md, "The dynamic arm")
 arm:                                 # per joint, 1 = base … 6 = wrist 3
   stiffness: [2500.0, 2500.0, 2500.0, 2500.0, 2500.0, 2500.0]  # N·m/rad: the joint servo's stiffness. UR publishes
                                      # none; MuJoCo Menagerie's 5000 is a model-maker's gain,
