@@ -13,7 +13,7 @@ import pytest
 import yaml
 from scipy.signal import savgol_filter
 
-import ident.cli.sweep as cmd_sweep
+import control.robot.registry as robot_registry
 from control.robot.sim.backend import SimRobot
 from control.config import load_robot_limits, load_scenario
 from control.exit_codes import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
@@ -177,7 +177,7 @@ def _run_hooked(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, hook: Callable[
         robots.append(_HookedSim(at, hook, rate_hz=rate_hz, realtime=realtime))
         return robots[0]
 
-    monkeypatch.setattr(cmd_sweep, "open_robot", fake_open)
+    monkeypatch.setattr(robot_registry, "open_robot", fake_open)
     out = tmp_path / "hooked.csv"
     code = main(["sweep", "--axis", "x", "--amplitude", "30", *SHORT, "--out", str(out)])
     return code, out, robots[0]
@@ -248,7 +248,7 @@ class _NaNStateSim(SimRobot):
 
 def test_a_nan_joint_state_is_a_fault(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     robots: list[_NaNStateSim] = []
-    monkeypatch.setattr(cmd_sweep, "open_robot",
+    monkeypatch.setattr(robot_registry, "open_robot",
                         lambda host, scenario, rate_hz=500.0, realtime=False:
                         robots.append(_NaNStateSim(rate_hz=rate_hz)) or robots[0])
     out = tmp_path / "nan_q.csv"
