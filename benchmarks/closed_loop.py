@@ -13,7 +13,7 @@ The page is drawn by a headless Chromium (Debian's ``/usr/bin/chromium``, driven
 WebGL in software and so takes what CPU it can get, as a browser on the same 2-core machine does; without it, a
 websocket client that never reads stands in (said in the output).
 
-``--online`` does the same for ``controller.online_identification`` (issue 17), paced by the wall clock as on a
+``--online`` does the same for ``controller.online_identification``, paced by the wall clock as on a
 robot (the simulator with ``realtime``: the estimator runs in its own process, fed by a shared-memory ring), on
 ``grasp_x.yaml`` by default (a push, a 2 kg part at 9 s, the switch to the new body, a push): the loop's own cost
 per period (state read to log row) off and on, back to back, and the on − off difference at p99.9 against the

@@ -1,4 +1,4 @@
-"""The README's "What it measures" figures in both simulated worlds: ideal and paper_hardware (issue 13 §4).
+"""The README's "What it measures" figures in both simulated worlds: ideal and paper_hardware.
 
     python benchmarks/hardware_world.py [--seeds 3] [--hardware-seeds 2] [--keep DIR] [--skip-ident] [--skip-push]
                                         [--worlds ideal paper_hardware]
@@ -111,7 +111,7 @@ def scenario_drag() -> float:
 
 
 def improved_config(out: Path, residual_drag: float | None = None) -> Path:
-    """``configs/mockup.yaml`` with the improved push phase switched on (docs/push-phase.md), everything else kept;
+    """``configs/mockup.yaml`` with the improved push phase switched on (docs/how-it-works/push-phase.md), everything else kept;
     with ``residual_drag`` (N·s/m) also that key of ``push_phase`` (the drag ``ident fit --coast`` identifies)."""
     data = yaml.safe_load(MOCKUP.read_text())
     data["controller"]["inertial_compensation"] = True

@@ -10,7 +10,6 @@ from typing import Any
 
 from control.cli.common import positive_number
 from control.exit_codes import EXIT_BAD_INPUT
-from control.robot.fake_ur.harness import READY_LINE
 
 _EPILOG = """\
 ports (fixed by ur_rtde): 30004 RTDE, 29999 dashboard, 30003 script. One stand-in per address.
@@ -21,7 +20,7 @@ examples:
   ident sweep --robot 127.0.0.1 --axis x           # in another terminal: the real ur_rtde path
 
 The dashboard also answers stand-in extensions, e.g. `echo "fakeur state" | nc 127.0.0.1 29999`
-(state, truth, stats, freeze, thaw, drop [SECONDS], restore, protective_stop, unlock): see docs/fake-ur.md.
+(state, truth, stats, freeze, thaw, drop [SECONDS], restore, protective_stop, unlock): see docs/how-it-works/fake-ur.md.
 """
 
 
@@ -53,6 +52,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from control.robot.fake_ur.harness import READY_LINE
     from control.config import load_scenario
     from control.robot.fake_ur.server import FakeUR, FakeURError
 

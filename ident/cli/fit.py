@@ -9,11 +9,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from configs import DEFAULT_MOCKUP
 from control.cli.common import check_output_path, number, positive_number
-from control.config import DEFAULT_MOCKUP
-from control.logs import LogError
-from ident.fit import METHODS, WRENCH_CHOICES, FitOptions, run_fit
-from ident.motion import DEFAULT_CUTOFF_HZ
+from ident.options import DEFAULT_CUTOFF_HZ, METHODS, WRENCH_CHOICES
 
 DESCRIPTION = """\
 Fit the mock-up's inertial parameters to identification sweep logs (ur_rtde column names; the project's own logs
@@ -67,7 +65,7 @@ def add_parser(subparsers: Any) -> None:
                    help="also fit the sensor's systematic errors, jointly with the payload: Coulomb (N, N·m) and "
                         "viscous (N·s/rad) terms in each joint speed actual_qd and gravity-direction offsets (N, N·m) "
                         "in the sensor frame; written as controller.sensor_correction with apply: true, which "
-                        "`control run` then subtracts from the reading (docs/identification.md)")
+                        "`control run` then subtracts from the reading (docs/how-it-works/identification.md)")
     p.add_argument("--dry-run", action="store_true", help="fit and print, but write no config")
     p.set_defaults(func=run)
 
@@ -93,6 +91,8 @@ def _command_line(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from control.logs import LogError
+    from ident.fit import FitOptions, run_fit
     from ident.config_out import build_config, json_summary, text_summary, write_config
 
     if not args.logs and not args.coast:
