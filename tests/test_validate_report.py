@@ -14,9 +14,11 @@ from test_validation import P0, R0, TRACK_OFFSET, rotvec, write_synthetic
 
 COAST_KEYS = {"start_s", "duration_s", "v0_mm_s", "speed_rms_mm_s", "correlation", "residual_force_n",
               "residual_torque_nm", "v0_tcp_mm_s", "replica_rms_mm", "analytic_vs_sim_b_max_mm_s",
-              "residual_force_mean_n", "sensor_correction"}
+              "residual_force_mean_n", "sensor_correction", "residual_torque_com_nm"}
+ROTATION_KEYS = {"rms_deg", "total_rms_deg", "geodesic_rms_deg", "paper_convention_rms_deg",
+                 "paper_convention_total_rms_deg"}  # the last three with the model's angular velocity logged
 FIGURES = ("fig03_coast_speed.png", "fig04_timeline_world.png", "fig05_timeline_tcp.png", "fig06_residuals.png",
-           "fig07_rotation.png", "fig08_angular_velocity.png", "fig09_trajectory.png", "fig10_tracking.png")
+           "fig07_rotation.png", "fig07b_rotation_conventions.png", "fig08_angular_velocity.png", "fig09_trajectory.png", "fig10_tracking.png")
 
 
 def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, dict, str]:
@@ -34,7 +36,8 @@ def check_keys(obj: dict) -> None:
     for c in obj["coasts"]:
         assert set(c) == COAST_KEYS and len(c["v0_tcp_mm_s"]) == 3
     if obj["rotation"] is not None:
-        assert set(obj["rotation"]) == {"rms_deg", "total_rms_deg"} and len(obj["rotation"]["rms_deg"]) == 3
+        assert set(obj["rotation"]) in ({"rms_deg", "total_rms_deg"}, ROTATION_KEYS)
+        assert len(obj["rotation"]["rms_deg"]) == 3
     if obj["tracking"] is not None:
         assert set(obj["tracking"]) == {"pos_rms_mm", "pos_peak_mm", "rot_rms_deg", "rot_peak_deg"}
 

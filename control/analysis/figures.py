@@ -232,6 +232,38 @@ def fig_rotation(log: LogLike, result: ValidationResult, path: Path) -> Path | N
     return _save(fig, path)
 
 
+def fig_rotation_conventions(log: LogLike, result: ValidationResult, path: Path) -> Path | None:
+    """The two rotation errors of one run (control.analysis.paper_convention): per world axis, the paper-convention
+    curves (UR rotation-vector change of the robot, integrated model ω) and their error; below, the geodesic angle."""
+    conv = None if result.rotation is None else result.rotation.conventions
+    if conv is None:
+        return None
+    t = log.time
+    fig, axes = plt.subplots(4, 1, figsize=(12, 11), sharex=True)
+    for j in range(3):
+        ax = axes[j]
+        ax.plot(t, conv.paper_robot_deg[:, j], color="black", lw=1.4, label=f"robot: r_{AXES[j]}(t) − r_{AXES[j]}(0)")
+        ax.plot(t, conv.paper_model_deg[:, j], color="tab:orange", lw=1.2, label=f"model: ∫ω_{AXES[j]} dt")
+        ax.plot(t, conv.paper_error_deg[:, j], color="tab:red", lw=1.0, ls=":",
+                label=f"|robot − model|, RMS {conv.paper_rms_deg[j]:.3f}°")
+        ax.set_ylabel(f"about {AXES[j]} (°)")
+        ax.set_title(f"Paper convention, world {AXES[j]}: rotation-vector component change vs integrated model ω",
+                     fontsize=10)
+    axes[3].plot(t, conv.geodesic_deg, color="tab:purple", lw=1.3,
+                 label=f"angle of ΔR_robot·ΔR_modelᵀ, RMS {conv.geodesic_rms_deg:.3f}°")
+    axes[3].set_ylabel("geodesic (°)")
+    axes[3].set_title("Geodesic robot-vs-model rotation error since the start", fontsize=10)
+    axes[3].set_xlabel("controller time (s), as in the log")
+    for k, a in enumerate(axes):
+        _mark_coasts(a, result, 0.0, label=(k == 0))
+        a.grid(alpha=0.3)
+        _legend(a, fontsize=8)
+    fig.suptitle(f"Rotation error, two conventions: paper total RMS {conv.paper_total_rms_deg:.3f}°, "
+                 f"geodesic RMS {conv.geodesic_rms_deg:.3f}°")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def fig_angular_velocity(log: LogLike, result: ValidationResult, path: Path) -> Path | None:
     """Fig. 8: angular velocity per world axis, robot (differentiated, 200 ms moving average) vs controller model."""
     rot = result.rotation
@@ -384,6 +416,8 @@ FIGURES = (
     ("fig05_timeline_tcp.png", "Timeline in the TCP frame (Fig. 5)", fig_timeline, {"frame": "tcp"}),
     ("fig06_residuals.png", "Residual force and torque during coasts (Fig. 6)", fig_residuals, {}),
     ("fig07_rotation.png", "Per-axis rotation with error (Fig. 7)", fig_rotation, {}),
+    ("fig07b_rotation_conventions.png", "Rotation error in both conventions, geodesic and paper's per-axis",
+     fig_rotation_conventions, {}),
     ("fig08_angular_velocity.png", "Angular velocity (Fig. 8)", fig_angular_velocity, {}),
     ("fig09_trajectory.png", "Four-view trajectory with oriented cubes (Fig. 9)", fig_trajectory, {}),
     ("fig10_tracking.png", "Servo tracking error (Fig. 10)", fig_tracking, {}),

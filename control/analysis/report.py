@@ -175,6 +175,8 @@ def tables_markdown(result: ValidationResult) -> str:
             fm = (".3f", ".4f", ".3f", ".3f")
             out.append("| mean |  |  |  |  | " + " | ".join(_f(s[0] if s else None, f) for s, f in zip(stats, fm)) + " |")
             out.append("| ± std |  |  |  |  | " + " | ".join(_f(s[1] if s else None, f) for s, f in zip(stats, fm)) + " |")
+        out.append("\n‖τ‖res is about the TCP; about the CoM (Eq. 13, configured CoM): "
+                   + ", ".join(f"coast {c.index} {_f(c.residual_torque_com_nm, '.3f')} N·m" for c in cs) + ".\n")
         corrected = [c for c in cs if c.correction is not None]
         if corrected:
             out.append("\nResidual during the coasts without → with the sensor correction (issue 15 §2; "
@@ -217,6 +219,11 @@ def tables_markdown(result: ValidationResult) -> str:
                    f" | {_f(rot.total_rms_deg, '.3f')} |")
         if rot.omega_rms_deg_s is not None:
             out.append("| angular velocity RMS error (°/s) | " + " | ".join(_f(x, ".3f") for x in rot.omega_rms_deg_s) + " | |")
+        if rot.conventions is not None:
+            v = rot.conventions
+            out.append("| paper convention RMS error (°) | " + " | ".join(_f(x, ".3f") for x in v.paper_rms_deg) +
+                       f" | {_f(v.paper_total_rms_deg, '.3f')} |")
+            out.append(f"| geodesic robot-vs-model RMS error (°) | | | | {_f(v.geodesic_rms_deg, '.3f')} |")
     else:
         out.append("Not computed (see the notes).")
     out.append("\n## Servo tracking (Table 4)\n")
@@ -249,7 +256,8 @@ def text_summary(result: ValidationResult) -> str:
     for c in result.coasts:
         lines.append(f"coast {c.index} at {c.start_s:.2f} s ({c.duration_s:.2f} s, axis {c.axis}): v0 {c.v0_mm_s:.1f} mm/s, "
                      f"speed RMS {_f(c.speed_rms_mm_s, '.3f')} mm/s, correlation {_f(c.correlation, '.4f')}, "
-                     f"|F|res {_f(c.residual_force_n, '.3f')} N, |tau|res {_f(c.residual_torque_nm, '.3f')} N·m, "
+                     f"|F|res {_f(c.residual_force_n, '.3f')} N, |tau|res {_f(c.residual_torque_nm, '.3f')} N·m "
+                     f"about the TCP, {_f(c.residual_torque_com_nm, '.3f')} N·m about the CoM, "
                      f"replica RMS {_f(c.replica_rms_mm, '.3g')} mm, |SimB-Eq17| {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} mm/s")
         if c.correction is not None:
             w, wo = c.correction["with"], c.correction["without"]
@@ -263,6 +271,11 @@ def text_summary(result: ValidationResult) -> str:
         r = result.rotation
         lines.append(f"rotation RMS error (°): X {r.rms_deg[0]:.3f}, Y {r.rms_deg[1]:.3f}, Z {r.rms_deg[2]:.3f}, "
                      f"total {r.total_rms_deg:.3f}")
+        if r.conventions is not None:
+            v = r.conventions
+            lines.append(f"rotation error, geodesic robot vs model: RMS {v.geodesic_rms_deg:.3f}°; paper convention "
+                         f"(rotation-vector changes vs integrated model ω): X {v.paper_rms_deg[0]:.3f}, "
+                         f"Y {v.paper_rms_deg[1]:.3f}, Z {v.paper_rms_deg[2]:.3f}, total {v.paper_total_rms_deg:.3f}")
     if result.tracking is not None:
         k = result.tracking
         lines.append(f"tracking ({k.source}): position RMS {k.pos_rms_mm:.3f} mm, peak {k.pos_peak_mm:.3f} mm; "

@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.analysis.coasts import CoastSegment, coast_segments
+from control.analysis.paper_convention import RotationConventions, mean_torque_about_com, rotation_conventions
 from control.config import ControllerParams
 from control.logs import LogLike
 from control.payload import InertialParams
@@ -109,6 +110,7 @@ class CoastResult:
     residual_wrench: NDArray[np.float64] | None = field(default=None, repr=False)  # (n, 6) N, N·m, world
     residual_force_mean_n: float | None = None  # ‖mean F‖ over the coast (N): the systematic part, noise averaged out
     correction: dict[str, Any] | None = None  # issue 15 §2: the residuals without and with the sensor correction
+    residual_torque_com_nm: float | None = None  # mean ‖τ_CoM‖ (Eq. 13, configured CoM), control.analysis.paper_convention
 
     @property
     def robot_speed(self) -> NDArray[np.float64]:
@@ -143,6 +145,7 @@ class RotationResult:
     robot_omega_deg_s: NDArray[np.float64] = field(repr=False)  # (N, 3) differentiated + 200 ms moving average
     model_omega_deg_s: NDArray[np.float64] | None = field(default=None, repr=False)  # (N, 3)
     omega_rms_deg_s: NDArray[np.float64] | None = None  # (3,)
+    conventions: RotationConventions | None = None  # geodesic and paper-convention errors (paper_convention.py)
 
 
 @dataclass
@@ -548,7 +551,12 @@ def validate(
     if actual is None or model_pose is None:
         notes.append("rotation section skipped: it needs actual_TCP_pose and model_pose")
     else:
-        rotation = rotation_section(t, actual, model_pose, _vec(log, "model_angular_velocity", 3), rate_hz)
+        model_omega = _vec(log, "model_angular_velocity", 3)
+        rotation = rotation_section(t, actual, model_pose, model_omega, rate_hz)
+        if model_omega is not None:
+            rotation.conventions = rotation_conventions(t, actual, model_pose, model_omega)
+        else:
+            notes.append("no model_angular_velocity column: the paper-convention rotation error not computed")
 
     # --- tracking
     tracking: TrackingResult | None = None
@@ -619,6 +627,8 @@ def _coast(i: int, seg: CoastSegment, t: NDArray[np.float64], p: ControllerParam
         residual_force_mean_n=None if residual is None else float(np.linalg.norm(np.nanmean(residual[:, :3], axis=0))),
         correction=None if residual is None or correction_delta is None else
         _coast_correction(residual, correction_delta[s:e], bool(p.sensor_correction and p.sensor_correction.apply)),
+        residual_torque_com_nm=None if residual is None or actual is None else
+        mean_torque_about_com(residual, actual[s:e], payload.com),
     )
 
 
@@ -674,6 +684,7 @@ def metrics(result: ValidationResult) -> dict[str, Any]:
         "start_s": _num(c.start_s), "duration_s": _num(c.duration_s), "v0_mm_s": _num(c.v0_mm_s),
         "speed_rms_mm_s": _num(c.speed_rms_mm_s), "correlation": _num(c.correlation, 8),
         "residual_force_n": _num(c.residual_force_n), "residual_torque_nm": _num(c.residual_torque_nm),
+        "residual_torque_com_nm": _num(c.residual_torque_com_nm),
         "residual_force_mean_n": _num(c.residual_force_mean_n),
         "sensor_correction": None if c.correction is None else {
             "applied": c.correction["applied"],
@@ -686,13 +697,23 @@ def metrics(result: ValidationResult) -> dict[str, Any]:
     return {
         "coasts": coasts,
         "rotation": None if rot is None else {"rms_deg": [_num(x) for x in rot.rms_deg],
-                                              "total_rms_deg": _num(rot.total_rms_deg)},
+                                              "total_rms_deg": _num(rot.total_rms_deg),
+                                              **_convention_metrics(rot.conventions)},
         "tracking": None if trk is None else {"pos_rms_mm": _num(trk.pos_rms_mm), "pos_peak_mm": _num(trk.pos_peak_mm),
                                               "rot_rms_deg": _num(trk.rot_rms_deg), "rot_peak_deg": _num(trk.rot_peak_deg)},
         "brake_activations": result.brake_activations,
         # issue 8: only with ground truth (a simulator log); metrics.json always carries it, with the reason if not
         **({"push_phase": result.push_phase} if result.push_phase and result.push_phase.get("available") else {}),
     }
+
+
+def _convention_metrics(conv: RotationConventions | None) -> dict[str, Any]:
+    """The two named rotation errors of ``metrics()['rotation']`` (docs/how-it-works/paper-experiment.md)."""
+    if conv is None:
+        return {}
+    return {"geodesic_rms_deg": _num(conv.geodesic_rms_deg),
+            "paper_convention_rms_deg": [_num(x) for x in conv.paper_rms_deg],
+            "paper_convention_total_rms_deg": _num(conv.paper_total_rms_deg)}
 
 
 def summary_stats(values: Sequence[float | None]) -> tuple[float, float] | None:
