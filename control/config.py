@@ -744,6 +744,10 @@ def _artefacts(s: _Section) -> SensorArtefactParams:
     return params
 
 
+PUSH_PROFILES = ("half_sine", "raised_cosine", "constant")
+"""Force profiles of a scripted push over its duration (control/robot/sim/pushes.py)."""
+
+
 @dataclass(frozen=True)
 class Push:
     """A scripted operator push on the mock-up."""
@@ -753,7 +757,7 @@ class Push:
     force: NDArray[np.float64]  # N, world axes, peak
     point: NDArray[np.float64] | None = None  # m, {T}; None = at the CoM
     torque: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # N·m, world, pure couple, peak
-    profile: str = "half_sine"  # half_sine | constant
+    profile: str = "half_sine"  # PUSH_PROFILES
 
 
 @dataclass(frozen=True)
@@ -845,6 +849,7 @@ class Scenario:
     arm: ArmModel = field(default_factory=ArmModel)  # used by engine: mujoco
     servo: ServoTruth = field(default_factory=ServoTruth)  # the servo's truth against the controller's model
     payload_changes: tuple[PayloadChange, ...] = ()  # bodies attached during the run, in time order
+    robot_limits: Path | None = None  # the robot config a simulated run starts from (its home_q), when named
 
     def payload_at(self, t: float) -> InertialParams:
         """The true mock-up at simulated time ``t`` (s): the payload with every body attached by then."""
@@ -886,7 +891,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
             force=ps.array("force", (3,), [0.0, 0.0, 0.0], unit="N, world"),
             point=point,
             torque=ps.array("torque", (3,), [0.0, 0.0, 0.0], unit="N·m, world"),
-            profile=ps.string("profile", "half_sine", ("half_sine", "constant")),
+            profile=ps.string("profile", "half_sine", PUSH_PROFILES),
         ))
         ps.done()
     faults = []
@@ -906,11 +911,21 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     engine = top.string("engine", "kinematic", ENGINES)
     arm = _arm_model(top.section("arm")) if top.has("arm") else ArmModel()
     servo = _servo_truth(top.section("servo")) if top.has("servo") else ServoTruth()
+    # --- robot_limits: the robot config (home_q, workspace box) the scenario is meant to run with; the arm starts
+    # at its home_q unless initial_q is given (docs/how-it-works/paper-experiment.md, "The pose")
+    robot_limits = None
+    if top.has("robot_limits"):
+        robot_limits = (p.parent / top.string("robot_limits")).resolve()
+        if not robot_limits.is_file():
+            raise ConfigError(p, "robot_limits", f"names {robot_limits}, which does not exist",
+                              "give a robot config's path relative to the scenario's folder")
+    start_q = load_robot_limits(robot_limits).home_q if robot_limits is not None else HOME_Q
+    # --- end robot_limits
     scenario = Scenario(
         name=top.string("name", p.stem),
         description=top.string("description", ""),
         seed=top.integer("seed", 0, lo=0),
-        initial_q=top.array("initial_q", (6,), HOME_Q.tolist(), unit="rad"),
+        initial_q=top.array("initial_q", (6,), start_q.tolist(), unit="rad"),
         payload=payload,
         sensor=sensor,
         pushes=tuple(pushes),
@@ -920,6 +935,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         arm=arm,
         servo=servo,
         payload_changes=changes,
+        robot_limits=robot_limits,
     )
     top.done()
     if engine == "mujoco":

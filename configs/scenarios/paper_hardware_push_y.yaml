@@ -1,9 +1,12 @@
 name: paper_hardware_push_y
 description: >
-  The paper's Test 3 on the paper's hardware: push_y.yaml's shove (constant force along world +Y through the
-  mock-up's CoM after the 4 s bias calibration, then a free coast of more than 10 s) with the sensor of
-  ur10e_paper_hardware.yaml (each value's source there and here).
+  The paper's Test 3 (push along world +Y) on the paper's hardware: the Table 1 mock-up at the paper's
+  start pose (robot_paper_pose.yaml), one hand-like push (raised cosine, off the CoM) after the 4 s bias
+  calibration, then a free coast. Run with `control run --duration 12.65` for the paper's 9.62 s coast
+  (benchmarks/paper_hardware.py does). Each value's source or calibration target is in its comment.
 seed: 3
+robot_limits: ../robot_paper_pose.yaml  # the paper's start pose (inferred from Table 3) and its workspace box;
+                                     # the arm starts at its home_q
 engine: mujoco                       # the dynamic arm (docs/simulator.md, "Engine mujoco")
 arm:                                 # per joint, 1 = base … 6 = wrist 3
   stiffness: [2500.0, 2500.0, 2500.0, 2500.0, 2500.0, 2500.0]  # N·m/rad: the joint servo's stiffness. UR publishes
@@ -81,8 +84,12 @@ sensor:
   raw_offset: [25.0, -15.0, 40.0, 1.2, -0.8, 0.3]  # N, N·m in {T}: ft_raw_wrench's "large constant offset" that
                                      # zero_ftsensor() does not remove (ROS driver issue 512); size not published
 pushes:
-  - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s), as push_y.yaml
-    duration_s: 0.25                 # s
-    force: [0.0, 6.5, 0.0]       # N, world, held constant over duration_s, as push_y.yaml
-    profile: constant
+  - start_s: 6.0                     # s of simulated time (the bias calibration ends at ~4.5 s)
+    duration_s: 2.0                   # s: a hand's push, chosen (the paper gives no push profile). With it the
+                                     # push ends while the reading still confirms contact, as by hand
+    force: [0.0, 3.6, 0.0]         # N, world, peak: calibrated on Table 2's coast-entry speed 63.6 mm/s
+                                     # (benchmarks/paper_hardware.py: v0 70.9 mm/s (+11 %), rotation excursion 0.3 deg)
+    point: [0.1228, -0.0145, 0.03]   # m, {T}: where the hand pushes; 0.044 m off the CoM along z_T: a near-central push (Test 3's response is
+                                     # predominantly single-axis)
+    profile: raised_cosine           # (1 - cos 2 pi u)/2: zero force and slope at both ends, as a hand
 faults: []

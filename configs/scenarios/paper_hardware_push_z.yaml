@@ -1,9 +1,12 @@
 name: paper_hardware_push_z
 description: >
-  The paper's Test 1 on the paper's hardware: push_z.yaml's shove (constant force along world −Z through the
-  mock-up's CoM after the 4 s bias calibration, then a free coast of more than 10 s) with the sensor of
-  ur10e_paper_hardware.yaml (each value's source there and here).
+  The paper's Test 1 (push along world +Z) on the paper's hardware: the Table 1 mock-up at the paper's
+  start pose (robot_paper_pose.yaml), one hand-like push (raised cosine, off the CoM) after the 4 s bias
+  calibration, then a free coast. Run with `control run --duration 13.15` for the paper's 9.73 s coast
+  (benchmarks/paper_hardware.py does). Each value's source or calibration target is in its comment.
 seed: 1
+robot_limits: ../robot_paper_pose.yaml  # the paper's start pose (inferred from Table 3) and its workspace box;
+                                     # the arm starts at its home_q
 engine: mujoco                       # the dynamic arm (docs/simulator.md, "Engine mujoco")
 arm:                                 # per joint, 1 = base … 6 = wrist 3
   stiffness: [2500.0, 2500.0, 2500.0, 2500.0, 2500.0, 2500.0]  # N·m/rad: the joint servo's stiffness. UR publishes
@@ -81,8 +84,12 @@ sensor:
   raw_offset: [25.0, -15.0, 40.0, 1.2, -0.8, 0.3]  # N, N·m in {T}: ft_raw_wrench's "large constant offset" that
                                      # zero_ftsensor() does not remove (ROS driver issue 512); size not published
 pushes:
-  - start_s: 6.0                     # s of simulated time (calibration ends at ≈ 4.5 s), as push_z.yaml
-    duration_s: 0.25                 # s
-    force: [0.0, 0.0, -8.0]       # N, world, held constant over duration_s, as push_z.yaml
-    profile: constant
+  - start_s: 6.0                     # s of simulated time (the bias calibration ends at ~4.5 s)
+    duration_s: 1.5                   # s: a hand's push, chosen (the paper gives no push profile). With it the
+                                     # push ends while the reading still confirms contact, as by hand
+    force: [0.0, 0.0, 10.0]         # N, world, peak: calibrated on Table 2's coast-entry speed 118.7 mm/s
+                                     # (benchmarks/paper_hardware.py: v0 135.6 mm/s (+14 %), rotation excursion 8.66 deg)
+    point: [0.22, -0.0145, 0.07]   # m, {T}: where the hand pushes; 0.10 m beyond the CoM along x_T and 0.08 m along z_T (inside the 0.59 x 0.38 x 0.71 m box
+                                     # the Table 1 inertia implies): the lever that turns the mock-up ~8.7 deg in all, as Test 1
+    profile: raised_cosine           # (1 - cos 2 pi u)/2: zero force and slope at both ends, as a hand
 faults: []

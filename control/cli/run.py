@@ -53,8 +53,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "one is refused unless --overwrite")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing --log and its sidecar (default: refuse, a recording is never lost)")
-    p.add_argument("--limits", type=Path, default=DEFAULT_ROBOT, metavar="FILE",
-                   help=f"robot limits: home_q, workspace box (m) [{DEFAULT_ROBOT}]")
+    p.add_argument("--limits", type=Path, default=None, metavar="FILE",
+                   help="robot limits: home_q, workspace box (m) [the scenario's robot_limits on the simulator, "
+                        f"else {DEFAULT_ROBOT}]")
     p.add_argument("--max-overruns", type=whole_number("--max-overruns", lo=0), default=None, metavar="N",
                    help="late periods of the loop tolerated within 1 s before a fault stop (a late period is "
                         "caught up on the robot's clock; this stops a loop that cannot keep its rate) "
@@ -119,6 +120,9 @@ def run(args: argparse.Namespace) -> int:
 
         check_view_arguments(args)
     config = load_mockup(args.config)
+    if args.limits is None:  # on the simulator, the robot config the scenario names (its start pose and box)
+        named = load_scenario(args.scenario or DEFAULT_RUN_SCENARIO).robot_limits if args.robot is None else None
+        args.limits = named or DEFAULT_ROBOT
     limits = load_robot_limits(args.limits)
     if config.controller.inertial_compensation:
         config = _check_improved_mode(args, config)

@@ -1,8 +1,14 @@
 """The operator's pushes on the mock-up (scenario ``pushes``): the external wrench at each instant. No I/O.
 
-``w_ext(t) = Σ s(t)·[F, (R·p) × F + τ]`` (world axes, about the TCP) over the pushes active at ``t``, with ``s`` a
-half sine or 1 over ``[start_s, start_s + duration_s)``, ``p`` the push point in ``{T}`` (default the CoM) and ``R``
-the flange rotation.
+``w_ext(t) = Σ s(t)·[F, (R·p) × F + τ]`` (world axes, about the TCP) over the pushes active at ``t``, with ``s`` over
+``[start_s, start_s + duration_s)`` (``u`` the fraction of the push elapsed, ``T`` its duration) one of
+
+* ``half_sine``: ``sin(π u)``, impulse ``(2/π)·T·F``;
+* ``raised_cosine``: ``(1 − cos(2π u))/2``, impulse ``T·F/2``, zero slope at both ends (a hand's smooth push);
+* ``constant``: 1, impulse ``T·F``;
+
+``p`` the push point in ``{T}`` (default the CoM) and ``R`` the flange rotation. About the CoM the push's torque is
+``R·(p − c) × F + τ``.
 """
 
 from __future__ import annotations
@@ -16,6 +22,15 @@ from numpy.typing import NDArray
 from control.config import Push
 from control.payload import external_wrench_at_tcp
 from control.robot.sim.faults import TIME_EPS
+
+
+def push_shape(profile: str, u: float) -> float:
+    """The push's force fraction ``s(u)`` at the fraction ``u ∈ [0, 1)`` of its duration (module docstring)."""
+    if profile == "half_sine":
+        return math.sin(math.pi * u)
+    if profile == "raised_cosine":
+        return 0.5 * (1.0 - math.cos(2.0 * math.pi * u))
+    return 1.0
 
 
 class OperatorPushes:
@@ -40,7 +55,7 @@ class OperatorPushes:
             if dt < -TIME_EPS or dt >= push.duration_s - TIME_EPS:
                 continue
             dt = max(dt, 0.0)
-            s = math.sin(math.pi * dt / push.duration_s) if push.profile == "half_sine" else 1.0
+            s = push_shape(push.profile, dt / push.duration_s)
             point = self._com if push.point is None else push.point
             total += s * external_wrench_at_tcp(push.force, point, rot)
             total[3:] += s * np.asarray(push.torque, dtype=float)
