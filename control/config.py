@@ -647,6 +647,9 @@ class SensorArtefactParams:
     gravity_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 3)))  # N, N·m per unit ĝ: G
     resolution: tuple[float, float] = (0.0, 0.0)  # N, N·m: quantisation step of the reading
     raw_offset: NDArray[np.float64] | None = None  # N, N·m in {T}: ft_raw_wrench's constant offset (None: off)
+    # joint torque ripple: (axis 0–5, joint 0–5, amplitude N or N·m, periods per rad of the joint) per term
+    ripple_terms: tuple[tuple[int, int, float, float], ...] = ()
+    lever_arm: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # m, {T}: where joint-borne forces act
 
     @property
     def reshapes_reading(self) -> bool:
@@ -662,7 +665,7 @@ class SensorArtefactParams:
                     or (self.step_rate_hz > 0.0 and (self.step_force > 0.0 or self.step_torque > 0.0))
                     or np.any(self.crosstalk_viscous != 0.0) or np.any(self.crosstalk_coulomb != 0.0)
                     or np.any(self.gravity_offset != 0.0) or any(r > 0.0 for r in self.resolution)
-                    or self.raw_offset is not None)
+                    or self.raw_offset is not None or bool(self.ripple_terms))
 
 
 @dataclass(frozen=True)
@@ -685,6 +688,15 @@ WRENCH_AXES = ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz")
 TICK_S = 0.002  # the UR controller's and the simulated sensor's sample period (s)
 
 
+def _axis_and_joint(ts: _Section) -> tuple[int, int]:
+    """A joint-borne artefact term's ``axis`` (index into WRENCH_AXES) and ``joint`` (1–6)."""
+    axis = WRENCH_AXES.index(ts.string("axis", None, WRENCH_AXES))
+    joint = ts.integer("joint", None, lo=1)
+    if joint > 6:
+        raise ConfigError(ts.path, ts.key("joint"), f"must be 1–6 (base to wrist 3), got {joint}")
+    return axis, joint
+
+
 def _artefacts(s: _Section) -> SensorArtefactParams:
     """The optional artefact keys of ``sensor:`` (control/robot/sim/sensor_artefacts.py); absent keys leave a term off."""
     d = SensorArtefactParams()
@@ -705,10 +717,7 @@ def _artefacts(s: _Section) -> SensorArtefactParams:
         raise ConfigError(s.path, c.key("terms"), "must be a list of {axis, joint, viscous, coulomb}")
     for i, item in enumerate(terms):
         ts = _Section(s.path, f"{c.key('terms')}[{i}]", item)
-        axis = WRENCH_AXES.index(ts.string("axis", None, WRENCH_AXES))
-        joint = ts.integer("joint", None, lo=1)
-        if joint > 6:
-            raise ConfigError(s.path, ts.key("joint"), f"must be 1–6 (base to wrist 3), got {joint}")
+        axis, joint = _axis_and_joint(ts)
         viscous[axis, joint - 1] += ts.number("viscous", 0.0, unit="N·s/rad or N·m·s/rad")
         coulomb[axis, joint - 1] += ts.number("coulomb", 0.0, unit="N or N·m")
         ts.done()
@@ -735,6 +744,7 @@ def _artefacts(s: _Section) -> SensorArtefactParams:
         gravity_offset=s.array("gravity_offset", (6, 3), d.gravity_offset.tolist(), unit="N, N·m per unit ĝ"),
         resolution=tuple(float(x) for x in s.array("resolution", (2,), list(d.resolution), unit="N, N·m")),  # type: ignore[arg-type]
         raw_offset=s.array("raw_offset", (6,), unit="N, N·m in {T}") if s.has("raw_offset") else None,
+        **_ripple_and_lever_arm(s),
     )
     if min(params.resolution) < 0.0:
         raise ConfigError(s.path, s.key("resolution"), f"must be ≥ 0 N, N·m, got {list(params.resolution)}",
@@ -742,6 +752,24 @@ def _artefacts(s: _Section) -> SensorArtefactParams:
     for sec in (r, w, j, c):
         sec.done()
     return params
+
+
+def _ripple_and_lever_arm(s: _Section) -> dict[str, Any]:
+    """``sensor.ripple.terms`` ({axis, joint, amplitude, periods_per_rad}) and ``sensor.lever_arm`` (m, {T}):
+    the joint torque ripple and the point where the joint-borne artefact forces act (sensor_artefacts.py)."""
+    rp = s.section("ripple")
+    raw = rp.raw("terms", []) or []
+    if not isinstance(raw, list):
+        raise ConfigError(s.path, rp.key("terms"), "must be a list of {axis, joint, amplitude, periods_per_rad}")
+    terms = []
+    for i, item in enumerate(raw):
+        ts = _Section(s.path, f"{rp.key('terms')}[{i}]", item)
+        axis, joint = _axis_and_joint(ts)
+        terms.append((axis, joint - 1, ts.number("amplitude", lo=0.0, unit="N or N·m"),
+                      ts.number("periods_per_rad", lo=0.0, lo_open=True, unit="1/rad")))
+        ts.done()
+    rp.done()
+    return {"ripple_terms": tuple(terms), "lever_arm": s.array("lever_arm", (3,), [0.0, 0.0, 0.0], unit="m, {T}")}
 
 
 PUSH_PROFILES = ("half_sine", "raised_cosine", "constant")
@@ -793,6 +821,9 @@ class ArmModel:
         default_factory=lambda: np.array([10.0, 10.0, 5.0, 2.0, 2.0, 2.0]))  # N·m·s/rad
     armature: NDArray[np.float64] = field(default_factory=lambda: np.full(6, 0.1))  # kg·m², reflected rotor inertia
     timestep_s: float = 0.001  # s, MuJoCo step (≤ 1 ms), sub-stepped under the control tick
+    # kg per link: the plant's true link masses (inertias scaled with them); None = the nominal ones the servo's
+    # feed-forward assumes (trajectories.ur10e.LINK_MASS)
+    link_masses: NDArray[np.float64] | None = None
 
 
 MAX_WRENCH_SKEW_S = 0.1
@@ -990,7 +1021,10 @@ def _arm_model(a: "_Section") -> ArmModel:
         friction_viscous=a.array("friction_viscous", (6,), d.friction_viscous.tolist(), unit="N·m·s/rad"),
         armature=a.array("armature", (6,), d.armature.tolist(), unit="kg·m²"),
         timestep_s=a.number("timestep_s", d.timestep_s, lo=0.0, lo_open=True, hi=0.001, unit="s"),
+        link_masses=a.array("link_masses", (6,), unit="kg") if a.has("link_masses") else None,
     )
+    if arm.link_masses is not None and np.any(arm.link_masses <= 0.0):
+        raise ConfigError(a.path, a.key("link_masses"), f"must be > 0 kg for every link, got {arm.link_masses.tolist()}")
     for key in ("stiffness", "damping"):
         if np.any(getattr(arm, key) <= 0.0):
             raise ConfigError(a.path, a.key(key), f"must be > 0 for every joint, got {getattr(arm, key).tolist()}")

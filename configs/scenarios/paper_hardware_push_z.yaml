@@ -13,8 +13,8 @@ arm:                                 # per joint, 1 = base … 6 = wrist 3
                                      # none (ur-hardware-facts); MuJoCo Menagerie's 5000 is a model-maker's gain,
                                      # not a measurement, and left the servo tracking at 0.52–0.66 mm / 0.03–0.07°
                                      # RMS on the three pushes, under the paper's Table 4 (1.61 mm / 0.089°). Half
-                                     # of it is chosen (calibrated on Table 4: tracking scales ≈ 1/k): 1.07 mm /
-                                     # 0.052° on paper_hardware_push_x (benchmarks/paper_hardware.py)
+                                     # of it is chosen (calibrated on Table 4: tracking scales ≈ 1/k;
+                                     # benchmarks/paper_hardware.py prints ours beside Table 4)
   damping: [210.0, 280.0, 210.0, 70.0, 70.0, 70.0]  # N·m·s/rad: ≈ critical 2√(k·M) for this mock-up at home
                                      # (chosen: the 5000 N·m/rad set scaled by √(2500/5000); Menagerie's 500
                                      # needs its implicit integrator, docs/simulator.md)
@@ -23,7 +23,11 @@ arm:                                 # per joint, 1 = base … 6 = wrist 3
                                      # tracking (Table 4); uncompensated, as the joints' own friction
   friction_viscous: [10.0, 10.0, 5.0, 2.0, 2.0, 2.0]  # N·m·s/rad: Menagerie joint damping (size 4/4/3/2/2/2)
   armature: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]  # kg·m²: Menagerie's reflected rotor inertia
-  timestep_s: 0.001                  # s: MuJoCo step, 2 per 2 ms tick (issue 13: ≤ 1 ms)
+  timestep_s: 0.001                  # s: MuJoCo step, 2 per 2 ms tick (≤ 1 ms)
+  link_masses: [7.778, 12.93, 3.87, 1.96, 1.96, 0.202]  # kg, the plant's links: MuJoCo Menagerie's UR10e
+                                     # (ur-hardware-facts), while the servo's feed-forward keeps UR's published
+                                     # 7.369 / 13.051 / 3.989 / 2.1 / 1.98 / 0.615 kg and the configured payload:
+                                     # two published sets that disagree, as a controller's model and its arm do
 payload:                             # the TRUE mock-up: the paper's Table 1 (= configs/mockup.yaml)
   mass: 7.148
   com: [0.1228, -0.0145, -0.0142]    # m, {T}
@@ -44,8 +48,10 @@ sensor:
                                      # found (ur-hardware-facts); 60 Hz is an assumption, not a measurement
   resonance:                         # ringing bursts, UR5e "~200 Hz resonance bursts" (iparam_identifiacation LOGS)
     frequency_hz: 200.0              # Hz, as measured
-    force: 2.0                       # N peak: chosen so the raw force swings ≈ ±5 N in motion with the noise,
-                                     # as the paper's Fig. 4 raw signal ("± 5 N"); amplitude not published
+    force: 5.3                       # N peak: calibrated on the paper's raw swing of ±5 N (Fig. 4: "noise
+                                     # amplitudes of approximately ± 5 N"), at rest and in coasts: sampled every
+                                     # 2 ms a burst peaks at 0.78 A, so 0.78·5.3 + 3σ (0.9 N) = 5.0 N;
+                                     # amplitude not published for the UR10e
     torque: 0.05                     # N·m peak: chosen, below the 0.2 N·m torque deadband
     rate_hz: 1.0                     # bursts per second: chosen (rate not published)
     decay_s: 0.02                    # s, envelope decay time: chosen (≈ 4 periods of ringing)
@@ -71,6 +77,17 @@ sensor:
       - {axis: Fz, joint: 3, coulomb: 1.6}  # per joint is chosen so the residual lands in that range with the
                                      # velocity drag below (0.6 N gave 0.67–0.89 N on the three push presets,
                                      # 1.2 N 1.0–1.3 N; at 1.6 N see docs/simulator.md's calibration table)
+  ripple:                           # joint torque ripple seen through the reading, A·sin(2π n q_j): rings only
+                                     # while the joint turns, as the paper's Test 3 raw force in coast ("visible
+                                     # oscillatory noise ... consistent with motor torque ripple")
+    terms:
+      - {axis: Fx, joint: 1, amplitude: 0.5, periods_per_rad: 16.0}  # N, 1/rad: chosen (not published): ≈ 1.3 Hz
+                                     # at Test 3's ≈ 0.08 rad/s of joint 1 (the base turns for a push along Y at
+                                     # this pose); 0.5 N keeps Fx with the 1.6 N crosstalk under the 2.5 N deadband
+  lever_arm: [0.0, 0.0, -0.2]        # m, {T}: the joint-borne forces (crosstalk, gravity offset, ripple) enter
+                                     # 0.2 m behind the flange (the wrist), so they carry torque: chosen on Test 1's
+                                     # excess torque about the CoM, 0.37 N·m over its 0.23 N·m prediction
+                                     # (Section 4.2), ≈ 0.2 m × its 1.84 N residual force
   velocity_drag: 8.0                 # N·s/m: 0.8 N at 100 mm/s, as push_x.yaml (the paper's friction drag)
   gravity_offset:                    # N, N·m per unit gravity direction ĝ in {T} (rows Fx..Tz, columns ĝx ĝy ĝz):
     - [0.5, 0.0, 0.0]                # the paper's "imperfections in the integrated gravity compensation that
@@ -87,9 +104,10 @@ pushes:
   - start_s: 6.0                     # s of simulated time (the bias calibration ends at ~4.5 s)
     duration_s: 1.5                   # s: a hand's push, chosen (the paper gives no push profile). With it the
                                      # push ends while the reading still confirms contact, as by hand
-    force: [0.0, 0.0, 10.0]         # N, world, peak: calibrated on Table 2's coast-entry speed 118.7 mm/s
-                                     # (benchmarks/paper_hardware.py: v0 135.6 mm/s (+14 %), rotation excursion 8.66 deg)
-    point: [0.22, -0.0145, 0.07]   # m, {T}: where the hand pushes; 0.10 m beyond the CoM along x_T and 0.08 m along z_T (inside the 0.59 x 0.38 x 0.71 m box
-                                     # the Table 1 inertia implies): the lever that turns the mock-up ~8.7 deg in all, as Test 1
+    force: [0.0, 0.0, 10.5]         # N, world, peak: calibrated on Table 2's coast-entry speed 118.7 mm/s
+                                     # (benchmarks/paper_hardware.py prints ours beside it)
+                                     # and Test 1's rotation excursion of about 8.7 deg (with the point below)
+    point: [0.18, -0.0145, 0.04]   # m, {T}: where the hand pushes; 0.057 m beyond the CoM along x_T and 0.054 m along z_T (inside the 0.59 x 0.38 x 0.71 m
+                                     # box the Table 1 inertia implies): the lever chosen for Test 1's ~8.7 deg turn
     profile: raised_cosine           # (1 - cos 2 pi u)/2: zero force and slope at both ends, as a hand
 faults: []

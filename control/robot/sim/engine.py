@@ -506,7 +506,7 @@ class SimulatedUR10e:
             self._skew.record(t, inst.rot, wrench)
             wrench = self._skew.read(t, inst.rot)
         # The crosstalk follows the joints' actual motion (the MuJoCo arm's, not the servo reference).
-        raw, force = self.sensor.read(wrench, inst.rot, inst.twist[:3], self.arm.qd, first)
+        raw, force = self.sensor.read(wrench, inst.rot, inst.twist[:3], self.arm.qd, first, joint_position=self.arm.q)
         if self.faults.wrench_faults:
             raw, force = self.faults.corrupt(t, raw, force)
         pose = np.concatenate([inst.pos, pin.log3(inst.rot)])
@@ -532,4 +532,4 @@ class SimulatedUR10e:
         """``offset_T`` such that the noise-free compensated reading is zero now (held in the sensor frame)."""
         inst = self.arm.sense(self.time)
         wrench = inst.wrench if self._skew is None else self._skew.read(self.time, inst.rot)
-        self.sensor.zero(wrench, inst.rot, inst.twist[:3], self.arm.qd)
+        self.sensor.zero(wrench, inst.rot, inst.twist[:3], self.arm.qd, joint_position=self.arm.q)

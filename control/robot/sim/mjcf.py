@@ -4,7 +4,9 @@ Everything geometric and inertial comes from :func:`trajectories.ur10e.build_mod
 masses and CoMs and the link inertias defined there), so the MuJoCo arm and the pinocchio arm are the same arm:
 
 * body ``link{i}`` sits at pinocchio's ``jointPlacements[i]`` in its parent and turns about its local z
-  (a ``hinge``); its ``inertial`` is pinocchio's ``inertias[i]`` (mass, CoM, ``fullinertia`` about the CoM);
+  (a ``hinge``); its ``inertial`` is pinocchio's ``inertias[i]`` (mass, CoM, ``fullinertia`` about the CoM),
+  or, with ``ArmModel.link_masses`` (the plant's true masses, unlike the nominal ones of the servo's
+  feed-forward), that CoM with the mass ``m_i'`` and the inertia scaled by ``m_i'/m_i``;
 * body ``mockup`` is welded to ``link6`` (a child body with no joint) at the flange ``tool0``: its frame is
   ``{T}``, its inertial the scenario's true mass, CoM and full inertia (``{T}`` axes, about the CoM);
 * site ``ft`` at the mock-up's origin (the flange, ``{T}`` axes) carries a ``force`` + ``torque`` sensor pair:
@@ -71,6 +73,9 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
         placement = model.jointPlacements[j]
         inertia = model.inertias[j]
         i = j - 1
+        if joints.link_masses is not None:
+            scale = float(joints.link_masses[i]) / inertia.mass
+            inertia = pin.Inertia(inertia.mass * scale, inertia.lever, inertia.inertia * scale)
         bodies.append(
             f'<body name="link{j}" pos="{_fmt(placement.translation)}" quat="{_fmt(mujoco_quat(placement.rotation))}">'
             f'{_inertial(inertia.mass, inertia.lever, inertia.inertia)}'

@@ -104,10 +104,12 @@ class FTSensor:
         self._tick_spike = spike
 
     def read(self, true_wrench: NDArray[np.float64], rot: NDArray[np.float64], linear_velocity: NDArray[np.float64],
-             joint_speed: NDArray[np.float64], first: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+             joint_speed: NDArray[np.float64], first: bool = False,
+             joint_position: NDArray[np.float64] | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(ft_raw_wrench, actual_TCP_force)`` of this tick (N, N·m; world axes, about the TCP) from the true
         flange wrench, the flange rotation ``R``, its linear velocity (m/s, for the drag artefact) and the joint
-        speed (rad/s, for the crosstalk artefact). ``first``: the reading before any tick (no noise drawn yet)."""
+        speed (rad/s, for the crosstalk artefact). ``first``: the reading before any tick (no noise drawn yet).
+        ``joint_position`` (rad): for the ripple artefact (None: none)."""
         phys = self._with_drag(true_wrench, linear_velocity)
         if first:
             sensor_t = self._bias_t + self._drift_t - self._offset_t
@@ -117,7 +119,7 @@ class FTSensor:
                 sensor_t += self._tick_spike
         art = self._artefacts
         if art is not None:
-            sensor_t = sensor_t + art.error(joint_speed, rot.T @ _GRAVITY_DIR)
+            sensor_t = sensor_t + art.error(joint_speed, rot.T @ _GRAVITY_DIR, q=joint_position)
         # B·s with B = blockdiag(R, R): rotate the force and torque halves in one product.
         raw = phys + (rot @ sensor_t.reshape(2, 3).T).T.reshape(6)
         zeroed = raw
@@ -162,13 +164,15 @@ class FTSensor:
             self.cfg_inertia = np.array(inertia, dtype=float)
 
     def zero(self, true_wrench: NDArray[np.float64], rot: NDArray[np.float64],
-             linear_velocity: NDArray[np.float64], joint_speed: NDArray[np.float64]) -> None:
+             linear_velocity: NDArray[np.float64], joint_speed: NDArray[np.float64],
+             joint_position: NDArray[np.float64] | None = None) -> None:
         """``offset_T`` such that the noise-free compensated reading of this instant is zero (held in {T})."""
         world = self._with_drag(true_wrench, linear_velocity)
         world = world - gravity_wrench(self.cfg_mass, self.cfg_cog, rot, GRAVITY)
         sensor_t = self._bias_t + self._drift_t
         if self._artefacts is not None:  # the slow terms are part of what zeroing removes; bursts are not
-            sensor_t = sensor_t + self._artefacts.error(joint_speed, rot.T @ _GRAVITY_DIR, dynamic=False)
+            sensor_t = sensor_t + self._artefacts.error(joint_speed, rot.T @ _GRAVITY_DIR, dynamic=False,
+                                                        q=joint_position)
         self._offset_t = np.concatenate([rot.T @ world[:3], rot.T @ world[3:]]) + sensor_t
         self._sensor_const = self._bias_t - self._offset_t
 

@@ -15,6 +15,12 @@ Per tick ``k`` (length ``h``), in ``{T}``, with ``w_k`` the engine's white noise
     steps(t) = Σ ±J·e_axis on [t_j, t_j + d_j)       Poisson arrivals at rate λ_j (d_j = 0: the jump stays)
     crosstalk = V·q̇ + C·tanh(q̇/ε)                    joint-speed-correlated error (ε → 0: C·sign(q̇))
     gravity offset = G·ĝ_T                            configuration-dependent offset, ĝ_T the unit gravity direction
+    ripple = Σ A·sin(2π n q_j)·e_axis                 joint torque ripple: n periods per radian of joint j, so a
+                                                     joint turning at q̇_j rings at n·q̇_j Hz and a still one not
+
+The joint-borne terms (crosstalk, gravity offset, ripple) are read as wrenches of forces acting at the point
+``r = lever_arm`` of ``{T}``: their force part ``f`` adds ``r × f`` to the torque, as a force that enters the
+flange away from the sensor's origin does. The sensor's own terms (noise, bursts, warm-up, steps) do not.
 
 Quantisation (``resolution``, N and N·m) rounds the sensor's reading in ``{T}`` to its grid; ``raw_offset`` is the
 constant offset of ``ft_raw_wrench``, which zeroing does not remove (:func:`quantise` and the engine apply those).
@@ -91,7 +97,26 @@ class SensorArtefacts:
         self._crosstalk = bool(np.any(p.crosstalk_viscous != 0.0) or np.any(p.crosstalk_coulomb != 0.0))
         self._gravity = bool(np.any(p.gravity_offset != 0.0))
         self._warmup = bool(np.any(p.warmup_offset != 0.0))
+        self._lever = None if not np.any(p.lever_arm != 0.0) else np.asarray(p.lever_arm, dtype=float)
         self.time = 0.0
+
+    def joint_borne(self, qd: NDArray[np.float64], gravity_dir_t: NDArray[np.float64],
+                    q: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Crosstalk + gravity offset + ripple (6, N and N·m in ``{T}``), their forces acting at ``lever_arm``."""
+        p = self.params
+        e = np.zeros(6)
+        if self._crosstalk:
+            eps = p.crosstalk_velocity_tolerance
+            smooth_sign = np.tanh(qd / eps) if eps > 0.0 else np.sign(qd)
+            e += p.crosstalk_viscous @ qd + p.crosstalk_coulomb @ smooth_sign
+        if self._gravity:
+            e += p.gravity_offset @ gravity_dir_t
+        if q is not None:
+            for axis, joint, amplitude, per_rad in p.ripple_terms:
+                e[axis] += amplitude * math.sin(2.0 * math.pi * per_rad * float(q[joint]))
+        if self._lever is not None:
+            e[3:] += np.cross(self._lever, e[:3])
+        return e
 
     def advance(self, t: float, white_t: NDArray[np.float64]) -> NDArray[np.float64]:
         """Move the random terms to tick time ``t`` (s); returns this tick's coloured noise from the engine's white
@@ -123,13 +148,14 @@ class SensorArtefacts:
         return self._noise
 
     def error(self, qd: NDArray[np.float64], gravity_dir_t: NDArray[np.float64],
-              dynamic: bool = True) -> NDArray[np.float64]:
+              dynamic: bool = True, q: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """The terms' sum at the last :meth:`advance` time (6, N and N·m in ``{T}``), noise excluded.
 
         Args:
             qd: joint speeds (rad/s).
             gravity_dir_t: unit gravity direction in ``{T}``.
             dynamic: include the resonance bursts (False for the noise-free reading a zeroing aims at).
+            q: joint positions (rad), for the ripple (None: no ripple).
         """
         p = self.params
         e = self._step_sum.copy()
@@ -137,12 +163,7 @@ class SensorArtefacts:
             e[axis] += size
         if self._warmup:
             e += p.warmup_offset * (1.0 - math.exp(-(self.time + p.warmup_elapsed_s) / p.warmup_time_constant_s))
-        if self._crosstalk:
-            eps = p.crosstalk_velocity_tolerance
-            smooth_sign = np.tanh(qd / eps) if eps > 0.0 else np.sign(qd)
-            e += p.crosstalk_viscous @ qd + p.crosstalk_coulomb @ smooth_sign
-        if self._gravity:
-            e += p.gravity_offset @ gravity_dir_t
+        e += self.joint_borne(qd, gravity_dir_t, q)
         if dynamic:
             for start, amp in self._bursts:
                 dt = self.time - start
