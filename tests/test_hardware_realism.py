@@ -2,7 +2,7 @@
 
 * Resonance bursts ``A·u·exp(−t/τ)·sin(2π f t)`` start on a tick and are sampled every ``h``: on one axis the
   largest sample is ``A·|u_i|·c`` with ``c = max_k exp(−k h/τ)·|sin(2π f k h)|``; over many bursts ``|u_i|`` comes
-  close to 1. The preset's ``A·c + 3σ`` is its calibration target, the paper's ±5 N raw swing.
+  close to 1. The preset's ``A·c + 3σ`` is sized so the 125 Hz log swings about ±5 N, the paper's raw swing.
 * Joint-borne artefacts (crosstalk, gravity offset, ripple) read as forces acting at ``lever_arm``: their torque
   is ``r × f`` exactly; the ripple is ``A·sin(2π n q_j)``, constant while the joint is still.
 * The plant's link masses against the nominal ones the servo's feed-forward uses: held at ``q_r``, the joints sag
@@ -48,7 +48,8 @@ def test_burst_swing_reaches_its_closed_form_and_never_exceeds_it() -> None:
     bound = _burst_peak_factor(only_bursts) * np.array([a.resonance_force] * 3 + [a.resonance_torque] * 3)
     # overlapping bursts may add; none overlap enough to pass 1.5× at this rate
     assert np.all(peak <= 1.5 * bound) and np.all(peak >= 0.8 * bound), (peak, bound)
-    assert 4.5 <= bound[0] + 3.0 * PRESET.sensor.force_noise_std <= 5.5  # the paper's ±5 N raw swing
+    # the paper's ±5 N raw swing is of its 125 Hz log, which samples a burst below its sensor-rate peak c·A
+    assert 5.0 <= bound[0] + 3.0 * PRESET.sensor.force_noise_std <= 6.5
 
 
 def test_joint_borne_artefacts_carry_the_torque_of_their_lever_arm() -> None:

@@ -48,10 +48,11 @@ sensor:
                                      # found (ur-hardware-facts); 60 Hz is an assumption, not a measurement
   resonance:                         # ringing bursts, UR5e "~200 Hz resonance bursts" (iparam_identifiacation LOGS)
     frequency_hz: 200.0              # Hz, as measured
-    force: 5.3                       # N peak: calibrated on the paper's raw swing of ±5 N (Fig. 4: "noise
-                                     # amplitudes of approximately ± 5 N"), at rest and in coasts: sampled every
-                                     # 2 ms a burst peaks at 0.78 A, so 0.78·5.3 + 3σ (0.9 N) = 5.0 N;
-                                     # amplitude not published for the UR10e
+    force: 6.5                       # N peak: calibrated on the paper's raw swing of ±5 N (Fig. 4: "noise
+                                     # amplitudes of approximately ± 5 N") in its 125 Hz log, at rest and in
+                                     # coasts: a burst sampled every 2 ms peaks at 0.78 A (0.78·6.5 + 3σ = 6.0 N
+                                     # at the sensor), less at the 125 Hz the controller logs (benchmarks/
+                                     # paper_hardware.py prints that swing); amplitude not published for the UR10e
     torque: 0.05                     # N·m peak: chosen, below the 0.2 N·m torque deadband
     rate_hz: 1.0                     # bursts per second: chosen (rate not published)
     decay_s: 0.02                    # s, envelope decay time: chosen (≈ 4 periods of ringing)
