@@ -51,7 +51,7 @@ PAPER = {
     "Test 2 (X)": dict(preset="paper_hardware_push_x", duration_s=15.0, coast_s=12.47, correlation=0.9988,
                        speed_rms_mm_s=3.205, v0_mm_s=83.3, residual_force_n=0.814, residual_torque_nm=0.145,
                        rotation_paper_deg=2.02, pos_rms_mm=1.08, rot_rms_deg=0.038, excursion_deg=None),
-    "Test 3 (Y)": dict(preset="paper_hardware_push_y", duration_s=12.8, coast_s=9.62, correlation=0.9994,
+    "Test 3 (Y)": dict(preset="paper_hardware_push_y", duration_s=12.55, coast_s=9.62, correlation=0.9994,
                        speed_rms_mm_s=1.628, v0_mm_s=63.6, residual_force_n=2.502, residual_torque_nm=0.277,
                        rotation_paper_deg=5.75, pos_rms_mm=1.64, rot_rms_deg=0.037, excursion_deg=None),
 }

@@ -2,7 +2,7 @@ name: paper_hardware_push_y
 description: >
   The paper's Test 3 (push along world +Y) on the paper's hardware: the Table 1 mock-up at the paper's
   start pose (robot_paper_pose.yaml), one hand-like push (raised cosine, off the CoM) after the 4 s bias
-  calibration, then a free coast. Run with `control run --duration 12.8` for the paper's 9.62 s coast
+  calibration, then a free coast. Run with `control run --duration 12.55` for the paper's 9.62 s coast
   (benchmarks/paper_hardware.py does). Each value's source or calibration target is in its comment.
 seed: 3
 robot_limits: ../robot_paper_pose.yaml  # the paper's start pose (inferred from Table 3) and its workspace box;
@@ -103,9 +103,9 @@ sensor:
                                      # zero_ftsensor() does not remove (ROS driver issue 512); size not published
 pushes:
   - start_s: 6.0                     # s of simulated time (the bias calibration ends at ~4.5 s)
-    duration_s: 2.0                   # s: a hand's push, chosen (the paper gives no push profile). With it the
-                                     # push ends while the reading still confirms contact, as by hand
-    force: [0.0, 3.3, 0.0]         # N, world, peak: calibrated on Table 2's coast-entry speed 63.6 mm/s
+    duration_s: 1.75                   # s: a hand's push, chosen (the paper gives no push profile) with the
+                                     # force so the coast starts as the paper's (Table 2: speed RMS and entry)
+    force: [0.0, 3.7, 0.0]         # N, world, peak: calibrated on Table 2's coast-entry speed 63.6 mm/s
                                      # (benchmarks/paper_hardware.py prints ours beside it)
     point: [0.1228, -0.0145, 0.03]   # m, {T}: where the hand pushes; 0.044 m off the CoM along z_T: a near-central push (Test 3's response is
                                      # predominantly single-axis)

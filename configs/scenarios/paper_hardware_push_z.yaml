@@ -103,8 +103,8 @@ sensor:
                                      # zero_ftsensor() does not remove (ROS driver issue 512); size not published
 pushes:
   - start_s: 6.0                     # s of simulated time (the bias calibration ends at ~4.5 s)
-    duration_s: 1.5                   # s: a hand's push, chosen (the paper gives no push profile). With it the
-                                     # push ends while the reading still confirms contact, as by hand
+    duration_s: 1.5                   # s: a hand's push, chosen (the paper gives no push profile) with the
+                                     # force so the coast starts as the paper's (Table 2: speed RMS and entry)
     force: [0.0, 0.0, 10.5]         # N, world, peak: calibrated on Table 2's coast-entry speed 118.7 mm/s
                                      # (benchmarks/paper_hardware.py prints ours beside it)
                                      # and Test 1's rotation excursion of about 8.7 deg (with the point below)
