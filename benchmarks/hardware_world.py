@@ -89,6 +89,8 @@ def scenario_copy(name: str, out: Path, seed: int | None = None, push_scale: flo
     """A copy of a shipped scenario with its ``seed`` replaced and/or its pushes' force scaled (the file as the user
     would edit it; the shipped one is left alone)."""
     data = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
+    if "robot_limits" in data:  # relative to the shipped scenario's folder: keep it naming the same file
+        data["robot_limits"] = str((SCENARIOS / data["robot_limits"]).resolve())
     tag = name
     if seed is not None:
         data["seed"] = seed
