@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.analysis.coasts import CoastSegment, coast_segments
-from control.config import ControllerParams
+from control.config import ConfigError, ControllerParams, controller_over, partial_body
 from control.logs import LogError, read_header, read_log
 from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profiles, combine, fit_decay_settled,
                            fit_push_recursion, fit_residual_drag, servo_settle_s)
@@ -23,44 +23,21 @@ from ident.log_checks import MAX_NAN_FRACTION, check_rate, sha256_file
 from ident.motion import angular_velocity_from_rotations, central_derivative, lowpass, rotvec_to_matrix_batch
 
 
-def _controller_from_meta(meta: dict[str, Any] | None, fallback: ControllerParams, path: Path) -> tuple[ControllerParams, float | None]:
-    """Controller parameters (and payload mass) the recording ran with, from the sidecar's ``config`` section."""
+def _sidecar_config(meta: dict[str, Any] | None, fallback: ControllerParams,
+                    path: Path) -> tuple[ControllerParams, float | None, NDArray[np.float64] | None]:
+    """What the recording ran with, from the sidecar's ``config`` (read by the config schema, key by key; absent
+    controller keys are ``fallback``'s): the controller, the payload's mass (kg) and inertia about the CoM ({T}
+    axes, kg·m²), ``None`` where the sidecar has none."""
     cfg = (meta or {}).get("config")
     if not isinstance(cfg, dict):
-        return fallback, None
-    ctrl = cfg.get("controller") or {}
-    payload = cfg.get("payload") or {}
-    if not isinstance(ctrl, dict) or not isinstance(payload, dict):
-        raise LogError(path, "sidecar config.controller and config.payload must be mappings",
-                       "the log was not written by `control run`; delete or repair its sidecar")
-    mass = None
+        return fallback, None, None
     try:
-        mass = float(payload["mass"]) if payload.get("mass") is not None else None
-        params = ControllerParams(
-            rate_hz=float(ctrl.get("rate_hz", fallback.rate_hz)),
-            confirmation_steps=int(ctrl.get("confirmation_steps", fallback.confirmation_steps)),
-            translational_damping=float(ctrl.get("translational_damping", fallback.translational_damping)),
-            translational_decay=float(ctrl.get("translational_decay", fallback.translational_decay)),
-            rotational_decay=float(ctrl.get("rotational_decay", fallback.rotational_decay)),
-            max_speed=float(ctrl.get("max_speed", fallback.max_speed)),
-            servo_lookahead=float(ctrl.get("servo_lookahead", fallback.servo_lookahead)),
-            servo_gain=float(ctrl.get("servo_gain", fallback.servo_gain)),
-        )
-    except (TypeError, ValueError):
-        raise LogError(path, "sidecar config.controller has non-numeric values") from None
-    return params, mass
-
-
-def _payload_inertia(meta: dict[str, Any] | None) -> NDArray[np.float64] | None:
-    """The controller's payload inertia about the CoM ({T} axes, kg·m²) from the sidecar, or None."""
-    raw = (((meta or {}).get("config") or {}).get("payload") or {}).get("inertia")
-    try:
-        arr = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    if arr.shape == (3,):
-        arr = np.diag(arr)
-    return arr if arr.shape == (3, 3) and np.all(np.isfinite(arr)) else None
+        ctrl = controller_over(fallback, cfg.get("controller") or {}, "sidecar config", "controller")
+        mass, inertia = partial_body(cfg.get("payload"), "sidecar config", "payload")
+    except ConfigError as exc:
+        raise LogError(path, f"the sidecar's config is not valid: {exc.key}: {exc.problem}",
+                       "the log was not written by `control run`; delete or repair its sidecar") from None
+    return ctrl, mass, inertia
 
 
 def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float) -> tuple[DampingResult, list[dict[str, Any]]]:
@@ -97,7 +74,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         finite = np.isfinite(counter) & np.all(np.isfinite(v), axis=1) & np.all(np.isfinite(w), axis=1)
         if (~finite).sum() > MAX_NAN_FRACTION * len(t):
             raise LogError(path, f"has {(~finite).sum()} rows with NaN values")
-        ctrl, rec_mass = _controller_from_meta(log.meta, base, path)
+        ctrl, rec_mass, inertia = _sidecar_config(log.meta, base, path)
         n_conf = ctrl.for_rate(rate).confirmation_steps
         segs, short = coast_segments(t, np.where(finite, counter, 0.0), n_conf)
         brake = log.scalar("brake_factor") if log.has("brake_factor") else np.ones(len(t))
@@ -108,7 +85,6 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         tt, ss = coast_profiles(t, v, clean, min_speed=0.005, values=v)
         t_tr += tt
         s_tr += ss
-        inertia = _payload_inertia(log.meta)
         if inertia is not None and log.has("actual_TCP_pose"):
             rows = angular_momentum(rotvec_to_matrix_batch(log.vector("actual_TCP_pose", 6)[:, 3:]), inertia, w)
         else:

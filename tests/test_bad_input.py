@@ -229,7 +229,7 @@ def test_a_sidecar_config_of_the_wrong_shape_for_the_coast_fit(tmp_path: Path, c
     meta["config"] = config
     meta_path(log).write_text(yaml.safe_dump(meta), encoding="utf-8")
     code, err = _cli(capsys, ident_main, "fit", "--coast", str(log), "--out", str(tmp_path / "o.yaml"))
-    assert code == 2 and "must be mappings" in _one_line(err) and not (tmp_path / "o.yaml").exists()
+    assert code == 2 and "must be a mapping" in _one_line(err) and not (tmp_path / "o.yaml").exists()
 
 
 def test_a_garbage_controller_payload_for_actual_tcp_force(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_mockup, write_yaml_atomic
+from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_mockup
 from control.logs import LogData, LogError, read_log
 from control.payload import InertialParams
 from control.analysis.validation import ValidationResult, metrics, summary_stats, validate
@@ -49,14 +48,11 @@ def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) ->
         notes.append(f"controller config read from {cfg} (named in the sidecar)")
         return mock.payload, mock.controller
     if isinstance(cfg, dict) and "payload" in cfg:
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "config.yaml"
-            write_yaml_atomic(path, {k: cfg[k] for k in ("payload", "controller") if k in cfg}, backup=False)
-            try:
-                mock = load_mockup(path)
-            except ConfigError as exc:
-                raise LogError(log_path, f"the sidecar's config is not valid: {exc.key}: {exc.problem}",
-                               "the log was not written by this version of `control run`") from None
+        try:
+            mock = load_mockup({k: cfg[k] for k in ("payload", "controller") if k in cfg}, where="sidecar config")
+        except ConfigError as exc:
+            raise LogError(log_path, f"the sidecar's config is not valid: {exc.key}: {exc.problem}",
+                           "the log was not written by this version of `control run`") from None
         return mock.payload, mock.controller
     mock = load_mockup(DEFAULT_MOCKUP)
     notes.append(f"the sidecar records no controller config: using {DEFAULT_MOCKUP} (Table 1 defaults or the "
