@@ -232,6 +232,13 @@ def test_save_and_load_round_trip(design: ex.DesignResult, tmp_path: Path, suffi
     bad.write_text(json.dumps(data), encoding="utf-8")
     with pytest.raises(ValueError, match="at rest"):
         load_excitation(bad)
+    # An unknown key is refused at any depth, with the nearest known one as the fix.
+    for where, key in (("", "period"), ("x", "bb")):
+        typo = json.loads(text) if suffix == ".json" else yaml.safe_load(text)
+        (typo["coefficients"][where] if where else typo)[key] = 1.0
+        bad.write_text(json.dumps(typo), encoding="utf-8")
+        with pytest.raises(ValueError, match=f"{'coefficients.x.' if where else ''}{key}: unknown key .did you mean"):
+            load_excitation(bad)
 
 
 # ------------------------------------------------------------------------------------------------ end to end
