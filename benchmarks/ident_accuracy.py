@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 from control.config import load_mockup, load_scenario  # noqa: E402
 from control.payload import InertialParams  # noqa: E402
 from ident.fit import accumulate, prepare_arrays, robust_covariance  # noqa: E402
-from ident.motion import rotvec_to_matrix_batch  # noqa: E402
+from trajectories.frames import rotvec_to_matrix_batch  # noqa: E402
 from ident.inertial import fit_consistent, fit_wls, propagate_uncertainty  # noqa: E402
 from ident.paper_method import PaperSweep, fit_paper  # noqa: E402
 from ident.regressor import NormalEquations  # noqa: E402

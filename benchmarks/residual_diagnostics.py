@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 from control.config import load_mockup, load_scenario  # noqa: E402
 from ident.fit import accumulate, prepare_arrays, residual_diagnostics, robust_covariance  # noqa: E402
 from ident.inertial import fit_wls  # noqa: E402
-from ident.motion import rotvec_to_matrix_batch  # noqa: E402
+from trajectories.frames import rotvec_to_matrix_batch  # noqa: E402
 from ident.regressor import NormalEquations  # noqa: E402
 from ident.synthetic import (MISFITS, NOISE_KINDS, joint_velocities, paper_protocol, sensor_noise,  # noqa: E402
                              sweep_columns, with_misfit)

@@ -28,7 +28,7 @@ from control.config import load_mockup, load_robot_limits, load_scenario  # noqa
 from control.payload import sensor_wrench  # noqa: E402
 from ident.fit import accumulate, prepare_arrays, robust_covariance  # noqa: E402
 from ident.inertial import fit_consistent, fit_wls, propagate_uncertainty  # noqa: E402
-from ident.motion import rotvec_to_matrix_batch  # noqa: E402
+from trajectories.frames import rotvec_to_matrix_batch  # noqa: E402
 from ident.regressor import NormalEquations  # noqa: E402
 from ident.static_fit import fit_static, pose_means  # noqa: E402
 from ident.synthetic import NOISE_KINDS, paper_protocol, sensor_noise, sweep_columns  # noqa: E402

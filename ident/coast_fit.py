@@ -20,7 +20,9 @@ from control.logs import LogError, read_header, read_log
 from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profiles, combine, fit_decay_settled,
                            fit_push_recursion, fit_residual_drag, servo_settle_s)
 from ident.log_checks import MAX_NAN_FRACTION, check_rate, sha256_file
-from ident.motion import angular_velocity_from_rotations, central_derivative, lowpass, rotvec_to_matrix_batch
+from trajectories.numerics.derivatives import angular_velocity_from_rotations, central_derivative
+from trajectories.numerics.filters import lowpass
+from trajectories.frames import rotvec_to_matrix_batch
 
 
 def _sidecar_config(meta: dict[str, Any] | None, fallback: ControllerParams,

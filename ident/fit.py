@@ -32,9 +32,11 @@ from ident.static_fit import STATIC_INDEX, StaticFit, fit_static, pose_means
 from ident.validation import HeldOutScore, score_held_out, warning_line as held_out_warning
 from ident.inertial import (INITIAL_NOISE_STD, DerivedUncertainty, IdentificationError, InertialEstimate,
                             fit_consistent, fit_wls, propagate_uncertainty)
-from ident.missed_cycles import cycle_indices, fill_missed_cycles
-from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations,
-                          commanded_motion, edge_samples, estimate_motion, lowpass, rotvec_to_matrix_batch)
+from trajectories.numerics.gaps import cycle_indices, fill_missed_cycles
+from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, edge_samples, lowpass
+from trajectories.numerics.motion import Motion, commanded_motion, estimate_motion
+from trajectories.numerics.derivatives import angular_velocity_from_rotations
+from trajectories.frames import rotvec_to_matrix_batch
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.verdicts import NOT_DETERMINED, parameter_verdicts
 from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_in_tcp_axes

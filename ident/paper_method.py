@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.payload import InertialParams
-from ident.motion import five_point_derivative, small_rotation_log
+from trajectories.numerics.derivatives import five_point_derivative
+from trajectories.frames import small_rotation_log
 from trajectories.frames import GRAVITY
 
 MIN_TRANSLATION_M = 0.005

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ident.motion import DEFAULT_CUTOFF_HZ, lowpass
+from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, lowpass
 from ident.regressor import CHANNELS, N_INERTIAL, tcp_regressor_rows, wrench_in_tcp_axes
 
 SIGNAL_FACTOR = 3.0

@@ -168,7 +168,7 @@ def test_missed_cycles_are_filled_on_the_grid_and_along_the_geodesic() -> None:
     vector flips), positions on a parabola; every tenth row and a run of five removed."""
     import pinocchio as pin
 
-    from ident.missed_cycles import fill_missed_cycles
+    from trajectories.numerics.gaps import fill_missed_cycles
 
     h = 0.002
     t = np.arange(400) * h

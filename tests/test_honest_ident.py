@@ -50,7 +50,7 @@ def fit_seed(which: str, kind: str, seed: int):
     for i, c in enumerate(cols):
         w = c["ft_raw_wrench"]
         rot_noise = sensor_noise(len(w), RATE, kind, rng)
-        from ident.motion import rotvec_to_matrix_batch
+        from trajectories.frames import rotvec_to_matrix_batch
 
         rot = rotvec_to_matrix_batch(c["actual_TCP_pose"][:, 3:])
         # The noise lives in the sensor frame: rotate it into world axes like the wrench.

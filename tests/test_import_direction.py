@@ -3,7 +3,8 @@ checked against the layer graph below; so are import cycles and I/O in the pure 
 
 The layer graph (a module may import from its own layer and from the layers above it in this list, never below)::
 
-    0  trajectories                 leaf: numpy/pinocchio only (frames, UR10e model, limits, sweeps, fourier, preflight)
+    0  trajectories                 leaf: numpy/scipy/pinocchio only (frames, UR10e model, limits, sweeps, fourier,
+                                    preflight, numerics: filters, derivatives, gap filling, flange motion)
     1  configs, control (package),  shared foundations: the YAML files, the mock-up's wrench model, config loading,
        control.payload, .config,    logs, error types and exit codes, the robot interface (Robot, RobotState, codes)
        .logs, .errors, .exit_codes, .yaml_io, .interrupts, .robot.interface, .robot.priority, .law.errors,
@@ -158,8 +159,8 @@ def test_trajectories_is_a_leaf() -> None:
                 [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else []
             for n in names:
                 top = n.split(".")[0]
-                assert top in ("__future__", "trajectories", "numpy", "pinocchio", "math", "abc", "dataclasses",
-                               "typing", "functools"), f"{name}:{node.lineno} imports {n}"
+                assert top in ("__future__", "trajectories", "numpy", "scipy", "pinocchio", "math", "abc",
+                               "dataclasses", "typing", "functools"), f"{name}:{node.lineno} imports {n}"
 
 
 def test_the_law_does_not_import_the_robot_layer() -> None:

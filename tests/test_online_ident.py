@@ -14,7 +14,7 @@ import numpy as np
 
 from control.payload import InertialParams
 from ident.fit import FitOptions, run_fit
-from ident.motion import rotvec_to_matrix_batch
+from trajectories.frames import rotvec_to_matrix_batch
 from ident.online import OnlineInertialEstimator, OnlineSettings, WEAK_PRIOR_STD
 from ident.online_motion import CentredSlope
 from ident.synthetic import PAPER_NOISE_STD, SweepSpec, paper_protocol, sweep_columns, write_sweep_log

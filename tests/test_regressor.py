@@ -95,7 +95,7 @@ def test_normal_equations_reproduce_direct_weighted_least_squares() -> None:
 
 
 def test_batch_rotations_match_frames() -> None:
-    from ident.motion import rotvec_to_matrix_batch
+    from trajectories.frames import rotvec_to_matrix_batch
 
     rng = np.random.default_rng(4)
     r = np.vstack([rng.normal(size=(50, 3)) * 2, rng.normal(size=(3, 3)) * 1e-11, np.zeros((1, 3))])
@@ -106,7 +106,7 @@ def test_batch_rotations_match_frames() -> None:
 
 def test_batch_rotation_log_matches_frames() -> None:
     """The fit's vectorised logarithm of sample-to-sample rotations against the one readable definition."""
-    from ident.motion import small_rotation_log
+    from trajectories.frames import small_rotation_log
 
     rng = np.random.default_rng(5)
     r = np.vstack([rng.normal(size=(50, 3)) * 0.5, rng.normal(size=(3, 3)) * 1e-11, np.zeros((1, 3))])
@@ -118,7 +118,7 @@ def test_batch_rotation_log_matches_frames() -> None:
 
 def test_motion_from_pose_only_matches_analytic_derivatives() -> None:
     """A combined sinusoidal translation and rotation about a tilted axis: filtered derivatives vs closed forms."""
-    from ident.motion import estimate_motion
+    from trajectories.numerics.motion import estimate_motion
 
     rate, f = 500.0, 0.5
     t = np.arange(0, 8.0, 1 / rate)
@@ -141,7 +141,7 @@ def test_motion_from_pose_only_matches_analytic_derivatives() -> None:
 
 
 def test_lowpass_is_zero_phase() -> None:
-    from ident.motion import lowpass
+    from trajectories.numerics.filters import lowpass
 
     t = np.arange(0, 10, 1 / 500)
     x = np.sin(2 * np.pi * 0.5 * t)

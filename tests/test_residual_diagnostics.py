@@ -25,7 +25,7 @@ from control.config import load_mockup, load_scenario
 from ident.diagnostics import ALPHA, fit_ar, ljung_box
 from ident.fit import RESIDUAL_FIGURE, accumulate, prepare_arrays, residual_diagnostics, robust_covariance
 from ident.inertial import fit_wls
-from ident.motion import rotvec_to_matrix_batch
+from trajectories.frames import rotvec_to_matrix_batch
 from ident.regressor import NormalEquations
 from ident.synthetic import joint_velocities, paper_protocol, sensor_noise, sweep_columns, with_misfit, write_sweep_log
 

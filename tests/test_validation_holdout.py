@@ -20,7 +20,7 @@ import pytest
 
 from control.config import load_scenario
 from control.payload import InertialParams
-from ident.motion import DEFAULT_CUTOFF_HZ, lowpass
+from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, lowpass
 from ident.regressor import CHANNELS
 from ident.synthetic import PAPER_NOISE_STD as NOISE_STD
 from ident.synthetic import HOME_ROTATION, SweepSpec, paper_protocol, sweep_columns, write_sweep_log

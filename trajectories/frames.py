@@ -103,3 +103,44 @@ def world_to_tcp(rotation: ArrayLike, vectors_world: ArrayLike) -> NDArray[np.fl
     """Express world-frame 3-vectors (shape (3,) or (N, 3)) in ``{T}``: ``x_T = Rᵀ x_W``."""
     rm = np.asarray(rotation, dtype=float)
     return np.asarray(vectors_world, dtype=float) @ rm
+
+
+def rotvec_to_matrix_batch(rotvec: ArrayLike) -> NDArray[np.float64]:
+    """Rodrigues' formula for each row of an ``(N, 3)`` array of rotation vectors (rad) → ``(N, 3, 3)``.
+
+    ``R = cos θ·1 + sin θ·S(u) + (1 − cos θ)·u uᵀ``, written per entry; below 1e-9 rad the first-order ``1 + S(r)``.
+    """
+    r = np.asarray(rotvec, dtype=float).reshape(-1, 3)
+    theta = np.sqrt(np.einsum("ij,ij->i", r, r))
+    small = theta < 1e-9
+    safe = np.where(small, 1.0, theta)
+    x, y, z = (r / safe[:, None]).T
+    c = np.cos(theta)
+    s = np.sin(theta)
+    c1 = 1.0 - c
+    if np.any(small):
+        # First order: c = 1, s·u = r, (1 − c) = 0.
+        c[small], c1[small] = 1.0, 0.0
+        s[small] = 1.0
+        x[small], y[small], z[small] = r[small, 0], r[small, 1], r[small, 2]
+    out = np.empty((len(r), 3, 3))
+    xs, ys, zs = x * s, y * s, z * s
+    out[:, 0, 0] = c + c1 * x * x
+    out[:, 1, 1] = c + c1 * y * y
+    out[:, 2, 2] = c + c1 * z * z
+    xy, xz, yz = c1 * x * y, c1 * x * z, c1 * y * z
+    out[:, 0, 1], out[:, 1, 0] = xy - zs, xy + zs
+    out[:, 0, 2], out[:, 2, 0] = xz + ys, xz - ys
+    out[:, 1, 2], out[:, 2, 1] = yz - xs, yz + xs
+    return out
+
+
+def small_rotation_log(rotation: ArrayLike) -> NDArray[np.float64]:
+    """Rotation vector of each of ``(N, 3, 3)`` rotations whose angle is well below π (sample-to-sample steps)."""
+    rm = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+    vee = 0.5 * np.stack([rm[:, 2, 1] - rm[:, 1, 2], rm[:, 0, 2] - rm[:, 2, 0], rm[:, 1, 0] - rm[:, 0, 1]], axis=1)
+    sin_t = np.linalg.norm(vee, axis=1)
+    cos_t = 0.5 * (np.trace(rm, axis1=1, axis2=2) - 1.0)
+    theta = np.arctan2(sin_t, cos_t)
+    scale = np.where(sin_t > 1e-12, theta / np.where(sin_t > 1e-12, sin_t, 1.0), 1.0)
+    return vee * scale[:, None]

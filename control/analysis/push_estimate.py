@@ -224,7 +224,7 @@ def push_estimate_figure(log: LogLike, section: dict[str, Any], inputs: Estimate
         return None
     import matplotlib.figure
 
-    from ident.motion import lowpass
+    from trajectories.numerics.filters import lowpass
 
     t = np.asarray(log.time, dtype=float)
     force = lowpass(est.sample_wrench[:, :3], params.rate_hz)

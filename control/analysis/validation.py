@@ -48,7 +48,8 @@ from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import ControllerParams
 from control.logs import LogLike
 from control.payload import InertialParams
-from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, world_to_tcp
+from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, rotvec_to_matrix_batch, world_to_tcp
+from trajectories.numerics.derivatives import angular_velocity_from_rotations, central_derivative
 
 if TYPE_CHECKING:
     from control.analysis.wrench_estimate import EstimateInputs
@@ -259,33 +260,6 @@ def rotation_from_start(poses: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def angular_velocity_from_poses(time_s: NDArray[np.float64], poses: NDArray[np.float64]) -> NDArray[np.float64]:
-    """World angular velocity (rad/s) from orientations: ``log(R_{k+1}·R_{k−1}ᵀ)/(t_{k+1} − t_{k−1})``.
-
-    One-sided differences at the ends. Exact for a constant angular velocity (the rotation between two samples is
-    ``exp(ω·Δt)`` and its logarithm gives ``ω·Δt`` back).
-    """
-    n = len(time_s)
-    out = np.full((n, 3), np.nan)
-    if n < 2:
-        return out
-    mats = [rotvec_to_matrix(p) if np.all(np.isfinite(p)) else None for p in poses[:, 3:]]
-    for k in range(n):
-        a, b = max(k - 1, 0), min(k + 1, n - 1)
-        ra, rb = mats[a], mats[b]
-        if ra is None or rb is None or time_s[b] <= time_s[a]:
-            continue
-        out[k] = matrix_to_rotvec(rb @ ra.T) / (time_s[b] - time_s[a])
-    return out
-
-
-def velocity_from_positions(time_s: NDArray[np.float64], positions: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Linear velocity (m/s) by central differences of the positions (one-sided at the ends)."""
-    if len(time_s) < 2:
-        return np.full_like(positions, np.nan)
-    return np.gradient(positions, time_s, axis=0)
-
-
 def eq17_speed(s0: float, steps: ArrayLike, params: ControllerParams, mass: float) -> NDArray[np.float64]:
     """Eq. 17 with the discrete damping factor: ``s_k = s0 · λ_t^k · (1 − b_t·dt/m)^k`` (m/s) after ``k`` steps.
 
@@ -321,7 +295,8 @@ def _robot_twist(log: LogLike, notes: list[str]) -> tuple[NDArray[np.float64] | 
         return speed[:, :3], speed[:, 3:]
     if pose is not None:
         notes.append("no actual_TCP_speed: robot velocity differentiated from actual_TCP_pose")
-        return velocity_from_positions(log.time, pose[:, :3]), angular_velocity_from_poses(log.time, pose)
+        return (central_derivative(pose[:, :3], log.time),
+                angular_velocity_from_rotations(rotvec_to_matrix_batch(pose[:, 3:]), log.time))
     return None, None
 
 
@@ -411,7 +386,8 @@ def rotation_section(time_s: NDArray[np.float64], actual_pose: NDArray[np.float6
     per_axis = np.array([rms(err[:, j]) for j in range(3)])
     total = float(math.sqrt(np.mean(per_axis ** 2)))
     window = max(1, int(round(MOVING_AVERAGE_S * rate_hz)))
-    omega = np.degrees(moving_average(angular_velocity_from_poses(time_s, actual_pose), window))
+    omega_rad = angular_velocity_from_rotations(rotvec_to_matrix_batch(actual_pose[:, 3:]), time_s)
+    omega = np.degrees(moving_average(omega_rad, window))
     model_w = None if model_omega is None else np.degrees(model_omega)
     w_rms = None if model_w is None else np.array([rms(omega[:, j] - model_w[:, j]) for j in range(3)])
     return RotationResult(robot, model, err, per_axis, total, omega, model_w, w_rms)
@@ -648,7 +624,6 @@ def _correction_delta(log: LogLike, p: ControllerParams, actual: NDArray[np.floa
         notes.append("the sensor correction is configured but the log lacks actual_qd or actual_TCP_pose: "
                      "residuals with and without it not computed")
         return None
-    from ident.motion import rotvec_to_matrix_batch
 
     rot = rotvec_to_matrix_batch(actual[:, 3:])
     pose0 = np.asarray(initial_pose if initial_pose is not None else actual[0], dtype=float)

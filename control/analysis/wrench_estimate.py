@@ -55,8 +55,9 @@ from scipy.ndimage import median_filter
 
 from control.config import ControllerParams
 from control.payload import InertialParams, gravity_wrench, sensor_wrench
-from ident.motion import (DEFAULT_CUTOFF_HZ, Motion, angular_velocity_from_rotations, central_derivative,
-                          estimate_motion, lowpass)
+from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, lowpass
+from trajectories.numerics.motion import Motion, estimate_motion
+from trajectories.numerics.derivatives import angular_velocity_from_rotations, central_derivative
 from trajectories.frames import GRAVITY
 
 REST_SPEED_M_S = 0.002

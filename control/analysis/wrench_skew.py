@@ -29,8 +29,9 @@ from scipy.optimize import minimize_scalar
 
 from control.analysis.wrench_estimate import inertial_reading
 from control.payload import InertialParams
-from ident.missed_cycles import fill_missed_cycles
-from ident.motion import estimate_motion, lowpass
+from trajectories.numerics.gaps import fill_missed_cycles
+from trajectories.numerics.motion import estimate_motion
+from trajectories.numerics.filters import lowpass
 
 CUTOFF_HZ = 30.0
 """Zero-phase low-pass of both series (Hz): above the 15 Hz band, below the double difference's noise."""

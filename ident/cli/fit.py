@@ -13,7 +13,7 @@ from control.cli.common import check_output_path, number, positive_number
 from control.config import DEFAULT_MOCKUP
 from control.logs import LogError
 from ident.fit import METHODS, WRENCH_CHOICES, FitOptions, run_fit
-from ident.motion import DEFAULT_CUTOFF_HZ
+from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ
 
 DESCRIPTION = """\
 Fit the mock-up's inertial parameters to identification sweep logs (ur_rtde column names; the project's own logs

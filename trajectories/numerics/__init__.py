@@ -1,0 +1,9 @@
+"""Numerics every package may import: filters, derivatives, gap filling and the flange motion from a log.
+
+Dependency-free (numpy, scipy's filter design, the rotation forms of :mod:`trajectories.frames`), pure: no I/O.
+
+- :mod:`.filters`: the zero-phase Butterworth low-pass and its edge samples;
+- :mod:`.derivatives`: central and five-point differences, ω from a sequence of rotations;
+- :mod:`.gaps`: missed RTDE cycles filled back onto the sample grid;
+- :mod:`.motion`: the flange's velocity, acceleration, ω and α from a logged pose (and twist).
+"""
