@@ -122,3 +122,25 @@ def test_world_to_tcp() -> None:
 
 def test_gravity_points_down() -> None:
     assert np.allclose(frames.GRAVITY, [0.0, 0.0, -9.81])
+
+
+@pytest.mark.parametrize("wrist_offset", [0.004, 0.008, 0.01, 0.012, 0.02])
+def test_the_simulated_logged_pose_is_accurate_near_pi(wrist_offset: float) -> None:
+    """The home orientation is a half-turn: the simulator's logged rotation vector a few mrad from it is the
+    rotation's logarithm to the last digits, checked against scipy's quaternion route (pinocchio's log3 is about
+    1e-11 rad off there, which finite differences of the poses turn into 1e-8 rad/s)."""
+    import dataclasses
+
+    from scipy.spatial.transform import Rotation
+
+    from control.config import load_scenario
+    from control.robot.sim.engine import SimulatedUR10e
+    from trajectories.ur10e import HOME_Q, UR10eModel
+
+    q = HOME_Q + np.array([0.0, 0.0, 0.0, wrist_offset, wrist_offset, 0.0])
+    pose = SimulatedUR10e(dataclasses.replace(load_scenario(), initial_q=q)).tcp_pose()
+    rotation, _ = UR10eModel().fk(q)
+    reference = Rotation.from_matrix(rotation).as_rotvec()
+    assert math.pi - np.linalg.norm(reference) < 0.05
+    np.testing.assert_allclose(pose[3:], reference, rtol=0, atol=3e-15)
+    np.testing.assert_allclose(frames.rotvec_to_matrix_batch(pose[None, 3:])[0], rotation, rtol=0, atol=3e-15)

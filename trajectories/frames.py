@@ -8,9 +8,11 @@ Conventions (``shared/docs/conventions.md``):
   vector (axis·angle, rad) of ``{T}`` in ``{W}``.
 * Rotations compose as rotation matrices; rotation-vector components are never added.
 
-Every rotation-vector ↔ matrix conversion goes through :func:`rotvec_to_matrix` / :func:`matrix_to_rotvec`
-(pinocchio's ``exp3``; the logarithm written out for accuracy near π). Two vectorised or unrolled forms exist where speed matters, each tested against
-these: ``ident.motion``'s batch forms (10⁵-sample fits) and the controller step's quaternions (µs budget).
+Every rotation-vector ↔ matrix conversion goes through this module: :func:`rotvec_to_matrix` /
+:func:`matrix_to_rotvec` (pinocchio's ``exp3``; the logarithm written out for accuracy near π, where the UR10e's
+home orientation sits, so every logged pose uses it) and the batch forms :func:`rotvec_to_matrix_batch` (scipy)
+and :func:`small_rotation_log` (sample-to-sample steps of 10⁵-sample fits). The controller step's quaternions
+(``control.law.body``, µs budget) are the one unrolled form elsewhere, tested against these.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import math
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 GRAVITY: NDArray[np.float64] = np.array([0.0, 0.0, -9.81])
 """Gravity in ``{W}`` (m/s²)."""
@@ -106,37 +109,17 @@ def world_to_tcp(rotation: ArrayLike, vectors_world: ArrayLike) -> NDArray[np.fl
 
 
 def rotvec_to_matrix_batch(rotvec: ArrayLike) -> NDArray[np.float64]:
-    """Rodrigues' formula for each row of an ``(N, 3)`` array of rotation vectors (rad) → ``(N, 3, 3)``.
-
-    ``R = cos θ·1 + sin θ·S(u) + (1 − cos θ)·u uᵀ``, written per entry; below 1e-9 rad the first-order ``1 + S(r)``.
-    """
-    r = np.asarray(rotvec, dtype=float).reshape(-1, 3)
-    theta = np.sqrt(np.einsum("ij,ij->i", r, r))
-    small = theta < 1e-9
-    safe = np.where(small, 1.0, theta)
-    x, y, z = (r / safe[:, None]).T
-    c = np.cos(theta)
-    s = np.sin(theta)
-    c1 = 1.0 - c
-    if np.any(small):
-        # First order: c = 1, s·u = r, (1 − c) = 0.
-        c[small], c1[small] = 1.0, 0.0
-        s[small] = 1.0
-        x[small], y[small], z[small] = r[small, 0], r[small, 1], r[small, 2]
-    out = np.empty((len(r), 3, 3))
-    xs, ys, zs = x * s, y * s, z * s
-    out[:, 0, 0] = c + c1 * x * x
-    out[:, 1, 1] = c + c1 * y * y
-    out[:, 2, 2] = c + c1 * z * z
-    xy, xz, yz = c1 * x * y, c1 * x * z, c1 * y * z
-    out[:, 0, 1], out[:, 1, 0] = xy - zs, xy + zs
-    out[:, 0, 2], out[:, 2, 0] = xz + ys, xz - ys
-    out[:, 1, 2], out[:, 2, 1] = yz - xs, yz + xs
-    return out
+    """``exp(S(r))`` for each row of an ``(N, 3)`` array of rotation vectors (rad) → ``(N, 3, 3)``: scipy's
+    vectorised ``Rotation.from_rotvec`` (through the quaternion; 2× faster than Rodrigues written per entry)."""
+    return Rotation.from_rotvec(np.asarray(rotvec, dtype=float).reshape(-1, 3)).as_matrix()
 
 
 def small_rotation_log(rotation: ArrayLike) -> NDArray[np.float64]:
-    """Rotation vector of each of ``(N, 3, 3)`` rotations whose angle is well below π (sample-to-sample steps)."""
+    """Rotation vector of each of ``(N, 3, 3)`` rotations whose angle is well below π (sample-to-sample steps).
+
+    ``atan2(‖vee‖, cos θ)·vee/‖vee‖`` from the antisymmetric part, written out: scipy's ``Rotation.from_matrix``
+    first re-orthogonalises every matrix and is 13× slower on the 10⁵-sample logs a fit differentiates.
+    """
     rm = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
     vee = 0.5 * np.stack([rm[:, 2, 1] - rm[:, 1, 2], rm[:, 0, 2] - rm[:, 2, 0], rm[:, 1, 0] - rm[:, 0, 1]], axis=1)
     sin_t = np.linalg.norm(vee, axis=1)

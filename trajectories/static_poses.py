@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from trajectories.frames import matrix_to_rotvec
 from trajectories.limits import PreflightError, RobotLimits
 from trajectories.ur10e import IKError, UR10eModel
 
@@ -56,7 +57,7 @@ def plan_static_poses(limits: RobotLimits, n: int = DEFAULT_POSES, max_tilt: flo
         phi = tilt
         while phi >= 0.0 and found is None:
             rot = r0 @ pin.exp3(axis * phi)
-            pose = np.concatenate([p0, pin.log3(rot)])
+            pose = np.concatenate([p0, matrix_to_rotvec(rot)])
             try:
                 q = kin.ik(pose, seed)
             except IKError:

@@ -32,11 +32,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
 from control.config import TICK_S
+from trajectories.frames import rotvec_to_matrix, rotvec_to_matrix_batch, small_rotation_log
 
 
 def line_phasors(t: ArrayLike, y: ArrayLike, frequencies: ArrayLike) -> NDArray[np.complex128]:
@@ -168,8 +168,7 @@ def swept_scalar(pose: ArrayLike, start_pose: ArrayLike, axis: ArrayLike, rotati
     p0 = np.asarray(start_pose, dtype=float)
     if not rotation:
         return (p[:, :3] - p0[:3]) @ n
-    r0t = pin.exp3(p0[3:]).T
-    return np.array([float(pin.log3(pin.exp3(row[3:]) @ r0t) @ n) for row in p])
+    return small_rotation_log(rotvec_to_matrix_batch(p[:, 3:]) @ rotvec_to_matrix(p0[3:]).T) @ n
 
 
 def measured_response(t: ArrayLike, command: ArrayLike, actual: ArrayLike,

@@ -21,6 +21,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from control.payload import InertialParams
+from trajectories.frames import rotvec_to_matrix
 from trajectories.ur10e import build_model
 
 MIN_BOX_EDGE_M = 0.02
@@ -36,7 +37,7 @@ def quaternion_wxyz(rotation: ArrayLike) -> NDArray[np.float64]:
 def pose_matrix(pose: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``(R, p)`` of a ``[x, y, z, rx, ry, rz]`` pose (m, rotation vector in rad)."""
     v = np.asarray(pose, dtype=float)
-    return pin.exp3(v[3:]), v[:3].copy()
+    return rotvec_to_matrix(v[3:]), v[:3].copy()
 
 
 class ArmGeometry:

@@ -17,8 +17,9 @@ in one cycle) is returned unchanged.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
+
+from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
 
 GRID_TOLERANCE = 0.25
 """A row within this fraction of a period of its cycle's time counts as on the grid."""
@@ -68,6 +69,6 @@ def fill_missed_cycles(t: ArrayLike, pose: ArrayLike, *columns: ArrayLike
 
     full_p = linear(p)
     for j, (i0, i1, frac) in enumerate(zip(ia, ib, f)):
-        r0, r1 = pin.exp3(p[i0, 3:]), pin.exp3(p[i1, 3:])
-        full_p[missing[j], 3:] = pin.log3(r0 @ pin.exp3(frac * pin.log3(r0.T @ r1)))
+        r0, r1 = rotvec_to_matrix(p[i0, 3:]), rotvec_to_matrix(p[i1, 3:])
+        full_p[missing[j], 3:] = matrix_to_rotvec(r0 @ rotvec_to_matrix(frac * matrix_to_rotvec(r0.T @ r1)))
     return full_t, full_p, [linear(c) for c in cols], int(len(missing))

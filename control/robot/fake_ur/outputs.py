@@ -8,10 +8,9 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-import pinocchio as pin
 
 from control.robot.fake_ur import protocol
-from trajectories.frames import GRAVITY
+from trajectories.frames import GRAVITY, rotvec_to_matrix
 
 
 class RTDEOutputs:
@@ -78,7 +77,7 @@ class RTDEOutputs:
         def accelerometer() -> tuple[float, ...]:
             # Specific force in the tool frame: (a − g) in {T}; at rest [0, 0, 9.81] rotated into the tool.
             s_ = snap()
-            r = pin.exp3(s_.tcp_pose[3:])
+            r = rotvec_to_matrix(s_.tcp_pose[3:])
             return tuple((r.T @ (s_.tcp_acceleration[:3] - GRAVITY)).tolist())
 
         zeros6 = (0.0,) * 6

@@ -56,7 +56,6 @@ import threading
 from typing import Any, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import TICK_S, Scenario
@@ -68,6 +67,7 @@ from control.robot.sim.sensor import FTSensor
 from control.robot.sim.sensor_artefacts import SensorArtefacts
 from control.robot.sim.ur_state import ROBOT_MODE_RUNNING, URSafetyState
 from control.robot.sim.wrench_skew import WrenchSkew
+from trajectories.frames import matrix_to_rotvec
 
 PROTECTIVE_STOP_DECEL = 10.0
 """Joint deceleration after a protective stop or a lost connection (rad/s²)."""
@@ -509,7 +509,7 @@ class SimulatedUR10e:
         raw, force = self.sensor.read(wrench, inst.rot, inst.twist[:3], self.arm.qd, first)
         if self.faults.wrench_faults:
             raw, force = self.faults.corrupt(t, raw, force)
-        pose = np.concatenate([inst.pos, pin.log3(inst.rot)])
+        pose = np.concatenate([inst.pos, matrix_to_rotvec(inst.rot)])
         return t, pose, inst.twist, inst.accel, raw, force, inst.external  # twist and accel are fresh copies
 
     def _publish(self, t: float, pose: NDArray[np.float64], twist: NDArray[np.float64], acc: NDArray[np.float64],

@@ -27,7 +27,7 @@ from control.payload import InertialParams, sensor_wrench
 from control.robot.sim.motion import IDLE, MOVE, SERVO, STOP, ArmInstant, JointLimitError, JointLimits, flange_motion
 from control.robot.sim.pushes import OperatorPushes
 from control.robot.sim.servo import JointServo
-from trajectories.frames import GRAVITY
+from trajectories.frames import GRAVITY, matrix_to_rotvec
 from trajectories.ur10e import IKError, UR10eModel
 
 SERVO_IK_TOLERANCE = 1e-8
@@ -338,11 +338,12 @@ class KinematicArm:
         return target, self.q, self.qd
 
     def _pose_of(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Flange pose of joints ``q`` (one pinocchio pass and log3; ``fk_pose`` costs 5× more)."""
+        """Flange pose of joints ``q`` (one pinocchio pass; ``fk_pose`` costs 5× more), its rotation vector by the
+        logarithm that stays accurate near π (the home orientation is a half-turn)."""
         kin = self.kin
         pin.forwardKinematics(kin.model, kin.data, q)
         placement = pin.updateFramePlacement(kin.model, kin.data, kin.tool_frame)
-        return np.concatenate([placement.translation, pin.log3(placement.rotation)])
+        return np.concatenate([placement.translation, matrix_to_rotvec(placement.rotation)])
 
     def _move_target_pose(self, now: float) -> NDArray[np.float64]:
         mv = self._move
@@ -351,7 +352,7 @@ class KinematicArm:
         if mv["kind"] == "j":
             return self.kin.fk_pose(mv["q0"] + s * mv["dq"])
         r = pin.exp3(s * mv["dth"]) @ mv["r0"]
-        return np.concatenate([mv["p0"] + s * mv["dp"], pin.log3(r)])
+        return np.concatenate([mv["p0"] + s * mv["dp"], matrix_to_rotvec(r)])
 
     def set_true_payload(self, payload: InertialParams) -> None:
         """A body was attached to the mock-up: the wrench from the next reading on is the combined body's, and a
