@@ -534,12 +534,7 @@ def optimise_excitation(
     model = model or UR10eModel()
     q0 = np.asarray(start_q, dtype=float)
     start_pose = model.fk_pose(q0)
-    if options.period is None:
-        period, periods = _default_period(duration)
-    else:
-        period = float(options.period)
-        periods = max(1, int(round(duration / period)))
-        period = duration / periods
+    period, periods = _design_period(duration, options)
     h = options.harmonics
     n = max(int(round(period * options.grid_per_second)), 4 * h + 1)
     grid = np.arange(n) * (period / n)  # one period, periodic: t = T is t = 0
@@ -560,16 +555,7 @@ def optimise_excitation(
     scale = 1.0 / np.sqrt(np.clip(np.diag(info0), 1e-12, None))
     iterations: list[dict[str, Any]] = []
     coeffs = c0
-    # Time-symmetric design: the sine coefficients a_k are fixed at 0 (module docstring, "Latency"); IPOPT
-    # removes fixed variables from the problem.
-    lbx = np.full(problem.n_coeffs + 18 * n, -np.inf)
-    ubx = np.full(problem.n_coeffs + 18 * n, np.inf)
-    if options.symmetric:
-        a_index = np.zeros((6, 2 * h), dtype=bool)
-        a_index[:, :h] = True
-        fixed = np.flatnonzero(a_index.reshape(-1, order="F"))
-        lbx[fixed] = 0.0
-        ubx[fixed] = 0.0
+    lbx, ubx = _variable_bounds(problem.n_coeffs + 18 * n, h, options.symmetric)
     shrink = 1.0
     passes = 1 + max(0, options.relinearisations)
     extra = 0
@@ -588,10 +574,7 @@ def optimise_excitation(
             sol = resurface(warm_solver, x0=problem.lift(coeffs), p=p, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx,
                               lam_x0=sol["lam_x"], lam_g0=sol["lam_g"])
             stats = warm_solver.stats()
-        coeffs = np.asarray(sol["x"]).ravel()[:problem.n_coeffs].reshape(6, 2 * h, order="F")
-        # Enforce the rest equalities exactly (remove the solver's ~tol residual).
-        e = rest_constraint_matrix(period, h)
-        coeffs = coeffs - (coeffs @ e.T) @ np.linalg.solve(e @ e.T, e)
+        coeffs = _at_rest(np.asarray(sol["x"]).ravel()[:problem.n_coeffs].reshape(6, 2 * h, order="F"), period)
         traj = ExcitationTrajectory(start_pose, period, periods, coeffs, q0)
         iterations.append({"pass": k, "status": stats.get("return_status"), "iterations": stats.get("iter_count"),
                            "objective": float(sol["f"]), "time_s": time.perf_counter() - t_start})
@@ -614,18 +597,52 @@ def optimise_excitation(
         shrink *= 0.97
         if progress:
             progress(f"tightening margins: {violations[0]}")
-    solve_time = time.perf_counter() - t_start
+    return _design_result(traj, traj0, time.perf_counter() - t_start, force_std, torque_std, rate_hz, options.seed,
+                          iterations)
+
+
+def _design_period(duration: float, options: DesignOptions) -> tuple[float, int]:
+    """The period (s) and how many of them fill ``duration``: the default, or the given period rounded so a whole
+    number of them fits."""
+    if options.period is None:
+        return _default_period(duration)
+    periods = max(1, int(round(duration / float(options.period))))
+    return duration / periods, periods
+
+
+def _variable_bounds(size: int, h: int, symmetric: bool) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bounds of the NLP's variables: free, except in a time-symmetric design, whose sine coefficients a_k are
+    fixed at 0 (module docstring, "Latency"); IPOPT removes fixed variables from the problem."""
+    lbx, ubx = np.full(size, -np.inf), np.full(size, np.inf)
+    if symmetric:
+        a_index = np.zeros((6, 2 * h), dtype=bool)
+        a_index[:, :h] = True
+        fixed = np.flatnonzero(a_index.reshape(-1, order="F"))
+        lbx[fixed] = 0.0
+        ubx[fixed] = 0.0
+    return lbx, ubx
+
+
+def _at_rest(coeffs: NDArray[np.float64], period: float) -> NDArray[np.float64]:
+    """The coefficients projected onto the rest equalities exactly (removes the solver's ~tol residual)."""
+    e = rest_constraint_matrix(period, coeffs.shape[1] // 2)
+    return coeffs - (coeffs @ e.T) @ np.linalg.solve(e @ e.T, e)
+
+
+def _design_result(traj: ExcitationTrajectory, traj0: ExcitationTrajectory, solve_time: float, force_std: float,
+                   torque_std: float, rate_hz: float, seed: int, iterations: list[dict[str, Any]]) -> DesignResult:
+    """The design with its information matrix, the initial guess's, and the metadata its file carries."""
     info = design_information(traj, force_std, torque_std, rate_hz)
     info_init = design_information(traj0, force_std, torque_std, rate_hz)
     metadata = {
         "criterion": "max log det of the noise-weighted information matrix (10 inertial + 6 bias parameters)",
         "force_std_N": force_std, "torque_std_Nm": torque_std, "rate_hz": rate_hz,
         "log_det": log_det(info), "log_det_initial": log_det(info_init), "solve_time_s": solve_time,
-        "seed": options.seed, "harmonics": h,
+        "seed": seed, "harmonics": traj.harmonics,
         "predicted_std": {name: float(s) for name, s in zip(PARAMETER_NAMES, predicted_std(info))},
     }
-    traj = ExcitationTrajectory(start_pose, period, periods, coeffs, q0, metadata)
-    return DesignResult(traj, info, info_init, log_det(info), log_det(info_init), solve_time, rate_hz,
+    final = ExcitationTrajectory(traj.start_pose, traj.period, traj.periods, traj.coefficients, traj.start_q, metadata)
+    return DesignResult(final, info, info_init, log_det(info), log_det(info_init), solve_time, rate_hz,
                         force_std, torque_std, iterations)
 
 
