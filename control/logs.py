@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import io
+import math
 import multiprocessing as mp
 import os
 import warnings
@@ -68,19 +69,27 @@ def utc_stamp() -> str:
     return _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
 
-def to_plain(value: Any) -> Any:
-    """numpy → plain Python (dict, list, float, int, bool, str) for YAML and JSON; paths become strings."""
+def to_plain(value: Any, finite: bool = False) -> Any:
+    """numpy → plain Python (dict, list, float, int, bool, str) for YAML and JSON; paths become strings.
+    ``finite``: NaN and ±inf become ``None`` (JSON has neither; a record says "not determined" as null)."""
     if isinstance(value, dict):
-        return {str(k): to_plain(v) for k, v in value.items()}
+        return {str(k): to_plain(v, finite) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [to_plain(v) for v in value]
+        return [to_plain(v, finite) for v in value]
     if isinstance(value, np.ndarray):
-        return to_plain(value.tolist())
+        return to_plain(value.tolist(), finite)
     if isinstance(value, np.generic):
-        return value.item()
+        value = value.item()
     if isinstance(value, Path):
         return str(value)
+    if finite and isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
+
+
+def finite_plain(value: Any) -> Any:
+    """:func:`to_plain` with NaN and ±inf as ``None``: the form of every JSON output and every fit record."""
+    return to_plain(value, finite=True)
 
 
 def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
@@ -190,6 +199,16 @@ class LogLike(Protocol):
     def vector(self, name: str, size: int | None = None) -> NDArray[np.float64]: ...
 
     def scalar(self, name: str) -> NDArray[np.float64]: ...
+
+
+def optional_vector(log: LogLike, name: str, size: int) -> NDArray[np.float64] | None:
+    """``(N, size)`` array of a logged vector, or ``None`` when the log lacks it or some of its components."""
+    if not log.has(name):
+        return None
+    try:
+        return np.asarray(log.vector(name, size), dtype=float).reshape(len(log.time), size)
+    except ValueError:  # LogError is a ValueError: some components missing
+        return None
 
 
 @dataclass

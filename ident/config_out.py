@@ -89,7 +89,7 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
         "identification": identification_section(result),
     }
     if result.damping is not None:
-        extra["damping_fit"] = finite_or_none_dict(result.damping.to_dict())
+        extra["damping_fit"] = finite_or_none(result.damping.to_dict())
     return MockupConfig(result.params, ctrl, None, extra)
 
 
@@ -97,7 +97,7 @@ def correction_provenance(result: FitResult) -> dict[str, Any]:
     """What ``controller.sensor_correction`` was fitted from, and what it did to the residual."""
     fc = result.sensor_correction
     assert fc is not None
-    return finite_or_none_dict({
+    return finite_or_none({
         "fitted_by": "ident fit --sensor-correction (jointly with the payload; ident/sensor_correction_fit.py)",
         "logs": [p.path.name for p in result.logs],
         "directions_determined_per_channel": dict(zip(CHANNELS, fc.ranks)),
@@ -114,7 +114,7 @@ def correction_summary(result: FitResult) -> dict[str, Any] | None:
     fc = result.sensor_correction
     if fc is None:
         return None
-    return finite_or_none_dict({
+    return finite_or_none({
         "velocity_tolerance": fc.model.velocity_tolerance,
         "terms": [{"channel": c, "feature": f, "value": v, "std": sd} for c, f, v, sd in fc.significant_terms()],
         "directions_determined": dict(zip(CHANNELS, fc.ranks)),
@@ -123,16 +123,6 @@ def correction_summary(result: FitResult) -> dict[str, Any] | None:
         "coefficients": fc.model.coefficients.tolist(),
         "std": fc.model.std.tolist() if fc.model.std is not None else None,
     })
-
-
-def finite_or_none_dict(d: Any) -> Any:
-    if isinstance(d, dict):
-        return {k: finite_or_none_dict(v) for k, v in d.items()}
-    if isinstance(d, (list, tuple)):
-        return [finite_or_none_dict(v) for v in d]
-    if isinstance(d, (np.generic,)):
-        d = d.item()
-    return finite_or_none(d)
 
 
 def identification_section(result: FitResult) -> dict[str, Any]:
@@ -157,13 +147,13 @@ def identification_section(result: FitResult) -> dict[str, Any]:
                         "sweeps": p.classification}
     if result.options.prior is not None:
         out["prior"] = {"file": str(result.options.prior), "weight": result.options.prior_weight}
-    return finite_or_none_dict(out)
+    return finite_or_none(out)
 
 
 def write_config(path: str | Path, cfg: MockupConfig) -> Path | None:
     """Validate (write to a temporary file, load it back with :func:`load_mockup`) and then write atomically,
     keeping a backup of the previous file. A result that fails validation raises and writes nothing."""
-    data = finite_or_none_dict(mockup_to_dict(cfg))
+    data = finite_or_none(mockup_to_dict(cfg))
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.check.", suffix=".yaml", dir=target.parent)
@@ -199,12 +189,12 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "condition_number": finite_or_none(result.condition_number),
         "method": result.method,
         "covariance": result.covariance.get("method", "none"),
-        "covariance_info": finite_or_none_dict(result.covariance),
+        "covariance_info": finite_or_none(result.covariance),
         "verdicts": dict(result.verdicts),
         "warnings": list(result.warnings),
-        "residual_diagnostics": [finite_or_none_dict(d.to_dict()) for d in result.diagnostics],
-        "validation": [finite_or_none_dict(v.to_dict()) for v in result.validation],
-        "static": None if result.static is None else finite_or_none_dict(static_summary(result)),
+        "residual_diagnostics": [finite_or_none(d.to_dict()) for d in result.diagnostics],
+        "validation": [finite_or_none(v.to_dict()) for v in result.validation],
+        "static": None if result.static is None else finite_or_none(static_summary(result)),
         "sensor_correction": correction_summary(result),
     }
     v = result.verdicts
@@ -215,7 +205,7 @@ def json_summary(result: FitResult) -> dict[str, Any]:
             if v.get(name) == "not determined":
                 out["com"][i] = out["com_std"][i] = None
     if result.damping is not None:
-        out["damping"] = finite_or_none_dict(result.damping.to_dict())
+        out["damping"] = finite_or_none(result.damping.to_dict())
     return out
 
 

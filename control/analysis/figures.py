@@ -19,8 +19,8 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from control.analysis.validation import AXES, ValidationResult, _vec  # noqa: E402
-from control.logs import LogLike  # noqa: E402
+from control.analysis.validation import AXES, ValidationResult  # noqa: E402
+from control.logs import LogLike, optional_vector  # noqa: E402
 from trajectories.frames import rotvec_to_matrix, world_to_tcp  # noqa: E402
 
 ROBOT = dict(color="black", lw=1.4, label="robot (measured)")
@@ -107,19 +107,19 @@ def fig_timeline(log: LogLike, result: ValidationResult, path: Path, frame: str 
     In the TCP frame every world vector is projected onto the instantaneous robot TCP basis, ``x_T = R(t)ᵀ x_W``
     (positions as the displacement from the start, ``R(t)ᵀ (p(t) − p(0))``).
     """
-    actual = _vec(log, "actual_TCP_pose", 6)
+    actual = optional_vector(log, "actual_TCP_pose", 6)
     if actual is None:
         return None
     t = log.time
-    model = _vec(log, "model_pose", 6)
-    speed = _vec(log, "actual_TCP_speed", 6)
+    model = optional_vector(log, "model_pose", 6)
+    speed = optional_vector(log, "actual_TCP_speed", 6)
     v_robot = speed[:, :3] if speed is not None else np.gradient(actual[:, :3], log.time, axis=0)
-    v_model = _vec(log, "model_velocity", 3)
-    raw = _vec(log, "wrench_unbiased", 6)
+    v_model = optional_vector(log, "model_velocity", 3)
+    raw = optional_vector(log, "wrench_unbiased", 6)
     raw_label = "raw, bias-corrected"
     if raw is None:
-        raw, raw_label = _vec(log, "actual_TCP_force", 6), "raw (actual_TCP_force)"
-    filt = _vec(log, "wrench_filtered", 6)
+        raw, raw_label = optional_vector(log, "actual_TCP_force", 6), "raw (actual_TCP_force)"
+    filt = optional_vector(log, "wrench_filtered", 6)
     replica = result.replica.poses if result.replica is not None else None
     p0 = actual[0, :3]
     series: dict[str, NDArray[np.float64] | None] = {
@@ -274,7 +274,7 @@ def fig_trajectory(log: LogLike, result: ValidationResult, path: Path, interval_
 
     The cube's orange face is the body +x face (``{T}`` x axis), so the cubes show how the mock-up turned.
     """
-    actual = _vec(log, "actual_TCP_pose", 6)
+    actual = optional_vector(log, "actual_TCP_pose", 6)
     if actual is None:
         return None
     ok = np.all(np.isfinite(actual), axis=1)
@@ -283,7 +283,7 @@ def fig_trajectory(log: LogLike, result: ValidationResult, path: Path, interval_
     t = log.time[ok]
     pose = actual[ok]
     pos = pose[:, :3] * 1e3
-    speed_v = _vec(log, "actual_TCP_speed", 6)
+    speed_v = optional_vector(log, "actual_TCP_speed", 6)
     sp = (np.linalg.norm(speed_v[ok, :3], axis=1) if speed_v is not None
           else np.linalg.norm(np.gradient(pose[:, :3], t, axis=0), axis=1)) * 1e3
     extent = float(np.max(np.ptp(pos, axis=0)))

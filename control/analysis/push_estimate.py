@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.analysis.push_fidelity import (GROUND_TRUTH_COLUMN, DEFAULT_SETTLE_S, LogLike, PushColumns, PushWindow,
-                                            detect_pushes, measure_push, push_columns, push_phase_section, _vec)
+                                            detect_pushes, measure_push, push_columns, push_phase_section)
+from control.logs import optional_vector
 from control.analysis.wrench_estimate import (MARGIN_S, EstimateInputs, ImpulseEstimate, WrenchEstimate, contact_rows,
                                               estimate_external_wrench, extend_contact, momentum_error_std,
                                               push_impulse, smoothed_force)
@@ -42,23 +43,23 @@ def log_estimate(log: LogLike, inputs: EstimateInputs, params: ControllerParams,
     """The estimate from the log's columns: ``actual_TCP_force`` minus the calibrated bias, else ``wrench_unbiased``
     (the controller's own bias-corrected reading); ``None`` when neither, or no ``actual_TCP_pose``. ``periods``:
     the log's ``model_periods`` (:func:`control.analysis.push_fidelity.push_columns`)."""
-    pose = _vec(log, "actual_TCP_pose", 6)
-    speed = _vec(log, "actual_TCP_speed", 6)
-    raw = _vec(log, "actual_TCP_force", 6)
+    pose = optional_vector(log, "actual_TCP_pose", 6)
+    speed = optional_vector(log, "actual_TCP_speed", 6)
+    raw = optional_vector(log, "actual_TCP_force", 6)
     if pose is None or not np.all(np.isfinite(pose)):
         return None
     sc = params.sensor_correction
     if raw is not None and inputs.bias is not None:
         reading, corrected = raw, False
     else:
-        reading = _vec(log, "wrench_unbiased", 6)
+        reading = optional_vector(log, "wrench_unbiased", 6)
         if reading is None:
             return None
         corrected = sc is not None and sc.apply  # the run took the correction out of what it logged
         inputs = EstimateInputs(inputs.payload, inputs.payload_std, inputs.configured_mass, inputs.configured_com, None)
     if not np.all(np.isfinite(reading)):
         reading = np.where(np.isfinite(reading), reading, 0.0)
-    qd = _vec(log, "actual_qd", 6) if sc is not None and not corrected else None
+    qd = optional_vector(log, "actual_qd", 6) if sc is not None and not corrected else None
     return estimate_external_wrench(log.time, pose, speed, reading, inputs, params, rate_hz, periods, qd)
 
 
@@ -218,7 +219,7 @@ def push_estimate_figure(log: LogLike, section: dict[str, Any], inputs: Estimate
     has no estimate or no ``wrench_filtered``. The caller saves it."""
     pushes = [p.get("estimated") or p for p in section.get("pushes", [])] + list(section.get("estimated_only", []))
     pushes = [p for p in pushes if p.get("reference") == "estimated"]
-    filtered = _vec(log, "wrench_filtered", 6)
+    filtered = optional_vector(log, "wrench_filtered", 6)
     est = log_estimate(log, inputs, params, params.rate_hz)
     if not pushes or filtered is None or est is None:
         return None
@@ -228,7 +229,7 @@ def push_estimate_figure(log: LogLike, section: dict[str, Any], inputs: Estimate
 
     t = np.asarray(log.time, dtype=float)
     force = lowpass(est.sample_wrench[:, :3], params.rate_hz)
-    truth = _vec(log, GROUND_TRUTH_COLUMN, 6)
+    truth = optional_vector(log, GROUND_TRUTH_COLUMN, 6)
     fig = matplotlib.figure.Figure(figsize=(10, 3.4 * len(pushes)), layout="constrained")
     axes = fig.subplots(len(pushes), 1, squeeze=False)[:, 0]
     for ax, p in zip(axes, pushes):

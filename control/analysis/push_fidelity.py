@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.config import ControllerParams
-from control.logs import LogLike
+from control.logs import LogLike, optional_vector
 from control.payload import InertialParams
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
 
@@ -178,15 +178,6 @@ def _num(x: Any, digits: int = 6) -> float | None:
     return round(v, digits) if math.isfinite(v) else None
 
 
-def _vec(log: LogLike, name: str, size: int) -> NDArray[np.float64] | None:
-    if not log.has(name):
-        return None
-    try:
-        return np.asarray(log.vector(name, size), dtype=float).reshape(len(log.time), size)
-    except ValueError:
-        return None
-
-
 @dataclass(frozen=True)
 class PushColumns:
     """The log's columns a push measurement reads (``None``: not logged; ``periods`` ``None``: one step per row)."""
@@ -203,8 +194,8 @@ class PushColumns:
 def push_columns(log: LogLike) -> PushColumns | str:
     """The columns for :func:`measure_push`, or the reason they cannot be had."""
     t = np.asarray(log.time, dtype=float)
-    v_model = _vec(log, "model_velocity", 3)
-    pose_model = _vec(log, "model_pose", 6)
+    v_model = optional_vector(log, "model_velocity", 3)
+    pose_model = optional_vector(log, "model_pose", 6)
     if v_model is None or pose_model is None:
         return "the log has no model_velocity / model_pose columns (a `control run` log carries them)"
     periods = None
@@ -214,8 +205,8 @@ def push_columns(log: LogLike) -> PushColumns | str:
             return "the log's model_periods column holds values below 1 or not finite"
         if np.all(periods == 1.0):
             periods = None
-    return PushColumns(t, v_model, pose_model, _vec(log, "model_angular_velocity", 3), _vec(log, "actual_TCP_pose", 6),
-                       _vec(log, "actual_TCP_speed", 6), periods)
+    return PushColumns(t, v_model, pose_model, optional_vector(log, "model_angular_velocity", 3),
+                       optional_vector(log, "actual_TCP_pose", 6), optional_vector(log, "actual_TCP_speed", 6), periods)
 
 
 def measure_push(cols: PushColumns, win: PushWindow, wrench: NDArray[np.float64], payload: InertialParams,
@@ -288,7 +279,7 @@ def push_phase_section(log: LogLike, payload: InertialParams, params: Controller
     ``target_rotation_deg``, ``robot_velocity_rms_mm_s``, ``robot_rotation_rms_deg``, ``reference``. ``params``
     must hold at the log's rate.
     """
-    truth = _vec(log, GROUND_TRUTH_COLUMN, 6)
+    truth = optional_vector(log, GROUND_TRUTH_COLUMN, 6)
     if truth is None:
         return {"available": False, "reason": NO_GROUND_TRUTH, "pushes": []}
     cols = push_columns(log)
@@ -309,9 +300,9 @@ def push_phase_figure(log: LogLike, payload: InertialParams, params: ControllerP
                       settle_s: float = DEFAULT_SETTLE_S) -> Any:
     """A matplotlib figure (or ``None`` without ground truth): per push, the speed along the push of the model, the
     robot and the target, and the rotation error of the model against the target. The caller saves it."""
-    truth = _vec(log, GROUND_TRUTH_COLUMN, 6)
-    v_model = _vec(log, "model_velocity", 3)
-    pose_model = _vec(log, "model_pose", 6)
+    truth = optional_vector(log, GROUND_TRUTH_COLUMN, 6)
+    v_model = optional_vector(log, "model_velocity", 3)
+    pose_model = optional_vector(log, "model_pose", 6)
     if truth is None or v_model is None or pose_model is None:
         return None
     t = np.asarray(log.time, dtype=float)
@@ -320,8 +311,8 @@ def push_phase_figure(log: LogLike, payload: InertialParams, params: ControllerP
         return None
     import matplotlib.figure
 
-    speed_robot = _vec(log, "actual_TCP_speed", 6)
-    w_model = _vec(log, "model_angular_velocity", 3)
+    speed_robot = optional_vector(log, "actual_TCP_speed", 6)
+    w_model = optional_vector(log, "model_angular_velocity", 3)
     fig = matplotlib.figure.Figure(figsize=(11, 3.6 * len(windows)), layout="constrained")
     axes = fig.subplots(len(windows), 2, squeeze=False)
     for row, win in enumerate(windows):

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_mockup
-from control.logs import LogData, LogError, read_log
+from control.logs import LogData, LogError, finite_plain, read_log
 from control.payload import InertialParams
 from control.analysis.validation import ValidationResult, metrics, summary_stats, validate
 from control.analysis.wrench_estimate import EstimateInputs, PayloadStd
@@ -355,16 +355,5 @@ def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path)
     return text
 
 
-def jsonable(x: Any) -> Any:
-    """NaN/inf → null, numpy → plain, recursively."""
-    if isinstance(x, dict):
-        return {k: jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return jsonable(x.tolist())
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+jsonable = finite_plain
+"""The one JSON cleaner (:func:`control.logs.finite_plain`) under the name the validate CLI imports."""

@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from control.analysis.coasts import CoastSegment, coast_segments
 from control.config import ControllerParams
-from control.logs import LogLike
+from control.logs import LogLike, optional_vector
 from control.payload import InertialParams
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, rotvec_to_matrix_batch, world_to_tcp
 from trajectories.numerics.derivatives import angular_velocity_from_rotations, central_derivative
@@ -193,14 +193,7 @@ def _default_replayer() -> Replayer:
     return replay_model
 
 
-def _vec(log: LogLike, name: str, size: int) -> NDArray[np.float64] | None:
-    """``(N, size)`` array of a logged vector, or ``None`` when any of its columns is missing."""
-    if not log.has(name):
-        return None
-    try:
-        return np.asarray(log.vector(name, size), dtype=float).reshape(len(log.time), size)
-    except ValueError:  # LogError is a ValueError: some components missing
-        return None
+_vec = optional_vector
 
 
 def _scalar(log: LogLike, name: str) -> NDArray[np.float64] | None:

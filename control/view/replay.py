@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from control.logs import LogData
+from control.logs import LogData, optional_vector
 from control.analysis.validation import ValidationResult
 
 
@@ -69,10 +69,6 @@ class ReplayTrack:
         return float(self.time[-1])
 
 
-def _opt(log: LogData, name: str, size: int) -> NDArray[np.float64] | None:
-    return log.vector(name, size) if log.has(name) else None
-
-
 def _contacts(time_s: NDArray[np.float64], counter: NDArray[np.float64], n_conf: int) -> list[Interval]:
     """Stretches with the force channel confirmed (counter saturated): the pushes as the controller saw them."""
     on = counter >= n_conf
@@ -95,17 +91,17 @@ def build_track(log: LogData, result: ValidationResult | None) -> ReplayTrack:
     q = log.vector("actual_q", 6)
     tcp = log.vector("actual_TCP_pose", 6)
     controller = log.has("model_pose")
-    commanded = _opt(log, "model_pose", 6) if controller else _opt(log, "commanded_pose", 6)
+    commanded = optional_vector(log, "model_pose", 6) if controller else optional_vector(log, "commanded_pose", 6)
     if log.has("model_velocity"):
         speed = np.linalg.norm(log.vector("model_velocity", 3), axis=1)
     elif log.has("actual_TCP_speed"):
         speed = np.linalg.norm(log.vector("actual_TCP_speed", 6)[:, :3], axis=1)
     else:
         speed = np.zeros(len(time_s))
-    raw = _opt(log, "wrench_unbiased", 6)
-    raw = raw if raw is not None else _opt(log, "actual_TCP_force", 6)
+    raw = optional_vector(log, "wrench_unbiased", 6)
+    raw = raw if raw is not None else optional_vector(log, "actual_TCP_force", 6)
     counter = log.scalar("force_counter") if log.has("force_counter") else None
-    track = ReplayTrack(time_s, q, tcp, commanded, speed, _opt(log, "wrench_filtered", 6), raw, counter,
+    track = ReplayTrack(time_s, q, tcp, commanded, speed, optional_vector(log, "wrench_filtered", 6), raw, counter,
                         log.scalar("brake_factor") if log.has("brake_factor") else None,
                         "controller" if controller else "sweep")
     if result is None:
