@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, MockupConfig, load_mockup
-from control.logs import LogData, LogError, check_timestamps, read_header, read_log
+from control.logs import LogData, LogError, check_timestamps, finite_plain, read_header, read_log
 from control.payload import InertialParams
 from ident.coast_fit import fit_damping_logs
 from ident.damping import DampingResult
@@ -603,31 +603,30 @@ def load_base(options: FitOptions) -> MockupConfig | None:
     return None
 
 
-def run_fit(options: FitOptions) -> FitResult:
-    """The whole fit. Raises LogError/ConfigError (bad input) with the file named."""
-    if options.method not in METHODS:
-        raise ValueError(f"unknown method {options.method!r}")
-    if not options.cutoff_hz > 0:
-        raise LogError("--cutoff", f"must be > 0 Hz, got {options.cutoff_hz:g}")
-    base = load_base(options)
-    fallback = base.payload if base is not None else load_mockup(DEFAULT_MOCKUP).payload
-    prior = load_mockup(options.prior).payload if options.prior is not None else None
-    notes: list[str] = []
-    inertial_paths: list[Path] = []
-    static_paths: list[Path] = []
-    coast_paths = [Path(p) for p in options.coast_logs]
+@dataclass
+class _LogSet:
+    """The logs of one fit, sorted by what they carry."""
+
+    inertial: list[Path]
+    static: list[Path]
+    coast: list[Path]
+
+
+def _sort_logs(options: FitOptions, notes: list[str]) -> _LogSet:
+    """Sweeps, static poses and controller logs (damping only); the held-out logs checked to be predictable."""
+    logs = _LogSet([], [], [Path(p) for p in options.coast_logs])
     for p in options.logs:
         path = Path(p)
         if not path.is_file():
             raise LogError(path, "file not found", "check the path")
         header = read_header(path)
         if is_controller_log(header):
-            coast_paths.append(path)
+            logs.coast.append(path)
             notes.append(f"{path.name}: a controller log (operator pushes act on the mock-up): used for damping only")
         elif is_static_log(header):
-            static_paths.append(path)
+            logs.static.append(path)
         else:
-            inertial_paths.append(path)
+            logs.inertial.append(path)
     for p in options.validate_logs:
         path = Path(p)
         if not path.is_file():
@@ -637,170 +636,231 @@ def run_fit(options: FitOptions) -> FitResult:
         if is_controller_log(read_header(path)):
             raise LogError(path, "is a controller log: operator pushes act on it, it cannot be predicted (--validate)",
                            "hold out a sweep log")
-    prepared: list[PreparedLog] = []
-    ne = NormalEquations()
+    return logs
+
+
+@dataclass
+class _SweepEquations:
+    """The sweeps prepared and their normal equations (one bias, or each log's bias concentrated out)."""
+
+    prepared: list[PreparedLog]
+    ne: NormalEquations
+    per_log_ne: list[NormalEquations]
+    corrections: list[CorrectionEquations] | None
+
+
+def _sweep_equations(paths: list[Path], options: FitOptions, notes: list[str]) -> _SweepEquations:
     per_log = options.bias == "per-log"
-    per_log_ne: list[NormalEquations] = []
     corrections: list[CorrectionEquations] | None = None
     if options.sensor_correction:
         if per_log or options.method == "paper":
             raise LogError("--sensor-correction", "is fitted jointly with one shared sensor bias by wls or consistent",
                            "drop --bias per-log / --method paper")
         corrections = [CorrectionEquations(eps) for eps in VELOCITY_TOLERANCES]
-    for path in inertial_paths:
+    eq = _SweepEquations([], NormalEquations(), [], corrections)
+    for path in paths:
         pl = prepare_log(path, options)
         rate = pl.rate_hz
-        if prepared and abs(rate - prepared[0].rate_hz) > 1e-3 * rate:
-            notes.append(f"{path.name} is at {rate:.4g} Hz, {prepared[0].path.name} at {prepared[0].rate_hz:.4g} Hz: "
-                         "each log is filtered at its own rate")
+        if eq.prepared and abs(rate - eq.prepared[0].rate_hz) > 1e-3 * rate:
+            notes.append(f"{path.name} is at {rate:.4g} Hz, {eq.prepared[0].path.name} at "
+                         f"{eq.prepared[0].rate_hz:.4g} Hz: each log is filtered at its own rate")
         sub = NormalEquations()
         accumulate(pl, sub, corrections=corrections)
         if per_log:
             # Each log's bias concentrated out of its own equations: the joint fit with one bias per log.
-            per_log_ne.append(sub)
-            ne.merge(sub.without_offsets())
+            eq.per_log_ne.append(sub)
+            eq.ne.merge(sub.without_offsets())
         else:
-            ne.merge(sub)
-        prepared.append(pl)
-    wls = est = None
-    paper = None
-    diagnostics: list[ChannelDiagnostics] = []
-    warnings: list[str] = []
+            eq.ne.merge(sub)
+        eq.prepared.append(pl)
+    return eq
+
+
+@dataclass
+class _SweepFit:
+    """What the sweeps give: the estimates, their robust covariance, the residuals and what they say."""
+
+    wls: InertialEstimate | None = None
+    est: InertialEstimate | None = None
+    paper: PaperResult | None = None
     robust: RobustCovariance | None = None
-    residuals: list[NDArray[np.float64]] = []
-    fitted_correction: FittedCorrection | None = None
-    correction_rms: dict[str, list[float]] = {}
-    if prepared:
-        excited = [p for p in prepared if "no excitation" not in p.notes]
-        if not excited:
-            raise LogError(", ".join(str(p.path) for p in prepared), "has no excitation (the payload hardly moves: "
-                           f"peak acceleration below {MIN_ACCEL} m/s² and {MIN_ALPHA} rad/s²)",
-                           "run identification sweeps (`ident sweep`)")
+    residuals: list[NDArray[np.float64]] = field(default_factory=list)
+    diagnostics: list[ChannelDiagnostics] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    correction: FittedCorrection | None = None
+    correction_rms: dict[str, list[float]] = field(default_factory=dict)
+
+
+def _fit_sweeps(eq: _SweepEquations, options: FitOptions, fallback: InertialParams, prior: InertialParams | None,
+                notes: list[str]) -> _SweepFit:
+    """WLS (and the consistent fit), the joint sensor correction, the HAC covariance, diagnostics, the paper fit."""
+    out = _SweepFit()
+    prepared, ne = eq.prepared, eq.ne
+    if not prepared:
+        return out
+    excited = [p for p in prepared if "no excitation" not in p.notes]
+    if not excited:
+        raise LogError(", ".join(str(p.path) for p in prepared), "has no excitation (the payload hardly moves: "
+                       f"peak acceleration below {MIN_ACCEL} m/s² and {MIN_ALPHA} rad/s²)",
+                       "run identification sweeps (`ident sweep`)")
+    for p in prepared:
+        if p not in excited:
+            notes.append(f"{p.path.name}: no excitation; it only helps the bias estimate")
+    names = ", ".join(str(p.path) for p in prepared)
+    try:
+        conc = chi2_by_eps = None
+        if eq.corrections is not None:
+            rms_before = np.sqrt(ne.rss(fit_wls(ne, fallback).theta, raw=True) / max(ne.samples, 1))
+            conc, chi2_by_eps = _concentrated(ne, eq.corrections, fallback)
+            ne = conc.ne
+        wls = fit_wls(ne, fallback)
+        est = wls
+        if options.method == "consistent":
+            est = fit_consistent(ne, wls, fallback, prior, options.prior_weight)
+    except IdentificationError as exc:
+        raise LogError(names, str(exc)) from None
+    if conc is not None:
+        # The residuals, scores and diagnostics below are those of the joint fit: the correction at θ̂ out.
+        first = solve_correction(conc, est.theta, est.cov, est.noise_std)
         for p in prepared:
-            if p not in excited:
-                notes.append(f"{p.path.name}: no excitation; it only helps the bias estimate")
-        names = ", ".join(str(p.path) for p in prepared)
+            subtract_correction(p, first.model.coefficients, first.model.velocity_tolerance)
+    # Coloured noise and misfit: the sandwich covariance replaces the white-noise one for every estimator.
+    robust_cov, out.robust, out.residuals = robust_covariance(
+        prepared, est, ne.information(1.0 / est.noise_std**2), eq.per_log_ne if options.bias == "per-log" else None)
+    wls.cov = robust_cov
+    est.cov = robust_cov.copy()
+    out.wls, out.est = wls, est
+    if conc is not None:
+        out.correction = solve_correction(conc, est.theta, est.cov, est.noise_std, out.robust.inflation, chi2_by_eps)
+        rms_after = np.sqrt(np.mean(np.vstack(out.residuals) ** 2, axis=0))
+        out.correction_rms = {"without": [float(x) for x in rms_before], "with": [float(x) for x in rms_after]}
+        notes.append(f"sensor correction fitted jointly (ε = {conc.eqs.velocity_tolerance:g} rad/s of "
+                     f"{', '.join(f'{e:g}' for e in VELOCITY_TOLERANCES)}; "
+                     f"{sum(out.correction.ranks)} of {6 * CORRECTION_FEATURES} terms' directions determined)")
+    out.diagnostics, out.warnings = residual_diagnostics(prepared, out.residuals, est, options.report)
+    if options.method == "paper":
+        sweeps = [PaperSweep(p.path.name, p.motion.time, p.motion.rotation, p.position, p.motion.accel,
+                             p.omega_raw, p.wrench_raw, p.valid, p.wrench_filtered) for p in prepared]  # type: ignore[union-attr]
         try:
-            conc = chi2_by_eps = None
-            if corrections is not None:
-                rms_before = np.sqrt(ne.rss(fit_wls(ne, fallback).theta, raw=True) / max(ne.samples, 1))
-                conc, chi2_by_eps = _concentrated(ne, corrections, fallback)
-                ne = conc.ne
-            wls = fit_wls(ne, fallback)
-            est = wls
-            if options.method == "consistent":
-                est = fit_consistent(ne, wls, fallback, prior, options.prior_weight)
-        except IdentificationError as exc:
-            raise LogError(names, str(exc)) from None
-        if conc is not None:
-            # The residuals, scores and diagnostics below are those of the joint fit: the correction at θ̂ out.
-            first = solve_correction(conc, est.theta, est.cov, est.noise_std)
-            for p in prepared:
-                subtract_correction(p, first.model.coefficients, first.model.velocity_tolerance)
-        # Coloured noise and misfit: the sandwich covariance replaces the white-noise one for every estimator.
-        robust_cov, robust, residuals = robust_covariance(prepared, est, ne.information(1.0 / est.noise_std**2),
-                                                          per_log_ne if per_log else None)
-        wls.cov = robust_cov
-        est.cov = robust_cov.copy()
-        if conc is not None:
-            fitted_correction = solve_correction(conc, est.theta, est.cov, est.noise_std, robust.inflation, chi2_by_eps)
-            rms_after = np.sqrt(np.mean(np.vstack(residuals) ** 2, axis=0))
-            correction_rms = {"without": [float(x) for x in rms_before], "with": [float(x) for x in rms_after]}
-            notes.append(f"sensor correction fitted jointly (ε = {conc.eqs.velocity_tolerance:g} rad/s of "
-                         f"{', '.join(f'{e:g}' for e in VELOCITY_TOLERANCES)}; "
-                         f"{sum(fitted_correction.ranks)} of {6 * CORRECTION_FEATURES} terms' directions determined)")
-        diagnostics, warnings = residual_diagnostics(prepared, residuals, est, options.report)
-        if options.method == "paper":
-            sweeps = [PaperSweep(p.path.name, p.motion.time, p.motion.rotation, p.position, p.motion.accel,
-                                 p.omega_raw, p.wrench_raw, p.valid, p.wrench_filtered) for p in prepared]  # type: ignore[union-attr]
-            try:
-                paper = fit_paper(sweeps)
-            except ValueError as exc:
-                raise LogError(names, str(exc)) from None
-        if not options.keep_arrays:
-            for p in prepared:
-                release_arrays(p)
-    static: StaticFit | None = None
-    static_summ: list[dict[str, Any]] = []
-    if static_paths:
-        if options.method == "paper" or per_log:
-            raise LogError(static_paths[0], "static poses go with --method wls or consistent and one shared bias",
-                           "drop --method paper / --bias per-log, or fit the static log on its own")
-        means = []
-        for path in static_paths:
-            m_k, summ = read_static_log(path, options)
-            means += m_k
-            static_summ.append(summ)
-        try:
-            static = fit_static(means)
+            out.paper = fit_paper(sweeps)
         except ValueError as exc:
-            raise LogError(", ".join(map(str, static_paths)), str(exc)) from None
-        if est is not None:
-            fuse_static(est, static)
-            notes.append(f"{len(means)} static poses fused with the sweeps' fit (information-weighted; their own "
-                         f"fit: mass {static.mass:.4f} kg, Birge ratio {static.birge:.2f})")
-        else:
-            notes.append(f"{len(means)} static poses alone: mass, CoM and sensor bias from gravity (Birge ratio "
-                         f"{static.birge:.2f}); the inertia is kept from the prior or the existing config")
-    damping = None
-    coast_summ: list[dict[str, Any]] = []
+            raise LogError(names, str(exc)) from None
+    if not options.keep_arrays:
+        for p in prepared:
+            release_arrays(p)
+    return out
+
+
+def _fit_static_logs(paths: list[Path], options: FitOptions, est: InertialEstimate | None,
+                     notes: list[str]) -> tuple[StaticFit | None, list[dict[str, Any]]]:
+    """The static poses' own fit, fused into the sweeps' estimate ``est`` when there is one."""
+    if not paths:
+        return None, []
+    if options.method == "paper" or options.bias == "per-log":
+        raise LogError(paths[0], "static poses go with --method wls or consistent and one shared bias",
+                       "drop --method paper / --bias per-log, or fit the static log on its own")
+    means, summaries = [], []
+    for path in paths:
+        m_k, summ = read_static_log(path, options)
+        means += m_k
+        summaries.append(summ)
+    try:
+        static = fit_static(means)
+    except ValueError as exc:
+        raise LogError(", ".join(map(str, paths)), str(exc)) from None
+    if est is not None:
+        fuse_static(est, static)
+        notes.append(f"{len(means)} static poses fused with the sweeps' fit (information-weighted; their own "
+                     f"fit: mass {static.mass:.4f} kg, Birge ratio {static.birge:.2f})")
+    else:
+        notes.append(f"{len(means)} static poses alone: mass, CoM and sensor bias from gravity (Birge ratio "
+                     f"{static.birge:.2f}); the inertia is kept from the prior or the existing config")
+    return static, summaries
+
+
+@dataclass
+class _Payload:
+    """The fit's answer: the body, whether its inertia was identified, its 1σ and the sensor bias."""
+
+    params: InertialParams
+    inertia_ok: bool
+    derived: DerivedUncertainty
+    bias: NDArray[np.float64]
+    bias_std: NDArray[np.float64]
+    consistent: bool
+    cond: float | None
+
+
+def _nan_derived(params: InertialParams, identified: NDArray[np.bool_]) -> DerivedUncertainty:
+    return propagate_uncertainty(params, np.full((16, 16), np.nan), identified)
+
+
+def _select_payload(sw: _SweepFit, eq: _SweepEquations, static: StaticFit | None, options: FitOptions,
+                    fallback: InertialParams, prior: InertialParams | None, notes: list[str]) -> _Payload:
+    """Which estimate is the answer: the static poses alone, the paper method's, the sweeps' (WLS or consistent,
+    fused with any static poses), or the existing config's payload when nothing was fitted."""
+    est, paper = sw.est, sw.paper
     if est is None and static is not None:
         keep = prior if prior is not None else fallback
-        params, inertia_ok = InertialParams(static.mass, static.com, keep.inertia), False
+        params = InertialParams(static.mass, static.com, keep.inertia)
         cov16 = np.full((16, 16), np.nan)
         cov16[np.ix_(STATIC_INDEX, STATIC_INDEX)] = static.cov
         derived = propagate_uncertainty(params, cov16, np.array([True] * 4 + [False] * 6))
-        bias, bias_std = static.bias.copy(), np.sqrt(np.diag(static.cov)[4:])
-        consistent, cond = params.is_physically_consistent(), None
-    elif options.method == "paper" and paper is not None:
+        return _Payload(params, False, derived, static.bias.copy(), np.sqrt(np.diag(static.cov)[4:]),
+                        params.is_physically_consistent(), None)
+    if options.method == "paper" and paper is not None:
         params = paper.params(fallback.inertia)
-        inertia_ok = paper.inertia_diag is not None
-        derived = propagate_uncertainty(params, np.full((16, 16), np.nan), np.ones(10, dtype=bool))
+        derived = _nan_derived(params, np.ones(10, dtype=bool))
         inertia_std = np.full((3, 3), np.nan)
         if paper.inertia_diag_std is not None:
             np.fill_diagonal(inertia_std, paper.inertia_diag_std)
         derived.mass_std, derived.com_std, derived.inertia_std = paper.mass_std, paper.com_std, inertia_std
         derived.principal_moments_std = np.full(3, np.nan)
         derived.principal_axes_std_rad = np.full(3, np.nan)
-        bias, bias_std = paper.bias, np.full(6, np.nan)
-        consistent = params.is_physically_consistent()
-        cond = wls.condition_number if wls else None
         notes += paper.notes
-    elif est is not None:
-        params = est.params
-        inertia_ok = est.inertia_identified
-        derived = propagate_uncertainty(params, est.cov, est.identified)
-        bias = est.bias
-        bias_std = np.sqrt(np.abs(np.diag(est.cov)[N_INERTIAL:]))
-        consistent, cond = est.consistent, est.condition_number
+        return _Payload(params, paper.inertia_diag is not None, derived, paper.bias, np.full(6, np.nan),
+                        params.is_physically_consistent(), sw.wls.condition_number if sw.wls else None)
+    if est is not None:
+        chosen = _Payload(est.params, est.inertia_identified, propagate_uncertainty(est.params, est.cov, est.identified),
+                          est.bias, np.sqrt(np.abs(np.diag(est.cov)[N_INERTIAL:])), est.consistent,
+                          est.condition_number)
         notes += est.notes
-        if per_log:
-            for pl, sub in zip(prepared, per_log_ne):
+        if options.bias == "per-log":
+            for pl, sub in zip(eq.prepared, eq.per_log_ne):
                 pl.bias, pl.bias_std = sub.offsets(est.theta, est.cov, est.noise_std)
-            bias, bias_std = np.full(6, np.nan), np.full(6, np.nan)
-            notes.append(f"one sensor bias per log (--bias per-log, {len(prepared)} logs): see each log's bias")
-    else:
-        params, inertia_ok = fallback, False
-        derived = propagate_uncertainty(params, np.full((16, 16), np.nan), np.zeros(10, dtype=bool))
-        derived.mass_std, derived.com_std = float("nan"), np.full(3, np.nan)
-        bias, bias_std, consistent, cond = np.full(6, np.nan), np.full(6, np.nan), params.is_physically_consistent(), None
-        notes.append("no sweep logs: the payload is kept from the existing config")
+            chosen.bias, chosen.bias_std = np.full(6, np.nan), np.full(6, np.nan)
+            notes.append(f"one sensor bias per log (--bias per-log, {len(eq.prepared)} logs): see each log's bias")
+        return chosen
+    derived = _nan_derived(fallback, np.zeros(10, dtype=bool))
+    derived.mass_std, derived.com_std = float("nan"), np.full(3, np.nan)
+    notes.append("no sweep logs: the payload is kept from the existing config")
+    return _Payload(fallback, False, derived, np.full(6, np.nan), np.full(6, np.nan),
+                    fallback.is_physically_consistent(), None)
+
+
+def _covariance_and_verdicts(chosen: _Payload, sw: _SweepFit, static: StaticFit | None, options: FitOptions,
+                             fallback: InertialParams, prior: InertialParams | None,
+                             notes: list[str]) -> tuple[dict[str, Any], dict[str, str]]:
+    """Which covariance the 1σ come from, and the verdict per parameter; an inertia the data do not determine is
+    replaced by the prior's (else the existing config's) in ``chosen``."""
     covariance: dict[str, Any] = {"method": "none"}
     verdicts: dict[str, str] = {}
+    robust, est = sw.robust, sw.est
     if robust is not None and options.method != "paper":
+        assert est is not None
         covariance = {"method": "hac", "estimator": "overlapping batch means of the score (Bartlett kernel)",
                       "block_samples": robust.block, "dof": round(robust.dof, 1), "inflation": round(robust.inflation, 4),
                       "correlation_time_samples": [round(float(x), 2) for x in robust.correlation_time]}
-        verdicts = parameter_verdicts(params, derived, not inertia_ok)
-        if inertia_ok and verdicts["inertia"] == NOT_DETERMINED:
+        verdicts = parameter_verdicts(chosen.params, chosen.derived, not chosen.inertia_ok)
+        if chosen.inertia_ok and verdicts["inertia"] == NOT_DETERMINED:
             # Not determined: keep the prior's (else the existing config's) inertia, never an arbitrary body.
             keep = prior if prior is not None else fallback
-            params = InertialParams(params.mass, params.com, keep.inertia)
-            inertia_ok = False
+            chosen.params = InertialParams(chosen.params.mass, chosen.params.com, keep.inertia)
+            chosen.inertia_ok = False
             ident_mask = est.identified.copy()
             ident_mask[4:N_INERTIAL] = False
-            derived = propagate_uncertainty(params, est.cov, ident_mask)
-            consistent = params.is_physically_consistent()
+            chosen.derived = propagate_uncertainty(chosen.params, est.cov, ident_mask)
+            chosen.consistent = chosen.params.is_physically_consistent()
             notes.append("inertia not determined (1σ ≥ a third of the largest principal moment): kept from the "
                          + ("prior" if prior is not None else "existing config"))
     elif options.method == "paper":
@@ -811,20 +871,49 @@ def run_fit(options: FitOptions) -> FitResult:
                                               "poses": static.poses, "birge_ratio": round(static.birge, 3)})
         if est is None:
             covariance["method"] = "static-wls"
-            verdicts = parameter_verdicts(params, derived, True)
+            verdicts = parameter_verdicts(chosen.params, chosen.derived, True)
+    return covariance, verdicts
+
+
+def run_fit(options: FitOptions) -> FitResult:
+    """The whole fit, in stages: sort the logs, the sweeps' equations and fits, the static poses, the answer, its
+    covariance and verdicts, the held-out scores, the damping. Raises LogError/ConfigError (bad input) with the file
+    named."""
+    if options.method not in METHODS:
+        raise ValueError(f"unknown method {options.method!r}")
+    if not options.cutoff_hz > 0:
+        raise LogError("--cutoff", f"must be > 0 Hz, got {options.cutoff_hz:g}")
+    base = load_base(options)
+    fallback = base.payload if base is not None else load_mockup(DEFAULT_MOCKUP).payload
+    prior = load_mockup(options.prior).payload if options.prior is not None else None
+    notes: list[str] = []
+    logs = _sort_logs(options, notes)
+    eq = _sweep_equations(logs.inertial, options, notes)
+    sw = _fit_sweeps(eq, options, fallback, prior, notes)
+    static, static_summ = _fit_static_logs(logs.static, options, sw.est, notes)
+    chosen = _select_payload(sw, eq, static, options, fallback, prior, notes)
+    covariance, verdicts = _covariance_and_verdicts(chosen, sw, static, options, fallback, prior, notes)
     validation: list[HeldOutScore] = []
+    warnings = list(sw.warnings)
     if options.validate_logs:
-        if est is None:
+        if sw.est is None:
             raise LogError("--validate", "held-out logs need a fit from sweep logs", "name sweep logs to fit")
-        validation, held_warnings = validate_held_out(options.validate_logs, options, params, est.noise_std,
-                                                      fitted_correction)
+        validation, held_warnings = validate_held_out(options.validate_logs, options, chosen.params,
+                                                      sw.est.noise_std, sw.correction)
         warnings += held_warnings
-    if coast_paths:
+    damping, coast_summ = None, []
+    if logs.coast:
         ctrl = base.controller if base is not None else ControllerParams()
-        damping, coast_summ = fit_damping_logs(coast_paths, ctrl, params.mass)
-    return FitResult(options.method, params, inertia_ok, derived, bias, bias_std, consistent, cond, wls, est, paper,
-                     prepared, coast_summ, damping, base, fallback, notes, options, covariance, verdicts, residuals,
-                     diagnostics, warnings, validation, static, static_summ, fitted_correction, correction_rms)
+        damping, coast_summ = fit_damping_logs(logs.coast, ctrl, chosen.params.mass)
+    return FitResult(
+        method=options.method, params=chosen.params, inertia_identified=chosen.inertia_ok,
+        uncertainty=chosen.derived, bias=chosen.bias, bias_std=chosen.bias_std, consistent=chosen.consistent,
+        condition_number=chosen.cond, wls=sw.wls, estimate=sw.est, paper=sw.paper, logs=eq.prepared,
+        coast_logs=coast_summ, damping=damping, base=base, fallback=fallback, notes=notes, options=options,
+        covariance=covariance, verdicts=verdicts, residuals=sw.residuals, diagnostics=sw.diagnostics,
+        warnings=warnings, validation=validation, static=static, static_logs=static_summ,
+        sensor_correction=sw.correction, correction_rms=sw.correction_rms,
+    )
 
 
 def _concentrated(ne: NormalEquations, corrections: list[CorrectionEquations], fallback: InertialParams
@@ -842,12 +931,5 @@ def _concentrated(ne: NormalEquations, corrections: list[CorrectionEquations], f
     return best, chi2s
 
 
-def finite_or_none(x: Any) -> Any:
-    """JSON-safe: NaN/inf → None, recursively through lists."""
-    if isinstance(x, (list, tuple)):
-        return [finite_or_none(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return finite_or_none(x.tolist())
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(float(x)) else None
-    return x
+finite_or_none = finite_plain
+"""The one JSON/NaN cleaner (:func:`control.logs.finite_plain`) under the name the fit's writers import."""

@@ -81,15 +81,13 @@ def classify(sweep: PaperSweep) -> tuple[str, int]:
     return "none", -1
 
 
-def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
-    """The paper's three regressions; raises ValueError when there is no translation sweep."""
-    kinds = {s.name: classify(s) for s in sweeps}
-    trans = [(s, kinds[s.name][1]) for s in sweeps if kinds[s.name][0] == "translation"]
-    rots = [(s, kinds[s.name][1]) for s in sweeps if kinds[s.name][0] == "rotation"]
-    notes: list[str] = []
-    if not trans:
-        raise ValueError("the paper method needs at least one translation sweep (a log with a sinusoidal translation)")
-    # --- mass: one m, one intercept per sweep, weights |a|.
+_Tagged = list[tuple[PaperSweep, int]]
+"""Sweeps with the world axis each one excites."""
+
+
+def _fit_mass(trans: _Tagged) -> tuple[float, float, dict[str, float], int]:
+    """One mass and one intercept per translation sweep from ``F = −m·a + c_j``, weights ``|a|``: mass (kg), its
+    batch-means 1σ, the weighted R² per sweep and the block length (samples) of the batch means."""
     rows_x, rows_y, rows_w, r2 = [], [], [], {}
     for j, (s, ax) in enumerate(trans):
         a = s.accel[s.valid, ax]
@@ -108,7 +106,6 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
     rate = 1.0 / float(np.median(np.diff(trans[0][0].time)))
     block = max(1, int(BLOCK_S * rate))
     cov_m = block_sandwich(x * w[:, None], resid, cov_u, block)
-    mass, mass_std = float(beta[0]), float(np.sqrt(cov_m[0, 0]))
     start = 0
     for j, (s, ax) in enumerate(trans):
         n = int(s.valid.sum())
@@ -116,7 +113,13 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
         ybar = np.sum(ww * yy) / np.sum(ww)
         r2["xyz"[ax] + f" ({s.name})"] = float(1.0 - np.sum(ww * rr**2) / np.sum(ww * (yy - ybar) ** 2))
         start += n
-    # --- CoM: τ = −S(F) r + b_j.
+    return float(beta[0]), float(np.sqrt(cov_m[0, 0])), r2, block
+
+
+def _fit_com(trans: _Tagged, mass: float, block: int
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``τ = −S(F)·r + b_j`` over the translation sweeps: the CoM in {T} (m), its 1σ, the sensor bias in {T}
+    (N, N·m) and the CoM's covariance in {T}."""
     blocks_x, blocks_y = [], []
     for j, (s, _ax) in enumerate(trans):
         # Regressor from the filtered force: the raw force's noise in a regressor would bias r toward 0
@@ -142,10 +145,15 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
                           for s, _ in trans], axis=0)
     torque_bias = np.mean([sol[3 + 3 * j:6 + 3 * j] for j in range(len(trans))], axis=0)
     bias = np.concatenate([r0.T @ force_bias, r0.T @ torque_bias])
-    # --- inertia: single channel per rotation sweep.
+    return com, com_std, bias, r0.T @ cov_c[:3, :3] @ r0
+
+
+def _fit_inertia(rots: _Tagged, com: NDArray[np.float64], cov_com: NDArray[np.float64], notes: list[str]
+                 ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
+    """One moment per rotation sweep, single channel (``τ_CoM = −I·α + c``), mapped to {T}'s diagonal; ``None``
+    unless every world axis has its sweep."""
     diag_w = np.full(3, np.nan)
     diag_w_std = np.full(3, np.nan)
-    cov_com = r0.T @ cov_c[:3, :3] @ r0
     for s, ax in rots:
         dt = float(np.median(np.diff(s.time)))
         alpha = five_point_derivative(s.omega, dt)
@@ -164,22 +172,34 @@ def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
         # The CoM estimate enters τ_CoM = τ − (R c) × F; its uncertainty adds (R c × m g changes with θ ∝ α).
         grad = np.array([(moment(com + h)[0] - moment(com - h)[0]) / 2e-4 for h in np.eye(3) * 1e-4])
         diag_w[ax], diag_w_std[ax] = value, float(np.sqrt(var + grad @ cov_com @ grad))
-    inertia_diag = inertia_std = None
-    if rots:
-        missing = [("xyz")[i] for i in range(3) if not np.isfinite(diag_w[i])]
-        if missing:
-            notes.append(f"no rotation sweep about world {', '.join(missing)}: those moments are not estimated")
-        # World-axis moments about the CoM → {T} through the (signed-permutation-like) home orientation.
-        rh = rots[0][0].rotation[rots[0][0].valid].mean(axis=0)
-        u, _, vt = np.linalg.svd(rh)
-        rh = u @ vt
-        weights = rh**2  # (R)_ij² maps world diagonal entries to {T} diagonal entries: I_T,jj = Σ_i R_ij² I_W,ii
-        inertia_diag = weights.T @ np.nan_to_num(diag_w)
-        inertia_std = np.sqrt(weights.T @ np.nan_to_num(diag_w_std) ** 2)
-        if missing:
-            inertia_diag = inertia_std = None
-    else:
+    if not rots:
         notes.append("no rotation sweeps: inertia not estimated by the paper method")
+        return None, None
+    missing = [("xyz")[i] for i in range(3) if not np.isfinite(diag_w[i])]
+    if missing:
+        notes.append(f"no rotation sweep about world {', '.join(missing)}: those moments are not estimated")
+        return None, None
+    # World-axis moments about the CoM → {T} through the (signed-permutation-like) home orientation.
+    rh = rots[0][0].rotation[rots[0][0].valid].mean(axis=0)
+    u, _, vt = np.linalg.svd(rh)
+    rh = u @ vt
+    weights = rh**2  # (R)_ij² maps world diagonal entries to {T} diagonal entries: I_T,jj = Σ_i R_ij² I_W,ii
+    return weights.T @ np.nan_to_num(diag_w), np.sqrt(weights.T @ np.nan_to_num(diag_w_std) ** 2)
+
+
+def fit_paper(sweeps: list[PaperSweep]) -> PaperResult:
+    """The paper's three regressions, in order: the mass from the translation sweeps, the CoM and the sensor bias
+    from the same sweeps' torques, the moments from the rotation sweeps. Raises ValueError when there is no
+    translation sweep."""
+    kinds = {s.name: classify(s) for s in sweeps}
+    trans = [(s, kinds[s.name][1]) for s in sweeps if kinds[s.name][0] == "translation"]
+    rots = [(s, kinds[s.name][1]) for s in sweeps if kinds[s.name][0] == "rotation"]
+    notes: list[str] = []
+    if not trans:
+        raise ValueError("the paper method needs at least one translation sweep (a log with a sinusoidal translation)")
+    mass, mass_std, r2, block = _fit_mass(trans)
+    com, com_std, bias, cov_com = _fit_com(trans, mass, block)
+    inertia_diag, inertia_std = _fit_inertia(rots, com, cov_com, notes)
     classification = {name: (k if k == "none" else f"{k} {'xyz'[ax]}") for name, (k, ax) in kinds.items()}
     return PaperResult(mass, mass_std, r2, com, com_std, inertia_diag, inertia_std, bias, classification, notes)
 
