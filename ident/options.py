@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 
+from trajectories.numerics.defaults import DEFAULT_CUTOFF_HZ  # noqa: F401  (the fit's cutoff, shown by ident fit --help)
+
 METHODS = ("paper", "wls", "consistent")
 WRENCH_CHOICES = ("auto", "ft_raw_wrench", "actual_TCP_force")
-DEFAULT_CUTOFF_HZ = 8.0
-"""Default low-pass cutoff (Hz): well above the 0.5 Hz sweeps and their ramps, below most vibration."""
 SETTLE_S = 1.0
 """Rest before zeroing the sensor (s)."""
 DEFAULT_MAX_ROTATION = math.radians(34.0)

@@ -8,9 +8,11 @@ Conventions (``docs/reference/conventions.md``):
   vector (axis·angle, rad) of ``{T}`` in ``{W}``.
 * Rotations compose as rotation matrices; rotation-vector components are never added.
 
-Every rotation-vector ↔ matrix conversion goes through :func:`rotvec_to_matrix` / :func:`matrix_to_rotvec`
-(pinocchio's ``exp3``; the logarithm written out for accuracy near π). Two vectorised or unrolled forms exist where speed matters, each tested against
-these: ``ident.motion``'s batch forms (10⁵-sample fits) and the controller step's quaternions (µs budget).
+Every rotation-vector ↔ matrix conversion goes through this module: :func:`rotvec_to_matrix` /
+:func:`matrix_to_rotvec` (pinocchio's ``exp3``; the logarithm written out for accuracy near π, where the UR10e's
+home orientation sits, so every logged pose uses it) and the batch forms :func:`rotvec_to_matrix_batch` (scipy)
+and :func:`small_rotation_log` (sample-to-sample steps of 10⁵-sample fits). The controller step's quaternions
+(``control.law.body``, µs budget) are the one unrolled form elsewhere, tested against these.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import math
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 GRAVITY: NDArray[np.float64] = np.array([0.0, 0.0, -9.81])
 """Gravity in ``{W}`` (m/s²)."""
@@ -103,3 +106,24 @@ def world_to_tcp(rotation: ArrayLike, vectors_world: ArrayLike) -> NDArray[np.fl
     """Express world-frame 3-vectors (shape (3,) or (N, 3)) in ``{T}``: ``x_T = Rᵀ x_W``."""
     rm = np.asarray(rotation, dtype=float)
     return np.asarray(vectors_world, dtype=float) @ rm
+
+
+def rotvec_to_matrix_batch(rotvec: ArrayLike) -> NDArray[np.float64]:
+    """``exp(S(r))`` for each row of an ``(N, 3)`` array of rotation vectors (rad) → ``(N, 3, 3)``: scipy's
+    vectorised ``Rotation.from_rotvec`` (through the quaternion; 2× faster than Rodrigues written per entry)."""
+    return Rotation.from_rotvec(np.asarray(rotvec, dtype=float).reshape(-1, 3)).as_matrix()
+
+
+def small_rotation_log(rotation: ArrayLike) -> NDArray[np.float64]:
+    """Rotation vector of each of ``(N, 3, 3)`` rotations whose angle is well below π (sample-to-sample steps).
+
+    ``atan2(‖vee‖, cos θ)·vee/‖vee‖`` from the antisymmetric part, written out: scipy's ``Rotation.from_matrix``
+    first re-orthogonalises every matrix and is 13× slower on the 10⁵-sample logs a fit differentiates.
+    """
+    rm = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+    vee = 0.5 * np.stack([rm[:, 2, 1] - rm[:, 1, 2], rm[:, 0, 2] - rm[:, 2, 0], rm[:, 1, 0] - rm[:, 0, 1]], axis=1)
+    sin_t = np.linalg.norm(vee, axis=1)
+    cos_t = 0.5 * (np.trace(rm, axis1=1, axis2=2) - 1.0)
+    theta = np.arctan2(sin_t, cos_t)
+    scale = np.where(sin_t > 1e-12, theta / np.where(sin_t > 1e-12, sin_t, 1.0), 1.0)
+    return vee * scale[:, None]

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_mockup, write_yaml_atomic
-from control.logs import LogData, LogError, read_log
+from control.config import DEFAULT_MOCKUP, ConfigError, ControllerParams, load_mockup
+from control.logs import LogData, LogError, finite_plain, read_log
 from control.payload import InertialParams
 from control.analysis.validation import ValidationResult, metrics, summary_stats, validate
 from control.analysis.wrench_estimate import EstimateInputs, PayloadStd
@@ -49,14 +48,11 @@ def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) ->
         notes.append(f"controller config read from {cfg} (named in the sidecar)")
         return mock.payload, mock.controller
     if isinstance(cfg, dict) and "payload" in cfg:
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "config.yaml"
-            write_yaml_atomic(path, {k: cfg[k] for k in ("payload", "controller") if k in cfg}, backup=False)
-            try:
-                mock = load_mockup(path)
-            except ConfigError as exc:
-                raise LogError(log_path, f"the sidecar's config is not valid: {exc.key}: {exc.problem}",
-                               "the log was not written by this version of `control run`") from None
+        try:
+            mock = load_mockup({k: cfg[k] for k in ("payload", "controller") if k in cfg}, where="sidecar config")
+        except ConfigError as exc:
+            raise LogError(log_path, f"the sidecar's config is not valid: {exc.key}: {exc.problem}",
+                           "the log was not written by this version of `control run`") from None
         return mock.payload, mock.controller
     mock = load_mockup(DEFAULT_MOCKUP)
     notes.append(f"the sidecar records no controller config: using {DEFAULT_MOCKUP} (Table 1 defaults or the "
@@ -372,16 +368,5 @@ def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path)
     return text
 
 
-def jsonable(x: Any) -> Any:
-    """NaN/inf → null, numpy → plain, recursively."""
-    if isinstance(x, dict):
-        return {k: jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return jsonable(x.tolist())
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+jsonable = finite_plain
+"""The one JSON cleaner (:func:`control.logs.finite_plain`) under the name the validate CLI imports."""
