@@ -828,6 +828,66 @@ class Fault:
     magnitude: float = 0.0  # spike_burst: N; late_cycles: extra delay per cycle (s)
 
 
+# ---------------------------------------------------------------------------------------------------- chaser (begin)
+# The ``chaser:`` key of a scenario: a probe that strikes the mock-up through MuJoCo's contact model
+# (control/robot/sim/chaser.py). One block so the schema can take it over whole.
+CHASER_THEN = ("hold", "retreat")
+
+
+@dataclass(frozen=True)
+class ChaserParams:
+    """A kinematic chaser probe (infinitely massive, moved on a commanded path) and its contact with the mock-up.
+
+    The probe's sphere moves along the unit world ``direction`` at ``speed``; it reaches the mock-up's contact face
+    (which the mock-up at rest at ``initial_q`` carries ``face_distance`` before its CoM, shifted by ``offset``) at
+    ``touch_s``, keeps going for ``stroke_s``, then holds or retreats at the same speed.
+    """
+
+    touch_s: float  # s: the probe reaches the face of the mock-up (at rest) at this time
+    speed: float  # m/s: approach speed along direction
+    direction: NDArray[np.float64]  # unit, world: the probe's approach direction (the contact normal on the target)
+    offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # m, world, ⊥ direction: strike line − CoM
+    face_distance: float = 0.1  # m: from the CoM back along the strike line to the contact face
+    stroke_s: float = 0.5  # s: the probe moves on after touch_s for this long
+    then: str = "hold"  # CHASER_THEN: what it does after the stroke
+    stiffness: float = 1.0e4  # N/m: the contact's normal stiffness K
+    damping: float = 10.0  # N·s/m: the contact's normal damping D
+    friction: float = 0.0  # Coulomb μ of the contact (0: frictionless, normal force only)
+    radius: float = 0.02  # m: the probe's sphere
+
+
+def _chaser(sec: _Section) -> ChaserParams:
+    d = ChaserParams(0.0, 0.0, np.array([1.0, 0.0, 0.0]))
+    n = sec.number
+    direction = sec.array("direction", (3,), unit="world")
+    norm = float(np.linalg.norm(direction))
+    if norm < 1e-9:
+        raise ConfigError(sec.path, sec.key("direction"), "must not be zero", "give the approach direction, e.g. [-1, 0, 0]")
+    direction = direction / norm
+    offset = sec.array("offset", (3,), [0.0, 0.0, 0.0], unit="m, world")
+    if abs(float(offset @ direction)) > 1e-9:
+        raise ConfigError(sec.path, sec.key("offset"), f"has {float(offset @ direction):g} m along direction",
+                          "give only the offset across the strike line (perpendicular to direction)")
+    out = ChaserParams(
+        touch_s=n("touch_s", lo=0.0, lo_open=True, unit="s"),
+        speed=n("speed", lo=0.0, lo_open=True, hi=0.5, unit="m/s"),
+        direction=direction,
+        offset=offset,
+        face_distance=n("face_distance", d.face_distance, lo=0.0, hi=0.5, unit="m"),
+        stroke_s=n("stroke_s", d.stroke_s, lo=0.0, lo_open=True, unit="s"),
+        then=sec.string("then", d.then, CHASER_THEN),
+        stiffness=n("stiffness", d.stiffness, lo=1.0e2, hi=1.0e6, unit="N/m"),
+        damping=n("damping", d.damping, lo=0.0, unit="N·s/m"),
+        friction=n("friction", d.friction, lo=0.0, hi=2.0),
+        radius=n("radius", d.radius, lo=0.001, hi=0.1, unit="m"),
+    )
+    if float(np.linalg.norm(offset)) > 0.12:
+        raise ConfigError(sec.path, sec.key("offset"), f"is {float(np.linalg.norm(offset)):g} m from the CoM",
+                          "the contact face reaches 0.12 m from the strike line through the CoM: give less")
+    sec.done()
+    return out
+# ---------------------------------------------------------------------------------------------------- chaser (end)
+
 @dataclass(frozen=True)
 class Scenario:
     """A simulator scenario: the true mock-up, the sensor, the operator's pushes and faults."""
@@ -845,6 +905,7 @@ class Scenario:
     arm: ArmModel = field(default_factory=ArmModel)  # used by engine: mujoco
     servo: ServoTruth = field(default_factory=ServoTruth)  # the servo's truth against the controller's model
     payload_changes: tuple[PayloadChange, ...] = ()  # bodies attached during the run, in time order
+    chaser: ChaserParams | None = None  # a probe striking the mock-up (engine: mujoco only)
 
     def payload_at(self, t: float) -> InertialParams:
         """The true mock-up at simulated time ``t`` (s): the payload with every body attached by then."""
@@ -906,6 +967,10 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     engine = top.string("engine", "kinematic", ENGINES)
     arm = _arm_model(top.section("arm")) if top.has("arm") else ArmModel()
     servo = _servo_truth(top.section("servo")) if top.has("servo") else ServoTruth()
+    chaser = _chaser(top.section("chaser")) if top.raw("chaser") is not None else None
+    if chaser is not None and engine != "mujoco":
+        raise ConfigError(p, "chaser", "needs engine: mujoco (the contact goes through MuJoCo's contact model)",
+                          "add `engine: mujoco` to the scenario")
     scenario = Scenario(
         name=top.string("name", p.stem),
         description=top.string("description", ""),
@@ -920,6 +985,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         arm=arm,
         servo=servo,
         payload_changes=changes,
+        chaser=chaser,
     )
     top.done()
     if engine == "mujoco":
