@@ -93,4 +93,5 @@ def make_arm(scenario: Scenario, tick_s: float, stop_deceleration: float) -> Arm
     # Imported here so that the kinematic engine does not load MuJoCo; a missing mujoco fails loudly right here.
     from control.robot.sim.mujoco_arm import MujocoArm
 
-    return FollowingArm(reference, MujocoArm(scenario.payload, scenario.arm, scenario.initial_q, tick_s=tick_s))
+    return FollowingArm(reference, MujocoArm(scenario.payload, scenario.arm, scenario.initial_q, tick_s=tick_s,
+                                                  chaser=scenario.chaser))

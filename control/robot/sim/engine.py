@@ -265,6 +265,10 @@ class SimulatedUR10e:
                 out["initial_payload"] = {"mass": float(p0.mass), "com": p0.com.tolist(), "inertia": p0.inertia.tolist()}
                 out["payload_changes"] = [{"at_s": c.at_s, "mass": float(c.body.mass), "com": c.body.com.tolist(),
                                            "inertia": c.body.inertia.tolist()} for c in self.scenario.payload_changes]
+            if self.scenario.chaser is not None:  # the same contact on the free mock-up: the validation's reference
+                out["contact_reference"] = {"chaser_speed": self.scenario.chaser.speed,
+                                            "direction": self.scenario.chaser.direction.tolist(),
+                                            "events": self.arm.contact_reference()}  # type: ignore[attr-defined]
             return out
 
     # ------------------------------------------------------------------------------------------ commands

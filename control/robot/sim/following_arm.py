@@ -109,7 +109,13 @@ class FollowingArm:
         rot, pos, twist, acc = flange_motion(self.kin, self.q, self.qd, qdd)
         pushes = self.reference.pushes
         ext = pushes.wrench(t, rot) if pushes else np.zeros(6)
+        if self.dynamic.chaser is not None:  # the probe's contact is an external wrench on the mock-up too
+            ext = ext + self.dynamic.contact_wrench()
         return ArmInstant(rot, pos, twist, acc, self.dynamic.flange_wrench(), ext)
+
+    def contact_reference(self) -> list[dict[str, object]]:
+        """The scenario chaser's contact on the free mock-up (:meth:`control.robot.sim.mujoco_arm.ChaserStrike.reference`)."""
+        return self.dynamic.chaser.reference() if self.dynamic.chaser is not None else []
 
     def targets(self, pose: NDArray[np.float64], now: float
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:

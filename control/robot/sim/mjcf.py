@@ -27,6 +27,8 @@ Gravity is :data:`trajectories.frames.GRAVITY`. Pure: builds a string and compil
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -36,6 +38,9 @@ from control.config import ArmModel
 from control.payload import InertialParams
 from trajectories.frames import GRAVITY
 from trajectories.ur10e import build_model
+
+if TYPE_CHECKING:  # pragma: no cover - chaser.py imports this module
+    from control.robot.sim.chaser import ChaserGeometry
 
 MOCKUP_BODY = "mockup"
 FT_SITE = "ft"
@@ -63,8 +68,10 @@ def _inertial(mass: float, com: NDArray[np.float64], inertia: NDArray[np.float64
     return f'<inertial pos="{_fmt(com)}" mass="{float(mass):.17g}" fullinertia="{_full_inertia(inertia)}"/>'
 
 
-def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.001) -> str:
-    """MJCF text of the UR10e with the mock-up ``payload`` welded to its flange (see module docstring)."""
+def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.001,
+               chaser: "ChaserGeometry | None" = None) -> str:
+    """MJCF text of the UR10e with the mock-up ``payload`` welded to its flange (see module docstring); with a
+    ``chaser`` also its contact face on the mock-up, its probe and their contact (:mod:`control.robot.sim.chaser`)."""
     model = build_model()
     bodies = []
     for j in range(1, 7):
@@ -81,7 +88,7 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
     mockup = (
         f'<body name="{MOCKUP_BODY}" pos="{_fmt(tool.translation)}" quat="{_fmt(mujoco_quat(tool.rotation))}">'
         f'{_inertial(payload.mass, payload.com, payload.inertia)}'
-        f'<site name="{FT_SITE}" pos="0 0 0"/></body>'
+        f'<site name="{FT_SITE}" pos="0 0 0"/>{chaser.plate_geom() if chaser else ""}</body>'
     )
     tree = "".join(bodies) + mockup + "</body>" * 6
     actuators = "".join(
@@ -90,16 +97,19 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
         f'{-(joints.damping[j] + joints.friction_viscous[j]):.17g}"/>'
         for j in range(6)
     )
+    cone = ' cone="elliptic"' if chaser else ""  # the contact's normal row apart from its friction rows
     return (
         '<mujoco model="ur10e_mockup">'
-        f'<option timestep="{float(timestep_s):.17g}" gravity="{_fmt(GRAVITY)}" integrator="Euler"/>'
-        f"<worldbody>{tree}</worldbody>"
+        f'<option timestep="{float(timestep_s):.17g}" gravity="{_fmt(GRAVITY)}" integrator="Euler"{cone}/>'
+        f"<worldbody>{tree}{chaser.probe_body() if chaser else ''}</worldbody>"
+        f"{chaser.contact_pair() if chaser else ''}"
         f"<actuator>{actuators}</actuator>"
         f'<sensor><force name="{FORCE_SENSOR}" site="{FT_SITE}"/><torque name="{TORQUE_SENSOR}" site="{FT_SITE}"/>'
         "</sensor></mujoco>"
     )
 
 
-def compile_model(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.001) -> mujoco.MjModel:
+def compile_model(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.001,
+                  chaser: "ChaserGeometry | None" = None) -> mujoco.MjModel:
     """Compiled :class:`mujoco.MjModel` of :func:`build_mjcf`."""
-    return mujoco.MjModel.from_xml_string(build_mjcf(payload, joints, timestep_s))
+    return mujoco.MjModel.from_xml_string(build_mjcf(payload, joints, timestep_s, chaser))

@@ -37,10 +37,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from control.config import ArmModel
+from control.config import ArmModel, ChaserParams
 from control.robot.sim.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model, mujoco_quat
 from control.payload import InertialParams
 from trajectories.ur10e import build_model
+
+ARM_DOF = 6  # the arm's joints come first in qpos/qvel; a chaser's probe adds its slide joint after them
 
 ExternalWrench = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
 """``(t, R) → [F, τ]`` of the operator on the mock-up at time ``t`` (s), world axes, torque about the TCP."""
@@ -70,7 +72,8 @@ class MujocoArm:
     The MuJoCo step is ``tick_s / ceil(tick_s / joints.timestep_s)`` (≤ ``joints.timestep_s`` ≤ 1 ms).
     """
 
-    def __init__(self, payload: InertialParams, joints: ArmModel, q0: ArrayLike, tick_s: float = 0.002) -> None:
+    def __init__(self, payload: InertialParams, joints: ArmModel, q0: ArrayLike, tick_s: float = 0.002,
+                 chaser: ChaserParams | None = None) -> None:
         timestep_s = joints.timestep_s
         if not 0.0 < timestep_s <= 0.001:
             raise ValueError(f"MuJoCo timestep must be in (0, 1 ms], got {timestep_s} s")
@@ -92,6 +95,11 @@ class MujocoArm:
         self.set_configured_payload(0.0, np.zeros(3))
         self.time = 0.0
         self.hold(q0)
+        self.chaser: ChaserStrike | None = None
+        if chaser is not None:  # the face is placed on the mock-up at rest where the arm holds it: a second model
+            self.chaser = ChaserStrike(self, chaser)
+            self.model, self.data = self.chaser.model, self.chaser.data
+            self.hold(q0)
 
     def set_true_payload(self, payload: InertialParams) -> None:
         """A body attached to the mock-up: the welded body's mass, CoM and inertia (principal moments and axes in
@@ -145,7 +153,9 @@ class MujocoArm:
         n = self.substeps
         for k in range(n + 1):
             data.ctrl[:] = ctrl[k]
-            data.qfrc_applied[:] = qfrc[k]
+            data.qfrc_applied[:ARM_DOF] = qfrc[k]
+            if self.chaser is not None:
+                self.chaser.driver.before_step(t0 + self._sub_times[k])
             if external is not None:
                 self._push(external, t0 + self._sub_times[k])
             if k < n:
@@ -184,15 +194,15 @@ class MujocoArm:
         data.qvel[:] = 0.0
         q = q_r.copy()
         for _ in range(50):
-            data.qpos[:] = q
+            data.qpos[:ARM_DOF] = q
             mujoco.mj_forward(model, data)
-            q_next = q_r + (ff - data.qfrc_bias) / stiffness
+            q_next = q_r + (ff - data.qfrc_bias[:ARM_DOF]) / stiffness
             if float(np.abs(q_next - q).max()) < 1e-13:
                 break
             q = q_next
-        data.qpos[:] = q
+        data.qpos[:ARM_DOF] = q
         data.ctrl[:] = q_r
-        data.qfrc_applied[:] = ff
+        data.qfrc_applied[:ARM_DOF] = ff
         self._ff, self._ff_at = ff, np.concatenate([q_r, np.zeros(6)])
         mujoco.mj_forward(model, data)
         self._stale = False
@@ -201,18 +211,18 @@ class MujocoArm:
     @property
     def q(self) -> NDArray[np.float64]:
         """Actual joints (rad)."""
-        return self.data.qpos.copy()
+        return self.data.qpos[:ARM_DOF].copy()
 
     @property
     def qd(self) -> NDArray[np.float64]:
         """Actual joint speeds (rad/s)."""
-        return self.data.qvel.copy()
+        return self.data.qvel[:ARM_DOF].copy()
 
     @property
     def qdd(self) -> NDArray[np.float64]:
         """Actual joint accelerations of the instant (rad/s²)."""
         self._evaluate()
-        return self.data.qacc.copy()
+        return self.data.qacc[:ARM_DOF].copy()
 
     def flange_wrench(self) -> NDArray[np.float64]:
         """True wrench of the mock-up (and the push on it) on the flange: MuJoCo's sensor pair converted by
@@ -223,3 +233,41 @@ class MujocoArm:
         f = data.sensordata[self._force_adr:self._force_adr + 3]
         tau = data.sensordata[self._torque_adr:self._torque_adr + 3]
         return flange_wrench_from_sensor(rot, f, tau)
+
+    def contact_wrench(self) -> NDArray[np.float64]:
+        """Ground truth: the chaser probe's wrench on the mock-up at the instant (N, N·m; world axes, about the TCP);
+        zeros without a chaser or contact."""
+        if self.chaser is None:
+            return np.zeros(6)
+        self._evaluate()
+        force, point = self.chaser.driver.contact_force()
+        lever = point - self.data.site_xpos[self._site] if np.any(force) else np.zeros(3)
+        return np.concatenate([force, np.cross(lever, force)])
+
+
+class ChaserStrike:
+    """A chaser in the arm's model: its face placed on the mock-up at the flange's rest pose of ``arm`` (held),
+    the model recompiled with it and the probe driver (:mod:`control.robot.sim.chaser`)."""
+
+    def __init__(self, arm: MujocoArm, params: ChaserParams) -> None:
+        from control.robot.sim.chaser import ChaserGeometry, ProbeDriver
+
+        site = arm.model.site(FT_SITE).id
+        rotation = arm.data.site_xmat[site].reshape(3, 3).copy()
+        origin = arm.data.site_xpos[site].copy()
+        self.payload = arm.payload  # the mock-up at the start: the reference's free body
+        self.geometry = ChaserGeometry(params, rotation, origin, arm.payload.com)
+        self.model = compile_model(arm.payload, arm.joints, arm.tick_s / arm.substeps, self.geometry)
+        self.data = mujoco.MjData(self.model)
+        self.driver = ProbeDriver(self.model, self.data, params, self.model.body(MOCKUP_BODY).id)
+        self._reference: list[dict[str, object]] | None = None
+
+    def reference(self) -> list[dict[str, object]]:
+        """The same contact on the free mock-up (:func:`control.robot.sim.contact_reference.reference_contacts`)."""
+        if self._reference is None:
+            from control.robot.sim.contact_reference import reference_contacts
+
+            g = self.geometry
+            events = reference_contacts(g.params, self.payload, g.rotation, g.origin)
+            self._reference = [e.as_dict() for e in events]
+        return self._reference
