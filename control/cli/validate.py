@@ -16,7 +16,9 @@ Simulation B (rigid body restarted from the robot's velocity at coast entry) and
 (mm/s) and correlation, residual force (N) and torque (N·m), coast-entry velocity in the TCP frame (mm/s),
 rotation robot vs model (°), servo tracking (mm, °), brake activations; push phase (impulse N·s ± 1σ, momentum
 error %, rotation error °) against the external wrench estimated from the reading, the payload and the motion,
-and against the simulator's ground truth when the log has it.
+and against the simulator's ground truth when the log has it. Contacts (a chaser's strikes): impulse, momentum
+change, apparent restitution (with --chaser-speed or the sidecar's chaser), energy, peak force, duration, and
+against the free-body reference when the sidecar carries one.
 Prints a summary; --report DIR writes report.md, metrics.json and figures; --json prints one JSON object.
 Notes about what could not be computed go to stderr."""
 
@@ -33,6 +35,9 @@ def add_parser(subparsers: Any) -> None:
                         "of the external wrench (default: the config in the log's sidecar)")
     p.add_argument("--min-coast", type=number("--min-coast", lo=0.0, unit="s"), default=1.0, metavar="S",
                    help="shortest coast kept, in seconds (default 1.0, the paper's)")
+    p.add_argument("--chaser-speed", type=number("--chaser-speed", lo=0.0, lo_open=True, unit="m/s"), metavar="M/S",
+                   help="the chaser's approach speed (m/s) for the contacts' apparent restitution (default: the "
+                        "sidecar's chaser, if any)")
     p.set_defaults(func=run)
 
 
@@ -51,12 +56,18 @@ def run(args: argparse.Namespace) -> int:
     for note in result.notes:
         print(f"control validate: note: {note}", file=sys.stderr)
     report_path = write_report(loaded, result, args.report) if args.report else None
+    from control.analysis.contacts import contacts_section, contacts_summary
+
+    contacts = contacts_section(loaded.log, loaded.payload, loaded.log.meta, args.chaser_speed)
+    has_contacts = bool(contacts["events"]) or "reference_repeated_contacts" in contacts
     if args.json:
         from control.analysis.report import jsonable
 
-        print(json.dumps(jsonable(metrics(result))))
+        print(json.dumps(jsonable({**metrics(result), **({"contacts": contacts} if has_contacts else {})})))
     else:
         print(text_summary(result))
+        if has_contacts:
+            print(contacts_summary(contacts))
         if report_path is not None:
             print(f"report: {report_path}")
     if args.json and report_path is not None:
