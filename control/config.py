@@ -227,6 +227,12 @@ class ControllerParams:
     push_phase: PushPhaseOptions = PushPhaseOptions()  # the improved mode's options (with inertial_compensation)
     online_identification: bool = False  # issue 17: estimate the payload while running and take significant changes
     sensor_correction: SensorCorrection | None = None  # issue 15 §2: the reading's fitted systematic errors (None: none)
+    # --- contact mode (control/law/contact_mode.py): a chaser's strike emulated through the servo's delay
+    contact_emulation: bool = False  # off: the paper's (or the improved) pipeline bit for bit
+    contact_stiffness: float = 1.0e4  # N/m: K̂, the chaser contact's stiffness the virtual correction assumes
+    contact_damping: float = 0.0  # N·s/m: D̂, its damping
+    contact_threshold: float = 1.5  # N: |F̂| above this is a contact (no confirmation wait, no spike rejection)
+    contact_force_limit: float = 400.0  # N: a contact reading above this is a fault (rejected whole, as a spike)
 
     def at_rate(self, rate_hz: float) -> "ControllerParams":
         """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
@@ -286,6 +292,18 @@ def _controller(sec: _Section) -> ControllerParams:
         compensation_gain=n("compensation_gain", d.compensation_gain, lo=0.0, hi=1.0),
         online_identification=sec.boolean("online_identification", d.online_identification),
     )
+    # --- contact mode (begin)
+    kw.update(
+        contact_emulation=sec.boolean("contact_emulation", d.contact_emulation),
+        contact_stiffness=n("contact_stiffness", d.contact_stiffness, lo=1.0e2, hi=1.0e6, unit="N/m"),
+        contact_damping=n("contact_damping", d.contact_damping, lo=0.0, unit="N·s/m"),
+        contact_threshold=n("contact_threshold", d.contact_threshold, lo=0.0, lo_open=True, unit="N"),
+        contact_force_limit=n("contact_force_limit", d.contact_force_limit, lo=0.0, lo_open=True, unit="N"),
+    )
+    if kw["contact_emulation"] and not kw["inertial_compensation"]:
+        raise ConfigError(sec.path, sec.key("contact_emulation"), "needs inertial_compensation: true (the contact "
+                          "force is the reading plus the mock-up's own inertial reaction)", "add inertial_compensation: true")
+    # --- contact mode (end)
     if sec.has("push_phase"):
         kw["push_phase"] = _push_phase(sec.section("push_phase"))
     if sec.has("sensor_correction") and sec.raw("sensor_correction") is not None:

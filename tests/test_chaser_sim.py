@@ -22,8 +22,10 @@ def test_sensor_sees_the_contact_with_the_inertial_reaction():
     sc = load_scenario(SCENARIO_DIR / "contact_probe_offset.yaml")
     chaser = replace(sc.chaser, touch_s=0.02, stroke_s=0.06)
     arm = MujocoArm(sc.payload, sc.arm, sc.initial_q, tick_s=0.002, chaser=chaser)
+    arm.set_configured_payload(sc.payload.mass, sc.payload.com, sc.payload.inertia)
+    arm.hold(sc.initial_q)  # configured as it is: the servo holds the mock-up at the pose the face was placed for
     kin = UR10eModel()
-    q_ref, zero = arm.q, np.zeros(6)  # the servo holds the pose it rests at
+    q_ref, zero = sc.initial_q, np.zeros(6)
     peak, worst = 0.0, 0.0
     for _ in range(60):
         arm.step(q_ref, zero, zero)
@@ -34,6 +36,32 @@ def test_sensor_sees_the_contact_with_the_inertial_reaction():
         peak = max(peak, float(np.linalg.norm(contact[:3])))
     assert peak > 10.0  # the probe pushed
     assert worst < 0.01 * peak  # N: the sensor reads the contact and the mock-up's motion, nothing else
+
+
+def test_contact_force_is_the_spring_dashpot_of_the_penetration_on_the_arm():
+    """On the arm (servo forces acting) the probe's force is still K δ + D δ̇: δ from the probe's prescribed travel
+    and the face's actual motion (MuJoCo's own soft contact would add the servo's force to it)."""
+    sc = load_scenario(SCENARIO_DIR / "contact_probe_x.yaml")
+    chaser = replace(sc.chaser, touch_s=0.02, stroke_s=0.1, damping=0.0)
+    arm = MujocoArm(sc.payload, sc.arm, sc.initial_q, tick_s=0.002, chaser=chaser)
+    arm.set_configured_payload(sc.payload.mass, sc.payload.com, sc.payload.inertia)
+    arm.hold(sc.initial_q)
+    face0 = arm.chaser.geometry.face_point
+    site = arm.model.site("ft").id
+    pose0 = arm.data.site_xpos[site].copy(), arm.data.site_xmat[site].reshape(3, 3).copy()
+    zero = np.zeros(6)
+    checked = 0
+    for _ in range(50):
+        arm.step(sc.initial_q, zero, zero)
+        force = arm.contact_wrench()[:3]
+        rot = arm.data.site_xmat[site].reshape(3, 3)
+        face = arm.data.site_xpos[site] + rot @ pose0[1].T @ (face0 - pose0[0])  # the face point, moved with it
+        travel = chaser.speed * (arm.time - chaser.touch_s)
+        depth = travel - float((face - face0) @ chaser.direction)
+        if depth > 1e-4:
+            assert float(force @ chaser.direction) == pytest.approx(chaser.stiffness * depth, rel=0.02)
+            checked += 1
+    assert checked > 10
 
 
 def test_chaser_scenarios_load_and_need_the_mujoco_engine(tmp_path):

@@ -245,6 +245,8 @@ def test_compensation_off_is_the_paper_bit_for_bit(tmp_path):
     pose0 = log.meta["initial_pose"]
     ctrl = AdmittanceController(cfg.payload, p, pose0, bias)
     assert ctrl.push_phase is None
+    # The contact mode is off unless configured (the shipped config says nothing of it), and never built then.
+    assert not load_mockup().controller.contact_emulation and ctrl.contact is None
     cond, model = WrenchConditioner(p), FloatingBodyModel(cfg.payload, p, pose0)
     for w, q, qd, logged in zip(log.vector("actual_TCP_force").tolist(), log.vector("actual_q").tolist(),
                                 log.vector("actual_qd").tolist(), log.vector("model_pose")):

@@ -33,9 +33,9 @@ from numpy.typing import NDArray
 from control.logs import LogLike
 from control.payload import InertialParams
 
-CONTACT_THRESHOLD_N = 4.0  # N: |F̂| above this is contact (above the 0.9 N 3σ noise and the moving arm's residual)
+CONTACT_THRESHOLD_N = 1.5  # N: |F̂| above this is contact (5σ of the paper's 0.3 N per-axis noise)
 MERGE_GAP_S = 0.03  # s: dips shorter than this inside one contact do not split it
-PAD_S = 0.05  # s of window either side of the samples above the threshold
+PAD_S = 0.1  # s of window either side of the samples above the threshold
 
 
 def _events(t: NDArray[np.float64], force: NDArray[np.float64], threshold: float) -> list[tuple[int, int]]:

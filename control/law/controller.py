@@ -59,6 +59,7 @@ from control.config import ControllerParams
 from control.law.body import FloatingBodyModel, quat_to_matrix
 from control.law.brake import brake_factor
 from control.law.conditioner import BiasEstimate, WrenchConditioner
+from control.law.contact_mode import ContactEmulation
 from control.law.push_phase.pipeline import PushPhasePipeline
 from control.law.step import StepResult
 from control.law.vectors import ZERO6, Vec6
@@ -83,7 +84,8 @@ class AdmittanceController:
     """
 
     __slots__ = ("payload", "params", "bias", "conditioner", "model", "push_phase", "calibrated_payload",
-                 "_gravity_delta", "_gravity_at_rest", "_rest_rotation", "sensor_corrector", "last_correction")
+                 "_gravity_delta", "_gravity_at_rest", "_rest_rotation", "sensor_corrector", "last_correction",
+                 "contact")
 
     def __init__(self, payload: InertialParams, params: ControllerParams, pose0: Sequence[float],
                  bias: Sequence[float] | BiasEstimate = ZERO6, push_phase: PushPhasePipeline | None = None) -> None:
@@ -104,6 +106,8 @@ class AdmittanceController:
         self.push_phase = push_phase
         if push_phase is not None:
             self.conditioner = push_phase.conditioner
+        # The contact mode (control/law/contact_mode.py) only when asked for, around the improved push phase.
+        self.contact = ContactEmulation(params, push_phase) if params.contact_emulation and push_phase else None
         # The body the static bias was calibrated with; a later estimate's gravity differs from it (issue 17).
         self.calibrated_payload = payload
         self._gravity_delta: tuple[float, float, float, float] | None = None
@@ -180,6 +184,8 @@ class AdmittanceController:
                 w[3] - d[3] + r[3], w[4] - d[4] + r[4], w[5] - d[5] + r[5])
 
     def _step_unbiased(self, unbiased: Vec6, q: Sequence[float], qd: Sequence[float]) -> StepResult:
+        if self.contact is not None:
+            return self.contact.step(self.model, unbiased, q, qd)
         if self.push_phase is not None:
             return self.push_phase.step(self.model, unbiased, q, qd)
         model = self.model

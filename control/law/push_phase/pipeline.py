@@ -119,14 +119,20 @@ class PushPhasePipeline:
         self.compensator.physical = payload
         self._c = tuple(payload.com.tolist())
 
-    def step(self, model: FloatingBodyModel, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float]
-             ) -> StepResult:
-        """One improved step of the controller's ``model`` on the bias-corrected reading ``unbiased`` (N, N·m) at
-        joints ``q`` (rad), ``q̇`` (rad/s)."""
-        rm = quat_to_matrix(model.quaternion)
-        rot = np.array(rm).reshape(3, 3)
+    def compensation(self, model: FloatingBodyModel, q: Sequence[float], qd: Sequence[float]) -> tuple[float, ...]:
+        """Step 1's wrench ``g·w_inertial(â)`` for this step (advances the compensator: once per step)."""
+        rot = np.array(quat_to_matrix(model.quaternion)).reshape(3, 3)
         comp = self.compensator.wrench(rot, model.velocity, model.angular_velocity, q, qd)
         self.last_compensation = tuple(comp.tolist())
+        return self.last_compensation
+
+    def step(self, model: FloatingBodyModel, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float],
+             compensated: bool = False) -> StepResult:
+        """One improved step of the controller's ``model`` on the bias-corrected reading ``unbiased`` (N, N·m) at
+        joints ``q`` (rad), ``q̇`` (rad/s); ``compensated``: :meth:`compensation` was already called this step."""
+        rm = quat_to_matrix(model.quaternion)
+        if not compensated:
+            self.compensation(model, q, qd)
         w = tuple(u + c for u, c in zip(unbiased, self.last_compensation))
         cx, cy, cz = self._c
         c_w = (rm[0] * cx + rm[1] * cy + rm[2] * cz, rm[3] * cx + rm[4] * cy + rm[5] * cz,

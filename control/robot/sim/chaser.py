@@ -10,17 +10,17 @@ Geometry, fixed when the mock-up is at rest at the start (flange rotation ``R₀
   (:func:`probe_travel`). It touches the face of the mock-up at rest at ``t_touch``.
 
 The probe is kinematic (an infinitely massive chaser): before every MuJoCo step its slide joint is set to
-``(s(t), ṡ(t))``, so the contact's relative velocity includes the probe's (a mocap body would carry no velocity
-and the contact damping would act on the target's absolute speed). Its body is massive (1e4 kg) so the solver
-gives the probe nothing measurable within a step.
+``(s(t), ṡ(t))``; its body is light and its state prescribed, so nothing the contact does to it counts.
 
-Stiffness and damping in MuJoCo: with a negative ``solref = (−k, −b)`` MuJoCo's soft contact makes the normal
-relative acceleration ``a = −b ṙ − k r`` (impedance ``d`` close to 1, ``solimp = (d, d, …)``; the ``d`` scaling cancels
-in MuJoCo's direct parameterisation). That is an acceleration, so ``k`` and ``b`` are per unit effective mass:
-the physical contact ``F = K δ + D δ̇`` (N/m, N·s/m) needs ``k = K·A``, ``b = D·A`` with
-``A = j M⁻¹ jᵀ`` the contact's inverse effective mass, ``j = nᵀ (J_target(p) − J_probe(p))`` at the contact point.
-:class:`ProbeDriver` sets the pair's ``solref`` from ``A`` before every step (``A`` of the arm changes with its pose;
-of a free body with its orientation), so the same ``K, D`` hold on the arm and on the free reference body.
+The contact: MuJoCo's collision (``mj_geomDistance`` of the face's box and the probe's sphere: the signed distance
+``−δ`` and the nearest point ``p`` on the face) and a linear spring-dashpot that only pushes,
+
+    F_n = max(0, K δ + D δ̇),   δ̇ = (v_probe − v_target(p))·d,   F = F_n d + μ F_n ŝ
+
+(``ŝ`` the probe's slip over the face, regularised below :data:`FRICTION_SPEED`), applied to the target at ``p`` as
+``xfrc_applied`` before every step (so the F/T sensor's pair sees it as it sees the pushes). MuJoCo's own soft
+contact is not used for the force: it fixes the contact-space *acceleration* (``a = −b ṙ − k r`` per unit effective
+mass whatever else acts), so on the arm it also cancels the servo's force, a contact far stiffer than ``K``.
 """
 
 from __future__ import annotations
@@ -38,10 +38,10 @@ PLATE_GEOM = "contact_face"
 PROBE_GEOM = "probe"
 PROBE_BODY = "probe"
 PROBE_JOINT = "probe_slide"
-PROBE_MASS = 1.0e4  # kg: the kinematic probe's body (its state is prescribed every step)
+PROBE_MASS = 1.0  # kg: the kinematic probe's body (its state is prescribed every step)
 PLATE_HALF_SIZE = 0.13  # m: half side of the contact face
 PLATE_HALF_THICKNESS = 0.0025  # m
-IMPEDANCE = 0.9999  # MuJoCo solimp d: the soft contact's acceleration follows its reference to 1e-4
+FRICTION_SPEED = 1.0e-3  # m/s: below this slip the Coulomb friction is proportional to it (no chatter at rest)
 
 
 def probe_travel(ch: ChaserParams, t: float) -> tuple[float, float]:
@@ -96,22 +96,13 @@ class ChaserGeometry:
                 f'<inertial pos="0 0 0" mass="{PROBE_MASS}" diaginertia="1 1 1"/>'
                 f'<geom name="{PROBE_GEOM}" type="sphere" size="{ch.radius}" contype="0" conaffinity="0"/></body>')
 
-    def contact_pair(self) -> str:
-        """The one contact the model has: face against probe (frictionless: normal only, ``condim 1``)."""
-        ch = self.params
-        cond = 3 if ch.friction > 0.0 else 1
-        mu = max(ch.friction, 1e-6)
-        return (f'<contact><pair geom1="{PLATE_GEOM}" geom2="{PROBE_GEOM}" condim="{cond}" '
-                f'friction="{mu} {mu} 0.005 0.0001 0.0001" solref="-1 -0" '
-                f'solimp="{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"/></contact>')
-
 
 def _fmt(values: NDArray[np.float64]) -> str:
     return " ".join(f"{float(v):.17g}" for v in np.asarray(values, dtype=float).ravel())
 
 
 class ProbeDriver:
-    """Drives the kinematic probe and keeps the contact's physical ``K, D`` in a compiled model (see module doc)."""
+    """Drives the kinematic probe and applies its contact force to the target in a compiled model (module doc)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: ChaserParams, target_body: int) -> None:
         self.model, self.data, self.params = model, data, params
@@ -119,51 +110,50 @@ class ProbeDriver:
         self._qpos = int(joint.qposadr[0])
         self._dof = int(joint.dofadr[0])
         self._target = target_body
-        self._probe = model.body(PROBE_BODY).id
         self._plate = model.geom(PLATE_GEOM).id
-        self._jac_t = np.zeros((3, model.nv))
-        self._jac_p = np.zeros((3, model.nv))
-        self._minv_j = np.zeros((1, model.nv))
+        self._probe = model.geom(PROBE_GEOM).id
+        self._jac = np.zeros((3, model.nv))
+        self._fromto = np.zeros(6)
+        self._s0 = probe_travel(params, 0.0)[0]
+        self.force = np.zeros(3)  # N, world: the probe's force on the target at the last instant
+        self.point = np.zeros(3)  # m, world: where it acts (on the face)
 
     def set_probe(self, t: float) -> None:
-        """The probe's prescribed state at ``t`` (s): travel from the start pose is ``s(t) − s(0)``."""
+        """The probe's prescribed state at ``t`` (s): the slide joint's travel from its place at ``t = 0``."""
         s, sd = probe_travel(self.params, t)
-        s0, _ = probe_travel(self.params, 0.0)
-        self.data.qpos[self._qpos] = s - s0
+        self.data.qpos[self._qpos] = s - self._s0
         self.data.qvel[self._dof] = sd
 
-    def inverse_effective_mass(self) -> float:
-        """``A = j M⁻¹ jᵀ`` (1/kg) along the face normal at the probe's tip, from the last computed kinematics."""
-        m, d = self.model, self.data
-        normal = d.geom_xmat[self._plate].reshape(3, 3)[:, 2]
-        tip = d.xpos[self._probe] + self.params.radius * self.params.direction
-        mujoco.mj_jac(m, d, self._jac_t, None, tip, self._target)
-        mujoco.mj_jac(m, d, self._jac_p, None, tip, self._probe)
-        j = (normal @ (self._jac_t - self._jac_p)).reshape(1, -1)
-        mujoco.mj_solveM(m, d, self._minv_j, j)
-        return float((j @ self._minv_j.T)[0, 0])
+    def contact(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The contact force on the target and its point (world) for the current state (kinematics updated here)."""
+        m, d, ch = self.model, self.data, self.params
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        dist = mujoco.mj_geomDistance(m, d, self._plate, self._probe, ch.radius, self._fromto)
+        if dist >= 0.0:
+            return np.zeros(3), np.zeros(3)
+        point = self._fromto[:3].copy()  # on the face
+        outward = d.geom_xmat[self._plate].reshape(3, 3)[:, 2]
+        mujoco.mj_jac(m, d, self._jac, None, point, self._target)
+        v_target = self._jac @ d.qvel
+        relative = d.qvel[self._dof] * ch.direction - v_target  # the probe's motion against the face's point
+        normal = max(0.0, ch.stiffness * -dist + ch.damping * float(relative @ -outward))
+        force = -outward * normal
+        if ch.friction > 0.0 and normal > 0.0:
+            slip = relative - float(relative @ outward) * outward  # the probe slides over the face: drags it along
+            force += ch.friction * normal * slip / max(float(np.linalg.norm(slip)), FRICTION_SPEED)
+        return force, point
 
-    def before_step(self, t: float) -> None:
-        """Call before each ``mj_step`` at its start time ``t`` (s): the probe's state and the pair's ``solref``."""
+    def before_step(self, t: float, add: bool = False) -> None:
+        """Call before each ``mj_step`` (and before evaluating an instant) at its time ``t`` (s): the probe's state
+        and the contact's force as ``xfrc_applied`` on the target (added to what is there with ``add``)."""
         self.set_probe(t)
-        a = self.inverse_effective_mass()
-        self.model.pair_solref[0] = (-self.params.stiffness * a, -self.params.damping * a)
-
-    def contact_force(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The probe's force on the mock-up (N, world) and its point (m, world) at the last evaluated instant;
-        zeros when they do not touch."""
-        m, d = self.model, self.data
-        total, point = np.zeros(3), np.zeros(3)
-        local = np.zeros(6)
-        for i in range(d.ncon):
-            con = d.contact[i]
-            if {int(con.geom[0]), int(con.geom[1])} != {self._plate, m.geom(PROBE_GEOM).id}:
-                continue
-            mujoco.mj_contactForce(m, d, i, local)
-            frame = con.frame.reshape(3, 3)  # rows: the contact normal (geom1 → geom2) and tangents
-            f = frame.T @ local[:3]  # on geom2 (the probe) from geom1 (the face)
-            if int(con.geom[0]) == self._plate:
-                f = -f
-            total += f
-            point = con.pos.copy()
-        return total, point
+        self.force, self.point = self.contact()
+        d = self.data
+        com = d.xipos[self._target]
+        wrench = np.concatenate([self.force, np.cross(self.point - com, self.force)]) if np.any(self.force) \
+            else np.zeros(6)
+        if add:
+            d.xfrc_applied[self._target] += wrench
+        else:
+            d.xfrc_applied[self._target] = wrench

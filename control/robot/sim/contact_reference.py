@@ -68,10 +68,10 @@ def _model(payload: InertialParams, geometry: ChaserGeometry) -> mujoco.MjModel:
     quat = " ".join(f"{v:.17g}" for v in mujoco_quat(geometry.rotation))
     com = " ".join(f"{v:.17g}" for v in payload.com)
     xml = (f'<mujoco model="contact_reference"><option timestep="{REFERENCE_STEP_S}" gravity="0 0 0" '
-           'integrator="Euler" cone="elliptic"/><worldbody>'
+           'integrator="Euler"/><worldbody>'
            f'<body name="{TARGET_BODY}" pos="{pos}" quat="{quat}"><freejoint/>'
            f'<inertial pos="{com}" mass="{payload.mass:.17g}" fullinertia="{full}"/>{geometry.plate_geom()}</body>'
-           f'{geometry.probe_body()}</worldbody>{geometry.contact_pair()}</mujoco>')
+           f'{geometry.probe_body()}</worldbody></mujoco>')
     return mujoco.MjModel.from_xml_string(xml)
 
 
@@ -104,11 +104,11 @@ def reference_contacts(chaser: ChaserParams, payload: InertialParams, rotation: 
     n = int(np.ceil((t_end - t0) / h))
     for _ in range(n):
         t = data.time
-        driver.before_step(t)
-        mujoco.mj_step(model, data)  # integrates with the force of the state at t (the sensors of that state)
-        force, point = driver.contact_force()
+        driver.before_step(t)  # the force of the state at t, which the step integrates
+        force, point = driver.force.copy(), driver.point.copy()
         if np.any(force):
             if current is None:
+                mujoco.mj_forward(model, data)  # the velocities of the instant before the first contact step
                 com, v, w, _ = _target_state(model, data, body, payload)
                 current = {"start": t, "impulse": np.zeros(3), "peak": 0.0, "steps": 0,
                            "energy_before": _kinetic_energy(model, data, body, payload),
@@ -121,6 +121,7 @@ def reference_contacts(chaser: ChaserParams, payload: InertialParams, rotation: 
             mujoco.mj_forward(model, data)
             events.append(_close(chaser, model, data, body, payload, current, h))
             current = None
+        mujoco.mj_step(model, data)
     if current is not None:
         mujoco.mj_forward(model, data)
         events.append(_close(chaser, model, data, body, payload, current, h))

@@ -27,7 +27,7 @@ Gravity is :data:`trajectories.frames.GRAVITY`. Pure: builds a string and compil
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -39,8 +39,14 @@ from control.payload import InertialParams
 from trajectories.frames import GRAVITY
 from trajectories.ur10e import build_model
 
-if TYPE_CHECKING:  # pragma: no cover - chaser.py imports this module
-    from control.robot.sim.chaser import ChaserGeometry
+
+
+class ChaserParts(Protocol):
+    """What the model takes of a chaser (:class:`control.robot.sim.chaser.ChaserGeometry`): its MJCF pieces."""
+
+    def plate_geom(self) -> str: ...
+    def probe_body(self) -> str: ...
+
 
 MOCKUP_BODY = "mockup"
 FT_SITE = "ft"
@@ -69,7 +75,7 @@ def _inertial(mass: float, com: NDArray[np.float64], inertia: NDArray[np.float64
 
 
 def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.001,
-               chaser: "ChaserGeometry | None" = None) -> str:
+               chaser: ChaserParts | None = None) -> str:
     """MJCF text of the UR10e with the mock-up ``payload`` welded to its flange (see module docstring); with a
     ``chaser`` also its contact face on the mock-up, its probe and their contact (:mod:`control.robot.sim.chaser`)."""
     model = build_model()
@@ -97,12 +103,10 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
         f'{-(joints.damping[j] + joints.friction_viscous[j]):.17g}"/>'
         for j in range(6)
     )
-    cone = ' cone="elliptic"' if chaser else ""  # the contact's normal row apart from its friction rows
     return (
         '<mujoco model="ur10e_mockup">'
-        f'<option timestep="{float(timestep_s):.17g}" gravity="{_fmt(GRAVITY)}" integrator="Euler"{cone}/>'
+        f'<option timestep="{float(timestep_s):.17g}" gravity="{_fmt(GRAVITY)}" integrator="Euler"/>'
         f"<worldbody>{tree}{chaser.probe_body() if chaser else ''}</worldbody>"
-        f"{chaser.contact_pair() if chaser else ''}"
         f"<actuator>{actuators}</actuator>"
         f'<sensor><force name="{FORCE_SENSOR}" site="{FT_SITE}"/><torque name="{TORQUE_SENSOR}" site="{FT_SITE}"/>'
         "</sensor></mujoco>"
@@ -110,6 +114,6 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
 
 
 def compile_model(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.001,
-                  chaser: "ChaserGeometry | None" = None) -> mujoco.MjModel:
+                  chaser: ChaserParts | None = None) -> mujoco.MjModel:
     """Compiled :class:`mujoco.MjModel` of :func:`build_mjcf`."""
     return mujoco.MjModel.from_xml_string(build_mjcf(payload, joints, timestep_s, chaser))

@@ -97,7 +97,7 @@ class MujocoArm:
         self.hold(q0)
         self.chaser: ChaserStrike | None = None
         if chaser is not None:  # the face is placed on the mock-up at rest where the arm holds it: a second model
-            self.chaser = ChaserStrike(self, chaser)
+            self.chaser = ChaserStrike(self, chaser, np.asarray(q0, dtype=float))
             self.model, self.data = self.chaser.model, self.chaser.data
             self.hold(q0)
 
@@ -154,10 +154,10 @@ class MujocoArm:
         for k in range(n + 1):
             data.ctrl[:] = ctrl[k]
             data.qfrc_applied[:ARM_DOF] = qfrc[k]
-            if self.chaser is not None:
-                self.chaser.driver.before_step(t0 + self._sub_times[k])
             if external is not None:
                 self._push(external, t0 + self._sub_times[k])
+            if self.chaser is not None:  # after the push: its force adds to the push's on the mock-up
+                self.chaser.driver.before_step(t0 + self._sub_times[k], add=external is not None)
             if k < n:
                 mujoco.mj_step(model, data)
         self.time = t0 + big_h
@@ -240,21 +240,26 @@ class MujocoArm:
         if self.chaser is None:
             return np.zeros(6)
         self._evaluate()
-        force, point = self.chaser.driver.contact_force()
+        driver = self.chaser.driver
+        force, point = driver.force, driver.point
         lever = point - self.data.site_xpos[self._site] if np.any(force) else np.zeros(3)
         return np.concatenate([force, np.cross(lever, force)])
 
 
 class ChaserStrike:
-    """A chaser in the arm's model: its face placed on the mock-up at the flange's rest pose of ``arm`` (held),
-    the model recompiled with it and the probe driver (:mod:`control.robot.sim.chaser`)."""
+    """A chaser in the arm's model: its face placed on the mock-up at the flange pose of the joints ``q0`` (where
+    the servo holds it once the payload is configured: the arm's sag under an unconfigured payload is gone by the
+    touch), the model recompiled with it, and the probe driver (:mod:`control.robot.sim.chaser`)."""
 
-    def __init__(self, arm: MujocoArm, params: ChaserParams) -> None:
+    def __init__(self, arm: MujocoArm, params: ChaserParams, q0: NDArray[np.float64]) -> None:
         from control.robot.sim.chaser import ChaserGeometry, ProbeDriver
 
         site = arm.model.site(FT_SITE).id
-        rotation = arm.data.site_xmat[site].reshape(3, 3).copy()
-        origin = arm.data.site_xpos[site].copy()
+        at_q0 = mujoco.MjData(arm.model)
+        at_q0.qpos[:ARM_DOF] = q0
+        mujoco.mj_kinematics(arm.model, at_q0)
+        rotation = at_q0.site_xmat[site].reshape(3, 3).copy()
+        origin = at_q0.site_xpos[site].copy()
         self.payload = arm.payload  # the mock-up at the start: the reference's free body
         self.geometry = ChaserGeometry(params, rotation, origin, arm.payload.com)
         self.model = compile_model(arm.payload, arm.joints, arm.tick_s / arm.substeps, self.geometry)

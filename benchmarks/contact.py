@@ -1,0 +1,140 @@
+"""A chaser's contact on the emulated target over a grid, through the user's commands only.
+
+For every cell (contact stiffness K × approach speed v × extra servo delay) and mode, the script writes a scenario
+(configs/scenarios/contact_probe_x.yaml with the cell's K, v, damping ratio 0.1 against the true mock-up, and
+``servo.extra_delay_s``) and a config (configs/mockup.yaml as shipped for paper mode; improved mode with ``inertial_compensation: true``; the contact
+mode with ``contact_emulation: true``, the cell's contact as its ``contact_stiffness``/``contact_damping`` and a
+target that floats free: no damping, no decay),
+runs ``control run --scenario … --config … --duration 2.5``, then ``control validate LOG --json`` and prints the
+``contacts`` section's figures: restitution against the free-body reference's, momentum error, energy ratio, peak
+force against the reference's, repeated contacts, and the run's exit code. A figure of restitution vs delay per mode
+(K = 1e4 N/m, v = 50 mm/s) goes to ``--figure``.
+
+    python benchmarks/contact.py                    # the whole grid, paper and improved modes
+    python benchmarks/contact.py --cells corners    # the stiffest contact at the largest delay, and its opposite
+
+Goals (contact mode): |e − e_ref| ≤ 0.05, momentum error ≤ 5 %, peak force
+≤ 1.5× the reference's, no repeated contact where the reference has none, no protective stop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "configs" / "scenarios" / "contact_probe_x.yaml"
+CONFIG = ROOT / "configs" / "mockup.yaml"
+STIFFNESS = (3.0e3, 1.0e4, 3.0e4)  # N/m
+SPEED = (0.02, 0.05, 0.10)  # m/s
+DELAY = (0.0, 0.02, 0.04)  # s
+MODES = ("paper", "improved", "contact")
+ZETA = 0.1
+DURATION_S = 2.5
+
+
+def cell_scenario(stiffness: float, speed: float, delay: float) -> dict[str, Any]:
+    """contact_probe_x with the cell's contact and servo delay (damping for ζ = 0.1 with the true mass)."""
+    data = yaml.safe_load(SCENARIO.read_text())
+    mass = float(data["payload"]["mass"])
+    data["chaser"].update(stiffness=stiffness, speed=speed, damping=2.0 * ZETA * math.sqrt(stiffness * mass))
+    data["servo"] = {"extra_delay_s": delay}
+    data["name"] = f"contact_K{stiffness:g}_v{speed:g}_d{delay:g}"
+    return data
+
+
+def mode_config(mode: str, stiffness: float, damping: float) -> dict[str, Any]:
+    """configs/mockup.yaml as shipped (paper), with inertial compensation (improved), or the contact mode told the
+    cell's contact (K̂ = K, D̂ = D) on a target that floats free (no damping, no decay: a docking target)."""
+    data = yaml.safe_load(CONFIG.read_text())
+    ctrl = data["controller"]
+    if mode in ("improved", "contact"):
+        ctrl.update(inertial_compensation=True, ema_reset_unconfirmed=False)
+    if mode == "contact":
+        ctrl.update(contact_emulation=True, contact_stiffness=stiffness, contact_damping=damping,
+                    translational_damping=0.0, translational_decay=1.0, rotational_decay=1.0)
+    return data
+
+
+def run_cell(work: Path, stiffness: float, speed: float, delay: float, mode: str) -> dict[str, Any]:
+    """One ``control run`` + ``control validate --json``: the first contact's figures and the run's exit code."""
+    tag = f"K{stiffness:g}_v{speed:g}_d{delay:g}_{mode}"
+    scenario, config, log = work / f"{tag}.scenario.yaml", work / f"{tag}.config.yaml", work / f"{tag}.csv"
+    cell = cell_scenario(stiffness, speed, delay)
+    scenario.write_text(yaml.safe_dump(cell))
+    config.write_text(yaml.safe_dump(mode_config(mode, stiffness, cell["chaser"]["damping"])))
+    control = [sys.executable, "-c", "from control.cli import main; raise SystemExit(main())"]
+    run = subprocess.run([*control, "run", "--scenario", str(scenario), "--config", str(config), "--duration",
+                          str(DURATION_S), "--log", str(log), "--quiet"], capture_output=True, text=True)
+    row: dict[str, Any] = {"K": stiffness, "v": speed, "delay": delay, "mode": mode, "exit": run.returncode}
+    if not log.exists():
+        return row
+    out = subprocess.run([*control, "validate", str(log), "--json"], capture_output=True, text=True)
+    contacts = json.loads(out.stdout).get("contacts", {}) if out.returncode == 0 else {}
+    events = contacts.get("events", [])
+    row["repeated"] = contacts.get("repeated_contacts")
+    if events:
+        ev = events[0]
+        row.update(e=ev.get("restitution"), e_ref=ev.get("reference_restitution"),
+                   momentum_pct=ev.get("momentum_error_pct"), energy_ratio=ev.get("energy_ratio"),
+                   peak_ratio=ev["peak_force"] / ev["reference_peak_force"] if ev.get("reference_peak_force") else None)
+    return row
+
+
+def _fmt(x: Any, spec: str) -> str:
+    return "—" if x is None else format(x, spec)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cells", choices=("all", "corners"), default="all")
+    ap.add_argument("--modes", default=",".join(MODES), help="comma-separated: paper, improved, contact")
+    ap.add_argument("--figure", type=Path, default=None, help="PNG of restitution vs delay per mode")
+    args = ap.parse_args(argv)
+    cells = (list(itertools.product(STIFFNESS, SPEED, DELAY)) if args.cells == "all"
+             else [(STIFFNESS[-1], SPEED[-1], DELAY[-1]), (STIFFNESS[0], SPEED[0], DELAY[0])])
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    rows = []
+    print("K N/m    v mm/s  delay ms  mode      e      e_ref  |Δe|   momentum %  energy  peak/ref  repeated  exit")
+    with tempfile.TemporaryDirectory() as tmp:
+        for (k, v, d), mode in itertools.product(cells, modes):
+            r = run_cell(Path(tmp), k, v, d, mode)
+            rows.append(r)
+            de = None if r.get("e") is None or r.get("e_ref") is None else abs(r["e"] - r["e_ref"])
+            print(f"{k:<8g} {1e3 * v:<7g} {1e3 * d:<9g} {mode:<9} {_fmt(r.get('e'), '6.3f')} "
+                  f"{_fmt(r.get('e_ref'), '6.3f')} {_fmt(de, '6.3f')} {_fmt(r.get('momentum_pct'), '10.1f')}  "
+                  f"{_fmt(r.get('energy_ratio'), '6.2f')}  {_fmt(r.get('peak_ratio'), '7.2f')}  "
+                  f"{_fmt(r.get('repeated'), '>8')}  {r['exit']}", flush=True)
+    if args.figure is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        for mode in modes:
+            sel = [r for r in rows if r["mode"] == mode and r["K"] == 1.0e4 and r["v"] == 0.05 and r.get("e") is not None]
+            ax.plot([1e3 * r["delay"] for r in sel], [r["e"] for r in sel], "o-", label=mode)
+        ref = [r for r in rows if r["K"] == 1.0e4 and r["v"] == 0.05 and r.get("e_ref") is not None]
+        if ref:
+            ax.axhline(ref[0]["e_ref"], color="k", ls="--", label="free-body reference")
+        ax.set_xlabel("extra servo delay (ms)")
+        ax.set_ylabel("restitution e")
+        ax.set_title("K = 1e4 N/m, v = 50 mm/s")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(args.figure, dpi=110)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
