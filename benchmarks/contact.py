@@ -6,8 +6,9 @@ For every cell (contact stiffness K × approach speed v × extra servo delay) an
 mode with ``contact_emulation: true``, the cell's contact as its ``contact_stiffness``/``contact_damping`` and a
 target that floats free: no damping, no decay),
 runs ``control run --scenario … --config … --duration 2.5``, then ``control validate LOG --json`` and prints the
-``contacts`` section's figures: restitution against the free-body reference's, momentum error, energy ratio, peak
-force against the reference's, repeated contacts, and the run's exit code. A figure of restitution vs delay per mode
+``contacts`` section's figures: restitution against the free-body reference's, momentum error, energy ratio, the
+physical peak force on the mock-up and the emulated body's against the reference's, repeated contacts, and the run's
+exit code (3 = a fault stop, e.g. a protective stop). A figure of restitution vs delay per mode
 (K = 1e4 N/m, v = 50 mm/s) goes to ``--figure``.
 
     python benchmarks/contact.py                    # the whole grid, paper and improved modes
@@ -86,7 +87,9 @@ def run_cell(work: Path, stiffness: float, speed: float, delay: float, mode: str
         ev = events[0]
         row.update(e=ev.get("restitution"), e_ref=ev.get("reference_restitution"),
                    momentum_pct=ev.get("momentum_error_pct"), energy_ratio=ev.get("energy_ratio"),
-                   peak_ratio=ev["peak_force"] / ev["reference_peak_force"] if ev.get("reference_peak_force") else None)
+                   peak_ratio=ev["peak_force"] / ev["reference_peak_force"] if ev.get("reference_peak_force") else None,
+                   emulated_peak_ratio=ev["emulated_peak_force"] / ev["reference_peak_force"]
+                   if ev.get("reference_peak_force") else None)
     return row
 
 
@@ -104,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
              else [(STIFFNESS[-1], SPEED[-1], DELAY[-1]), (STIFFNESS[0], SPEED[0], DELAY[0])])
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     rows = []
-    print("K N/m    v mm/s  delay ms  mode      e      e_ref  |Δe|   momentum %  energy  peak/ref  repeated  exit")
+    print("K N/m    v mm/s  delay ms  mode      e      e_ref  |Δe|   momentum %  energy  peak/ref  emulated/ref  "
+          "repeated  exit")
     with tempfile.TemporaryDirectory() as tmp:
         for (k, v, d), mode in itertools.product(cells, modes):
             r = run_cell(Path(tmp), k, v, d, mode)
@@ -113,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{k:<8g} {1e3 * v:<7g} {1e3 * d:<9g} {mode:<9} {_fmt(r.get('e'), '6.3f')} "
                   f"{_fmt(r.get('e_ref'), '6.3f')} {_fmt(de, '6.3f')} {_fmt(r.get('momentum_pct'), '10.1f')}  "
                   f"{_fmt(r.get('energy_ratio'), '6.2f')}  {_fmt(r.get('peak_ratio'), '7.2f')}  "
+                  f"{_fmt(r.get('emulated_peak_ratio'), '11.2f')}  "
                   f"{_fmt(r.get('repeated'), '>8')}  {r['exit']}", flush=True)
     if args.figure is not None:
         import matplotlib

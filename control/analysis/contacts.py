@@ -9,6 +9,7 @@ From the target's own log (world axes, SI; ``m``, ``I`` the configured mock-up, 
   :data:`PAD_S` either side;
 * the impulse ``J = Σ F_s Δt + m (v_c(t₁) − v_c(t₀))`` over the window (exact for any window holding the event: the
   inertial part of the reading integrates to ``−m Δv_c``); the peak ``|F̂|`` and the duration above the threshold;
+* the peak force the emulated body felt, ``max m |Δv_model|/Δt`` (``emulated_peak_force``);
 * the emulated body's momentum change ``Δp = m Δv_model`` and ``ΔL = I_w Δω_model`` (about its CoM);
 * the line of action from the emulated momenta, ``r⊥ = (Δp × ΔL)/|Δp|²``, and the normal ``n = Δp/|Δp|``; the
   normal speed of the body on that line is ``u_b = (v + ω × r⊥)·n`` (the same at every point of the line);
@@ -80,6 +81,8 @@ def contact_events(t: Any, sensor_force: Any, tcp_twist: Any, tcp_rotvec: Any, m
             "start_s": float(t[i0]), "duration_s": float(t[i1] - t[i0] + np.median(dt)),
             "impulse": impulse.tolist(), "impulse_n_s": float(np.linalg.norm(impulse)),
             "peak_force": float(np.linalg.norm(f_hat[i0:i1 + 1], axis=1).max()),
+            "emulated_peak_force": float((payload.mass * np.linalg.norm(np.diff(v_m[a:b + 1], axis=0), axis=1)
+                                          / dt).max()),
             "momentum_change": dp.tolist(), "angular_momentum_change": dl.tolist(),
             "momentum": (payload.mass * v_m[b]).tolist(), "angular_momentum": (inertia_b @ w_m[b]).tolist(),
             "energy_change": float(energy), "restitution": None,

@@ -391,3 +391,54 @@ def min_stable_ratio(params: ControllerParams, physical: InertialParams, setting
         else:
             bad = mid
     return inside
+
+
+# ------------------------------------------------------------------------------------ the contact mode's margin
+CONTACT_RATIOS = np.linspace(0.05, 4.0, 80)  # K/K̂ scanned for the contact mode's margin
+
+
+def contact_loop_radius(mass: float, k_hat: float, d_hat: float, ratio: float, delay_s: float, dt: float) -> float:
+    """Spectral radius of the contact mode's loop along the normal (:mod:`control.law.contact_mode`) with a true
+    contact ``K = ratio·K̂``, ``D = ratio·D̂``: the emulated body ``v⁺ = v + (dt/m) F``, ``x⁺ = x + dt v⁺`` under
+
+        F_k = −K̂ x_k − D̂ v_k − (K − K̂) x_{k−N} − (D − D̂) v_{k−N},
+
+    the arm being the emulated body ``N = round(delay_s/dt)`` periods late (the servo as a pure delay: its lag to a
+    ramp, ``lookahead`` plus the command and any extra delay)."""
+    n = max(0, int(round(delay_s / dt)))
+    size = 2 * (n + 1)  # [x_k, v_k, x_{k−1}, v_{k−1}, …, x_{k−N}, v_{k−N}]
+    a = np.zeros((size, size))
+    dk, dd = (ratio - 1.0) * k_hat, (ratio - 1.0) * d_hat
+    g = dt / mass
+    row_v = np.zeros(size)
+    row_v[0], row_v[1] = -g * k_hat, 1.0 - g * d_hat
+    row_v[2 * n] += -g * dk
+    row_v[2 * n + 1] += -g * dd
+    a[1] = row_v
+    a[0] = dt * row_v
+    a[0, 0] += 1.0
+    for i in range(1, n + 1):  # shift the history
+        a[2 * i, 2 * (i - 1)] = 1.0
+        a[2 * i + 1, 2 * (i - 1) + 1] = 1.0
+    return float(np.max(np.abs(np.linalg.eigvals(a))))
+
+
+def contact_margin(params: ControllerParams, mass: float, servo: ServoModel | None = None) -> tuple[float, float]:
+    """The range ``(r_lo, r_hi)`` of ``K/K̂`` (true over configured contact stiffness, damping in proportion) over
+    which the contact mode's loop (:func:`contact_loop_radius`) is stable at the servo's delay (``servo`` default:
+    the assumed model of ``params``); ``(nan, nan)`` when even the exact contact is not (a contact too stiff for the
+    rate: ``√(K̂/m)·dt`` near 2)."""
+    sv = servo or ServoModel.from_params(params)
+    delay = 2.0 / sv.omega_n + sv.command_delay_s + sv.extra_delay_s + sv.lag_time_constant_s
+    k_hat, d_hat = float(params.contact_stiffness), float(params.contact_damping)
+    stable = [contact_loop_radius(mass, k_hat, d_hat, r, delay, params.dt) <= 1.0 + RADIUS_TOLERANCE
+              for r in CONTACT_RATIOS]
+    i = int(np.argmin(np.abs(CONTACT_RATIOS - 1.0)))
+    if not stable[i]:
+        return math.nan, math.nan
+    lo = hi = i
+    while lo > 0 and stable[lo - 1]:
+        lo -= 1
+    while hi < len(stable) - 1 and stable[hi + 1]:
+        hi += 1
+    return float(CONTACT_RATIOS[lo]), float(CONTACT_RATIOS[hi])
