@@ -51,7 +51,7 @@ def test_corner_cell_runs_stable(tmp_path, stiffness: float, speed: float, delay
     free-body reference, the emulated body's speed bounded by what the reference gives it."""
     sc = load_scenario(SCENARIO_DIR / "contact_probe_x.yaml")
     damping = 2.0 * 0.1 * math.sqrt(stiffness * sc.payload.mass)
-    chaser = dataclasses.replace(sc.chaser, touch_s=1.3, stiffness=stiffness, damping=damping, speed=speed)
+    chaser = dataclasses.replace(sc.chaser, touch_s=1.5, stiffness=stiffness, damping=damping, speed=speed)
     scenario = dataclasses.replace(sc, chaser=chaser, servo=ServoTruth(extra_delay_s=delay))
     cfg = load_mockup()
     params = dataclasses.replace(cfg.controller, bias_samples=60, inertial_compensation=True,
@@ -61,7 +61,7 @@ def test_corner_cell_runs_stable(tmp_path, stiffness: float, speed: float, delay
     path = tmp_path / "corner.csv"
     result = run_session(SimRobot(scenario, rate_hz=125.0),
                          RunOptions(config=MockupConfig(cfg.payload, params, cfg.path, cfg.extra),
-                                    limits=load_robot_limits(), rate_hz=125.0, duration_s=0.9, log_path=path,
+                                    limits=load_robot_limits(), rate_hz=125.0, duration_s=1.2, log_path=path,
                                     status=False))
     assert result.ok, result
     log = read_log(path)
@@ -70,4 +70,4 @@ def test_corner_cell_runs_stable(tmp_path, stiffness: float, speed: float, delay
     ev = section["events"][0]
     ref_speed = np.linalg.norm(log.meta["ground_truth"]["contact_reference"]["events"][0]["momentum"]) / MASS
     assert float(np.abs(log.vector("model_velocity", 3)).max()) < 1.5 * ref_speed
-    assert abs(ev["restitution"] - ev["reference_restitution"]) < 0.2
+    assert abs(ev["restitution"] - ev["reference_restitution"]) < 0.1

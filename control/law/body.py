@@ -169,6 +169,12 @@ class FloatingBodyModel:
     def angular_velocity(self, w: Sequence[float]) -> None:
         self._w = _vec3(w, "angular_velocity")
 
+    def move(self, displacement: Sequence[float]) -> None:
+        """Translate the pose by ``displacement`` (m, world), keeping the orientation and the velocities."""
+        dx, dy, dz = _vec3(displacement, "displacement")
+        px, py, pz = self._p
+        self._p = (px + dx, py + dy, pz + dz)
+
     def set_velocity(self, velocity: Sequence[float], angular_velocity: Sequence[float]) -> None:
         """Set ``v`` (m/s) and ``ω`` (rad/s), world axes, keeping the pose (e.g. a coast-entry reset)."""
         self.velocity = velocity

@@ -18,12 +18,19 @@ is the force of the same contact with the mock-up where the emulated body is (ex
 push phase's compensation, :mod:`control.law.push_phase`); ``Δx₀`` the tracking error at the contact's onset (the
 servo's static error, not the contact's); the point of the contact is on the wrench's line of action,
 ``r = (F̂ × τ̂)/|F̂|²`` from the TCP, so ``Δx = (p_e − p_a) + θ × r`` with ``θ = log(R_e R_aᵀ)`` (small) and
-``Δv = (v_e − v_a) + (ω_e − ω_a) × r``; the torque fed is ``r × F_e``.
+``Δv = (v_e − v_a) + (ω_e − ω_a) × r``; the force fed is ``F̂`` scaled by ``F_e·n / F̂·n`` (a friction the
+reading carries scales with the normal force), the torque ``r × F_e``.
 
-The normal ``n`` is the direction of ``F̂`` at the onset, kept over the contact (the contact lasts while
-``F̂·n > contact_threshold``). Input conditioning: a contact sample: no deadband, no confirmation wait
+The emulated body turns about its CoM: the paper's body (Eqs. 10–15) moves its TCP with the CoM's velocity ``v``;
+the contact mode moves it with ``v − ω × R c`` (after each step, ``p ← p − dt (ω × R c)``), so a strike off the CoM
+spins the target about its CoM, as the free reference does.
+
+The normal ``n`` is the direction of ``F̂`` summed over the contact so far (a single early sample's direction is
+noise: ±11° at 1.5 N with 0.3 N per axis), and the contact lasts while ``F̂·n > contact_threshold``. Input conditioning: a contact sample: no deadband, no confirmation wait
 (the paper's 8 steps are 64 ms), no EMA, and no spike rejection below ``contact_force_limit`` (the paper's 50 N);
-the improved push phase's conditioner is held reset meanwhile and takes over when the contact ends.
+the improved push phase's conditioner is held reset meanwhile and takes over when the contact ends. The force
+of the samples just before the onset, while it rose through a third of the threshold to the threshold, is given to
+the body at the onset as an impulse (``Σ F̂·n dt``; the body had not moved, so nothing else changes).
 
 Stability: with the true contact ``K, D`` the emulated body sees ``m s² + D̂ s + K̂`` plus the error terms
 ``(K − K̂ + (D − D̂) s)(1 − G(s))`` through the servo ``G``; :func:`control.law.push_phase.stability.contact_margin`
@@ -33,6 +40,7 @@ gives the range of ``K/K̂`` it stays stable over.
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Sequence
 
 import numpy as np
@@ -64,9 +72,34 @@ class ContactEmulation:
                 "(controller)", "contact_stiffness",
                 f"a contact of {params.contact_stiffness:g} N/m on {float(pipeline.physical.mass):g} kg is unstable "
                 f"at {params.rate_hz:g} Hz (√(K/m)·dt ≥ 2)", "run at 500 Hz or give a softer contact_stiffness")
+        self._com = np.asarray(pipeline.physical.com, dtype=float)  # c, m in {T}
+        self._recent: deque[np.ndarray] = deque(maxlen=params.confirmation_steps)  # F̂ of the last samples
         self._onset: np.ndarray | None = None  # Δx₀ (m), θ₀ (rad) at the contact's onset; None: no contact
-        self._normal: np.ndarray | None = None  # n, world: the force's direction at the onset
+        self._normal: np.ndarray | None = None  # n, world: the direction of the contact's summed force
+        self._sum = np.zeros(3)  # N: F̂ summed over the contact
         self.in_contact = False
+
+    def _about_com(self, model: FloatingBodyModel) -> bool:
+        """A free body turns about its CoM: the step moved the TCP with the CoM's ``v``; it moves with
+        ``v − ω × R c``, so the TCP is moved by ``−dt (ω × R c)`` (nothing while ``ω = 0``). True when it moved."""
+        w = np.array(model.angular_velocity)
+        if not np.any(w):
+            return False
+        rot = np.array(quat_to_matrix(model.quaternion)).reshape(3, 3)
+        model.move(-self.params.dt * np.cross(w, rot @ self._com))
+        return True
+
+    def _rising_impulse(self, n: np.ndarray) -> np.ndarray:
+        """What the contact gave while it rose below the threshold (N·s): the samples just before the onset whose
+        force along ``n`` exceeded a third of the threshold, summed back until one did not. The emulated body had
+        not moved meanwhile, so taking it at the onset keeps the contact's momentum."""
+        total = np.zeros(3)
+        for f in reversed(self._recent):
+            if float(f @ n) <= self._threshold / 3.0:
+                break
+            total += float(f @ n) * n
+        self._recent.clear()
+        return total * self.params.dt
 
     def _tracking(self, model: FloatingBodyModel, q: Sequence[float], qd: Sequence[float]
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -95,20 +128,32 @@ class ContactEmulation:
             if self.in_contact:
                 pipe.conditioner.reset()
             self.in_contact, self._onset, self._normal = False, None, None
-            return pipe.step(model, unbiased, q, qd, compensated=True)
+            self._recent.append(force if finite else np.zeros(3))
+            result = pipe.step(model, unbiased, q, qd, compensated=True)
+            if self._about_com(model):
+                result.pose = model.pose()
+            return result
         dx, theta, dv, dw = self._tracking(model, q, qd)
         if self._onset is None:
-            self._onset, self._normal = np.concatenate([dx, theta]), n
+            self._onset = np.concatenate([dx, theta])
             pipe.conditioner.reset()
+            rising = self._rising_impulse(n)
+            model.velocity = tuple(np.array(model.velocity) + rising / float(pipe.physical.mass))
+            self._sum = rising / self.params.dt
+        # The normal: the direction of the force summed over the contact so far (one early sample's is noisy).
+        self._sum = self._sum + force
+        n = self._normal = self._sum / float(np.linalg.norm(self._sum))
+        along = float(force @ n)
         self.in_contact = True
         lever = np.cross(force, w_hat[3:]) / float(force @ force)  # the line of action's point nearest the TCP
         shift = (dx - self._onset[:3]) + np.cross(theta - self._onset[3:], lever)
         slip = dv + np.cross(dw, lever)
         normal = max(0.0, along - self._k * float(shift @ n) - self._d * float(slip @ n))
-        f_e = normal * n
+        f_e = (normal / along) * force  # the friction the reading carries scales with the normal force
         wrench: Vec6 = (*f_e.tolist(), *np.cross(lever, f_e).tolist())  # type: ignore[assignment]
         beta = brake_factor(q, qd, self.params)
         model.step(wrench, beta)
+        self._about_com(model)
         n_conf = self.params.confirmation_steps
         return StepResult(tuple(unbiased), False, tuple(w_hat.tolist()), n_conf, 0, wrench, wrench,  # type: ignore[arg-type]
                           model.velocity, model.angular_velocity, model.pose(), beta, True, False)
