@@ -3,8 +3,9 @@
 For every cell (contact stiffness K × approach speed v × extra servo delay) and mode, the script writes a scenario
 (configs/scenarios/contact_probe_x.yaml with the cell's K, v, damping ratio 0.1 against the true mock-up, and
 ``servo.extra_delay_s``) and a config (configs/mockup.yaml as shipped for paper mode; improved mode with ``inertial_compensation: true``; the contact
-mode with ``contact_emulation: true``, the cell's contact as its ``contact_stiffness``/``contact_damping`` and a
-target that floats free: no damping, no decay),
+mode with ``contact_emulation: true``, told the cell's contact as a user knows their docking interface:
+``contact_stiffness``, ``contact_damping``, ``contact_friction``, the face's ``contact_normal`` and
+``contact_point``, on a target that floats free: no damping, no decay),
 runs ``control run --scenario … --config … --duration 2.5``, then ``control validate LOG --json`` and prints the
 ``contacts`` section's figures: restitution against the free-body reference's, momentum error, energy ratio, the
 physical peak force on the mock-up and the emulated body's against the reference's, repeated contacts, and the run's
@@ -53,15 +54,35 @@ def cell_scenario(stiffness: float, speed: float, delay: float) -> dict[str, Any
     return data
 
 
-def mode_config(mode: str, stiffness: float, damping: float) -> dict[str, Any]:
+def interface(scenario: dict[str, Any]) -> tuple[list[float], list[float]]:
+    """The docking interface as its user knows it, in ``{T}``: the direction the chaser pushes the mock-up and the
+    point it strikes (from the scenario's geometry at ``initial_q``, as from a CAD model)."""
+    from control.config import load_scenario
+    from trajectories.ur10e import UR10eModel
+
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+        yaml.safe_dump(scenario, f)
+    sc = load_scenario(f.name)
+    Path(f.name).unlink()
+    rot, origin = UR10eModel().fk(sc.initial_q)
+    ch = sc.chaser
+    face = origin + rot @ sc.payload.com + ch.offset - ch.face_distance * ch.direction
+    return (rot.T @ ch.direction).round(12).tolist(), (rot.T @ (face - origin)).round(12).tolist()
+
+
+def mode_config(mode: str, scenario: dict[str, Any]) -> dict[str, Any]:
     """configs/mockup.yaml as shipped (paper), with inertial compensation (improved), or the contact mode told the
-    cell's contact (K̂ = K, D̂ = D) on a target that floats free (no damping, no decay: a docking target)."""
+    cell's contact (K̂ = K, D̂ = D, μ̂ = μ, the face's normal and point) on a target that floats free (no damping,
+    no decay: a docking target)."""
     data = yaml.safe_load(CONFIG.read_text())
     ctrl = data["controller"]
     if mode in ("improved", "contact"):
         ctrl.update(inertial_compensation=True, ema_reset_unconfirmed=False)
     if mode == "contact":
-        ctrl.update(contact_emulation=True, contact_stiffness=stiffness, contact_damping=damping,
+        chaser = scenario["chaser"]
+        normal, point = interface(scenario)
+        ctrl.update(contact_emulation=True, contact_stiffness=chaser["stiffness"], contact_damping=chaser["damping"],
+                    contact_friction=chaser["friction"], contact_normal=normal, contact_point=point,
                     translational_damping=0.0, translational_decay=1.0, rotational_decay=1.0)
     return data
 
@@ -72,7 +93,7 @@ def run_cell(work: Path, stiffness: float, speed: float, delay: float, mode: str
     scenario, config, log = work / f"{tag}.scenario.yaml", work / f"{tag}.config.yaml", work / f"{tag}.csv"
     cell = cell_scenario(stiffness, speed, delay)
     scenario.write_text(yaml.safe_dump(cell))
-    config.write_text(yaml.safe_dump(mode_config(mode, stiffness, cell["chaser"]["damping"])))
+    config.write_text(yaml.safe_dump(mode_config(mode, cell)))
     control = [sys.executable, "-c", "from control.cli import main; raise SystemExit(main())"]
     run = subprocess.run([*control, "run", "--scenario", str(scenario), "--config", str(config), "--duration",
                           str(DURATION_S), "--log", str(log), "--quiet"], capture_output=True, text=True)

@@ -233,6 +233,9 @@ class ControllerParams:
     contact_damping: float = 0.0  # N·s/m: D̂, its damping
     contact_threshold: float = 1.5  # N: |F̂| above this is a contact (no confirmation wait, no spike rejection)
     contact_force_limit: float = 400.0  # N: a contact reading above this is a fault (rejected whole, as a spike)
+    contact_friction: float | None = None  # μ̂ of the contact; None: the reading's tangential force, scaled
+    contact_normal: tuple[float, float, float] | None = None  # {T}: the direction a contact pushes the body; None: F̂'s
+    contact_point: tuple[float, float, float] | None = None  # m, {T}: where the chaser strikes; None: F̂'s line of action
 
     def at_rate(self, rate_hz: float) -> "ControllerParams":
         """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
@@ -299,7 +302,17 @@ def _controller(sec: _Section) -> ControllerParams:
         contact_damping=n("contact_damping", d.contact_damping, lo=0.0, unit="N·s/m"),
         contact_threshold=n("contact_threshold", d.contact_threshold, lo=0.0, lo_open=True, unit="N"),
         contact_force_limit=n("contact_force_limit", d.contact_force_limit, lo=0.0, lo_open=True, unit="N"),
+        contact_friction=n("contact_friction", lo=0.0, hi=2.0)
+        if sec.has("contact_friction") and sec.raw("contact_friction") is not None else None,
     )
+    if sec.has("contact_normal") and sec.raw("contact_normal") is not None:
+        normal = sec.array("contact_normal", (3,), unit="{T}")
+        if float(np.linalg.norm(normal)) < 1e-9:
+            raise ConfigError(sec.path, sec.key("contact_normal"), "must not be zero",
+                              "give the direction the chaser pushes the mock-up, in {T}, or leave it out")
+        kw["contact_normal"] = tuple(float(x) for x in normal / np.linalg.norm(normal))
+    if sec.has("contact_point") and sec.raw("contact_point") is not None:
+        kw["contact_point"] = tuple(float(x) for x in sec.array("contact_point", (3,), unit="m, {T}"))
     if kw["contact_emulation"] and not kw["inertial_compensation"]:
         raise ConfigError(sec.path, sec.key("contact_emulation"), "needs inertial_compensation: true (the contact "
                           "force is the reading plus the mock-up's own inertial reaction)", "add inertial_compensation: true")

@@ -19,13 +19,18 @@ push phase's compensation, :mod:`control.law.push_phase`); ``Δx₀`` the tracki
 servo's static error, not the contact's); the point of the contact is on the wrench's line of action,
 ``r = (F̂ × τ̂)/|F̂|²`` from the TCP, so ``Δx = (p_e − p_a) + θ × r`` with ``θ = log(R_e R_aᵀ)`` (small) and
 ``Δv = (v_e − v_a) + (ω_e − ω_a) × r``; the force fed is ``F̂`` scaled by ``F_e·n / F̂·n`` (a friction the
-reading carries scales with the normal force), the torque ``r × F_e``.
+reading carries scales with the normal force), or, with ``contact_friction`` ``μ̂`` configured, ``F_e·n`` along
+``n`` plus ``μ̂ F_e·n`` against the emulated face point's slip ``v_t`` (the probe moving along ``n`` only; the
+reading's friction belongs to the physical mock-up's slip, which the arm's compliance and lag make another one);
+the torque is ``r × F_e``.
 
 The emulated body turns about its CoM: the paper's body (Eqs. 10–15) moves its TCP with the CoM's velocity ``v``;
 the contact mode moves it with ``v − ω × R c`` (after each step, ``p ← p − dt (ω × R c)``), so a strike off the CoM
 spins the target about its CoM, as the free reference does.
 
-The normal ``n`` is the direction of ``F̂`` summed over the contact so far (a single early sample's direction is
+The normal ``n`` is the configured face's (``contact_normal`` in ``{T}``, turned with the emulated body), or else
+the direction of ``F̂`` summed over the contact so far; the point is the configured one (``contact_point`` in
+``{T}``: the docking interface's geometry is known) or the one on the line of action below (a single early sample's direction is
 noise: ±11° at 1.5 N with 0.3 N per axis), and the contact lasts while ``F̂·n > contact_threshold``. Input conditioning: a contact sample: no deadband, no confirmation wait
 (the paper's 8 steps are 64 ms), no EMA, and no spike rejection below ``contact_force_limit`` (the paper's 50 N);
 the improved push phase's conditioner is held reset meanwhile and takes over when the contact ends. The force
@@ -56,6 +61,9 @@ from control.law.step import StepResult
 from control.law.vectors import Vec6
 
 
+SLIP_SPEED = 1.0e-3  # m/s: below this slip the virtual friction is proportional to it
+
+
 class ContactEmulation:
     """The contact mode's step around the improved push phase ``pipeline`` (see the module docstring)."""
 
@@ -73,6 +81,9 @@ class ContactEmulation:
                 f"a contact of {params.contact_stiffness:g} N/m on {float(pipeline.physical.mass):g} kg is unstable "
                 f"at {params.rate_hz:g} Hz (√(K/m)·dt ≥ 2)", "run at 500 Hz or give a softer contact_stiffness")
         self._com = np.asarray(pipeline.physical.com, dtype=float)  # c, m in {T}
+        self._mu = params.contact_friction
+        self._normal_t = None if params.contact_normal is None else np.asarray(params.contact_normal, dtype=float)
+        self._point_t = None if params.contact_point is None else np.asarray(params.contact_point, dtype=float)
         self._recent: deque[np.ndarray] = deque(maxlen=params.confirmation_steps)  # F̂ of the last samples
         self._onset: np.ndarray | None = None  # Δx₀ (m), θ₀ (rad) at the contact's onset; None: no contact
         self._normal: np.ndarray | None = None  # n, world: the direction of the contact's summed force
@@ -140,16 +151,30 @@ class ContactEmulation:
             rising = self._rising_impulse(n)
             model.velocity = tuple(np.array(model.velocity) + rising / float(pipe.physical.mass))
             self._sum = rising / self.params.dt
-        # The normal: the direction of the force summed over the contact so far (one early sample's is noisy).
+        # The normal: the configured face's, or the direction of the force summed over the contact so far (one
+        # early sample's is noisy; the physical friction tilts it).
         self._sum = self._sum + force
-        n = self._normal = self._sum / float(np.linalg.norm(self._sum))
+        if self._normal_t is not None:
+            n = np.array(quat_to_matrix(model.quaternion)).reshape(3, 3) @ self._normal_t
+        else:
+            n = self._sum / float(np.linalg.norm(self._sum))
+        self._normal = n
         along = float(force @ n)
         self.in_contact = True
-        lever = np.cross(force, w_hat[3:]) / float(force @ force)  # the line of action's point nearest the TCP
+        if self._point_t is not None:  # the configured contact point, from the TCP
+            lever = np.array(quat_to_matrix(model.quaternion)).reshape(3, 3) @ self._point_t
+        else:  # the line of action's point nearest the TCP
+            lever = np.cross(force, w_hat[3:]) / float(force @ force)
         shift = (dx - self._onset[:3]) + np.cross(theta - self._onset[3:], lever)
         slip = dv + np.cross(dw, lever)
         normal = max(0.0, along - self._k * float(shift @ n) - self._d * float(slip @ n))
-        f_e = (normal / along) * force  # the friction the reading carries scales with the normal force
+        if self._mu is None:
+            f_e = (normal / along) * force  # the friction the reading carries scales with the normal force
+        else:  # the probe's friction over the emulated face: against the face point's slip (probe along n only)
+            rot = np.array(quat_to_matrix(model.quaternion)).reshape(3, 3)
+            v_point = np.array(model.velocity) + np.cross(np.array(model.angular_velocity), lever - rot @ self._com)
+            v_slip = v_point - float(v_point @ n) * n
+            f_e = normal * (n - self._mu * v_slip / max(float(np.linalg.norm(v_slip)), SLIP_SPEED))
         wrench: Vec6 = (*f_e.tolist(), *np.cross(lever, f_e).tolist())  # type: ignore[assignment]
         beta = brake_factor(q, qd, self.params)
         model.step(wrench, beta)

@@ -1,6 +1,6 @@
-"""The chaser's probe striking the mock-up through MuJoCo's contact model (scenario ``chaser:``). No I/O.
+"""The chaser's probe striking the mock-up: MuJoCo's collision and a spring-dashpot (scenario ``chaser:``). No I/O.
 
-Geometry, fixed when the mock-up is at rest at the start (flange rotation ``R₀``, origin ``o₀``, CoM
+Geometry, fixed for the mock-up held at the scenario's ``initial_q`` (flange rotation ``R₀``, origin ``o₀``, CoM
 ``c₀ = o₀ + R₀ c``), world axes, ``d`` the unit approach direction:
 
 * the contact face: a plate on the mock-up whose outer face passes through ``f = c₀ + offset − face_distance·d``
