@@ -15,6 +15,8 @@ exit code (3 = a fault stop, e.g. a protective stop). A figure of restitution vs
     python benchmarks/contact.py                    # the whole grid, paper and improved modes
     python benchmarks/contact.py --cells corners    # the stiffest contact at the largest delay, and its opposite
 
+Then the off-CoM scenario (contact_probe_offset.yaml, with friction) in each mode, with the angular momentum error.
+
 Goals (contact mode): |e − e_ref| ≤ 0.05, momentum error ≤ 5 %, peak force
 ≤ 1.5× the reference's, no repeated contact where the reference has none, no protective stop.
 """
@@ -35,6 +37,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "configs" / "scenarios" / "contact_probe_x.yaml"
+OFFSET = ROOT / "configs" / "scenarios" / "contact_probe_offset.yaml"
 CONFIG = ROOT / "configs" / "mockup.yaml"
 STIFFNESS = (3.0e3, 1.0e4, 3.0e4)  # N/m
 SPEED = (0.02, 0.05, 0.10)  # m/s
@@ -87,11 +90,13 @@ def mode_config(mode: str, scenario: dict[str, Any]) -> dict[str, Any]:
     return data
 
 
-def run_cell(work: Path, stiffness: float, speed: float, delay: float, mode: str) -> dict[str, Any]:
-    """One ``control run`` + ``control validate --json``: the first contact's figures and the run's exit code."""
-    tag = f"K{stiffness:g}_v{speed:g}_d{delay:g}_{mode}"
+def run_cell(work: Path, stiffness: float, speed: float, delay: float, mode: str,
+             base: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One ``control run`` + ``control validate --json``: the first contact's figures and the run's exit code
+    (``base``: a whole scenario to run as it is instead of a grid cell)."""
+    tag = f"K{stiffness:g}_v{speed:g}_d{delay:g}_{mode}" if base is None else f"{base['name']}_{mode}"
     scenario, config, log = work / f"{tag}.scenario.yaml", work / f"{tag}.config.yaml", work / f"{tag}.csv"
-    cell = cell_scenario(stiffness, speed, delay)
+    cell = cell_scenario(stiffness, speed, delay) if base is None else base
     scenario.write_text(yaml.safe_dump(cell))
     config.write_text(yaml.safe_dump(mode_config(mode, cell)))
     control = [sys.executable, "-c", "from control.cli import main; raise SystemExit(main())"]
@@ -104,14 +109,30 @@ def run_cell(work: Path, stiffness: float, speed: float, delay: float, mode: str
     contacts = json.loads(out.stdout).get("contacts", {}) if out.returncode == 0 else {}
     events = contacts.get("events", [])
     row["repeated"] = contacts.get("repeated_contacts")
+    row["reference_repeated"] = contacts.get("reference_repeated_contacts")
     if events:
         ev = events[0]
+        ref_peak = ev.get("reference_peak_force")
         row.update(e=ev.get("restitution"), e_ref=ev.get("reference_restitution"),
-                   momentum_pct=ev.get("momentum_error_pct"), energy_ratio=ev.get("energy_ratio"),
-                   peak_ratio=ev["peak_force"] / ev["reference_peak_force"] if ev.get("reference_peak_force") else None,
-                   emulated_peak_ratio=ev["emulated_peak_force"] / ev["reference_peak_force"]
-                   if ev.get("reference_peak_force") else None)
+                   momentum_pct=ev.get("momentum_error_pct"), angular_pct=ev.get("angular_momentum_error_pct"),
+                   energy_ratio=ev.get("energy_ratio"),
+                   peak_ratio=ev["peak_force"] / ref_peak if ref_peak else None,
+                   emulated_peak_ratio=ev["emulated_peak_force"] / ref_peak if ref_peak else None)
     return row
+
+
+def goals(rows: list[dict[str, Any]]) -> dict[str, str]:
+    """The contact mode's goals over its rows: how many cells meet each."""
+    rows = [r for r in rows if r["mode"] == "contact"]
+    checks = {
+        "|e − e_ref| ≤ 0.05": lambda r: r.get("e") is not None and abs(r["e"] - r["e_ref"]) <= 0.05,
+        "momentum error ≤ 5 %": lambda r: r.get("momentum_pct") is not None and r["momentum_pct"] <= 5.0,
+        "no repeated contact the reference lacks": lambda r: (r.get("repeated") or 0) <= (r.get("reference_repeated") or 0),
+        "emulated peak ≤ 1.5× reference": lambda r: r.get("emulated_peak_ratio") is not None and r["emulated_peak_ratio"] <= 1.5,
+        "physical peak ≤ 1.5× reference": lambda r: r.get("peak_ratio") is not None and r["peak_ratio"] <= 1.5,
+        "no fault stop": lambda r: r["exit"] == 0,
+    }
+    return {name: f"{sum(1 for r in rows if ok(r))}/{len(rows)}" for name, ok in checks.items()}
 
 
 def _fmt(x: Any, spec: str) -> str:
@@ -140,6 +161,22 @@ def main(argv: list[str] | None = None) -> int:
                   f"{_fmt(r.get('energy_ratio'), '6.2f')}  {_fmt(r.get('peak_ratio'), '7.2f')}  "
                   f"{_fmt(r.get('emulated_peak_ratio'), '11.2f')}  "
                   f"{_fmt(r.get('repeated'), '>8')}  {r['exit']}", flush=True)
+    if "contact" in modes:
+        print("\ncontact mode, cells meeting each goal:")
+        for name, count in goals(rows).items():
+            print(f"  {name}: {count}")
+    print("\noff the CoM (configs/scenarios/contact_probe_offset.yaml as it is):")
+    print("mode      e      e_ref  momentum %  angular %  energy  peak/ref  emulated/ref  repeated  exit")
+    base = yaml.safe_load(OFFSET.read_text())
+    with tempfile.TemporaryDirectory() as tmp:
+        for mode in modes:
+            ch = base["chaser"]
+            r = run_cell(Path(tmp), ch["stiffness"], ch["speed"], 0.0, mode, base)
+            print(f"{mode:<9} {_fmt(r.get('e'), '6.3f')} {_fmt(r.get('e_ref'), '6.3f')} "
+                  f"{_fmt(r.get('momentum_pct'), '10.1f')} {_fmt(r.get('angular_pct'), '10.1f')}  "
+                  f"{_fmt(r.get('energy_ratio'), '6.2f')}  {_fmt(r.get('peak_ratio'), '7.2f')}  "
+                  f"{_fmt(r.get('emulated_peak_ratio'), '11.2f')}  {_fmt(r.get('repeated'), '>8')}  {r['exit']}",
+                  flush=True)
     if args.figure is not None:
         import matplotlib
 
