@@ -860,8 +860,8 @@ class Fault:
 
 
 # ---------------------------------------------------------------------------------------------------- chaser (begin)
-# The ``chaser:`` key of a scenario: a probe that strikes the mock-up through MuJoCo's contact model
-# (control/robot/sim/chaser.py). One block so the schema can take it over whole.
+# The ``chaser:`` key of a scenario: a probe that strikes the mock-up in the MuJoCo arm's model (MuJoCo's collision,
+# a spring-dashpot force: control/robot/sim/chaser.py). One block so the schema can take it over whole.
 CHASER_THEN = ("hold", "retreat")
 
 
@@ -1000,7 +1000,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     servo = _servo_truth(top.section("servo")) if top.has("servo") else ServoTruth()
     chaser = _chaser(top.section("chaser")) if top.raw("chaser") is not None else None
     if chaser is not None and engine != "mujoco":
-        raise ConfigError(p, "chaser", "needs engine: mujoco (the contact goes through MuJoCo's contact model)",
+        raise ConfigError(p, "chaser", "needs engine: mujoco (the contact is computed in the MuJoCo arm's model)",
                           "add `engine: mujoco` to the scenario")
     scenario = Scenario(
         name=top.string("name", p.stem),
