@@ -14,6 +14,8 @@ exit code (3 = a fault stop, e.g. a protective stop). A figure of restitution vs
 
     python benchmarks/contact.py                    # the whole grid, paper and improved modes
     python benchmarks/contact.py --cells corners    # the stiffest contact at the largest delay, and its opposite
+    python benchmarks/contact.py --margins          # the contact mode's stability margin per stiffness and delay
+    python benchmarks/contact.py --modes contact --rate 500   # the contact mode at RTDE's 500 Hz
 
 Then the off-CoM scenario (contact_probe_offset.yaml, with friction) in each mode, with the angular momentum error.
 
@@ -45,6 +47,7 @@ DELAY = (0.0, 0.02, 0.04)  # s
 MODES = ("paper", "improved", "contact")
 ZETA = 0.1
 DURATION_S = 2.5
+RATE_HZ = 125.0  # the paper's control rate; --rate 500 for RTDE's native one
 
 
 def cell_scenario(stiffness: float, speed: float, delay: float) -> dict[str, Any]:
@@ -101,7 +104,8 @@ def run_cell(work: Path, stiffness: float, speed: float, delay: float, mode: str
     config.write_text(yaml.safe_dump(mode_config(mode, cell)))
     control = [sys.executable, "-c", "from control.cli import main; raise SystemExit(main())"]
     run = subprocess.run([*control, "run", "--scenario", str(scenario), "--config", str(config), "--duration",
-                          str(DURATION_S), "--log", str(log), "--quiet"], capture_output=True, text=True)
+                          str(DURATION_S), "--rate", f"{RATE_HZ:g}", "--log", str(log), "--quiet"],
+                         capture_output=True, text=True)
     row: dict[str, Any] = {"K": stiffness, "v": speed, "delay": delay, "mode": mode, "exit": run.returncode}
     if not log.exists():
         return row
@@ -135,6 +139,27 @@ def goals(rows: list[dict[str, Any]]) -> dict[str, str]:
     return {name: f"{sum(1 for r in rows if ok(r))}/{len(rows)}" for name, ok in checks.items()}
 
 
+def margins() -> None:
+    """The contact mode's stability margin (``contact_margin``: the range of K/K̂ the loop stays stable over) at
+    each grid stiffness and extra delay, for the shipped controller at 125 Hz and the true mock-up's mass."""
+    import dataclasses
+
+    from control.config import load_mockup
+    from control.law.push_phase.stability import ServoModel, contact_margin
+
+    cfg = load_mockup()
+    mass = float(yaml.safe_load(SCENARIO.read_text())["payload"]["mass"])
+    print("stability margin of the contact mode, K/K̂ (damping in proportion):")
+    print("K N/m    " + "".join(f"extra {1e3 * d:g} ms      " for d in DELAY))
+    for k in STIFFNESS:
+        p = dataclasses.replace(cfg.controller, contact_stiffness=k, contact_damping=2.0 * ZETA * math.sqrt(k * mass))
+        cells = []
+        for d in DELAY:
+            lo, hi = contact_margin(p, mass, dataclasses.replace(ServoModel.from_params(p), extra_delay_s=d))
+            cells.append(f"[{lo:.2f}, {hi:.2f}]     ")
+        print(f"{k:<8g} " + "".join(cells))
+
+
 def _fmt(x: Any, spec: str) -> str:
     return "—" if x is None else format(x, spec)
 
@@ -142,9 +167,16 @@ def _fmt(x: Any, spec: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cells", choices=("all", "corners"), default="all")
+    ap.add_argument("--margins", action="store_true", help="print the contact mode's stability margins and stop")
+    ap.add_argument("--rate", type=float, default=125.0, help="control rate of the runs, Hz (125, the paper's, or 500)")
     ap.add_argument("--modes", default=",".join(MODES), help="comma-separated: paper, improved, contact")
     ap.add_argument("--figure", type=Path, default=None, help="PNG of restitution vs delay per mode")
     args = ap.parse_args(argv)
+    global RATE_HZ
+    RATE_HZ = args.rate
+    if args.margins:
+        margins()
+        return 0
     cells = (list(itertools.product(STIFFNESS, SPEED, DELAY)) if args.cells == "all"
              else [(STIFFNESS[-1], SPEED[-1], DELAY[-1]), (STIFFNESS[0], SPEED[0], DELAY[0])])
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
