@@ -45,6 +45,7 @@ def test_margin_brackets_the_exact_contact_and_narrows_with_the_delay():
     assert hi < 2.0 and lo > 0.2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stiffness, speed, delay", [(3.0e4, 0.10, 0.04), (3.0e3, 0.02, 0.0)])
 def test_corner_cell_runs_stable(tmp_path, stiffness: float, speed: float, delay: float):
     """The contact mode on the MuJoCo arm: the run completes (no fault, no protective stop), one contact as in the

@@ -16,9 +16,9 @@ Simulation B (rigid body restarted from the robot's velocity at coast entry) and
 (mm/s) and correlation, residual force (N) and torque (N·m), coast-entry velocity in the TCP frame (mm/s),
 rotation robot vs model (°), servo tracking (mm, °), brake activations; push phase (impulse N·s ± 1σ, momentum
 error %, rotation error °) against the external wrench estimated from the reading, the payload and the motion,
-and against the simulator's ground truth when the log has it. Contacts (a chaser's strikes): impulse, momentum
-change, apparent restitution (with --chaser-speed or the sidecar's chaser), energy, peak force, duration, and
-against the free-body reference when the sidecar carries one.
+and against the simulator's ground truth when the log has it. Contacts, a chaser's strikes (when the sidecar has
+the chaser's reference, or with --chaser-speed): impulse, momentum change, apparent restitution, energy, peak force,
+duration, and against the free-body reference when the sidecar carries one.
 Prints a summary; --report DIR writes report.md, metrics.json and figures; --json prints one JSON object.
 Notes about what could not be computed go to stderr."""
 
@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     from control.analysis.contacts import contacts_section, contacts_summary
 
     contacts = contacts_section(loaded.log, loaded.payload, loaded.log.meta, args.chaser_speed)
-    has_contacts = bool(contacts["events"]) or "reference_repeated_contacts" in contacts
+    # A chaser's test: the sidecar carries its reference, or the user gave its speed (a hand's push is no contact).
+    has_contacts = "reference_repeated_contacts" in contacts or args.chaser_speed is not None
     if args.json:
         from control.analysis.report import jsonable
 
