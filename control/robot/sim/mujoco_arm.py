@@ -22,6 +22,10 @@ Pushes enter as ``xfrc_applied`` on the mock-up (MuJoCo applies it at the body's
 the wrench about the TCP and moves it there). The F/T reading is MuJoCo's own ``force`` + ``torque`` sensor pair at
 the flange site, computed from MuJoCo's dynamics of the instant.
 
+A scenario's chaser (``chaser:``, :class:`ChaserStrike`) adds its contact face to the mock-up and its probe after the
+arm's six joints (the arm reads and writes only those, :data:`ARM_DOF`); the probe's force joins the pushes'
+``xfrc_applied`` on the mock-up before every MuJoCo step (:mod:`control.robot.sim.chaser`).
+
 Sign and frame (the one conversion, :func:`flange_wrench_from_sensor`): MuJoCo's sensors report the interaction
 force *on the site's body (the mock-up) from its parent* (the flange), in the site frame, torque about the site.
 The project's wrench is the one the mock-up exerts *on* the flange, world axes, about the TCP (the site): Newton's
