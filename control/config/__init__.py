@@ -19,8 +19,8 @@ from control.config.mockup import (DEFAULT_MOCKUP, INFORMATIONAL_SECTIONS, MAX_P
                                    partial_body, sensor_correction_to_dict)
 from control.config.robot import (DEFAULT_ROBOT, SERVO_AXES, SERVO_RESPONSE_KEY, ServoResponse, load_robot_limits,
                                   load_servo_response, servo_response_of_text, with_servo_response)
-from control.config.scenario import (DEFAULT_SCENARIO, ENGINES, FAULT_TYPES, MAX_SERVO_EXTRA_DELAY_S,
-                                     MAX_WRENCH_SKEW_S, TICK_S, WRENCH_AXES, ArmModel, Fault, PayloadChange, Push,
+from control.config.scenario import (CHASER_THEN, DEFAULT_SCENARIO, ENGINES, FAULT_TYPES, MAX_SERVO_EXTRA_DELAY_S,
+                                     MAX_WRENCH_SKEW_S, TICK_S, WRENCH_AXES, ArmModel, ChaserParams, Fault, PayloadChange, Push,
                                      Scenario, SensorArtefactParams, SensorModel, ServoTruth, check_arm_stability,
                                      load_scenario)
 
@@ -31,7 +31,7 @@ __all__ = [
     "controller_to_dict", "load_mockup", "mockup_to_dict", "partial_body", "sensor_correction_to_dict",
     "DEFAULT_ROBOT", "SERVO_AXES", "SERVO_RESPONSE_KEY", "ServoResponse", "load_robot_limits", "load_servo_response",
     "servo_response_of_text", "with_servo_response",
-    "DEFAULT_SCENARIO", "ENGINES", "FAULT_TYPES", "MAX_SERVO_EXTRA_DELAY_S", "MAX_WRENCH_SKEW_S", "TICK_S",
+    "CHASER_THEN", "ChaserParams", "DEFAULT_SCENARIO", "ENGINES", "FAULT_TYPES", "MAX_SERVO_EXTRA_DELAY_S", "MAX_WRENCH_SKEW_S", "TICK_S",
     "WRENCH_AXES", "ArmModel", "Fault", "PayloadChange", "Push", "Scenario", "SensorArtefactParams", "SensorModel",
     "ServoTruth", "check_arm_stability", "load_scenario",
 ]

@@ -69,7 +69,7 @@ PUSH_PHASE_SOURCES = ("measured", "commanded")
 
 @dataclass(frozen=True)
 class PushPhaseOptions:
-    """The improved push phase, one option per improvement (``controller.push_phase``; docs/push-phase.md).
+    """The improved push phase, one option per improvement (``controller.push_phase``; docs/how-it-works/push-phase.md).
 
     Read only when ``inertial_compensation`` is true; the defaults are the improved mode as measured. The paper's
     behaviour is ``inertial_compensation: false``, whatever these say. Meanings and units: :data:`PUSH_PHASE`.
@@ -147,6 +147,14 @@ class ControllerParams:
     push_phase: PushPhaseOptions = PushPhaseOptions()
     online_identification: bool = False
     sensor_correction: SensorCorrection | None = None
+    contact_emulation: bool = False
+    contact_stiffness: float = 1.0e4
+    contact_damping: float = 0.0
+    contact_threshold: float = 1.5
+    contact_force_limit: float = 400.0
+    contact_friction: float | None = None
+    contact_normal: tuple[float, float, float] | None = None
+    contact_point: tuple[float, float, float] | None = None
 
     def at_rate(self, rate_hz: float) -> "ControllerParams":
         """The same physical behaviour at another rate (conventions: λ, EMA α and step counts rescaled)."""
@@ -249,6 +257,21 @@ CONTROLLER = Section("controller", "the admittance controller (Table 1); per-ste
     Switch("online_identification", "estimate the payload while running and take significant changes",
            default=FROM_CLASS),
     SENSOR_CORRECTION,
+    Switch("contact_emulation", "contact mode: a chaser's strike emulated through the servo's delay "
+           "(control/law/contact_mode.py; needs inertial_compensation; off: the pipeline bit for bit)",
+           default=FROM_CLASS),
+    Number("contact_stiffness", "K̂, the chaser contact's stiffness the virtual correction assumes", "N/m",
+           default=FROM_CLASS, lo=1.0e2, hi=1.0e6),
+    Number("contact_damping", "D̂, the chaser contact's damping", "N·s/m", default=FROM_CLASS, lo=0.0),
+    _positive("contact_threshold", "|F̂| above which a reading is a contact (no confirmation wait, no spike "
+              "rejection)", "N"),
+    _positive("contact_force_limit", "a contact reading above this is a fault, rejected whole as a spike", "N"),
+    Number("contact_friction", "μ̂ of the contact (null: the reading's tangential force, scaled)", "",
+           default=None, lo=0.0, hi=2.0, nullable=True),
+    Array("contact_normal", "the direction a contact pushes the mock-up (null: the force's)", "{T}", default=None,
+          shapes=((3,),), nullable=True),
+    Array("contact_point", "where the chaser strikes (null: the wrench's line of action)", "m, {T}", default=None,
+          shapes=((3,),), nullable=True),
 ))
 
 
@@ -270,13 +293,24 @@ def controller_of(v: dict[str, Any], given: dict[str, Any], path: str, where: st
     kw["sensor_correction"] = _sensor_correction(v["sensor_correction"])
     if kw["inertial_compensation"]:
         # The improved push phase's EMA gives out, after the counter drops, the impulse still in it: that tail is
-        # part of the push's momentum (docs/push-phase.md), so the paper mode's reset does not apply there.
+        # part of the push's momentum (docs/how-it-works/push-phase.md), so the paper mode's reset does not apply there.
         if "ema_reset_unconfirmed" in given and kw["ema_reset_unconfirmed"]:
             raise ConfigError(path, at("ema_reset_unconfirmed"),
                               "true contradicts inertial_compensation: true (the improved push phase's EMA keeps "
-                              "the push's impulse after the counter drops; docs/push-phase.md)",
+                              "the push's impulse after the counter drops; docs/how-it-works/push-phase.md)",
                               "set ema_reset_unconfirmed: false, or inertial_compensation: false for the paper's reset")
         kw["ema_reset_unconfirmed"] = False
+    if kw["contact_emulation"] and not kw["inertial_compensation"]:
+        raise ConfigError(path, at("contact_emulation"), "needs inertial_compensation: true (the contact force is the "
+                          "reading plus the mock-up's own inertial reaction)", "add inertial_compensation: true")
+    if kw["contact_normal"] is not None:
+        norm = float(np.linalg.norm(kw["contact_normal"]))
+        if norm < 1e-9:
+            raise ConfigError(path, at("contact_normal"), "must not be zero",
+                              "give the direction the chaser pushes the mock-up, in {T}, or leave it out")
+        kw["contact_normal"] = tuple(float(x) / norm for x in kw["contact_normal"])
+    if kw["contact_point"] is not None:
+        kw["contact_point"] = tuple(float(x) for x in kw["contact_point"])
     bjs, bz = kw["brake_joint_speed"], kw["brake_zone"]
     if not 0.0 < bjs[0] < bjs[1]:
         raise ConfigError(path, at("brake_joint_speed"),
@@ -353,6 +387,9 @@ def controller_to_dict(params: ControllerParams) -> dict[str, Any]:
     ctrl = {f.name: getattr(params, f.name) for f in fields(ControllerParams)}
     ctrl["brake_joint_speed"] = list(ctrl["brake_joint_speed"])
     ctrl["brake_zone"] = list(ctrl["brake_zone"])
+    for key in ("contact_normal", "contact_point"):
+        if ctrl[key] is not None:
+            ctrl[key] = list(ctrl[key])
     ctrl["push_phase"] = {f.name: getattr(params.push_phase, f.name) for f in fields(PushPhaseOptions)}
     sc = ctrl.pop("sensor_correction")
     if sc is not None:

@@ -253,6 +253,55 @@ ARM = Section("arm", "the MuJoCo arm's per-joint dynamics (engine: mujoco; joint
           "servo's feed-forward assumes)", "kg", default=None, shapes=((6,),)),
 ))
 
+CHASER_THEN = ("hold", "retreat")
+"""What the chaser's probe does after its stroke."""
+
+
+@dataclass(frozen=True)
+class ChaserParams:
+    """A kinematic chaser probe (infinitely massive, moved on a commanded path) and its contact with the mock-up
+    (``chaser:``; MuJoCo's collision and a spring-dashpot force: control/robot/sim/chaser.py).
+
+    The probe's sphere moves along the unit world ``direction`` at ``speed``; it reaches the mock-up's contact face
+    (which the mock-up at rest at ``initial_q`` carries ``face_distance`` before its CoM, shifted by ``offset``) at
+    ``touch_s``, keeps going for ``stroke_s``, then holds or retreats at the same speed.
+    """
+
+    touch_s: float  # s
+    speed: float  # m/s along direction
+    direction: NDArray[np.float64]  # unit, world: the approach direction (the contact normal on the target)
+    offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # m, world, ⊥ direction
+    face_distance: float = 0.1  # m: from the CoM back along the strike line to the contact face
+    stroke_s: float = 0.5  # s
+    then: str = "hold"  # CHASER_THEN
+    stiffness: float = 1.0e4  # N/m
+    damping: float = 10.0  # N·s/m
+    friction: float = 0.0  # Coulomb μ
+    radius: float = 0.02  # m
+
+
+MAX_CHASER_OFFSET_M = 0.12
+"""The contact face reaches this far from the strike line through the CoM (m)."""
+
+CHASER = Section("chaser", "a probe that strikes the mock-up (engine: mujoco; absent: none)", target=ChaserParams,
+                 nullable=True, keys=(
+    Number("touch_s", "time the probe reaches the face of the mock-up held at initial_q", "s", lo=0.0, lo_open=True),
+    Number("speed", "approach speed", "m/s", lo=0.0, lo_open=True, hi=0.5),
+    Array("direction", "approach direction, the push on the target (normalised)", "world"),
+    Array("offset", "the strike line's offset from the CoM, across the direction", "m, world",
+          default=[0.0, 0.0, 0.0]),
+    Number("face_distance", "from the CoM back along the strike line to the contact face", "m", default=FROM_CLASS,
+           lo=0.0, hi=0.5),
+    Number("stroke_s", "the probe moves on after touch_s for this long", "s", default=FROM_CLASS, lo=0.0,
+           lo_open=True),
+    Text("then", "what the probe does after the stroke", default=FROM_CLASS, choices=CHASER_THEN),
+    Number("stiffness", "the contact's normal stiffness K", "N/m", default=FROM_CLASS, lo=1.0e2, hi=1.0e6),
+    Number("damping", "the contact's normal damping D", "N·s/m", default=FROM_CLASS, lo=0.0),
+    Number("friction", "Coulomb μ of the contact (0: normal force only)", "", default=FROM_CLASS, lo=0.0, hi=2.0),
+    Number("radius", "the probe's sphere", "m", default=FROM_CLASS, lo=0.001, hi=0.1),
+))
+
+
 SCENARIO = Section("scenario", "a simulator scenario: the truth the simulated robot and sensor follow", keys=(
     Text("name", "the scenario's name (default: the file's stem)", default=""),
     Text("description", "what the scenario is for", default=""),
@@ -289,7 +338,28 @@ SCENARIO = Section("scenario", "a simulator scenario: the truth the simulated ro
         Number("bandwidth_hz", "−3 dB bandwidth of a first-order lag (null: none)", "Hz", default=FROM_CLASS,
                lo=0.0, lo_open=True, hi=NYQUIST_HZ, hi_open=True, nullable=True),
     )),
+    CHASER,
 ))
+
+
+def _chaser(c: dict[str, Any] | None, engine: str, name: str) -> ChaserParams | None:
+    if c is None:
+        return None
+    if engine != "mujoco":
+        raise ConfigError(name, "chaser", "needs engine: mujoco (the contact is computed in the MuJoCo arm's model)",
+                          "add `engine: mujoco` to the scenario")
+    norm = float(np.linalg.norm(c["direction"]))
+    if norm < 1e-9:
+        raise ConfigError(name, "chaser.direction", "must not be zero", "give the approach direction, e.g. [-1, 0, 0]")
+    direction, offset = c["direction"] / norm, c["offset"]
+    if abs(float(offset @ direction)) > 1e-9:
+        raise ConfigError(name, "chaser.offset", f"has {float(offset @ direction):g} m along direction",
+                          "give only the offset across the strike line (perpendicular to direction)")
+    if float(np.linalg.norm(offset)) > MAX_CHASER_OFFSET_M:
+        raise ConfigError(name, "chaser.offset", f"is {float(np.linalg.norm(offset)):g} m from the CoM",
+                          f"the contact face reaches {MAX_CHASER_OFFSET_M:g} m from the strike line through the CoM: "
+                          "give less")
+    return ChaserParams(**{**c, "direction": direction})
 
 
 @dataclass(frozen=True)
@@ -310,6 +380,7 @@ class Scenario:
     servo: ServoTruth = field(default_factory=ServoTruth)  # the servo's truth against the controller's model
     payload_changes: tuple[PayloadChange, ...] = ()  # bodies attached during the run, in time order
     robot_limits: Path | None = None  # the robot config a simulated run starts from (its home_q), when named
+    chaser: ChaserParams | None = None  # a probe striking the mock-up (engine: mujoco only)
 
     def payload_at(self, t: float) -> InertialParams:
         """The true mock-up at simulated time ``t`` (s): the payload with every body attached by then."""
@@ -420,7 +491,7 @@ def load_scenario(source: ConfigSource = DEFAULT_SCENARIO, where: str = "(mappin
         name=v["name"] or (p.stem if p is not None else ""), description=v["description"], seed=v["seed"],
         initial_q=initial_q, payload=payload, sensor=sensor, pushes=pushes, faults=faults, path=p,
         engine=v["engine"], arm=arm, servo=ServoTruth(**v["servo"]), payload_changes=changes,
-        robot_limits=robot_limits,
+        robot_limits=robot_limits, chaser=_chaser(v["chaser"], v["engine"], name),
     )
     if scenario.engine == "mujoco":
         for c in (0.0,) + tuple(ch.at_s for ch in changes):
