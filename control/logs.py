@@ -156,15 +156,17 @@ class LogWriter:
             raise ValueError(f"{self.path}: row has no field {exc.args[0]!r} (and one the header does not know)") from None
         self.write(*row)
 
-    def close(self, reason: str = "completed", ok: bool = True, **extra_meta: Any) -> None:
-        """Flush and close the CSV; record why the recording ended in the sidecar. Safe to call twice."""
+    def close(self, reason: str = "completed", ok: bool = True, interrupted: bool = False, **extra_meta: Any) -> None:
+        """Flush and close the CSV; record why the recording ended in the sidecar (``status``: completed,
+        interrupted by the user, or stopped on fault). Safe to call twice."""
         if self._handle is None:
             return
         self._handle.flush()
         self._handle.close()
         self._handle = None
         self.meta.update(extra_meta)
-        self.meta.update(status="completed" if ok else "stopped on fault", stop_reason=reason,
+        status = "completed" if ok else "interrupted" if interrupted else "stopped on fault"
+        self.meta.update(status=status, stop_reason=reason,
                          end_time=utc_now(), samples=self.rows)
         write_meta(self.meta_file, self.meta)
 

@@ -76,7 +76,7 @@ from control.law.controller import AdmittanceController
 from control.law.errors import BiasCalibrationError
 from control.law.step import StepResult
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
-from control.robot.interface import Robot, RobotError, RobotState, state_after_refusal
+from control.robot.interface import Robot, RobotError, RobotState, StaleData, state_after_refusal
 from control.robot.priority import realtime_priority
 from control.run_stats import RunStats, StatusLine
 from trajectories.limits import PreflightError, RobotLimits
@@ -192,6 +192,7 @@ class StopRequest:
         self._event = threading.Event()
         self.code = ""
         self.reason = ""
+        self.polled = False  # set once the loop polls the flag every period; before that a signal interrupts
 
     def request(self, code: str, reason: str) -> None:
         if not self._event.is_set():
@@ -277,6 +278,9 @@ def prepare(robot: Robot, opts: RunOptions, stop: StopRequest | None = None
         st = robot.state()
         wall = time.perf_counter()
         _robot_check(robot, st)
+        stale = robot.stale_data()
+        if stale is not None:
+            raise _Stop("stale_state", stale + " (during the bias calibration)")
         if stop is not None and stop.is_set():
             raise _Stop(stop.code, stop.reason + " (during the bias calibration)", EXIT_INTERRUPTED)
         if k >= n_settle:
@@ -396,6 +400,8 @@ class _Session:
             if stop.is_set():
                 code, reason = stop.code, stop.reason + "; a second Ctrl-C left the loop at once"
             exit_code = EXIT_INTERRUPTED
+        except StaleData as exc:
+            code, reason, exit_code = "stale_state", str(exc), EXIT_FAULT
         except RobotError as exc:
             code, reason, exit_code = "robot_error", f"robot error: {exc}", EXIT_FAULT
         except BaseException as exc:  # a bug: stop the robot and keep the log, then let it surface
@@ -415,6 +421,9 @@ class _Session:
     def _start(self, st_rest: RobotState) -> None:
         """The controller at the pose of rest, the log (if asked for), the collector frozen, the watchdog armed."""
         opts, robot = self.opts, self.robot
+        # From here a signal only sets the flag, which the first period acts on: it cannot land between a log
+        # that exists and the code that closes it.
+        self.stop.polled = True
         assert self.bias is not None
         pose0 = [float(x) for x in st_rest.tcp_pose]
         self.ctrl = AdmittanceController(opts.config.payload, self.params, pose0, self.bias)
@@ -633,6 +642,9 @@ class _Session:
         except Exception as exc:  # noqa: BLE001 - the stop must not hide the reason
             stopped = False
             reason += f"; servo_stop failed: {exc}"
+        else:
+            if not stopped:
+                reason += "; servo stop sent, not confirmed"
         online = getattr(self, "online", None)
         online_info = online.close() if online is not None else None  # after the robot's stop: it may wait
         duration = (self.t_last - self.t_first + self.period) if self.steps else 0.0
@@ -647,11 +659,12 @@ class _Session:
             except Exception as exc:  # noqa: BLE001 - informational only; the log must still be closed
                 end_truth = {"error": str(exc)}
             extra: dict[str, Any] = {"ground_truth_end": end_truth} if end_truth is not None else {}
+            extra.update(robot.session_notes())
             if online is not None:
                 extra["payload_updates"] = [u.as_dict() for u in online.updates]
                 extra["online_identification"] = online_info
-            self.log.close(reason=reason, ok=exit_code == 0, stop_code=code, exit_code=exit_code, summary=summary,
-                           **extra)
+            self.log.close(reason=reason, ok=exit_code == 0, interrupted=exit_code == EXIT_INTERRUPTED, stop_code=code,
+                           exit_code=exit_code, summary=summary, **extra)
         return reason, summary
 
 
@@ -673,8 +686,10 @@ class _Signals:
     def _handle(self, signum: int, frame: Any) -> None:
         if interrupts.shielded():
             interrupts.note_ignored()
-        elif self.stop.is_set() and signum == signal.SIGINT:
-            interrupts.interrupt(signum)  # a second Ctrl-C: leave now; the stop path still runs, shielded
+        elif not self.stop.polled or (self.stop.is_set() and signum == signal.SIGINT):
+            # Before the loop (connect, move home, calibration: commands that wait for the controller) and on a
+            # second Ctrl-C: leave now; the stop path still runs, shielded.
+            interrupts.interrupt(signum)
         else:
             code, reason = interrupts.SIGNAL_REASONS[signum]
             self.stop.request(code, reason)

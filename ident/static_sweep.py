@@ -87,4 +87,4 @@ def execute_static(robot: Robot, poses_q: list[NDArray[np.float64]], limits: Rob
                     rest(pose_settle_s, -1, f"while settling at static pose {k + 1}")
                     rest(average_s, k, f"while averaging static pose {k + 1}")
                     bar.update(1)
-    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason)
+    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason, end.servo_stop_ok)

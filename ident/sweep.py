@@ -83,6 +83,12 @@ class SweepOutcome:
     samples: int
     status: str
     reason: str
+    servo_stop_ok: bool = True
+
+    @property
+    def stop_line(self) -> str:
+        """What the stop did, for the command's last line: confirmed by the controller or not."""
+        return "servo stopped" if self.servo_stop_ok else "servo stop sent, not confirmed"
 
     @property
     def ok(self) -> bool:
@@ -122,6 +128,9 @@ def _state_fault(robot: Robot, state: RobotState) -> str | None:
         return "emergency stop"
     if state.protective_stopped:
         return "protective stop"
+    stale = robot.stale_data()
+    if stale is not None:
+        return stale
     # One sum per field: NaN or ±inf anywhere makes it non-finite (cheaper than an elementwise test per cycle).
     for name in _KINEMATIC_FIELDS:
         value = getattr(state, name)
@@ -250,8 +259,8 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
                     k = i if i < len(commands) else None
                     t_sweep = float(commands.time[k]) if k is not None else \
                         float(commands.time[-1]) + (i - len(commands) + 1) * dt
-                    if fault and fault.startswith("connection"):
-                        # After a lost connection the readings are stale: do not log them as new samples.
+                    if fault and (fault.startswith("connection") or fault.startswith("the robot's data")):
+                        # After a lost connection or a stalled stream the readings are stale: not new samples.
                         raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
                     pose = commands.pose[k] if k is not None else commands.pose[-1]
                     try:
@@ -270,7 +279,7 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
                         raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
                                            f"(pose {np.round(pose, 4).tolist()})")
                     robot.wait_period(t0)
-    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason)
+    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason, end.servo_stop_ok)
 
 
 @dataclass
@@ -280,6 +289,7 @@ class RecordingEnd:
     writer: LogWriter
     status: str = "completed"
     reason: str = "completed"
+    servo_stop_ok: bool = False
 
 
 @contextlib.contextmanager
@@ -308,17 +318,19 @@ def stopped_recording(robot: Robot, open_log: Callable[[], LogWriter],
     except BaseException as exc:
         with interrupts.shield():
             _safe_stop(robot)
-            end.writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error", **counters)
+            end.writer.close(reason=f"{type(exc).__name__}: {exc}", ok=False, outcome="error", **counters,
+                             **robot.session_notes())
         raise
     with interrupts.shield():
-        stop_ok = _safe_stop(robot)
+        end.servo_stop_ok = stop_ok = _safe_stop(robot)
         end_truth = robot.ground_truth()
-        extra: dict[str, Any] = dict(counters, outcome=end.status, servo_stop_ok=stop_ok)
+        extra: dict[str, Any] = dict(counters, outcome=end.status, servo_stop_ok=stop_ok, **robot.session_notes())
         if interrupts.ignored_signals():
             extra["signals_ignored_while_stopping"] = interrupts.ignored_signals()
         if end_truth is not None:
             extra["ground_truth_end"] = end_truth
-        end.writer.close(reason=end.reason, ok=end.status == "completed", **extra)
+        end.writer.close(reason=end.reason, ok=end.status == "completed", interrupted=end.status == "interrupted",
+                         **extra)
 
 
 def zero_at_start(robot: Robot, limits: RobotLimits, rate_hz: float, settle_s: float, writer: LogWriter) -> None:

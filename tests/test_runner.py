@@ -91,7 +91,7 @@ def assert_controlled_stop(robot: SpyRobot, result, code: str, exit_code: int = 
     assert log.dropped_rows == 0 and len(log) == result.steps > 0
     meta = log.meta
     assert meta["stop_code"] == code and meta["stop_reason"] == result.reason and meta["exit_code"] == exit_code
-    assert meta["status"] == ("completed" if exit_code == 0 else "stopped on fault")
+    assert meta["status"] == {0: "completed", EXIT_INTERRUPTED: "interrupted"}.get(exit_code, "stopped on fault")
     assert meta["samples"] == len(log)
     return log
 

@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
             outcome = execute_sweep(robot, sweep, report, limits, path, meta, progress=not args.quiet,
                                     label=f"characterize {a} ({i + 1}/{len(axes)})")
             if not outcome.ok:
-                print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
+                print(f"{PROG}: {outcome.status}: {outcome.reason}; {outcome.stop_line}; {outcome.samples} samples kept in "
                       f"{outcome.log_path}; no servo_response written", file=sys.stderr)
                 return outcome.exit_code
     finally:

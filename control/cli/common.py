@@ -178,9 +178,32 @@ def build_parser(prog: str, description: str, modules: Sequence[str]) -> argpars
     return parser
 
 
+def _end_without_abandoned_calls(code: int) -> None:
+    """After a command that used ur_rtde (:func:`control.robot.rtde_calls.exit_hard`), end the process now with
+    ``code``, the logs already closed and the streams flushed: the interpreter's shutdown would wait for a call
+    left running, or spend a second in ur_rtde's destructors with signals unanswered. Otherwise return."""
+    calls = sys.modules.get("control.robot.rtde_calls")
+    if calls is None or not calls.exit_hard():
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 def run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[str] | None = None) -> int:
     """Run one command line of ``prog``. Ctrl-C or SIGTERM at any moment, imports and parser included, ends it
     with one line and :data:`EXIT_INTERRUPTED`; a user error with one line and :data:`EXIT_BAD_INPUT`."""
+    code = _run_cli(prog, description, modules, argv)
+    if argv is None:
+        _end_without_abandoned_calls(code)
+    return code
+
+
+def _run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[str] | None = None) -> int:
+    """:func:`run_cli` up to the exit code."""
     previous = interrupts.install()
     interrupts.reset()
     command = ""

@@ -31,6 +31,15 @@ class RobotError(RuntimeError):
     """A robot command failed or the robot is not in a state to move. The message says why."""
 
 
+class StaleData(RobotError):
+    """The robot's data stopped advancing (or stopped arriving) while a command waited for the controller."""
+
+
+STALE_PERIODS = 6
+"""Control periods without a new controller timestamp after which every robot-path command stops: the data it
+would act on, and the answers it waits for, no longer arrive (a stalled stream, network or controller)."""
+
+
 @dataclass
 class RobotState:
     """One consistent read of everything the loops use."""
@@ -109,6 +118,16 @@ class Robot(abc.ABC):
     @abc.abstractmethod
     def is_connected(self) -> bool:
         """False once the connection is lost (ur_rtde getters would keep returning stale values)."""
+
+    def stale_data(self) -> str | None:
+        """Why the data stopped (not advanced for more than :data:`STALE_PERIODS` periods, in one sentence), or
+        ``None`` while it arrives. A backend whose state is computed on demand (the simulator) is never stale."""
+        return None
+
+    def session_notes(self) -> dict[str, Any]:
+        """What the backend noted while connected, for the log's sidecar (the client library's own messages,
+        stops sent another way); empty when nothing happened."""
+        return {}
 
     @abc.abstractmethod
     def describe(self) -> dict[str, Any]:

@@ -4,19 +4,30 @@ One :meth:`RTDERobot.state` is one controller cycle. ur_rtde's receive thread ap
 but each getter is a separate call, so a package landing between two getters would mix cycles (pose of one, wrench
 of the next). The state is read twice between two reads of ``timestamp`` and read again unless all agree
 (measured at load 12: 4 of 1500 states torn with the timestamps alone, as ur_rtde writes a package field by field).
+
+Deadlines on what it receives: before ur_rtde connects, :func:`control.robot.rtde_probe.probe` checks that the
+controller answers, is not driven by another client and streams advancing data; every command that waits for the
+control script runs under :func:`control.robot.rtde_calls.call_watched`, given up once the data has not advanced
+for :data:`~control.robot.interface.STALE_PERIODS` periods; a stop that could not be confirmed that way is sent
+again as the dashboard's ``stop`` (port 29999), which ends the control script and so the motion. ur_rtde's own
+stderr lines go to :attr:`RTDERobot.native_stderr` (the sidecar's ``ur_rtde_messages``).
 """
 
 from __future__ import annotations
 
 import os
+import socket
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from control.robot.interface import SAFETY_BIT_EMERGENCY, SAFETY_BIT_PROTECTIVE, Robot, RobotError, RobotState
+from control.robot.interface import (SAFETY_BIT_EMERGENCY, SAFETY_BIT_PROTECTIVE, STALE_PERIODS, Robot, RobotError,
+                                     RobotState, StaleData)
 from control.robot.priority import LOOP_PRIORITY
+from control.robot.rtde_calls import Call, NativeStderr, call_watched, retire, wait_all
+from control.robot.rtde_probe import probe
 
 SNAPSHOT_TRIES = 50
 """Reads of the whole state before one is accepted although a package landed during it: at 500 Hz a read
@@ -30,6 +41,15 @@ RECEIVE_THREAD_PRIORITY = LOOP_PRIORITY + 5
 (:func:`control.robot.priority.realtime_priority`): a getter waits on the mutex the receive thread holds while
 it applies a package, so a receive thread preempted there would hold a real-time loop up (priority inversion;
 measured: 75 ms computes at load 12 with the loop real-time and the receive thread not)."""
+COMMAND_MAX_S = 3.0
+"""Longest wait for a command that does not move the arm (setPayload, zeroFtSensor) while the data is fresh (s):
+the script answers within a few 2 ms cycles."""
+STOP_MAX_S = 2.0
+"""Longest wait for servoStop or stopScript while the data is fresh (s): a stop at 5 rad/s² from the loop's speeds
+takes well under a second."""
+DASHBOARD_PORT = 29999
+DASHBOARD_TIMEOUT_S = 0.3
+"""Longest wait for the dashboard's welcome and its answer to ``stop`` (s)."""
 
 
 def _thread_ids() -> set[int]:
@@ -70,13 +90,23 @@ class RTDERobot(Robot):
         self.host = host
         self.rate_hz = rate_hz
         self._period = 1.0 / float(rate_hz)
+        self.native_stderr = NativeStderr()
+        self._busy: Call | None = None  # the last command sent; still running when it was given up
+        self._last_stamp = -1.0
+        self._last_advance = time.monotonic()
+        self.stop_notes: list[str] = []
+        self._closed = False
+        probe(host)  # interruptible, and refuses a busy or frozen controller before ur_rtde holds the GIL
         try:
             threads_before = _thread_ids()
-            self._rx = rtde_receive.RTDEReceiveInterface(host, RECEIVE_FREQUENCY)
-            self._ctrl = rtde_control.RTDEControlInterface(host, rate_hz)
+            with self.native_stderr.captured():
+                self._rx = rtde_receive.RTDEReceiveInterface(host, RECEIVE_FREQUENCY)
+                self._ctrl = rtde_control.RTDEControlInterface(host, rate_hz)
         except RuntimeError as exc:
-            raise RobotError(f"cannot connect to a UR controller at {host}: {exc} "
-                             "(check the address, that the robot is on and in remote control)") from None
+            said = self.native_stderr.since(0)
+            raise RobotError(f"cannot connect to a UR controller at {host}: {exc}"
+                             + (f" (ur_rtde: {said})" if said else "")
+                             + " (check the address, that the robot is on and in remote control)") from None
         # ur_rtde's rt_priority argument leaves its threads at normal priority (1.6.5, measured): set them here.
         self.receive_thread_priority = _raise_priority(_thread_ids() - threads_before, RECEIVE_THREAD_PRIORITY)
 
@@ -90,22 +120,70 @@ class RTDERobot(Robot):
                 raise
             return False
 
+    # ---- commands that wait for the control script
+    def _command(self, what: str, fn: Callable[..., Any], *args: Any, max_s: float | None) -> bool:
+        """``fn(*args)`` under :func:`call_watched`; :class:`StaleData` when the data stopped meanwhile, a
+        :class:`RobotError` when the script did not answer within ``max_s`` or an earlier command still runs."""
+        if self._busy is not None and not self._busy.done.is_set():
+            raise RobotError(f"{what} not sent: {self._busy.what} still waits for the controller")
+        with self.native_stderr.captured():
+            call, why = call_watched(what, fn, args, slice_s=self._period, stale=self.stale_data, max_s=max_s,
+                                     register=self._started)
+        if why is None:
+            return bool(call.result)
+        if why.startswith("no answer"):
+            raise RobotError(f"{what}: the controller gave {why}")
+        raise StaleData(f"{why} during {what}")
+
+    def _started(self, call: Call) -> None:
+        self._busy = call
+
     def servo_stop(self, deceleration: float = 10.0) -> bool:
+        """servoStop, confirmed by the controller; when it cannot be (the data stopped, an earlier command still
+        waits, the connection is lost) the dashboard's ``stop`` is sent instead and False returned: the motion
+        ends with the script, but nothing confirmed the deceleration (:attr:`stop_notes` say what was sent)."""
         if not self.is_connected():  # ur_rtde would block in its reconnect loop (a pulled cable)
+            self._dashboard_stop("servoStop not sent: the RTDE connection is lost")
             return False
-        return bool(self._ctrl.servoStop(deceleration))
+        try:
+            if self._command("servoStop", self._ctrl.servoStop, deceleration, max_s=STOP_MAX_S):
+                return True
+            self.stop_notes.append("servoStop refused by the controller")
+            return False
+        except RobotError as exc:
+            with self.native_stderr.captured():
+                self._dashboard_stop(f"servoStop sent, not confirmed ({exc})")
+                # A script that stopped ends the command left waiting, and ur_rtde says so on fd 2: wait for it.
+                if self._busy is not None:
+                    self._busy.done.wait(DASHBOARD_TIMEOUT_S)
+            return False
+
+    def _dashboard_stop(self, note: str) -> None:
+        """The dashboard's ``stop`` (the program, and so the arm, stops), within :data:`DASHBOARD_TIMEOUT_S`."""
+        try:
+            with socket.create_connection((self.host, DASHBOARD_PORT), timeout=DASHBOARD_TIMEOUT_S) as sock:
+                reader = sock.makefile("rb")
+                reader.readline()  # welcome
+                sock.sendall(b"stop\n")
+                answer = reader.readline().decode("utf-8", errors="replace").strip()
+            self.stop_notes.append(f"{note}; dashboard stop answered {answer!r}")
+        except OSError as exc:
+            self.stop_notes.append(f"{note}; dashboard stop failed ({exc})")
 
     def move_l(self, pose: ArrayLike, speed: float = 0.25, acceleration: float = 1.2, asynchronous: bool = False) -> bool:
-        return bool(self._ctrl.moveL(list(map(float, pose)), speed, acceleration, asynchronous))
+        return self._command("moveL", self._ctrl.moveL, list(map(float, pose)), speed, acceleration, asynchronous,
+                             max_s=None)
 
     def move_j(self, q: ArrayLike, speed: float = 1.05, acceleration: float = 1.4, asynchronous: bool = False) -> bool:
-        return bool(self._ctrl.moveJ(list(map(float, q)), speed, acceleration, asynchronous))
+        return self._command("moveJ", self._ctrl.moveJ, list(map(float, q)), speed, acceleration, asynchronous,
+                             max_s=None)
 
     def set_payload(self, mass: float, cog: ArrayLike) -> bool:
-        return bool(self._ctrl.setPayload(float(mass), list(map(float, cog))))
+        return self._command("setPayload", self._ctrl.setPayload, float(mass), list(map(float, cog)),
+                             max_s=COMMAND_MAX_S)
 
     def zero_ft_sensor(self) -> bool:
-        return bool(self._ctrl.zeroFtSensor())
+        return self._command("zeroFtSensor", self._ctrl.zeroFtSensor, max_s=COMMAND_MAX_S)
 
     def init_period(self) -> float:
         """Start of a control cycle: ``time.monotonic()`` (s)."""
@@ -122,7 +200,7 @@ class RTDERobot(Robot):
             time.sleep(delay)
 
     def set_watchdog(self, min_frequency: float) -> bool:
-        return bool(self._ctrl.setWatchdog(min_frequency))
+        return self._command("setWatchdog", self._ctrl.setWatchdog, min_frequency, max_s=COMMAND_MAX_S)
 
     def kick_watchdog(self) -> bool:
         try:
@@ -150,6 +228,7 @@ class RTDERobot(Robot):
             if read() == fields and rx.getTimestamp() == stamp:
                 break
         pose, speed, force, raw, target, q, qd, safety = fields
+        self._note_stamp(float(stamp))
         return RobotState(
             timestamp=float(stamp), tcp_pose=_arr(pose), tcp_speed=_arr(speed), tcp_force=_arr(force),
             ft_raw_wrench=_arr(raw), target_tcp_pose=_arr(target), q=_arr(q), qd=_arr(qd),
@@ -158,6 +237,35 @@ class RTDERobot(Robot):
             emergency_stopped=bool(int(safety) >> SAFETY_BIT_EMERGENCY & 1),
             connected=connected,
         )
+
+    def _note_stamp(self, stamp: float) -> float:
+        """Record the controller timestamp just read; returns the wall-clock time since it last advanced (s)."""
+        now = time.monotonic()
+        if stamp != self._last_stamp:
+            self._last_stamp, self._last_advance = stamp, now
+        return now - self._last_advance
+
+    def stale_data(self) -> str | None:
+        """Why the data cannot be trusted: not advanced for more than :data:`STALE_PERIODS` periods, or the
+        receive connection lost; ``None`` while it is fresh."""
+        try:
+            if not self._rx.isConnected():
+                return "the RTDE data stopped (connection lost)"
+            age = self._note_stamp(float(self._rx.getTimestamp()))
+        except RuntimeError as exc:
+            return f"the RTDE data stopped ({exc})"
+        if age > STALE_PERIODS * self._period:
+            return (f"the robot's data stopped: timestamp frozen for {age * 1e3:.0f} ms "
+                    f"(more than {STALE_PERIODS} periods of {self._period * 1e3:g} ms)")
+        return None
+
+    def session_notes(self) -> dict[str, Any]:
+        notes: dict[str, Any] = {}
+        if self.native_stderr.lines:
+            notes["ur_rtde_messages"] = list(self.native_stderr.lines)
+        if self.stop_notes:
+            notes["stop_notes"] = list(self.stop_notes)
+        return notes
 
     def is_connected(self) -> bool:
         try:
@@ -176,12 +284,28 @@ class RTDERobot(Robot):
                 "receive_thread_priority": self.receive_thread_priority}
 
     def disconnect(self) -> None:
-        for iface in (getattr(self, "_ctrl", None), getattr(self, "_rx", None)):
-            if iface is None:
-                continue
-            try:
-                if iface is self._ctrl and iface.isConnected():  # stopScript would block when disconnected
-                    iface.stopScript()
-                iface.disconnect()
-            except RuntimeError:
-                pass
+        """stopScript, then both interfaces closed side by side, each under a deadline (ur_rtde's disconnect takes
+        0.5 s per interface, measured); with a command still running in its thread the control interface is left
+        as it is (a second call into it would race that one) and the process ends without it."""
+        if self._closed:
+            return
+        self._closed = True
+        ctrl, rx = getattr(self, "_ctrl", None), getattr(self, "_rx", None)
+        stuck = self._busy is not None and not self._busy.done.is_set()
+        closing: list[Call] = []
+        try:
+            with self.native_stderr.captured():
+                if ctrl is not None and not stuck:
+                    why = None
+                    if ctrl.isConnected():  # stopScript would block in ur_rtde's reconnect loop when disconnected
+                        _, why = call_watched("stopScript", ctrl.stopScript, (), slice_s=self._period,
+                                              stale=self.stale_data, max_s=STOP_MAX_S)
+                    if why is None:
+                        closing.append(Call("disconnect (control)", ctrl.disconnect, ()))
+                if rx is not None:
+                    closing.append(Call("disconnect (receive)", rx.disconnect, ()))
+                wait_all(closing, STOP_MAX_S)
+        except RuntimeError:
+            pass
+        finally:
+            retire(ctrl, rx)

@@ -260,7 +260,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         robot.disconnect()
     if not outcome.ok:
-        print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
+        print(f"{PROG}: {outcome.status}: {outcome.reason}; {outcome.stop_line}; {outcome.samples} samples kept in "
               f"{outcome.log_path} (reason in {meta_path(outcome.log_path)})", file=sys.stderr)
         return outcome.exit_code
     print(f"{outcome.log_path}  ({outcome.samples} samples, excitation {traj.duration:g} s at {args.rate} Hz; "

@@ -198,7 +198,7 @@ def _error(message: str) -> int:
 
 def _stopped(outcome: SweepOutcome) -> int:
     """The one line for a recording that ended on a fault or an interrupt; its exit code."""
-    print(f"{PROG}: {outcome.status}: {outcome.reason}; servo stopped; {outcome.samples} samples kept in "
+    print(f"{PROG}: {outcome.status}: {outcome.reason}; {outcome.stop_line}; {outcome.samples} samples kept in "
           f"{outcome.log_path} (reason in {meta_path(outcome.log_path)})", file=sys.stderr)
     return outcome.exit_code
 
