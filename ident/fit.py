@@ -329,6 +329,11 @@ def prepare_arrays(path: Path, t: NDArray[np.float64], pose: NDArray[np.float64]
 
     ``path`` only names the data in messages. Used by :func:`prepare_log` and by benchmarks that skip files.
     """
+    if not cutoff_hz < 0.5 * rate:
+        # lowpass() would pass the data through unfiltered: the cutoff asked for means nothing at this rate.
+        raise LogError(path, f"--cutoff {cutoff_hz:g} Hz is not below this log's Nyquist rate ({0.5 * rate:g} Hz, "
+                             f"half its {rate:g} Hz sample rate), so nothing would be filtered; choose a cutoff "
+                             f"below {0.5 * rate:g} Hz (default {DEFAULT_CUTOFF_HZ:g})")
     notes = [] if notes is None else notes
     bad = np.zeros(len(t), dtype=bool) if bad is None else bad
     nan_rows = int(bad.sum())

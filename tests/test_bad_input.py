@@ -388,3 +388,68 @@ def test_ema_reset_with_the_improved_mode_is_refused_and_absent_reads_false(tmp_
     assert load_mockup(p).controller == cfg.controller
     # The paper mode keeps the reset it documents.
     assert load_mockup().controller.ema_reset_unconfirmed is True
+
+
+# ------------------------------------------------------------------------------ inputs that mean nothing
+
+
+MEANINGLESS = [
+    # An empty address is no robot: without the check it ran the simulator, with the robot's unlimited duration.
+    (["control", "run", "--robot", "", "--log", "r.csv"], "--robot needs the controller's address"),
+    (["ident", "sweep", "--robot", "", "--axis", "x", "--out", "s.csv"], "--robot needs the controller's address"),
+    (["ident", "sweep", "--static", "--robot", " ", "--out", "st.csv"], "--robot needs the controller's address"),
+    (["ident", "excite", "--robot", "", "--out", "e.csv"], "--robot needs the controller's address"),
+    (["control", "characterize", "--robot", "", "--out", "robot.yaml"], "--robot needs the controller's address"),
+    # A sine the 500 Hz stream cannot carry (Nyquist 250 Hz), and one too short to show an acceleration.
+    (["ident", "sweep", "--axis", "x", "--frequency", "500000", "--out", "fq.csv"], "Nyquist rate (250 Hz)"),
+    (["ident", "sweep", "--axis", "x", "--frequency", "1e9", "--out", "fq.csv"], "Nyquist rate (250 Hz)"),
+    (["ident", "sweep", "--axis", "x", "--rate", "125", "--frequency", "62.5", "--out", "fq.csv"],
+     "Nyquist rate (62.5 Hz)"),
+    (["ident", "sweep", "--axis", "x", "--duration", "0.01", "--out", "short.csv"], "fewer than 10 control periods"),
+    (["ident", "sweep", "--static", "--poses", "1000000", "--out", "st.csv"], "more than the 100"),
+]
+
+
+@pytest.mark.parametrize("argv, says", MEANINGLESS, ids=[" ".join(a[:4]) for a, _ in MEANINGLESS])
+def test_inputs_that_mean_nothing_are_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                         monkeypatch: pytest.MonkeyPatch, argv: list[str],
+                                                         says: str) -> None:
+    main = control_main if argv[0] == "control" else ident_main
+    monkeypatch.chdir(tmp_path)
+    code, err = _cli(capsys, main, *argv[1:])
+    assert code == 2 and says in _one_line(err), err
+    assert not list(tmp_path.iterdir())
+
+
+def test_an_empty_robot_address_never_opens_the_simulator() -> None:
+    from control.robot.interface import RobotError
+    from control.robot.registry import open_robot
+
+    with pytest.raises(RobotError, match="address is empty"):
+        open_robot("")
+
+
+@pytest.mark.parametrize("cutoff", ["250", "1e9"])
+def test_a_cutoff_at_or_above_the_logs_nyquist_rate_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                               cutoff: str) -> None:
+    logs = _sweeps(tmp_path / "logs")  # 500 Hz
+    before = sorted(tmp_path.rglob("*"))
+    code, err = _cli(capsys, ident_main, "fit", *logs, "--cutoff", cutoff, "--out", str(tmp_path / "fit.yaml"))
+    line = _one_line(err)
+    assert code == 2 and "Nyquist rate (250 Hz" in line and logs[0] in line, err
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_a_report_folder_holding_a_report_is_refused_unless_overwrite(tmp_path: Path,
+                                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / "report"
+    folder.mkdir()
+    (folder / "report.md").write_text("the first report\n", encoding="utf-8")
+    code, err = _cli(capsys, control_main, "validate", str(tmp_path / "run.csv"), "--report", str(folder))
+    line = _one_line(err)
+    assert code == 2 and "already holds a report (report.md)" in line and "--overwrite" in line
+    assert (folder / "report.md").read_text(encoding="utf-8") == "the first report\n"
+    # With --overwrite the folder is accepted: what stops this one is the missing log, not the folder.
+    code, err = _cli(capsys, control_main, "validate", str(tmp_path / "run.csv"), "--report", str(folder),
+                     "--overwrite")
+    assert code == 2 and "already holds" not in err and "run.csv" in _one_line(err)

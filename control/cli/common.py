@@ -75,12 +75,21 @@ def whole_number(kind: str, *, lo: int | None = None, unit: str = "") -> Callabl
 ROBOT_HELP = "a real UR controller's address (or `control fake-ur`'s); without it, the simulator"
 
 
+def robot_host(text: str) -> str:
+    """argparse ``type=`` of ``--robot HOST``: an address, never empty (an empty one would mean the simulator)."""
+    host = text.strip()
+    if not host or any(c.isspace() for c in host):
+        raise argparse.ArgumentTypeError(f"--robot needs the controller's address (a host name or IP), got {text!r}; "
+                                         "leave --robot out to run the simulator")
+    return host
+
+
 def add_robot_or_scenario(group: Any, scenario_help: str) -> None:
     """``--robot HOST`` or ``--scenario FILE`` (the simulator's), never both: argparse refuses the pair in one line.
     For the commands that move the arm through a sweep (``ident sweep``, ``ident excite``, ``control characterize``);
     ``control run`` accepts both and ignores the scenario with a note."""
     either = group.add_mutually_exclusive_group()
-    either.add_argument("--robot", default=None, metavar="HOST", help=ROBOT_HELP)
+    either.add_argument("--robot", type=robot_host, default=None, metavar="HOST", help=ROBOT_HELP)
     either.add_argument("--scenario", type=Path, default=None, metavar="FILE", help=scenario_help)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from configs import SCENARIO_DIR
-from control.cli.common import check_output_path, positive_number, whole_number
+from control.cli.common import check_output_path, positive_number, robot_host, whole_number
 from control.config import DEFAULT_MOCKUP, DEFAULT_ROBOT, load_mockup, load_robot_limits, load_scenario
 from control.logs import meta_path, utc_stamp
 
@@ -38,7 +38,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help=f"mock-up and controller config (payload kg, m, kg·m²; Table 1 parameters) [{DEFAULT_MOCKUP}]")
     p.add_argument("--scenario", type=Path, default=None, metavar="FILE",
                    help=f"simulator scenario (true mock-up, sensor, pushes, faults) [{DEFAULT_RUN_SCENARIO}]")
-    p.add_argument("--robot", default=None, metavar="HOST",
+    p.add_argument("--robot", type=robot_host, default=None, metavar="HOST",
                    help="IP address of a real UR10e (or `control fake-ur`); without it, the simulator")
     p.add_argument("--duration", type=positive_number("--duration", "s"), default=None, metavar="S",
                    help=f"run time after the bias calibration, s [{DEFAULT_SIM_DURATION_S:g} on the simulator, "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from control.cli.common import number
@@ -21,11 +22,17 @@ Prints a summary; --report DIR writes report.md, metrics.json and figures; --jso
 Notes about what could not be computed go to stderr."""
 
 
+REPORT_FILES = ("report.md", "metrics.json")
+"""What marks a folder as holding a report (the figures beside them are written with them)."""
+
+
 def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("validate", help="coast-phase validation of a controller log, as a report",
                               description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("log", metavar="LOG", help="a CSV log written by `control run` (its .meta.yaml beside it)")
     p.add_argument("--report", metavar="DIR", help="write report.md, metrics.json and the PNG figures into DIR")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the report already in --report DIR (without it such a folder is refused)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object on stdout: coasts, rotation, tracking, brake_activations")
     p.add_argument("--payload", metavar="FILE",
@@ -44,6 +51,12 @@ def run(args: argparse.Namespace) -> int:
 
     if args.report:
         check_output_path(args.report, "--report", folder=True)
+        held = [name for name in REPORT_FILES if (Path(args.report) / name).exists()]
+        if held and not args.overwrite:
+            from control.errors import OutputPathError
+
+            raise OutputPathError(f"--report {args.report}: already holds a report ({', '.join(held)}) that would "
+                                  "be overwritten; choose another folder, or pass --overwrite to replace it")
     if args.payload:
         load_mockup(args.payload)  # a bad --payload is one line and exit 2 before anything is read or written
 

@@ -43,6 +43,9 @@ def open_robot(host: str | None, scenario: Scenario | None = None, rate_hz: floa
         rate_hz: the rate the caller will run its loop at (used for pacing).
         realtime: pace the simulator at wall-clock speed.
     """
+    if host is not None and not host.strip():
+        raise RobotError("the robot address is empty: name the controller (--robot HOST), or give no address for "
+                         "the simulator")
     name = "rtde" if host else "sim"
     factory = BACKENDS.get(name)
     if factory is None:

@@ -115,6 +115,26 @@ class _BadInput(Exception):
     pass
 
 
+MIN_SWEEP_PERIODS = 10
+"""Shortest sweep, in control periods: fewer samples cannot show an acceleration the fit could use."""
+MAX_STATIC_POSES = 100
+"""Most poses of ``--static``: each rests (settling and averaging, 3.5 s by default) after its moveJ, so 100 poses
+are already about 8 minutes on the arm; more add no orientation the fit needs (the plan tilts at most 60 deg)."""
+
+
+def _check_streamable(sweep: SinusoidalSweep, rate_hz: float) -> None:
+    """Refuse a sweep the control stream cannot carry: its sine above the stream's Nyquist rate (half the servoL
+    rate), or shorter than :data:`MIN_SWEEP_PERIODS` control periods."""
+    nyquist = 0.5 * rate_hz
+    if not sweep.frequency < nyquist:
+        raise _BadInput(f"--frequency {sweep.frequency:g} Hz is not below the {rate_hz:g} Hz stream's Nyquist rate "
+                        f"({nyquist:g} Hz): the sine cannot be streamed; choose a frequency well below it "
+                        f"(default {DEFAULT_FREQUENCY_HZ:g} Hz)")
+    if sweep.duration * rate_hz < MIN_SWEEP_PERIODS:
+        raise _BadInput(f"the sweep lasts {sweep.duration:.3g} s, fewer than {MIN_SWEEP_PERIODS} control periods at "
+                        f"{rate_hz:g} Hz: lengthen it (--cycles, --duration) or lower --frequency")
+
+
 def _plan(args: argparse.Namespace, start_pose: Any) -> list[SinusoidalSweep]:
     """The sweeps the flags ask for, in SI (amplitudes converted from mm or deg)."""
     length = {"cycles": args.cycles, "duration": args.duration}
@@ -141,6 +161,7 @@ def _plan(args: argparse.Namespace, start_pose: Any) -> list[SinusoidalSweep]:
                 sweeps.append(TranslationSweep(start_pose, axis, amplitude=amp, frequency=freq, **length))
         except ValueError as exc:
             raise _BadInput(str(exc)) from None
+        _check_streamable(sweeps[-1], float(args.rate))
     return sweeps
 
 
@@ -205,7 +226,7 @@ def _stopped(outcome: SweepOutcome) -> int:
 
 def run_static(args: argparse.Namespace) -> int:
     """``--static``: plan and check every pose and moveJ, then run them on the robot and log one file."""
-    from ident.static_sweep import check_moves, execute_static
+    from ident.static_sweep import AVERAGE_S, POSE_SETTLE_S, check_moves, execute_static
     from trajectories.static_poses import DEFAULT_POSES, plan_static_poses
 
     clash = [flag for flag, on in (("--axis", args.axis), ("--rotation", args.rotation), ("--protocol", args.protocol),
@@ -223,6 +244,9 @@ def run_static(args: argparse.Namespace) -> int:
     limits = load_robot_limits(args.limits)
     scenario = load_scenario(args.scenario) if args.scenario else None
     n = DEFAULT_POSES if args.poses is None else args.poses
+    if n > MAX_STATIC_POSES:
+        return _error(f"--poses {n} is more than the {MAX_STATIC_POSES} a static run holds (each pose rests "
+                      f"{POSE_SETTLE_S + AVERAGE_S:g} s after its moveJ); choose at most {MAX_STATIC_POSES}")
     poses = plan_static_poses(limits, n)  # PreflightError: one line, exit 2 (ident.cli)
     path = args.out if args.out is not None else (args.out_dir or Path("logs")) / f"sweep-static-{utc_stamp()}.csv"
     flag = "--out" if args.out is not None else "--out-dir"
