@@ -23,6 +23,7 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from control import interrupts
 from control.robot.interface import (SAFETY_BIT_EMERGENCY, SAFETY_BIT_PROTECTIVE, STALE_PERIODS, Robot, RobotError,
                                      RobotState, StaleData)
 from control.robot.priority import LOOP_PRIORITY
@@ -47,6 +48,8 @@ the script answers within a few 2 ms cycles."""
 STOP_MAX_S = 2.0
 """Longest wait for servoStop or stopScript while the data is fresh (s): a stop at 5 rad/s² from the loop's speeds
 takes well under a second."""
+DISCONNECT_MAX_S = 1.0
+"""Longest wait for both interfaces to close, side by side (s): ur_rtde takes 0.5 s for each (measured)."""
 DASHBOARD_PORT = 29999
 DASHBOARD_TIMEOUT_S = 0.3
 """Longest wait for the dashboard's welcome and its answer to ``stop`` (s)."""
@@ -293,19 +296,19 @@ class RTDERobot(Robot):
         ctrl, rx = getattr(self, "_ctrl", None), getattr(self, "_rx", None)
         stuck = self._busy is not None and not self._busy.done.is_set()
         closing: list[Call] = []
-        try:
-            with self.native_stderr.captured():
-                if ctrl is not None and not stuck:
-                    why = None
-                    if ctrl.isConnected():  # stopScript would block in ur_rtde's reconnect loop when disconnected
-                        _, why = call_watched("stopScript", ctrl.stopScript, (), slice_s=self._period,
-                                              stale=self.stale_data, max_s=STOP_MAX_S)
+        # Shielded: the outcome is decided; a signal now would only cut the release short (and is counted).
+        with interrupts.shield(), self.native_stderr.captured():
+            try:
+                if ctrl is not None and not stuck and ctrl.isConnected():
+                    # (not connected, ur_rtde's stopScript and disconnect would wait in its reconnect loop)
+                    _, why = call_watched("stopScript", ctrl.stopScript, (), slice_s=self._period,
+                                          stale=self.stale_data, max_s=STOP_MAX_S)
                     if why is None:
                         closing.append(Call("disconnect (control)", ctrl.disconnect, ()))
-                if rx is not None:
+                if rx is not None and rx.isConnected():
                     closing.append(Call("disconnect (receive)", rx.disconnect, ()))
-                wait_all(closing, STOP_MAX_S)
-        except RuntimeError:
-            pass
-        finally:
-            retire(ctrl, rx)
+                wait_all(closing, DISCONNECT_MAX_S)
+            except RuntimeError:
+                pass
+            finally:
+                retire(ctrl, rx)
