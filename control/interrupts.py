@@ -177,12 +177,26 @@ def hold() -> None:
 
 @contextlib.contextmanager
 def shield() -> Iterator[None]:
-    """Signals only counted inside (the controlled stop); on leaving, the shield is as it was before."""
+    """Signals only counted inside (the controlled stop); on leaving, the shield is as it was before, unless a
+    signal was counted inside: the user asked to stop while the command stopped, so, as after a first interrupt,
+    the shield stays up to the command's end (its release and last lines are not cut short, its exit is the one
+    decided) and :func:`stop_was_asked` tells a next motion not to start."""
     _State.depth += 1
+    before = _State.ignored
     try:
         yield
     finally:
         _State.depth -= 1
+        if _State.ignored > before:
+            _State.depth = max(_State.depth, 1)
+
+
+def stop_was_asked() -> Interrupted | None:
+    """The interrupt for a signal counted during an earlier stop of this command (a next sweep must not start),
+    or ``None``."""
+    if _State.ignored == 0:
+        return None
+    return _State.raised or Interrupted("interrupted", "interrupted by Ctrl-C or SIGTERM during the previous stop")
 
 
 def install(handler: Callable[[int, FrameType | None], None] | None = None) -> dict[int, object]:

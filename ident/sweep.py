@@ -180,6 +180,9 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
     Returns:
         How it ended; the log and its sidecar exist in every case.
     """
+    asked = interrupts.stop_was_asked()
+    if asked is not None:  # a signal came while the previous recording stopped: nothing more moves
+        raise asked
     rate = report.rate_hz
     dt = 1.0 / rate
     commands = trajectory.sample(report.time)

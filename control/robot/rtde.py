@@ -100,13 +100,17 @@ class RTDERobot(Robot):
         self.stop_notes: list[str] = []
         self._closed = False
         probe(host)  # interruptible, and refuses a busy or frozen controller before ur_rtde holds the GIL
+        self.native_stderr.start()
         try:
             threads_before = _thread_ids()
-            with self.native_stderr.captured():
-                self._rx = rtde_receive.RTDEReceiveInterface(host, RECEIVE_FREQUENCY)
-                self._ctrl = rtde_control.RTDEControlInterface(host, rate_hz)
-        except RuntimeError as exc:
-            said = self.native_stderr.since(0)
+            self._rx = rtde_receive.RTDEReceiveInterface(host, RECEIVE_FREQUENCY)
+            self._ctrl = rtde_control.RTDEControlInterface(host, rate_hz)
+        except BaseException as exc:
+            self.native_stderr.stop()
+            retire(getattr(self, "_rx", None))  # its destructor would hold the GIL for 0.5 s (see rtde_calls)
+            if not isinstance(exc, RuntimeError):
+                raise
+            said = "; ".join(self.native_stderr.lines())
             raise RobotError(f"cannot connect to a UR controller at {host}: {exc}"
                              + (f" (ur_rtde: {said})" if said else "")
                              + " (check the address, that the robot is on and in remote control)") from None
@@ -129,9 +133,8 @@ class RTDERobot(Robot):
         :class:`RobotError` when the script did not answer within ``max_s`` or an earlier command still runs."""
         if self._busy is not None and not self._busy.done.is_set():
             raise RobotError(f"{what} not sent: {self._busy.what} still waits for the controller")
-        with self.native_stderr.captured():
-            call, why = call_watched(what, fn, args, slice_s=self._period, stale=self.stale_data, max_s=max_s,
-                                     register=self._started)
+        call, why = call_watched(what, fn, args, slice_s=self._period, stale=self.stale_data, max_s=max_s,
+                                 register=self._started)
         if why is None:
             return bool(call.result)
         if why.startswith("no answer"):
@@ -154,11 +157,10 @@ class RTDERobot(Robot):
             self.stop_notes.append("servoStop refused by the controller")
             return False
         except RobotError as exc:
-            with self.native_stderr.captured():
-                self._dashboard_stop(f"servoStop sent, not confirmed ({exc})")
-                # A script that stopped ends the command left waiting, and ur_rtde says so on fd 2: wait for it.
-                if self._busy is not None:
-                    self._busy.done.wait(DASHBOARD_TIMEOUT_S)
+            self._dashboard_stop(f"servoStop sent, not confirmed ({exc})")
+            # A script that stopped ends the command left waiting: give it a moment, so the release finds it done.
+            if self._busy is not None:
+                self._busy.done.wait(DASHBOARD_TIMEOUT_S)
             return False
 
     def _dashboard_stop(self, note: str) -> None:
@@ -264,8 +266,9 @@ class RTDERobot(Robot):
 
     def session_notes(self) -> dict[str, Any]:
         notes: dict[str, Any] = {}
-        if self.native_stderr.lines:
-            notes["ur_rtde_messages"] = list(self.native_stderr.lines)
+        said = self.native_stderr.lines()
+        if said:
+            notes["ur_rtde_messages"] = said
         if self.stop_notes:
             notes["stop_notes"] = list(self.stop_notes)
         return notes
@@ -297,7 +300,7 @@ class RTDERobot(Robot):
         stuck = self._busy is not None and not self._busy.done.is_set()
         closing: list[Call] = []
         # Shielded: the outcome is decided; a signal now would only cut the release short (and is counted).
-        with interrupts.shield(), self.native_stderr.captured():
+        with interrupts.shield():
             try:
                 if ctrl is not None and not stuck and ctrl.isConnected():
                     # (not connected, ur_rtde's stopScript and disconnect would wait in its reconnect loop)
@@ -312,3 +315,4 @@ class RTDERobot(Robot):
                 pass
             finally:
                 retire(ctrl, rx)
+                self.native_stderr.stop()

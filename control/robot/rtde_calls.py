@@ -11,22 +11,20 @@ stale is left behind (:func:`abandoned_calls`), and the command ends without it.
 
 ur_rtde also writes its own messages (``connect: Connection refused``, ``RTDE control script is not running!``)
 to the process's fd 2, before and between the command's own lines. :class:`NativeStderr` points fd 2 at a
-temporary file around the calls that may write them and keeps the text for the log's sidecar; Python's own
-writes during those calls are only the handlers' (none: a handler raises and the ``with`` block restores fd 2
-first).
+temporary file while connected and keeps the text for the log's sidecar.
 
 I/O: threads and file descriptors only (no network of its own).
 """
 
 from __future__ import annotations
 
-import contextlib
+import io
 import os
 import sys
 import tempfile
 import threading
 import time
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 _ABANDONED: list[str] = []
 """Calls left running in their thread (process-wide): the process must then end without waiting for them."""
@@ -116,30 +114,51 @@ def call_watched(what: str, fn: Callable[..., Any], args: tuple[Any, ...], *, sl
 
 
 class NativeStderr:
-    """Collects what C++ code writes to fd 2 inside :meth:`captured` (Python's ``sys.stderr`` is flushed first)."""
+    """While connected, fd 2 points at a temporary file and C++ writes there (ur_rtde's receive threads print at
+    any moment: ``RTDEReceiveInterface boost system Exception: Connection reset``); Python's ``sys.stderr``, when
+    it is the process's fd 2, is moved to a copy of the original descriptor, so the command's own lines still reach
+    the terminal and come first. :meth:`lines` is what C++ wrote so far."""
 
     def __init__(self) -> None:
-        self.lines: list[str] = []
+        self._saved: int | None = None
+        self._sink: Any = None
+        self._python: Any = None
 
-    @contextlib.contextmanager
-    def captured(self) -> Iterator[None]:
+    def start(self) -> None:
+        if self._saved is not None:
+            return
         try:
             sys.stderr.flush()
-            saved = os.dup(2)
-        except (OSError, ValueError):  # no fd 2 (embedded) or a closed stream: nothing to capture
-            yield
-            return
-        with tempfile.TemporaryFile() as sink:
-            os.dup2(sink.fileno(), 2)
-            try:
-                yield
-            finally:
-                os.dup2(saved, 2)
-                os.close(saved)
-                sink.seek(0)
-                text = sink.read().decode("utf-8", errors="replace")
-                self.lines += [line.strip() for line in text.splitlines() if line.strip()]
+            python_is_fd2 = sys.stderr.fileno() == 2
+        except (OSError, ValueError, AttributeError):  # a captured or closed stream: fd 2 is not Python's
+            python_is_fd2 = False
+        self._sink = tempfile.TemporaryFile()
+        self._saved = saved = os.dup(2)  # recorded before fd 2 moves, so stop() can always put it back
+        os.dup2(self._sink.fileno(), 2)
+        if python_is_fd2:
+            self._python = sys.stderr
+            sys.stderr = io.TextIOWrapper(io.FileIO(os.dup(saved), "w"), encoding=sys.stderr.encoding,
+                                          errors="backslashreplace", line_buffering=True, write_through=True)
 
-    def since(self, start: int) -> str:
-        """The lines captured after the first ``start`` ones, joined by "; "."""
-        return "; ".join(self.lines[start:])
+    def stop(self) -> None:
+        """Put fd 2 and ``sys.stderr`` back (idempotent); :meth:`lines` keeps what was captured."""
+        if self._saved is None:
+            return
+        if self._python is not None:
+            try:
+                sys.stderr.flush()
+            except (OSError, ValueError):
+                pass
+            replaced, sys.stderr, self._python = sys.stderr, self._python, None
+            replaced.close()
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        self._saved = None
+
+    def lines(self) -> list[str]:
+        if self._sink is None:
+            return []
+        self._sink.seek(0)
+        text = self._sink.read().decode("utf-8", errors="replace")
+        self._sink.seek(0, os.SEEK_END)
+        return [line.strip() for line in text.splitlines() if line.strip()]

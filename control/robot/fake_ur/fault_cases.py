@@ -69,8 +69,8 @@ def command_line(name: str, host: str, folder: Path, tag: str = "", long: bool =
         return exe + ["ident.cli", "sweep", "--robot", host, "--axis", "x", "--amplitude", "20", "--duration", length,
                       "--settle", "1", "--out", str(log), "--quiet"], log
     if name == "ident sweep --static":
-        return exe + ["ident.cli", "sweep", "--static", "--poses", "3", "--robot", host, "--settle", "1",
-                      "--out", str(log), "--quiet"], log
+        return exe + ["ident.cli", "sweep", "--static", "--poses", "8" if long else "3", "--robot", host,
+                      "--settle", "1", "--out", str(log), "--quiet"], log
     if name == "ident excite":
         trajectory = folder / f"excitation-{length}.yaml"
         if not trajectory.exists():
