@@ -23,7 +23,7 @@ from control import interrupts
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
 from control.robot.interface import Robot
 from ident.sweep import (_STATE_OF_COLUMN, CONTROLLER_PAYLOAD, SETTLE_S, SweepOutcome, SweepStopped, _progress,
-                         _state_fault, stopped_recording, zero_at_start)
+                         _state_fault, refused_move, stopped_recording, zero_at_start)
 from trajectories.limits import RobotLimits
 from trajectories.preflight import check_joint_move
 
@@ -83,7 +83,7 @@ def execute_static(robot: Robot, poses_q: list[NDArray[np.float64]], limits: Rob
             with _progress(len(poses_q), progress, "static poses") as bar:
                 for k, q in enumerate(poses_q):
                     if not robot.move_j(q):
-                        raise SweepStopped(f"move_j to static pose {k + 1} failed")
+                        raise SweepStopped(refused_move(robot, f"move_j to static pose {k + 1} failed"))
                     rest(pose_settle_s, -1, f"while settling at static pose {k + 1}")
                     rest(average_s, k, f"while averaging static pose {k + 1}")
                     bar.update(1)

@@ -343,7 +343,7 @@ def zero_at_start(robot: Robot, limits: RobotLimits, rate_hz: float, settle_s: f
     if not robot.set_payload(CONTROLLER_PAYLOAD["mass"], CONTROLLER_PAYLOAD["cog"]):
         raise SweepStopped("the controller refused set_payload(0 kg)")
     if not robot.move_j(limits.home_q):
-        raise SweepStopped("move_j to the start joints (robot limits home_q) failed")
+        raise SweepStopped(refused_move(robot, "move_j to the start joints (robot limits home_q) failed"))
     _hold(robot, settle_s, rate_hz, "while settling at the start pose")
     if not robot.zero_ft_sensor():
         raise SweepStopped("the controller refused zero_ft_sensor")
@@ -351,6 +351,12 @@ def zero_at_start(robot: Robot, limits: RobotLimits, rate_hz: float, settle_s: f
     if zeroed_truth is not None:
         # The sensor's true bias during the recording is the one right after zeroing; written at close.
         writer.meta["ground_truth_at_zero"] = zeroed_truth
+
+
+def refused_move(robot: Robot, what: str) -> str:
+    """``what`` (a refused move), with the cause the state shows within a few periods (a protective stop, …)."""
+    cause = _state_fault(robot, state_after_refusal(robot, lambda s: _state_fault(robot, s) is not None))
+    return f"{what}: {cause}" if cause else what
 
 
 def _safe_stop(robot: Robot) -> bool:

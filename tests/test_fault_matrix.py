@@ -1,11 +1,11 @@
 """Every robot-path command against ``control fake-ur``'s faults and against signals in each phase, over the real
 ur_rtde client (marked ``loopback``: UR's fixed ports on a loopback address of this process's own).
 
-A subset of :func:`control.robot.fake_ur.fault_cases.all_cases` chosen so that each command meets several faults and
-phases, each fault is met once and each phase at least once (``benchmarks/fault_matrix.py`` runs all 100 and times
-them). Each case asserts its exit code, that its first stderr line is the command's own (not ur_rtde's), what its
-last line says happened, and that the log it wrote loads with the end it had (or that none was written). No
-timing is asserted: a command that hangs is killed by the case's timeout and fails on its exit code.
+A subset of :func:`control.robot.fake_ur.fault_cases.all_cases`, ten cases: each fault once, each phase and each
+signal at least once, each command twice (``benchmarks/fault_matrix.py`` runs all 100 and times them). Each case
+asserts its exit code, that every stderr line is the command's own (none of ur_rtde's), what its last line says
+happened, and that the log it wrote loads with the end it had (or that none was written). No timing is asserted:
+a command that hangs is killed by the case's timeout and fails on its exit code.
 """
 
 from __future__ import annotations
@@ -28,21 +28,16 @@ pytestmark = pytest.mark.loopback
 HOST = f"127.0.0.{2 + (os.getpid() + 101) % 250}"
 
 CASES = [
-    Case("ident sweep --static", "freeze"),
+    Case("control run", "kill"),
+    Case("control characterize", "freeze"),
+    Case("ident sweep --static", "protective stop"),
     Case("ident excite", "drop"),
-    Case("control characterize", "kill"),
-    Case("control run", "protective stop"),
     Case("ident sweep", "second client"),
     Case("control run", "SIGINT", "connect"),
-    Case("ident sweep --static", "SIGINT", "start move"),
-    Case("ident excite", "SIGINT", "calibration"),
-    Case("control characterize", "SIGINT", "loop"),
-    Case("ident sweep", "SIGINT", "stop"),
-    Case("control run", "SIGINT twice", "loop"),
-    Case("ident sweep", "SIGINT twice", "start move"),
+    Case("ident sweep --static", "SIGINT twice", "start move"),
     Case("control characterize", "SIGTERM", "calibration"),
-    Case("ident excite", "SIGTERM", "connect"),
-    Case("ident sweep --static", "SIGTERM", "loop"),
+    Case("ident excite", "SIGINT", "loop"),
+    Case("ident sweep", "SIGINT twice", "stop"),
 ]
 assert {c.inject for c in CASES} == set(FAULTS) | set(SIGNALS) and {c.phase for c in CASES} == set(PHASES)
 
@@ -70,11 +65,22 @@ def _prog(case: Case) -> str:
 
 
 def _assert_log(out: Outcome, status: str) -> None:
-    """The log loads, keeps every row it says it has, and its sidecar ended with ``status``."""
-    log = read_log(out.log)
+    """The sidecar ended with ``status``; the log loads with every row the sidecar counts (a recording stopped
+    before its first row is its header alone)."""
     meta = yaml.safe_load(meta_path(out.log).read_text(encoding="utf-8"))
-    assert log.dropped_rows == 0 and meta["samples"] == len(log)
     assert meta["status"] == status, meta.get("stop_reason")
+    if meta["samples"] == 0:
+        assert len(out.log.read_text(encoding="utf-8").splitlines()) == 1
+        return
+    log = read_log(out.log)
+    assert log.dropped_rows == 0 and meta["samples"] == len(log)
+
+
+def _ours(case: Case, stderr: str) -> bool:
+    """Every line on stderr is the command's own: its name first, or the indented details of its summary (and
+    ``control run``'s summary line); none of ur_rtde's."""
+    prog = _prog(case)
+    return all(ln.startswith((f"{prog}:", " ", "stopped:")) for ln in stderr.splitlines() if ln.strip())
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
@@ -82,11 +88,11 @@ def test_fault_or_signal_ends_the_command_as_it_should(case: Case, fake_ur: Fake
     out = run_case(case, fake_ur, tmp_path, timeout=60.0)
     assert out.reached, f"{case.phase} never began: {out.stderr}"
     assert out.exit_code == case.expected_exit, out.stderr
-    assert out.first_line.startswith(f"{_prog(case)}:"), out.stderr  # ours, not ur_rtde's
-    assert "Traceback" not in out.stderr
+    assert _ours(case, out.stderr) and "Traceback" not in out.stderr, out.stderr
     if case.phase == "stop":  # the signal came while the command stopped on its own: counted, the run completed
         _assert_log(out, "completed")
         return
+    assert out.first_line.startswith(f"{_prog(case)}:"), out.stderr
     assert re.search(SAYS[case.inject], out.last_line), out.stderr
     if case.inject == "second client":
         assert "EtherNet/IP" not in out.stderr and not out.log.exists()  # refused before anything was written

@@ -157,7 +157,9 @@ class RTDERobot(Robot):
             self.stop_notes.append("servoStop refused by the controller")
             return False
         except RobotError as exc:
-            self._dashboard_stop(f"servoStop sent, not confirmed ({exc})")
+            said = str(exc)
+            sent = said.startswith("servoStop not sent")
+            self._dashboard_stop(said if sent else f"servoStop sent, not confirmed ({said})")
             # A script that stopped ends the command left waiting: give it a moment, so the release finds it done.
             if self._busy is not None:
                 self._busy.done.wait(DASHBOARD_TIMEOUT_S)

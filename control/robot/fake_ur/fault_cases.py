@@ -61,7 +61,7 @@ def command_line(name: str, host: str, folder: Path, tag: str = "", long: bool =
     """``(argv, log)`` of a short run of command ``name`` against ``host``, writing into ``folder``; ``long``:
     one that outlasts a second client's start (its imports take seconds on a loaded machine)."""
     exe = [sys.executable, "-m"]
-    length = "30" if long else "3"
+    length = "60" if long else "3"
     log = folder / f"{name.replace(' ', '_').replace('--', '')}{tag}.csv"
     if name == "control run":
         return exe + ["control.cli", "run", "--robot", host, "--log", str(log), "--quiet", "--duration", length], log
@@ -69,17 +69,17 @@ def command_line(name: str, host: str, folder: Path, tag: str = "", long: bool =
         return exe + ["ident.cli", "sweep", "--robot", host, "--axis", "x", "--amplitude", "20", "--duration", length,
                       "--settle", "1", "--out", str(log), "--quiet"], log
     if name == "ident sweep --static":
-        return exe + ["ident.cli", "sweep", "--static", "--poses", "8" if long else "3", "--robot", host,
+        return exe + ["ident.cli", "sweep", "--static", "--poses", "20" if long else "3", "--robot", host,
                       "--settle", "1", "--out", str(log), "--quiet"], log
     if name == "ident excite":
         trajectory = folder / f"excitation-{length}.yaml"
         if not trajectory.exists():
-            excitation_file(trajectory, periods=10 if long else 1)
+            excitation_file(trajectory, periods=20 if long else 1)
         return exe + ["ident.cli", "excite", "--robot", host, "--trajectory", str(trajectory), "--settle", "1",
                       "--out", str(log), "--quiet"], log
     if name == "control characterize":
         logs = folder / f"characterize{tag}"
-        return exe + ["control.cli", "characterize", "--robot", host, "--axes", "x", "--periods", "4" if long else "1",
+        return exe + ["control.cli", "characterize", "--robot", host, "--axes", "x", "--periods", "12" if long else "1",
                       "--log-dir", str(logs), "--out", str(folder / f"robot{tag}.yaml"), "--quiet"], \
             logs / "characterize-x.csv"
     raise ValueError(f"unknown command {name!r}")
