@@ -432,7 +432,7 @@ def test_an_empty_robot_address_never_opens_the_simulator() -> None:
 @pytest.mark.parametrize("cutoff", ["250", "1e9"])
 def test_a_cutoff_at_or_above_the_logs_nyquist_rate_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                                cutoff: str) -> None:
-    logs = _sweeps(tmp_path / "logs")  # 500 Hz
+    logs = _sweeps(tmp_path / "logs", count=1)  # 500 Hz; refused at the first log read
     before = sorted(tmp_path.rglob("*"))
     code, err = _cli(capsys, ident_main, "fit", *logs, "--cutoff", cutoff, "--out", str(tmp_path / "fit.yaml"))
     line = _one_line(err)
