@@ -76,7 +76,7 @@ from control.law.controller import AdmittanceController
 from control.law.errors import BiasCalibrationError
 from control.law.step import StepResult
 from control.logs import GROUND_TRUTH_COLUMNS, UR_VECTOR_COLUMNS, LogWriter
-from control.robot.interface import Robot, RobotError, RobotState, StaleData, state_after_refusal
+from control.robot.interface import STALE_MIN_S, Robot, RobotError, RobotState, StaleData, state_after_refusal
 from control.robot.priority import realtime_priority
 from control.run_stats import RunStats, StatusLine
 from trajectories.limits import PreflightError, RobotLimits
@@ -106,8 +106,9 @@ def default_overrun_budget(rate_hz: float) -> int:
 
 
 def default_bad_cycles(rate_hz: float) -> int:
-    """How many consecutive NaN / missing-wrench / stale-state periods are tolerated: 40 ms, at least 3."""
-    return max(3, int(math.ceil(0.04 * rate_hz - 1e-9)))
+    """How many consecutive NaN / missing-wrench / stale-state periods are tolerated:
+    :data:`~control.robot.interface.STALE_MIN_S` (40 ms), at least 3."""
+    return max(3, int(math.ceil(STALE_MIN_S * rate_hz - 1e-9)))
 
 
 # ------------------------------------------------------------------------------------------------ log layout

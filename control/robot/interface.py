@@ -38,6 +38,16 @@ class StaleData(RobotError):
 STALE_PERIODS = 6
 """Control periods without a new controller timestamp after which every robot-path command stops: the data it
 would act on, and the answers it waits for, no longer arrive (a stalled stream, network or controller)."""
+STALE_MIN_S = 0.04
+"""...but never sooner than this (s): at 500 Hz six periods are 12 ms, and the stand-in's stream on a loaded
+2-core machine (load 7) paused that long with nothing frozen (a calibration stopped on it in 1 of 100 cases);
+``control run``'s NaN and missing-wrench runs use the same 40 ms."""
+
+
+def stale_limit_s(rate_hz: float) -> float:
+    """How long (s) the controller's timestamp may stand still before a command at ``rate_hz`` stops:
+    :data:`STALE_PERIODS` periods, at least :data:`STALE_MIN_S` (48 ms at 125 Hz, 40 ms at 500 Hz)."""
+    return max(STALE_PERIODS / float(rate_hz), STALE_MIN_S)
 
 
 @dataclass
@@ -120,7 +130,7 @@ class Robot(abc.ABC):
         """False once the connection is lost (ur_rtde getters would keep returning stale values)."""
 
     def stale_data(self) -> str | None:
-        """Why the data stopped (not advanced for more than :data:`STALE_PERIODS` periods, in one sentence), or
+        """Why the data stopped (not advanced for longer than :func:`stale_limit_s`, in one sentence), or
         ``None`` while it arrives. A backend whose state is computed on demand (the simulator) is never stale."""
         return None
 

@@ -8,8 +8,8 @@ of the next). The state is read twice between two reads of ``timestamp`` and rea
 Deadlines on what it receives: before ur_rtde connects, :func:`control.robot.rtde_probe.probe` checks that the
 controller answers, is not driven by another client and streams advancing data; every command that waits for the
 control script runs under :func:`control.robot.rtde_calls.call_watched`, given up once the data has not advanced
-for :data:`~control.robot.interface.STALE_PERIODS` periods; a stop that could not be confirmed that way is sent
-again as the dashboard's ``stop`` (port 29999), which ends the control script and so the motion. ur_rtde's own
+for :func:`~control.robot.interface.stale_limit_s` (6 periods, at least 40 ms); a stop that could not be confirmed
+that way is sent again as the dashboard's ``stop`` (port 29999), which ends the control script and so the motion. ur_rtde's own
 stderr lines go to :attr:`RTDERobot.native_stderr` (the sidecar's ``ur_rtde_messages``).
 """
 
@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control import interrupts
-from control.robot.interface import (SAFETY_BIT_EMERGENCY, SAFETY_BIT_PROTECTIVE, STALE_PERIODS, Robot, RobotError,
-                                     RobotState, StaleData)
+from control.robot.interface import (SAFETY_BIT_EMERGENCY, SAFETY_BIT_PROTECTIVE, Robot, RobotError, RobotState,
+                                     StaleData, stale_limit_s)
 from control.robot.priority import LOOP_PRIORITY
 from control.robot.rtde_calls import Call, NativeStderr, call_watched, retire, wait_all
 from control.robot.rtde_probe import probe
@@ -253,7 +253,7 @@ class RTDERobot(Robot):
         return now - self._last_advance
 
     def stale_data(self) -> str | None:
-        """Why the data cannot be trusted: not advanced for more than :data:`STALE_PERIODS` periods, or the
+        """Why the data cannot be trusted: not advanced for longer than :func:`stale_limit_s`, or the
         receive connection lost; ``None`` while it is fresh."""
         try:
             if not self._rx.isConnected():
@@ -261,9 +261,10 @@ class RTDERobot(Robot):
             age = self._note_stamp(float(self._rx.getTimestamp()))
         except RuntimeError as exc:
             return f"the RTDE data stopped ({exc})"
-        if age > STALE_PERIODS * self._period:
+        limit = stale_limit_s(self.rate_hz)
+        if age > limit:
             return (f"the robot's data stopped: timestamp frozen for {age * 1e3:.0f} ms "
-                    f"(more than {STALE_PERIODS} periods of {self._period * 1e3:g} ms)")
+                    f"(limit {limit * 1e3:.0f} ms at {self.rate_hz:g} Hz)")
         return None
 
     def session_notes(self) -> dict[str, Any]:

@@ -74,7 +74,7 @@ def command_line(name: str, host: str, folder: Path, tag: str = "", long: bool =
     if name == "ident excite":
         trajectory = folder / f"excitation-{length}.yaml"
         if not trajectory.exists():
-            excitation_file(trajectory, periods=20 if long else 1)
+            excitation_file(trajectory, periods=8 if long else 1)
         return exe + ["ident.cli", "excite", "--robot", host, "--trajectory", str(trajectory), "--settle", "1",
                       "--out", str(log), "--quiet"], log
     if name == "control characterize":
