@@ -75,12 +75,21 @@ def whole_number(kind: str, *, lo: int | None = None, unit: str = "") -> Callabl
 ROBOT_HELP = "a real UR controller's address (or `control fake-ur`'s); without it, the simulator"
 
 
+def robot_host(text: str) -> str:
+    """argparse ``type=`` of ``--robot HOST``: an address, never empty (an empty one would mean the simulator)."""
+    host = text.strip()
+    if not host or any(c.isspace() for c in host):
+        raise argparse.ArgumentTypeError(f"--robot needs the controller's address (a host name or IP), got {text!r}; "
+                                         "leave --robot out to run the simulator")
+    return host
+
+
 def add_robot_or_scenario(group: Any, scenario_help: str) -> None:
     """``--robot HOST`` or ``--scenario FILE`` (the simulator's), never both: argparse refuses the pair in one line.
     For the commands that move the arm through a sweep (``ident sweep``, ``ident excite``, ``control characterize``);
     ``control run`` accepts both and ignores the scenario with a note."""
     either = group.add_mutually_exclusive_group()
-    either.add_argument("--robot", default=None, metavar="HOST", help=ROBOT_HELP)
+    either.add_argument("--robot", type=robot_host, default=None, metavar="HOST", help=ROBOT_HELP)
     either.add_argument("--scenario", type=Path, default=None, metavar="FILE", help=scenario_help)
 
 
@@ -178,9 +187,32 @@ def build_parser(prog: str, description: str, modules: Sequence[str]) -> argpars
     return parser
 
 
+def _end_without_abandoned_calls(code: int) -> None:
+    """After a command that used ur_rtde (:func:`control.robot.rtde_calls.exit_hard`), end the process now with
+    ``code``, the logs already closed and the streams flushed: the interpreter's shutdown would wait for a call
+    left running, or spend a second in ur_rtde's destructors with signals unanswered. Otherwise return."""
+    calls = sys.modules.get("control.robot.rtde_calls")
+    if calls is None or not calls.exit_hard():
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 def run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[str] | None = None) -> int:
     """Run one command line of ``prog``. Ctrl-C or SIGTERM at any moment, imports and parser included, ends it
     with one line and :data:`EXIT_INTERRUPTED`; a user error with one line and :data:`EXIT_BAD_INPUT`."""
+    code = _run_cli(prog, description, modules, argv)
+    if argv is None:
+        _end_without_abandoned_calls(code)
+    return code
+
+
+def _run_cli(prog: str, description: str, modules: Sequence[str], argv: Sequence[str] | None = None) -> int:
+    """:func:`run_cli` up to the exit code."""
     previous = interrupts.install()
     interrupts.reset()
     command = ""

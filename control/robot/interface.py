@@ -31,6 +31,25 @@ class RobotError(RuntimeError):
     """A robot command failed or the robot is not in a state to move. The message says why."""
 
 
+class StaleData(RobotError):
+    """The robot's data stopped advancing (or stopped arriving) while a command waited for the controller."""
+
+
+STALE_PERIODS = 6
+"""Control periods without a new controller timestamp after which every robot-path command stops: the data it
+would act on, and the answers it waits for, no longer arrive (a stalled stream, network or controller)."""
+STALE_MIN_S = 0.04
+"""...but never sooner than this (s): at 500 Hz six periods are 12 ms, and the stand-in's stream on a loaded
+2-core machine (load 7) paused that long with nothing frozen (a calibration stopped on it in 1 of 100 cases);
+``control run``'s NaN and missing-wrench runs use the same 40 ms."""
+
+
+def stale_limit_s(rate_hz: float) -> float:
+    """How long (s) the controller's timestamp may stand still before a command at ``rate_hz`` stops:
+    :data:`STALE_PERIODS` periods, at least :data:`STALE_MIN_S` (48 ms at 125 Hz, 40 ms at 500 Hz)."""
+    return max(STALE_PERIODS / float(rate_hz), STALE_MIN_S)
+
+
 @dataclass
 class RobotState:
     """One consistent read of everything the loops use."""
@@ -109,6 +128,16 @@ class Robot(abc.ABC):
     @abc.abstractmethod
     def is_connected(self) -> bool:
         """False once the connection is lost (ur_rtde getters would keep returning stale values)."""
+
+    def stale_data(self) -> str | None:
+        """Why the data stopped (not advanced for longer than :func:`stale_limit_s`, in one sentence), or
+        ``None`` while it arrives. A backend whose state is computed on demand (the simulator) is never stale."""
+        return None
+
+    def session_notes(self) -> dict[str, Any]:
+        """What the backend noted while connected, for the log's sidecar (the client library's own messages,
+        stops sent another way); empty when nothing happened."""
+        return {}
 
     @abc.abstractmethod
     def describe(self) -> dict[str, Any]:
