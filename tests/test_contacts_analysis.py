@@ -77,3 +77,62 @@ def test_against_a_reference_with_known_differences():
     assert ev["reference_restitution"] == 0.5
     assert ev["restitution"] == pytest.approx(float(e), rel=1e-9)  # the speed from the sidecar's chaser
     assert section["reference_repeated_contacts"] == 0
+
+
+def _reference() -> dict:
+    j, w, _, energy = _expected()
+    return {"chaser_speed": CHASER, "events": [{
+        "start_s": T0, "duration_s": T_CONTACT, "impulse": (1.1 * j).tolist(), "peak_force": 30.0,
+        "momentum": (1.1 * j).tolist(), "angular_momentum": (0.8 * BODY.inertia @ w).tolist(), "restitution": 0.5,
+        "energy": 2.0 * energy}]}
+
+
+def test_report_figure_draws_the_force_and_both_momenta():
+    """The figure's curves against the synthetic contact: the force along n peaks at PEAK, the emulated momentum
+    along n ends at |J|, the reference's level is 1.1 |J|, the angular momentum's 0.8 |I ω|."""
+    from control.analysis.contact_report import contact_figure
+
+    j, w, _, _ = _expected()
+    reference = _reference()
+    log = _log(reference)
+    fig = contact_figure(log, BODY, contacts_section(log, BODY, log.meta))
+    force_ax, momentum_ax, angular_ax = fig.axes
+    assert max(force_ax.lines[0].get_ydata()) == pytest.approx(PEAK, rel=0.03)
+    emulated, ref_level = momentum_ax.lines[0].get_ydata(), momentum_ax.lines[1].get_ydata()
+    assert emulated[0] == pytest.approx(0.0, abs=1e-12) and emulated[-1] == pytest.approx(np.linalg.norm(j), rel=1e-9)
+    assert ref_level[0] == pytest.approx(1.1 * np.linalg.norm(j), rel=1e-9)
+    assert angular_ax.lines[0].get_ydata()[-1] == pytest.approx(np.linalg.norm(BODY.inertia @ w), rel=1e-9)
+    assert angular_ax.lines[1].get_ydata()[0] == pytest.approx(0.8 * np.linalg.norm(BODY.inertia @ w), rel=1e-9)
+
+
+def test_validate_report_carries_the_contacts(tmp_path, capsys):
+    """`control validate --report` on the synthetic log written to disk: report.md's contacts table and figure,
+    metrics.json's contacts with the known momentum error; a log without a chaser's reference or speed gets none."""
+    import json
+
+    from control.cli import main
+    from control.analysis.contacts import chaser_contacts
+    from control.logs import LogWriter, read_log
+
+    reference = _reference()
+    log = _log(reference)
+    names = ("wrench_unbiased", "actual_TCP_force", "actual_TCP_speed", "actual_TCP_pose", "model_velocity",
+             "model_angular_velocity", "model_pose")
+    arrays = {n: log.vector(n) for n in names}
+    payload = {"mass": BODY.mass, "com": BODY.com.tolist(), "inertia": BODY.inertia.tolist()}
+    for name, meta in (("chaser", {"ground_truth": {"contact_reference": reference}}), ("hand", {})):
+        fields = [("timestamp", 1)] + [(n, arrays[n].shape[1]) for n in names]
+        with LogWriter(tmp_path / f"{name}.csv", fields, {"rate_hz": RATE, "config": {"payload": payload}, **meta}) as w:
+            for i, t in enumerate(log.time):
+                w.write(t, *(arrays[n][i] for n in names))
+    assert main(["validate", str(tmp_path / "chaser.csv"), "--report", str(tmp_path / "rep")]) == 0
+    md = (tmp_path / "rep" / "report.md").read_text(encoding="utf-8")
+    row = next(line for line in md.split("## Contacts")[1].splitlines() if line.startswith("| 1 |"))
+    assert f"| {100.0 * 0.1 / 1.1:.1f} | {100.0 * 0.2 / 0.8:.1f} | 0.50 |" in row
+    assert "](fig13_contacts.png)" in md and (tmp_path / "rep" / "fig13_contacts.png").stat().st_size > 10_000
+    ev = json.loads((tmp_path / "rep" / "metrics.json").read_text(encoding="utf-8"))["contacts"]["events"][0]
+    assert ev["momentum_error_pct"] == pytest.approx(100.0 * 0.1 / 1.1, rel=1e-6)
+    capsys.readouterr()
+    hand = read_log(tmp_path / "hand.csv")
+    assert chaser_contacts(hand, BODY, hand.meta) is None  # what write_report is given for a hand's push
+    assert chaser_contacts(hand, BODY, hand.meta, chaser_speed=CHASER) is not None  # --chaser-speed: a chaser's test

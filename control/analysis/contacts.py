@@ -20,7 +20,7 @@ From the target's own log (world axes, SI; ``m``, ``I`` the configured mock-up, 
 With the simulator's reference in the sidecar (``ground_truth.contact_reference``: the same contact on the free
 mock-up), each event also gives ``reference_restitution``, ``momentum_error_pct = 100 |p_e − p_ref|/|p_ref|`` with
 ``p_e`` the emulated body's momentum after the event (and the same for ``L`` when the reference spins),
-``energy_ratio = ΔE_e/ΔE_ref`` and the reference's peak force and duration. Events pair by order.
+``energy_ratio = ΔE_e/ΔE_ref`` and the reference's momenta after the event, peak force and duration. Events pair by order.
 """
 
 from __future__ import annotations
@@ -51,17 +51,23 @@ def _events(t: NDArray[np.float64], force: NDArray[np.float64], threshold: float
     return spans
 
 
+def contact_force(t: NDArray[np.float64], sensor_force: NDArray[np.float64], tcp_twist: Any, tcp_rotvec: Any,
+                  payload: InertialParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The contact force ``F̂ = F_s + m a_c`` (N, world) and the actual CoM's velocity ``v_c`` (m/s, world)."""
+    twist = np.asarray(tcp_twist, dtype=float)
+    rot_tcp = [pin.exp3(np.asarray(r, dtype=float)) for r in np.asarray(tcp_rotvec, dtype=float)]
+    com_w = np.array([r @ payload.com for r in rot_tcp])
+    v_c = twist[:, :3] + np.cross(twist[:, 3:], com_w)
+    return sensor_force + payload.mass * np.gradient(v_c, t, axis=0), v_c
+
+
 def contact_events(t: Any, sensor_force: Any, tcp_twist: Any, tcp_rotvec: Any, model_velocity: Any,
                    model_angular_velocity: Any, model_rotvec: Any, payload: InertialParams,
                    chaser_speed: float | None = None, threshold: float = CONTACT_THRESHOLD_N) -> list[dict[str, Any]]:
     """Every contact event in the arrays (``(N, 3)`` world vectors, ``t`` in s; see the module docstring)."""
     t = np.asarray(t, dtype=float)
     fs = np.asarray(sensor_force, dtype=float)
-    twist = np.asarray(tcp_twist, dtype=float)
-    rot_tcp = [pin.exp3(np.asarray(r, dtype=float)) for r in np.asarray(tcp_rotvec, dtype=float)]
-    com_w = np.array([r @ payload.com for r in rot_tcp])
-    v_c = twist[:, :3] + np.cross(twist[:, 3:], com_w)
-    f_hat = fs + payload.mass * np.gradient(v_c, t, axis=0)
+    f_hat, v_c = contact_force(t, fs, tcp_twist, tcp_rotvec, payload)
     v_m = np.asarray(model_velocity, dtype=float)
     w_m = np.asarray(model_angular_velocity, dtype=float)
     rot_m = [pin.exp3(np.asarray(r, dtype=float)) for r in np.asarray(model_rotvec, dtype=float)]
@@ -115,6 +121,7 @@ def with_reference(events: list[dict[str, Any]], reference: list[dict[str, Any]]
                     "momentum_error_pct": _pct(np.asarray(ev["momentum"]), p_ref),
                     "angular_momentum_error_pct": _pct(np.asarray(ev["angular_momentum"]), l_ref) if spins else None,
                     "energy_ratio": float(ev["energy_change"] / e_ref) if e_ref > 0.0 else None,
+                    "reference_momentum": p_ref.tolist(), "reference_angular_momentum": l_ref.tolist(),
                     "reference_impulse_n_s": float(np.linalg.norm(ref["impulse"])),
                     "reference_peak_force": float(ref["peak_force"]),
                     "reference_duration_s": float(ref["duration_s"])})
@@ -147,6 +154,14 @@ def contacts_section(log: LogLike, payload: InertialParams, meta: dict[str, Any]
         out["reference_repeated_contacts"] = max(0, len(ref_events) - 1)
     out["events"] = events
     return out
+
+
+def chaser_contacts(log: LogLike, payload: InertialParams, meta: dict[str, Any] | None,
+                    chaser_speed: float | None = None) -> dict[str, Any] | None:
+    """The ``contacts`` section for a chaser's test (the sidecar carries the chaser's reference, or the user gave its
+    speed), else ``None``: a hand's push is no contact."""
+    section = contacts_section(log, payload, meta, chaser_speed)
+    return section if ("reference_repeated_contacts" in section or chaser_speed is not None) else None
 
 
 def contacts_summary(section: dict[str, Any]) -> str:

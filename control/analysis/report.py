@@ -11,7 +11,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -280,9 +280,12 @@ def text_summary(result: ValidationResult) -> str:
     return "\n".join(lines)
 
 
-def full_metrics(loaded: LoadedLog, result: ValidationResult) -> dict[str, Any]:
-    """``metrics.json``: the documented ``--json`` object plus context (log, rate, notes, Sim. A over the log)."""
+def full_metrics(loaded: LoadedLog, result: ValidationResult, contacts: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``metrics.json``: the documented ``--json`` object (``contacts`` for a chaser's test) plus context (log, rate,
+    notes, Sim. A over the log)."""
     out = metrics(result)
+    if contacts is not None:
+        out["contacts"] = contacts
     out["log"] = str(loaded.log.path)
     out["rate_hz"] = result.rate_hz
     out["notes"] = list(result.notes)
@@ -299,14 +302,16 @@ def full_metrics(loaded: LoadedLog, result: ValidationResult) -> dict[str, Any]:
     return out
 
 
-def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Path) -> Path:
-    """Write ``report.md``, ``metrics.json`` and the figures into ``out_dir``; returns the path of ``report.md``."""
+def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Path,
+                 contacts: dict[str, Any] | None = None) -> Path:
+    """Write ``report.md``, ``metrics.json`` and the figures into ``out_dir``; returns the path of ``report.md``.
+    ``contacts``: the section of :func:`control.analysis.contacts.chaser_contacts` for a chaser's test."""
     from control.analysis.figures import render_all  # matplotlib only when a report is asked for
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = render_all(loaded.log, result, out)
-    (out / "metrics.json").write_text(json.dumps(jsonable(full_metrics(loaded, result)), indent=2) + "\n",
+    (out / "metrics.json").write_text(json.dumps(jsonable(full_metrics(loaded, result, contacts)), indent=2) + "\n",
                                       encoding="utf-8")
     meta = loaded.log.meta or {}
     backend = meta.get("robot", meta.get("backend", "unknown"))
@@ -329,6 +334,8 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
         md.append("")
     md.append(tables_markdown(result))
     md.append(_push_phase_markdown(loaded, result, out))  # docs/how-it-works/push-phase.md
+    if contacts is not None:
+        md.append(_contacts_markdown(loaded, contacts, out))  # docs/how-it-works/contact.md
     md.append("## Figures\n")
     for name, caption, path in figures:
         if path is None:
@@ -349,23 +356,36 @@ def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path)
     text = push_phase_markdown(section)
     if not (section and section.get("pushes")):
         return text
-    try:
-        fig = push_phase_figure(loaded.log, loaded.payload, result.params)
-    except (ValueError, ArithmeticError):
-        fig = None
-    if fig is not None:
-        fig.savefig(out / "fig11_push_phase.png", dpi=110)
-        text += "\n### Push phase: emulated body vs target dynamics\n\n![Push phase](fig11_push_phase.png)\n"
-    try:
-        fig = None if loaded.estimate is None else push_estimate_figure(loaded.log, section, loaded.estimate,
-                                                                         result.params)
-    except (ValueError, ArithmeticError):
-        fig = None
-    if fig is not None:
-        fig.savefig(out / "fig12_push_estimate.png", dpi=110)
-        text += ("\n### Push phase: estimated external force vs what the model received\n\n"
-                 "![Push estimate](fig12_push_estimate.png)\n")
+    text += _figure_markdown(lambda: push_phase_figure(loaded.log, loaded.payload, result.params), out,
+                             "fig11_push_phase.png", "Push phase: emulated body vs target dynamics", "Push phase")
+    if loaded.estimate is not None:
+        estimate = loaded.estimate
+        text += _figure_markdown(lambda: push_estimate_figure(loaded.log, section, estimate, result.params), out,
+                                 "fig12_push_estimate.png",
+                                 "Push phase: estimated external force vs what the model received", "Push estimate")
     return text
+
+
+def _contacts_markdown(loaded: LoadedLog, contacts: dict[str, Any], out: Path) -> str:
+    """The contacts table and, with events, its figure (``fig13_contacts.png``)."""
+    from control.analysis.contact_report import contact_figure, contacts_markdown
+
+    return contacts_markdown(contacts) + _figure_markdown(
+        lambda: contact_figure(loaded.log, loaded.payload, contacts), out, "fig13_contacts.png",
+        "Contacts: force, and emulated vs reference momentum over each contact", "Contacts")
+
+
+def _figure_markdown(draw: Callable[[], Any], out: Path, name: str, heading: str, alt: str) -> str:
+    """Draw a figure (``None`` or an arithmetic failure: not drawn), save it as ``out/name``, and the markdown that
+    shows it."""
+    try:
+        fig = draw()
+    except (ValueError, ArithmeticError):
+        fig = None
+    if fig is None:
+        return ""
+    fig.savefig(out / name, dpi=110)
+    return f"\n### {heading}\n\n![{alt}]({name})\n"
 
 
 jsonable = finite_plain

@@ -55,19 +55,17 @@ def run(args: argparse.Namespace) -> int:
     loaded, result = run_validation(args.log, min_coast_s=args.min_coast, payload_file=args.payload)
     for note in result.notes:
         print(f"control validate: note: {note}", file=sys.stderr)
-    report_path = write_report(loaded, result, args.report) if args.report else None
-    from control.analysis.contacts import contacts_section, contacts_summary
+    from control.analysis.contacts import chaser_contacts, contacts_summary
 
-    contacts = contacts_section(loaded.log, loaded.payload, loaded.log.meta, args.chaser_speed)
-    # A chaser's test: the sidecar carries its reference, or the user gave its speed (a hand's push is no contact).
-    has_contacts = "reference_repeated_contacts" in contacts or args.chaser_speed is not None
+    contacts = chaser_contacts(loaded.log, loaded.payload, loaded.log.meta, args.chaser_speed)
+    report_path = write_report(loaded, result, args.report, contacts) if args.report else None
     if args.json:
         from control.analysis.report import jsonable
 
-        print(json.dumps(jsonable({**metrics(result), **({"contacts": contacts} if has_contacts else {})})))
+        print(json.dumps(jsonable({**metrics(result), **({"contacts": contacts} if contacts is not None else {})})))
     else:
         print(text_summary(result))
-        if has_contacts:
+        if contacts is not None:
             print(contacts_summary(contacts))
         if report_path is not None:
             print(f"report: {report_path}")
