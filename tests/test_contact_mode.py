@@ -45,6 +45,48 @@ def test_margin_brackets_the_exact_contact_and_narrows_with_the_delay():
     assert hi < 2.0 and lo > 0.2
 
 
+
+def _gate(tmp_path, capsys, extra_delay_s: float | None) -> tuple[dict, str]:
+    """control run's gate on a contact-mode config (K̂ = 3e4 N/m, ζ = 0.1) with the shipped robot config, or with
+    one carrying a measured servo response of ``extra_delay_s``."""
+    import argparse
+
+    import yaml
+
+    from control.cli.run import _check_improved_mode
+    from control.config import DEFAULT_MOCKUP, DEFAULT_ROBOT, with_servo_response
+
+    data = yaml.safe_load(DEFAULT_MOCKUP.read_text(encoding="utf-8"))
+    data["controller"].update(inertial_compensation=True, ema_reset_unconfirmed=False, contact_emulation=True,
+                              contact_stiffness=3.0e4,
+                              contact_damping=2 * 0.1 * math.sqrt(3.0e4 * MASS))
+    config = tmp_path / "contact.yaml"
+    config.write_text(yaml.safe_dump(data), encoding="utf-8")
+    robot = tmp_path / "robot.yaml"
+    text = DEFAULT_ROBOT.read_text(encoding="utf-8")
+    if extra_delay_s is not None:
+        text = with_servo_response(text, {
+            "extra_delay_s": extra_delay_s, "extra_delay_std_s": 0.001, "lag_time_constant_s": 0.0,
+            "lag_time_constant_std_s": 0.0, "wrench_skew_s": 0.0, "wrench_skew_std_s": 0.0001, "lookahead_s": 0.05, "gain": 500.0, "rate_hz": 125.0,
+            "axes": {"x": {}}, "provenance": {"date": "2026-12-17"}})
+    robot.write_text(text, encoding="utf-8")
+    args = argparse.Namespace(config=config, limits=robot, robot=None, assume_servo_model=False, rate=125.0)
+    _, gates = _check_improved_mode(args, load_mockup(config))
+    return gates, capsys.readouterr().err
+
+
+def test_contact_gate_uses_the_measured_servo_response_and_says_so(tmp_path, capsys):
+    """Without a servo_response the assumed model; with one its delay, which narrows the margin (the delayed error
+    term's loop gain grows with the delay) and is said on stderr and in what the sidecar records."""
+    assumed, err_assumed = _gate(tmp_path, capsys, None)
+    measured, err_measured = _gate(tmp_path, capsys, 0.04)
+    assert assumed["servo"] == "assumed" and "contact mode stable" in err_assumed and "assumed servo" in err_assumed
+    assert measured["servo"] == "measured" and "measured servo response" in err_measured.split("contact mode")[1]
+    lo_a, hi_a = assumed["contact_margin"]
+    lo_m, hi_m = measured["contact_margin"]
+    assert lo_a <= lo_m < 1.0 < hi_m < hi_a
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("stiffness, speed, delay", [(3.0e4, 0.10, 0.04), (3.0e3, 0.02, 0.0)])
 def test_corner_cell_runs_stable(tmp_path, stiffness: float, speed: float, delay: float):

@@ -70,15 +70,17 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
-def _check_improved_mode(args: argparse.Namespace, config: Any) -> Any:
+def _check_improved_mode(args: argparse.Namespace, config: Any) -> tuple[Any, dict[str, Any]]:
     """The improved push phase's gate, before anything connects or moves: its stability region under the measured
     servo response when the robot config has one (else the controller's servo model), refused on a real robot
     without a measured response unless --assume-servo-model; the measured skew goes to the pipeline unless the
-    config sets ``push_phase.wrench_skew_s``. Returns the config to run with."""
+    config sets ``push_phase.wrench_skew_s``. The contact mode's gate likewise: its margin (the range of true over
+    configured contact stiffness it stays stable over) at the same servo. Returns the config to run with and what
+    the sidecar records of the gates (``stability``)."""
     from dataclasses import replace
 
     from control.config import ConfigError, load_servo_response
-    from control.law.push_phase.stability import ServoModel, check_compensation_settings
+    from control.law.push_phase.stability import ServoModel, check_compensation_settings, check_contact_margin
 
     response = load_servo_response(args.limits)
     if response is None and args.robot is not None and not args.assume_servo_model:
@@ -92,12 +94,19 @@ def _check_improved_mode(args: argparse.Namespace, config: Any) -> Any:
                                 where=f"{args.config}: controller (checked with the {servo.describe()})")
     print(f"control run: improved push phase inside its stability region with the {servo.describe()}"
           + (f", from {args.limits}" if response is not None else ""), file=sys.stderr)
+    gates: dict[str, Any] = {"servo": servo.source, "servo_model": servo.describe()}
+    if params.contact_emulation:
+        lo, hi = check_contact_margin(params, float(config.payload.mass), servo,
+                                      where=f"{args.config}: controller (checked with the {servo.describe()})")
+        gates["contact_margin"] = [lo, hi]
+        print(f"control run: contact mode stable for a true contact stiffness of {lo:.2f}–{hi:.2f}× "
+              f"contact_stiffness (damping in proportion) with the {servo.describe()}", file=sys.stderr)
     opts = config.controller.push_phase
     if opts.wrench_skew_s is None and response is not None and response.wrench_skew_s is not None:
         skew = max(0.0, float(response.wrench_skew_s))
         print(f"control run: wrench–motion skew {skew * 1e3:.2f} ms (measured) aligned", file=sys.stderr)
         config = replace(config, controller=replace(config.controller, push_phase=replace(opts, wrench_skew_s=skew)))
-    return config
+    return config, gates
 
 
 def run(args: argparse.Namespace) -> int:
@@ -124,8 +133,9 @@ def run(args: argparse.Namespace) -> int:
         named = load_scenario(args.scenario or DEFAULT_RUN_SCENARIO).robot_limits if args.robot is None else None
         args.limits = named or DEFAULT_ROBOT
     limits = load_robot_limits(args.limits)
+    gates: dict[str, Any] = {}
     if config.controller.inertial_compensation:
-        config = _check_improved_mode(args, config)
+        config, gates = _check_improved_mode(args, config)
     check_start_pose(limits, where=str(args.limits))  # before connecting, let alone moving home
     log_path = args.log if args.log is not None else Path("logs") / f"run-{utc_stamp()}.csv"
     keep = None if args.overwrite else "choose another --log, or pass --overwrite to replace it"
@@ -146,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         command=" ".join(shlex.quote(a) for a in sys.argv),
         status=not args.quiet, overrun_budget=args.max_overruns, limits_path=str(args.limits),
         scenario_path=str(scenario_path) if scenario_path is not None else None,
-        extra_meta={"realtime": bool(args.realtime),
+        extra_meta={"realtime": bool(args.realtime), **({"stability": gates} if gates else {}),
                     "arguments": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()
                                   if k != "func"}},
     )

@@ -44,7 +44,6 @@ gives the range of ``K/K̂`` it stays stable over.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from typing import Sequence
 
@@ -55,8 +54,7 @@ from control.config import ControllerParams
 from control.law.body import FloatingBodyModel, quat_to_matrix
 from control.law.brake import brake_factor
 from control.law.push_phase.pipeline import PushPhasePipeline
-from control.law.push_phase.settings import CompensationSettingsError
-from control.law.push_phase.stability import contact_margin
+from control.law.push_phase.stability import check_contact_margin
 from control.law.step import StepResult
 from control.law.vectors import Vec6
 
@@ -72,14 +70,9 @@ class ContactEmulation:
         self.pipeline = pipeline
         self._k, self._d = float(params.contact_stiffness), float(params.contact_damping)
         self._threshold, self._limit = float(params.contact_threshold), float(params.contact_force_limit)
-        # The stability gate: refused when even the exact contact is unstable at this rate; the margin (the range
-        # of true over configured stiffness the loop stays stable over) is kept for the run's report.
-        self.margin = contact_margin(params, float(pipeline.physical.mass))
-        if math.isnan(self.margin[0]):
-            raise CompensationSettingsError(
-                "(controller)", "contact_stiffness",
-                f"a contact of {params.contact_stiffness:g} N/m on {float(pipeline.physical.mass):g} kg is unstable "
-                f"at {params.rate_hz:g} Hz (√(K/m)·dt ≥ 2)", "run at 500 Hz or give a softer contact_stiffness")
+        # The stability gate's refusal (a contact too stiff for the rate, whatever the servo); its margin at the
+        # measured servo is control run's to report (it knows the robot config).
+        check_contact_margin(params, float(pipeline.physical.mass))
         self._com = np.asarray(pipeline.physical.com, dtype=float)  # c, m in {T}
         self._mu = params.contact_friction
         self._normal_t = None if params.contact_normal is None else np.asarray(params.contact_normal, dtype=float)

@@ -442,3 +442,18 @@ def contact_margin(params: ControllerParams, mass: float, servo: ServoModel | No
     while hi < len(stable) - 1 and stable[hi + 1]:
         hi += 1
     return float(CONTACT_RATIOS[lo]), float(CONTACT_RATIOS[hi])
+
+
+def check_contact_margin(params: ControllerParams, mass: float, servo: ServoModel | None = None,
+                         where: str = "(controller)") -> tuple[float, float]:
+    """The contact mode's gate: :func:`contact_margin` at ``servo`` (a robot config's measured ``servo_response``
+    through :meth:`ServoModel.from_params`, else the assumed model of ``params``), refused with
+    :class:`CompensationSettingsError` when even the exact contact is unstable at the rate (``√(K̂/m)·dt`` near 2:
+    no servo can help, so the refusal does not depend on it; the margin does)."""
+    margin = contact_margin(params, mass, servo)
+    if math.isnan(margin[0]):
+        raise CompensationSettingsError(
+            where, "contact_stiffness",
+            f"a contact of {params.contact_stiffness:g} N/m on {mass:g} kg is unstable at {params.rate_hz:g} Hz "
+            "(√(K/m)·dt ≥ 2)", "run at 500 Hz or give a softer contact_stiffness")
+    return margin
