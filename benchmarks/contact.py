@@ -16,6 +16,7 @@ exit code (3 = a fault stop, e.g. a protective stop). A figure of restitution vs
     python benchmarks/contact.py --cells corners    # the stiffest contact at the largest delay, and its opposite
     python benchmarks/contact.py --margins          # the contact mode's stability margin per stiffness and delay
     python benchmarks/contact.py --modes contact --rate 500   # the contact mode at RTDE's 500 Hz
+    python benchmarks/contact.py --modes contact --stiffness 3e4 --no-offset   # the stiffest row only
 
 Then the off-CoM scenario (contact_probe_offset.yaml, with friction) in each mode, with the angular momentum error.
 
@@ -167,6 +168,8 @@ def _fmt(x: Any, spec: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cells", choices=("all", "corners"), default="all")
+    ap.add_argument("--stiffness", type=float, default=None, help="only the grid's cells of this K, N/m (e.g. 3e4)")
+    ap.add_argument("--no-offset", action="store_true", help="skip the off-CoM scenario")
     ap.add_argument("--margins", action="store_true", help="print the contact mode's stability margins and stop")
     ap.add_argument("--rate", type=float, default=125.0, help="control rate of the runs, Hz (125, the paper's, or 500)")
     ap.add_argument("--modes", default=",".join(MODES), help="comma-separated: paper, improved, contact")
@@ -179,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     cells = (list(itertools.product(STIFFNESS, SPEED, DELAY)) if args.cells == "all"
              else [(STIFFNESS[-1], SPEED[-1], DELAY[-1]), (STIFFNESS[0], SPEED[0], DELAY[0])])
+    if args.stiffness is not None:
+        cells = [c for c in cells if c[0] == args.stiffness]
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     rows = []
     print("K N/m    v mm/s  delay ms  mode      e      e_ref  |Δe|   momentum %  energy  peak/ref  emulated/ref  "
@@ -197,6 +202,8 @@ def main(argv: list[str] | None = None) -> int:
         print("\ncontact mode, cells meeting each goal:")
         for name, count in goals(rows).items():
             print(f"  {name}: {count}")
+    if args.no_offset:
+        return 0
     print("\noff the CoM (configs/scenarios/contact_probe_offset.yaml as it is):")
     print("mode      e      e_ref  momentum %  angular %  energy  peak/ref  emulated/ref  repeated  exit")
     base = yaml.safe_load(OFFSET.read_text())
