@@ -46,26 +46,6 @@ def test_margin_brackets_the_exact_contact_and_narrows_with_the_delay():
 
 
 
-
-def test_substeps_integrate_the_held_contact_as_its_closed_form():
-    """One period of the virtual contact (K̂ = 3e4 N/m, D̂ = 0) from rest against a held reading F through the CoM:
-    m s̈ = F − K̂ s gives f = F cos(ω t), mean F sin(ω dt)/(ω dt) over the period, where the plain step gives F."""
-    from control.law.contact_mode import ContactEmulation, contact_substeps
-
-    k, dt, force = 3.0e4, 1.0 / 125.0, 20.0
-    law = ContactEmulation.__new__(ContactEmulation)  # only what the period's integration reads
-    law.params = dataclasses.replace(ControllerParams(), contact_stiffness=k, contact_damping=0.0)
-    law._k, law._d = k, 0.0  # noqa: SLF001
-    law._substeps = contact_substeps(k, MASS, dt)  # noqa: SLF001
-    inertia = np.diag([0.384, 0.505, 0.290])
-    law.pipeline = type("P", (), {"physical": type("B", (), {"mass": MASS, "inertia": inertia})()})()
-    w = math.sqrt(k / MASS)
-    mean = law._period_normal(force, 0.0, 0.0, 0.0, np.array([1.0, 0.0, 0.0]), np.zeros(3), np.eye(3))  # noqa: SLF001
-    assert law._substeps == math.ceil(w * dt / 0.1)  # noqa: SLF001
-    assert mean == pytest.approx(force * math.sin(w * dt) / (w * dt), rel=0.02)
-    assert mean < 0.96 * force  # what the plain step would give is off by more than the sub-steps' error
-
-
 def _gate(tmp_path, capsys, extra_delay_s: float | None) -> tuple[dict, str]:
     """control run's gate on a contact-mode config (K̂ = 3e4 N/m, ζ = 0.1) with the shipped robot config, or with
     one carrying a measured servo response of ``extra_delay_s``."""

@@ -37,13 +37,6 @@ the improved push phase's conditioner is held reset meanwhile and takes over whe
 of the samples just before the onset, while it rose through a third of the threshold to the threshold, is given to
 the body at the onset as an impulse (``Σ F̂·n dt``; the body had not moved, so nothing else changes).
 
-Between two readings the virtual contact is integrated in sub-steps (:func:`contact_substeps`, at most
-:data:`MAX_SUBSTEP_TURN_RAD` of its phase each): the reading going on at its last period's trend (the probe still
-approaching), the arm at its speed, the emulated body's response along
-``n`` at the contact point advanced ``h = dt/N`` at a time, and the body given the period's mean normal force. It
-is a finer integration of the configured ``K̂, D̂`` only; a stiff contact at 125 Hz turns ``√(K̂/m)·dt`` = 0.5 rad
-per period (3e4 N/m on 7 kg), too coarse a step for its restitution.
-
 Stability: with the true contact ``K, D`` the emulated body sees ``m s² + D̂ s + K̂`` plus the error terms
 ``(K − K̂ + (D − D̂) s)(1 − G(s))`` through the servo ``G``; :func:`control.law.push_phase.stability.contact_margin`
 gives the range of ``K/K̂`` it stays stable over.
@@ -51,7 +44,6 @@ gives the range of ``K/K̂`` it stays stable over.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from typing import Sequence
 
@@ -70,15 +62,6 @@ from control.law.vectors import Vec6
 SLIP_SPEED = 1.0e-3  # m/s: below this slip the virtual friction is proportional to it
 
 
-MAX_SUBSTEP_TURN_RAD = 0.1  # rad: the virtual contact's phase per sub-step, √(K̂/m)·h
-
-
-def contact_substeps(k_hat: float, mass: float, dt: float) -> int:
-    """Sub-steps of the virtual contact per control period: the fewest with ``√(K̂/m)·dt/N ≤``
-    :data:`MAX_SUBSTEP_TURN_RAD` (1 for a contact the period already resolves)."""
-    return max(1, math.ceil(math.sqrt(k_hat / mass) * dt / MAX_SUBSTEP_TURN_RAD - 1e-9))
-
-
 class ContactEmulation:
     """The contact mode's step around the improved push phase ``pipeline`` (see the module docstring)."""
 
@@ -90,7 +73,6 @@ class ContactEmulation:
         # The stability gate's refusal (a contact too stiff for the rate, whatever the servo); its margin at the
         # measured servo is control run's to report (it knows the robot config).
         check_contact_margin(params, float(pipeline.physical.mass))
-        self._substeps = contact_substeps(self._k, float(pipeline.physical.mass), params.dt)
         self._com = np.asarray(pipeline.physical.com, dtype=float)  # c, m in {T}
         self._mu = params.contact_friction
         self._normal_t = None if params.contact_normal is None else np.asarray(params.contact_normal, dtype=float)
@@ -99,8 +81,6 @@ class ContactEmulation:
         self._onset: np.ndarray | None = None  # Δx₀ (m), θ₀ (rad) at the contact's onset; None: no contact
         self._normal: np.ndarray | None = None  # n, world: the direction of the contact's summed force
         self._sum = np.zeros(3)  # N: F̂ summed over the contact
-        self._previous = np.zeros(3)  # N: F̂ of the previous contact sample (the reading's trend)
-        self._excess = 0.0  # m along n the body's step overshoots the sub-stepped contact point by
         self.in_contact = False
 
     def _about_com(self, model: FloatingBodyModel) -> bool:
@@ -137,31 +117,6 @@ class ContactEmulation:
         return (np.array(pose[:3]) - pos_a, theta, np.array(model.velocity) - twist_a[:3],
                 np.array(model.angular_velocity) - twist_a[3:])
 
-    def _period_normal(self, along: float, trend: float, shift: float, slip: float, n: np.ndarray,
-                       arm: np.ndarray, rot: np.ndarray) -> float:
-        """The normal force over the period (N): the mean of ``f = max(0, F̂·n + Ḟ τ − K̂ s − D̂ u)`` integrated over
-        :func:`contact_substeps` steps ``h`` with the emulated body's response along ``n`` at the contact point,
-        ``u⁺ = u + h f/m_n``, ``s⁺ = s + h u⁺`` (``m_n⁻¹ = 1/m + (r×n)ᵀ I_w⁻¹ (r×n)``, ``r`` from the CoM); the
-        reading goes on at its trend ``Ḟ`` over the last period (the probe still approaching), the arm at its
-        speed. One sub-step is the plain step."""
-        steps = self._substeps
-        if steps == 1:
-            return max(0.0, along - self._k * shift - self._d * slip)
-        rn = np.cross(arm, n)
-        inertia_w = rot @ np.asarray(self.pipeline.physical.inertia, dtype=float) @ rot.T
-        inv_mass = 1.0 / float(self.pipeline.physical.mass) + float(rn @ np.linalg.solve(inertia_w, rn))
-        h = self.params.dt / steps
-        total, start = 0.0, shift
-        for j in range(steps):
-            f = max(0.0, along + trend * j * h - self._k * shift - self._d * slip)
-            total += f
-            slip += h * f * inv_mass
-            shift += h * slip
-        # The body's step puts the period's whole impulse at its start (p += dt v⁺): the contact point would go
-        # dt·(u₀ + dt f̄/m_n) along n where the sub-steps took it (s_N − s₀); the difference is taken back.
-        self._excess = self.params.dt * slip - (shift - start) if steps > 1 else 0.0
-        return total / steps
-
     def step(self, model: FloatingBodyModel, unbiased: Sequence[float], q: Sequence[float], qd: Sequence[float]
              ) -> StepResult:
         """One step: a contact sample by the correction above, any other by the improved push phase."""
@@ -186,7 +141,6 @@ class ContactEmulation:
         if self._onset is None:
             self._onset = np.concatenate([dx, theta])
             pipe.conditioner.reset()
-            self._previous = self._recent[-1] if self._recent else np.zeros(3)
             rising = self._rising_impulse(n)
             model.velocity = tuple(np.array(model.velocity) + rising / float(pipe.physical.mass))
             self._sum = rising / self.params.dt
@@ -206,21 +160,17 @@ class ContactEmulation:
             lever = np.cross(force, w_hat[3:]) / float(force @ force)
         shift = (dx - self._onset[:3]) + np.cross(theta - self._onset[3:], lever)
         slip = dv + np.cross(dw, lever)
-        rot = np.array(quat_to_matrix(model.quaternion)).reshape(3, 3)
-        trend = (along - float(self._previous @ n)) / self.params.dt  # N/s: the probe's approach in the reading
-        self._previous = force
-        normal = self._period_normal(along, trend, float(shift @ n), float(slip @ n), n, lever - rot @ self._com, rot)
+        normal = max(0.0, along - self._k * float(shift @ n) - self._d * float(slip @ n))
         if self._mu is None:
             f_e = (normal / along) * force  # the friction the reading carries scales with the normal force
         else:  # the probe's friction over the emulated face: against the face point's slip (probe along n only)
+            rot = np.array(quat_to_matrix(model.quaternion)).reshape(3, 3)
             v_point = np.array(model.velocity) + np.cross(np.array(model.angular_velocity), lever - rot @ self._com)
             v_slip = v_point - float(v_point @ n) * n
             f_e = normal * (n - self._mu * v_slip / max(float(np.linalg.norm(v_slip)), SLIP_SPEED))
         wrench: Vec6 = (*f_e.tolist(), *np.cross(lever, f_e).tolist())  # type: ignore[assignment]
         beta = brake_factor(q, qd, self.params)
         model.step(wrench, beta)
-        if self._excess:
-            model.move(-self._excess * n)
         self._about_com(model)
         n_conf = self.params.confirmation_steps
         return StepResult(tuple(unbiased), False, tuple(w_hat.tolist()), n_conf, 0, wrench, wrench,  # type: ignore[arg-type]
