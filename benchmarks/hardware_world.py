@@ -22,7 +22,9 @@ Runs the user's commands and nothing else (this script tunes nothing), once on t
      ``ema_reset_unconfirmed: false``; every ``push_phase`` key as shipped), the push as shipped, 5 s;
    * paper and improved mode on the push at half its force (a copy of the scenario), 5 s: the README's momentum
      row is measured on ½ pushes (the full push's improved body reaches the 0.2 m/s speed cap, which removes
-     momentum by design); and improved mode with ``push_phase.residual_drag`` set to the scenarios' velocity drag
+     momentum by design); on the paper_hardware presets instead the push shortened to a faithful response of
+     0.1 m/s (``small_push_speed``, :func:`scaled_push_copy`: their hand pushes are over the cap even halved); and
+     improved mode with ``push_phase.residual_drag`` set to the scenarios' velocity drag
      (8 N·s/m, what ``ident fit --coast`` identifies from coasts: README), the one residual force it can add back.
 
    Push phase: the ground-truth entry of ``control validate``'s ``push_phase`` section
@@ -49,14 +51,21 @@ from typing import Any
 import numpy as np
 import yaml
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from control.robot.sim.pushes import push_shape  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "configs" / "scenarios"
 MOCKUP = ROOT / "configs" / "mockup.yaml"
 WORLDS: dict[str, dict[str, Any]] = {
     "ideal": {"pushes": ("push_x", "push_y", "push_z"), "ident": "default"},
     "paper_hardware": {"pushes": ("paper_hardware_push_x", "paper_hardware_push_y", "paper_hardware_push_z"),
-                       "ident": "ur10e_paper_hardware"},
+                       "ident": "ur10e_paper_hardware", "small_push_speed": 0.1},
 }
+# A world with ``small_push_speed`` (m/s) runs its "½" cases on :func:`scaled_push_copy` instead of the half force:
+# the paper_hardware presets' hand pushes are calibrated on the paper's entry speeds in paper mode, so even half of
+# one gives a faithful response of 0.22–0.55 m/s, over the 0.2 m/s cap, and half of Test 3's 3.7 N peak never
+# passes the 2.5 N deadband; the duration-scaled push keeps the peak, profile and point and carries m·0.1 m/s.
 # (case, mode, push force scale, control run duration after the bias calibration, s). The push starts 1.5 s after
 # the calibration and push_fidelity's window ends 2 s after it, so 5 s holds the whole push phase.
 CASES = (("paper", "paper", 1.0, 15.0), ("improved", "improved", 1.0, 5.0),
@@ -100,6 +109,39 @@ def scenario_copy(name: str, out: Path, seed: int | None = None, push_scale: flo
             push["force"] = [push_scale * f for f in push["force"]]
         tag += f"_x{push_scale:g}"
     return _write_yaml(data, out / f"{tag}.yaml")
+
+
+def shape_integrals(profile: str, below: float = 0.0, n: int = 20000) -> tuple[float, float]:
+    """``(∫₀¹ s du, ∫₀¹ s·[s < below] du)`` of a push profile (midpoint rule on the simulator's own shape): the
+    impulse is the first times ``T·F``; the second over the first is the share of it carried while the force is
+    under ``below·F`` (for ``below`` = deadband/F: the part no deadband passes on)."""
+    s = [push_shape(profile, (i + 0.5) / n) for i in range(n)]
+    return sum(s) / n, sum(x for x in s if x < below) / n
+
+
+def scaled_push_copy(name: str, out: Path, speed: float, deadband_n: float,
+                     min_peak_n: float = 0.0) -> tuple[Path, list[dict[str, float]]]:
+    """A copy of the preset whose pushes carry ``m·speed`` (duration scaled; with ``min_peak_n`` the peak force raised
+    to at least that and the duration shortened to keep the impulse); what was scaled, per push."""
+    data = yaml.safe_load(scenario_copy(name, out).read_text())
+    mass = float(data["payload"]["mass"])
+    scaled = []
+    for push in data["pushes"]:
+        force = math.sqrt(sum(f * f for f in push["force"]))
+        profile = push.get("profile", "constant")
+        mean, _ = shape_integrals(profile)
+        impulse = mean * push["duration_s"] * force
+        gain = max(1.0, min_peak_n / force)
+        duration = mass * speed / (mean * gain * force)
+        mean, under = shape_integrals(profile, deadband_n / (gain * force))
+        scaled.append({"duration_s": push["duration_s"], "scaled_duration_s": duration, "impulse_n_s": impulse,
+                       "scaled_impulse_n_s": mean * duration * gain * force, "peak_force_n": force,
+                       "scaled_peak_force_n": gain * force, "faithful_speed_m_s": impulse / mass,
+                       "under_deadband_pct": 100 * under / mean})
+        push["duration_s"] = duration
+        push["force"] = [gain * f for f in push["force"]]
+    tag = f"_v{speed:g}" + (f"_peak{min_peak_n:g}" if min_peak_n else "")
+    return _write_yaml(data, out / f"{name}{tag}.yaml"), scaled
 
 
 def scenario_drag() -> float:
@@ -168,7 +210,14 @@ def push_world(world: str, out: Path, configs: dict[str, Path]) -> dict[str, dic
     results: dict[str, dict[str, Any]] = {case: {} for case, *_ in CASES}
     for name in WORLDS[world]["pushes"]:
         for case, mode, scale, duration_s in CASES:
-            scenario = SCENARIOS / f"{name}.yaml" if scale == 1.0 else scenario_copy(name, out, push_scale=scale)
+            speed = WORLDS[world].get("small_push_speed")
+            if scale == 1.0:
+                scenario = SCENARIOS / f"{name}.yaml"
+            elif speed is not None:
+                deadband = float(yaml.safe_load(MOCKUP.read_text())["controller"]["force_deadband"])
+                scenario = scaled_push_copy(name, out, speed, deadband)[0]
+            else:
+                scenario = scenario_copy(name, out, push_scale=scale)
             config = configs[mode]
             tag = case.replace(" ½", "_half").replace(" + ", "_")
             t0 = time.perf_counter()
@@ -301,14 +350,19 @@ def table(push: dict[str, Any], ident: dict[str, Any]) -> list[str]:
                      e["paper_hardware"][1]))
     specs = (("coast correlation (Table 2), paper mode", "paper", "correlation", ".5f"),
              ("coast speed RMS, mm/s, paper mode", "paper", "speed_rms_mm_s", ".2f"),
-             ("momentum error %, ½ push, paper mode", "paper ½", "momentum_error_pct", ".2f"),
-             ("momentum error %, ½ push, improved mode", "improved ½", "momentum_error_pct", ".2f"),
-             ("momentum error %, ½ push, improved mode + residual_drag", "improved + drag ½", "momentum_error_pct",
+             ("momentum error %, ½ push (paper_hardware: push shortened to 0.1 m/s), paper mode", "paper ½",
+              "momentum_error_pct", ".2f"),
+             ("momentum error %, ½ push (paper_hardware: shortened), improved mode", "improved ½", "momentum_error_pct",
               ".2f"),
+             ("momentum error %, ½ push (paper_hardware: shortened), improved mode + residual_drag", "improved + drag ½",
+              "momentum_error_pct", ".2f"),
              ("momentum error %, full push, paper mode", "paper", "momentum_error_pct", ".2f"),
              ("momentum error %, full push, improved mode", "improved", "momentum_error_pct", ".2f"),
-             ("rotation RMS °, full push through the CoM, paper mode", "paper", "rotation_rms_deg", ".3f"),
-             ("rotation RMS °, full push through the CoM, improved mode", "improved", "rotation_rms_deg", ".3f"))
+             ("rotation RMS °, full push (ideal: through the CoM; paper_hardware: off it), paper mode", "paper",
+              "rotation_rms_deg", ".3f"),
+             ("rotation RMS °, full push, improved mode", "improved", "rotation_rms_deg", ".3f"),
+             ("rotation RMS °, ½ push (paper_hardware: shortened), improved mode", "improved ½", "rotation_rms_deg",
+              ".3f"))
     for label, case, key, spec in specs:
         rows.append((label, push_cell(push.get("ideal"), case, key, spec),
                      push_cell(push.get("paper_hardware"), case, key, spec)))

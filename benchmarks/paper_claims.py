@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import tempfile
 import time
@@ -47,10 +46,8 @@ from typing import Any
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from hardware_world import ROOT, SCENARIOS, _cli, _last_line, _write_yaml, scenario_copy  # noqa: E402
+from hardware_world import ROOT, SCENARIOS, _cli, _last_line, _write_yaml, scaled_push_copy, scenario_copy  # noqa: E402
 from sensor_correction import identify, improved, run_case  # noqa: E402
-
-from control.robot.sim.pushes import push_shape  # noqa: E402
 
 TESTS = (("Test 1 (Z)", "paper_hardware_push_z"), ("Test 2 (X)", "paper_hardware_push_x"),
          ("Test 3 (Y)", "paper_hardware_push_y"))
@@ -68,39 +65,6 @@ CASES = (  # (label, config key, scaled push)
     ("improved + sensor correction, scaled push, peak ≥ 4× deadband", "corrected", "strong"),
 )
 STRONG_PEAK_DEADBANDS = 4.0  # the strong variant's least peak force, in force deadbands
-
-
-def shape_integrals(profile: str, below: float = 0.0, n: int = 20000) -> tuple[float, float]:
-    """``(∫₀¹ s du, ∫₀¹ s·[s < below] du)`` of a push profile (midpoint rule on the simulator's own shape): the
-    impulse is the first times ``T·F``; the second over the first is the share of it carried while the force is
-    under ``below·F`` (for ``below`` = deadband/F: the part no deadband passes on)."""
-    s = [push_shape(profile, (i + 0.5) / n) for i in range(n)]
-    return sum(s) / n, sum(x for x in s if x < below) / n
-
-
-def scaled_push_copy(name: str, out: Path, speed: float, deadband_n: float,
-                     min_peak_n: float = 0.0) -> tuple[Path, list[dict[str, float]]]:
-    """A copy of the preset whose pushes carry ``m·speed`` (duration scaled; with ``min_peak_n`` the peak force raised
-    to at least that and the duration shortened to keep the impulse); what was scaled, per push."""
-    data = yaml.safe_load(scenario_copy(name, out).read_text())
-    mass = float(data["payload"]["mass"])
-    scaled = []
-    for push in data["pushes"]:
-        force = math.sqrt(sum(f * f for f in push["force"]))
-        profile = push.get("profile", "constant")
-        mean, _ = shape_integrals(profile)
-        impulse = mean * push["duration_s"] * force
-        gain = max(1.0, min_peak_n / force)
-        duration = mass * speed / (mean * gain * force)
-        mean, under = shape_integrals(profile, deadband_n / (gain * force))
-        scaled.append({"duration_s": push["duration_s"], "scaled_duration_s": duration, "impulse_n_s": impulse,
-                       "scaled_impulse_n_s": mean * duration * gain * force, "peak_force_n": force,
-                       "scaled_peak_force_n": gain * force, "faithful_speed_m_s": impulse / mass,
-                       "under_deadband_pct": 100 * under / mean})
-        push["duration_s"] = duration
-        push["force"] = [gain * f for f in push["force"]]
-    tag = f"_v{speed:g}" + (f"_peak{min_peak_n:g}" if min_peak_n else "")
-    return _write_yaml(data, out / f"{name}{tag}.yaml"), scaled
 
 
 def characterize(out: Path, config: Path) -> Path:

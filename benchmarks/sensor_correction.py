@@ -12,10 +12,12 @@ realistic sensor with its joint-motion crosstalk, drag and gravity offsets):
    mode) and ``control validate --json``: the coast residual (the paper's mean ‖F‖ and its systematic part
    ‖mean F‖, N), the coast speed RMS (mm/s) and correlation (Table 2), and the push impulse estimated without ground
    truth against the true one (%).
-3. Unless ``--skip-improved``: the improved push phase (``inertial_compensation: true``) with each config, on the push
-   at half its force (5 s: momentum error %) and as shipped (5 s: rotation RMS °, the push passes through the CoM);
-   and with the correction, on the ½ push with the config's mass 25 % low and 25 % high (a mis-identified mock-up:
-   the run must end on its duration, not on a fault, and the body's momentum stay bounded).
+3. Unless ``--skip-improved``: the improved push phase (``inertial_compensation: true``) with each config, 5 s, on
+   the push shortened to a faithful response of 0.1 m/s (``hardware_world.scaled_push_copy``: peak, profile and
+   point kept; the hand push as shipped is over the 0.2 m/s speed cap): momentum error % and rotation RMS ° (the
+   push is off the CoM); and with the correction, on the same push with the config's mass 25 % low and 25 % high
+   (a mis-identified mock-up: the run must end on its duration, not on a fault, and the body's momentum stay
+   bounded).
 
 Prints progress and one markdown table (per scenario, then the mean), "without → with" the correction. Does I/O:
 runs subprocesses, writes into a temporary folder (or ``--keep DIR``), prints.
@@ -35,11 +37,13 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from hardware_world import MOCKUP, SCENARIOS, _cli, _last_line, _mean, _write_yaml, scenario_copy  # noqa: E402
+from hardware_world import (MOCKUP, SCENARIOS, _cli, _last_line, _mean, _write_yaml, scaled_push_copy,  # noqa: E402
+                            scenario_copy)
 
 PUSHES = ("paper_hardware_push_x", "paper_hardware_push_y", "paper_hardware_push_z")
 IDENT = "ur10e_paper_hardware"
 CONFIGS = ("without", "with")
+SHORT_PUSH_SPEED = 0.1  # m/s: the shortened push's faithful response, half the controller's max_speed
 
 
 def identify(out: Path, seed: int) -> dict[str, Any]:
@@ -112,8 +116,9 @@ ROWS = (  # (label, case, key, format)
     ("coast speed RMS, mm/s (Table 2)", "paper", "speed_rms_mm_s", ".2f"),
     ("coast correlation (Table 2)", "paper", "correlation", ".5f"),
     ("push impulse estimated without ground truth, % off the true one", "paper", "estimate_diff_pct", ".1f"),
-    ("improved mode, ½ push: momentum error %", "improved ½", "momentum_error_pct", ".2f"),
-    ("improved mode, full push through the CoM: rotation RMS °", "improved", "rotation_rms_deg", ".3f"),
+    ("improved mode, push shortened to 0.1 m/s: momentum error %", "improved short", "momentum_error_pct", ".2f"),
+    ("improved mode, push shortened to 0.1 m/s (off the CoM): rotation RMS °", "improved short", "rotation_rms_deg",
+     ".3f"),
 )
 
 
@@ -144,17 +149,20 @@ def main() -> int:
         results: dict[str, Any] = {}
         for cfg in CONFIGS:
             config = fits[cfg]["config"]
-            cases = [("paper", config, 1.0, 15.0)]
+            cases: list[tuple[str, Path, float | None, float]] = [("paper", config, None, 15.0)]
             if not args.skip_improved:
                 imp = improved(config, out)
-                cases += [("improved ½", imp, 0.5, 5.0), ("improved", imp, 1.0, 5.0)]
+                cases += [("improved short", imp, SHORT_PUSH_SPEED, 5.0)]
                 if cfg == "with":
-                    cases += [(f"improved ½, mass ×{k:g}", improved(config, out, k), 0.5, 5.0) for k in (0.75, 1.25)]
+                    cases += [(f"improved short, mass ×{k:g}", improved(config, out, k), SHORT_PUSH_SPEED, 5.0)
+                              for k in (0.75, 1.25)]
             results[cfg] = {case: {} for case, *_ in cases}
             for name in PUSHES:
-                for case, conf, scale, duration in cases:
-                    scenario = SCENARIOS / f"{name}.yaml" if scale == 1.0 else scenario_copy(name, out, push_scale=scale)
-                    tag = case.replace(" ½", "_half").replace(", mass ×", "_m")
+                for case, conf, speed, duration in cases:
+                    deadband = float(yaml.safe_load(conf.read_text())["controller"]["force_deadband"])
+                    scenario = (SCENARIOS / f"{name}.yaml" if speed is None
+                                else scaled_push_copy(name, out, speed, deadband)[0])
+                    tag = case.replace(" short", "_short").replace(", mass ×", "_m")
                     t1 = time.perf_counter()
                     r = run_case(scenario, conf, duration, out / f"{name}_{tag}_{cfg}.csv")
                     results[cfg][case][name] = r
@@ -172,10 +180,10 @@ def main() -> int:
             if case in results["without"]:
                 print(f"| {row} | {cell(results, case, key, spec)} |")
         for k in (0.75, 1.25):
-            case = f"improved ½, mass ×{k:g}"
+            case = f"improved short, mass ×{k:g}"
             if case in results["with"]:
                 rs = [results["with"][case][n] for n in PUSHES]
-                print(f"| improved ½ with the correction, config mass ×{k:g}: run exits, momentum error % | "
+                print(f"| improved, shortened push, with the correction, config mass ×{k:g}: run exits, momentum error % | "
                       + ", ".join(f"exit {r['run_exit']}, {r.get('momentum_error_pct', float('nan')):.1f}" for r in rs)
                       + " |")
         ratio = [(_mean([results["without"]["paper"][n].get("speed_rms_mm_s") for n in PUSHES]) or float("nan"))
