@@ -47,23 +47,31 @@ def matrix_to_rotvec(rotation: ArrayLike) -> NDArray[np.float64]:
     within about 0.01 rad of π (the UR10e's home orientation is a half-turn) it returns the angle with errors near
     1e-11 rad, which finite differences of commanded poses turn into 1e-7 rad/s; this stays at 1e-15.
     """
-    rm = np.asarray(rotation, dtype=float)
-    cos_theta = 0.5 * (np.trace(rm) - 1.0)
-    vee = 0.5 * np.array([rm[2, 1] - rm[1, 2], rm[0, 2] - rm[2, 0], rm[1, 0] - rm[0, 1]])
-    sin_theta = math.sqrt(float(vee @ vee))
+    # Plain floats: numpy's per-call overhead on a 3×3 is most of the cost, and the simulator logs two poses a tick.
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(rotation, dtype=float).tolist()
+    cos_theta = 0.5 * (r00 + r11 + r22 - 1.0)
+    vee = (0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01))
+    sin_theta = math.sqrt(vee[0] * vee[0] + vee[1] * vee[1] + vee[2] * vee[2])
     # atan2 keeps full precision at every angle, where acos(cos θ) loses digits near 0 and π.
     theta = math.atan2(sin_theta, cos_theta)
     if theta < 1e-6:
-        return vee
+        return np.array(vee)
     if cos_theta > -0.9:
-        return vee * (theta / sin_theta)
-    # Near π the antisymmetric part vanishes; the axis comes from the symmetric part, (R+Rᵀ)/2 = cosθ·1 + (1−cosθ)uuᵀ.
-    uu = (0.5 * (rm + rm.T) - cos_theta * np.eye(3)) / (1.0 - cos_theta)
-    i = int(np.argmax(np.diag(uu)))
-    axis = uu[:, i] / math.sqrt(max(uu[i, i], 1e-300))
-    if axis @ vee < 0.0:
-        axis = -axis
-    return axis * theta
+        scale = theta / sin_theta
+        return np.array((vee[0] * scale, vee[1] * scale, vee[2] * scale))
+    # Near π the antisymmetric part vanishes; the axis comes from the symmetric part, (R+Rᵀ)/2 = cosθ·1 + (1−cosθ)uuᵀ:
+    # its column of the largest diagonal entry, uuᵀ's column i = u_i·u.
+    versine = 1.0 - cos_theta
+    diag = ((r00 - cos_theta) / versine, (r11 - cos_theta) / versine, (r22 - cos_theta) / versine)
+    i = max(range(3), key=diag.__getitem__)
+    rows = ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22))
+    column = [0.5 * (rows[j][i] + rows[i][j]) / versine for j in range(3)]
+    column[i] = diag[i]
+    norm = math.sqrt(max(diag[i], 1e-300))
+    axis = [c / norm for c in column]
+    if axis[0] * vee[0] + axis[1] * vee[1] + axis[2] * vee[2] < 0.0:
+        theta = -theta
+    return np.array((axis[0] * theta, axis[1] * theta, axis[2] * theta))
 
 
 def pose_to_rt(pose: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -93,7 +93,8 @@ class FollowingArm:
         ref.step(t)
         # The physical arm follows the reference that starts at (q_r, q̇_r) with this tick's constant q̈_r.
         pushes = ref.pushes
-        self.dynamic.step(q_r, qd_r, ref.tick_qdd, pushes.wrench if pushes else None)
+        acting = pushes and pushes.acting_within(t - ref.tick_s, t)
+        self.dynamic.step(q_r, qd_r, ref.tick_qdd, pushes.wrench if acting else None)
         self.q, self.qd = self.dynamic.q, self.dynamic.qd
         return False
 

@@ -11,10 +11,14 @@ masses and CoMs and the link inertias defined there), so the MuJoCo arm and the 
   ``{T}``, its inertial the scenario's true mass, CoM and full inertia (``{T}`` axes, about the CoM);
 * site ``ft`` at the mock-up's origin (the flange, ``{T}`` axes) carries a ``force`` + ``torque`` sensor pair:
   what the mock-up subtree and its parent exchange across the flange (sign and frame: :mod:`control.robot.sim.mujoco_arm`);
-* per joint: Coulomb ``frictionloss`` (N·m), rotor ``armature`` (kg·m²) and a position servo actuator
-  ``τ = k (u − q) − (d + b) q̇`` (``gainprm = k``, ``biasprm = [0, −k, −(d + b)]``): ``k`` the joint stiffness
-  (N·m/rad), ``d`` the servo damping and ``b`` the viscous joint friction (N·m·s/rad), both on the joint's own
-  speed (the controller adds ``d q̇_r`` through ``u``). :class:`control.config.ArmModel` holds the numbers.
+* per joint: Coulomb ``frictionloss`` (N·m), rotor ``armature`` (kg·m²) and two actuators, a position servo
+  ``τ = k (u − q) − (d + b) q̇`` (``gainprm = k``, ``biasprm = [0, −k, −(d + b)]``; actuator ``j``) and the servo's
+  feed-forward torque ``τ = τ_ff`` (actuator ``6 + j``): ``k`` the joint stiffness (N·m/rad), ``d`` the servo
+  damping and ``b`` the viscous joint friction (N·m·s/rad), both on the joint's own speed (the controller adds
+  ``d q̇_r`` through ``u``). :class:`control.config.ArmModel` holds the numbers. Both are *integrator* actuators:
+  the force acts on the activation (``act = u`` and ``act = τ_ff``), which MuJoCo's step advances by
+  ``h·ctrl``, so a set-point that moves along a line is a single ``mj_step`` of several sub-steps with ``ctrl``
+  its slope (:meth:`control.robot.sim.mujoco_arm.MujocoArm.step`).
 
 The integrator is MuJoCo's semi-implicit ``Euler`` with every velocity term explicit (no joint ``damping``,
 which Euler would treat implicitly): then ``data.qacc``, from which MuJoCo's sensors are computed, is exactly the
@@ -103,11 +107,12 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
     )
     tree = "".join(bodies) + mockup + "</body>" * 6
     actuators = "".join(
-        f'<general name="servo{j + 1}" joint="joint{j + 1}" gainprm="{joints.stiffness[j]:.17g}" '
+        f'<general name="servo{j + 1}" joint="joint{j + 1}" dyntype="integrator" gainprm="{joints.stiffness[j]:.17g}" '
         f'biastype="affine" biasprm="0 {-joints.stiffness[j]:.17g} '
         f'{-(joints.damping[j] + joints.friction_viscous[j]):.17g}"/>'
         for j in range(6)
-    )
+    ) + "".join(f'<general name="feed_forward{j + 1}" joint="joint{j + 1}" dyntype="integrator" gainprm="1"/>'
+                for j in range(6))
     return (
         '<mujoco model="ur10e_mockup">'
         f'<option timestep="{float(timestep_s):.17g}" gravity="{_fmt(GRAVITY)}" integrator="Euler"/>'

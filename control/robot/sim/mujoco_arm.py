@@ -16,7 +16,15 @@ torque that steps would make the instant's acceleration, and so the F/T reading,
 everything here is continuous in time. The arm trails an accelerating reference by ``≈ k⁻¹ M q̈_r``. ``k`` is the joint
 stiffness (N·m/rad): an external load bends the arm by ``δq = k⁻¹ Jᵀ F`` before anything else answers. Coulomb and
 viscous joint friction (``b``) are not compensated. In MuJoCo the servo is a
-position actuator with ``u = q_r + (d/k) q̇_r`` and ``qfrc_applied = τ_ff`` (:mod:`control.robot.sim.mjcf`).
+position actuator with ``u = q_r + (d/k) q̇_r`` and a motor with ``τ_ff`` (:mod:`control.robot.sim.mjcf`).
+
+MuJoCo does the sub-steps itself: both actuators act on their *activation*, which its step advances by ``h·ctrl``.
+Over a tick ``u(s) = A + B s + ½ C s²`` (``A = q_r + (d/k) q̇_r``, ``B = q̇_r + (d/k) q̈_r``, ``C = q̈_r``) and
+``τ_ff(s)`` is linear between the tick's ends, so one ``mj_step`` of two sub-steps of length ``h`` from
+``act = [u(0), τ_ff(0)]`` with ``ctrl = [(u(h) − u(0))/h, τ̇_ff]`` applies exactly ``u(0), u(h)`` and
+``τ_ff(0), τ_ff(h)``, the values at the sub-steps' starts (Euler's forces are those of a step's start). Ticks
+of more sub-steps are stepped two at a time; a push or a chaser, sampled at every sub-step, one at a time. The
+sensors are switched off during the sub-steps (nothing reads them there) and computed for the tick's end instant.
 
 Pushes enter as ``xfrc_applied`` on the mock-up (MuJoCo applies it at the body's CoM; :meth:`MujocoArm.step` takes
 the wrench about the TCP and moves it there). The F/T reading is MuJoCo's own ``force`` + ``torque`` sensor pair at
@@ -43,10 +51,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from control.config import ArmModel, ChaserParams
 from control.robot.sim.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model, mujoco_quat
-from control.payload import InertialParams
+from control.payload import InertialParams, cross3
 from trajectories.ur10e import build_model
 
 ARM_DOF = 6  # the arm's joints come first in qpos/qvel; a chaser's probe adds its slide joint after them
+_NO_SENSORS = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 ExternalWrench = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
 """``(t, R) → [F, τ]`` of the operator on the mock-up at time ``t`` (s), world axes, torque about the TCP."""
@@ -56,6 +65,21 @@ def flange_wrench_from_sensor(rotation: NDArray[np.float64], force_site: NDArray
                               torque_site: NDArray[np.float64]) -> NDArray[np.float64]:
     """The project's flange wrench (world axes, about the TCP) from MuJoCo's site-frame sensor pair: ``−[R f, R τ]``."""
     return -np.concatenate([rotation @ force_site, rotation @ torque_site])
+
+
+def reference_rows(tick_s: float, substeps: int) -> NDArray[np.float64]:
+    """Coefficients ``(2n + 3) × 5`` of the tick's values as combinations of ``[q_r, q̇_r, q̈_r, ρ q̇_r, ρ q̈_r]``
+    (``ρ = d/k``, at the tick's start; ``n`` sub-steps of ``h``): per sub-step ``k`` the set-point ``u(kh)`` and
+    its slope ``(u((k+1)h) − u(kh))/h``, then ``u(H)``, ``q_r(H)`` and ``q̇_r(H)``, with
+    ``u(s) = q_r + ρ q̇_r + s (q̇_r + ρ q̈_r) + ½ s² q̈_r`` and ``H = n h``."""
+    h = tick_s / substeps
+    rows = []
+    for k in range(substeps):
+        s = k * h
+        rows += [[1.0, s, 0.5 * s * s, 1.0, s], [0.0, 1.0, s + 0.5 * h, 0.0, 1.0]]
+    rows += [[1.0, tick_s, 0.5 * tick_s**2, 1.0, tick_s], [1.0, tick_s, 0.5 * tick_s**2, 0.0, 0.0],
+             [0.0, 1.0, tick_s, 0.0, 0.0]]
+    return np.array(rows)
 
 
 def controller_model(mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> tuple[pin.Model, pin.Data]:
@@ -86,16 +110,16 @@ class MujocoArm:
         self.payload = payload
         self.joints = joints
         self.model = compile_model(payload, joints, self.tick_s / self.substeps)
+        self.model.opt.disableflags |= _NO_SENSORS
         self.data = mujoco.MjData(self.model)
         self._site = self.model.site(FT_SITE).id
         self._body = self.model.body(MOCKUP_BODY).id
         self._force_adr = int(self.model.sensor(FORCE_SENSOR).adr[0])
         self._torque_adr = int(self.model.sensor(TORQUE_SENSOR).adr[0])
         self._ratio = np.asarray(joints.damping, dtype=float) / np.asarray(joints.stiffness, dtype=float)
-        self._sub_times = np.arange(self.substeps + 1) * (self.tick_s / self.substeps)
-        self._u_coef = np.stack([np.ones_like(self._sub_times), self._sub_times, 0.5 * self._sub_times**2], axis=1)
-        frac = np.arange(self.substeps + 1) / self.substeps
-        self._ff_coef = np.stack([1.0 - frac, frac], axis=1)
+        self._h = self.tick_s / self.substeps
+        self._rows = reference_rows(self.tick_s, self.substeps)
+        self._pushed = False  # xfrc_applied holds a push (cleared when a tick without one starts)
         self.set_configured_payload(0.0, np.zeros(3))
         self.time = 0.0
         self.hold(q0)
@@ -103,6 +127,7 @@ class MujocoArm:
         if chaser is not None:  # the face is placed on the mock-up at rest where the arm holds it: a second model
             self.chaser = ChaserStrike(self, chaser, np.asarray(q0, dtype=float))
             self.model, self.data = self.chaser.model, self.chaser.data
+            self.model.opt.disableflags |= _NO_SENSORS
             self.hold(q0)
 
     def set_true_payload(self, payload: InertialParams) -> None:
@@ -122,8 +147,6 @@ class MujocoArm:
     def set_configured_payload(self, mass: float, cog: ArrayLike, inertia: ArrayLike | None = None) -> None:
         """setPayload / setTargetPayload: the payload the servo's feed-forward assumes (kg, m in ``{T}``)."""
         self._cfg_model, self._cfg_data = controller_model(float(mass), cog, inertia)
-        self._ff_at: NDArray[np.float64] | None = None  # [q_r, q̇_r] at which the cached start value _ff holds
-        self._ff = np.zeros(6)
 
     def _feed_forward(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
         """``τ_ff = g_cfg(q) + C_cfg(q, q̇) q̇`` (N·m): gravity and velocity terms of the configured model."""
@@ -133,49 +156,64 @@ class MujocoArm:
     def step(self, q_ref: NDArray[np.float64], qd_ref: NDArray[np.float64], qdd_ref: NDArray[np.float64],
              external: ExternalWrench | None = None) -> None:
         """Advance one tick following the reference that starts at ``(q_ref, q̇_ref)`` (rad, rad/s) with constant
-        ``q̈_ref`` (rad/s²) over the tick; ``external(t, R)`` is sampled at every MuJoCo step and at the tick's end.
+        ``q̈_ref`` (rad/s²) over the tick; ``external(t, R)`` is sampled at every MuJoCo step and at the tick's end
+        (None: no push during this tick).
 
         The set-point ``u`` follows the reference at every MuJoCo step; the feed-forward torque is evaluated at the
-        tick's ends (the start's is the previous end's) and interpolated linearly between them.
+        tick's ends and interpolated linearly between them (module docstring: MuJoCo's activations carry both).
         """
-        model, data = self.model, self.data
-        q_ref = np.asarray(q_ref, dtype=float)
-        qd_ref = np.asarray(qd_ref, dtype=float)
-        qdd_ref = np.asarray(qdd_ref, dtype=float)
-        big_h = self.tick_s
-        q_end = q_ref + big_h * qd_ref + (0.5 * big_h * big_h) * qdd_ref
-        qd_end = qd_ref + big_h * qdd_ref
-        prev = self._ff_at
-        if prev is None or float(np.abs(prev - np.concatenate([q_ref, qd_ref])).max()) > 1e-9:
-            self._ff = self._feed_forward(q_ref, qd_ref)  # the reference jumped: no cached start value
-        ff_end = self._feed_forward(q_end, qd_end)
-        # Every MuJoCo step's set-point u(s) = q_r(s) + (d/k) q̇_r(s) (a quadratic in s) and feed-forward (linear
-        # between the tick's ends), all rows in two products: rows k = 0 … n at s = k·h.
-        ctrl = self._u_coef @ np.array([q_ref + self._ratio * qd_ref, qd_ref + self._ratio * qdd_ref, qdd_ref])
-        qfrc = self._ff_coef @ np.array([self._ff, ff_end])
-        t0 = self.time
+        data = self.data
         n = self.substeps
-        for k in range(n + 1):
-            data.ctrl[:] = ctrl[k]
-            data.qfrc_applied[:ARM_DOF] = qfrc[k]
-            if external is not None:
-                self._push(external, t0 + self._sub_times[k])
-            if self.chaser is not None:  # after the push: its force adds to the push's on the mock-up
-                self.chaser.driver.before_step(t0 + self._sub_times[k], add=external is not None)
-            if k < n:
-                mujoco.mj_step(model, data)
-        self.time = t0 + big_h
-        self._ff, self._ff_at = ff_end, np.concatenate([q_end, qd_end])
+        rho = self._ratio
+        rows = self._rows @ np.array((q_ref, qd_ref, qdd_ref, rho * qd_ref, rho * qdd_ref))
+        ff_start = self._feed_forward(q_ref, qd_ref)
+        ff_end = self._feed_forward(rows[-2], rows[-1])
+        ff_rate = (ff_end - ff_start) * (1.0 / self.tick_s)
+        act, ctrl = data.act, data.ctrl
+        ctrl[6:] = ff_rate
+        chaser = self.chaser
+        sampled = external is not None or chaser is not None
+        if not sampled and self._pushed:
+            data.xfrc_applied[self._body] = 0.0
+            self._pushed = False
+        stride = 1 if sampled else 2
+        t0 = self.time
+        for k in range(0, n, stride):
+            act[:6] = rows[2 * k]
+            act[6:] = ff_start + (k * self._h) * ff_rate if k else ff_start
+            ctrl[:6] = rows[2 * k + 1]
+            if sampled:
+                self._sample(external, chaser, t0 + k * self._h)
+            mujoco.mj_step(self.model, data, min(stride, n - k))
+        act[:6] = rows[-3]
+        act[6:] = ff_end
+        self.time = t0 + self.tick_s
+        if sampled:
+            self._sample(external, chaser, self.time)
         # The instant at the tick's end is evaluated when first read (_evaluate): a tick nobody reads costs no pass.
         self._stale = True
+
+    def _sample(self, external: ExternalWrench | None, chaser: "ChaserStrike | None", t: float) -> None:
+        """The push's and the probe's wrenches on the mock-up at time ``t`` (s) as ``xfrc_applied``."""
+        if external is not None:
+            self._push(external, t)
+        if chaser is not None:  # after the push: its force adds to the push's on the mock-up
+            chaser.driver.before_step(t, add=external is not None)
 
     def _evaluate(self) -> None:
         """MuJoCo's accelerations and sensors of the instant at the tick's end, for the state there and the controls
         of that instant (set by :meth:`step`'s last row; mj_step's own sensors belong to the state before its
         integration). The next step starts from the same controls, so evaluating late changes nothing."""
         if self._stale:
-            mujoco.mj_forward(self.model, self.data)
+            self._forward()
             self._stale = False
+
+    def _forward(self) -> None:
+        """``mj_forward`` with the sensors, which are off for every MuJoCo step (nothing reads them there)."""
+        opt = self.model.opt
+        opt.disableflags &= ~_NO_SENSORS
+        mujoco.mj_forward(self.model, self.data)
+        opt.disableflags |= _NO_SENSORS
 
     def _push(self, external: ExternalWrench, t: float) -> None:
         """The operator's wrench as ``xfrc_applied`` on the mock-up. MuJoCo applies it at the body's CoM: the torque
@@ -183,8 +221,12 @@ class MujocoArm:
         data = self.data
         rot = data.xmat[self._body].reshape(3, 3)
         wrench = external(t, rot)
-        data.xfrc_applied[self._body, :3] = wrench[:3]
-        data.xfrc_applied[self._body, 3:] = wrench[3:] - np.cross(rot @ self.payload.com, wrench[:3])
+        force = wrench[:3]
+        lever = cross3((rot @ self.payload.com).tolist(), force.tolist())
+        xfrc = data.xfrc_applied[self._body]
+        xfrc[:3] = force
+        xfrc[3:] = wrench[3:] - lever
+        self._pushed = True
 
     def hold(self, q_ref: ArrayLike) -> None:
         """Put the arm at rest in its static equilibrium under the servo holding ``q_ref`` (rad), as a robot that
@@ -205,10 +247,10 @@ class MujocoArm:
                 break
             q = q_next
         data.qpos[:ARM_DOF] = q
-        data.ctrl[:] = q_r
-        data.qfrc_applied[:ARM_DOF] = ff
-        self._ff, self._ff_at = ff, np.concatenate([q_r, np.zeros(6)])
-        mujoco.mj_forward(model, data)
+        data.act[:6] = q_r
+        data.act[6:] = ff
+        data.ctrl[:] = 0.0
+        self._forward()
         self._stale = False
 
     # -------------------------------------------------------------------------------------------- readings

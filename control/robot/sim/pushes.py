@@ -47,6 +47,10 @@ class OperatorPushes:
     def __bool__(self) -> bool:
         return bool(self.pushes)
 
+    def acting_within(self, t0: float, t1: float) -> bool:
+        """Whether a push acts at some instant of ``[t0, t1]`` (s): outside, :meth:`wrench` is zero throughout."""
+        return any(p.start_s - TIME_EPS <= t1 and t0 < p.start_s + p.duration_s - TIME_EPS for p in self.pushes)
+
     def wrench(self, t: float, rot: NDArray[np.float64]) -> NDArray[np.float64]:
         """The summed external wrench at ``t`` (s) for the flange rotation ``rot`` (N, N·m)."""
         total = np.zeros(6)
