@@ -4,8 +4,8 @@ joint motion under the UR's joint servo. No I/O.
 The UR controller's trajectory generator (servoL/servoJ interpolation and set-point, moves, stops) is the
 :class:`control.robot.sim.kinematic_arm.KinematicArm`; its joints ``(q_r, q̇_r)`` and each tick's constant ``q̈_r``
 are the reference that :class:`control.robot.sim.mujoco_arm.MujocoArm` follows. Commands, modes and targets are the
-reference's; the joints, the limit checks, the instant's ``q̈`` and the flange's true wrench (MuJoCo's own F/T
-sensor pair) are the dynamic arm's actual state.
+reference's; the joints, the limit checks, the instant's ``q̈``, the flange's motion (MuJoCo's frame sensors at the
+flange site) and its true wrench (MuJoCo's own F/T sensor pair) are the dynamic arm's actual state.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.robot.sim.kinematic_arm import KinematicArm
-from control.robot.sim.motion import SERVO, ArmInstant, flange_motion
+from control.robot.sim.motion import SERVO, ArmInstant
 
 if TYPE_CHECKING:  # pragma: no cover - MuJoCo is imported only by a scenario that runs it (control.robot.sim.arm)
     from control.payload import InertialParams
@@ -106,13 +106,14 @@ class FollowingArm:
 
     def sense(self, t: float) -> ArmInstant:
         """The flange of the actual joints at this instant with MuJoCo's acceleration and F/T reading."""
-        self.qdd_now = qdd = self.dynamic.qdd  # MuJoCo's acceleration of the instant
-        rot, pos, twist, acc = flange_motion(self.kin, self.q, self.qd, qdd)
+        dynamic = self.dynamic
+        rot, pos, twist, acc, wrench = dynamic.instant()  # MuJoCo's own kinematics and F/T pair of the instant
+        self.qdd_now = dynamic.qdd
         pushes = self.reference.pushes
         ext = pushes.wrench(t, rot) if pushes else np.zeros(6)
-        if self.dynamic.chaser is not None:  # the probe's contact is an external wrench on the mock-up too
-            ext = ext + self.dynamic.contact_wrench()
-        return ArmInstant(rot, pos, twist, acc, self.dynamic.flange_wrench(), ext)
+        if dynamic.chaser is not None:  # the probe's contact is an external wrench on the mock-up too
+            ext = ext + dynamic.contact_wrench()
+        return ArmInstant(rot, pos, twist, acc, wrench, ext)
 
     def contact_reference(self) -> list[dict[str, object]]:
         """The scenario chaser's contact on the free mock-up (:meth:`control.robot.sim.mujoco_arm.ChaserStrike.reference`)."""

@@ -10,7 +10,10 @@ masses and CoMs and the link inertias defined there), so the MuJoCo arm and the 
 * body ``mockup`` is welded to ``link6`` (a child body with no joint) at the flange ``tool0``: its frame is
   ``{T}``, its inertial the scenario's true mass, CoM and full inertia (``{T}`` axes, about the CoM);
 * site ``ft`` at the mock-up's origin (the flange, ``{T}`` axes) carries a ``force`` + ``torque`` sensor pair:
-  what the mock-up subtree and its parent exchange across the flange (sign and frame: :mod:`control.robot.sim.mujoco_arm`);
+  what the mock-up subtree and its parent exchange across the flange (sign and frame: :mod:`control.robot.sim.mujoco_arm`),
+  then the site's motion in world axes (:data:`SITE_MOTION_SENSORS`: ``framelinvel``, ``frameangvel``,
+  ``framelinacc``, ``frameangacc``; the linear acceleration is MuJoCo's, which counts gravity as an upward
+  acceleration, ``a − g``), all twelve following the pair in ``sensordata``;
 * per joint: Coulomb ``frictionloss`` (N·m), rotor ``armature`` (kg·m²) and two actuators, a position servo
   ``τ = k (u − q) − (d + b) q̇`` (``gainprm = k``, ``biasprm = [0, −k, −(d + b)]``; actuator ``j``) and the servo's
   feed-forward torque ``τ = τ_ff`` (actuator ``6 + j``): ``k`` the joint stiffness (N·m/rad), ``d`` the servo
@@ -58,6 +61,8 @@ MOCKUP_BODY = "mockup"
 FT_SITE = "ft"
 FORCE_SENSOR = "ft_force"
 TORQUE_SENSOR = "ft_torque"
+SITE_MOTION_SENSORS = ("framelinvel", "frameangvel", "framelinacc", "frameangacc")
+"""The site's ``[v, ω]`` and ``[a − g, α]`` (world axes), after the F/T pair in ``sensordata``."""
 
 
 def _fmt(values: NDArray[np.float64] | list[float] | tuple[float, ...]) -> str:
@@ -119,7 +124,8 @@ def build_mjcf(payload: InertialParams, joints: ArmModel, timestep_s: float = 0.
         f"<worldbody>{tree}{chaser.probe_body() if chaser else ''}</worldbody>"
         f"<actuator>{actuators}</actuator>"
         f'<sensor><force name="{FORCE_SENSOR}" site="{FT_SITE}"/><torque name="{TORQUE_SENSOR}" site="{FT_SITE}"/>'
-        "</sensor></mujoco>"
+        + "".join(f'<{kind} objtype="site" objname="{FT_SITE}"/>' for kind in SITE_MOTION_SENSORS)
+        + "</sensor></mujoco>"
     )
 
 

@@ -52,6 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 from control.config import ArmModel, ChaserParams
 from control.robot.sim.mjcf import FORCE_SENSOR, FT_SITE, MOCKUP_BODY, TORQUE_SENSOR, compile_model, mujoco_quat
 from control.payload import InertialParams, cross3
+from trajectories.frames import GRAVITY
 from trajectories.ur10e import build_model
 
 ARM_DOF = 6  # the arm's joints come first in qpos/qvel; a chaser's probe adds its slide joint after them
@@ -64,7 +65,9 @@ ExternalWrench = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
 def flange_wrench_from_sensor(rotation: NDArray[np.float64], force_site: NDArray[np.float64],
                               torque_site: NDArray[np.float64]) -> NDArray[np.float64]:
     """The project's flange wrench (world axes, about the TCP) from MuJoCo's site-frame sensor pair: ``−[R f, R τ]``."""
-    return -np.concatenate([rotation @ force_site, rotation @ torque_site])
+    rows = np.array((force_site, torque_site)) @ rotation.T  # [R f, R τ] as rows: one product for both
+    rows *= -1.0
+    return rows.reshape(6)
 
 
 def reference_rows(tick_s: float, substeps: int) -> NDArray[np.float64]:
@@ -116,6 +119,9 @@ class MujocoArm:
         self._body = self.model.body(MOCKUP_BODY).id
         self._force_adr = int(self.model.sensor(FORCE_SENSOR).adr[0])
         self._torque_adr = int(self.model.sensor(TORQUE_SENSOR).adr[0])
+        # instant() reads the pair and the site's motion as one block: force, torque, v, ω, a − g, α.
+        assert self._torque_adr == self._force_adr + 3 and self.model.nsensordata == self._force_adr + 18
+        self._gravity_back = np.concatenate([np.zeros(6), GRAVITY, np.zeros(3)])
         self._ratio = np.asarray(joints.damping, dtype=float) / np.asarray(joints.stiffness, dtype=float)
         self._h = self.tick_s / self.substeps
         self._rows = reference_rows(self.tick_s, self.substeps)
@@ -269,6 +275,20 @@ class MujocoArm:
         """Actual joint accelerations of the instant (rad/s²)."""
         self._evaluate()
         return self.data.qacc[:ARM_DOF].copy()
+
+    def instant(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                               NDArray[np.float64]]:
+        """The flange at the instant from MuJoCo's forward pass: ``(R, p, [v, ω], [a_o, α], w)``, the site's
+        rotation and position (views into the MuJoCo data: use them at once), its twist and classical acceleration
+        (world axes; MuJoCo's frame sensors, gravity added back to ``a − g``) and the true flange wrench of
+        :meth:`flange_wrench`. The same kinematics as :func:`control.robot.sim.motion.flange_motion` of
+        ``(q, q̇, q̈)``, without a second pass through them."""
+        self._evaluate()
+        data = self.data
+        rot = data.site_xmat[self._site].reshape(3, 3)
+        block = data.sensordata[self._force_adr:self._force_adr + 18]
+        motion = block[6:] + self._gravity_back  # a new array: the twist and the acceleration are handed out
+        return rot, data.site_xpos[self._site], motion[:6], motion[6:], flange_wrench_from_sensor(rot, block[:3], block[3:6])
 
     def flange_wrench(self) -> NDArray[np.float64]:
         """True wrench of the mock-up (and the push on it) on the flange: MuJoCo's sensor pair converted by
