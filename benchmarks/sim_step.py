@@ -18,6 +18,7 @@ import math
 import statistics
 import time
 
+import numpy as np
 
 from control.robot.sim.backend import SimRobot
 from control.config import load_scenario
@@ -26,15 +27,28 @@ from control.config import load_scenario
 def run_once(rate_hz: float, seconds: float, engine: str = "kinematic") -> tuple[float, float, float]:
     """Wall time (s), CPU time of this process (s) and simulated time covered (s) of ``seconds`` of simulated
     servoing at ``rate_hz`` on the default scenario run on ``engine``."""
-    robot = SimRobot(dataclasses.replace(load_scenario(), engine=engine), rate_hz=rate_hz)
-    robot.set_payload(0.0, [0.0, 0.0, 0.0])
+    robot = make_robot(rate_hz, engine)
     start = robot.state().tcp_pose.copy()
-    n = int(round(seconds * rate_hz))
-    dt = 1.0 / rate_hz
-    target = start.copy()
     sim_t0 = robot.state().timestamp
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    for k in range(n):
+    servo_periods(robot, start, 0, int(round(seconds * rate_hz)))
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    return wall, cpu, robot.state().timestamp - sim_t0
+
+
+def make_robot(rate_hz: float, engine: str) -> SimRobot:
+    """The default scenario on ``engine``, served at ``rate_hz``, with no payload configured."""
+    robot = SimRobot(dataclasses.replace(load_scenario(), engine=engine), rate_hz=rate_hz)
+    robot.set_payload(0.0, [0.0, 0.0, 0.0])
+    return robot
+
+
+def servo_periods(robot: SimRobot, start: np.ndarray, k0: int, n: int) -> None:
+    """Control periods ``k0 … k0 + n − 1``: read the state, stream the sinusoid's servoL target (from ``start``),
+    wait the period."""
+    dt = 1.0 / robot.rate_hz
+    target = start.copy()
+    for k in range(k0, k0 + n):
         t0 = robot.init_period()
         robot.state()
         t = k * dt
@@ -42,8 +56,6 @@ def run_once(rate_hz: float, seconds: float, engine: str = "kinematic") -> tuple
         if not robot.servo_l(target, 0.0, 0.0, dt, 0.05, 500.0):
             raise SystemExit(f"servoL refused at t = {t:.3f} s: {robot.sim.stop_reason}")
         robot.wait_period(t0)
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-    return wall, cpu, robot.state().timestamp - sim_t0
 
 
 def main() -> None:

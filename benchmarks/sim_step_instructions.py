@@ -12,8 +12,6 @@ of the loop at a fixed instructions-per-second.
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import math
 import os
 import pathlib
 import subprocess
@@ -22,32 +20,18 @@ import tempfile
 
 
 def _loop(rate_hz: float, seconds: float, engine: str) -> None:
-    """The measured loop (inside valgrind): warm-up, then callgrind on for ``seconds`` of ticks, then a dump."""
-    from control.config import load_scenario
-    from control.robot.sim.backend import SimRobot
+    """The measured loop (inside valgrind): warm-up, then callgrind on for ``seconds`` of periods, then a dump."""
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+    from sim_step import make_robot, servo_periods
 
-    robot = SimRobot(dataclasses.replace(load_scenario(), engine=engine), rate_hz=rate_hz)
-    robot.set_payload(0.0, [0.0, 0.0, 0.0])
+    robot = make_robot(rate_hz, engine)
     start = robot.state().tcp_pose.copy()
-    target = start.copy()
-    dt = 1.0 / rate_hz
-
-    def run(k0: int, n: int) -> None:
-        for k in range(k0, k0 + n):
-            t0 = robot.init_period()
-            robot.state()
-            t = k * dt
-            target[0] = start[0] + 0.1 * math.sin(2.0 * math.pi * 0.5 * t) * min(1.0, t / 1.0)
-            if not robot.servo_l(target, 0.0, 0.0, dt, 0.05, 500.0):
-                raise SystemExit(f"servoL refused at t = {t:.3f} s")
-            robot.wait_period(t0)
-
     warm = int(round(0.3 * rate_hz))
-    run(0, warm)
+    servo_periods(robot, start, 0, warm)
     pid = str(os.getpid())
     for command in (["-i", "on"], ["-z"]):
         subprocess.run(["callgrind_control", *command, pid], check=True, capture_output=True)
-    run(warm, int(round(seconds * rate_hz)))
+    servo_periods(robot, start, warm, int(round(seconds * rate_hz)))
     subprocess.run(["callgrind_control", "-d", "loop", pid], check=True, capture_output=True)
 
 
