@@ -3,7 +3,7 @@
 # the coasts' damping fit (ident.coast_fit) and the log checks (ident.log_checks) are modules of their own.
 """``ident fit`` pipeline: logs → checked, filtered motion and wrench → normal equations → estimators → result.
 
-This module does the I/O (reading logs, hashing inputs); the math lives in :mod:`ident.motion`,
+This module does the I/O (reading logs, hashing inputs); the math lives in :mod:`trajectories.numerics`,
 :mod:`ident.regressor`, :mod:`ident.inertial`, :mod:`ident.paper_method`, :mod:`ident.damping` (through
 :mod:`ident.coast_fit`), :mod:`ident.covariance`, :mod:`ident.diagnostics`, :mod:`ident.static_fit`,
 :mod:`ident.validation` and, with ``--sensor-correction``, :mod:`ident.sensor_correction_fit`.
@@ -214,8 +214,25 @@ def is_controller_log(header: list[str]) -> bool:
     return all(c in header for c in CONTROLLER_COLUMNS)
 
 
-def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
-    """Read the needed columns of one log, check them and compute its filtered motion and wrench."""
+@dataclass
+class _ColumnPlan:
+    """Which columns of one log the fit reads, chosen from its header and the fit options."""
+
+    pose: str
+    wrench: str
+    analytic: bool
+    """The sweep's analytic command (``commanded_pose``, ``_twist``, ``_accel``) is the motion."""
+    use_speed: bool
+    """The logged ``actual_TCP_speed`` is read (the motion itself, or the paper method's measured ω)."""
+    joint_speed: bool
+
+    def wanted(self) -> list[str]:
+        return [self.pose, self.wrench] + (["actual_TCP_speed"] if self.use_speed else []) + \
+            (["commanded_twist", "commanded_accel"] if self.analytic else []) + \
+            (["actual_qd"] if self.joint_speed else [])
+
+
+def _plan_columns(path: Path, options: FitOptions) -> _ColumnPlan:
     header = read_header(path)
     wrench_col = choose_wrench(header, options.wrench, path)
     # --motion commanded: the sweep's own analytic command when the log carries it (the paper's variant), else the
@@ -231,88 +248,121 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
     if options.sensor_correction and "actual_qd_0" not in header:
         raise LogError(path, "has no actual_qd columns: the sensor correction is a model in the joint speeds",
                        "record with `ident sweep` (it logs actual_qd), or drop --sensor-correction")
-    wanted = [pose_col, wrench_col] + (["actual_TCP_speed"] if use_speed else []) + \
-        (["commanded_twist", "commanded_accel"] if analytic else []) + \
-        (["actual_qd"] if options.sensor_correction else [])
-    log = read_log(path, columns=wanted, check_time=False)
-    notes = list(log.notes)
-    _drop_bad_timestamps(log, notes)
-    rate = check_rate(log)
-    t = log.time
-    pose = log.vector(pose_col, 6)
-    wrench = log.vector(wrench_col, 6)
-    speed = log.vector("actual_TCP_speed", 6) if use_speed else None
-    if not use_speed and options.motion == "actual":
-        notes.append("no actual_TCP_speed: velocities differentiated from the pose")
-    command = (log.vector("commanded_twist", 6), log.vector("commanded_accel", 6)) if analytic else None
-    qd = log.vector("actual_qd", 6) if options.sensor_correction else None
-    if options.motion == "commanded":
-        notes.append("motion from the sweep's analytic command (commanded_pose, _twist, _accel): it leads the arm by "
-                     "the servo lag" if analytic else "motion from target_TCP_pose, differentiated (the log has no "
-                     "commanded_* columns)")
-    nonfinite = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []) + ([qd] if qd is not None else []))
-    absurd = _implausible_wrench(wrench) & ~nonfinite
+    return _ColumnPlan(pose_col, wrench_col, analytic, use_speed, options.sensor_correction)
+
+
+@dataclass
+class _Series:
+    """One log's series on its time base ``t`` (s): flange pose, wrench (N, N·m), optional TCP and joint speeds and
+    analytic command, and the rows that are not measurements (``bad``: dropped or filled)."""
+
+    t: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    wrench: NDArray[np.float64]
+    speed: NDArray[np.float64] | None
+    qd: NDArray[np.float64] | None
+    command: tuple[NDArray[np.float64], NDArray[np.float64]] | None
+    bad: NDArray[np.bool_] | None = None
+
+
+def _fill_bad_rows(path: Path, log: LogData, s: _Series, wrench_col: str, notes: list[str]) -> None:
+    """Rows with NaN or a wrench no UR10e reading reaches are interpolated over (``s.bad``); too many is an error."""
+    nonfinite = _nan_mask(log, [a for a in (s.pose, s.wrench, s.speed, s.qd) if a is not None])
+    absurd = _implausible_wrench(s.wrench) & ~nonfinite
     bad = nonfinite | absurd
-    nan_rows = int(bad.sum())
-    if nan_rows > MAX_NAN_FRACTION * len(t):
+    n = len(s.t)
+    if int(bad.sum()) > MAX_NAN_FRACTION * n:
         limit = f"at most {100 * MAX_NAN_FRACTION:g} % are dropped"
         if absurd.sum() >= nonfinite.sum():
-            peak = float(np.max(np.abs(wrench[absurd][:, :3])))
+            peak = float(np.max(np.abs(s.wrench[absurd][:, :3])))
             raise LogError(path, f"has {int(absurd.sum())} rows with a wrench beyond {MAX_FORCE_N:g} N or "
                            f"{MAX_TORQUE_NM:g} N·m (peak force {peak:.3g} N; {_rows_at(absurd)}), which no UR10e "
                            f"reading reaches; {limit}", f"is {wrench_col} in N and N·m?")
         raise LogError(path, f"has {int(nonfinite.sum())} rows with NaN, inf or missing values "
-                       f"({100 * nonfinite.sum() / len(t):.1f} % of {len(t)}; {_rows_at(nonfinite)}); {limit}",
+                       f"({100 * nonfinite.sum() / n:.1f} % of {n}; {_rows_at(nonfinite)}); {limit}",
                        "check the recording")
     if nonfinite.any():
         notes.append(f"dropped {int(nonfinite.sum())} rows with NaN values")
     if absurd.any():
         notes.append(f"dropped {int(absurd.sum())} rows with a wrench beyond {MAX_FORCE_N:g} N or {MAX_TORQUE_NM:g} N·m")
-    if nan_rows:
-        pose = _fill_rows(t, pose, bad)
-        wrench = _fill_rows(t, wrench, bad)
-        speed = _fill_rows(t, speed, bad) if speed is not None else None
-        qd = _fill_rows(t, qd, bad) if qd is not None else None
-    # Missed cycles (a client that fell behind the robot) back onto the grid, so the filter sees an unbroken series;
-    # the filled rows are interpolated, not measured: they are filtered through but not fitted.
-    extra = [a for a in (speed, qd) if a is not None] + (list(command) if command is not None else [])
-    t, pose, filled_cols, n_filled = fill_missed_cycles(t, pose, wrench, bad.astype(float), *extra)
-    missed = np.zeros(len(t), dtype=bool)
+    if bad.any():
+        s.pose = _fill_rows(s.t, s.pose, bad)
+        s.wrench = _fill_rows(s.t, s.wrench, bad)
+        s.speed = _fill_rows(s.t, s.speed, bad) if s.speed is not None else None
+        s.qd = _fill_rows(s.t, s.qd, bad) if s.qd is not None else None
+    s.bad = bad
+
+
+def _fill_missed(s: _Series, rate: float, notes: list[str]) -> NDArray[np.bool_]:
+    """Missed cycles (a client that fell behind the robot) back onto the grid, so the filter sees an unbroken series;
+    the filled rows are interpolated, not measured: the mask returned marks them, to be filtered through, not fitted."""
+    assert s.bad is not None
+    logged_time = s.t
+    extra = [a for a in (s.speed, s.qd) if a is not None] + (list(s.command) if s.command is not None else [])
+    s.t, s.pose, filled_cols, n_filled = fill_missed_cycles(s.t, s.pose, s.wrench, s.bad.astype(float), *extra)
+    missed = np.zeros(len(s.t), dtype=bool)
     if n_filled:
-        logged = np.zeros(len(t), dtype=bool)
-        logged[cycle_indices(log.time)[0]] = True  # type: ignore[index]
+        logged = np.zeros(len(s.t), dtype=bool)
+        logged[cycle_indices(logged_time)[0]] = True  # type: ignore[index]
         missed = ~logged
-        wrench, bad_f, *rest = filled_cols
-        bad = bad_f > 0.5
-        speed = rest.pop(0) if speed is not None else None
-        qd = rest.pop(0) if qd is not None else None
-        command = (rest[0], rest[1]) if command is not None else None
-        notes.append(f"{n_filled} missed cycles ({100 * n_filled / len(t):.1f} %) filled back onto the "
+        s.wrench, bad_f, *rest = filled_cols
+        s.bad = bad_f > 0.5
+        s.speed = rest.pop(0) if s.speed is not None else None
+        s.qd = rest.pop(0) if s.qd is not None else None
+        s.command = (rest[0], rest[1]) if s.command is not None else None
+        notes.append(f"{n_filled} missed cycles ({100 * n_filled / len(s.t):.1f} %) filled back onto the "
                      f"{rate:.4g} Hz grid for the filter; they are not fitted")
-    meta = log.meta
-    payload_cfg = None
-    if wrench_col == "actual_TCP_force":
-        payload_cfg = (meta or {}).get("controller_payload")
-        if meta is None:
-            notes.append("no sidecar: assumed no payload was configured on the controller (payload 0)")
-        elif payload_cfg is None:
-            notes.append("the sidecar names no controller_payload: assumed payload 0 on the controller")
-        if payload_cfg:
-            try:
-                pm = float(payload_cfg.get("mass", 0.0))
-                pc = np.asarray(payload_cfg.get("cog", payload_cfg.get("com", [0, 0, 0])), dtype=float).reshape(3)
-            except (TypeError, ValueError, AttributeError):
-                raise LogError(path, f"sidecar controller_payload is not {{mass: kg, cog: [x, y, z] m}}: {payload_cfg!r}") from None
-            if pm != 0.0:
-                rot = rotvec_to_matrix_batch(pose[:, 3:])
-                force = pm * GRAVITY
-                c_w = rot @ pc
-                wrench = wrench + np.hstack([np.broadcast_to(force, (len(t), 3)), np.cross(c_w, force)])
-                notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
-            payload_cfg = {"mass": pm, "cog": pc.tolist()}
-    prepared = prepare_arrays(path, t, pose, wrench, speed, rate, options.cutoff_hz, bad, notes,
-                              sha256_file(path), wrench_col, meta is not None, payload_cfg, command)
-    prepared.joint_speed = qd
+    return missed
+
+
+def _add_back_controller_payload(path: Path, meta: dict[str, Any] | None, s: _Series,
+                                 notes: list[str]) -> dict[str, Any] | None:
+    """``actual_TCP_force`` has the controller's configured payload taken off: its gravity (world frame, cog in
+    ``{T}``: force ``m·g``, torque ``(R·c) × m·g``) is added back. Returns the payload as ``{mass, cog}`` or ``None``."""
+    payload_cfg = (meta or {}).get("controller_payload")
+    if meta is None:
+        notes.append("no sidecar: assumed no payload was configured on the controller (payload 0)")
+    elif payload_cfg is None:
+        notes.append("the sidecar names no controller_payload: assumed payload 0 on the controller")
+    if not payload_cfg:
+        return payload_cfg
+    try:
+        pm = float(payload_cfg.get("mass", 0.0))
+        pc = np.asarray(payload_cfg.get("cog", payload_cfg.get("com", [0, 0, 0])), dtype=float).reshape(3)
+    except (TypeError, ValueError, AttributeError):
+        raise LogError(path, f"sidecar controller_payload is not {{mass: kg, cog: [x, y, z] m}}: {payload_cfg!r}") from None
+    if pm != 0.0:
+        rot = rotvec_to_matrix_batch(s.pose[:, 3:])
+        force = pm * GRAVITY
+        c_w = rot @ pc
+        s.wrench = s.wrench + np.hstack([np.broadcast_to(force, (len(s.t), 3)), np.cross(c_w, force)])
+        notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
+    return {"mass": pm, "cog": pc.tolist()}
+
+
+def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
+    """Read the needed columns of one log, check them and compute its filtered motion and wrench."""
+    plan = _plan_columns(path, options)
+    log = read_log(path, columns=plan.wanted(), check_time=False)
+    notes = list(log.notes)
+    _drop_bad_timestamps(log, notes)
+    rate = check_rate(log)
+    s = _Series(log.time, log.vector(plan.pose, 6), log.vector(plan.wrench, 6),
+                log.vector("actual_TCP_speed", 6) if plan.use_speed else None,
+                log.vector("actual_qd", 6) if plan.joint_speed else None,
+                (log.vector("commanded_twist", 6), log.vector("commanded_accel", 6)) if plan.analytic else None)
+    if not plan.use_speed and options.motion == "actual":
+        notes.append("no actual_TCP_speed: velocities differentiated from the pose")
+    if options.motion == "commanded":
+        notes.append("motion from the sweep's analytic command (commanded_pose, _twist, _accel): it leads the arm by "
+                     "the servo lag" if plan.analytic else "motion from target_TCP_pose, differentiated (the log has "
+                     "no commanded_* columns)")
+    _fill_bad_rows(path, log, s, plan.wrench, notes)
+    missed = _fill_missed(s, rate, notes)
+    payload_cfg = _add_back_controller_payload(path, log.meta, s, notes) if plan.wrench == "actual_TCP_force" else None
+    prepared = prepare_arrays(path, s.t, s.pose, s.wrench, s.speed, rate, options.cutoff_hz, s.bad, notes,
+                              sha256_file(path), plan.wrench, log.meta is not None, payload_cfg, s.command)
+    prepared.joint_speed = s.qd
     if missed.any():
         assert prepared.valid is not None
         prepared.valid &= ~missed

@@ -407,6 +407,143 @@ def tracking_section(commanded: NDArray[np.float64], actual: NDArray[np.float64]
 # ---------------------------------------------------------------------------------------------------- entry
 
 
+@dataclass
+class _Columns:
+    """The log's columns the sections read, each ``None`` where the log lacks it (SI units, world frame)."""
+
+    t: NDArray[np.float64]
+    actual: NDArray[np.float64] | None
+    model_pose: NDArray[np.float64] | None
+    wrench_filtered: NDArray[np.float64] | None
+    brake: NDArray[np.float64] | None
+    unbiased: NDArray[np.float64] | None
+    counter: NDArray[np.float64] | None
+    periods: NDArray[np.float64] | None
+    """``model_periods`` where some sample caught up late periods (> 1), else ``None`` (one step a row)."""
+    target: NDArray[np.float64] | None
+    v_robot: NDArray[np.float64] | None
+    w_robot: NDArray[np.float64] | None
+
+
+def _read_columns(log: LogLike, notes: list[str]) -> _Columns:
+    periods = _scalar(log, "model_periods")
+    caught_up = periods is not None and bool(np.any(periods > 1))
+    if periods is not None and not caught_up:
+        periods = None  # every sample stood for one period: the row index is the step count
+    if periods is not None:
+        notes.append(f"{int(np.sum(periods - 1))} late periods were caught up in {int(np.sum(periods > 1))} samples "
+                     "(model_periods > 1): Simulations A and B count steps on the robot's clock")
+    v_robot, w_robot = _robot_twist(log, notes)
+    return _Columns(np.asarray(log.time, dtype=float), _vec(log, "actual_TCP_pose", 6), _vec(log, "model_pose", 6),
+                    _vec(log, "wrench_filtered", 6), _scalar(log, "brake_factor"), _vec(log, "wrench_unbiased", 6),
+                    _scalar(log, "force_counter"), periods, _vec(log, "target_TCP_pose", 6), v_robot, w_robot)
+
+
+def _replica_section(log: LogLike, c: _Columns, payload: InertialParams, p: ControllerParams,
+                     initial_pose: ArrayLike | None, bias: ArrayLike | None, replayer: Replayer | None,
+                     pipeline_replayer: Callable[..., list[Any]] | None, notes: list[str]) -> ReplicaResult | None:
+    """Simulation A: the logged filtered wrench (or, with caught-up periods, the raw columns) replayed."""
+    missing = [n for n, a in (("wrench_filtered", c.wrench_filtered), ("model_pose", c.model_pose)) if a is None]
+    if missing:
+        notes.append(f"Simulation A (controller replica) skipped: the log has no {', '.join(missing)} columns")
+        return None
+    if initial_pose is None:
+        notes.append("Simulation A (controller replica) skipped: the sidecar has no initial_pose")
+        return None
+    if c.brake is None:
+        notes.append("no brake_factor column: Simulation A assumes β = 1")
+    b = np.ones(len(c.t)) if c.brake is None else c.brake
+    try:
+        if c.periods is not None:
+            return _simulation_a_pipeline(log, pipeline_replayer, payload, p, initial_pose, bias, c.periods,
+                                          c.model_pose, notes)  # type: ignore[arg-type]
+        return simulation_a(replayer or _default_replayer(), payload, p, np.asarray(initial_pose, dtype=float),
+                            c.wrench_filtered, b, c.model_pose)  # type: ignore[arg-type]
+    except ImportError as exc:
+        notes.append(f"Simulation A skipped: the controller model is not available ({exc})")
+    except (ValueError, ArithmeticError) as exc:  # e.g. a non-finite logged wrench the model refuses
+        notes.append(f"Simulation A could not replay this log: {exc}")
+    return None
+
+
+def _coasts_section(c: _Columns, p: ControllerParams, payload: InertialParams, min_coast_s: float,
+                    model_factory: ModelFactory | None, replica: ReplicaResult | None,
+                    correction_delta: NDArray[np.float64] | None,
+                    notes: list[str]) -> tuple[list[CoastResult], list[CoastSegment]]:
+    """Simulation B and Eq. 17 on every coast of at least ``min_coast_s``; the shorter coasts apart."""
+    coasts: list[CoastResult] = []
+    if c.counter is None:
+        notes.append("no coast analysis: the log has no force_counter column (a `control run` log carries it)")
+        return coasts, []
+    if c.v_robot is None:
+        notes.append("no coast analysis: the log has neither actual_TCP_speed nor actual_TCP_pose")
+        return coasts, []
+    segments, short = coast_segments(c.t, c.counter, p.confirmation_steps, min_coast_s)
+    for seg in short:
+        notes.append(f"a coast at t = {seg.start_s:.3f} s lasted {seg.duration_s:.3f} s < {min_coast_s:g} s: "
+                     "left out (a brief contact interruption)")
+    if not segments:
+        notes.append("no coast found: the force confirmation counter never left saturation for "
+                     f"≥ {min_coast_s:g} s (was the mock-up pushed and released?)")
+        return coasts, short
+    try:
+        factory = model_factory or _default_model_factory()
+    except ImportError as exc:
+        notes.append(f"Simulation B skipped: the controller model is not available ({exc})")
+        return coasts, short
+    for i, seg in enumerate(segments):
+        try:
+            coasts.append(_coast(i, seg, c.t, p, payload, factory, c.actual, c.v_robot, c.w_robot, c.unbiased,
+                                 replica, c.model_pose, notes, c.periods, correction_delta))
+        except (ValueError, ArithmeticError) as exc:
+            notes.append(f"coast at t = {seg.start_s:.2f} s could not be analysed: {exc}")
+    if coasts and c.unbiased is None:
+        notes.append("no wrench_unbiased column: residual force and torque not computed")
+    return coasts, short
+
+
+def _rotation_of(log: LogLike, c: _Columns, rate_hz: float, notes: list[str]) -> RotationResult | None:
+    if c.actual is None or c.model_pose is None:
+        notes.append("rotation section skipped: it needs actual_TCP_pose and model_pose")
+        return None
+    model_omega = _vec(log, "model_angular_velocity", 3)
+    rotation = rotation_section(c.t, c.actual, c.model_pose, model_omega, rate_hz)
+    if model_omega is not None:
+        rotation.conventions = rotation_conventions(c.t, c.actual, c.model_pose, model_omega)
+    else:
+        notes.append("no model_angular_velocity column: the paper-convention rotation error not computed")
+    return rotation
+
+
+def _tracking_of(c: _Columns, notes: list[str]) -> tuple[TrackingResult | None, TrackingResult | None]:
+    """Servo tracking of the commanded pose, and (with a ``target_TCP_pose``) of the model pose apart."""
+    commanded, source = (c.target, "target_TCP_pose") if c.target is not None else (c.model_pose, "model_pose")
+    tracking: TrackingResult | None = None
+    if c.actual is None or commanded is None:
+        notes.append("servo tracking skipped: it needs actual_TCP_pose and target_TCP_pose (or model_pose)")
+    else:
+        tracking = tracking_section(commanded, c.actual, source)
+    command_tracking = None
+    if c.actual is not None and c.target is not None and c.model_pose is not None:
+        command_tracking = tracking_section(c.model_pose, c.actual, "model_pose")
+    return tracking, command_tracking
+
+
+def _push_phase_of(log: LogLike, payload: InertialParams, p: ControllerParams, bias: ArrayLike | None,
+                   estimate: EstimateInputs | None) -> dict[str, Any]:
+    """The push phase (docs/how-it-works/push-phase.md): against the estimated external wrench, and the
+    simulator's ground truth when the log has it."""
+    from control.analysis.push_estimate import push_phase as push_phase_of
+    from control.analysis.wrench_estimate import EstimateInputs
+
+    if estimate is None:
+        estimate = EstimateInputs(payload, bias=None if bias is None else np.asarray(bias, dtype=float))
+    try:
+        return push_phase_of(log, payload, p, estimate)
+    except (ValueError, ArithmeticError) as exc:
+        return {"available": False, "reason": f"could not be computed: {exc}", "pushes": []}
+
+
 def validate(
     log: LogLike,
     payload: InertialParams,
@@ -444,115 +581,17 @@ def validate(
     p = params.for_rate(rate_hz)
     if p is not params:
         notes.append(f"controller parameters given at {params.rate_hz:g} Hz rescaled to the log's {rate_hz:g} Hz")
-
     actual = _vec(log, "actual_TCP_pose", 6)
     correction_delta = _correction_delta(log, p, actual, initial_pose, notes)
-    model_pose = _vec(log, "model_pose", 6)
-    wf = _vec(log, "wrench_filtered", 6)
-    brake = _scalar(log, "brake_factor")
-    unbiased = _vec(log, "wrench_unbiased", 6)
-    counter = _scalar(log, "force_counter")
-    periods = _scalar(log, "model_periods")
-    caught_up = periods is not None and bool(np.any(periods > 1))
-    if periods is not None and not caught_up:
-        periods = None  # every sample stood for one period: the row index is the step count
-    if caught_up:
-        notes.append(f"{int(np.sum(periods - 1))} late periods were caught up in {int(np.sum(periods > 1))} samples "  # type: ignore[operator]
-                     "(model_periods > 1): Simulations A and B count steps on the robot's clock")
-    v_robot, w_robot = _robot_twist(log, notes)
-
-    # --- Simulation A
-    replica: ReplicaResult | None = None
-    missing_a = [n for n, a in (("wrench_filtered", wf), ("model_pose", model_pose)) if a is None]
-    if missing_a:
-        notes.append(f"Simulation A (controller replica) skipped: the log has no {', '.join(missing_a)} columns")
-    elif initial_pose is None:
-        notes.append("Simulation A (controller replica) skipped: the sidecar has no initial_pose")
-    else:
-        if brake is None:
-            notes.append("no brake_factor column: Simulation A assumes β = 1")
-        b = np.ones(len(t)) if brake is None else brake
-        try:
-            if caught_up:
-                replica = _simulation_a_pipeline(log, pipeline_replayer, payload, p, initial_pose, bias, periods,
-                                                 model_pose, notes)  # type: ignore[arg-type]
-            else:
-                replica = simulation_a(replayer or _default_replayer(), payload, p,
-                                       np.asarray(initial_pose, dtype=float), wf, b, model_pose)  # type: ignore[arg-type]
-        except ImportError as exc:
-            notes.append(f"Simulation A skipped: the controller model is not available ({exc})")
-        except (ValueError, ArithmeticError) as exc:  # e.g. a non-finite logged wrench the model refuses
-            notes.append(f"Simulation A could not replay this log: {exc}")
-
-    # --- coasts
-    coasts: list[CoastResult] = []
-    short: list[CoastSegment] = []
-    if counter is None:
-        notes.append("no coast analysis: the log has no force_counter column (a `control run` log carries it)")
-    elif v_robot is None:
-        notes.append("no coast analysis: the log has neither actual_TCP_speed nor actual_TCP_pose")
-    else:
-        segments, short = coast_segments(t, counter, p.confirmation_steps, min_coast_s)
-        for seg in short:
-            notes.append(f"a coast at t = {seg.start_s:.3f} s lasted {seg.duration_s:.3f} s < {min_coast_s:g} s: "
-                         "left out (a brief contact interruption)")
-        if not segments:
-            notes.append("no coast found: the force confirmation counter never left saturation for "
-                         f"≥ {min_coast_s:g} s (was the mock-up pushed and released?)")
-        factory = None
-        for i, seg in enumerate(segments):
-            if factory is None:
-                try:
-                    factory = model_factory or _default_model_factory()
-                except ImportError as exc:
-                    notes.append(f"Simulation B skipped: the controller model is not available ({exc})")
-                    break
-            try:
-                coasts.append(_coast(i, seg, t, p, payload, factory, actual, v_robot, w_robot, unbiased, replica,
-                                     model_pose, notes, periods, correction_delta))
-            except (ValueError, ArithmeticError) as exc:
-                notes.append(f"coast at t = {seg.start_s:.2f} s could not be analysed: {exc}")
-        if coasts and unbiased is None:
-            notes.append("no wrench_unbiased column: residual force and torque not computed")
-
-    # --- rotation
-    rotation: RotationResult | None = None
-    if actual is None or model_pose is None:
-        notes.append("rotation section skipped: it needs actual_TCP_pose and model_pose")
-    else:
-        model_omega = _vec(log, "model_angular_velocity", 3)
-        rotation = rotation_section(t, actual, model_pose, model_omega, rate_hz)
-        if model_omega is not None:
-            rotation.conventions = rotation_conventions(t, actual, model_pose, model_omega)
-        else:
-            notes.append("no model_angular_velocity column: the paper-convention rotation error not computed")
-
-    # --- tracking
-    tracking: TrackingResult | None = None
-    target = _vec(log, "target_TCP_pose", 6)
-    commanded, source = (target, "target_TCP_pose") if target is not None else (model_pose, "model_pose")
-    if actual is None or commanded is None:
-        notes.append("servo tracking skipped: it needs actual_TCP_pose and target_TCP_pose (or model_pose)")
-    else:
-        tracking = tracking_section(commanded, actual, source)
-    command_tracking = None
-    if actual is not None and target is not None and model_pose is not None:
-        command_tracking = tracking_section(model_pose, actual, "model_pose")
-
-    brakes = None if brake is None else brake_episodes(brake)
-    if brake is None:
+    c = _read_columns(log, notes)
+    replica = _replica_section(log, c, payload, p, initial_pose, bias, replayer, pipeline_replayer, notes)
+    coasts, short = _coasts_section(c, p, payload, min_coast_s, model_factory, replica, correction_delta, notes)
+    rotation = _rotation_of(log, c, rate_hz, notes)
+    tracking, command_tracking = _tracking_of(c, notes)
+    brakes = None if c.brake is None else brake_episodes(c.brake)
+    if c.brake is None:
         notes.append("no brake_factor column: brake activations unknown")
-    # --- push phase (docs/how-it-works/push-phase.md): against the estimated external wrench, and the
-    # simulator's ground truth when the log has it
-    from control.analysis.push_estimate import push_phase as push_phase_of
-    from control.analysis.wrench_estimate import EstimateInputs
-
-    if estimate is None:
-        estimate = EstimateInputs(payload, bias=None if bias is None else np.asarray(bias, dtype=float))
-    try:
-        push_phase = push_phase_of(log, payload, p, estimate)
-    except (ValueError, ArithmeticError) as exc:
-        push_phase = {"available": False, "reason": f"could not be computed: {exc}", "pushes": []}
+    push_phase = _push_phase_of(log, payload, p, bias, estimate)
     return ValidationResult(rate_hz, p, coasts, short, replica, rotation, tracking, brakes, notes, push_phase,
                             command_tracking)
 
