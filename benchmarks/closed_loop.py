@@ -180,7 +180,7 @@ def _timing(rate: float, cfg, limits, sc, duration: float, log: Path | None, vie
 def _time_online(own: list[tuple[float, float]]) -> Callable[[], None]:
     """Time :meth:`OnlineIdentification.feed` + :meth:`~OnlineIdentification.take` (the loop calls them once each per
     period, in that order) into ``own`` (wall s, thread CPU s); returns what undoes it."""
-    from control.online_id import OnlineIdentification as Online
+    from control.online.identification import OnlineIdentification as Online
 
     feed, take = Online.feed, Online.take
     clock, cpu = time.perf_counter, time.thread_time

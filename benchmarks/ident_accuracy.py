@@ -34,7 +34,8 @@ from trajectories.frames import rotvec_to_matrix_batch  # noqa: E402
 from ident.inertial import fit_consistent, fit_wls, propagate_uncertainty  # noqa: E402
 from ident.paper_method import PaperSweep, fit_paper  # noqa: E402
 from ident.regressor import NormalEquations  # noqa: E402
-from ident.synthetic import NOISE_KINDS, PAPER_NOISE_STD, paper_protocol, sensor_noise, sweep_columns  # noqa: E402
+from control.payload import PAPER_NOISE_STD  # noqa: E402
+from ident.synthetic import NOISE_KINDS, paper_protocol, sensor_noise, sweep_columns  # noqa: E402
 
 RATE = 500.0
 BIAS = np.array([1.2, -0.8, 2.0, 0.05, -0.04, 0.03])

@@ -26,7 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from control.config import load_scenario  # noqa: E402
-from ident.synthetic import PAPER_NOISE_STD, paper_protocol, sweep_columns  # noqa: E402
+from control.payload import PAPER_NOISE_STD  # noqa: E402
+from ident.synthetic import paper_protocol, sweep_columns  # noqa: E402
 
 RATE = 500.0
 MINIMAL = ["timestamp", "actual_TCP_pose", "actual_TCP_speed", "ft_raw_wrench"]

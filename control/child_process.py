@@ -8,7 +8,7 @@ the child is started is delivered to the parent once unblocked. The child should
 reports EOF (the parent is gone), so it cannot outlive a killed run.
 
 Used by the live view (:mod:`control.view.live_process`) and the online identification
-(:mod:`control.online_process`).
+(:mod:`control.online.process`).
 """
 
 from __future__ import annotations

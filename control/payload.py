@@ -24,6 +24,8 @@ INERTIAL_PARAMETER_NAMES: tuple[str, ...] = ("m", "mcx", "mcy", "mcz", "Ixx", "I
 """Names of the 10 inertial parameters π of :meth:`InertialParams.to_vector`, pinocchio's order (about the flange
 origin); the regressor's columns (:data:`ident.regressor.PARAMETER_NAMES`) start with them."""
 
+PAPER_NOISE_STD = np.array([0.3, 0.3, 0.3, 0.02, 0.02, 0.02])
+"""The paper's F/T sensor noise floor, 1σ per ``{T}`` channel (N, N·m): 0.9 N and 0.06 N·m at 3σ."""
 
 @dataclass(frozen=True)
 class InertialParams:

@@ -68,9 +68,9 @@ import numpy as np
 from control import interrupts
 from control.config import ControllerParams, MockupConfig, controller_to_dict, mockup_to_dict
 from control.exit_codes import EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED
-from control.online_id import LOG_FIELDS as ONLINE_LOG_FIELDS
-from control.online_id import OnlineIdentification
-from control.phantom_motion import PhantomMotion
+from control.online.identification import LOG_FIELDS as ONLINE_LOG_FIELDS
+from control.online.identification import OnlineIdentification
+from control.online.phantom_motion import PhantomMotion
 from control.law.conditioner import BiasEstimate, calibrate_bias
 from control.law.controller import AdmittanceController
 from control.law.errors import BiasCalibrationError

@@ -13,7 +13,7 @@ are the same even number. One writer per slot and per ring. Both rely on another
 stores in program order, which x86-64 guarantees (TSO).
 
 Used by ``control run --view`` (:mod:`control.view.feed`) and by the online identification's process
-(:mod:`control.online_process`).
+(:mod:`control.online.process`).
 """
 
 from __future__ import annotations

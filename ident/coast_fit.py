@@ -1,7 +1,7 @@
 """``ident fit --coast``: the controller's damping and decay parameters (b_t, λ_t, λ_r) and the residual drag from
 ``control run`` logs. Reads the logs; the fits themselves are :mod:`ident.damping`'s.
 
-Per log: the coasts (:func:`control.analysis.coasts.coast_segments`: the force counter leaves saturation, ≥ 1 s,
+Per log: the coasts (:func:`trajectories.numerics.coasts.coast_segments`: the force counter leaves saturation, ≥ 1 s,
 no brake), the robot's velocity and angular momentum over them (decay rates), the model's logged push recursion
 (b_t, λ_t) and, from the bias-corrected reading, the drag (N·s/m) that acts during the coasts.
 """
@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.analysis.coasts import CoastSegment, coast_segments
+from trajectories.numerics.coasts import CoastSegment, coast_segments
 from control.config import ConfigError, ControllerParams, controller_over, partial_body
 from control.logs import LogError, read_header, read_log
 from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profiles, combine, fit_decay_settled,

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.analysis.coasts import CoastSegment
+from trajectories.numerics.coasts import CoastSegment
 from control.interrupts import resurface
 
 

@@ -36,16 +36,15 @@ from trajectories.numerics.gaps import cycle_indices, fill_missed_cycles
 from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, edge_samples, lowpass
 from trajectories.numerics.motion import Motion, commanded_motion, estimate_motion
 from trajectories.numerics.derivatives import angular_velocity_from_rotations
-from trajectories.frames import rotvec_to_matrix_batch
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.verdicts import NOT_DETERMINED, parameter_verdicts
-from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_in_tcp_axes
+from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows
 from ident.sensor_correction_fit import (VELOCITY_TOLERANCES, CorrectionEquations, FittedCorrection, concentrate,
                                          solve as solve_correction)
 from control.sensor_correction import N_FEATURES as CORRECTION_FEATURES, features as correction_features, \
     gravity_direction_tcp, tcp_wrench_to_world
 from ident.options import METHODS, WRENCH_CHOICES  # noqa: F401
-from trajectories.frames import GRAVITY
+from trajectories.frames import GRAVITY, rotvec_to_matrix_batch, wrench_world_to_tcp
 
 CONTROLLER_COLUMNS = ("force_counter", "model_velocity_0")
 ANALYTIC_COMMAND_COLUMNS = ("commanded_pose", "commanded_twist", "commanded_accel")
@@ -433,7 +432,7 @@ def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK,
         rot = m.rotation[k]
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
         # Sensor frame: where the noise lives per channel; the rotation goes onto the 6-vector, not the regressor.
-        w_f, w_r = wrench_in_tcp_axes(rot, prepared.wrench_filtered[k]), wrench_in_tcp_axes(rot, prepared.wrench_raw[k])
+        w_f, w_r = wrench_world_to_tcp(rot, prepared.wrench_filtered[k]), wrench_world_to_tcp(rot, prepared.wrench_raw[k])
         ne.add_rows(rows, w_f, w_r)
         for c, z in zip(corrections or [], feats):
             c.add_rows(z[k], rows, w_f, w_r)
@@ -478,7 +477,7 @@ def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weig
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
         # The unfiltered wrench: the same zero-frequency content of the score as the filtered one (unit DC gain,
         # slowly varying regressor) without the filter's own correlation, so the batches can be short.
-        w_t = wrench_in_tcp_axes(rot, prepared.wrench_raw[k])
+        w_t = wrench_world_to_tcp(rot, prepared.wrench_raw[k])
         for j in range(6):
             e = w_t[:, j] - th @ rows[j]
             y = rows[j][fidx]
@@ -540,7 +539,7 @@ def read_static_log(path: Path, options: FitOptions) -> tuple[list[Any], dict[st
         if rows.sum() < 10:
             continue
         rot = rotvec_to_matrix_batch(pose[rows, 3:])
-        holds.append((rot, wrench_in_tcp_axes(rot, wrench[rows])))
+        holds.append((rot, wrench_world_to_tcp(rot, wrench[rows])))
     means = pose_means(holds) if len(holds) >= 3 else []
     if len(means) < 3:
         raise LogError(path, f"has {len(means)} usable static poses", "record at least 3 (ident sweep --static)")
@@ -582,7 +581,7 @@ def log_signals(prepared: PreparedLog, residual: NDArray[np.float64]) -> LogSign
     m = prepared.motion
     assert m is not None and prepared.valid is not None and prepared.wrench_raw is not None
     idx = np.flatnonzero(prepared.valid)
-    prediction = wrench_in_tcp_axes(m.rotation[idx], prepared.wrench_raw[idx]) - residual
+    prediction = wrench_world_to_tcp(m.rotation[idx], prepared.wrench_raw[idx]) - residual
     step = max(1, int(math.ceil(len(idx) / DIAGNOSTIC_SAMPLES)))
     # The rate probe is differentiated at the full rate, before any decimation.
     rate = np.gradient(prediction, m.time[idx], axis=0) if len(idx) > 2 else np.zeros_like(prediction)

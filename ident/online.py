@@ -10,7 +10,7 @@ whose speed decays, ``a ∝ −v``, a force ``−k·v`` reads exactly as more ma
 Instrumental variables with exponential forgetting. The regressor holds differentiated motion, whose noise
 correlates with the regressor itself, so least squares is biased (attenuation). An instrument ``Z`` — the same
 regressor evaluated on a motion correlated with the true one but not with its measurement noise (in ``control run``
-the measured motion one whole slope window earlier, :mod:`control.online_core`) — gives the consistent estimate::
+the measured motion one whole slope window earlier, :mod:`control.online.estimation`) — gives the consistent estimate::
 
     A_k = λⁿ A_{k−1} + Σ_j q_j Z_jᵀ Y_j,   b_k = λⁿ b_{k−1} + Σ_j q_j Z_jᵀ w_j,   θ̂ = A⁻¹ b
     Cov θ̂ ≈ s² · A⁻¹ M A⁻ᵀ,   M = Σ λ^… Σ_j q_j Z_jᵀ Z_j,   s² = max(1, χ²/(6N))     (white equation error)
@@ -54,9 +54,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.payload import InertialParams
-from trajectories.frames import skew
+from trajectories.frames import skew, wrench_world_to_tcp
 from ident.inertial import propagate_uncertainty
-from ident.regressor import N_INERTIAL, N_PARAMS, tcp_regressor_rows, wrench_in_tcp_axes
+from ident.regressor import N_INERTIAL, N_PARAMS, tcp_regressor_rows
 from ident.verdicts import NOT_DETERMINED, parameter_verdicts, verdict
 
 N_ONLINE = N_PARAMS + 1
@@ -223,7 +223,7 @@ class OnlineInertialEstimator:
         zr = zr.reshape(-1, 3, 3)
         y = _with_drag(tcp_regressor_rows(r, a, w, al), r, v)  # (6, 17, n)
         z = _with_drag(tcp_regressor_rows(zr, za.reshape(-1, 3), zw.reshape(-1, 3), zal.reshape(-1, 3)), zr, vz)
-        wt = wrench_in_tcp_axes(r, wrench)
+        wt = wrench_world_to_tcp(r, wrench)
         n = wt.shape[0]
         resid = wt - np.einsum("jpn,p->nj", y, self._theta_free)
         # The block-mean residual against its 1σ: the noise's (the sensor's, or the spread within the block when

@@ -2,7 +2,7 @@
 motion filter's cutoff, the rest before zeroing the sensor, the excitation's rotation bound.
 
 Standard library only, so ``ident --help`` and each subcommand's ``--help`` print without loading numpy, scipy or
-CasADi; the modules that use them (:mod:`ident.fit`, :mod:`ident.motion`, :mod:`ident.sweep`,
+CasADi; the modules that use them (:mod:`ident.fit`, :mod:`ident.sweep`,
 :mod:`ident.design`) import them from here. No I/O.
 """
 

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from control.payload import INERTIAL_PARAMETER_NAMES
-from trajectories.frames import GRAVITY
+from trajectories.frames import GRAVITY, world_to_tcp_batch
 
 N_INERTIAL = 10
 """Inertial parameters in θ (pinocchio order, about the flange origin)."""
@@ -60,11 +60,6 @@ PARAMETER_UNITS: tuple[str, ...] = ("kg",) + ("kg·m",) * 3 + ("kg·m²",) * 6 +
 """Units of :data:`PARAMETER_NAMES`."""
 
 CHANNELS: tuple[str, ...] = ("Fx", "Fy", "Fz", "tx", "ty", "tz")
-
-
-def _to_tcp(r: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``Rᵀ v`` per sample, written out per component (much faster than batched tiny matmuls)."""
-    return r[:, 0, :] * v[:, 0:1] + r[:, 1, :] * v[:, 1:2] + r[:, 2, :] * v[:, 2:3]
 
 
 def tcp_regressor_rows(
@@ -86,9 +81,9 @@ def tcp_regressor_rows(
     w = np.asarray(omega, dtype=float).reshape(n, 3)
     al = np.asarray(alpha, dtype=float).reshape(n, 3)
     g = np.asarray(gravity, dtype=float).reshape(3)
-    gx, gy, gz = _to_tcp(r, g[None, :] - a).T  # γ = Rᵀ(g − a_o)
-    wx, wy, wz = _to_tcp(r, w).T  # ω_T
-    ax, ay, az = _to_tcp(r, al).T  # α_T
+    gx, gy, gz = world_to_tcp_batch(r, g[None, :] - a).T  # γ = Rᵀ(g − a_o)
+    wx, wy, wz = world_to_tcp_batch(r, w).T  # ω_T
+    ax, ay, az = world_to_tcp_batch(r, al).T  # α_T
     p = N_PARAMS if bias else N_INERTIAL
     y = np.zeros((6, p, n))
     # Force rows: γ·m − (S(α_T) + S(ω_T)²)·h, with S(ω)² = ωωᵀ − |ω|²·1.
@@ -109,13 +104,6 @@ def tcp_regressor_rows(
         for j in range(6):
             y[j, N_INERTIAL + j] = 1.0
     return y
-
-
-def wrench_in_tcp_axes(rotation: ArrayLike, wrench: ArrayLike) -> NDArray[np.float64]:
-    """World-axis wrenches ``(N, 6)`` expressed in ``{T}``: ``[RᵀF, Rᵀτ]`` (the torque point is unchanged)."""
-    r = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
-    w = np.asarray(wrench, dtype=float).reshape(-1, 6)
-    return np.hstack([_to_tcp(r, w[:, :3]), _to_tcp(r, w[:, 3:])])
 
 
 def regressor_channels(
@@ -221,7 +209,7 @@ class NormalEquations:
 
     def add_rows(self, rows: NDArray[np.float64], wrench: ArrayLike, wrench_raw: ArrayLike | None = None) -> None:
         """Like :meth:`add` with the row-major ``(6, p, N)`` regressor of :func:`tcp_regressor_rows` and the
-        wrench in the same frame (:func:`wrench_in_tcp_axes`)."""
+        wrench in the same frame (:func:`trajectories.frames.wrench_world_to_tcp`)."""
         w = np.asarray(wrench, dtype=float).reshape(-1, 6)
         wr = w if wrench_raw is None else np.asarray(wrench_raw, dtype=float).reshape(-1, 6)
         for j in range(6):

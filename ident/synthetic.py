@@ -18,14 +18,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.payload import InertialParams, gravity_wrench, sensor_wrench
+from control.payload import PAPER_NOISE_STD, InertialParams, gravity_wrench, sensor_wrench
 from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
 
 HOME_ROTATION = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 """Flange orientation at the UR10e home pose (tool pointing down)."""
 HOME_POSITION = np.array([-0.493, -0.174, 0.644])
-PAPER_NOISE_STD = np.array([0.3, 0.3, 0.3, 0.02, 0.02, 0.02])
-"""The paper's sensor noise floor: 0.9 N and 0.06 N·m at 3σ."""
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Held-out validation of an inertial fit: predict a log the fit did not see and score the prediction per channel.
 
-For a held-out log with filtered motion and wrench (the same zero-phase filter as the fit, :mod:`ident.motion`),
+For a held-out log with filtered motion and wrench (the same zero-phase filter as the fit, :mod:`trajectories.numerics.filters`),
 in the sensor frame ``{T}`` (N, N·m)::
 
     ŵ_T,k = Y_T,k · π̂ + β,      β_j = mean_k (w_T,kj − Y_T,kj · π̂)
@@ -31,7 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, lowpass
-from ident.regressor import CHANNELS, N_INERTIAL, tcp_regressor_rows, wrench_in_tcp_axes
+from ident.regressor import CHANNELS, N_INERTIAL, tcp_regressor_rows
+from trajectories.frames import wrench_world_to_tcp
 
 SIGNAL_FACTOR = 3.0
 """A channel is scored against "a constant" only when its std is at least this many filtered-noise levels."""
@@ -69,7 +70,7 @@ class HeldOutScore:
 
 
 def filtered_noise_gain(rate_hz: float, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> float:
-    """``g``: the std of unit white noise after :func:`ident.motion.lowpass`, from its impulse response."""
+    """``g``: the std of unit white noise after :func:`trajectories.numerics.filters.lowpass`, from its impulse response."""
     n = int(max(64, 20 * rate_hz / cutoff_hz))
     impulse = np.zeros((2 * n + 1, 1))
     impulse[n] = 1.0
@@ -84,7 +85,7 @@ def score_held_out(name: str, rotation: NDArray[np.float64], accel: NDArray[np.f
     ``keep`` keeps the measured and predicted series (and ``time``) for plots."""
     rows = tcp_regressor_rows(rotation, accel, omega, alpha, bias=False)
     pred = np.einsum("jpn,p->nj", rows, np.asarray(pi, dtype=float)[:N_INERTIAL])
-    meas = wrench_in_tcp_axes(rotation, wrench_filtered)
+    meas = wrench_world_to_tcp(rotation, wrench_filtered)
     bias = np.mean(meas - pred, axis=0)
     pred = pred + bias
     err = meas - pred

@@ -139,7 +139,7 @@ def test_a_fault_during_a_sweep_keeps_the_log_and_writes_no_response(tmp_path, c
 def test_characterize_over_rtde_against_fake_ur_recovers_the_skew(tmp_path) -> None:
     """``control characterize --robot`` through the real ur_rtde client and ``control fake-ur``: on this loaded machine
     the client misses cycles (the log has gaps), which bent the filtered motion at every gap and gave 2.2 ms for a true
-    8 ms before the missed cycles were filled back onto the robot's grid (ident.missed_cycles)."""
+    8 ms before the missed cycles were filled back onto the robot's grid (trajectories.numerics.gaps)."""
     import os
     import subprocess
     import sys

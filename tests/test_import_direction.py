@@ -1,31 +1,29 @@
 """Imports run one way. Every module's imports (module level and inside functions) are parsed with ``ast`` and
 checked against the layer graph below; so are import cycles and I/O in the pure law.
 
-The layer graph (a module may import from its own layer and from the layers above it in this list, never below)::
+The layers are folders (a module may import from its own layer and from the layers above it in this list, never
+below; ``control/*.py`` is the files directly in ``control/``, a file named alone is placed apart from its folder)::
 
-    0  trajectories                 leaf: numpy/scipy/pinocchio only (frames, UR10e model, limits, sweeps, fourier,
-                                    preflight, numerics: filters, derivatives, gap filling, flange motion)
-    1  configs, control (package),  shared foundations: the YAML files, the mock-up's wrench model, config loading,
-       control.payload, .config,    logs, error types and exit codes, the robot interface (Robot, RobotState, codes)
-       .logs, .errors, .exit_codes, .yaml_io, .interrupts, .robot.interface, .robot.priority, .law.errors,
-       .analysis.coasts (log segmentation, read by ident's damping fit)
-    2  control.law                  the admittance law and the push-phase pipeline: no I/O, no robot layer at all
-    3  ident (not ident.cli)        identification: regressor, design, motion, fits, sweep execution, config writing
-    4  control.robot                backends: the registry, ur_rtde, the simulator, the fake UR controller
-    5  control.runner               the real-time loop (and control.run_stats, its status line and summary;
-                                    control.online_id, the online identification beside it, with online_core,
-                                    its estimating side, online_process, that side in a process of its own, and
-                                    phantom_motion, what a payload switch takes back)
-    6  control.analysis,            validation, push-phase fidelity, figures, report; the browser view (live and
-       control.view                 replay), which draws what the analysis finds
-    7  ident.cli, control.cli       the two command lines
+    0  trajectories/                leaf: numpy/scipy/pinocchio only (frames, UR10e model, limits, sweeps, fourier,
+                                    preflight, numerics: filters, derivatives, gap filling, coast segmentation,
+                                    flange motion, the online estimator's slope)
+    1  configs/, control/*.py,      shared foundations: the YAML files, the mock-up's wrench model, config loading,
+       control/config/              logs, error types and exit codes, the helper processes' plumbing
+       control/robot/interface.py,  the robot interface (Robot, RobotState, codes), the real-time priority of a
+       control/robot/priority.py,   paced loop, the law's error type: foundations kept in their family's folder
+       control/law/errors.py
+    2  control/law/                 the admittance law and the push-phase pipeline: no I/O, no robot layer at all
+    3  ident/                       identification: regressor, design, fits, sweep execution, config writing
+    4  control/robot/               backends: the registry, ur_rtde, the simulator, the fake UR controller
+    5  control/runner.py,           the real-time loop, its status line and summary, and the online identification
+       control/run_stats.py,        beside it
+       control/online/
+    6  control/analysis/,           validation, push-phase fidelity, figures, report; the browser view (live and
+       control/view/                replay), which draws what the analysis finds
+    7  ident/cli/, control/cli/     the two command lines
 
-Reasons for the non-obvious placements: ``ident`` sits below ``control.robot`` because ``ident.sweep`` drives any
-:class:`~control.robot.interface.Robot` it is given (the CLI picks the backend); ``control.analysis.coasts`` is the
-segmentation of a log into coasts that ``ident``'s damping fit and the validation both read, so it sits with the
-foundations although it lives in ``analysis/``; ``control.robot.priority`` (the real-time priority of a paced loop,
-stdlib only) is used by both ``ident.sweep`` and the runner, so it is a foundation beside the robot interface;
-``control.law.errors`` (stdlib only) is the law's error type, listed among the user errors by ``control.errors``.
+``ident`` sits below ``control/robot/`` because ``ident.sweep`` drives any :class:`~control.robot.interface.Robot`
+it is given (the CLI picks the backend).
 """
 
 from __future__ import annotations
@@ -39,18 +37,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("trajectories", "ident", "control", "configs")
 
-# (rank, module prefixes), most specific prefix wins.
+# (rank, places): a folder ``x/`` holds every module below it, ``x/*.py`` the files directly in it, ``x/y.py`` one
+# module; the most specific place wins (a file over ``x/*.py`` over the longest folder).
 LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
-    (0, ("trajectories",)),
-    (1, ("configs", "control", "control.payload", "control.config", "control.logs", "control.errors",
-         "control.robot.interface", "control.robot.priority", "control.law.errors", "control.analysis.coasts")),
-    (2, ("control.law",)),
-    (3, ("ident",)),
-    (4, ("control.robot",)),
-    (5, ("control.runner", "control.run_stats", "control.online_id", "control.online_core", "control.online_process",
-         "control.phantom_motion")),
-    (6, ("control.analysis", "control.view")),
-    (7, ("ident.cli", "control.cli")),
+    (0, ("trajectories/",)),
+    (1, ("configs/", "control/*.py", "control/config/",
+         "control/robot/interface.py", "control/robot/priority.py", "control/law/errors.py")),
+    (2, ("control/law/",)),
+    (3, ("ident/",)),
+    (4, ("control/robot/",)),
+    (5, ("control/runner.py", "control/run_stats.py", "control/online/")),
+    (6, ("control/analysis/", "control/view/")),
+    (7, ("ident/cli/", "control/cli/")),
 )
 
 # Calls and imports that are I/O, not allowed in control.law (the law is pure math, driven by the runner).
@@ -123,13 +121,25 @@ def imports_of(name: str) -> list[Import]:
     return out
 
 
+def _specificity(place: str, path: str) -> int:
+    """How specifically ``place`` holds the file ``path`` (relative to the root): -1 when it does not hold it."""
+    if place.endswith("/*.py"):
+        folder = place[: -len("*.py")]
+        return 2 * len(folder) if path.startswith(folder) and "/" not in path[len(folder):] else -1
+    if place.endswith("/"):
+        return 2 * len(place) - 1 if path.startswith(place) else -1
+    return 10_000 if path == place else -1
+
+
 def rank(module: str) -> int:
-    best, best_len = -1, -1
-    for r, prefixes in LAYERS:
-        for p in prefixes:
-            if (module == p or module.startswith(p + ".")) and len(p) > best_len:
-                best, best_len = r, len(p)
-    assert best >= 0, f"{module} is in no layer: add it to LAYERS in {Path(__file__).name}"
+    path = MODULES[module].relative_to(ROOT).as_posix()
+    best, best_score = -1, -1
+    for r, places in LAYERS:
+        for place in places:
+            score = _specificity(place, path)
+            if score > best_score:
+                best, best_score = r, score
+    assert best >= 0, f"{module} is in no layer: add its folder to LAYERS in {Path(__file__).name}"
     return best
 
 
@@ -160,7 +170,7 @@ def test_trajectories_is_a_leaf() -> None:
             for n in names:
                 top = n.split(".")[0]
                 assert top in ("__future__", "trajectories", "numpy", "scipy", "pinocchio", "math", "abc",
-                               "dataclasses", "typing", "functools"), f"{name}:{node.lineno} imports {n}"
+                               "dataclasses", "typing", "functools", "collections"), f"{name}:{node.lineno} imports {n}"
 
 
 def test_the_law_does_not_import_the_robot_layer() -> None:

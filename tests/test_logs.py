@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from control.analysis.coasts import coast_segments
+from trajectories.numerics.coasts import coast_segments
 from control.logs import LogData, LogError, LogWriter, meta_path, read_log
 
 

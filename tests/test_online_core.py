@@ -1,4 +1,4 @@
-"""The estimating side of the online identification (``control.online_core``): the residual drag on the reading
+"""The estimating side of the online identification (``control.online.estimation``): the residual drag on the reading
 as a parameter of the estimator with the configured drag as its prior, against a drag added to
 independently simulated sensor data."""
 
@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from control.online_core import RECORD_WIDTH, EstimationCore, fill_record
-from control.payload import InertialParams
+from control.online.estimation import RECORD_WIDTH, EstimationCore, fill_record
+from control.payload import PAPER_NOISE_STD, InertialParams
 from ident.online import DRAG as AT_DRAG
-from ident.synthetic import PAPER_NOISE_STD, SweepSpec, sweep_columns
+from ident.synthetic import SweepSpec, sweep_columns
 
 RATE = 500.0
 TRUTH = InertialParams(7.148, [0.1228, -0.0145, -0.0142], np.diag([0.384, 0.505, 0.290]))

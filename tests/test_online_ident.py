@@ -16,8 +16,9 @@ from control.payload import InertialParams
 from ident.fit import FitOptions, run_fit
 from trajectories.frames import rotvec_to_matrix_batch
 from ident.online import OnlineInertialEstimator, OnlineSettings, WEAK_PRIOR_STD
-from ident.online_motion import CentredSlope
-from ident.synthetic import PAPER_NOISE_STD, SweepSpec, paper_protocol, sweep_columns, write_sweep_log
+from trajectories.numerics.centred_slope import CentredSlope
+from control.payload import PAPER_NOISE_STD
+from ident.synthetic import SweepSpec, paper_protocol, sweep_columns, write_sweep_log
 from ident.verdicts import NOT_DETERMINED
 
 RATE = 500.0
@@ -201,11 +202,11 @@ def test_the_absolute_mass_is_judged_on_the_data_alone() -> None:
 
 
 def test_the_loops_instrument_removes_the_bias_of_noisy_differentiated_motion() -> None:
-    """What ``control run`` runs (:class:`control.online_core.EstimationCore`, 500 Hz) on the same noisy speed as above:
+    """What ``control run`` runs (:class:`control.online.estimation.EstimationCore`, 500 Hz) on the same noisy speed as above:
     its instrument is the measured motion one whole slope window earlier, whose speed noise is disjoint from the
     regressor's. Least squares on the same records is attenuated (above); the core's estimate is within 4σ of the
     truth in mass, CoM and the inertia's diagonal (the config: the true body, so that its 10 % prior is fair)."""
-    from control.online_core import RECORD_WIDTH, EstimationCore, fill_record
+    from control.online.estimation import RECORD_WIDTH, EstimationCore, fill_record
 
     rest = _sweeps(TRUTH, 7, [SweepSpec("translation", 0, 0.0, 0.5, 2.0)])[0]  # the loop starts at rest
     sweeps = [rest] + _sweeps(TRUTH, 21, paper_protocol(cycles=2, rotation_s=6.0))

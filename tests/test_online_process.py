@@ -12,14 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import control.online_id as online_id
+import control.online.identification as online_id
 from control.config import CONFIG_DIR, load_mockup, load_robot_limits, load_scenario
 from control.logs import read_log
-from control.online_core import RECORD_WIDTH, EstimationCore, fill_record
-from control.online_process import EstimatorProcess
+from control.online.estimation import RECORD_WIDTH, EstimationCore, fill_record
+from control.online.process import EstimatorProcess
 from control.robot.sim.backend import SimRobot
 from control.runner import RunOptions, StopRequest, run_session
-from ident.synthetic import PAPER_NOISE_STD
+from control.payload import PAPER_NOISE_STD
 
 RATE = 125.0
 SCENARIOS = CONFIG_DIR / "scenarios"

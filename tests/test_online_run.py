@@ -11,7 +11,7 @@ import pytest
 
 from control.config import CONFIG_DIR, load_mockup, load_robot_limits, load_scenario
 from control.logs import read_log
-from control.online_id import LOG_FIELDS
+from control.online.identification import LOG_FIELDS
 from control.robot.sim.backend import SimRobot
 from control.runner import RunOptions, run_session
 

@@ -1,4 +1,4 @@
-"""What a payload switch takes back (:mod:`control.phantom_motion`): the motion a new body's weight gave
+"""What a payload switch takes back (:mod:`control.online.phantom_motion`): the motion a new body's weight gave
 the emulated body while it was read as a push, and nothing an operator's push gave after it.
 
 The ledger is checked on a body whose law is written out here (``v' = v + F·dt/m``, no decay: the increments are
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from control.phantom_motion import QUIET_GAP_S, PhantomMotion
+from control.online.phantom_motion import QUIET_GAP_S, PhantomMotion
 
 RATE = 125.0
 DT = 1.0 / RATE

@@ -6,8 +6,8 @@ import numpy as np
 
 from control.payload import InertialParams, sensor_wrench
 from ident.regressor import (N_PARAMS, NormalEquations, information_matrix, regressor_channels, tcp_regressor_rows,
-                             wrench_regressor, wrench_in_tcp_axes)
-from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix
+                             wrench_regressor)
+from trajectories.frames import matrix_to_rotvec, rotvec_to_matrix, wrench_world_to_tcp
 
 
 def _random_params(rng: np.random.Generator) -> InertialParams:
@@ -85,13 +85,13 @@ def test_normal_equations_reproduce_direct_weighted_least_squares() -> None:
     np.testing.assert_allclose(ne.rss(theta), np.sum(resid**2, axis=0), rtol=1e-8)
     # Sensor-frame path (what ident fit accumulates): the same fit when the noise is isotropic per block.
     ne_t = NormalEquations()
-    ne_t.add_rows(tcp_regressor_rows(rots, acc, om, al), wrench_in_tcp_axes(rots, w))
+    ne_t.add_rows(tcp_regressor_rows(rots, acc, om, al), wrench_world_to_tcp(rots, w))
     theta_t = np.linalg.solve(ne_t.information(q), ne_t.rhs(q))
     np.testing.assert_allclose(theta_t, ref, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(information_matrix(rots, acc, om, al, sig, chunk=77), ys.T @ ys, rtol=1e-10, atol=1e-8)
 
 
-# ------------------------------------------------------------------------------------------ motion (ident.motion)
+# ------------------------------------------------------------------------------------------ motion (trajectories.numerics.motion)
 
 
 def test_batch_rotations_match_frames() -> None:

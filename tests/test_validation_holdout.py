@@ -22,7 +22,7 @@ from control.config import load_scenario
 from control.payload import InertialParams
 from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, lowpass
 from ident.regressor import CHANNELS
-from ident.synthetic import PAPER_NOISE_STD as NOISE_STD
+from control.payload import PAPER_NOISE_STD as NOISE_STD
 from ident.synthetic import HOME_ROTATION, SweepSpec, paper_protocol, sweep_columns, write_sweep_log
 
 RATE = 500.0

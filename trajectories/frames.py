@@ -108,6 +108,21 @@ def world_to_tcp(rotation: ArrayLike, vectors_world: ArrayLike) -> NDArray[np.fl
     return np.asarray(vectors_world, dtype=float) @ rm
 
 
+def world_to_tcp_batch(rotations: ArrayLike, vectors_world: ArrayLike) -> NDArray[np.float64]:
+    """``x_T = R_kᵀ x_W`` per sample: rotations ``(N, 3, 3)`` (flange in world), vectors ``(N, 3)`` → ``(N, 3)``;
+    written out per component (much faster than batched tiny matmuls)."""
+    r = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    v = np.asarray(vectors_world, dtype=float).reshape(-1, 3)
+    return r[:, 0, :] * v[:, 0:1] + r[:, 1, :] * v[:, 1:2] + r[:, 2, :] * v[:, 2:3]
+
+
+def wrench_world_to_tcp(rotations: ArrayLike, wrenches_world: ArrayLike) -> NDArray[np.float64]:
+    """World-axis wrenches ``(N, 6)`` (N, N·m) in each sample's ``{T}`` axes: ``[R_kᵀF, R_kᵀτ]`` (the torque
+    point is unchanged)."""
+    w = np.asarray(wrenches_world, dtype=float).reshape(-1, 6)
+    return np.hstack([world_to_tcp_batch(rotations, w[:, :3]), world_to_tcp_batch(rotations, w[:, 3:])])
+
+
 def rotvec_to_matrix_batch(rotvec: ArrayLike) -> NDArray[np.float64]:
     """``exp(S(r))`` for each row of an ``(N, 3)`` array of rotation vectors (rad) → ``(N, 3, 3)``: scipy's
     vectorised ``Rotation.from_rotvec`` (through the quaternion; 2× faster than Rodrigues written per entry)."""

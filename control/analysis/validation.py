@@ -9,7 +9,7 @@ says why (:attr:`ValidationResult.notes`).
 
 What is computed (SI inside, mm, mm/s and degrees only in the result fields that say so):
 
-* **Coasts** (Section 3): :func:`control.analysis.coasts.coast_segments` on ``force_counter`` with ``N_conf`` at the log rate,
+* **Coasts** (Section 3): :func:`trajectories.numerics.coasts.coast_segments` on ``force_counter`` with ``N_conf`` at the log rate,
   at least ``min_coast_s`` (1 s) long.
 * **Simulation A** (controller replica): the logged ``wrench_filtered`` and ``brake_factor`` replayed through the
   controller's own :class:`control.law.body.FloatingBodyModel` from the sidecar's ``initial_pose``; position RMS
@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from control.analysis.coasts import CoastSegment, coast_segments
+from trajectories.numerics.coasts import CoastSegment, coast_segments
 from control.analysis.paper_convention import RotationConventions, mean_torque_about_com, rotation_conventions
 from control.config import ControllerParams
 from control.logs import LogLike, optional_vector

@@ -7,7 +7,7 @@ With the UR's payload configured to ``(m_cfg, c_cfg)`` the sensor reads (convent
 for the mock-up's true parameters ``p`` and the sensor bias ``b``. With the identified payload ``p̂`` (the sidecar's
 config or ``--payload``), the bias calibrated at rest ``b̂`` (sidecar ``bias``) and the flange motion from the logged
 actual pose and speed, differentiated once by the zero-phase filter that ``ident fit`` uses
-(:func:`ident.motion.estimate_motion`), every row gets
+(:func:`trajectories.numerics.motion.estimate_motion`), every row gets
 
     ŵ_ext = w_read − b̂ − sensor_wrench(p̂, R, a_o, ω, α) + gravity_wrench(m_cfg, c_cfg, R) + k_drag·[v, 0]
 
@@ -71,7 +71,7 @@ CONTACT_SIGMAS = 6.0
 """Contact where the smoothed estimate's force exceeds this many σ of its own spread at rest."""
 MARGIN_S = 2.5 / DEFAULT_CUTOFF_HZ
 """Longest extension of a contact on either side (s) while the smoothed force along the push stays positive: the
-zero-phase filter's smear lasts ``2.5/f_c`` (:func:`ident.motion.edge_samples`)."""
+zero-phase filter's smear lasts ``2.5/f_c`` (:func:`trajectories.numerics.filters.edge_samples`)."""
 BASELINE_S = 1.0
 """Quiet rows before a push whose mean estimate is the drift of the bias since the calibration."""
 

@@ -4,7 +4,7 @@ reaction, with 1σ. Pure math, no I/O (``control characterize``).
 On a sweep of known payload (the identified one) the sensor must read, with no external wrench,
 ``p(t) = sensor_wrench(payload, R, a_o, ω, α) − gravity_wrench(configured payload)``
 (:func:`control.analysis.wrench_estimate.inertial_reading`, the project's one payload model) on the motion measured
-from the logged poses (:func:`ident.motion.estimate_motion`, zero-phase). In the sensor frame ``{T}``
+from the logged poses (:func:`trajectories.numerics.motion.estimate_motion`, zero-phase). In the sensor frame ``{T}``
 (``w_T = Bᵀ w``, where a zeroing offset and a bias are constant) the reading is that wrench ``s`` late::
 
     m_T(t_i) = p_T(t_i − s) + o_j + noise          (o_j: one constant 6-vector per log j)
@@ -29,6 +29,7 @@ from scipy.optimize import minimize_scalar
 
 from control.analysis.wrench_estimate import inertial_reading
 from control.payload import InertialParams
+from trajectories.frames import wrench_world_to_tcp
 from trajectories.numerics.gaps import fill_missed_cycles
 from trajectories.numerics.motion import estimate_motion
 from trajectories.numerics.filters import lowpass
@@ -58,13 +59,6 @@ class SkewFit:
     samples: int
 
 
-def to_sensor_frame(rotation: ArrayLike, wrench: ArrayLike) -> NDArray[np.float64]:
-    """``Bᵀ w`` per row: world-axes wrenches into the sensor frame of each row's rotation ``(N, 3, 3)``."""
-    r = np.asarray(rotation, dtype=float)
-    w = np.asarray(wrench, dtype=float)
-    return np.concatenate([np.einsum("nji,nj->ni", r, w[:, :3]), np.einsum("nji,nj->ni", r, w[:, 3:])], axis=1)
-
-
 def skew_segment(time_s: ArrayLike, pose: ArrayLike, reading: ArrayLike, payload: InertialParams,
                  configured_mass: float = 0.0, configured_com: ArrayLike = (0.0, 0.0, 0.0),
                  cutoff_hz: float = CUTOFF_HZ) -> SkewSegment:
@@ -73,7 +67,7 @@ def skew_segment(time_s: ArrayLike, pose: ArrayLike, reading: ArrayLike, payload
     speed is half a step old, which read as −0.5 ms of skew), the payload's reading on it
     (the controller's payload ``configured_*`` compensated, as in ``actual_TCP_force``), both low-passed and in
     ``{T}``; the filter's edge samples dropped."""
-    # The filter runs over samples: a log's missed cycles first go back onto the robot's grid (ident.missed_cycles).
+    # The filter runs over samples: a log's missed cycles first go back onto the robot's grid (trajectories.numerics.gaps).
     t, pose, (reading,), _ = fill_missed_cycles(time_s, pose, reading)
     rate = float((len(t) - 1) / (t[-1] - t[0]))
     motion = estimate_motion(t, pose, None, rate, cutoff_hz)
@@ -81,7 +75,7 @@ def skew_segment(time_s: ArrayLike, pose: ArrayLike, reading: ArrayLike, payload
     measured = lowpass(np.asarray(reading, dtype=float), rate, cutoff_hz)
     keep = motion.valid
     rot = motion.rotation[keep]
-    return SkewSegment(t[keep], to_sensor_frame(rot, measured[keep]), to_sensor_frame(rot, predicted[keep]))
+    return SkewSegment(t[keep], wrench_world_to_tcp(rot, measured[keep]), wrench_world_to_tcp(rot, predicted[keep]))
 
 
 class _Problem:

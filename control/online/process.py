@@ -1,11 +1,11 @@
 """The online identification in a process of its own, for a loop paced by the wall clock (a real robot,
-``control fake-ur``, ``--realtime``). Process and shared-memory I/O; the math is :mod:`control.online_core`'s.
+``control fake-ur``, ``--realtime``). Process and shared-memory I/O; the math is :mod:`control.online.estimation`'s.
 
 Why a process: the estimator's solves take milliseconds and, in a thread of the loop's process, hold the GIL while
 the loop waits for it; the loop's p99.9 period is what a push feels (``benchmarks/closed_loop.py --online``).
 The loop writes one record per period into a :class:`control.shared_ring.SharedRing` (never waits) and polls a
 :class:`control.shared_ring.SharedSlot` for the newest estimate (one integer read when nothing is new). The child
-(:func:`_serve`) reads the ring every :data:`POLL_S`, runs :class:`control.online_core.EstimationCore` on every
+(:func:`_serve`) reads the ring every :data:`POLL_S`, runs :class:`control.online.estimation.EstimationCore` on every
 record in order, and writes the estimate into the slot after every update. Records it fell more than the ring's
 :data:`RING_CAPACITY` behind on are counted as lost and the slopes restart after them.
 
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control.child_process import start_child
-from control.online_core import RECORD_WIDTH, VIEW_WIDTH, EstimationCore, fill_record
+from control.online.estimation import RECORD_WIDTH, VIEW_WIDTH, EstimationCore, fill_record
 from control.payload import InertialParams
 from control.shared_ring import SharedRing, SharedSlot
 
@@ -78,14 +78,14 @@ def _serve(conn: Connection) -> None:
 
 class EstimatorProcess:
     """The loop's end: :meth:`put` a record per period, :meth:`poll` for a new estimate, :meth:`check` whether the
-    child still runs, :meth:`close` at the stop. Arguments as :class:`control.online_core.EstimationCore`'s."""
+    child still runs, :meth:`close` at the stop. Arguments as :class:`control.online.estimation.EstimationCore`'s."""
 
     def __init__(self, payload: InertialParams, rate_hz: float, rest_pose: NDArray[np.float64],
                  rest_raw_wrench: NDArray[np.float64], noise_std: NDArray[np.float64],
                  residual_drag: float = 0.0) -> None:
         self.ring = SharedRing(RECORD_WIDTH, RING_CAPACITY, prefix="ur-floating-online-")
         self.slot = SharedSlot(VIEW_WIDTH, prefix="ur-floating-online-")
-        self._proc, self._conn = start_child("control.online_process", (self.ring.fd, self.slot.fd))
+        self._proc, self._conn = start_child("control.online.process", (self.ring.fd, self.slot.fd))
         self._seen = 0
         self.died: str | None = None
         self.latest: list[float] | None = None  # the newest estimate polled, packed
@@ -105,7 +105,7 @@ class EstimatorProcess:
         return int(self._proc.pid)
 
     def put(self, *sample: Any) -> None:
-        """One period's sample, the arguments of :func:`control.online_core.fill_record` after ``out``; never
+        """One period's sample, the arguments of :func:`control.online.estimation.fill_record` after ``out``; never
         waits."""
         fill_record(self.ring.next_record(), *sample)
         self.ring.commit()
@@ -169,5 +169,5 @@ class EstimatorProcess:
                 "records_taken": self.records_taken, "records_lost": self.records_lost}
 
 
-if __name__ == "__main__":  # the estimator's process: python -m control.online_process FD
+if __name__ == "__main__":  # the estimator's process: python -m control.online.process FD
     _serve(Connection(int(sys.argv[1])))

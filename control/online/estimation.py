@@ -1,6 +1,6 @@
 """The estimating side of ``control run``'s online identification: one record per control period in, the
 current estimate out. It runs in the loop when the loop is unpaced (the simulator's own time: the run is then
-deterministic) and in a process of its own when paced (:mod:`control.online_process`); both run this class on
+deterministic) and in a process of its own when paced (:mod:`control.online.process`); both run this class on
 the same float64 records, so they give the same estimates bit for bit. Pure computation: no I/O.
 
 A record (:data:`RECORD_WIDTH` floats, :func:`fill_record`): robot time ``t`` (s), the flange pose and measured
@@ -14,7 +14,7 @@ whose speed decays exponentially, ``a = −v/τ``, the drag reads exactly as a m
 16 kg): without the term the fit took it for a new payload; with it, the mass from coasts is only as well known as
 the drag, and the σ say so.
 
-Per record: the causal accelerations (:class:`ident.online_motion.CentredSlope` on the measured twist), then
+Per record: the causal accelerations (:class:`trajectories.numerics.centred_slope.CentredSlope` on the measured twist), then
 :class:`ident.online.OnlineInertialEstimator`. The instrument is the same measured motion one whole slope window
 earlier (``2h + 1`` samples): its speed noise is disjoint from the regressor's, so it removes the attenuation bias
 as the instrumental-variable form needs, and it follows the arm. The emulated body's commanded motion, the
@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from control.payload import InertialParams, gravity_wrench
 from ident.online import OnlineInertialEstimator, OnlineSettings
-from ident.online_motion import CentredSlope, half_window_for
+from trajectories.numerics.centred_slope import CentredSlope, half_window_for
 from ident.verdicts import DETERMINED, INERTIA_ENTRIES, NOT_DETERMINED, WEAK
 from trajectories.frames import rotvec_to_matrix
 

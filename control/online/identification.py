@@ -1,11 +1,11 @@
 """Online identification beside ``control run``'s loop (``controller.online_identification``): the loop's
-side. Process I/O through :mod:`control.online_process` when paced; none otherwise.
+side. Process I/O through :mod:`control.online.process` when paced; none otherwise.
 
 Per logged period :meth:`OnlineIdentification.feed` hands the estimator one record
-(:func:`control.online_core.fill_record`: the flange pose and measured twist, the raw wrench, the contact flag). Paced by the wall clock (a real robot, ``control fake-ur``,
+(:func:`control.online.estimation.fill_record`: the flange pose and measured twist, the raw wrench, the contact flag). Paced by the wall clock (a real robot, ``control fake-ur``,
 ``--realtime``) the record goes into a shared-memory ring and the estimator runs in a process of its own
-(:class:`control.online_process.EstimatorProcess`); the loop polls a shared slot for its newest estimate and never
-waits for it. Unpaced (the simulator's own time) :class:`control.online_core.EstimationCore` runs in the loop at
+(:class:`control.online.process.EstimatorProcess`); the loop polls a shared slot for its newest estimate and never
+waits for it. Unpaced (the simulator's own time) :class:`control.online.estimation.EstimationCore` runs in the loop at
 once, so the run is deterministic (with a process, when an estimate arrives would depend on the machine's load).
 Both run the same core on the same records: the same estimates (``tests/test_online_process.py``).
 
@@ -41,12 +41,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from control.online_core import (AT_CHANGES, AT_COM, AT_MASS, AT_PRIOR_DROPPED, AT_STD, AT_VERDICTS,
+from control.online.estimation import (AT_CHANGES, AT_COM, AT_MASS, AT_PRIOR_DROPPED, AT_STD, AT_VERDICTS,
                                  DETERMINED_CODE, RECORD_WIDTH, VERDICT_NAMES, EstimateView, EstimationCore,
                                  fill_record)
-from control.online_process import EstimatorProcess
-from control.payload import InertialParams
-from ident.synthetic import PAPER_NOISE_STD
+from control.online.process import EstimatorProcess
+from control.payload import PAPER_NOISE_STD, InertialParams
 from ident.verdicts import DETERMINED, verdict
 
 SIGNIFICANCE = 3.0
@@ -57,7 +56,7 @@ it: its 3σ then stay within the ±25 % the loop is shown stable with (docs/how-
 ×0.75 and ×1.25 run to their duration), and it replaces a body more than 3σ off (a wrong configured mass)."""
 REWIND_WINDOW_S = 5.0
 """Updates within this long after a detected change's onset may take back what the new weight did to the body (s;
-how much: :mod:`control.phantom_motion`)."""
+how much: :mod:`control.online.phantom_motion`)."""
 CHECK_EVERY_S = 0.25
 """How often the loop asks whether the estimator's process still runs (s of loop time)."""
 LOG_FIELDS: tuple[tuple[str, int], ...] = (("online_mass", 1), ("online_com", 3), ("online_mass_std", 1),
@@ -194,7 +193,7 @@ class OnlineIdentification:
                                           dict(est.verdicts), float(cur.mass)))
         self.controller_payload = new
         # The change's onset goes with every update that follows it within REWIND_WINDOW_S: until the new body is
-        # fully taken its weight keeps reading as a push; control.phantom_motion says how much of the motion since
+        # fully taken its weight keeps reading as a push; control.online.phantom_motion says how much of the motion since
         # the onset that was (a push after the weight stopped passing the conditioner is kept).
         onset = None
         if est.changes > 0 and math.isfinite(est.onset_t) and est.last_t - est.onset_t <= REWIND_WINDOW_S:
