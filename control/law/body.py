@@ -221,6 +221,8 @@ class FloatingBodyModel:
         self._ibinv = ibinv
 
     # ---- the law
+    # Over 80 lines on purpose: Eqs. 10–16 unrolled into scalars in the paper's order, the real-time loop's hot path
+    # (no array allocation, no call per stage); the comments below mark each equation.
     def step(self, wrench_filtered: Sequence[float], brake_factor: float = 1.0) -> None:
         """Advance one period ``dt`` under the filtered wrench ``[F (N), τ about the TCP (N·m)]`` (world axes).
 

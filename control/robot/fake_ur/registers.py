@@ -292,6 +292,8 @@ class ControlScript:
         else:
             self._unsupported(cmd)
 
+    # Over 80 lines on purpose: one flat branch per command code of ur_rtde's control script (the motions first),
+    # so what one code does is read in one place.
     def _command(self, cmd: int) -> None:
         sim = self.sim
         if cmd in (1, 2, 3, 4):  # moveJ, moveJ_IK, moveL, moveL_FK
