@@ -1,5 +1,3 @@
-# Over 500 lines on purpose: the tick and I/O threads and the requests of all three ports share one lock and one
-# connection table; sockets (connections.py), RTDE outputs (outputs.py) and the fakeur extension live beside it.
 """The loopback UR controller: RTDE (30004), dashboard (29999) and script (30003) servers around the simulator.
 
 Two threads:
@@ -13,8 +11,9 @@ Two threads:
 
 Sockets are non-blocking and writes are buffered per connection (:mod:`control.robot.fake_ur.connections`), so a
 slow client never stalls the simulator; a client that stops reading altogether is dropped, as the real controller
-does. The RTDE outputs are :mod:`control.robot.fake_ur.outputs`; the ``fakeur …`` dashboard extension is
-:mod:`control.robot.fake_ur.extension`.
+does. The tick thread's cycle is :mod:`control.robot.fake_ur.tick`; the answers to complete requests on the three
+ports are :mod:`control.robot.fake_ur.requests`; the RTDE outputs are :mod:`control.robot.fake_ur.outputs`; the
+``fakeur …`` dashboard extension is :mod:`control.robot.fake_ur.extension`.
 
 Use it as a context manager::
 
@@ -25,8 +24,6 @@ Use it as a context manager::
 from __future__ import annotations
 
 import collections
-import math
-import os
 import selectors
 import socket
 import struct
@@ -41,11 +38,11 @@ from control.robot.fake_ur.connections import (DEFAULT_PORTS, Conn, DashboardCon
                                                ScriptConn, check_bind_address, listen)
 from control.robot.fake_ur.extension import fakeur_request
 from control.robot.fake_ur.outputs import RTDEOutputs
+from control.robot.fake_ur.requests import PortRequests
 from control.robot.fake_ur.registers import RUNTIME_PAUSED, RUNTIME_PLAYING, ControlScript, Registers
-from control.robot.fake_ur.script import QUIET_S, classify
+from control.robot.fake_ur.script import QUIET_S
+from control.robot.fake_ur.tick import RESYNC_S, TickThread
 
-RESYNC_S = 0.05
-"""When the tick thread falls this far behind wall-clock time it gives up catching up (counted as missed)."""
 
 
 # ------------------------------------------------------------------------------------------------- the server
@@ -66,7 +63,7 @@ class Stats:
     dropped: int = 0
 
 
-class FakeUR:
+class FakeUR(TickThread):
     """A loopback UR10e controller serving a :class:`control.robot.sim.engine.SimulatedUR10e` over RTDE.
 
     Args:
@@ -108,7 +105,6 @@ class FakeUR:
         self.stats = Stats()
         self._conns: set[Conn] = set()
         self._conns_lock = threading.Lock()
-        self._input_owners: dict[str, RTDEConn] = {}
         self._listeners: dict[socket.socket, str] = {}
         self._sel: selectors.BaseSelector | None = None
         self._wake_r: socket.socket | None = None
@@ -126,6 +122,7 @@ class FakeUR:
         """When True the simulator and the script loop are held (the stream goes on, repeating one tick)."""
         self._extra_delay_s = 0.0  # a "late_cycles" fault is active: packets leave this late
         self.outputs = RTDEOutputs(self)
+        self.requests = PortRequests(self)
         self.started = False
         self.tick_hooks: list[Callable[["FakeUR"], None]] = []
         """Called in the tick thread (lock held) after each simulator tick: test instrumentation."""
@@ -265,7 +262,7 @@ class FakeUR:
                 scripts = [c for c in self._conns if isinstance(c, ScriptConn) and c.deadline is not None]
             for c in scripts:
                 if c.deadline is not None and now >= c.deadline:
-                    self._program_received(c)
+                    self.requests.program_received(c)
                 elif c.deadline is not None:
                     timeout = min(timeout, max(0.0, c.deadline - now))
             try:
@@ -343,15 +340,16 @@ class FakeUR:
             chunk = b""
         if not chunk:
             if isinstance(conn, ScriptConn) and conn.inbuf:
-                self._program_received(conn)
+                self.requests.program_received(conn)
             self._close(conn, why="closed by the client")
             return False
         conn.inbuf += chunk
         try:
             if isinstance(conn, RTDEConn):
-                self._rtde_messages(conn)
-            elif isinstance(conn, DashboardConn):
-                self._dashboard_lines(conn)
+                self.requests.rtde_messages(conn)
+            elif isinstance(conn, DashboardConn) and not self.requests.dashboard_lines(conn):
+                self._close(conn, why="quit")
+                return False
             elif isinstance(conn, ScriptConn):
                 conn.deadline = time.monotonic() + QUIET_S
         except (protocol.ProtocolError, struct.error, ValueError, IndexError) as exc:
@@ -370,10 +368,7 @@ class FakeUR:
             except (KeyError, ValueError, OSError):
                 pass
         if isinstance(conn, RTDEConn):
-            with self.lock:
-                for name in conn.owned_inputs:
-                    if self._input_owners.get(name) is conn:
-                        del self._input_owners[name]
+            self.requests.release_inputs(conn)
         conn.close(reset=reset)
         if known:
             if reset:
@@ -381,235 +376,13 @@ class FakeUR:
             if self.verbose or reset:
                 self.log(f"{conn.kind} connection {conn.peer[0]}:{conn.peer[1]} {why}")
 
-    # ---------------------------------------------------------------------------------------------- RTDE
-    def _rtde_messages(self, conn: RTDEConn) -> None:
-        buf = conn.inbuf
-        while len(buf) >= protocol.HEADER_SIZE:
-            size, msg_type = protocol.HEADER.unpack_from(buf)
-            if size < protocol.HEADER_SIZE:
-                raise protocol.ProtocolError(f"message size {size}")
-            if len(buf) < size:
-                return
-            body = bytes(buf[protocol.HEADER_SIZE:size])
-            del buf[:size]
-            self._rtde_message(conn, msg_type, body)
-
-    def _rtde_message(self, conn: RTDEConn, msg_type: int, body: bytes) -> None:
-        P = protocol
-        if msg_type == P.DATA_PACKAGE:
-            recipe = conn.inputs.get(body[0]) if body else None
-            if recipe is None or len(body) != recipe.struct.size:
-                return  # the real controller ignores packages for unknown recipes
-            fields = recipe.unpack(body)
-            now = time.monotonic()
-            with self.lock:
-                self.registers.write(fields, now)
-            return
-        if msg_type == P.REQUEST_PROTOCOL_VERSION:
-            version = struct.unpack(">H", body[:2])[0] if len(body) >= 2 else 0
-            ok = version in (1, 2)
-            if ok:
-                conn.protocol_version = version
-            conn.send(P.pack_message(msg_type, bytes([1 if ok else 0])))
-        elif msg_type == P.GET_URCONTROL_VERSION:
-            conn.send(P.pack_message(msg_type, struct.pack(">IIII", *P.CONTROLLER_VERSION)))
-        elif msg_type == P.CONTROL_PACKAGE_SETUP_OUTPUTS:
-            if conn.protocol_version >= 2:
-                frequency = struct.unpack(">d", body[:8])[0]
-                names = P.split_names(body[8:])
-            else:
-                frequency, names = 125.0, P.split_names(body)
-            recipe = P.make_output_recipe(1, names, frequency)
-            if recipe.valid:
-                if not (0.0 < frequency <= self.rate_hz) or not math.isfinite(frequency):
-                    recipe = P._invalid_recipe(names, recipe.types, frequency)
-                    self.log(f"output setup at {frequency:g} Hz refused (1–{self.rate_hz:g} Hz)")
-                else:
-                    conn.getters = [self.getter(n) for n in names]
-                    conn.output = recipe
-                    conn.decimation = max(1, int(round(self.rate_hz / frequency)))
-            else:
-                missing = [n for n, t in zip(names, recipe.types) if t == P.NOT_FOUND]
-                self.log(f"output setup: unknown names {missing} (NOT_FOUND)")
-            conn.send(P.pack_message(msg_type, recipe.reply()))
-        elif msg_type == P.CONTROL_PACKAGE_SETUP_INPUTS:
-            names = P.split_names(body)
-            with self.lock:
-                in_use = {n for n in names if self._input_owners.get(n, conn) is not conn}
-                recipe = P.make_input_recipe(len(conn.inputs) + 1, names, in_use)
-                if recipe.valid:
-                    conn.inputs[recipe.recipe_id] = recipe
-                    for n in names:
-                        self._input_owners[n] = conn
-                        conn.owned_inputs.add(n)
-            if not recipe.valid:
-                bad = [f"{n} ({t})" for n, t in zip(names, recipe.types) if t in (P.NOT_FOUND, P.IN_USE)]
-                self.log(f"input setup refused: {', '.join(bad)}")
-            conn.send(P.pack_message(msg_type, recipe.reply()))
-        elif msg_type == P.CONTROL_PACKAGE_START:
-            ok = conn.output is not None or bool(conn.inputs)
-            conn.started = ok
-            if ok and self.wait_for_client:
-                self.wait_for_client = False
-                self.log("first RTDE client started: the simulator runs")
-            conn.send(P.pack_message(msg_type, bytes([1 if ok else 0])))
-        elif msg_type == P.CONTROL_PACKAGE_PAUSE:
-            conn.started = False
-            conn.send(P.pack_message(msg_type, bytes([1])))
-        elif msg_type == P.TEXT_MESSAGE:
-            pass
-        else:
-            self.log(f"RTDE message type {msg_type} not understood; ignored")
-
-    # ------------------------------------------------------------------------------------ dashboard, script
-    def _dashboard_lines(self, conn: DashboardConn) -> None:
-        while b"\n" in conn.inbuf:
-            line, _, rest = bytes(conn.inbuf).partition(b"\n")
-            conn.inbuf[:] = rest
-            request = line.decode("utf-8", errors="replace").strip("\r ")
-            if not request:
-                continue
-            with self.lock:
-                reply = dashboard.answer(request, self)
-            conn.send((reply + "\n").encode())
-            if self.verbose:
-                self.log(f"dashboard: {request!r} → {reply!r}")
-            if request.lower() in ("quit", "shutdown"):
-                self._close(conn, why="quit")
-                return
-
+    # ------------------------------------------------------------------------------------ dashboard hooks
     def dashboard_stop(self) -> None:
         self.script.stop("dashboard stop")
 
     def dashboard_unlock_protective_stop(self) -> bool:
         fn = getattr(self.sim, "unlock_protective_stop", None)
         return bool(fn()) if fn is not None else False
-
-    def _program_received(self, conn: ScriptConn) -> None:
-        program = conn.inbuf.decode("utf-8", errors="replace")
-        conn.inbuf.clear()
-        conn.deadline = None
-        kind = classify(program)
-        with self.lock:
-            if kind == "control":
-                self.script.load(program, time.monotonic())
-                if self.verbose:
-                    self.log(f"control script received ({len(program.splitlines())} lines)")
-            elif kind == "program":
-                self.script.stop("replaced by another program (not interpreted by the stand-in)")
-                self.log("a URScript program other than ur_rtde's control script was sent; it is not interpreted")
-            else:
-                self.log(f"URScript {kind} ignored: {program.strip()[:60]!r}")
-
-    # ------------------------------------------------------------------------------------------ tick thread
-    def _set_realtime_priority(self, offset: int = 0, record: bool = True) -> None:
-        if self.realtime_priority <= 0 or not hasattr(os, "sched_setscheduler"):
-            return
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(max(1, self.realtime_priority + offset)))
-            granted = True  # this thread only
-        except (PermissionError, OSError):
-            granted = False
-        if record:
-            self.realtime = granted
-
-    def _tick_loop(self) -> None:
-        self._set_realtime_priority()
-        period = self.period
-        next_t = time.monotonic()
-        while not self._stop.is_set():
-            t0 = time.monotonic()
-            late = t0 - next_t
-            if late > period:
-                self.stats.missed_cycles += 1
-            if late > RESYNC_S:
-                skipped = int(late / period)
-                self.stats.skipped_cycles += skipped
-                next_t = t0
-                late = 0.0
-            self.stats.max_lateness_s = max(self.stats.max_lateness_s, late)
-            try:
-                self._tick(t0)
-            except Exception as exc:  # never let the controller die silently mid-test
-                self.log(f"tick failed: {type(exc).__name__}: {exc}")
-                import traceback
-
-                traceback.print_exc()
-                self._stop.set()
-                return
-            self.stats.tick_compute_s.append(time.monotonic() - t0)
-            next_t += period
-            delay = next_t - time.monotonic()
-            if delay > 0:
-                self._stop.wait(delay) if delay > 0.02 else time.sleep(delay)
-
-    def _tick(self, now: float) -> None:
-        with self._conns_lock:
-            rtde = [c for c in self._conns if isinstance(c, RTDEConn)]
-        # Inputs first, as the controller reads its RTDE inputs at the start of a cycle: the newest servo
-        # target is used this tick, and the watchdog never blames a client for this process's own delays.
-        for c in rtde:
-            if c.inputs and not c.closed:
-                self._drain_rtde(c)
-        with self.lock:
-            if not (self.frozen or self.wait_for_client):
-                self.script.step(now)
-                self.sim.tick()
-                for hook in self.tick_hooks:
-                    hook(self)
-                self._faults()
-            self.stats.ticks += 1
-            if self._pending_drop is not None and now >= self._pending_drop[0]:
-                refuse_s = self._pending_drop[1]
-                self._pending_drop = None
-                self.log(f"dropping every connection (dashboard request); refusing new ones for {refuse_s:g} s")
-                self.drop_connections(refuse_s=refuse_s)
-            due = [c for c in rtde if c.started and c.output is not None and not c.closed
-                   and self.stats.ticks % c.decimation == 0]
-            packets = []
-            if due:
-                self.outputs.new_tick()
-                for c in due:
-                    recipe = c.output
-                    assert recipe is not None
-                    body = recipe.pack([g() for g in c.getters])
-                    packets.append((c, protocol.pack_message(protocol.DATA_PACKAGE, body)))
-        release = now + self._extra_delay_s
-        for c, pkt in packets:
-            if self._extra_delay_s > 0.0 or c.delayed:
-                c.delayed.append((release, pkt))
-                self.stats.delayed_packets += 1
-            else:
-                c.send(pkt)
-            c.packets_sent += 1
-            self.stats.packets_sent += 1
-        for c in rtde:
-            while c.delayed and c.delayed[0][0] <= now and c.send(c.delayed.popleft()[1]):
-                pass
-            if c.pending:
-                c.flush()
-        for c in rtde:
-            if c.closed and not self._stop.is_set():
-                self._close(c, why="not reading its data (backlog over 1 MiB)")
-                self._wake()
-
-    # ---------------------------------------------------------------------------------------------- faults
-    def _faults(self) -> None:
-        """Scenario faults that live on the wire: a dropped connection and late packets (the simulator's
-        ``protective_stop`` fault needs nothing here: it shows in the safety fields and pauses the script)."""
-        connected = bool(self.sim.connected)
-        if not connected and not self._sim_refusing:
-            self._sim_refusing = True
-            self.log("fault: connection lost (scenario); resetting every client connection")
-            self.script.stop("connection lost: the control script dies with it")
-            self.drop_connections()
-        elif connected and self._sim_refusing:
-            self._sim_refusing = False
-            self.log("fault over: accepting connections again")
-        delay = float(self.sim.late_cycle_delay()) if hasattr(self.sim, "late_cycle_delay") else 0.0
-        if delay != self._extra_delay_s:
-            self.log(f"fault: late packets, +{delay * 1e3:.1f} ms each" if delay else "fault over: packets on time")
-        self._extra_delay_s = delay
 
     # ------------------------------------------------------------------------------- dashboard extensions
     def request_drop(self, refuse_s: float) -> None:
