@@ -152,94 +152,107 @@ def _f(x: float | None, fmt: str) -> str:
     return "–" if x is None or not math.isfinite(float(x)) else format(float(x), fmt)
 
 
+def _table2(cs: list[Any]) -> list[str]:
+    """Table 2 (per coast: entry, speed error, correlation, residual wrench), its mean ± std, the torque about the
+    CoM, and the residual with and without the sensor correction where the validation computed both."""
+    out = ["| coast | start (s) | axis | v0 (mm/s) | coast (s) | speed RMS (mm/s) | correlation | ‖F‖res (N) | ‖τ‖res (N·m) |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for c in cs:
+        out.append(f"| {c.index} | {c.start_s:.2f} | {c.axis} | {c.v0_mm_s:.1f} | {c.duration_s:.2f} | "
+                   f"{_f(c.speed_rms_mm_s, '.3f')} | {_f(c.correlation, '.4f')} | {_f(c.residual_force_n, '.3f')} | "
+                   f"{_f(c.residual_torque_nm, '.3f')} |")
+    if len(cs) > 1:
+        cols = [[c.speed_rms_mm_s for c in cs], [c.correlation for c in cs],
+                [c.residual_force_n for c in cs], [c.residual_torque_nm for c in cs]]
+        stats = [summary_stats(col) for col in cols]
+        fm = (".3f", ".4f", ".3f", ".3f")
+        out.append("| mean |  |  |  |  | " + " | ".join(_f(s[0] if s else None, f) for s, f in zip(stats, fm)) + " |")
+        out.append("| ± std |  |  |  |  | " + " | ".join(_f(s[1] if s else None, f) for s, f in zip(stats, fm)) + " |")
+    out.append("\n‖τ‖res is about the TCP; about the CoM (Eq. 13, configured CoM): "
+               + ", ".join(f"coast {c.index} {_f(c.residual_torque_com_nm, '.3f')} N·m" for c in cs) + ".\n")
+    corrected = [c for c in cs if c.correction is not None]
+    if corrected:
+        out.append("\nResidual during the coasts without → with the sensor correction ("
+                   + ("applied in the run" if corrected[0].correction["applied"] else "not applied in the run")
+                   + "): ‖F‖res is the paper's mean of the norm, ‖mean F‖ its systematic part.\n")
+        out.append("| coast | ‖F‖res (N) | ‖mean F‖ (N) | ‖τ‖res (N·m) |")
+        out.append("| --- | --- | --- | --- |")
+        for c in corrected:
+            w, wo = c.correction["with"], c.correction["without"]
+            out.append(f"| {c.index} | {wo['residual_force_n']:.3f} → {w['residual_force_n']:.3f} | "
+                       f"{wo['residual_force_mean_n']:.3f} → {w['residual_force_mean_n']:.3f} | "
+                       f"{wo['residual_torque_nm']:.3f} → {w['residual_torque_nm']:.3f} |")
+    return out
+
+
+def _table3_and_checks(cs: list[Any]) -> list[str]:
+    """Table 3 (coast-entry velocity in ``{T}``) and the Simulation A / B / Eq. 17 checks per coast."""
+    out = ["\n## Coast-entry velocity in the TCP frame (Table 3)\n",
+           "| coast | world axis | v0,xT (mm/s) | v0,yT (mm/s) | v0,zT (mm/s) | ‖v0‖ (mm/s) |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for c in cs:
+        v = c.v0_tcp_mm_s
+        out.append(f"| {c.index} | {c.axis} | {v[0]:+.1f} | {v[1]:+.1f} | {v[2]:+.1f} | {c.v0_mm_s:.1f} |")
+    out.append("\n## Simulation checks\n")
+    out.append("| coast | replica RMS, Sim. A (mm) | max \\|Sim. B − Eq. 17\\| (mm/s) | "
+               "max \\|Sim. B − continuous Eq. 17\\| (mm/s) |")
+    out.append("| --- | --- | --- | --- |")
+    for c in cs:
+        out.append(f"| {c.index} | {_f(c.replica_rms_mm, '.3g')} | {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} | "
+                   f"{_f(c.continuous_vs_sim_b_max_mm_s, '.3g')} |")
+    out.append("\nEq. 17 is taken with the discrete damping factor, s_k = s0·λ_t^k·(1 − b_t·dt/m)^k, the exact "
+               "solution of Eqs. 10–11 with zero force; the printed continuous form exp(−b_t·t/m) differs from it "
+               "by the Euler step only (last column).")
+    return out
+
+
+def _rotation_table(rot: Any) -> list[str]:
+    if rot is None:
+        return ["Not computed (see the notes)."]
+    out = ["| | R_X | R_Y | R_Z | total |", "| --- | --- | --- | --- | --- |",
+           "| rotation RMS error (°) | " + " | ".join(_f(x, ".3f") for x in rot.rms_deg) +
+           f" | {_f(rot.total_rms_deg, '.3f')} |"]
+    if rot.omega_rms_deg_s is not None:
+        out.append("| angular velocity RMS error (°/s) | " + " | ".join(_f(x, ".3f") for x in rot.omega_rms_deg_s) + " | |")
+    if rot.conventions is not None:
+        v = rot.conventions
+        out.append("| paper convention RMS error (°) | " + " | ".join(_f(x, ".3f") for x in v.paper_rms_deg) +
+                   f" | {_f(v.paper_total_rms_deg, '.3f')} |")
+        out.append(f"| geodesic robot-vs-model RMS error (°) | | | | {_f(v.geodesic_rms_deg, '.3f')} |")
+    return out
+
+
+def _tracking_rows(trk: Any) -> list[str]:
+    return ["| pos. RMS (mm) | pos. peak (mm) | rot. RMS (°) | rot. peak (°) |", "| --- | --- | --- | --- |",
+            f"| {_f(trk.pos_rms_mm, '.3f')} | {_f(trk.pos_peak_mm, '.3f')} | {_f(trk.rot_rms_deg, '.4f')} | "
+            f"{_f(trk.rot_peak_deg, '.4f')} |"]
+
+
+def _tracking_table(result: ValidationResult) -> list[str]:
+    """Table 4: the commanded pose against the actual one; with a target pose, the model pose's whole lag too."""
+    trk = result.tracking
+    if trk is None:
+        return ["Not computed (see the notes)."]
+    out = [f"Commanded pose: `{trk.source}`.\n", *_tracking_rows(trk)]
+    if result.command_tracking is not None:
+        out.append("\nThe pose sent to servoL (`model_pose`) against the actual pose, i.e. the whole servo lag "
+                   "(lookahead and gain included), for comparison:\n")
+        out += _tracking_rows(result.command_tracking)
+    return out
+
+
 def tables_markdown(result: ValidationResult) -> str:
     """Tables 2, 3 and 4 of the paper (and the Sim. A/B checks, rotation, brake) as markdown."""
-    out: list[str] = []
-    cs = result.coasts
-    out.append("## Coast-phase validation (Table 2)\n")
-    if cs:
-        out.append("| coast | start (s) | axis | v0 (mm/s) | coast (s) | speed RMS (mm/s) | correlation | ‖F‖res (N) | ‖τ‖res (N·m) |")
-        out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-        for c in cs:
-            out.append(f"| {c.index} | {c.start_s:.2f} | {c.axis} | {c.v0_mm_s:.1f} | {c.duration_s:.2f} | "
-                       f"{_f(c.speed_rms_mm_s, '.3f')} | {_f(c.correlation, '.4f')} | {_f(c.residual_force_n, '.3f')} | "
-                       f"{_f(c.residual_torque_nm, '.3f')} |")
-        if len(cs) > 1:
-            cols = [[c.speed_rms_mm_s for c in cs], [c.correlation for c in cs],
-                    [c.residual_force_n for c in cs], [c.residual_torque_nm for c in cs]]
-            stats = [summary_stats(col) for col in cols]
-            fm = (".3f", ".4f", ".3f", ".3f")
-            out.append("| mean |  |  |  |  | " + " | ".join(_f(s[0] if s else None, f) for s, f in zip(stats, fm)) + " |")
-            out.append("| ± std |  |  |  |  | " + " | ".join(_f(s[1] if s else None, f) for s, f in zip(stats, fm)) + " |")
-        out.append("\n‖τ‖res is about the TCP; about the CoM (Eq. 13, configured CoM): "
-                   + ", ".join(f"coast {c.index} {_f(c.residual_torque_com_nm, '.3f')} N·m" for c in cs) + ".\n")
-        corrected = [c for c in cs if c.correction is not None]
-        if corrected:
-            out.append("\nResidual during the coasts without → with the sensor correction ("
-                       + ("applied in the run" if corrected[0].correction["applied"] else "not applied in the run")
-                       + "): ‖F‖res is the paper's mean of the norm, ‖mean F‖ its systematic part.\n")
-            out.append("| coast | ‖F‖res (N) | ‖mean F‖ (N) | ‖τ‖res (N·m) |")
-            out.append("| --- | --- | --- | --- |")
-            for c in corrected:
-                w, wo = c.correction["with"], c.correction["without"]
-                out.append(f"| {c.index} | {wo['residual_force_n']:.3f} → {w['residual_force_n']:.3f} | "
-                           f"{wo['residual_force_mean_n']:.3f} → {w['residual_force_mean_n']:.3f} | "
-                           f"{wo['residual_torque_nm']:.3f} → {w['residual_torque_nm']:.3f} |")
-        out.append("\n## Coast-entry velocity in the TCP frame (Table 3)\n")
-        out.append("| coast | world axis | v0,xT (mm/s) | v0,yT (mm/s) | v0,zT (mm/s) | ‖v0‖ (mm/s) |")
-        out.append("| --- | --- | --- | --- | --- | --- |")
-        for c in cs:
-            v = c.v0_tcp_mm_s
-            out.append(f"| {c.index} | {c.axis} | {v[0]:+.1f} | {v[1]:+.1f} | {v[2]:+.1f} | {c.v0_mm_s:.1f} |")
-        out.append("\n## Simulation checks\n")
-        out.append("| coast | replica RMS, Sim. A (mm) | max \\|Sim. B − Eq. 17\\| (mm/s) | "
-                   "max \\|Sim. B − continuous Eq. 17\\| (mm/s) |")
-        out.append("| --- | --- | --- | --- |")
-        for c in cs:
-            out.append(f"| {c.index} | {_f(c.replica_rms_mm, '.3g')} | {_f(c.analytic_vs_sim_b_max_mm_s, '.3g')} | "
-                       f"{_f(c.continuous_vs_sim_b_max_mm_s, '.3g')} |")
-        out.append("\nEq. 17 is taken with the discrete damping factor, s_k = s0·λ_t^k·(1 − b_t·dt/m)^k, the exact "
-                   "solution of Eqs. 10–11 with zero force; the printed continuous form exp(−b_t·t/m) differs from it "
-                   "by the Euler step only (last column).")
+    out = ["## Coast-phase validation (Table 2)\n"]
+    if result.coasts:
+        out += _table2(result.coasts) + _table3_and_checks(result.coasts)
     else:
         out.append("No coast of at least 1 s was found in this log (see the notes).")
     if result.replica is not None:
         out.append(f"\nSimulation A over the whole log: position RMS {result.replica.rms_mm:.3g} mm, largest "
                    f"orientation difference {result.replica.max_rotation_deg:.3g}° (a faithful replay gives exactly 0).")
-    out.append("\n## Rotation (Figs. 7–8)\n")
-    rot = result.rotation
-    if rot is not None:
-        out.append("| | R_X | R_Y | R_Z | total |")
-        out.append("| --- | --- | --- | --- | --- |")
-        out.append("| rotation RMS error (°) | " + " | ".join(_f(x, ".3f") for x in rot.rms_deg) +
-                   f" | {_f(rot.total_rms_deg, '.3f')} |")
-        if rot.omega_rms_deg_s is not None:
-            out.append("| angular velocity RMS error (°/s) | " + " | ".join(_f(x, ".3f") for x in rot.omega_rms_deg_s) + " | |")
-        if rot.conventions is not None:
-            v = rot.conventions
-            out.append("| paper convention RMS error (°) | " + " | ".join(_f(x, ".3f") for x in v.paper_rms_deg) +
-                       f" | {_f(v.paper_total_rms_deg, '.3f')} |")
-            out.append(f"| geodesic robot-vs-model RMS error (°) | | | | {_f(v.geodesic_rms_deg, '.3f')} |")
-    else:
-        out.append("Not computed (see the notes).")
-    out.append("\n## Servo tracking (Table 4)\n")
-    trk = result.tracking
-    if trk is not None:
-        out.append(f"Commanded pose: `{trk.source}`.\n")
-        out.append("| pos. RMS (mm) | pos. peak (mm) | rot. RMS (°) | rot. peak (°) |")
-        out.append("| --- | --- | --- | --- |")
-        out.append(f"| {_f(trk.pos_rms_mm, '.3f')} | {_f(trk.pos_peak_mm, '.3f')} | {_f(trk.rot_rms_deg, '.4f')} | "
-                   f"{_f(trk.rot_peak_deg, '.4f')} |")
-        cmd = result.command_tracking
-        if cmd is not None:
-            out.append("\nThe pose sent to servoL (`model_pose`) against the actual pose, i.e. the whole servo lag "
-                       "(lookahead and gain included), for comparison:\n")
-            out.append("| pos. RMS (mm) | pos. peak (mm) | rot. RMS (°) | rot. peak (°) |")
-            out.append("| --- | --- | --- | --- |")
-            out.append(f"| {_f(cmd.pos_rms_mm, '.3f')} | {_f(cmd.pos_peak_mm, '.3f')} | {_f(cmd.rot_rms_deg, '.4f')} | "
-                       f"{_f(cmd.rot_peak_deg, '.4f')} |")
-    else:
-        out.append("Not computed (see the notes).")
+    out += ["\n## Rotation (Figs. 7–8)\n", *_rotation_table(result.rotation)]
+    out += ["\n## Servo tracking (Table 4)\n", *_tracking_table(result)]
     out.append("\n## Singularity brake\n")
     out.append("Unknown (no brake_factor column)." if result.brake_activations is None
                else f"Brake activations (episodes with β < 1): {result.brake_activations}.")
