@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from trajectories.numerics.coasts import CoastSegment, coast_segments
 from control.config import ConfigError, ControllerParams, controller_over, partial_body
-from control.logs import LogError, read_header, read_log
+from control.logs import LogData, LogError, read_header, read_log
 from ident.damping import (DampingResult, PushFit, angular_momentum, coast_profiles, combine, fit_decay_settled,
                            fit_push_recursion, fit_residual_drag, servo_settle_s)
 from ident.log_checks import MAX_NAN_FRACTION, check_rate, sha256_file
@@ -42,6 +42,36 @@ def _sidecar_config(meta: dict[str, Any] | None, fallback: ControllerParams,
     return ctrl, mass, inertia
 
 
+def _robot_twist(log: LogData, path: Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The robot's ``v`` (m/s) and ``ω`` (rad/s), world axes: ``actual_TCP_speed``, else differentiated poses."""
+    t = log.time
+    if log.has("actual_TCP_speed"):
+        sp = log.vector("actual_TCP_speed", 6)
+        return sp[:, :3], sp[:, 3:]
+    if log.has("actual_TCP_pose"):
+        pose = log.vector("actual_TCP_pose", 6)
+        return (central_derivative(pose[:, :3], t),
+                angular_velocity_from_rotations(rotvec_to_matrix_batch(pose[:, 3:]), t))
+    raise LogError(path, "has neither actual_TCP_speed nor actual_TCP_pose")
+
+
+def _push_steps(log: LogData, finite: NDArray[np.bool_], brake: NDArray[np.float64], max_speed: float
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None:
+    """The model's steps under a push (``v_k``, ``v_{k+1}``, ``F_{k+1}``: m/s, N), one control step each, unbraked
+    and below the speed cap; ``None`` when the log has no push (or not the columns)."""
+    if not (log.has("wrench_filtered") and log.has("model_velocity")):
+        return None
+    f = log.vector("wrench_filtered", 6)[:, :3]
+    mv = log.vector("model_velocity", 3)
+    ok = finite[1:] & finite[:-1] & (brake[1:] >= 0.999) & np.all(np.isfinite(f[1:]), axis=1)
+    ok &= np.linalg.norm(mv[1:], axis=1) < 0.99 * max_speed
+    if log.has("model_periods"):  # a row that stood for several steps is not one step of the recursion
+        ok &= log.scalar("model_periods")[1:] == 1.0
+    if np.max(np.abs(f[1:][ok]), initial=0.0) > 1.0:
+        return mv[:-1][ok], mv[1:][ok], f[1:][ok]
+    return None
+
+
 def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float) -> tuple[DampingResult, list[dict[str, Any]]]:
     """Coasts (force counter leaves saturation, ≥ 1 s) → decay rates; pushes → b_t and λ_t when logged."""
     t_tr, s_tr, t_rot, s_rot = [], [], [], []
@@ -63,15 +93,7 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
         log = read_log(path, columns=cols)
         rate = check_rate(log)
         t = log.time
-        if log.has("actual_TCP_speed"):
-            sp = log.vector("actual_TCP_speed", 6)
-            v, w = sp[:, :3], sp[:, 3:]
-        elif log.has("actual_TCP_pose"):
-            pose = log.vector("actual_TCP_pose", 6)
-            v = central_derivative(pose[:, :3], t)
-            w = angular_velocity_from_rotations(rotvec_to_matrix_batch(pose[:, 3:]), t)
-        else:
-            raise LogError(path, "has neither actual_TCP_speed nor actual_TCP_pose")
+        v, w = _robot_twist(log, path)
         counter = log.scalar("force_counter")
         finite = np.isfinite(counter) & np.all(np.isfinite(v), axis=1) & np.all(np.isfinite(w), axis=1)
         if (~finite).sum() > MAX_NAN_FRACTION * len(t):
@@ -101,17 +123,11 @@ def fit_damping_logs(paths: list[Path], base: ControllerParams, mass_out: float)
             drag_v += v_d
             drag_f += f_d
             drag_a += a_d
-        if log.has("wrench_filtered") and log.has("model_velocity"):
-            f = log.vector("wrench_filtered", 6)[:, :3]
-            mv = log.vector("model_velocity", 3)
-            ok = finite[1:] & finite[:-1] & (brake[1:] >= 0.999) & np.all(np.isfinite(f[1:]), axis=1)
-            ok &= np.linalg.norm(mv[1:], axis=1) < 0.99 * ctrl.max_speed
-            if log.has("model_periods"):  # a row that stood for several steps is not one step of the recursion
-                ok &= log.scalar("model_periods")[1:] == 1.0
-            if np.max(np.abs(f[1:][ok]), initial=0.0) > 1.0:
-                push_rows.append((mv[:-1][ok], mv[1:][ok], f[1:][ok]))
-                push_dt.append(1.0 / rate)
-                push_mass.append(rec_mass if rec_mass is not None else mass_out)
+        rows_of_push = _push_steps(log, finite, brake, ctrl.max_speed)
+        if rows_of_push is not None:
+            push_rows.append(rows_of_push)
+            push_dt.append(1.0 / rate)
+            push_mass.append(rec_mass if rec_mass is not None else mass_out)
         summaries.append({"path": str(path), "sha256": sha256_file(path), "rate_hz": round(rate, 6),
                           "coasts": len(clean), "short_coasts_left_out": len(short),
                           "confirmation_steps": int(n_conf)})
