@@ -3,7 +3,7 @@
 # the coasts' damping fit (ident.coast_fit) and the log checks (ident.log_checks) are modules of their own.
 """``ident fit`` pipeline: logs → checked, filtered motion and wrench → normal equations → estimators → result.
 
-This module does the I/O (reading logs, hashing inputs); the math lives in :mod:`ident.motion`,
+This module does the I/O (reading logs, hashing inputs); the math lives in :mod:`trajectories.numerics`,
 :mod:`ident.regressor`, :mod:`ident.inertial`, :mod:`ident.paper_method`, :mod:`ident.damping` (through
 :mod:`ident.coast_fit`), :mod:`ident.covariance`, :mod:`ident.diagnostics`, :mod:`ident.static_fit`,
 :mod:`ident.validation` and, with ``--sensor-correction``, :mod:`ident.sensor_correction_fit`.
@@ -36,16 +36,15 @@ from trajectories.numerics.gaps import cycle_indices, fill_missed_cycles
 from trajectories.numerics.filters import DEFAULT_CUTOFF_HZ, edge_samples, lowpass
 from trajectories.numerics.motion import Motion, commanded_motion, estimate_motion
 from trajectories.numerics.derivatives import angular_velocity_from_rotations
-from trajectories.frames import rotvec_to_matrix_batch
 from ident.paper_method import PaperResult, PaperSweep, fit_paper
 from ident.verdicts import NOT_DETERMINED, parameter_verdicts
-from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows, wrench_in_tcp_axes
+from ident.regressor import N_INERTIAL, NormalEquations, tcp_regressor_rows
 from ident.sensor_correction_fit import (VELOCITY_TOLERANCES, CorrectionEquations, FittedCorrection, concentrate,
                                          solve as solve_correction)
 from control.sensor_correction import N_FEATURES as CORRECTION_FEATURES, features as correction_features, \
     gravity_direction_tcp, tcp_wrench_to_world
 from ident.options import METHODS, WRENCH_CHOICES  # noqa: F401
-from trajectories.frames import GRAVITY
+from trajectories.frames import GRAVITY, rotvec_to_matrix_batch, wrench_world_to_tcp
 
 CONTROLLER_COLUMNS = ("force_counter", "model_velocity_0")
 ANALYTIC_COMMAND_COLUMNS = ("commanded_pose", "commanded_twist", "commanded_accel")
@@ -214,8 +213,25 @@ def is_controller_log(header: list[str]) -> bool:
     return all(c in header for c in CONTROLLER_COLUMNS)
 
 
-def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
-    """Read the needed columns of one log, check them and compute its filtered motion and wrench."""
+@dataclass
+class _ColumnPlan:
+    """Which columns of one log the fit reads, chosen from its header and the fit options."""
+
+    pose: str
+    wrench: str
+    analytic: bool
+    """The sweep's analytic command (``commanded_pose``, ``_twist``, ``_accel``) is the motion."""
+    use_speed: bool
+    """The logged ``actual_TCP_speed`` is read (the motion itself, or the paper method's measured ω)."""
+    joint_speed: bool
+
+    def wanted(self) -> list[str]:
+        return [self.pose, self.wrench] + (["actual_TCP_speed"] if self.use_speed else []) + \
+            (["commanded_twist", "commanded_accel"] if self.analytic else []) + \
+            (["actual_qd"] if self.joint_speed else [])
+
+
+def _plan_columns(path: Path, options: FitOptions) -> _ColumnPlan:
     header = read_header(path)
     wrench_col = choose_wrench(header, options.wrench, path)
     # --motion commanded: the sweep's own analytic command when the log carries it (the paper's variant), else the
@@ -231,88 +247,121 @@ def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
     if options.sensor_correction and "actual_qd_0" not in header:
         raise LogError(path, "has no actual_qd columns: the sensor correction is a model in the joint speeds",
                        "record with `ident sweep` (it logs actual_qd), or drop --sensor-correction")
-    wanted = [pose_col, wrench_col] + (["actual_TCP_speed"] if use_speed else []) + \
-        (["commanded_twist", "commanded_accel"] if analytic else []) + \
-        (["actual_qd"] if options.sensor_correction else [])
-    log = read_log(path, columns=wanted, check_time=False)
-    notes = list(log.notes)
-    _drop_bad_timestamps(log, notes)
-    rate = check_rate(log)
-    t = log.time
-    pose = log.vector(pose_col, 6)
-    wrench = log.vector(wrench_col, 6)
-    speed = log.vector("actual_TCP_speed", 6) if use_speed else None
-    if not use_speed and options.motion == "actual":
-        notes.append("no actual_TCP_speed: velocities differentiated from the pose")
-    command = (log.vector("commanded_twist", 6), log.vector("commanded_accel", 6)) if analytic else None
-    qd = log.vector("actual_qd", 6) if options.sensor_correction else None
-    if options.motion == "commanded":
-        notes.append("motion from the sweep's analytic command (commanded_pose, _twist, _accel): it leads the arm by "
-                     "the servo lag" if analytic else "motion from target_TCP_pose, differentiated (the log has no "
-                     "commanded_* columns)")
-    nonfinite = _nan_mask(log, [pose, wrench] + ([speed] if speed is not None else []) + ([qd] if qd is not None else []))
-    absurd = _implausible_wrench(wrench) & ~nonfinite
+    return _ColumnPlan(pose_col, wrench_col, analytic, use_speed, options.sensor_correction)
+
+
+@dataclass
+class _Series:
+    """One log's series on its time base ``t`` (s): flange pose, wrench (N, N·m), optional TCP and joint speeds and
+    analytic command, and the rows that are not measurements (``bad``: dropped or filled)."""
+
+    t: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    wrench: NDArray[np.float64]
+    speed: NDArray[np.float64] | None
+    qd: NDArray[np.float64] | None
+    command: tuple[NDArray[np.float64], NDArray[np.float64]] | None
+    bad: NDArray[np.bool_] | None = None
+
+
+def _fill_bad_rows(path: Path, log: LogData, s: _Series, wrench_col: str, notes: list[str]) -> None:
+    """Rows with NaN or a wrench no UR10e reading reaches are interpolated over (``s.bad``); too many is an error."""
+    nonfinite = _nan_mask(log, [a for a in (s.pose, s.wrench, s.speed, s.qd) if a is not None])
+    absurd = _implausible_wrench(s.wrench) & ~nonfinite
     bad = nonfinite | absurd
-    nan_rows = int(bad.sum())
-    if nan_rows > MAX_NAN_FRACTION * len(t):
+    n = len(s.t)
+    if int(bad.sum()) > MAX_NAN_FRACTION * n:
         limit = f"at most {100 * MAX_NAN_FRACTION:g} % are dropped"
         if absurd.sum() >= nonfinite.sum():
-            peak = float(np.max(np.abs(wrench[absurd][:, :3])))
+            peak = float(np.max(np.abs(s.wrench[absurd][:, :3])))
             raise LogError(path, f"has {int(absurd.sum())} rows with a wrench beyond {MAX_FORCE_N:g} N or "
                            f"{MAX_TORQUE_NM:g} N·m (peak force {peak:.3g} N; {_rows_at(absurd)}), which no UR10e "
                            f"reading reaches; {limit}", f"is {wrench_col} in N and N·m?")
         raise LogError(path, f"has {int(nonfinite.sum())} rows with NaN, inf or missing values "
-                       f"({100 * nonfinite.sum() / len(t):.1f} % of {len(t)}; {_rows_at(nonfinite)}); {limit}",
+                       f"({100 * nonfinite.sum() / n:.1f} % of {n}; {_rows_at(nonfinite)}); {limit}",
                        "check the recording")
     if nonfinite.any():
         notes.append(f"dropped {int(nonfinite.sum())} rows with NaN values")
     if absurd.any():
         notes.append(f"dropped {int(absurd.sum())} rows with a wrench beyond {MAX_FORCE_N:g} N or {MAX_TORQUE_NM:g} N·m")
-    if nan_rows:
-        pose = _fill_rows(t, pose, bad)
-        wrench = _fill_rows(t, wrench, bad)
-        speed = _fill_rows(t, speed, bad) if speed is not None else None
-        qd = _fill_rows(t, qd, bad) if qd is not None else None
-    # Missed cycles (a client that fell behind the robot) back onto the grid, so the filter sees an unbroken series;
-    # the filled rows are interpolated, not measured: they are filtered through but not fitted.
-    extra = [a for a in (speed, qd) if a is not None] + (list(command) if command is not None else [])
-    t, pose, filled_cols, n_filled = fill_missed_cycles(t, pose, wrench, bad.astype(float), *extra)
-    missed = np.zeros(len(t), dtype=bool)
+    if bad.any():
+        s.pose = _fill_rows(s.t, s.pose, bad)
+        s.wrench = _fill_rows(s.t, s.wrench, bad)
+        s.speed = _fill_rows(s.t, s.speed, bad) if s.speed is not None else None
+        s.qd = _fill_rows(s.t, s.qd, bad) if s.qd is not None else None
+    s.bad = bad
+
+
+def _fill_missed(s: _Series, rate: float, notes: list[str]) -> NDArray[np.bool_]:
+    """Missed cycles (a client that fell behind the robot) back onto the grid, so the filter sees an unbroken series;
+    the filled rows are interpolated, not measured: the mask returned marks them, to be filtered through, not fitted."""
+    assert s.bad is not None
+    logged_time = s.t
+    extra = [a for a in (s.speed, s.qd) if a is not None] + (list(s.command) if s.command is not None else [])
+    s.t, s.pose, filled_cols, n_filled = fill_missed_cycles(s.t, s.pose, s.wrench, s.bad.astype(float), *extra)
+    missed = np.zeros(len(s.t), dtype=bool)
     if n_filled:
-        logged = np.zeros(len(t), dtype=bool)
-        logged[cycle_indices(log.time)[0]] = True  # type: ignore[index]
+        logged = np.zeros(len(s.t), dtype=bool)
+        logged[cycle_indices(logged_time)[0]] = True  # type: ignore[index]
         missed = ~logged
-        wrench, bad_f, *rest = filled_cols
-        bad = bad_f > 0.5
-        speed = rest.pop(0) if speed is not None else None
-        qd = rest.pop(0) if qd is not None else None
-        command = (rest[0], rest[1]) if command is not None else None
-        notes.append(f"{n_filled} missed cycles ({100 * n_filled / len(t):.1f} %) filled back onto the "
+        s.wrench, bad_f, *rest = filled_cols
+        s.bad = bad_f > 0.5
+        s.speed = rest.pop(0) if s.speed is not None else None
+        s.qd = rest.pop(0) if s.qd is not None else None
+        s.command = (rest[0], rest[1]) if s.command is not None else None
+        notes.append(f"{n_filled} missed cycles ({100 * n_filled / len(s.t):.1f} %) filled back onto the "
                      f"{rate:.4g} Hz grid for the filter; they are not fitted")
-    meta = log.meta
-    payload_cfg = None
-    if wrench_col == "actual_TCP_force":
-        payload_cfg = (meta or {}).get("controller_payload")
-        if meta is None:
-            notes.append("no sidecar: assumed no payload was configured on the controller (payload 0)")
-        elif payload_cfg is None:
-            notes.append("the sidecar names no controller_payload: assumed payload 0 on the controller")
-        if payload_cfg:
-            try:
-                pm = float(payload_cfg.get("mass", 0.0))
-                pc = np.asarray(payload_cfg.get("cog", payload_cfg.get("com", [0, 0, 0])), dtype=float).reshape(3)
-            except (TypeError, ValueError, AttributeError):
-                raise LogError(path, f"sidecar controller_payload is not {{mass: kg, cog: [x, y, z] m}}: {payload_cfg!r}") from None
-            if pm != 0.0:
-                rot = rotvec_to_matrix_batch(pose[:, 3:])
-                force = pm * GRAVITY
-                c_w = rot @ pc
-                wrench = wrench + np.hstack([np.broadcast_to(force, (len(t), 3)), np.cross(c_w, force)])
-                notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
-            payload_cfg = {"mass": pm, "cog": pc.tolist()}
-    prepared = prepare_arrays(path, t, pose, wrench, speed, rate, options.cutoff_hz, bad, notes,
-                              sha256_file(path), wrench_col, meta is not None, payload_cfg, command)
-    prepared.joint_speed = qd
+    return missed
+
+
+def _add_back_controller_payload(path: Path, meta: dict[str, Any] | None, s: _Series,
+                                 notes: list[str]) -> dict[str, Any] | None:
+    """``actual_TCP_force`` has the controller's configured payload taken off: its gravity (world frame, cog in
+    ``{T}``: force ``m·g``, torque ``(R·c) × m·g``) is added back. Returns the payload as ``{mass, cog}`` or ``None``."""
+    payload_cfg = (meta or {}).get("controller_payload")
+    if meta is None:
+        notes.append("no sidecar: assumed no payload was configured on the controller (payload 0)")
+    elif payload_cfg is None:
+        notes.append("the sidecar names no controller_payload: assumed payload 0 on the controller")
+    if not payload_cfg:
+        return payload_cfg
+    try:
+        pm = float(payload_cfg.get("mass", 0.0))
+        pc = np.asarray(payload_cfg.get("cog", payload_cfg.get("com", [0, 0, 0])), dtype=float).reshape(3)
+    except (TypeError, ValueError, AttributeError):
+        raise LogError(path, f"sidecar controller_payload is not {{mass: kg, cog: [x, y, z] m}}: {payload_cfg!r}") from None
+    if pm != 0.0:
+        rot = rotvec_to_matrix_batch(s.pose[:, 3:])
+        force = pm * GRAVITY
+        c_w = rot @ pc
+        s.wrench = s.wrench + np.hstack([np.broadcast_to(force, (len(s.t), 3)), np.cross(c_w, force)])
+        notes.append(f"added back the controller payload's gravity (mass {pm:g} kg, cog {pc.tolist()} m)")
+    return {"mass": pm, "cog": pc.tolist()}
+
+
+def prepare_log(path: Path, options: FitOptions) -> PreparedLog:
+    """Read the needed columns of one log, check them and compute its filtered motion and wrench."""
+    plan = _plan_columns(path, options)
+    log = read_log(path, columns=plan.wanted(), check_time=False)
+    notes = list(log.notes)
+    _drop_bad_timestamps(log, notes)
+    rate = check_rate(log)
+    s = _Series(log.time, log.vector(plan.pose, 6), log.vector(plan.wrench, 6),
+                log.vector("actual_TCP_speed", 6) if plan.use_speed else None,
+                log.vector("actual_qd", 6) if plan.joint_speed else None,
+                (log.vector("commanded_twist", 6), log.vector("commanded_accel", 6)) if plan.analytic else None)
+    if not plan.use_speed and options.motion == "actual":
+        notes.append("no actual_TCP_speed: velocities differentiated from the pose")
+    if options.motion == "commanded":
+        notes.append("motion from the sweep's analytic command (commanded_pose, _twist, _accel): it leads the arm by "
+                     "the servo lag" if plan.analytic else "motion from target_TCP_pose, differentiated (the log has "
+                     "no commanded_* columns)")
+    _fill_bad_rows(path, log, s, plan.wrench, notes)
+    missed = _fill_missed(s, rate, notes)
+    payload_cfg = _add_back_controller_payload(path, log.meta, s, notes) if plan.wrench == "actual_TCP_force" else None
+    prepared = prepare_arrays(path, s.t, s.pose, s.wrench, s.speed, rate, options.cutoff_hz, s.bad, notes,
+                              sha256_file(path), plan.wrench, log.meta is not None, payload_cfg, s.command)
+    prepared.joint_speed = s.qd
     if missed.any():
         assert prepared.valid is not None
         prepared.valid &= ~missed
@@ -388,7 +437,7 @@ def accumulate(prepared: PreparedLog, ne: NormalEquations, chunk: int = CHUNK,
         rot = m.rotation[k]
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
         # Sensor frame: where the noise lives per channel; the rotation goes onto the 6-vector, not the regressor.
-        w_f, w_r = wrench_in_tcp_axes(rot, prepared.wrench_filtered[k]), wrench_in_tcp_axes(rot, prepared.wrench_raw[k])
+        w_f, w_r = wrench_world_to_tcp(rot, prepared.wrench_filtered[k]), wrench_world_to_tcp(rot, prepared.wrench_raw[k])
         ne.add_rows(rows, w_f, w_r)
         for c, z in zip(corrections or [], feats):
             c.add_rows(z[k], rows, w_f, w_r)
@@ -433,7 +482,7 @@ def scores_and_residuals(prepared: PreparedLog, theta: NDArray[np.float64], weig
         rows = tcp_regressor_rows(rot, m.accel[k], m.omega[k], m.alpha[k])
         # The unfiltered wrench: the same zero-frequency content of the score as the filtered one (unit DC gain,
         # slowly varying regressor) without the filter's own correlation, so the batches can be short.
-        w_t = wrench_in_tcp_axes(rot, prepared.wrench_raw[k])
+        w_t = wrench_world_to_tcp(rot, prepared.wrench_raw[k])
         for j in range(6):
             e = w_t[:, j] - th @ rows[j]
             y = rows[j][fidx]
@@ -495,7 +544,7 @@ def read_static_log(path: Path, options: FitOptions) -> tuple[list[Any], dict[st
         if rows.sum() < 10:
             continue
         rot = rotvec_to_matrix_batch(pose[rows, 3:])
-        holds.append((rot, wrench_in_tcp_axes(rot, wrench[rows])))
+        holds.append((rot, wrench_world_to_tcp(rot, wrench[rows])))
     means = pose_means(holds) if len(holds) >= 3 else []
     if len(means) < 3:
         raise LogError(path, f"has {len(means)} usable static poses", "record at least 3 (ident sweep --static)")
@@ -537,7 +586,7 @@ def log_signals(prepared: PreparedLog, residual: NDArray[np.float64]) -> LogSign
     m = prepared.motion
     assert m is not None and prepared.valid is not None and prepared.wrench_raw is not None
     idx = np.flatnonzero(prepared.valid)
-    prediction = wrench_in_tcp_axes(m.rotation[idx], prepared.wrench_raw[idx]) - residual
+    prediction = wrench_world_to_tcp(m.rotation[idx], prepared.wrench_raw[idx]) - residual
     step = max(1, int(math.ceil(len(idx) / DIAGNOSTIC_SAMPLES)))
     # The rate probe is differentiated at the full rate, before any decimation.
     rate = np.gradient(prediction, m.time[idx], axis=0) if len(idx) > 2 else np.zeros_like(prediction)
