@@ -190,10 +190,31 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
     check_joint_move(robot.state().q, limits.home_q, limits)
     truth = robot.ground_truth()
     has_truth = robot.state().true_external_wrench is not None
+    full_meta = _sweep_metadata(robot, report, limits, meta, settle_s, tail_s, truth)
+    counters = {"nan_wrench_samples": 0, "stale_samples": 0, "skipped_samples": 0}
+    rows = _SweepRows(commands, has_truth, counters)
+    # Our handlers from before the log exists until it is closed: the stop path below relies on them (a first
+    # signal raises Interrupted and holds off the next ones; interrupts.shield() holds them off during the stop).
+    # Paced by the wall clock (a robot, --realtime), the stream runs at real-time priority when granted: at normal
+    # priority a loaded machine wakes the loop late and the robot's servo holds, then jumps.
+    with interrupts.handlers(), realtime_priority(bool(getattr(robot, "realtime", True))):
+        with stopped_recording(robot, lambda: LogWriter(log_path, log_fields(has_truth), full_meta), counters) as end:
+            rows.writer = end.writer
+            zero_at_start(robot, limits, rate, settle_s, end.writer)
+            total = len(commands) + n_tail
+            with _progress(total, progress, label) as bar:
+                _stream(robot, commands, total, limits, dt, bar, rows, counters)
+    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason, end.servo_stop_ok)
+
+
+def _sweep_metadata(robot: Robot, report: PreflightReport, limits: RobotLimits, meta: dict[str, Any],
+                    settle_s: float, tail_s: float, truth: dict[str, Any] | None) -> dict[str, Any]:
+    """The caller's sidecar content with the stream's settings, the backend, the preflight figures and (on the
+    simulator) the ground truth."""
     full_meta = dict(meta)
     full_meta.update(
-        rate_hz=rate,
-        servo={"lookahead_s": SERVO_LOOKAHEAD_S, "gain": SERVO_GAIN, "time_s": dt},
+        rate_hz=report.rate_hz,
+        servo={"lookahead_s": SERVO_LOOKAHEAD_S, "gain": SERVO_GAIN, "time_s": 1.0 / report.rate_hz},
         controller_payload=dict(CONTROLLER_PAYLOAD),
         start_q=[float(x) for x in limits.home_q],
         settle_s=settle_s,
@@ -204,84 +225,86 @@ def execute_sweep(robot: Robot, trajectory: Trajectory, report: PreflightReport,
     )
     if truth is not None:
         full_meta["ground_truth"] = truth
-    counters = {"nan_wrench_samples": 0, "stale_samples": 0, "skipped_samples": 0}
-    last_time = -math.inf
-    zeros6 = np.zeros(6)
+    return full_meta
 
-    def log_row(state: RobotState, t_sweep: float, k: int | None) -> None:
-        nonlocal last_time
-        if not state.timestamp > last_time:
-            # A repeated controller timestamp is a stale read; the log keeps strictly increasing time.
-            counters["stale_samples"] += 1
+
+class _SweepRows:
+    """Writes one log row per control cycle: the state read, then the command sent (the path's sample ``k``, or
+    the held final pose in the tail). A repeated controller timestamp is a stale read and is counted, not logged,
+    so the log keeps strictly increasing time."""
+
+    def __init__(self, commands: Any, has_truth: bool, counters: dict[str, int]) -> None:
+        self.commands, self.has_truth, self.counters = commands, has_truth, counters
+        self.writer: LogWriter | None = None
+        self.last_time = -math.inf
+        self.zeros6 = np.zeros(6)
+
+    def __call__(self, state: RobotState, t_sweep: float, k: int | None) -> None:
+        if not state.timestamp > self.last_time:
+            self.counters["stale_samples"] += 1
             return
-        last_time = state.timestamp
+        self.last_time = state.timestamp
         for name in _WRENCH_FIELDS:
             if not math.isfinite(float(np.sum(getattr(state, name)))):
-                counters["nan_wrench_samples"] += 1
+                self.counters["nan_wrench_samples"] += 1
                 break
         ur = [getattr(state, _STATE_OF_COLUMN[c]) for c in UR_VECTOR_COLUMNS]
+        c = self.commands
         if k is None:
-            command = [t_sweep, commands.pose[-1], zeros6, zeros6]
+            command = [t_sweep, c.pose[-1], self.zeros6, self.zeros6]
         else:
-            command = [t_sweep, commands.pose[k], commands.twist[k], commands.accel[k]]
-        extra = [state.true_external_wrench] if has_truth else []
-        if has_truth and state.true_external_wrench is None:
+            command = [t_sweep, c.pose[k], c.twist[k], c.accel[k]]
+        extra = [state.true_external_wrench] if self.has_truth else []
+        if self.has_truth and state.true_external_wrench is None:
             extra = [np.full(6, np.nan)]
-        writer.write(state.timestamp, *ur, *command, *extra)
+        assert self.writer is not None
+        self.writer.write(state.timestamp, *ur, *command, *extra)
 
-    # Our handlers from before the log exists until it is closed: the stop path below relies on them (a first
-    # signal raises Interrupted and holds off the next ones; interrupts.shield() holds them off during the stop).
-    # Paced by the wall clock (a robot, --realtime), the stream runs at real-time priority when granted: at normal
-    # priority a loaded machine wakes the loop late and the robot's servo holds, then jumps.
-    with interrupts.handlers(), realtime_priority(bool(getattr(robot, "realtime", True))):
-        with stopped_recording(robot, lambda: LogWriter(log_path, log_fields(has_truth), full_meta), counters) as end:
-            writer = end.writer
-            zero_at_start(robot, limits, rate, settle_s, writer)
-            total = len(commands) + n_tail
-            with _progress(total, progress, label) as bar:
-                i, start_time = -1, None
-                while True:
-                    t0 = robot.init_period()
-                    state = robot.state()
-                    # The path runs on the robot's clock: a period the loop missed (a loaded machine over RTDE)
-                    # skips the samples it stood for instead of stretching the path, so the log's command and
-                    # motion share one time base (what a multisine's lines and the fits assume).
-                    if start_time is None or not math.isfinite(state.timestamp):
-                        step = 1
-                    else:
-                        step = max(1, int(round((state.timestamp - start_time) / dt)) - i)
-                    if start_time is None and math.isfinite(state.timestamp):
-                        start_time = state.timestamp
-                    i += step
-                    counters["skipped_samples"] += step - 1
-                    if i >= total:
-                        break
-                    bar.update(step)
-                    fault = _state_fault(robot, state)
-                    k = i if i < len(commands) else None
-                    t_sweep = float(commands.time[k]) if k is not None else \
-                        float(commands.time[-1]) + (i - len(commands) + 1) * dt
-                    if fault and (fault.startswith("connection") or fault.startswith("the robot's data")):
-                        # After a lost connection or a stalled stream the readings are stale: not new samples.
-                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
-                    pose = commands.pose[k] if k is not None else commands.pose[-1]
-                    try:
-                        check_pose(pose, limits)
-                    except PreflightError as exc:
-                        raise SweepStopped(f"command refused at sweep time {t_sweep:.3f} s: {exc}") from None
-                    log_row(state, t_sweep, k)
-                    if fault:
-                        raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
-                    if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
-                        # Over RTDE the safety bits arrive a cycle or two after the refusals begin.
-                        cause = _state_fault(robot, state_after_refusal(
-                            robot, lambda s: _state_fault(robot, s) is not None))
-                        if cause:
-                            raise SweepStopped(f"{cause} at sweep time {t_sweep:.3f} s")
-                        raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
-                                           f"(pose {np.round(pose, 4).tolist()})")
-                    robot.wait_period(t0)
-    return SweepOutcome(Path(log_path), end.writer.rows, end.status, end.reason, end.servo_stop_ok)
+
+def _stream(robot: Robot, commands: Any, total: int, limits: RobotLimits, dt: float, bar: Any, rows: _SweepRows,
+            counters: dict[str, int]) -> None:
+    """Stream the path (then its held tail) one control cycle at a time, on the robot's clock; raises
+    :class:`SweepStopped` on a fault, a refused command or a pose off limits."""
+    i, start_time = -1, None
+    while True:
+        t0 = robot.init_period()
+        state = robot.state()
+        # The path runs on the robot's clock: a period the loop missed (a loaded machine over RTDE) skips the
+        # samples it stood for instead of stretching the path, so the log's command and motion share one time base
+        # (what a multisine's lines and the fits assume).
+        if start_time is None or not math.isfinite(state.timestamp):
+            step = 1
+        else:
+            step = max(1, int(round((state.timestamp - start_time) / dt)) - i)
+        if start_time is None and math.isfinite(state.timestamp):
+            start_time = state.timestamp
+        i += step
+        counters["skipped_samples"] += step - 1
+        if i >= total:
+            return
+        bar.update(step)
+        fault = _state_fault(robot, state)
+        k = i if i < len(commands) else None
+        t_sweep = float(commands.time[k]) if k is not None else float(commands.time[-1]) + (i - len(commands) + 1) * dt
+        if fault and (fault.startswith("connection") or fault.startswith("the robot's data")):
+            # After a lost connection or a stalled stream the readings are stale: not new samples.
+            raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+        pose = commands.pose[k] if k is not None else commands.pose[-1]
+        try:
+            check_pose(pose, limits)
+        except PreflightError as exc:
+            raise SweepStopped(f"command refused at sweep time {t_sweep:.3f} s: {exc}") from None
+        rows(state, t_sweep, k)
+        if fault:
+            raise SweepStopped(f"{fault} at sweep time {t_sweep:.3f} s")
+        if not robot.servo_l(pose, 0.0, 0.0, dt, SERVO_LOOKAHEAD_S, SERVO_GAIN):
+            # Over RTDE the safety bits arrive a cycle or two after the refusals begin.
+            cause = _state_fault(robot, state_after_refusal(robot, lambda s: _state_fault(robot, s) is not None))
+            if cause:
+                raise SweepStopped(f"{cause} at sweep time {t_sweep:.3f} s")
+            raise SweepStopped(f"servo_l refused the target at sweep time {t_sweep:.3f} s "
+                               f"(pose {np.round(pose, 4).tolist()})")
+        robot.wait_period(t0)
 
 
 @dataclass

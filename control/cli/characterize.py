@@ -71,25 +71,9 @@ def _error(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from control.config import (load_mockup, load_robot_limits, load_scenario, servo_response_of_text,
-                                with_servo_response, write_text_atomic)
-    from control.logs import meta_path, utc_now, utc_stamp
-
-    import json
-
-    from control.analysis.characterization import (
-        analyse_axis,
-        analyse_skew,
-        bode_figure,
-        format_results,
-        servo_response_section,
-    )
-    from control.robot.registry import open_robot
-    from ident.sweep import SERVO_GAIN, SERVO_LOOKAHEAD_S, execute_sweep
-    from trajectories.limits import PreflightError
-    from trajectories.multisine import characterization_sweep
-    from trajectories.preflight import preflight
-    from trajectories.ur10e import UR10eModel
+    """Check every input and output, sweep each axis (:func:`_record`), analyse, write the section
+    (:func:`_write_response`)."""
+    from control.config import load_mockup, load_robot_limits, load_scenario
 
     if args.rate not in RATES:
         return _error(f"--rate must be 125 or 500 Hz, got {args.rate:g}")
@@ -99,6 +83,26 @@ def run(args: argparse.Namespace) -> int:
         return _error(f"--axes {args.axes!r}: give distinct axes from {', '.join(SERVO_AXES)}, comma-separated")
     payload = load_mockup(args.config).payload
     limits = load_robot_limits(args.limits)
+    out, log_dir, logs = _check_outputs(args, axes)
+    scenario = None
+    if args.robot is None:
+        scenario = load_scenario(args.scenario) if args.scenario else load_scenario()
+    sweeps, reports = _checked_sweeps(args, axes, limits)
+    target = f"robot {args.robot}" if args.robot else f"simulator ({scenario.name if scenario else ''})"
+    print(f"{PROG}: {target} at {args.rate:g} Hz, axes {', '.join(axes)}, logs in {log_dir}", file=sys.stderr)
+    command = shlex.join(["control"] + sys.argv[1:]) if sys.argv and sys.argv[0].endswith("control") else \
+        shlex.join(sys.argv)
+    code = _record(args, scenario, limits, list(zip(axes, sweeps, reports, logs)), command)
+    if code is not None:
+        return code
+    return _write_response(args, payload, sweeps, logs, out, command)
+
+
+def _check_outputs(args: argparse.Namespace, axes: list[str]) -> tuple[Path, Path, list[Path]]:
+    """The robot config written, the log folder and each axis's log: checked before anything moves."""
+    from control.config import load_robot_limits
+    from control.logs import meta_path, utc_stamp
+
     out = args.out if args.out is not None else args.limits
     check_output_path(out, "--out", suffixes=(".yaml", ".yml"))
     if Path(out).exists():
@@ -112,9 +116,16 @@ def run(args: argparse.Namespace) -> int:
         fix = "choose another --log-dir"
         check_output_path(path, "--log-dir", suffixes=(".csv",), refuse_existing=fix)
         check_output_path(meta_path(path), "--log-dir (sidecar)", refuse_existing=fix)
-    scenario = None
-    if args.robot is None:
-        scenario = load_scenario(args.scenario) if args.scenario else load_scenario()
+    return Path(out), Path(log_dir), logs
+
+
+def _checked_sweeps(args: argparse.Namespace, axes: list[str], limits: Any) -> tuple[list[Any], list[Any]]:
+    """One multisine per axis from the start pose, each with its passed preflight at the control rate."""
+    from trajectories.limits import PreflightError
+    from trajectories.multisine import characterization_sweep
+    from trajectories.preflight import preflight
+    from trajectories.ur10e import UR10eModel
+
     model = UR10eModel()
     start = model.fk_pose(limits.home_q)
     sweeps = [characterization_sweep(start, a, args.periods) for a in axes]
@@ -124,26 +135,42 @@ def run(args: argparse.Namespace) -> int:
             reports.append(preflight(sweep, limits, float(args.rate), model=model))
         except PreflightError as exc:
             raise PreflightError(f"characterization sweep {a}: {exc}") from None
+    return sweeps, reports
 
-    target = f"robot {args.robot}" if args.robot else f"simulator ({scenario.name if scenario else ''})"
-    print(f"{PROG}: {target} at {args.rate:g} Hz, axes {', '.join(axes)}, logs in {log_dir}", file=sys.stderr)
-    command = shlex.join(["control"] + sys.argv[1:]) if sys.argv and sys.argv[0].endswith("control") else \
-        shlex.join(sys.argv)
+
+def _record(args: argparse.Namespace, scenario: Any, limits: Any, plan: list[tuple[str, Any, Any, Path]],
+            command: str) -> int | None:
+    """Run and log every axis's sweep; the exit code of the first that did not complete (after its line), else
+    None."""
+    from control.robot.registry import open_robot
+    from ident.sweep import execute_sweep
+
     robot = open_robot(args.robot, scenario, rate_hz=float(args.rate), realtime=args.realtime)
     try:
-        for i, (a, sweep, report, path) in enumerate(zip(axes, sweeps, reports, logs)):
+        for i, (a, sweep, report, path) in enumerate(plan):
             meta = {"produced_by": PROG, "command": command, "axis": a, "sweep": sweep.describe(),
                     "limits_file": str(args.limits), "scenario_file": str(args.scenario) if args.scenario else None}
             outcome = execute_sweep(robot, sweep, report, limits, path, meta, progress=not args.quiet,
-                                    label=f"characterize {a} ({i + 1}/{len(axes)})")
+                                    label=f"characterize {a} ({i + 1}/{len(plan)})")
             if not outcome.ok:
                 print(f"{PROG}: {outcome.status}: {outcome.reason}; {outcome.stop_line}; {outcome.samples} samples kept in "
                       f"{outcome.log_path}; no servo_response written", file=sys.stderr)
                 return outcome.exit_code
     finally:
         robot.disconnect()
+    return None
 
-    from control.logs import read_log
+
+def _write_response(args: argparse.Namespace, payload: Any, sweeps: list[Any], logs: list[Path], out: Path,
+                    command: str) -> int:
+    """Analyse the logs and write ``servo_response:`` into the robot config (and the report, when asked for)."""
+    import json
+
+    from control.analysis.characterization import (analyse_axis, analyse_skew, bode_figure, format_results,
+                                                   servo_response_section)
+    from control.config import servo_response_of_text, with_servo_response, write_text_atomic
+    from control.logs import read_log, utc_now
+    from ident.sweep import SERVO_GAIN, SERVO_LOOKAHEAD_S
 
     data = [read_log(p) for p in logs]
     rate = float(args.rate)

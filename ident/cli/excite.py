@@ -154,19 +154,11 @@ def _command_line(args: argparse.Namespace, traj_file: Path | None) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Design or load, preflight, (save,) execute and log."""
-    import numpy as np
-
-    from control.config import SensorModel, load_robot_limits, load_scenario
-    from control.logs import meta_path, utc_stamp
-    from control.robot.registry import open_robot
-    from ident.design import (DesignOptions, ExcitationLimits, design_information, log_det, optimise_excitation,
-                              predicted_std)
-    from ident.excitation_file import load_excitation, save_excitation
-    from ident.regressor import PARAMETER_NAMES
-    from ident.sweep import execute_sweep
-    from trajectories.limits import PreflightError
-    from trajectories.preflight import preflight
+    """Design or load, preflight, (save,) execute and log: :func:`_check_outputs`, :func:`_trajectory`,
+    :func:`_preflight_and_show`, then :func:`_execute` unless it is a dry run."""
+    from control.config import load_robot_limits, load_scenario
+    from control.logs import utc_stamp
+    from ident.design import design_information
     from trajectories.ur10e import UR10eModel
 
     if args.view:
@@ -176,20 +168,55 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.harmonics <= 40:
         return _error(f"--harmonics must be between 1 and 40, got {args.harmonics}")
     out = args.out or Path("logs") / f"excite-{utc_stamp()}.csv"
+    _check_outputs(args, out)
+    limits = load_robot_limits(args.limits)
+    scenario = load_scenario(args.scenario) if args.scenario else (None if args.robot else load_scenario())
+    sensor = _design_sensor(scenario)
+    model = UR10eModel()
+    traj = _trajectory(args, limits, sensor, model)
+    if isinstance(traj, int):
+        return traj
+    information = design_information(traj, sensor.force_noise_std, sensor.torque_noise_std, float(args.rate))
+    params = scenario.payload if scenario is not None else None
+    print(format_design(traj, information, params, float(args.rate)))
+    report = _preflight_and_show(args, traj, limits, information, model)
+    if args.dry_run:
+        print("dry run: preflight passed; nothing moved")
+        return 0
+    return _execute(args, traj, report, limits, scenario, sensor, information, out)
+
+
+def _check_outputs(args: argparse.Namespace, out: Path) -> None:
+    """Every path the command would write, checked before anything is designed or moves."""
+    from control.logs import meta_path
+
     if not args.dry_run:
         check_output_path(out, "--out", suffixes=(".csv",), refuse_existing="choose another --out or remove it")
         check_output_path(meta_path(out), "--out's sidecar", refuse_existing="choose another --out or remove it")
     if args.save_trajectory is not None:  # before the optimisation, not after it
         check_output_path(args.save_trajectory, "--save-trajectory")
-    limits = load_robot_limits(args.limits)
-    scenario = load_scenario(args.scenario) if args.scenario else (None if args.robot else load_scenario())
+
+
+def _design_sensor(scenario: Any) -> Any:
+    """The sensor noise the design is weighted with: the scenario's, or the paper's when it has none."""
+    from control.config import SensorModel
+
     sensor = scenario.sensor if scenario is not None else SensorModel()
     if not (sensor.force_noise_std > 0.0 and sensor.torque_noise_std > 0.0):
         # A noiseless scenario has no natural weighting; design for the paper's noise instead.
         print(f"{PROG}: the scenario's sensor noise is zero; the design is weighted with the paper's "
               f"{SensorModel().force_noise_std} N / {SensorModel().torque_noise_std} N·m", file=sys.stderr)
         sensor = SensorModel()
-    model = UR10eModel()
+    return sensor
+
+
+def _trajectory(args: argparse.Namespace, limits: Any, sensor: Any, model: Any) -> Any:
+    """The excitation: loaded from ``--trajectory`` and checked against the limits' start, or optimised; an exit
+    code (after its one line) when it cannot be had."""
+    import numpy as np
+
+    from ident.design import DesignOptions, ExcitationLimits, optimise_excitation
+    from ident.excitation_file import load_excitation
 
     if args.trajectory is not None:
         try:
@@ -202,23 +229,31 @@ def run(args: argparse.Namespace) -> int:
         if not np.allclose(traj.start_q, limits.home_q, atol=1e-6):
             return _error(f"{args.trajectory} starts at joints {np.round(traj.start_q, 4).tolist()} rad, but the "
                           f"limits file's home_q is {np.round(limits.home_q, 4).tolist()} rad")
-    else:
-        args.duration = args.duration if args.duration is not None else DEFAULT_DURATION_S
-        exc_limits = ExcitationLimits.from_robot(limits, max_rotation=math.radians(args.max_rotation))
-        options = DesignOptions(harmonics=args.harmonics, seed=args.seed)
-        progress = None if args.quiet else (lambda msg: print(f"{PROG}: {msg}", file=sys.stderr))
-        try:
-            design = optimise_excitation(args.duration, exc_limits, sensor.force_noise_std, sensor.torque_noise_std,
-                                         rate_hz=float(args.rate), start_q=limits.home_q, options=options,
-                                         model=model, progress=progress)
-        except RuntimeError as exc:
-            return _error(f"no excitation design within the limits: {exc}")
-        traj = design.trajectory
-        print(f"optimised in {design.solve_time_s:.1f} s: log det {design.log_det_initial:.2f} (initial guess) -> "
-              f"{design.log_det:.2f}")
-    information = design_information(traj, sensor.force_noise_std, sensor.torque_noise_std, float(args.rate))
-    params = scenario.payload if scenario is not None else None
-    print(format_design(traj, information, params, float(args.rate)))
+        return traj
+    args.duration = args.duration if args.duration is not None else DEFAULT_DURATION_S
+    exc_limits = ExcitationLimits.from_robot(limits, max_rotation=math.radians(args.max_rotation))
+    options = DesignOptions(harmonics=args.harmonics, seed=args.seed)
+    progress = None if args.quiet else (lambda msg: print(f"{PROG}: {msg}", file=sys.stderr))
+    try:
+        design = optimise_excitation(args.duration, exc_limits, sensor.force_noise_std, sensor.torque_noise_std,
+                                     rate_hz=float(args.rate), start_q=limits.home_q, options=options,
+                                     model=model, progress=progress)
+    except RuntimeError as exc:
+        return _error(f"no excitation design within the limits: {exc}")
+    print(f"optimised in {design.solve_time_s:.1f} s: log det {design.log_det_initial:.2f} (initial guess) -> "
+          f"{design.log_det:.2f}")
+    return design.trajectory
+
+
+def _preflight_and_show(args: argparse.Namespace, traj: Any, limits: Any, information: Any, model: Any) -> Any:
+    """The preflight report at the control rate; the trajectory saved (``--save-trajectory``) and shown
+    (``--view``) once it passed."""
+    from ident.design import predicted_std
+    from ident.excitation_file import save_excitation
+    from ident.regressor import PARAMETER_NAMES
+    from trajectories.limits import PreflightError
+    from trajectories.preflight import preflight
+
     try:
         report = preflight(traj, limits, float(args.rate), model=model)
     except PreflightError as exc:
@@ -237,9 +272,17 @@ def run(args: argparse.Namespace) -> int:
         finally:
             player.close()
             view.stop()
-    if args.dry_run:
-        print("dry run: preflight passed; nothing moved")
-        return 0
+    return report
+
+
+def _execute(args: argparse.Namespace, traj: Any, report: Any, limits: Any, scenario: Any, sensor: Any,
+             information: Any, out: Path) -> int:
+    """Run the checked excitation on the robot (or the simulator) and log it with its design."""
+    from control.logs import meta_path
+    from control.robot.registry import open_robot
+    from ident.design import log_det, predicted_std
+    from ident.regressor import PARAMETER_NAMES
+    from ident.sweep import execute_sweep
 
     std = predicted_std(information)
     meta = {
