@@ -95,7 +95,9 @@ def test_fault_or_signal_ends_the_command_as_it_should(case: Case, fake_ur: Fake
     assert out.first_line.startswith(f"{_prog(case)}:"), out.stderr
     assert re.search(SAYS[case.inject], out.last_line), out.stderr
     if case.inject == "second client":
-        assert "EtherNet/IP" not in out.stderr and not out.log.exists()  # refused before anything was written
+        # ur_rtde's own refusal ("One of the RTDE input registers are already in use! ...") never reaches the
+        # user: ours says the controller is driven, before anything is written.
+        assert "input registers are already in use" not in out.stderr and not out.log.exists()
         # The first run was not disturbed: still running when the second gave up, then stopped by our Ctrl-C.
         assert out.first["exit_before_signal"] is None and out.first["exit_code"] == EXIT_INTERRUPTED
         first_meta = yaml.safe_load(meta_path(out.first["log"]).read_text(encoding="utf-8"))
