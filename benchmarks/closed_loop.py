@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import argparse
 import base64
+import contextlib
 import dataclasses
 import os
 import socket
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -38,6 +40,9 @@ from configs import SCENARIO_DIR
 from control.robot.sim.backend import SimRobot
 from control.config import load_mockup, load_robot_limits, load_scenario
 from control.runner import RunOptions, run_session
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from browser import CHROMIUM, browser_page  # noqa: E402  (the browser tests' Chromium: the page the test draws)
 
 
 def main() -> None:
@@ -90,33 +95,11 @@ def main() -> None:
                   f"{t1 - t0:.2f} s wall; stop: {result.code}")
 
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-
-
-class _Browser:
-    """A headless Chromium showing ``url`` until :meth:`close` (playwright; its own empty profile)."""
-
-    def __init__(self, url: str) -> None:
-        from playwright.sync_api import sync_playwright
-
-        self._tmp = tempfile.TemporaryDirectory(prefix="closed-loop-chromium-")
-        self._pw = sync_playwright().start()
-        self._ctx = self._pw.chromium.launch_persistent_context(
-            self._tmp.name, executable_path=CHROMIUM, args=CHROMIUM_FLAGS, headless=True,
-            viewport={"width": 800, "height": 560})
-        self._page = self._ctx.new_page()
-        self._page.goto(url, timeout=120_000)
-
-    def close(self) -> None:
-        self._ctx.close()
-        self._pw.stop()
-        self._tmp.cleanup()
-
-
-def _browser(url: str) -> _Browser:
-    return _Browser(url)
+def _browser(url: str) -> contextlib.ExitStack:
+    """A headless Chromium drawing ``url`` until the returned stack is closed."""
+    stack = contextlib.ExitStack()
+    stack.enter_context(browser_page(url, timeout_s=120.0))
+    return stack
 
 
 def _stalled_client(port: int) -> socket.socket:
@@ -141,7 +124,7 @@ def _timing(rate: float, cfg, limits, sc, duration: float, log: Path | None, vie
     if view:
         live = open_live_view(cfg.payload, limits.workspace_min, limits.workspace_max, "127.0.0.1", 0, False)
         client = _browser(live.url) if Path(CHROMIUM).exists() else _stalled_client(live.port)
-        if not live.wait_for_browser(120.0) and isinstance(client, _Browser):
+        if not live.wait_for_browser(120.0) and isinstance(client, contextlib.ExitStack):
             raise SystemExit("closed_loop: the headless Chromium did not draw the view within 120 s")
     walls: list[float] = []
     computes: list[float] = []
