@@ -129,9 +129,10 @@ def run(args: argparse.Namespace) -> int:
 
         check_view_arguments(args)
     config = load_mockup(args.config)
+    scenario_path = (args.scenario or DEFAULT_RUN_SCENARIO) if args.robot is None else None
+    scenario = load_scenario(scenario_path) if scenario_path is not None else None
     if args.limits is None:  # on the simulator, the robot config the scenario names (its start pose and box)
-        named = load_scenario(args.scenario or DEFAULT_RUN_SCENARIO).robot_limits if args.robot is None else None
-        args.limits = named or DEFAULT_ROBOT
+        args.limits = (scenario.robot_limits if scenario is not None else None) or DEFAULT_ROBOT
     limits = load_robot_limits(args.limits)
     gates: dict[str, Any] = {}
     if config.controller.inertial_compensation:
@@ -141,14 +142,9 @@ def run(args: argparse.Namespace) -> int:
     keep = None if args.overwrite else "choose another --log, or pass --overwrite to replace it"
     check_output_path(log_path, "--log", suffixes=(".csv",), refuse_existing=keep)
     check_output_path(meta_path(log_path), "--log (sidecar)", refuse_existing=keep)
-    scenario = None
-    scenario_path = None
     if args.view and args.robot is None:
         args.realtime = True  # unpaced, a simulated run is over before the page has drawn its first frame
-    if args.robot is None:
-        scenario_path = args.scenario or DEFAULT_RUN_SCENARIO
-        scenario = load_scenario(scenario_path)
-    elif args.scenario is not None:
+    if args.robot is not None and args.scenario is not None:
         print("control run: note: --scenario is for the simulator; ignored with --robot", file=sys.stderr)
     duration = args.duration if args.duration is not None else (DEFAULT_SIM_DURATION_S if args.robot is None else None)
     opts = RunOptions(
