@@ -37,6 +37,12 @@ class LoadedLog:
     estimate: EstimateInputs | None = None  # what push_phase's external-wrench estimate needs
 
 
+REPORT_MD = "report.md"
+METRICS_JSON = "metrics.json"
+REPORT_FILES = (REPORT_MD, METRICS_JSON)
+"""What :func:`write_report` writes besides the figures; a folder holding either holds a report."""
+
+
 def _config_from_meta(meta: dict[str, Any], log_path: Path, notes: list[str]) -> tuple[InertialParams, ControllerParams]:
     """The payload and controller parameters recorded in the sidecar (``config``: a mapping or a file path).
 
@@ -324,7 +330,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = render_all(loaded.log, result, out)
-    (out / "metrics.json").write_text(json.dumps(jsonable(full_metrics(loaded, result, contacts)), indent=2) + "\n",
+    (out / METRICS_JSON).write_text(json.dumps(jsonable(full_metrics(loaded, result, contacts)), indent=2) + "\n",
                                       encoding="utf-8")
     meta = loaded.log.meta or {}
     backend = meta.get("robot", meta.get("backend", "unknown"))
@@ -355,8 +361,8 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
             md.append(f"- {caption}: not drawn, the log lacks what it needs (see the notes).\n")
         else:
             md.append(f"### {caption}\n\n![{caption}]({name})\n")
-    (out / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
-    return out / "report.md"
+    (out / REPORT_MD).write_text("\n".join(md) + "\n", encoding="utf-8")
+    return out / REPORT_MD
 
 
 def _push_phase_markdown(loaded: LoadedLog, result: ValidationResult, out: Path) -> str:

@@ -24,8 +24,6 @@ Prints a summary; --report DIR writes report.md, metrics.json and figures; --jso
 Notes about what could not be computed go to stderr."""
 
 
-REPORT_FILES = ("report.md", "metrics.json")
-"""What marks a folder as holding a report (the figures beside them are written with them)."""
 
 
 def add_parser(subparsers: Any) -> None:
@@ -49,7 +47,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from control.analysis.report import run_validation, text_summary, write_report
+    from control.analysis.report import REPORT_FILES, run_validation, text_summary, write_report
     from control.analysis.validation import metrics
     from control.cli.common import check_output_path
     from control.config import load_mockup
