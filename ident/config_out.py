@@ -16,7 +16,8 @@ import numpy as np
 from control import __version__
 from control.config import ConfigError, ControllerParams, MockupConfig, load_mockup, mockup_to_dict, write_yaml_atomic
 from control.payload import INERTIAL_PARAMETER_NAMES
-from ident.fit import FitResult, finite_or_none
+from control.logs import finite_plain
+from ident.fit import FitResult
 from ident.regressor import CHANNELS
 
 HEADER = ("# Written by `ident fit`. payload: SI units (kg, m in {T}, kg·m² about the CoM in {T} axes).\n"
@@ -24,7 +25,7 @@ HEADER = ("# Written by `ident fit`. payload: SI units (kg, m in {T}, kg·m² ab
 
 
 def _floats(x: Any) -> Any:
-    return finite_or_none(np.asarray(x, dtype=float).tolist())
+    return finite_plain(np.asarray(x, dtype=float).tolist())
 
 
 def ur_payload(result: FitResult) -> dict[str, Any]:
@@ -63,7 +64,7 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
     u = result.uncertainty
     extra: dict[str, Any] = {
         "uncertainty": {
-            "mass_std": finite_or_none(u.mass_std),
+            "mass_std": finite_plain(u.mass_std),
             "com_std": _floats(u.com_std),
             "inertia_std": _floats(u.inertia_std),
             "principal_moments_std": _floats(u.principal_moments_std),
@@ -89,7 +90,7 @@ def build_config(result: FitResult, command: str = "") -> MockupConfig:
         "identification": identification_section(result),
     }
     if result.damping is not None:
-        extra["damping_fit"] = finite_or_none(result.damping.to_dict())
+        extra["damping_fit"] = finite_plain(result.damping.to_dict())
     return MockupConfig(result.params, ctrl, None, extra)
 
 
@@ -97,7 +98,7 @@ def correction_provenance(result: FitResult) -> dict[str, Any]:
     """What ``controller.sensor_correction`` was fitted from, and what it did to the residual."""
     fc = result.sensor_correction
     assert fc is not None
-    return finite_or_none({
+    return finite_plain({
         "fitted_by": "ident fit --sensor-correction (jointly with the payload; ident/sensor_correction_fit.py)",
         "logs": [p.path.name for p in result.logs],
         "directions_determined_per_channel": dict(zip(CHANNELS, fc.ranks)),
@@ -114,7 +115,7 @@ def correction_summary(result: FitResult) -> dict[str, Any] | None:
     fc = result.sensor_correction
     if fc is None:
         return None
-    return finite_or_none({
+    return finite_plain({
         "velocity_tolerance": fc.model.velocity_tolerance,
         "terms": [{"channel": c, "feature": f, "value": v, "std": sd} for c, f, v, sd in fc.significant_terms()],
         "directions_determined": dict(zip(CHANNELS, fc.ranks)),
@@ -127,7 +128,7 @@ def correction_summary(result: FitResult) -> dict[str, Any] | None:
 
 def identification_section(result: FitResult) -> dict[str, Any]:
     out: dict[str, Any] = {"method": result.method, "consistent": bool(result.consistent),
-                           "condition_number": finite_or_none(result.condition_number),
+                           "condition_number": finite_plain(result.condition_number),
                            "inertia_identified": result.inertia_identified,
                            "motion": result.options.motion, "cutoff_hz": result.options.cutoff_hz,
                            "notes": list(result.notes), "warnings": list(result.warnings),
@@ -147,13 +148,13 @@ def identification_section(result: FitResult) -> dict[str, Any]:
                         "sweeps": p.classification}
     if result.options.prior is not None:
         out["prior"] = {"file": str(result.options.prior), "weight": result.options.prior_weight}
-    return finite_or_none(out)
+    return finite_plain(out)
 
 
 def write_config(path: str | Path, cfg: MockupConfig) -> Path | None:
     """Validate (write to a temporary file, load it back with :func:`load_mockup`) and then write atomically,
     keeping a backup of the previous file. A result that fails validation raises and writes nothing."""
-    data = finite_or_none(mockup_to_dict(cfg))
+    data = finite_plain(mockup_to_dict(cfg))
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.check.", suffix=".yaml", dir=target.parent)
@@ -180,21 +181,21 @@ def json_summary(result: FitResult) -> dict[str, Any]:
         "mass": float(p.mass),
         "com": _floats(p.com),
         "inertia": _floats(p.inertia) if result.inertia_identified else None,
-        "mass_std": finite_or_none(float(u.mass_std)),
+        "mass_std": finite_plain(float(u.mass_std)),
         "com_std": _floats(u.com_std),
         "inertia_std": _floats(u.inertia_std) if result.inertia_identified else None,
         "bias": ([_floats(p.bias) for p in result.logs] if result.options.bias == "per-log"
                  else _floats(result.bias)),
         "consistent": bool(result.consistent),
-        "condition_number": finite_or_none(result.condition_number),
+        "condition_number": finite_plain(result.condition_number),
         "method": result.method,
         "covariance": result.covariance.get("method", "none"),
-        "covariance_info": finite_or_none(result.covariance),
+        "covariance_info": finite_plain(result.covariance),
         "verdicts": dict(result.verdicts),
         "warnings": list(result.warnings),
-        "residual_diagnostics": [finite_or_none(d.to_dict()) for d in result.diagnostics],
-        "validation": [finite_or_none(v.to_dict()) for v in result.validation],
-        "static": None if result.static is None else finite_or_none(static_summary(result)),
+        "residual_diagnostics": [finite_plain(d.to_dict()) for d in result.diagnostics],
+        "validation": [finite_plain(v.to_dict()) for v in result.validation],
+        "static": None if result.static is None else finite_plain(static_summary(result)),
         "sensor_correction": correction_summary(result),
     }
     v = result.verdicts
@@ -205,7 +206,7 @@ def json_summary(result: FitResult) -> dict[str, Any]:
             if v.get(name) == "not determined":
                 out["com"][i] = out["com_std"][i] = None
     if result.damping is not None:
-        out["damping"] = finite_or_none(result.damping.to_dict())
+        out["damping"] = finite_plain(result.damping.to_dict())
     return out
 
 

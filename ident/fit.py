@@ -110,8 +110,8 @@ class PreparedLog:
                "controller_payload_added_back": self.controller_payload, "nan_rows_dropped": self.nan_rows,
                "notes": list(self.notes)}
         if self.bias is not None:
-            out["bias"] = finite_or_none(self.bias)
-            out["bias_std"] = finite_or_none(self.bias_std)
+            out["bias"] = finite_plain(self.bias)
+            out["bias_std"] = finite_plain(self.bias_std)
         return out
 
 
@@ -982,7 +982,3 @@ def _concentrated(ne: NormalEquations, corrections: list[CorrectionEquations], f
             best = conc
     assert best is not None
     return best, chi2s
-
-
-finite_or_none = finite_plain
-"""The one JSON/NaN cleaner (:func:`control.logs.finite_plain`) under the name the fit's writers import."""

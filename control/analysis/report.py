@@ -330,7 +330,7 @@ def write_report(loaded: LoadedLog, result: ValidationResult, out_dir: str | Pat
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = render_all(loaded.log, result, out)
-    (out / METRICS_JSON).write_text(json.dumps(jsonable(full_metrics(loaded, result, contacts)), indent=2) + "\n",
+    (out / METRICS_JSON).write_text(json.dumps(finite_plain(full_metrics(loaded, result, contacts)), indent=2) + "\n",
                                       encoding="utf-8")
     meta = loaded.log.meta or {}
     backend = meta.get("robot", meta.get("backend", "unknown"))
@@ -405,7 +405,3 @@ def _figure_markdown(draw: Callable[[], Any], out: Path, name: str, heading: str
         return ""
     fig.savefig(out / name, dpi=110)
     return f"\n### {heading}\n\n![{alt}]({name})\n"
-
-
-jsonable = finite_plain
-"""The one JSON cleaner (:func:`control.logs.finite_plain`) under the name the validate CLI imports."""

@@ -196,7 +196,6 @@ def _default_replayer() -> Replayer:
     return replay_model
 
 
-_vec = optional_vector
 
 
 def _scalar(log: LogLike, name: str) -> NDArray[np.float64] | None:
@@ -285,8 +284,8 @@ def brake_episodes(brake: ArrayLike) -> int:
 
 def _robot_twist(log: LogLike, notes: list[str]) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
     """Robot linear and angular velocity (world, m/s and rad/s): ``actual_TCP_speed``, else differentiated pose."""
-    speed = _vec(log, "actual_TCP_speed", 6)
-    pose = _vec(log, "actual_TCP_pose", 6)
+    speed = optional_vector(log, "actual_TCP_speed", 6)
+    pose = optional_vector(log, "actual_TCP_pose", 6)
     if speed is not None:
         return speed[:, :3], speed[:, 3:]
     if pose is not None:
@@ -360,7 +359,7 @@ def _simulation_a_pipeline(log: LogLike, pipeline_replayer: Callable[..., list[A
                            notes: list[str]) -> ReplicaResult | None:
     """Simulation A of a log with caught-up late periods: the whole controller replayed from the raw wrench and
     joints (the filtered wrench of the periods run in between is not logged, so the model alone cannot be)."""
-    raw = [_vec(log, "actual_TCP_force", 6), _vec(log, "actual_q", 6), _vec(log, "actual_qd", 6)]
+    raw = [optional_vector(log, "actual_TCP_force", 6), optional_vector(log, "actual_q", 6), optional_vector(log, "actual_qd", 6)]
     if bias is None or any(a is None for a in raw):
         notes.append("Simulation A skipped: a log with caught-up late periods is replayed from actual_TCP_force, "
                      "actual_q, actual_qd and the sidecar's bias, and one of them is missing")
@@ -434,9 +433,9 @@ def _read_columns(log: LogLike, notes: list[str]) -> _Columns:
         notes.append(f"{int(np.sum(periods - 1))} late periods were caught up in {int(np.sum(periods > 1))} samples "
                      "(model_periods > 1): Simulations A and B count steps on the robot's clock")
     v_robot, w_robot = _robot_twist(log, notes)
-    return _Columns(np.asarray(log.time, dtype=float), _vec(log, "actual_TCP_pose", 6), _vec(log, "model_pose", 6),
-                    _vec(log, "wrench_filtered", 6), _scalar(log, "brake_factor"), _vec(log, "wrench_unbiased", 6),
-                    _scalar(log, "force_counter"), periods, _vec(log, "target_TCP_pose", 6), v_robot, w_robot)
+    return _Columns(np.asarray(log.time, dtype=float), optional_vector(log, "actual_TCP_pose", 6), optional_vector(log, "model_pose", 6),
+                    optional_vector(log, "wrench_filtered", 6), _scalar(log, "brake_factor"), optional_vector(log, "wrench_unbiased", 6),
+                    _scalar(log, "force_counter"), periods, optional_vector(log, "target_TCP_pose", 6), v_robot, w_robot)
 
 
 def _replica_section(log: LogLike, c: _Columns, payload: InertialParams, p: ControllerParams,
@@ -506,7 +505,7 @@ def _rotation_of(log: LogLike, c: _Columns, rate_hz: float, notes: list[str]) ->
     if c.actual is None or c.model_pose is None:
         notes.append("rotation section skipped: it needs actual_TCP_pose and model_pose")
         return None
-    model_omega = _vec(log, "model_angular_velocity", 3)
+    model_omega = optional_vector(log, "model_angular_velocity", 3)
     rotation = rotation_section(c.t, c.actual, c.model_pose, model_omega, rate_hz)
     if model_omega is not None:
         rotation.conventions = rotation_conventions(c.t, c.actual, c.model_pose, model_omega)
@@ -581,7 +580,7 @@ def validate(
     p = params.for_rate(rate_hz)
     if p is not params:
         notes.append(f"controller parameters given at {params.rate_hz:g} Hz rescaled to the log's {rate_hz:g} Hz")
-    actual = _vec(log, "actual_TCP_pose", 6)
+    actual = optional_vector(log, "actual_TCP_pose", 6)
     correction_delta = _correction_delta(log, p, actual, initial_pose, notes)
     c = _read_columns(log, notes)
     replica = _replica_section(log, c, payload, p, initial_pose, bias, replayer, pipeline_replayer, notes)
@@ -661,7 +660,7 @@ def _correction_delta(log: LogLike, p: ControllerParams, actual: NDArray[np.floa
     sc = p.sensor_correction
     if sc is None:
         return None
-    qd = _vec(log, "actual_qd", 6)
+    qd = optional_vector(log, "actual_qd", 6)
     if qd is None or actual is None:
         notes.append("the sensor correction is configured but the log lacks actual_qd or actual_TCP_pose: "
                      "residuals with and without it not computed")

@@ -71,9 +71,9 @@ def run(args: argparse.Namespace) -> int:
     contacts = chaser_contacts(loaded.log, loaded.payload, loaded.log.meta, args.chaser_speed)
     report_path = write_report(loaded, result, args.report, contacts) if args.report else None
     if args.json:
-        from control.analysis.report import jsonable
+        from control.logs import finite_plain
 
-        print(json.dumps(jsonable({**metrics(result), **({"contacts": contacts} if contacts is not None else {})})))
+        print(json.dumps(finite_plain({**metrics(result), **({"contacts": contacts} if contacts is not None else {})})))
     else:
         print(text_summary(result))
         if contacts is not None:
