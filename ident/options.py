@@ -1,5 +1,5 @@
 """The identification's choices and defaults that its command line offers: fit methods, wrench columns, the
-motion filter's cutoff, the rest before zeroing the sensor, the excitation's rotation bound.
+rest before zeroing the sensor, the excitation's rotation bound.
 
 Standard library only, so ``ident --help`` and each subcommand's ``--help`` print without loading numpy, scipy or
 CasADi; the modules that use them (:mod:`ident.fit`, :mod:`ident.sweep`,
@@ -9,8 +9,6 @@ CasADi; the modules that use them (:mod:`ident.fit`, :mod:`ident.sweep`,
 from __future__ import annotations
 
 import math
-
-from trajectories.numerics.defaults import DEFAULT_CUTOFF_HZ  # noqa: F401  (the fit's cutoff, shown by ident fit --help)
 
 METHODS = ("paper", "wls", "consistent")
 WRENCH_CHOICES = ("auto", "ft_raw_wrench", "actual_TCP_force")

@@ -11,7 +11,8 @@ from typing import Any
 
 from configs import DEFAULT_MOCKUP
 from control.cli.common import check_output_path, number, positive_number
-from ident.options import DEFAULT_CUTOFF_HZ, METHODS, WRENCH_CHOICES
+from ident.options import METHODS, WRENCH_CHOICES
+from trajectories.numerics.defaults import DEFAULT_CUTOFF_HZ
 
 DESCRIPTION = """\
 Fit the mock-up's inertial parameters to identification sweep logs (ur_rtde column names; the project's own logs
